@@ -1,0 +1,132 @@
+//! The command line: parses arguments with clap, calls the library, prints,
+//! and maps outcomes to exit codes (0 completed, 3 ended early with its
+//! record written, 2 usage or definition error, 1 anything else).
+
+mod query;
+mod run;
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand};
+
+/// Exit code: the test completed (or the command succeeded).
+pub const EXIT_OK: i32 = 0;
+/// Exit code: any other failure.
+pub const EXIT_FAILURE: i32 = 1;
+/// Exit code: usage or definition error.
+pub const EXIT_USAGE: i32 = 2;
+/// Exit code: the test ended early (fractured, limit, interrupted, aborted) but its record was written.
+pub const EXIT_EARLY: i32 = 3;
+
+/// servotest: a test executive for servohydraulic materials-testing machines.
+#[derive(Debug, Parser)]
+#[command(name = "servotest", version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run a test procedure on a specimen and record it.
+    Run(run::RunArgs),
+    /// List the shipped specimens with their computed stiffness.
+    Specimens {
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// List the shipped procedures.
+    Procedures {
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// List recorded tests, oldest first.
+    Results(query::ResultsArgs),
+    /// Show one recorded test (same shape as `run --json`).
+    Show {
+        /// Test id.
+        id: i64,
+        /// Database file.
+        #[arg(long)]
+        db: Option<PathBuf>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Export a test's samples to CSV.
+    Export {
+        /// Test id.
+        id: i64,
+        /// Output CSV file.
+        #[arg(long)]
+        csv: PathBuf,
+        /// Database file.
+        #[arg(long)]
+        db: Option<PathBuf>,
+    },
+    /// Run a read-only SQL query on the database.
+    Sql {
+        /// The query (SELECT, WITH, EXPLAIN, read-only PRAGMA).
+        query: String,
+        /// Database file.
+        #[arg(long)]
+        db: Option<PathBuf>,
+        /// Print CSV instead of a table.
+        #[arg(long)]
+        csv: bool,
+    },
+}
+
+/// Where the project's definitions and default database live: the current
+/// directory when it has `procedures/` and `specimens/`, else
+/// `$SERVOTEST_HOME`, else the source tree the binary was built from.
+pub fn project_dir() -> PathBuf {
+    let cwd = PathBuf::from(".");
+    if cwd.join("procedures").is_dir() && cwd.join("specimens").is_dir() {
+        return cwd;
+    }
+    if let Some(h) = std::env::var_os("SERVOTEST_HOME") {
+        return PathBuf::from(h);
+    }
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The default database, `db/servotest.sqlite` under [`project_dir`].
+pub fn default_db() -> PathBuf {
+    project_dir().join("db").join("servotest.sqlite")
+}
+
+/// Parses `args` and runs the command; returns the exit code.
+pub fn main_with_args<I, T>(args: I) -> i32
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let cli = match Cli::try_parse_from(args) {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { EXIT_USAGE } else { EXIT_OK };
+            let _ = e.print();
+            return code;
+        }
+    };
+    let db = |d: Option<PathBuf>| d.unwrap_or_else(default_db);
+    let res = match cli.command {
+        Command::Run(a) => return run::run(a),
+        Command::Specimens { json } => query::specimens(json),
+        Command::Procedures { json } => query::procedures(json),
+        Command::Results(a) => query::results(a),
+        Command::Show { id, db: d, json } => query::show(id, &db(d), json),
+        Command::Export { id, csv, db: d } => query::export(id, &db(d), &csv),
+        Command::Sql { query, db: d, csv } => query::sql(&query, &db(d), csv),
+    };
+    match res {
+        Ok(()) => EXIT_OK,
+        Err(e) => {
+            eprintln!("servotest: {e:#}");
+            if e.downcast_ref::<crate::error::DefinitionError>().is_some() { EXIT_USAGE } else { EXIT_FAILURE }
+        }
+    }
+}

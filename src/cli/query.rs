@@ -1,0 +1,213 @@
+//! The record-reading commands: `specimens`, `procedures`, `results`,
+//! `show`, `export` and `sql`.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+
+use super::{default_db, project_dir};
+use crate::store::{StoredTest, Store, TestFilter};
+
+/// Arguments of `servotest results`.
+#[derive(Debug, Args)]
+pub struct ResultsArgs {
+    /// Only this specimen.
+    #[arg(long)]
+    specimen: Option<String>,
+    /// Only this procedure.
+    #[arg(long)]
+    procedure: Option<String>,
+    /// Only this controller (mcs, pi).
+    #[arg(long)]
+    controller: Option<String>,
+    /// Only this status.
+    #[arg(long)]
+    status: Option<String>,
+    /// Database file.
+    #[arg(long)]
+    db: Option<PathBuf>,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// `specimens`: name, material, diameter and stiffness k = E A / L (table 7.1).
+pub fn specimens(json: bool) -> Result<()> {
+    let list = crate::specimen::list(&project_dir().join("specimens"))?;
+    if json {
+        let v: Vec<_> = list
+            .iter()
+            .map(|s| {
+                serde_json::json!({
+                    "name": s.name, "material": s.material, "diameter_mm": s.diameter_mm,
+                    "length_mm": s.length_mm, "modulus_gpa": s.modulus_gpa,
+                    "area_mm2": s.area_mm2(), "stiffness_n_per_mm": s.stiffness_n_per_mm(),
+                    "proof_stress_mpa": s.proof_stress_mpa,
+                })
+            })
+            .collect();
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    println!("{:<12} {:<22} {:>6} {:>7} {:>6} {:>9} {:>14}", "name", "material", "D mm", "L mm", "E GPa", "Rp0.2 MPa", "k N/mm");
+    for s in &list {
+        println!(
+            "{:<12} {:<22} {:>6} {:>7} {:>6} {:>9} {:>14.0}",
+            s.name,
+            s.material,
+            s.diameter_mm,
+            s.length_mm,
+            s.modulus_gpa,
+            s.proof_stress_mpa,
+            s.stiffness_n_per_mm()
+        );
+    }
+    Ok(())
+}
+
+/// `procedures`: name, waveform, interval and description.
+pub fn procedures(json: bool) -> Result<()> {
+    let list = crate::procedure::list(&project_dir().join("procedures"))?;
+    if json {
+        let v: Vec<_> = list.iter().map(|p| &p.procedure).collect();
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    for p in &list {
+        let p = &p.procedure;
+        println!("{:<22} {:<9} D = {:<6} s  {}", p.name, format!("{:?}", p.waveform).to_lowercase(), p.interval_s, p.description);
+    }
+    Ok(())
+}
+
+fn open_existing(db: &Path) -> Result<Store> {
+    if !db.exists() {
+        bail!("no database at {} (run a test first, or give --db)", db.display());
+    }
+    Store::open(db).with_context(|| format!("opening {}", db.display()))
+}
+
+/// `results`: tests in creation order.
+pub fn results(a: ResultsArgs) -> Result<()> {
+    let db = a.db.unwrap_or_else(default_db);
+    let store = open_existing(&db)?;
+    let filter = TestFilter { specimen: a.specimen, procedure: a.procedure, controller: a.controller, status: a.status };
+    let list = store.list_tests(&filter)?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&list)?);
+        return Ok(());
+    }
+    println!("{:>5}  {:<20}  {:<11}  {:<18}  {:<4}  {:<8}  {:<11}  reason", "id", "created", "specimen", "procedure", "ctrl", "rig", "status");
+    for t in list {
+        println!(
+            "{:>5}  {:<20}  {:<11}  {:<18}  {:<4}  {:<8}  {:<11}  {}",
+            t.id,
+            t.created,
+            t.specimen,
+            t.procedure,
+            t.controller,
+            t.rig,
+            t.status.as_str(),
+            t.reason
+        );
+    }
+    Ok(())
+}
+
+/// The JSON shape shared by `run --json` and `show --json`.
+pub fn test_json(t: &StoredTest) -> serde_json::Value {
+    let results: serde_json::Map<String, serde_json::Value> =
+        t.results.iter().map(|r| (r.name.clone(), serde_json::json!(r.value))).collect();
+    let units: serde_json::Map<String, serde_json::Value> =
+        t.results.iter().map(|r| (r.name.clone(), serde_json::json!(r.unit))).collect();
+    serde_json::json!({
+        "id": t.id,
+        "status": t.status.as_str(),
+        "reason": t.reason,
+        "specimen": t.specimen,
+        "procedure": t.procedure,
+        "controller": t.controller_json,
+        "rig": t.rig,
+        "seed": t.seed,
+        "ticks": t.ticks,
+        "duration_s": t.duration_s,
+        "results": results,
+        "units": units,
+        "created": t.created,
+        "finished": t.finished,
+        "host": t.host,
+        "software_version": t.software_version,
+        "git_revision": t.git_revision,
+        "procedure_definition": t.procedure_json,
+        "specimen_definition": t.specimen_json,
+        "rig_definition": t.rig_json,
+    })
+}
+
+/// A short human summary of one test.
+pub fn print_human(t: &StoredTest) {
+    println!(
+        "test {}: {} on {} with {} ({} rig, seed {})",
+        t.id, t.procedure, t.specimen, t.controller, t.rig, t.seed
+    );
+    println!("status: {} ({})", t.status.as_str(), t.reason);
+    println!("ran {} ticks, {:.3} s", t.ticks, t.duration_s);
+    for r in &t.results {
+        println!("  {:<36} {:>14.6} {}", r.name, r.value, r.unit);
+    }
+}
+
+/// `show`.
+pub fn show(id: i64, db: &Path, json: bool) -> Result<()> {
+    let store = open_existing(db)?;
+    let t = store.get_test(id)?.with_context(|| format!("no test with id {id} in {}", db.display()))?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&test_json(&t))?);
+    } else {
+        print_human(&t);
+    }
+    Ok(())
+}
+
+/// `export`.
+pub fn export(id: i64, db: &Path, csv: &Path) -> Result<()> {
+    let store = open_existing(db)?;
+    if store.get_test(id)?.is_none() {
+        bail!("no test with id {id} in {}", db.display());
+    }
+    let f = std::fs::File::create(csv).with_context(|| format!("creating {}", csv.display()))?;
+    let n = store.export_csv(id, std::io::BufWriter::new(f))?;
+    eprintln!("servotest: wrote {n} samples of test {id} to {}", csv.display());
+    Ok(())
+}
+
+/// `sql`: read-only query, as an aligned table or CSV.
+pub fn sql(query: &str, db: &Path, as_csv: bool) -> Result<()> {
+    let store = Store::open_readonly(db).with_context(|| format!("opening {} read-only", db.display()))?;
+    let t = store.query_readonly(query)?;
+    if as_csv {
+        let mut w = csv::Writer::from_writer(std::io::stdout());
+        w.write_record(&t.columns)?;
+        for r in &t.rows {
+            w.write_record(r)?;
+        }
+        w.flush()?;
+        return Ok(());
+    }
+    let mut widths: Vec<usize> = t.columns.iter().map(|c| c.len()).collect();
+    for r in &t.rows {
+        for (i, v) in r.iter().enumerate() {
+            widths[i] = widths[i].max(v.len());
+        }
+    }
+    let line = |cells: &[String]| {
+        cells.iter().enumerate().map(|(i, c)| format!("{:<w$}", c, w = widths[i])).collect::<Vec<_>>().join("  ")
+    };
+    println!("{}", line(&t.columns));
+    println!("{}", widths.iter().map(|w| "-".repeat(*w)).collect::<Vec<_>>().join("  "));
+    for r in &t.rows {
+        println!("{}", line(r));
+    }
+    Ok(())
+}

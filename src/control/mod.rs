@@ -1,0 +1,59 @@
+//! Controllers: Minimal Control Synthesis (orders 1 and 2) and the thesis's
+//! discrete P+I, behind one sample-by-sample interface.
+//!
+//! Convention (shared with `rig`): at tick k the rig reports y(k), the
+//! controller computes u(k) from the demand r(k) and y(k), and u(k) is held
+//! by the rig until tick k+1. Controllers allocate nothing in [`Controller::step`].
+
+pub mod lyapunov;
+pub mod mcs;
+pub mod pi;
+
+pub use mcs::{Mcs, McsDerived, McsSettings, ReferenceModel};
+pub use pi::{Pi, PiSettings};
+
+/// A sample-by-sample load controller.
+pub trait Controller {
+    /// One tick: demand `r_v` and measurement `y_v` (both load volts) in,
+    /// valve command in volts out, already limited to the command limit.
+    fn step(&mut self, r_v: f64, y_v: f64) -> f64;
+    /// Current gains `[K1, K2, K_r]` (zeros where a controller has none).
+    fn gains(&self) -> [f64; 3];
+}
+
+/// The controllers servotest ships, as an enum so the loop dispatches
+/// statically (no virtual call per tick).
+#[derive(Debug, Clone)]
+pub enum AnyController {
+    /// Minimal Control Synthesis.
+    Mcs(Mcs),
+    /// Proportional plus integral.
+    Pi(Pi),
+}
+
+impl Controller for AnyController {
+    #[inline]
+    fn step(&mut self, r_v: f64, y_v: f64) -> f64 {
+        match self {
+            AnyController::Mcs(c) => c.step(r_v, y_v),
+            AnyController::Pi(c) => c.step(r_v, y_v),
+        }
+    }
+    #[inline]
+    fn gains(&self) -> [f64; 3] {
+        match self {
+            AnyController::Mcs(c) => c.gains(),
+            AnyController::Pi(c) => c.gains(),
+        }
+    }
+}
+
+impl AnyController {
+    /// `"mcs"` or `"pi"`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            AnyController::Mcs(_) => "mcs",
+            AnyController::Pi(_) => "pi",
+        }
+    }
+}

@@ -1,0 +1,127 @@
+//! Library errors. Definition errors always name the file, the line, the
+//! field and what is allowed; the CLI maps them to exit code 2.
+
+use std::path::{Path, PathBuf};
+
+/// An error in a specimen, procedure or campaign definition (or an override).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{}{}: {}{}", file.display(), line.map(|l| format!(":{l}")).unwrap_or_default(), field.as_ref().map(|f| format!("field `{f}`: ")).unwrap_or_default(), message)]
+pub struct DefinitionError {
+    /// The file (or `--set` for command-line overrides).
+    pub file: PathBuf,
+    /// 1-based line, when known.
+    pub line: Option<usize>,
+    /// The offending field (dotted path), when known.
+    pub field: Option<String>,
+    /// What is wrong and what is allowed.
+    pub message: String,
+}
+
+impl DefinitionError {
+    /// From a TOML parse or deserialisation error, with the line taken from its span.
+    pub fn from_toml(file: &Path, text: &str, e: &toml::de::Error) -> DefinitionError {
+        let line = e.span().map(|s| line_of_offset(text, s.start));
+        let msg = e.message().trim().to_string();
+        let field = msg.split('`').nth(1).map(str::to_string);
+        DefinitionError { file: file.to_path_buf(), line, field, message: msg }
+    }
+
+    /// A validation error of `field`, with the line found in `text`.
+    pub fn field(file: &Path, text: &str, field: &str, message: impl Into<String>) -> DefinitionError {
+        DefinitionError {
+            file: file.to_path_buf(),
+            line: line_of_key(text, field),
+            field: Some(field.to_string()),
+            message: message.into(),
+        }
+    }
+
+    /// The file could not be read.
+    pub fn io(file: &Path, e: std::io::Error) -> DefinitionError {
+        DefinitionError { file: file.to_path_buf(), line: None, field: None, message: format!("cannot read: {e}") }
+    }
+
+    /// Any other problem with the file as a whole.
+    pub fn other(file: &Path, message: impl Into<String>) -> DefinitionError {
+        DefinitionError { file: file.to_path_buf(), line: None, field: None, message: message.into() }
+    }
+}
+
+/// 1-based line number of byte `offset` in `text`.
+pub fn line_of_offset(text: &str, offset: usize) -> usize {
+    text[..offset.min(text.len())].bytes().filter(|b| *b == b'\n').count() + 1
+}
+
+/// 1-based line where a dotted `key` (`mcs.alpha` or `alpha`) is assigned,
+/// either as `alpha =` inside `[mcs]` or as `mcs.alpha =`.
+pub fn line_of_key(text: &str, key: &str) -> Option<usize> {
+    let (table, leaf) = match key.rsplit_once('.') {
+        Some((t, l)) => (t, l),
+        None => ("", key),
+    };
+    let mut current = String::new();
+    for (i, raw) in text.lines().enumerate() {
+        let l = raw.trim();
+        if l.starts_with('[') {
+            current = l.trim_matches(|c| c == '[' || c == ']').trim().to_string();
+            continue;
+        }
+        if let Some((k, _)) = l.split_once('=') {
+            let k = k.trim().trim_matches('"');
+            let full = if current.is_empty() { k.to_string() } else { format!("{current}.{k}") };
+            if full == key || (table.is_empty() && current.is_empty() && k == leaf) {
+                return Some(i + 1);
+            }
+        }
+    }
+    None
+}
+
+/// Resolves a definition given as a path (contains `/` or ends in `.toml`)
+/// or as a name in `dir`.
+pub fn resolve_definition(name_or_path: &str, dir: &Path, what: &str) -> Result<PathBuf, DefinitionError> {
+    let as_path = Path::new(name_or_path);
+    let path = if name_or_path.ends_with(".toml") || name_or_path.contains('/') {
+        as_path.to_path_buf()
+    } else {
+        dir.join(format!("{name_or_path}.toml"))
+    };
+    if path.is_file() {
+        return Ok(path);
+    }
+    let known = list_definitions(dir, what)
+        .map(|v| {
+            v.iter()
+                .filter_map(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()))
+                .collect::<Vec<_>>()
+                .join(", ")
+        })
+        .unwrap_or_default();
+    Err(DefinitionError::other(&path, format!("no such {what}; known {what}s in {}: {known}", dir.display())))
+}
+
+/// The `.toml` files in `dir`, sorted.
+pub fn list_definitions(dir: &Path, what: &str) -> Result<Vec<PathBuf>, DefinitionError> {
+    let rd = std::fs::read_dir(dir)
+        .map_err(|e| DefinitionError::other(dir, format!("cannot read the {what} directory: {e}")))?;
+    let mut v: Vec<PathBuf> = rd
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    v.sort();
+    Ok(v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finds_keys_in_tables_and_dotted() {
+        let t = "name = \"x\"\ninterval_s = 0.02\n[mcs]\nalpha = 0.1\n";
+        assert_eq!(line_of_key(t, "interval_s"), Some(2));
+        assert_eq!(line_of_key(t, "mcs.alpha"), Some(4));
+        assert_eq!(line_of_key(t, "alpha"), None);
+        assert_eq!(line_of_key("mcs.beta = 1\n", "mcs.beta"), Some(1));
+    }
+}

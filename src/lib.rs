@@ -1,0 +1,28 @@
+//! # servotest
+//!
+//! A test executive for servohydraulic materials-testing machines, built
+//! from a PhD thesis on reduced-order Minimal Control Synthesis (MCS) of
+//! electrohydraulic servos (see `../shared/reference/thesis-digest.md`).
+//!
+//! Modules, one per concept:
+//! * [`rig`]: the machine behind one interface (identified linear plant, nonlinear physical model).
+//! * [`control`]: MCS (orders 1 and 2) and P+I controllers.
+//! * [`specimen`]: specimen definitions, stiffness and the constitutive law.
+//! * [`procedure`]: procedure definitions, waveforms, limits and end criteria.
+//! * [`exec`]: the executive that runs one test and produces its record.
+//! * [`analysis`]: results computed from a record (tracking error, ...).
+//! * [`record`]: the test-record types every output shares.
+//! * [`store`]: the SQLite test record and the background recorder.
+//! * [`cli`]: the thin command-line layer.
+#![warn(missing_docs)]
+
+pub mod analysis;
+pub mod cli;
+pub mod control;
+pub mod error;
+pub mod exec;
+pub mod procedure;
+pub mod record;
+pub mod rig;
+pub mod specimen;
+pub mod store;

@@ -1,0 +1,362 @@
+//! Procedures: the TOML definitions in `procedures/`, `--set` overrides,
+//! waveforms (`waveform`), limits and end criteria (`limits`).
+
+pub mod limits;
+pub mod waveform;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+pub use limits::{EndCriteria, LimitAction, Limits};
+pub use waveform::{Demand, WaveShape};
+
+use crate::control::{McsSettings, PiSettings};
+use crate::error::DefinitionError;
+use crate::rig::{EshParams, LOAD_KN_PER_V};
+use crate::specimen::Specimen;
+
+/// What the demand does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Waveform {
+    /// Square wave between mean ± amplitude.
+    Square,
+    /// Sine, starting at the mean going up.
+    Sine,
+    /// Triangle.
+    Triangle,
+    /// Monotonic load ramp at a stress rate, then unload (`[ramp]`).
+    Ramp,
+}
+
+/// The monotonic ramp of a tensile (stress-strain) procedure.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RampSettings {
+    /// Stress rate, MPa/s. ISO 6892-1 method B: 2-20 MPa/s when E < 150 GPa,
+    /// 6-60 MPa/s otherwise; outside that range the run warns.
+    pub stress_rate_mpa_per_s: f64,
+    /// Stop loading when the measured strain reaches this (m/m).
+    #[serde(default)]
+    pub stop_strain: Option<f64>,
+    /// Stop loading when the measured load reaches this, kN.
+    #[serde(default)]
+    pub stop_force_kn: Option<f64>,
+    /// Unload to zero at the same rate after the stop criterion. Default true.
+    #[serde(default = "yes")]
+    pub unload: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// What gets recorded.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RecordSettings {
+    /// Tests longer than this many ticks record one summary row per cycle
+    /// (the sample at the cycle's end) instead of every tick. Default 200000.
+    pub per_cycle_above_ticks: u64,
+}
+
+impl Default for RecordSettings {
+    fn default() -> Self {
+        RecordSettings { per_cycle_above_ticks: 200_000 }
+    }
+}
+
+/// A procedure definition, as written in `procedures/NAME.toml`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Procedure {
+    /// Short name (`elastic`).
+    pub name: String,
+    /// One line saying what the procedure is.
+    #[serde(default)]
+    pub description: String,
+    /// Where the settings come from.
+    #[serde(default)]
+    pub source: String,
+    /// Control interval D, s.
+    pub interval_s: f64,
+    /// Demand shape.
+    pub waveform: Waveform,
+    /// Cyclic frequency, Hz (cyclic waveforms).
+    #[serde(default)]
+    pub frequency_hz: Option<f64>,
+    /// Cycles to run (cyclic waveforms).
+    #[serde(default)]
+    pub cycles: Option<f64>,
+    /// Amplitude in load volts (1 V = 5 kN).
+    #[serde(default)]
+    pub amplitude_v: Option<f64>,
+    /// Amplitude as a force, kN.
+    #[serde(default)]
+    pub amplitude_kn: Option<f64>,
+    /// Amplitude as a stress, MPa (times the specimen's area).
+    #[serde(default)]
+    pub amplitude_mpa: Option<f64>,
+    /// Amplitude per specimen name, kN (table 7.2).
+    #[serde(default)]
+    pub amplitude_per_specimen_kn: BTreeMap<String, f64>,
+    /// Mean load, kN. Default 0.
+    #[serde(default)]
+    pub mean_kn: Option<f64>,
+    /// Load ratio R = min/max, instead of `mean_kn`.
+    #[serde(default)]
+    pub r_ratio: Option<f64>,
+    /// Caps the run length, s (accepted by every procedure).
+    #[serde(default)]
+    pub duration_s: Option<f64>,
+    /// Ramp settings (waveform `ramp`).
+    #[serde(default)]
+    pub ramp: Option<RampSettings>,
+    /// MCS defaults.
+    #[serde(default)]
+    pub mcs: McsSettings,
+    /// P+I defaults.
+    #[serde(default)]
+    pub pi: PiSettings,
+    /// Limits with actions.
+    #[serde(default)]
+    pub limits: Limits,
+    /// End criteria.
+    #[serde(default)]
+    pub end: EndCriteria,
+    /// Recording policy.
+    #[serde(default)]
+    pub record: RecordSettings,
+    /// Overrides of the `esh` model's parameters (supply pressure, noise...).
+    #[serde(default)]
+    pub rig: EshParams,
+}
+
+/// A procedure with its origin, after overrides.
+#[derive(Debug, Clone)]
+pub struct LoadedProcedure {
+    /// The validated procedure.
+    pub procedure: Procedure,
+    /// The file it came from.
+    pub path: PathBuf,
+}
+
+impl Procedure {
+    /// Parses `text` (from `file`), applies `--set KEY=VALUE` overrides and validates.
+    pub fn from_toml(text: &str, file: &Path, sets: &[String]) -> Result<Procedure, DefinitionError> {
+        let mut value: toml::Table = toml::from_str(text).map_err(|e| DefinitionError::from_toml(file, text, &e))?;
+        for s in sets {
+            apply_set(&mut value, s)?;
+        }
+        let proc: Procedure = if sets.is_empty() {
+            toml::from_str(text).map_err(|e| DefinitionError::from_toml(file, text, &e))?
+        } else {
+            value.try_into().map_err(|e: toml::de::Error| {
+                let mut d = DefinitionError::from_toml(file, "", &e);
+                d.line = None;
+                d.message = format!("{} (after --set {})", d.message, sets.join(" --set "));
+                d
+            })?
+        };
+        proc.validate(file, text)?;
+        Ok(proc)
+    }
+
+    fn validate(&self, file: &Path, text: &str) -> Result<(), DefinitionError> {
+        let err = |field: &str, msg: String| DefinitionError::field(file, text, field, msg);
+        let pos = |field: &str, v: f64| -> Result<(), DefinitionError> {
+            if v > 0.0 && v.is_finite() { Ok(()) } else { Err(err(field, format!("must be a positive number, got {v}"))) }
+        };
+        pos("interval_s", self.interval_s)?;
+        if self.interval_s > 1.0 {
+            return Err(err("interval_s", format!("must be at most 1 s, got {}", self.interval_s)));
+        }
+        if let Some(d) = self.duration_s {
+            pos("duration_s", d)?;
+        }
+        match self.waveform {
+            Waveform::Ramp => {
+                let Some(r) = &self.ramp else {
+                    return Err(err("ramp", "waveform = \"ramp\" needs a [ramp] table with stress_rate_mpa_per_s".into()));
+                };
+                pos("ramp.stress_rate_mpa_per_s", r.stress_rate_mpa_per_s)?;
+                if r.stop_strain.is_none() && r.stop_force_kn.is_none() {
+                    return Err(err("ramp", "needs stop_strain or stop_force_kn".into()));
+                }
+                if let Some(v) = r.stop_strain {
+                    pos("ramp.stop_strain", v)?;
+                }
+                if let Some(v) = r.stop_force_kn {
+                    pos("ramp.stop_force_kn", v)?;
+                }
+            }
+            _ => {
+                pos("frequency_hz", self.frequency_hz.unwrap_or(f64::NAN))
+                    .map_err(|e| DefinitionError { message: format!("{} (cyclic waveforms need it)", e.message), ..e })?;
+                pos("cycles", self.cycles.unwrap_or(f64::NAN))
+                    .map_err(|e| DefinitionError { message: format!("{} (cyclic waveforms need it)", e.message), ..e })?;
+                let given = [self.amplitude_v.is_some(), self.amplitude_kn.is_some(), self.amplitude_mpa.is_some()]
+                    .iter()
+                    .filter(|b| **b)
+                    .count();
+                if given > 1 {
+                    return Err(err("amplitude_v", "give only one of amplitude_v, amplitude_kn, amplitude_mpa".into()));
+                }
+                if given == 0 && self.amplitude_per_specimen_kn.is_empty() {
+                    return Err(err(
+                        "amplitude_v",
+                        "cyclic waveforms need amplitude_v, amplitude_kn, amplitude_mpa or [amplitude_per_specimen_kn]".into(),
+                    ));
+                }
+                for (f, v) in [("amplitude_v", self.amplitude_v), ("amplitude_kn", self.amplitude_kn), ("amplitude_mpa", self.amplitude_mpa)] {
+                    if let Some(v) = v {
+                        pos(f, v)?;
+                    }
+                }
+            }
+        }
+        if self.mean_kn.is_some() && self.r_ratio.is_some() {
+            return Err(err("r_ratio", "give mean_kn or r_ratio, not both".into()));
+        }
+        if let Some(r) = self.r_ratio {
+            if !(r < 1.0 && r.is_finite()) {
+                return Err(err("r_ratio", format!("must be below 1, got {r}")));
+            }
+        }
+        let m = &self.mcs;
+        if !(m.order == 1 || m.order == 2) {
+            return Err(err("mcs.order", format!("must be 1 or 2, got {}", m.order)));
+        }
+        pos("mcs.ts_s", m.ts_s)?;
+        pos("mcs.alpha", m.alpha)?;
+        if !(m.beta >= 0.0 && m.beta.is_finite()) {
+            return Err(err("mcs.beta", format!("must be >= 0, got {}", m.beta)));
+        }
+        pos("mcs.scale_counts_per_v", m.scale_counts_per_v)?;
+        pos("mcs.command_limit_v", m.command_limit_v)?;
+        if m.derive(self.interval_s).is_err() {
+            return Err(err("mcs.q", format!("must list {} positive diagonal entries", m.order)));
+        }
+        pos("pi.kp", self.pi.kp)?;
+        if !(self.pi.ki >= 0.0 && self.pi.ki.is_finite()) {
+            return Err(err("pi.ki", format!("must be >= 0, got {}", self.pi.ki)));
+        }
+        pos("pi.command_limit_v", self.pi.command_limit_v)?;
+        pos("rig.supply_pressure_mpa", self.rig.supply_pressure_mpa)?;
+        pos("rig.max_substep_s", self.rig.max_substep_s)?;
+        self.limits.validate(file, text)?;
+        self.end.validate(file, text)?;
+        Ok(())
+    }
+
+    /// Warnings that do not stop a run (the thesis's rule D <= t_s/10, 6.11.1).
+    pub fn warnings(&self, specimen: &Specimen) -> Vec<String> {
+        let mut w = Vec::new();
+        if self.interval_s > self.mcs.ts_s / 10.0 {
+            w.push(format!(
+                "interval_s = {} is above mcs.ts_s/10 = {}: the thesis's rule D <= t_s/10 (6.11.1) is broken",
+                self.interval_s,
+                self.mcs.ts_s / 10.0
+            ));
+        }
+        if let Some(r) = &self.ramp {
+            let (lo, hi) = if specimen.modulus_gpa < 150.0 { (2.0, 20.0) } else { (6.0, 60.0) };
+            if r.stress_rate_mpa_per_s < lo || r.stress_rate_mpa_per_s > hi {
+                w.push(format!(
+                    "ramp.stress_rate_mpa_per_s = {} is outside ISO 6892-1 method B's {lo}-{hi} MPa/s for E = {} GPa",
+                    r.stress_rate_mpa_per_s, specimen.modulus_gpa
+                ));
+            }
+        }
+        w
+    }
+
+    /// Demand amplitude for `specimen`, kN (cyclic waveforms).
+    pub fn amplitude_kn(&self, specimen: &Specimen) -> Result<f64, String> {
+        if let Some(v) = self.amplitude_per_specimen_kn.get(&specimen.name) {
+            return Ok(*v);
+        }
+        if let Some(v) = self.amplitude_v {
+            return Ok(v * LOAD_KN_PER_V);
+        }
+        if let Some(v) = self.amplitude_kn {
+            return Ok(v);
+        }
+        if let Some(v) = self.amplitude_mpa {
+            return Ok(v * specimen.area_mm2() / 1e3);
+        }
+        Err(format!(
+            "procedure `{}` has no amplitude for specimen `{}` (amplitude_per_specimen_kn lists {})",
+            self.name,
+            specimen.name,
+            self.amplitude_per_specimen_kn.keys().cloned().collect::<Vec<_>>().join(", ")
+        ))
+    }
+
+    /// Mean load, kN, from `mean_kn` or from `r_ratio` and the amplitude:
+    /// mean = amp (1 + R) / (1 - R).
+    pub fn mean_kn(&self, amplitude_kn: f64) -> f64 {
+        match (self.mean_kn, self.r_ratio) {
+            (Some(m), _) => m,
+            (None, Some(r)) => amplitude_kn * (1.0 + r) / (1.0 - r),
+            _ => 0.0,
+        }
+    }
+}
+
+/// Applies one `KEY=VALUE` override by dotted path. VALUE is read as a TOML
+/// value (number, boolean, array, quoted string); anything else is a string.
+pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), DefinitionError> {
+    let file = Path::new("--set");
+    let Some((key, raw)) = set.split_once('=') else {
+        return Err(DefinitionError::other(file, format!("`{set}`: expected KEY=VALUE, for example mcs.alpha=0.1")));
+    };
+    let key = key.trim();
+    let value: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {}", raw.trim())) {
+        Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(raw.to_string())),
+        Err(_) => toml::Value::String(raw.trim().to_string()),
+    };
+    let parts: Vec<&str> = key.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err(DefinitionError { file: file.into(), line: None, field: Some(key.into()), message: "empty key segment".into() });
+    }
+    let mut cur = table;
+    for p in &parts[..parts.len() - 1] {
+        let entry = cur.entry(p.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        cur = match entry {
+            toml::Value::Table(t) => t,
+            _ => {
+                return Err(DefinitionError {
+                    file: file.into(),
+                    line: None,
+                    field: Some(key.into()),
+                    message: format!("`{p}` is not a table"),
+                });
+            }
+        };
+    }
+    cur.insert(parts[parts.len() - 1].to_string(), value);
+    Ok(())
+}
+
+/// Finds and loads a procedure by name (in `dir`) or path, with overrides.
+pub fn load(name_or_path: &str, dir: &Path, sets: &[String]) -> Result<LoadedProcedure, DefinitionError> {
+    let path = crate::error::resolve_definition(name_or_path, dir, "procedure")?;
+    let text = std::fs::read_to_string(&path).map_err(|e| DefinitionError::io(&path, e))?;
+    let procedure = Procedure::from_toml(&text, &path, sets)?;
+    Ok(LoadedProcedure { procedure, path })
+}
+
+/// All procedures in `dir` (files named `campaign-*` are campaigns, not procedures).
+pub fn list(dir: &Path) -> Result<Vec<LoadedProcedure>, DefinitionError> {
+    crate::error::list_definitions(dir, "procedure")?
+        .into_iter()
+        .filter(|p| !p.file_stem().is_some_and(|s| s.to_string_lossy().starts_with("campaign")))
+        .map(|p| {
+            let text = std::fs::read_to_string(&p).map_err(|e| DefinitionError::io(&p, e))?;
+            Ok(LoadedProcedure { procedure: Procedure::from_toml(&text, &p, &[])?, path: p })
+        })
+        .collect()
+}

@@ -1,0 +1,137 @@
+//! The test record: what one run produces, and the types every output shares.
+//!
+//! Following OpenHTF, the record is the product. A run builds one
+//! [`TestHeader`] (configuration snapshots, identity), a stream of
+//! [`Sample`]s (one per control tick, or one per cycle for long tests) and,
+//! when it ends, a [`TestOutcome`] (status, reason and named [`ResultValue`]s).
+//! The SQLite store (`store`) and any other sink consume these types; nothing
+//! else defines its own copy of them.
+
+use serde::{Deserialize, Serialize};
+
+/// How a test ended. Stored as the lowercase string (see [`Status::as_str`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Status {
+    /// Still running (or killed before it could finish: see `interrupted`).
+    Running,
+    /// Ran to its end criterion.
+    Completed,
+    /// The specimen broke.
+    Fractured,
+    /// A limit tripped and its action ended the test.
+    Limit,
+    /// Ctrl-C, or found unfinished when the database was next opened.
+    Interrupted,
+    /// A rig fault (for example a lost front-end link).
+    Aborted,
+}
+
+impl Status {
+    /// The string stored in the database and printed in JSON.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Status::Running => "running",
+            Status::Completed => "completed",
+            Status::Fractured => "fractured",
+            Status::Limit => "limit",
+            Status::Interrupted => "interrupted",
+            Status::Aborted => "aborted",
+        }
+    }
+
+    /// Parses the stored string; `None` for anything else.
+    pub fn parse(s: &str) -> Option<Status> {
+        Some(match s {
+            "running" => Status::Running,
+            "completed" => Status::Completed,
+            "fractured" => Status::Fractured,
+            "limit" => Status::Limit,
+            "interrupted" => Status::Interrupted,
+            "aborted" => Status::Aborted,
+            _ => return None,
+        })
+    }
+}
+
+/// One recorded row. Channels are stored both as the converter volts the
+/// controller saw and, where a physical unit is meaningful, in that unit.
+///
+/// `Copy` and fixed-size so the control loop can hand it to a queue without
+/// allocating.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Sample {
+    /// Control tick k (0 at the start of the test).
+    pub tick: u64,
+    /// Time k * interval, in seconds.
+    pub t_s: f64,
+    /// Demand r(k) in load volts (1 V = 5 kN).
+    pub demand_v: f64,
+    /// Reference-model output x_m(k), load volts.
+    pub model_v: f64,
+    /// Measured load y(k), load volts.
+    pub load_v: f64,
+    /// Measured load y(k) in kN.
+    pub load_kn: f64,
+    /// Measured actuator stroke in mm.
+    pub stroke_mm: f64,
+    /// Measured extensometer strain (dimensionless, m/m).
+    pub strain: f64,
+    /// Valve command u(k) in volts, after the command limit.
+    pub command_v: f64,
+    /// Adaptive feedback gain K (first element for order 2); 0 for P+I.
+    pub gain_k1: f64,
+    /// Second element of K for order-2 MCS; 0 otherwise.
+    pub gain_k2: f64,
+    /// Adaptive feedforward gain K_r; 0 for P+I.
+    pub gain_kr: f64,
+}
+
+/// A named result with its unit, for example `ise_v2s` in `V^2 s`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ResultValue {
+    /// Name, carrying its unit as a suffix (`ise_v2s`, `rms_error_kn`).
+    pub name: String,
+    /// The value (may be NaN only if the analysis says why in `unit`).
+    pub value: f64,
+    /// Unit written out (`V^2 s`, `kN`, `1`).
+    pub unit: String,
+}
+
+/// Everything known about a test when it starts.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct TestHeader {
+    /// Specimen name (file stem, or the path given).
+    pub specimen: String,
+    /// Procedure name.
+    pub procedure: String,
+    /// Controller kind: `mcs` or `pi`.
+    pub controller: String,
+    /// Rig kind: `esh`, `nominal`, or a link URL.
+    pub rig: String,
+    /// Random seed of the run (noise).
+    pub seed: u64,
+    /// Snapshot of the resolved procedure, as JSON.
+    pub procedure_json: serde_json::Value,
+    /// Snapshot of the specimen definition, as JSON.
+    pub specimen_json: serde_json::Value,
+    /// Snapshot of the controller settings actually used, including derived values, as JSON.
+    pub controller_json: serde_json::Value,
+    /// Snapshot of the rig parameters, as JSON.
+    pub rig_json: serde_json::Value,
+}
+
+/// How a test ended.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct TestOutcome {
+    /// Final status.
+    pub status: Status,
+    /// Human-readable reason (`"10 cycles done"`, `"load limit 50 kN"`).
+    pub reason: String,
+    /// Ticks executed.
+    pub ticks: u64,
+    /// Simulated (or wall, on hardware) test duration in seconds.
+    pub duration_s: f64,
+    /// Named results.
+    pub results: Vec<ResultValue>,
+}

@@ -1,0 +1,363 @@
+//! `esh`: a nonlinear physical model of the ESH servohydraulic machine under
+//! load control, built from Merritt-style servohydraulics (thesis 6.5) and
+//! calibrated against the identified plant G_p (eq. 6.22).
+//!
+//! State, SI units inside: valve spool `xv` (volts-equivalent of opening),
+//! load pressure `p` (Pa), piston displacement `x` (m) and velocity `v` (m/s),
+//! plus the specimen's material state.
+//!
+//! * Servovalve: first-order lag `xv' = w_v (u - xv)`, w_v = 87.01 rad/s (the
+//!   fast root of G_p, digest "Inference for a physical model"); opening
+//!   limited to ±10 V (rated flow); square-root law
+//!   `Q = K_q xv sqrt((P_s - sgn(xv) p) / P_s,nom)` (Merritt 1967, eq. 5-51).
+//! * Actuator continuity (6.5-6.7, 6.13): `(V_t/4N) p' = Q - K_ce p - A_p v`.
+//! * Piston + grip: `M v' = A_p p - B_p v - F` (6.9-6.11), with end stops.
+//! * Optional load-frame compliance in series: `F = k_f (x - d_s)`, solved
+//!   with the specimen for its extension `d_s` (off by default: 6.9 says the
+//!   supporting structure's compliance is negligible at the test frequencies).
+//! * Specimen: bar of length L and area A, `F = A sigma(d_s / L)` with the
+//!   law of `specimen::material`. Its stiffness enters the loop physically.
+//! * Sensors: load cell (1 V = 5 kN), stroke LVDT, extensometer; seeded
+//!   Gaussian noise; 12-bit ±10 V ADC and DAC quantisation.
+//!
+//! Calibration (the only two fitted numbers, from G_p and physical values,
+//! never from controller results): with the rigid-frame, massless small-signal
+//! approximation the load-control transfer function is
+//! `F/u = (K_q A_p / K_ce) / ((1 + s/w_v)(1 + s/w_1))`,
+//! `w_1 = K_ce k / (A_p^2 (1 + k/K_h))`, `K_h = 4 N A_p^2 / V_t`. Matching
+//! w_1 = 22.98 rad/s for the aluminium 10 mm specimen (k = 47124 N/mm) fixes the
+//! lumped leakage K_ce; matching the DC gain 1.45 V/V (7250 N/V) fixes the
+//! valve flow gain K_q. The mass adds a hydraulic resonance near
+//! sqrt((K_h + k)/M) ~ 2400 rad/s for the aluminium 10 mm bar: the
+//! unmodelled dynamics of the reduced-order theory.
+//!
+//! Integration: classical fourth-order Runge-Kutta with `n` equal substeps per
+//! control interval, `n = ceil(D / max_substep_s)`; with the default
+//! `max_substep_s` = 1e-4 s the product w h at the resonance is about 0.25
+//! (steel 10 mm: 0.34), well inside RK4's stability limit of 2.8 and accurate
+//! to far better than the 0.1 % of full scale the convergence test asks.
+//! The material state is committed once per substep (return mapping from the
+//! committed state at every stage).
+
+use nalgebra::{Complex, DMatrix};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::{Deserialize, Serialize};
+
+use super::{
+    CONVERTER_RANGE_V, EXTENSOMETER_MM_PER_V, LOAD_KN_PER_V, Reading, Rig, RigError, STROKE_MM_PER_V, quantise_12bit,
+};
+use crate::specimen::{MaterialLaw, MaterialState, Specimen};
+
+/// Fast root of G_p's denominator s^2 + 110 s + 2000, rad/s (eq. 6.22).
+pub const GP_FAST_ROOT_RAD_S: f64 = 87.016;
+/// Slow root of G_p's denominator, rad/s (eq. 6.22).
+pub const GP_SLOW_ROOT_RAD_S: f64 = 22.984;
+/// DC gain of G_p, load volts per command volt: 2900/2000 (eq. 6.22).
+pub const GP_DC_GAIN: f64 = 1.45;
+/// The specimen G_p was identified with: aluminium 10 mm, k = 47124 N/mm (6.9, table 7.1).
+pub const CALIBRATION_STIFFNESS_N_PER_MM: f64 = 47124.0;
+
+/// Physical parameters of the ESH model. Each default is documented with
+/// its source; see [`EshParams::default`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EshParams {
+    /// Supply pressure P_s, MPa. Default 13.8 (6.9); lower it for supply-drop experiments.
+    pub supply_pressure_mpa: f64,
+    /// Supply pressure at which the valve's flow gain is rated and calibrated, MPa. Default 13.8.
+    pub rated_supply_pressure_mpa: f64,
+    /// Actuator piston area A_p, mm^2. Not in the thesis: 5000 mm^2 gives
+    /// 69 kN at 13.8 MPa, a 50 kN frame with margin (load cell ±50 kN = ±10 V).
+    pub piston_area_mm2: f64,
+    /// Effective oil bulk modulus N, MPa. Default 689 (100,000 psi, Merritt's
+    /// recommended design value allowing for entrained air and hoses).
+    pub oil_bulk_modulus_mpa: f64,
+    /// Total oil volume V_t under compression, mm^3. Assumed: 100 mm stroke
+    /// x 5000 mm^2 plus 2e5 mm^3 of manifold and hose: 7e5.
+    pub oil_volume_mm3: f64,
+    /// Moving mass M (piston, rod, grip, load cell), kg. Assumed 25.
+    pub moving_mass_kg: f64,
+    /// Viscous damping B_p of seals and grip, N s/m. Assumed 2000.
+    pub damping_n_s_per_m: f64,
+    /// Servovalve bandwidth w_v, rad/s. Default 87.016, the fast root of G_p.
+    pub valve_bandwidth_rad_s: f64,
+    /// Load-frame stiffness in series, N/mm; 0 = rigid (default, 6.9).
+    pub frame_stiffness_n_per_mm: f64,
+    /// Actuator end stops at ±this stroke, mm. Default 50 (stroke LVDT range).
+    pub stroke_limit_mm: f64,
+    /// Load-cell noise standard deviation, V. Default 0.003 (≈ 0.6 LSB).
+    pub load_noise_v: f64,
+    /// Stroke noise standard deviation, V. Default 0.002.
+    pub stroke_noise_v: f64,
+    /// Extensometer noise standard deviation, V. Default 0.002.
+    pub strain_noise_v: f64,
+    /// Apply 12-bit ADC/DAC quantisation. Default true.
+    pub quantise: bool,
+    /// Largest integration substep, s. Default 1e-4 (see module doc).
+    pub max_substep_s: f64,
+}
+
+impl Default for EshParams {
+    fn default() -> Self {
+        EshParams {
+            supply_pressure_mpa: 13.8,
+            rated_supply_pressure_mpa: 13.8,
+            piston_area_mm2: 5000.0,
+            oil_bulk_modulus_mpa: 689.0,
+            oil_volume_mm3: 7.0e5,
+            moving_mass_kg: 25.0,
+            damping_n_s_per_m: 2000.0,
+            valve_bandwidth_rad_s: GP_FAST_ROOT_RAD_S,
+            frame_stiffness_n_per_mm: 0.0,
+            stroke_limit_mm: 50.0,
+            load_noise_v: 0.003,
+            stroke_noise_v: 0.002,
+            strain_noise_v: 0.002,
+            quantise: true,
+            max_substep_s: 1e-4,
+        }
+    }
+}
+
+/// The two calibrated coefficients (see the module doc).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct EshCalibration {
+    /// Oil-column stiffness K_h = 4 N A_p^2 / V_t, N/m.
+    pub oil_stiffness_n_per_m: f64,
+    /// Lumped flow-pressure (leakage) coefficient K_ce, m^3/(s Pa).
+    pub leakage_m3_per_s_pa: f64,
+    /// Valve flow gain K_q at zero load and rated supply, m^3/s per volt.
+    pub valve_gain_m3_per_s_v: f64,
+}
+
+impl EshParams {
+    /// Computes K_h, K_ce and K_q from G_p and the physical values.
+    pub fn calibrate(&self) -> EshCalibration {
+        let a = self.piston_area_mm2 * 1e-6;
+        let kh = 4.0 * self.oil_bulk_modulus_mpa * 1e6 * a * a / (self.oil_volume_mm3 * 1e-9);
+        let k = CALIBRATION_STIFFNESS_N_PER_MM * 1e3;
+        let kce = GP_SLOW_ROOT_RAD_S * a * a * (1.0 / k + 1.0 / kh);
+        let kq = GP_DC_GAIN * LOAD_KN_PER_V * 1e3 * kce / a;
+        EshCalibration { oil_stiffness_n_per_m: kh, leakage_m3_per_s_pa: kce, valve_gain_m3_per_s_v: kq }
+    }
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct State {
+    xv: f64,
+    p: f64,
+    x: f64,
+    v: f64,
+}
+
+/// The ESH rig model.
+pub struct EshRig {
+    params: EshParams,
+    cal: EshCalibration,
+    law: MaterialLaw,
+    mat: MaterialState,
+    st: State,
+    area_m2: f64,
+    spec_area_mm2: f64,
+    length_m: f64,
+    gauge_length_mm: f64,
+    interval_s: f64,
+    substeps: usize,
+    h: f64,
+    c_p: f64,
+    ps: f64,
+    ps_nom: f64,
+    kframe: f64,
+    xlim: f64,
+    ds: f64,
+    rng: ChaCha8Rng,
+    t_s: f64,
+}
+
+impl EshRig {
+    /// The model with `specimen` at control interval `interval_s`, noise seeded by `seed`.
+    pub fn new(params: EshParams, specimen: &Specimen, interval_s: f64, seed: u64) -> Result<EshRig, String> {
+        let law = specimen.law().map_err(|e| e.to_string())?;
+        let cal = params.calibrate();
+        let substeps = (interval_s / params.max_substep_s).ceil().max(1.0) as usize;
+        let a = params.piston_area_mm2 * 1e-6;
+        Ok(EshRig {
+            cal,
+            law,
+            mat: MaterialState::default(),
+            st: State::default(),
+            area_m2: a,
+            spec_area_mm2: specimen.area_mm2(),
+            length_m: specimen.length_mm * 1e-3,
+            gauge_length_mm: specimen.gauge_length_mm,
+            interval_s,
+            substeps,
+            h: interval_s / substeps as f64,
+            c_p: 4.0 * params.oil_bulk_modulus_mpa * 1e6 / (params.oil_volume_mm3 * 1e-9),
+            ps: params.supply_pressure_mpa * 1e6,
+            ps_nom: params.rated_supply_pressure_mpa * 1e6,
+            kframe: params.frame_stiffness_n_per_mm * 1e3,
+            xlim: params.stroke_limit_mm * 1e-3,
+            ds: 0.0,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            t_s: 0.0,
+            params,
+        })
+    }
+
+    /// The calibrated coefficients.
+    pub fn calibration(&self) -> EshCalibration {
+        self.cal
+    }
+
+    /// Specimen force (N) and extension (m) for piston displacement `x`,
+    /// from the committed material state.
+    #[inline]
+    fn specimen_force(&self, x: f64) -> (f64, f64) {
+        let force_at = |ds: f64| self.law.trial(&self.mat, ds / self.length_m).0 * self.spec_area_mm2;
+        if self.kframe <= 0.0 {
+            return (force_at(x), x);
+        }
+        // Series spring: A sigma(ds/L) = k_f (x - ds); Newton from the last extension.
+        let mut ds = self.ds;
+        for _ in 0..20 {
+            let g = force_at(ds) - self.kframe * (x - ds);
+            let kt = self.law.tangent(&self.mat, ds / self.length_m) * self.spec_area_mm2 / self.length_m;
+            let step = g / (kt + self.kframe);
+            ds -= step;
+            if step.abs() < 1e-12 {
+                break;
+            }
+        }
+        (force_at(ds), ds)
+    }
+
+    #[inline]
+    fn deriv(&self, s: &State, u: f64) -> State {
+        let xv = s.xv.clamp(-CONVERTER_RANGE_V, CONVERTER_RANGE_V);
+        let dp = (self.ps - xv.signum() * s.p).max(0.0);
+        let q = self.cal.valve_gain_m3_per_s_v * xv * (dp / self.ps_nom).sqrt();
+        let (f, _) = self.specimen_force(s.x);
+        State {
+            xv: self.params.valve_bandwidth_rad_s * (u - s.xv),
+            p: self.c_p * (q - self.cal.leakage_m3_per_s_pa * s.p - self.area_m2 * s.v),
+            x: s.v,
+            v: (self.area_m2 * s.p - self.params.damping_n_s_per_m * s.v - f) / self.params.moving_mass_kg,
+        }
+    }
+
+    fn rk4(&self, s: &State, u: f64, h: f64) -> State {
+        let add = |a: &State, k: &State, c: f64| State {
+            xv: a.xv + c * k.xv,
+            p: a.p + c * k.p,
+            x: a.x + c * k.x,
+            v: a.v + c * k.v,
+        };
+        let k1 = self.deriv(s, u);
+        let k2 = self.deriv(&add(s, &k1, h / 2.0), u);
+        let k3 = self.deriv(&add(s, &k2, h / 2.0), u);
+        let k4 = self.deriv(&add(s, &k3, h), u);
+        State {
+            xv: s.xv + h / 6.0 * (k1.xv + 2.0 * k2.xv + 2.0 * k3.xv + k4.xv),
+            p: s.p + h / 6.0 * (k1.p + 2.0 * k2.p + 2.0 * k3.p + k4.p),
+            x: s.x + h / 6.0 * (k1.x + 2.0 * k2.x + 2.0 * k3.x + k4.x),
+            v: s.v + h / 6.0 * (k1.v + 2.0 * k2.v + 2.0 * k3.v + k4.v),
+        }
+    }
+
+    /// True specimen force, N (no noise, no quantisation).
+    pub fn true_force_n(&self) -> f64 {
+        self.specimen_force(self.st.x).0
+    }
+
+    /// The material state (for tests and diagnostics).
+    pub fn material(&self) -> &MaterialState {
+        &self.mat
+    }
+
+    /// Small-signal frequency response from command volts to load volts of
+    /// the model linearised about rest (zero load), with the specimen's
+    /// elastic stiffness: C (jw I - A)^-1 B.
+    pub fn linearised_response(&self, omega_rad_s: f64) -> Complex<f64> {
+        let k_spec = self.law.e_mpa * self.spec_area_mm2 / self.length_m; // N/m
+        let k = if self.kframe > 0.0 { k_spec * self.kframe / (k_spec + self.kframe) } else { k_spec };
+        let p = &self.params;
+        let kq = self.cal.valve_gain_m3_per_s_v * (self.ps / self.ps_nom).sqrt();
+        let m = p.moving_mass_kg;
+        #[rustfmt::skip]
+        let a = DMatrix::from_row_slice(4, 4, &[
+            -p.valve_bandwidth_rad_s, 0.0, 0.0, 0.0,
+            self.c_p * kq, -self.c_p * self.cal.leakage_m3_per_s_pa, 0.0, -self.c_p * self.area_m2,
+            0.0, 0.0, 0.0, 1.0,
+            0.0, self.area_m2 / m, -k / m, -p.damping_n_s_per_m / m,
+        ]);
+        let b = DMatrix::from_row_slice(4, 1, &[p.valve_bandwidth_rad_s, 0.0, 0.0, 0.0]);
+        let jw = Complex::new(0.0, omega_rad_s);
+        let lhs = DMatrix::<Complex<f64>>::identity(4, 4) * jw - a.map(|v| Complex::new(v, 0.0));
+        let x = lhs.lu().solve(&b.map(|v| Complex::new(v, 0.0))).unwrap_or_else(|| DMatrix::zeros(4, 1));
+        // Load volts = k x / 5000 N/V.
+        x[(2, 0)] * (k / (LOAD_KN_PER_V * 1e3))
+    }
+}
+
+impl Rig for EshRig {
+    fn read(&mut self) -> Result<Reading, RigError> {
+        let (f, ds) = self.specimen_force(self.st.x);
+        if !(f.is_finite() && self.st.p.is_finite() && self.st.x.is_finite()) {
+            return Err(RigError::NonFinite { t_s: self.t_s });
+        }
+        let mut n = || -> f64 { StandardNormal.sample(&mut self.rng) };
+        let load_v = f / (LOAD_KN_PER_V * 1e3) + self.params.load_noise_v * n();
+        let stroke_v = self.st.x * 1e3 / STROKE_MM_PER_V + self.params.stroke_noise_v * n();
+        let ext_mm = ds / self.length_m * self.gauge_length_mm;
+        let strain_v = ext_mm / EXTENSOMETER_MM_PER_V + self.params.strain_noise_v * n();
+        let r = if self.params.quantise {
+            Reading { load_v: quantise_12bit(load_v), stroke_v: quantise_12bit(stroke_v), strain_v: quantise_12bit(strain_v) }
+        } else {
+            let c = |v: f64| v.clamp(-CONVERTER_RANGE_V, CONVERTER_RANGE_V);
+            Reading { load_v: c(load_v), stroke_v: c(stroke_v), strain_v: c(strain_v) }
+        };
+        Ok(r)
+    }
+
+    fn apply(&mut self, u_v: f64) -> Result<(), RigError> {
+        let u = if self.params.quantise { quantise_12bit(u_v) } else { u_v.clamp(-CONVERTER_RANGE_V, CONVERTER_RANGE_V) };
+        for _ in 0..self.substeps {
+            let mut s = self.rk4(&self.st, u, self.h);
+            if s.x.abs() > self.xlim {
+                s.x = s.x.clamp(-self.xlim, self.xlim);
+                s.v = 0.0;
+            }
+            self.st = s;
+            let (_, ds) = self.specimen_force(s.x);
+            self.ds = ds;
+            self.law.commit(&mut self.mat, ds / self.length_m);
+        }
+        self.t_s += self.interval_s;
+        if !(self.st.p.is_finite() && self.st.x.is_finite() && self.st.v.is_finite()) {
+            return Err(RigError::NonFinite { t_s: self.t_s });
+        }
+        Ok(())
+    }
+
+    fn make_safe(&mut self) {
+        self.st.xv = 0.0;
+    }
+
+    fn describe(&self) -> serde_json::Value {
+        serde_json::json!({
+            "kind": "esh",
+            "params": self.params,
+            "calibration": self.cal,
+            "substeps_per_interval": self.substeps,
+            "substep_s": self.h,
+            "interval_s": self.interval_s,
+        })
+    }
+
+    fn specimen_fractured(&self) -> Option<bool> {
+        Some(self.mat.fractured)
+    }
+}

@@ -1,0 +1,120 @@
+//! Rigs: the machine behind one interface, owned by the executive like an
+//! OpenHTF plug. `nominal` is the identified linear plant (eq. 6.22),
+//! `esh` the nonlinear physical model; the hardware link of a later issue
+//! implements the same [`Rig`] trait.
+//!
+//! Convention: at tick k, [`Rig::read`] reports y(k); the controller computes
+//! u(k); [`Rig::apply`] holds u(k) for one control interval, which brings the
+//! rig to tick k+1.
+
+pub mod esh;
+pub mod nominal;
+
+pub use esh::{EshParams, EshRig};
+pub use nominal::NominalRig;
+
+/// Load-cell scale: 1 V = 5 kN (thesis 6.7).
+pub const LOAD_KN_PER_V: f64 = 5.0;
+/// Stroke LVDT scale, mm per volt. The thesis gives no stroke range; we
+/// assume a ±50 mm actuator stroke on ±10 V, typical of a 50 kN frame.
+pub const STROKE_MM_PER_V: f64 = 5.0;
+/// Extensometer scale, mm per volt: 5 mm range = ±10 V (digest, 6.6/7.4),
+/// i.e. ±2.5 mm over 20 V.
+pub const EXTENSOMETER_MM_PER_V: f64 = 0.25;
+/// Converter range, volts (12-bit ±10 V D/A and A/D, 6.11).
+pub const CONVERTER_RANGE_V: f64 = 10.0;
+/// Converter resolution: 4096 counts over 20 V = 204.8 counts per volt.
+pub const COUNTS_PER_V: f64 = 204.8;
+
+/// Quantises a voltage to the 12-bit ±10 V converter: counts in [-2048, 2047].
+#[inline]
+pub fn quantise_12bit(v: f64) -> f64 {
+    let counts = (v * COUNTS_PER_V).round().clamp(-2048.0, 2047.0);
+    counts / COUNTS_PER_V
+}
+
+/// One reading of the rig's channels, in converter volts.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Reading {
+    /// Load cell, volts (1 V = 5 kN).
+    pub load_v: f64,
+    /// Stroke LVDT, volts ([`STROKE_MM_PER_V`]).
+    pub stroke_v: f64,
+    /// Extensometer, volts ([`EXTENSOMETER_MM_PER_V`]).
+    pub strain_v: f64,
+}
+
+/// A rig fault: the test aborts, the record keeps what was measured.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RigError {
+    /// The model state became non-finite (reported, never panicked on).
+    #[error("rig model state became non-finite at t = {t_s} s")]
+    NonFinite {
+        /// Simulated time of the fault.
+        t_s: f64,
+    },
+    /// Any other fault, with a message.
+    #[error("{0}")]
+    Fault(String),
+}
+
+/// The machine seen by the executive.
+pub trait Rig {
+    /// The channels at the current tick, y(k).
+    fn read(&mut self) -> Result<Reading, RigError>;
+    /// Holds valve command `u_v` (volts) for one control interval.
+    fn apply(&mut self, u_v: f64) -> Result<(), RigError>;
+    /// Makes the rig safe (valve to zero). Called by the executive on any end.
+    fn make_safe(&mut self) {}
+    /// Parameters for the test record.
+    fn describe(&self) -> serde_json::Value;
+    /// Simulation-only truth of whether the specimen is broken. Hardware
+    /// cannot know this; the executive uses it only to label a fracture it
+    /// has also detected from the load signal.
+    fn specimen_fractured(&self) -> Option<bool> {
+        None
+    }
+}
+
+/// The rigs servotest ships, as an enum for static dispatch in the loop.
+pub enum AnyRig {
+    /// Linear identified plant.
+    Nominal(NominalRig),
+    /// Nonlinear physical model.
+    Esh(Box<EshRig>),
+}
+
+impl Rig for AnyRig {
+    #[inline]
+    fn read(&mut self) -> Result<Reading, RigError> {
+        match self {
+            AnyRig::Nominal(r) => r.read(),
+            AnyRig::Esh(r) => r.read(),
+        }
+    }
+    #[inline]
+    fn apply(&mut self, u_v: f64) -> Result<(), RigError> {
+        match self {
+            AnyRig::Nominal(r) => r.apply(u_v),
+            AnyRig::Esh(r) => r.apply(u_v),
+        }
+    }
+    fn make_safe(&mut self) {
+        match self {
+            AnyRig::Nominal(r) => r.make_safe(),
+            AnyRig::Esh(r) => r.make_safe(),
+        }
+    }
+    fn describe(&self) -> serde_json::Value {
+        match self {
+            AnyRig::Nominal(r) => r.describe(),
+            AnyRig::Esh(r) => r.describe(),
+        }
+    }
+    fn specimen_fractured(&self) -> Option<bool> {
+        match self {
+            AnyRig::Nominal(r) => r.specimen_fractured(),
+            AnyRig::Esh(r) => r.specimen_fractured(),
+        }
+    }
+}

@@ -1,0 +1,355 @@
+//! Constitutive law of a specimen bar: 1D rate-independent plasticity with
+//! Armstrong-Frederick nonlinear kinematic hardening, and fatigue damage that
+//! lowers the elastic stiffness as cycles accumulate.
+//!
+//! * Elastic: sigma = E (1 - D) (eps - eps_p), linear up to the
+//!   proportional limit sigma_p (the initial yield surface |sigma - X| = sigma_p).
+//! * Hardening (Armstrong & Frederick 1966): dX = C deps_p - gamma X |deps_p|.
+//!   On a monotonic curve from rest X = (C/gamma)(1 - exp(-gamma eps_p)),
+//!   saturating at sigma_sat = sigma_p + C/gamma.
+//! * Calibration: the 0.2 % offset line meets a monotonic curve where
+//!   eps_p = 0.002 exactly (offset line sigma = E (eps - 0.002)), so
+//!   sigma_p + (C/gamma)(1 - exp(-0.002 gamma)) = Rp0.2 fixes gamma.
+//! * Return mapping: within one strain increment the flow direction is
+//!   constant, so X is integrated exactly (exponential form) and the
+//!   consistency condition is solved by Newton on the plastic multiplier.
+//! * Fatigue: reversals of stress are detected with a small hysteresis; each
+//!   half-cycle adds 1/(2 N_f) to the Miner fraction phi, with N_f from
+//!   Basquin's law sigma_ar = sigma_f' (2 N_f)^b and the Smith-Watson-Topper
+//!   equivalent amplitude sigma_ar = sqrt(sigma_max sigma_a) (half-cycles
+//!   with sigma_max <= 0 do no damage). Stiffness damage follows the
+//!   Lemaitre-Chaboche nonlinear form D = 1 - (1 - phi)^(1/(1+m)), which
+//!   keeps the stiffness nearly constant for most of the life and drops it
+//!   quickly near the end. phi >= 1 is fracture.
+//! * Fracture also when the total strain passes the elongation at break.
+//!   A fractured bar carries no load.
+
+use serde::Serialize;
+
+/// Plastic strain at which the proof stress is defined (0.2 %, ISO 6892-1).
+pub const PROOF_OFFSET_STRAIN: f64 = 0.002;
+
+/// Parameters of the law, in MPa and strain (dimensionless).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct MaterialLaw {
+    /// Young's modulus E, MPa.
+    pub e_mpa: f64,
+    /// Proportional limit = initial yield stress sigma_p, MPa.
+    pub sigma_p_mpa: f64,
+    /// Armstrong-Frederick hardening modulus C, MPa.
+    pub c_mpa: f64,
+    /// Armstrong-Frederick recall gamma (dimensionless).
+    pub gamma: f64,
+    /// Total strain at break (tension).
+    pub elongation_at_break: f64,
+    /// Basquin fatigue-strength coefficient sigma_f', MPa.
+    pub basquin_sf_mpa: f64,
+    /// Basquin exponent b (negative).
+    pub basquin_b: f64,
+    /// Lemaitre-Chaboche damage exponent m (D = 1 - (1-phi)^(1/(1+m))).
+    pub damage_exponent: f64,
+    /// Stress hysteresis for reversal detection, MPa.
+    pub reversal_threshold_mpa: f64,
+}
+
+/// Error in material constants.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MaterialError {
+    /// The ordering proportional limit < proof stress < saturation is violated.
+    #[error(
+        "need 0 < proportional_limit_mpa ({sp}) < proof_stress_mpa ({rp}) < hardening_saturation_mpa ({ss})"
+    )]
+    Ordering {
+        /// Proportional limit.
+        sp: f64,
+        /// Proof stress.
+        rp: f64,
+        /// Saturation stress.
+        ss: f64,
+    },
+}
+
+impl MaterialLaw {
+    /// Calibrates C and gamma so the monotonic curve passes through the proof
+    /// stress `rp02_mpa` at 0.2 % plastic strain and saturates at `sat_mpa`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn calibrate(
+        e_mpa: f64,
+        sigma_p_mpa: f64,
+        rp02_mpa: f64,
+        sat_mpa: f64,
+        elongation_at_break: f64,
+        basquin_sf_mpa: f64,
+        basquin_b: f64,
+        damage_exponent: f64,
+    ) -> Result<MaterialLaw, MaterialError> {
+        if !(0.0 < sigma_p_mpa && sigma_p_mpa < rp02_mpa && rp02_mpa < sat_mpa) {
+            return Err(MaterialError::Ordering { sp: sigma_p_mpa, rp: rp02_mpa, ss: sat_mpa });
+        }
+        let span = sat_mpa - sigma_p_mpa;
+        let gamma = -(1.0 - (rp02_mpa - sigma_p_mpa) / span).ln() / PROOF_OFFSET_STRAIN;
+        Ok(MaterialLaw {
+            e_mpa,
+            sigma_p_mpa,
+            c_mpa: gamma * span,
+            gamma,
+            elongation_at_break,
+            basquin_sf_mpa,
+            basquin_b,
+            damage_exponent,
+            reversal_threshold_mpa: 0.01 * sigma_p_mpa,
+        })
+    }
+
+    /// Stress at total strain `eps` from the committed `state`, without
+    /// changing it (used inside integrator stages). Returns (stress MPa,
+    /// plastic multiplier increment).
+    #[inline]
+    pub fn trial(&self, state: &MaterialState, eps: f64) -> (f64, f64) {
+        if state.fractured {
+            return (0.0, 0.0);
+        }
+        let e = self.e_mpa * (1.0 - state.damage);
+        let sig_tr = e * (eps - state.eps_p);
+        let xi = sig_tr - state.x_mpa;
+        let f = xi.abs() - self.sigma_p_mpa;
+        if f <= 0.0 {
+            return (sig_tr, 0.0);
+        }
+        let n = xi.signum();
+        let csat = self.c_mpa / self.gamma;
+        let a = n * state.x_mpa - csat;
+        // g(dp) = n sig_tr - E dp - csat - a exp(-gamma dp) - sigma_p = 0
+        let mut dp = f / (e + self.c_mpa);
+        for _ in 0..30 {
+            let ex = (-self.gamma * dp).exp();
+            let g = n * sig_tr - e * dp - csat - a * ex - self.sigma_p_mpa;
+            let dg = -e + self.gamma * a * ex;
+            let step = g / dg;
+            dp -= step;
+            if step.abs() < 1e-14 {
+                break;
+            }
+        }
+        (sig_tr - e * n * dp, dp)
+    }
+
+    /// Tangent modulus at `eps` from `state` (for series-spring Newton), MPa.
+    pub fn tangent(&self, state: &MaterialState, eps: f64) -> f64 {
+        let h = 1e-9;
+        let (s1, _) = self.trial(state, eps + h);
+        let (s0, _) = self.trial(state, eps - h);
+        ((s1 - s0) / (2.0 * h)).max(1e-3 * self.e_mpa)
+    }
+
+    /// Commits the step to total strain `eps`: updates plastic strain, back
+    /// stress, fatigue counters and fracture. Returns the stress, MPa.
+    pub fn commit(&self, state: &mut MaterialState, eps: f64) -> f64 {
+        if state.fractured {
+            return 0.0;
+        }
+        if eps >= self.elongation_at_break {
+            state.fractured = true;
+            return 0.0;
+        }
+        let (sig, dp) = self.trial(state, eps);
+        if dp > 0.0 {
+            let e = self.e_mpa * (1.0 - state.damage);
+            let n = (sig - state.x_mpa).signum();
+            let csat = self.c_mpa / self.gamma;
+            state.eps_p = eps - sig / e;
+            state.x_mpa = n * csat + (state.x_mpa - n * csat) * (-self.gamma * dp).exp();
+            state.accumulated_plastic += dp;
+        }
+        self.track_reversals(state, sig);
+        state.stress_mpa = sig;
+        sig
+    }
+
+    fn track_reversals(&self, st: &mut MaterialState, sig: f64) {
+        let thr = self.reversal_threshold_mpa;
+        match st.direction {
+            0 => {
+                if (sig - st.last_reversal_mpa).abs() > thr {
+                    st.direction = if sig > st.last_reversal_mpa { 1 } else { -1 };
+                    st.extreme_mpa = sig;
+                }
+            }
+            1 => {
+                if sig > st.extreme_mpa {
+                    st.extreme_mpa = sig;
+                } else if sig < st.extreme_mpa - thr {
+                    self.half_cycle(st);
+                    st.direction = -1;
+                    st.extreme_mpa = sig;
+                }
+            }
+            _ => {
+                if sig < st.extreme_mpa {
+                    st.extreme_mpa = sig;
+                } else if sig > st.extreme_mpa + thr {
+                    self.half_cycle(st);
+                    st.direction = 1;
+                    st.extreme_mpa = sig;
+                }
+            }
+        }
+    }
+
+    fn half_cycle(&self, st: &mut MaterialState) {
+        let (a, b) = (st.last_reversal_mpa, st.extreme_mpa);
+        st.last_reversal_mpa = b;
+        st.reversals += 1;
+        let amp = 0.5 * (a - b).abs();
+        let smax = a.max(b);
+        if smax <= 0.0 || amp <= 0.0 {
+            return;
+        }
+        let sar = (smax * amp).sqrt();
+        // 2 N_f = (sar / sf)^(1/b)
+        let two_nf = (sar / self.basquin_sf_mpa).powf(1.0 / self.basquin_b);
+        st.miner += 1.0 / two_nf;
+        if st.miner >= 1.0 {
+            st.miner = 1.0;
+            st.damage = 1.0;
+            st.fractured = true;
+        } else {
+            st.damage = 1.0 - (1.0 - st.miner).powf(1.0 / (1.0 + self.damage_exponent));
+        }
+    }
+}
+
+/// Internal state of the bar's material.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct MaterialState {
+    /// Plastic strain.
+    pub eps_p: f64,
+    /// Back stress X, MPa.
+    pub x_mpa: f64,
+    /// Accumulated plastic strain (sum of |deps_p|).
+    pub accumulated_plastic: f64,
+    /// Last committed stress, MPa.
+    pub stress_mpa: f64,
+    /// Miner fraction phi.
+    pub miner: f64,
+    /// Stiffness damage D in [0, 1].
+    pub damage: f64,
+    /// Broken.
+    pub fractured: bool,
+    /// Reversal tracker: +1 rising, -1 falling, 0 not yet moving.
+    pub direction: i8,
+    /// Stress extreme since the last reversal, MPa.
+    pub extreme_mpa: f64,
+    /// Stress at the last reversal, MPa.
+    pub last_reversal_mpa: f64,
+    /// Reversals counted.
+    pub reversals: u64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn al() -> MaterialLaw {
+        MaterialLaw::calibrate(72_000.0, 130.0, 150.0, 175.0, 0.12, 927.0, -0.113, 9.0).unwrap()
+    }
+
+    /// Monotonic curve, then the 0.2 % offset intersection by linear
+    /// interpolation between bracketing samples; and the unloading slope.
+    #[test]
+    fn proof_stress_and_unloading_slope() {
+        for law in [al(), MaterialLaw::calibrate(210_000.0, 300.0, 320.0, 853.0, 0.13, 1655.0, -0.0948, 9.0).unwrap()] {
+            let mut st = MaterialState::default();
+            let mut prev: Option<(f64, f64)> = None;
+            let mut rp = None;
+            let deps = 2e-6;
+            let mut eps = 0.0;
+            while eps < 0.01 {
+                eps += deps;
+                let s = law.commit(&mut st, eps);
+                let g = s - law.e_mpa * (eps - PROOF_OFFSET_STRAIN);
+                if let Some((pe, pg)) = prev {
+                    if rp.is_none() && pg > 0.0 && g <= 0.0 {
+                        let f = pg / (pg - g);
+                        let ps = law.e_mpa * (pe - PROOF_OFFSET_STRAIN) + pg;
+                        rp = Some(ps + f * (s - ps));
+                    }
+                }
+                prev = Some((eps, g));
+            }
+            let rp = rp.expect("offset line crossed");
+            let target = law.sigma_p_mpa + law.c_mpa / law.gamma * (1.0 - (-law.gamma * 0.002).exp());
+            assert!((rp / target - 1.0).abs() < 0.01, "rp {rp} target {target}");
+            // Unload by 50 MPa worth of strain.
+            let s0 = st.stress_mpa;
+            let de = 50.0 / law.e_mpa;
+            let s1 = law.commit(&mut st, eps - de);
+            let slope = (s0 - s1) / de;
+            assert!((slope / law.e_mpa - 1.0).abs() < 0.005, "slope {slope}");
+        }
+    }
+
+    #[test]
+    fn calibration_hits_the_proof_stress() {
+        let l = al();
+        let s = l.sigma_p_mpa + l.c_mpa / l.gamma * (1.0 - (-l.gamma * 0.002).exp());
+        assert!((s - 150.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn closed_hysteresis_loop_under_reversed_plastic_cycling() {
+        let l = al();
+        let mut st = MaterialState::default();
+        let amp = 0.004;
+        let n = 4000;
+        let mut peaks = Vec::new();
+        for c in 0..5 {
+            let mut top: f64 = f64::MIN;
+            for i in 0..n {
+                let ph = i as f64 / n as f64 * std::f64::consts::TAU;
+                let s = l.commit(&mut st, amp * ph.sin());
+                top = top.max(s);
+            }
+            if c > 0 {
+                peaks.push(top);
+            }
+        }
+        // Kinematic hardening stabilises: later peaks agree closely.
+        assert!((peaks[3] - peaks[2]).abs() < 0.5, "{peaks:?}");
+        assert!(peaks[3] > l.sigma_p_mpa);
+        assert!(st.reversals >= 9);
+    }
+
+    #[test]
+    fn damage_lowers_stiffness_and_ends_in_fracture() {
+        // A weak Basquin coefficient so the test needs ~10^3 cycles, not 10^7.
+        let l = MaterialLaw { basquin_sf_mpa: 300.0, ..al() };
+        let mut st = MaterialState::default();
+        let amp = 120.0 / l.e_mpa; // elastic, below sigma_p
+        let mut cycles = 0u64;
+        let mut d_half = None;
+        while !st.fractured && cycles < 50_000_000 {
+            for eps in [amp, -amp] {
+                l.commit(&mut st, eps);
+            }
+            cycles += 1;
+            if d_half.is_none() && st.miner >= 0.5 {
+                d_half = Some(st.damage);
+            }
+        }
+        assert!(st.fractured, "no fracture after {cycles} cycles");
+        let d_half = d_half.unwrap();
+        assert!(d_half > 0.0 && d_half < 0.2, "damage at half life {d_half}");
+        assert_eq!(l.commit(&mut st, amp), 0.0);
+    }
+
+    #[test]
+    fn break_at_elongation() {
+        let l = al();
+        let mut st = MaterialState::default();
+        l.commit(&mut st, 0.05);
+        assert!(!st.fractured);
+        assert_eq!(l.commit(&mut st, 0.121), 0.0);
+        assert!(st.fractured);
+    }
+}

@@ -1,0 +1,158 @@
+//! Specimens: the TOML definition in `specimens/`, its geometry and
+//! stiffness, and the constitutive law it implies (`material`).
+
+pub mod material;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+pub use material::{MaterialLaw, MaterialState};
+
+use crate::error::DefinitionError;
+
+/// A specimen definition, as written in `specimens/NAME.toml`.
+///
+/// Every key names its unit. `sources` maps a key to the note of where its
+/// value comes from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Specimen {
+    /// Short name, usually the file stem (`al-d10`).
+    pub name: String,
+    /// Material, free text (`aluminium alloy`, `EN24T steel`).
+    pub material: String,
+    /// Bar diameter D, mm.
+    pub diameter_mm: f64,
+    /// Bar length L between the grips, mm (stiffness uses it, eq. 7.5).
+    pub length_mm: f64,
+    /// Extensometer gauge length, mm.
+    pub gauge_length_mm: f64,
+    /// Young's modulus E, GPa.
+    pub modulus_gpa: f64,
+    /// Proportional limit, MPa.
+    pub proportional_limit_mpa: f64,
+    /// 0.2 % proof stress Rp0.2, MPa.
+    pub proof_stress_mpa: f64,
+    /// Stress the Armstrong-Frederick hardening saturates at, MPa.
+    pub hardening_saturation_mpa: f64,
+    /// Total strain at break, percent.
+    pub elongation_at_break_pct: f64,
+    /// Basquin fatigue-strength coefficient sigma_f', MPa.
+    pub fatigue_strength_coefficient_mpa: f64,
+    /// Basquin fatigue-strength exponent b (negative).
+    pub fatigue_strength_exponent: f64,
+    /// Lemaitre-Chaboche damage exponent m.
+    pub damage_exponent: f64,
+    /// Source note for each value.
+    #[serde(default)]
+    pub sources: BTreeMap<String, String>,
+}
+
+impl Specimen {
+    /// Cross-section A = pi D^2 / 4, mm^2 (eq. 6.2).
+    pub fn area_mm2(&self) -> f64 {
+        std::f64::consts::PI * self.diameter_mm * self.diameter_mm / 4.0
+    }
+
+    /// Axial stiffness k = E A / L in N/mm (eq. 7.5, table 7.1).
+    pub fn stiffness_n_per_mm(&self) -> f64 {
+        self.modulus_gpa * 1e3 * self.area_mm2() / self.length_mm
+    }
+
+    /// Young's modulus in MPa.
+    pub fn modulus_mpa(&self) -> f64 {
+        self.modulus_gpa * 1e3
+    }
+
+    /// The constitutive law calibrated from this definition.
+    pub fn law(&self) -> Result<MaterialLaw, material::MaterialError> {
+        MaterialLaw::calibrate(
+            self.modulus_mpa(),
+            self.proportional_limit_mpa,
+            self.proof_stress_mpa,
+            self.hardening_saturation_mpa,
+            self.elongation_at_break_pct / 100.0,
+            self.fatigue_strength_coefficient_mpa,
+            self.fatigue_strength_exponent,
+            self.damage_exponent,
+        )
+    }
+
+    /// Parses and validates a definition from `text` (read from `file`).
+    pub fn from_toml(text: &str, file: &Path) -> Result<Specimen, DefinitionError> {
+        let spec: Specimen = toml::from_str(text).map_err(|e| DefinitionError::from_toml(file, text, &e))?;
+        spec.validate(file, text)?;
+        Ok(spec)
+    }
+
+    fn validate(&self, file: &Path, text: &str) -> Result<(), DefinitionError> {
+        let positive = [
+            ("diameter_mm", self.diameter_mm),
+            ("length_mm", self.length_mm),
+            ("gauge_length_mm", self.gauge_length_mm),
+            ("modulus_gpa", self.modulus_gpa),
+            ("proportional_limit_mpa", self.proportional_limit_mpa),
+            ("proof_stress_mpa", self.proof_stress_mpa),
+            ("hardening_saturation_mpa", self.hardening_saturation_mpa),
+            ("elongation_at_break_pct", self.elongation_at_break_pct),
+            ("fatigue_strength_coefficient_mpa", self.fatigue_strength_coefficient_mpa),
+        ];
+        for (field, v) in positive {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(DefinitionError::field(file, text, field, format!("must be a positive number, got {v}")));
+            }
+        }
+        if !(self.fatigue_strength_exponent < 0.0 && self.fatigue_strength_exponent > -1.0) {
+            return Err(DefinitionError::field(
+                file,
+                text,
+                "fatigue_strength_exponent",
+                format!("must be in (-1, 0), got {}", self.fatigue_strength_exponent),
+            ));
+        }
+        if !(self.damage_exponent >= 0.0 && self.damage_exponent.is_finite()) {
+            return Err(DefinitionError::field(file, text, "damage_exponent", "must be >= 0"));
+        }
+        if self.gauge_length_mm > self.length_mm {
+            return Err(DefinitionError::field(file, text, "gauge_length_mm", "must not exceed length_mm"));
+        }
+        if !(self.proportional_limit_mpa < self.proof_stress_mpa) {
+            return Err(DefinitionError::field(file, text, "proof_stress_mpa", "must be above proportional_limit_mpa"));
+        }
+        if !(self.proof_stress_mpa < self.hardening_saturation_mpa) {
+            return Err(DefinitionError::field(file, text, "hardening_saturation_mpa", "must be above proof_stress_mpa"));
+        }
+        let e_mpa = self.modulus_mpa();
+        let eps_p = self.proof_stress_mpa / e_mpa + material::PROOF_OFFSET_STRAIN;
+        if eps_p * 100.0 >= self.elongation_at_break_pct {
+            return Err(DefinitionError::field(
+                file,
+                text,
+                "elongation_at_break_pct",
+                "must be beyond the strain at the proof stress",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Finds and loads a specimen: a path to a `.toml` file, or a name looked
+/// up as `DIR/NAME.toml` in the specimens directory.
+pub fn load(name_or_path: &str, dir: &Path) -> Result<(Specimen, PathBuf), DefinitionError> {
+    let path = crate::error::resolve_definition(name_or_path, dir, "specimen")?;
+    let text = std::fs::read_to_string(&path).map_err(|e| DefinitionError::io(&path, e))?;
+    Ok((Specimen::from_toml(&text, &path)?, path))
+}
+
+/// All specimens in `dir`, sorted by name.
+pub fn list(dir: &Path) -> Result<Vec<Specimen>, DefinitionError> {
+    crate::error::list_definitions(dir, "specimen")?
+        .into_iter()
+        .map(|p| {
+            let text = std::fs::read_to_string(&p).map_err(|e| DefinitionError::io(&p, e))?;
+            Specimen::from_toml(&text, &p)
+        })
+        .collect()
+}
