@@ -162,10 +162,7 @@ fn run_inner(a: &RunArgs) -> Result<i32> {
     let rec = Recorder::start(&db, id, 4096)?;
     let mut sink = RecorderSink { rec, realtime: a.realtime };
     let stop = AtomicBool::new(false);
-    let gauge = match &rig {
-        AnyRig::Nominal(_) | AnyRig::Esh(_) => spec.gauge_length_mm,
-    };
-    let mut outcome = run_test(&mut rig, &mut controller, proc, demand, gauge, &mut sink, &stop, &RunOptions {
+    let mut outcome = run_test(&mut rig, &mut controller, proc, demand, &spec, &mut sink, &stop, &RunOptions {
         realtime: a.realtime,
     });
     match sink.rec.finish() {

@@ -10,6 +10,7 @@ use crate::analysis::TrackingStats;
 use crate::control::{AnyController, Controller, ReferenceModel};
 use crate::procedure::{Demand, LimitAction, Procedure, WaveShape};
 use crate::record::{ResultValue, Sample, Status, TestOutcome};
+use crate::specimen::Specimen;
 use crate::rig::{EXTENSOMETER_MM_PER_V, LOAD_KN_PER_V, Rig, STROKE_MM_PER_V};
 
 /// Where samples go (the SQLite recorder, a vector in tests, nothing in benches).
@@ -93,7 +94,7 @@ pub fn run_test<R: Rig, S: SampleSink>(
     controller: &mut AnyController,
     proc: &Procedure,
     mut demand: Demand,
-    gauge_length_mm: f64,
+    specimen: &Specimen,
     sink: &mut S,
     stop: &AtomicBool,
     opts: &RunOptions,
@@ -154,7 +155,9 @@ pub fn run_test<R: Rig, S: SampleSink>(
         let y = reading.load_v;
         let load_kn = y * LOAD_KN_PER_V;
         let ext_mm = reading.strain_v * EXTENSOMETER_MM_PER_V;
-        let strain = ext_mm / gauge_length_mm;
+        let strain = ext_mm / specimen.gauge_length_mm;
+        // Specimen extension over its whole length (uniform bar), mm.
+        let spec_ext_mm = strain * specimen.length_mm;
         let r = demand.value(t_s, strain, y);
         let u = controller.step(r, y);
         let xm = match controller {
@@ -184,7 +187,7 @@ pub fn run_test<R: Rig, S: SampleSink>(
         // Cycle bookkeeping and per-cycle recording.
         let mut cycle_closed = false;
         if cyclic {
-            cycles.add(load_kn, ext_mm);
+            cycles.add(load_kn, spec_ext_mm);
             let cycle_of = |k: u64| (freq_hz * k as f64 * d + 1e-9).floor();
             if cycle_of(k + 1) > cycle_of(k) {
                 cycles.close();

@@ -128,7 +128,8 @@ impl Demand {
                         }
                     }
                     RampPhase::Unloading => {
-                        self.level_v = (self.level_v - dv).max(0.0);
+                        // Snap the last step to exactly zero (no rounding residue).
+                        self.level_v = if self.level_v <= dv * (1.0 + 1e-9) { 0.0 } else { self.level_v - dv };
                         if self.level_v == 0.0 {
                             self.phase = RampPhase::Done;
                         }

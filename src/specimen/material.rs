@@ -325,11 +325,12 @@ mod tests {
         // A weak Basquin coefficient so the test needs ~10^3 cycles, not 10^7.
         let l = MaterialLaw { basquin_sf_mpa: 300.0, ..al() };
         let mut st = MaterialState::default();
-        let amp = 120.0 / l.e_mpa; // elastic, below sigma_p
+        // Load control: ±120 MPa (elastic, below sigma_p), strain follows the damaged modulus.
         let mut cycles = 0u64;
         let mut d_half = None;
-        while !st.fractured && cycles < 50_000_000 {
-            for eps in [amp, -amp] {
+        while !st.fractured && cycles < 100_000 {
+            for sig in [120.0, -120.0] {
+                let eps = sig / (l.e_mpa * (1.0 - st.damage));
                 l.commit(&mut st, eps);
             }
             cycles += 1;
@@ -340,7 +341,7 @@ mod tests {
         assert!(st.fractured, "no fracture after {cycles} cycles");
         let d_half = d_half.unwrap();
         assert!(d_half > 0.0 && d_half < 0.2, "damage at half life {d_half}");
-        assert_eq!(l.commit(&mut st, amp), 0.0);
+        assert_eq!(l.commit(&mut st, 0.001), 0.0);
     }
 
     #[test]

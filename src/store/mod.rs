@@ -22,7 +22,7 @@
 
 mod recorder;
 
-pub use recorder::{Recorder, RecorderStats};
+pub use recorder::{FLUSH_INTERVAL, QUEUE_CHUNKS, Recorder, RecorderStats};
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -568,11 +568,7 @@ impl Store {
         })
     }
 
-    fn try_for_each_sample(
-        &self,
-        id: i64,
-        mut f: impl FnMut(&Sample) -> Result<()>,
-    ) -> Result<()> {
+    fn try_for_each_sample(&self, id: i64, mut f: impl FnMut(&Sample) -> Result<()>) -> Result<()> {
         self.require_test(id)?;
         let mut stmt = self
             .conn
@@ -855,9 +851,8 @@ impl RawTest {
 impl FromSql for Status {
     fn column_result(value: ValueRef<'_>) -> FromSqlResult<Status> {
         let text = value.as_str()?;
-        Status::parse(text).ok_or_else(|| {
-            FromSqlError::Other(Box::new(StoreError::BadStatus(text.to_string())))
-        })
+        Status::parse(text)
+            .ok_or_else(|| FromSqlError::Other(Box::new(StoreError::BadStatus(text.to_string()))))
     }
 }
 
@@ -961,6 +956,9 @@ mod tests {
     fn first_keyword_skips_comments() {
         assert_eq!(first_keyword(" -- x\n /* y */ select 1").0, "SELECT");
         assert_eq!(first_keyword(";attach 'x' as y").0, "ATTACH");
-        assert_eq!(first_keyword("PRAGMA user_version=5"), ("PRAGMA".into(), " user_version=5"));
+        assert_eq!(
+            first_keyword("PRAGMA user_version=5"),
+            ("PRAGMA".into(), " user_version=5")
+        );
     }
 }

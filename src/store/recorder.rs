@@ -1,35 +1,4 @@
-//! Background sample recording for one test.
-//!
-//! The control loop owns a [`Recorder`]; a writer thread owns its own
-//! [`Store`] connection on the same database. Samples go into a preallocated
-//! chunk (a `Vec<Sample>` with capacity `chunk_rows`); a full chunk is sent
-//! over a bounded channel of [`QUEUE_CHUNKS`] chunks to the writer, which
-//! inserts it in one transaction (one chunk = one commit) and sends the
-//! emptied `Vec` back for reuse. All `QUEUE_CHUNKS + 2` chunks are allocated
-//! in [`Recorder::start`], so the loop side allocates nothing afterwards.
-//!
-//! Why `QUEUE_CHUNKS + 2` is always enough: a chunk is in exactly one place
-//! (the loop, the queue, the writer, the return channel). Right after the
-//! loop has sent a chunk, at most `QUEUE_CHUNKS` are queued and one is with
-//! the writer, so at least one is waiting in the return channel.
-//!
-//! Commit cadence: the loop calls [`Recorder::tick_flush`] with the current
-//! time (cheap: one comparison). If more than [`FLUSH_INTERVAL`] (0.5 s) has
-//! passed since the last chunk was sent, the partial chunk is sent too. As
-//! the writer commits every chunk it receives, samples flowing at any rate
-//! are committed within about a second of wall time (0.5 s plus the time to
-//! write the chunks queued before it).
-//!
-//! Two ways to push: [`Recorder::push`] blocks while the queue is full
-//! (simulated rigs: complete, deterministic records), and
-//! [`Recorder::push_nonblocking`] drops and counts the sample instead (real
-//! rigs: the loop never waits for the disk).
-//!
-//! A writer error (for example a duplicate tick) ends the writer thread;
-//! later pushes count their samples as dropped, and [`Recorder::finish`]
-//! returns the error. Dropping a `Recorder` without `finish` still writes
-//! what it holds and waits for the writer (so an unwinding loop keeps its
-//! samples), but discards the statistics and any error.
+//! Background sample recording for one test: [`Recorder`].
 
 use std::path::Path;
 use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
@@ -64,8 +33,41 @@ struct WriterStats {
     commits: u64,
 }
 
-/// Writes the samples of one test on a background thread (see the module
-/// documentation for the design).
+/// Writes the samples of one test on a background thread.
+///
+/// The control loop owns a [`Recorder`]; a writer thread owns its own
+/// [`Store`] connection on the same database. Samples go into a preallocated
+/// chunk (a `Vec<Sample>` with capacity `chunk_rows`); a full chunk is sent
+/// over a bounded channel of [`QUEUE_CHUNKS`] chunks to the writer, which
+/// inserts it in one transaction (one chunk = one commit) and sends the
+/// emptied `Vec` back for reuse. All `QUEUE_CHUNKS + 2` chunks are allocated
+/// in [`Recorder::start`], so the loop side allocates nothing afterwards.
+///
+/// Why `QUEUE_CHUNKS + 2` is always enough: a chunk is in exactly one place
+/// (the loop, the queue, the writer, the return channel). Right after the
+/// loop has sent a chunk, at most `QUEUE_CHUNKS` are queued and one is with
+/// the writer, so at least one is waiting in the return channel.
+///
+/// Commit cadence: the loop calls [`Recorder::tick_flush`] with the current
+/// time (cheap: one comparison). If more than [`FLUSH_INTERVAL`] (0.5 s) has
+/// passed since the last chunk was sent, the partial chunk is sent too. As
+/// the writer commits every chunk it receives, samples flowing at any rate
+/// are committed within about a second of wall time (0.5 s plus the time to
+/// write the chunks queued before it).
+///
+/// Two ways to push: [`Recorder::push`] blocks while the queue is full
+/// (simulated rigs: complete, deterministic records), and
+/// [`Recorder::push_nonblocking`] drops and counts the sample instead (real
+/// rigs: the loop never waits for the disk).
+///
+/// Memory: `(QUEUE_CHUNKS + 2) * chunk_rows` samples of 96 bytes (3.9 MB
+/// for 4096-row chunks).
+///
+/// A writer error (for example a duplicate tick) ends the writer thread;
+/// later pushes count their samples as dropped, and [`Recorder::finish`]
+/// returns the error. Dropping a `Recorder` without `finish` still writes
+/// what it holds and waits for the writer (so an unwinding loop keeps its
+/// samples), but discards the statistics and any error.
 #[derive(Debug)]
 pub struct Recorder {
     chunk: Vec<Sample>,
@@ -98,7 +100,10 @@ impl Recorder {
         let writer = std::thread::Builder::new()
             .name(format!("recorder-{test_id}"))
             .spawn(move || {
-                let mut stats = WriterStats { rows: 0, commits: 0 };
+                let mut stats = WriterStats {
+                    rows: 0,
+                    commits: 0,
+                };
                 for mut chunk in full_rx {
                     store.insert_samples(test_id, &chunk)?;
                     stats.rows += chunk.len() as u64;
@@ -186,8 +191,7 @@ impl Recorder {
         // `Vec::new` does not allocate; the chunk comes back if refused.
         let chunk = std::mem::take(&mut self.chunk);
         let sent = if block {
-            tx.send(chunk)
-                .map_err(|e| TrySendError::Disconnected(e.0))
+            tx.send(chunk).map_err(|e| TrySendError::Disconnected(e.0))
         } else {
             tx.try_send(chunk)
         };
