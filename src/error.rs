@@ -22,7 +22,13 @@ impl DefinitionError {
     pub fn from_toml(file: &Path, text: &str, e: &toml::de::Error) -> DefinitionError {
         let line = e.span().map(|s| line_of_offset(text, s.start));
         let msg = e.message().trim().to_string();
-        let field = msg.split('`').nth(1).map(str::to_string);
+        // The field: toml quotes it in backticks for unknown or missing
+        // fields; otherwise it is the key assigned on the offending line.
+        let field = msg.split('`').nth(1).map(str::to_string).or_else(|| {
+            let l = line?;
+            let (k, _) = text.lines().nth(l - 1)?.split_once('=')?;
+            Some(k.trim().trim_matches('"').to_string())
+        });
         DefinitionError { file: file.to_path_buf(), line, field, message: msg }
     }
 

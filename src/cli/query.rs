@@ -85,7 +85,7 @@ fn open_existing(db: &Path) -> Result<Store> {
     if !db.exists() {
         bail!("no database at {} (run a test first, or give --db)", db.display());
     }
-    Store::open(db).with_context(|| format!("opening {}", db.display()))
+    Store::open_readonly(db).with_context(|| format!("opening {}", db.display()))
 }
 
 /// `results`: tests in creation order.
