@@ -27,8 +27,8 @@ pub struct McsSettings {
     /// Diagonal of the Lyapunov weight Q. Empty means the default:
     /// `[1]` for order 1 (6.31), `[10, 1]` for order 2 (2.7).
     pub q: Vec<f64>,
-    /// Command limit in volts; gains are locked while the command would
-    /// exceed it (anti-windup, conference paper). Default 10.
+    /// Command limit in volts; the gains lock while the command sits at it
+    /// (anti-windup, conference paper). Default 10.
     pub command_limit_v: f64,
     /// EMCS switching gain N in volts (3.4): adds `N y_e/(|y_e| + xi)`. Default 0 (off).
     pub emcs_n_v: f64,
@@ -201,11 +201,13 @@ impl ReferenceModel {
 /// signals scaled by s (counts per volt), command u/s volts. Initial gains
 /// and past values are zero (K(-1) = K_r(-1) = 0, y_e(-1) = 0).
 ///
-/// Anti-windup (conference paper): when the command computed with the new
-/// gains would exceed the limit, the gains keep their previous values for
-/// this tick and the command is computed with them and clamped. The past
-/// values y_e(k-1), x(k-1), r(k-1) always advance, so the law resumes from
-/// the locked gains as soon as the command is back inside the limit.
+/// Anti-windup, as the conference paper at the end of the thesis states it:
+/// "during periods of saturation ... the adaptive gains are locked at their
+/// current values, and then released when |u| < limit". A tick whose
+/// command (with the just-updated gains) reaches the limit locks the gains;
+/// while locked, the command is computed with the locked gains and clamped,
+/// and the lock is released on the first tick where that command is back
+/// inside the limit. The past values y_e(k-1), x(k-1), r(k-1) always advance.
 #[derive(Debug, Clone)]
 pub struct Mcs {
     settings: McsSettings,
@@ -294,14 +296,18 @@ impl Controller for Mcs {
             0.0
         };
         let lim = self.settings.command_limit_v;
-        let mut u_v = (k_new[0] * x[0] + k_new[1] * x[1] + kr_new * r) / s + emcs_v;
-        self.locked = !(u_v.abs() <= lim);
-        if self.locked {
-            u_v = (self.k[0] * x[0] + self.k[1] * x[1] + self.kr * r) / s + emcs_v;
+        let u_locked = (self.k[0] * x[0] + self.k[1] * x[1] + self.kr * r) / s + emcs_v;
+        let u_v = if self.locked && !(u_locked.abs() < lim) {
+            // Still saturated: gains stay locked.
+            u_locked
         } else {
+            // Unlocked (or released now that |u| < limit): the adaptive law runs.
             self.k = k_new;
             self.kr = kr_new;
-        }
+            let u = (k_new[0] * x[0] + k_new[1] * x[1] + kr_new * r) / s + emcs_v;
+            self.locked = !(u.abs() < lim);
+            u
+        };
         self.ye_prev = ye;
         self.x_prev = x;
         self.r_prev = r;
