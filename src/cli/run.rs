@@ -161,8 +161,12 @@ fn run_inner(a: &RunArgs) -> Result<i32> {
     let id = store.create_test(&header, &host_name(), env!("CARGO_PKG_VERSION"), env!("SERVOTEST_GIT_REV"))?;
     let rec = Recorder::start(&db, id, 4096)?;
     let mut sink = RecorderSink { rec, realtime: a.realtime };
-    let stop = AtomicBool::new(false);
-    let mut outcome = run_test(&mut rig, &mut controller, proc, demand, &spec, &mut sink, &stop, &RunOptions {
+    // Ctrl-C / SIGTERM end the test through the executive, which makes the
+    // rig safe; the record is then finished as `interrupted`.
+    static STOP: AtomicBool = AtomicBool::new(false);
+    let _ = ctrlc::set_handler(|| STOP.store(true, std::sync::atomic::Ordering::Relaxed));
+    let stop = &STOP;
+    let mut outcome = run_test(&mut rig, &mut controller, proc, demand, &spec, &mut sink, stop, &RunOptions {
         realtime: a.realtime,
     });
     match sink.rec.finish() {
