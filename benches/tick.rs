@@ -10,14 +10,34 @@ use servotest::rig::{EshParams, EshRig, NominalRig, Rig};
 
 fn controllers() -> Vec<(&'static str, AnyController)> {
     vec![
-        ("mcs1", AnyController::Mcs(Mcs::new(McsSettings::default(), 0.02).unwrap())),
-        ("mcs2", AnyController::Mcs(Mcs::new(McsSettings { order: 2, ..Default::default() }, 0.02).unwrap())),
-        ("pi", AnyController::Pi(Pi::new(PiSettings::default(), 0.02))),
+        (
+            "mcs1",
+            AnyController::Mcs(Mcs::new(McsSettings::default(), 0.02).unwrap()),
+        ),
+        (
+            "mcs2",
+            AnyController::Mcs(
+                Mcs::new(
+                    McsSettings {
+                        order: 2,
+                        ..Default::default()
+                    },
+                    0.02,
+                )
+                .unwrap(),
+            ),
+        ),
+        (
+            "pi",
+            AnyController::Pi(Pi::new(PiSettings::default(), 0.02)),
+        ),
     ]
 }
 
 fn bench(c: &mut Criterion) {
-    let spec = servotest::specimen::load("al-d10", Path::new("specimens")).unwrap().0;
+    let spec = servotest::specimen::load("al-d10", Path::new("specimens"))
+        .unwrap()
+        .0;
     let mut g = c.benchmark_group("tick");
     g.throughput(Throughput::Elements(1));
     for (name, mut ctrl) in controllers() {
@@ -31,7 +51,12 @@ fn bench(c: &mut Criterion) {
         });
     }
     for (name, mut ctrl) in controllers() {
-        let mut rig = NominalRig::new(0.02, spec.stiffness_n_per_mm(), spec.length_mm, spec.gauge_length_mm);
+        let mut rig = NominalRig::new(
+            0.02,
+            spec.stiffness_n_per_mm(),
+            spec.length_mm,
+            spec.gauge_length_mm,
+        );
         let mut k = 0u64;
         g.bench_function(format!("nominal/{name}"), |b| {
             b.iter(|| {
@@ -46,7 +71,9 @@ fn bench(c: &mut Criterion) {
     for (dt, label) in [(0.02, "50Hz"), (0.001, "1kHz")] {
         for (name, ctrl) in controllers() {
             let mut ctrl = match ctrl {
-                AnyController::Mcs(m) => AnyController::Mcs(Mcs::new(m.settings().clone(), dt).unwrap()),
+                AnyController::Mcs(m) => {
+                    AnyController::Mcs(Mcs::new(m.settings().clone(), dt).unwrap())
+                }
                 AnyController::Pi(_) => AnyController::Pi(Pi::new(PiSettings::default(), dt)),
             };
             let mut rig = EshRig::new(EshParams::default(), &spec, dt, 1).unwrap();

@@ -29,11 +29,21 @@ impl DefinitionError {
             let (k, _) = text.lines().nth(l - 1)?.split_once('=')?;
             Some(k.trim().trim_matches('"').to_string())
         });
-        DefinitionError { file: file.to_path_buf(), line, field, message: msg }
+        DefinitionError {
+            file: file.to_path_buf(),
+            line,
+            field,
+            message: msg,
+        }
     }
 
     /// A validation error of `field`, with the line found in `text`.
-    pub fn field(file: &Path, text: &str, field: &str, message: impl Into<String>) -> DefinitionError {
+    pub fn field(
+        file: &Path,
+        text: &str,
+        field: &str,
+        message: impl Into<String>,
+    ) -> DefinitionError {
         DefinitionError {
             file: file.to_path_buf(),
             line: line_of_key(text, field),
@@ -44,18 +54,32 @@ impl DefinitionError {
 
     /// The file could not be read.
     pub fn io(file: &Path, e: std::io::Error) -> DefinitionError {
-        DefinitionError { file: file.to_path_buf(), line: None, field: None, message: format!("cannot read: {e}") }
+        DefinitionError {
+            file: file.to_path_buf(),
+            line: None,
+            field: None,
+            message: format!("cannot read: {e}"),
+        }
     }
 
     /// Any other problem with the file as a whole.
     pub fn other(file: &Path, message: impl Into<String>) -> DefinitionError {
-        DefinitionError { file: file.to_path_buf(), line: None, field: None, message: message.into() }
+        DefinitionError {
+            file: file.to_path_buf(),
+            line: None,
+            field: None,
+            message: message.into(),
+        }
     }
 }
 
 /// 1-based line number of byte `offset` in `text`.
 pub fn line_of_offset(text: &str, offset: usize) -> usize {
-    text[..offset.min(text.len())].bytes().filter(|b| *b == b'\n').count() + 1
+    text[..offset.min(text.len())]
+        .bytes()
+        .filter(|b| *b == b'\n')
+        .count()
+        + 1
 }
 
 /// 1-based line where a dotted `key` (`mcs.alpha` or `alpha`) is assigned,
@@ -74,7 +98,11 @@ pub fn line_of_key(text: &str, key: &str) -> Option<usize> {
         }
         if let Some((k, _)) = l.split_once('=') {
             let k = k.trim().trim_matches('"');
-            let full = if current.is_empty() { k.to_string() } else { format!("{current}.{k}") };
+            let full = if current.is_empty() {
+                k.to_string()
+            } else {
+                format!("{current}.{k}")
+            };
             if full == key || (table.is_empty() && current.is_empty() && k == leaf) {
                 return Some(i + 1);
             }
@@ -85,7 +113,11 @@ pub fn line_of_key(text: &str, key: &str) -> Option<usize> {
 
 /// Resolves a definition given as a path (contains `/` or ends in `.toml`)
 /// or as a name in `dir`.
-pub fn resolve_definition(name_or_path: &str, dir: &Path, what: &str) -> Result<PathBuf, DefinitionError> {
+pub fn resolve_definition(
+    name_or_path: &str,
+    dir: &Path,
+    what: &str,
+) -> Result<PathBuf, DefinitionError> {
     let as_path = Path::new(name_or_path);
     let path = if name_or_path.ends_with(".toml") || name_or_path.contains('/') {
         as_path.to_path_buf()
@@ -103,13 +135,20 @@ pub fn resolve_definition(name_or_path: &str, dir: &Path, what: &str) -> Result<
                 .join(", ")
         })
         .unwrap_or_default();
-    Err(DefinitionError::other(&path, format!("no such {what}; known {what}s in {}: {known}", dir.display())))
+    Err(DefinitionError::other(
+        &path,
+        format!(
+            "no such {what}; known {what}s in {}: {known}",
+            dir.display()
+        ),
+    ))
 }
 
 /// The `.toml` files in `dir`, sorted.
 pub fn list_definitions(dir: &Path, what: &str) -> Result<Vec<PathBuf>, DefinitionError> {
-    let rd = std::fs::read_dir(dir)
-        .map_err(|e| DefinitionError::other(dir, format!("cannot read the {what} directory: {e}")))?;
+    let rd = std::fs::read_dir(dir).map_err(|e| {
+        DefinitionError::other(dir, format!("cannot read the {what} directory: {e}"))
+    })?;
     let mut v: Vec<PathBuf> = rd
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|x| x == "toml"))

@@ -15,6 +15,8 @@
 //! * [`store`]: the SQLite test record and the background recorder.
 //! * [`cli`]: the thin command-line layer.
 #![warn(missing_docs)]
+// `!(x > 0.0)` is used on purpose: it also rejects NaN, which `x <= 0.0` lets through.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod analysis;
 pub mod cli;

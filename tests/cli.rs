@@ -12,13 +12,17 @@ fn bin() -> Command {
 }
 
 fn run_ok(args: &[&str]) -> Output {
-    let o = bin().args(args).output().unwrap();
-    o
+    bin().args(args).output().unwrap()
 }
 
 fn json(o: &Output) -> serde_json::Value {
-    serde_json::from_slice(&o.stdout)
-        .unwrap_or_else(|e| panic!("not JSON ({e}): {}\n{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr)))
+    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| {
+        panic!(
+            "not JSON ({e}): {}\n{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        )
+    })
 }
 
 fn tmpdb(dir: &tempfile::TempDir) -> String {
@@ -26,7 +30,13 @@ fn tmpdb(dir: &tempfile::TempDir) -> String {
 }
 
 const SPECIMENS: [&str; 4] = ["al-d10", "al-d7", "en24t-d10", "en24t-d7"];
-const PROCEDURES: [&str; 5] = ["elastic", "elastic-plastic", "stress-strain", "stress-strain-cyclic", "fatigue"];
+const PROCEDURES: [&str; 5] = [
+    "elastic",
+    "elastic-plastic",
+    "stress-strain",
+    "stress-strain-cyclic",
+    "fatigue",
+];
 
 #[test]
 fn every_procedure_on_every_specimen_with_both_controllers() {
@@ -34,22 +44,49 @@ fn every_procedure_on_every_specimen_with_both_controllers() {
     let db = tmpdb(&dir);
     let mut ids = Vec::new();
     for p in PROCEDURES {
-        let cap = if p == "fatigue" { "duration_s=0.5" } else { "duration_s=3" };
+        let cap = if p == "fatigue" {
+            "duration_s=0.5"
+        } else {
+            "duration_s=3"
+        };
         for s in SPECIMENS {
             for c in ["mcs", "pi"] {
-                let o = run_ok(&["run", p, "--specimen", s, "--controller", c, "--db", &db, "--json", "--set", cap]);
+                let o = run_ok(&[
+                    "run",
+                    p,
+                    "--specimen",
+                    s,
+                    "--controller",
+                    c,
+                    "--db",
+                    &db,
+                    "--json",
+                    "--set",
+                    cap,
+                ]);
                 let code = o.status.code().unwrap();
                 let v = json(&o);
                 let status = v["status"].as_str().unwrap().to_string();
-                assert!(["completed", "fractured", "limit"].contains(&status.as_str()), "{p} {s} {c}: {status} {}", v["reason"]);
-                assert_eq!(code, if status == "completed" { 0 } else { 3 }, "{p} {s} {c}");
+                assert!(
+                    ["completed", "fractured", "limit"].contains(&status.as_str()),
+                    "{p} {s} {c}: {status} {}",
+                    v["reason"]
+                );
+                assert_eq!(
+                    code,
+                    if status == "completed" { 0 } else { 3 },
+                    "{p} {s} {c}"
+                );
                 assert_eq!(v["procedure"], p);
                 assert_eq!(v["specimen"], s);
                 assert_eq!(v["controller"]["kind"], c);
                 assert_eq!(v["rig"], "esh");
                 assert!(v["ticks"].as_u64().unwrap() > 0);
                 for (name, val) in v["results"].as_object().unwrap() {
-                    assert!(val.as_f64().is_some_and(f64::is_finite), "{p} {s} {c}: {name} = {val}");
+                    assert!(
+                        val.as_f64().is_some_and(f64::is_finite),
+                        "{p} {s} {c}: {name} = {val}"
+                    );
                 }
                 for key in ["ise_v2s", "ise_kn2s", "rms_error_kn", "max_abs_error_kn"] {
                     assert!(v["results"][key].as_f64().is_some(), "{key} missing");
@@ -64,25 +101,59 @@ fn every_procedure_on_every_specimen_with_both_controllers() {
     let o = run_ok(&["results", "--db", &db, "--json"]);
     assert!(o.status.success());
     let list = json(&o);
-    let listed: Vec<i64> = list.as_array().unwrap().iter().map(|t| t["id"].as_i64().unwrap()).collect();
+    let listed: Vec<i64> = list
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t["id"].as_i64().unwrap())
+        .collect();
     assert_eq!(listed, ids);
     for t in list.as_array().unwrap() {
-        for k in ["id", "status", "specimen", "procedure", "controller", "created"] {
+        for k in [
+            "id",
+            "status",
+            "specimen",
+            "procedure",
+            "controller",
+            "created",
+        ] {
             assert!(!t[k].is_null(), "{k} missing in {t}");
         }
     }
     // Filters.
-    let o = run_ok(&["results", "--db", &db, "--json", "--controller", "pi", "--procedure", "elastic"]);
+    let o = run_ok(&[
+        "results",
+        "--db",
+        &db,
+        "--json",
+        "--controller",
+        "pi",
+        "--procedure",
+        "elastic",
+    ]);
     assert_eq!(json(&o).as_array().unwrap().len(), 4);
     // The samples table holds what the runs said they recorded.
     let o = run_ok(&["sql", "SELECT count(*) FROM samples", "--db", &db, "--csv"]);
-    let n: u64 = String::from_utf8_lossy(&o.stdout).lines().nth(1).unwrap().trim().parse().unwrap();
+    let n: u64 = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .nth(1)
+        .unwrap()
+        .trim()
+        .parse()
+        .unwrap();
     assert!(n > 1000, "{n}");
 }
 
 fn export(db: &str, id: i64, dir: &Path, name: &str) -> Vec<u8> {
     let path: PathBuf = dir.join(name);
-    let o = run_ok(&["export", &id.to_string(), "--csv", path.to_str().unwrap(), "--db", db]);
+    let o = run_ok(&[
+        "export",
+        &id.to_string(),
+        "--csv",
+        path.to_str().unwrap(),
+        "--db",
+        db,
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     std::fs::read(path).unwrap()
 }
@@ -93,7 +164,21 @@ fn same_seed_gives_byte_identical_exports() {
     let db = tmpdb(&dir);
     let mut ids = Vec::new();
     for seed in ["5", "5", "6"] {
-        let o = run_ok(&["run", "elastic", "--specimen", "al-d7", "--controller", "mcs", "--seed", seed, "--db", &db, "--json", "--set", "cycles=2"]);
+        let o = run_ok(&[
+            "run",
+            "elastic",
+            "--specimen",
+            "al-d7",
+            "--controller",
+            "mcs",
+            "--seed",
+            seed,
+            "--db",
+            &db,
+            "--json",
+            "--set",
+            "cycles=2",
+        ]);
         assert!(o.status.success());
         ids.push(json(&o)["id"].as_i64().unwrap());
     }
@@ -104,8 +189,20 @@ fn same_seed_gives_byte_identical_exports() {
     assert_ne!(a, c, "a different seed must give different noise");
     let text = String::from_utf8(a).unwrap();
     let header = text.lines().next().unwrap();
-    for col in ["t_s", "demand_v", "model_v", "load_v", "command_v", "load_kn", "stroke_mm", "strain"] {
-        assert!(header.split(',').any(|h| h == col), "{col} missing from {header}");
+    for col in [
+        "t_s",
+        "demand_v",
+        "model_v",
+        "load_v",
+        "command_v",
+        "load_kn",
+        "stroke_mm",
+        "strain",
+    ] {
+        assert!(
+            header.split(',').any(|h| h == col),
+            "{col} missing from {header}"
+        );
     }
     assert_eq!(text.lines().count(), 1 + 250);
 }
@@ -114,7 +211,21 @@ fn same_seed_gives_byte_identical_exports() {
 fn show_json_reports_the_derived_mcs_values() {
     let dir = tempfile::tempdir().unwrap();
     let db = tmpdb(&dir);
-    let o = run_ok(&["run", "elastic", "--specimen", "al-d10", "--controller", "mcs", "--rig", "nominal", "--db", &db, "--json", "--set", "cycles=1"]);
+    let o = run_ok(&[
+        "run",
+        "elastic",
+        "--specimen",
+        "al-d10",
+        "--controller",
+        "mcs",
+        "--rig",
+        "nominal",
+        "--db",
+        &db,
+        "--json",
+        "--set",
+        "cycles=1",
+    ]);
     let id = json(&o)["id"].as_i64().unwrap();
     let o = run_ok(&["show", &id.to_string(), "--db", &db, "--json"]);
     let v = json(&o);
@@ -136,29 +247,94 @@ fn write(dir: &Path, name: &str, text: &str) -> String {
 fn malformed_definitions_name_file_line_and_field_and_exit_2() {
     let dir = tempfile::tempdir().unwrap();
     let db = tmpdb(&dir);
-    let good = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("procedures/elastic.toml")).unwrap();
+    let good = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("procedures/elastic.toml"),
+    )
+    .unwrap();
     let cases = [
-        ("unknown.toml", good.replace("cycles = 10", "cycles = 10\nwobble = 3"), "wobble", 8),
-        ("negative.toml", good.replace("interval_s = 0.02", "interval_s = -0.02"), "interval_s", 4),
-        ("alpha.toml", good.replace("alpha = 0.01", "alpha = 0.0"), "mcs.alpha", 13),
-        ("type.toml", good.replace("cycles = 10", "cycles = \"ten\""), "cycles", 7),
+        (
+            "unknown.toml",
+            good.replace("cycles = 10", "cycles = 10\nwobble = 3"),
+            "wobble",
+            8,
+        ),
+        (
+            "negative.toml",
+            good.replace("interval_s = 0.02", "interval_s = -0.02"),
+            "interval_s",
+            4,
+        ),
+        (
+            "alpha.toml",
+            good.replace("alpha = 0.01", "alpha = 0.0"),
+            "mcs.alpha",
+            13,
+        ),
+        (
+            "type.toml",
+            good.replace("cycles = 10", "cycles = \"ten\""),
+            "cycles",
+            7,
+        ),
     ];
     for (name, text, field, line) in cases {
         let path = write(dir.path(), name, &text);
-        let o = run_ok(&["run", &path, "--specimen", "al-d10", "--controller", "pi", "--db", &db]);
+        let o = run_ok(&[
+            "run",
+            &path,
+            "--specimen",
+            "al-d10",
+            "--controller",
+            "pi",
+            "--db",
+            &db,
+        ]);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{name}: {err}");
-        assert!(err.contains(&format!("{name}:{line}")), "{name}: no line {line} in: {err}");
+        assert!(
+            err.contains(&format!("{name}:{line}")),
+            "{name}: no line {line} in: {err}"
+        );
         assert!(err.contains(field), "{name}: no field {field} in: {err}");
     }
-    let spec = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("specimens/al-d10.toml")).unwrap();
-    let path = write(dir.path(), "bad-spec.toml", &spec.replace("diameter_mm = 10.0", "diameter_mm = 0.0"));
-    let o = run_ok(&["run", "elastic", "--specimen", &path, "--controller", "pi", "--db", &db]);
+    let spec = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("specimens/al-d10.toml"),
+    )
+    .unwrap();
+    let path = write(
+        dir.path(),
+        "bad-spec.toml",
+        &spec.replace("diameter_mm = 10.0", "diameter_mm = 0.0"),
+    );
+    let o = run_ok(&[
+        "run",
+        "elastic",
+        "--specimen",
+        &path,
+        "--controller",
+        "pi",
+        "--db",
+        &db,
+    ]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("bad-spec.toml:4") && err.contains("diameter_mm") && err.contains("positive"), "{err}");
+    assert!(
+        err.contains("bad-spec.toml:4") && err.contains("diameter_mm") && err.contains("positive"),
+        "{err}"
+    );
     // A bad --set value is a definition error too.
-    let o = run_ok(&["run", "elastic", "--specimen", "al-d10", "--controller", "pi", "--db", &db, "--set", "mcs.beta=-1"]);
+    let o = run_ok(&[
+        "run",
+        "elastic",
+        "--specimen",
+        "al-d10",
+        "--controller",
+        "pi",
+        "--db",
+        &db,
+        "--set",
+        "mcs.beta=-1",
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("mcs.beta"));
     // Nothing was recorded for refused definitions.
@@ -170,9 +346,19 @@ fn malformed_definitions_name_file_line_and_field_and_exit_2() {
 fn specimens_lists_table_7_1_stiffness() {
     let o = run_ok(&["specimens", "--json"]);
     let v = json(&o);
-    let want = [("al-d10", 47124.0), ("al-d7", 23091.0), ("en24t-d10", 137440.0), ("en24t-d7", 67348.0)];
+    let want = [
+        ("al-d10", 47124.0),
+        ("al-d7", 23091.0),
+        ("en24t-d10", 137440.0),
+        ("en24t-d7", 67348.0),
+    ];
     for (name, k) in want {
-        let s = v.as_array().unwrap().iter().find(|s| s["name"] == name).unwrap();
+        let s = v
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|s| s["name"] == name)
+            .unwrap();
         let got = s["stiffness_n_per_mm"].as_f64().unwrap();
         // Table 7.1 rounds; en24t-d10 computes to 137445 N/mm.
         assert!((got / k - 1.0).abs() < 1e-4, "{name}: {got} vs {k}");
@@ -183,14 +369,37 @@ fn specimens_lists_table_7_1_stiffness() {
 fn sql_refuses_writes_and_leaves_the_database_unchanged() {
     let dir = tempfile::tempdir().unwrap();
     let db = tmpdb(&dir);
-    let o = run_ok(&["run", "elastic", "--specimen", "al-d10", "--controller", "pi", "--db", &db, "--json", "--set", "cycles=1"]);
+    let o = run_ok(&[
+        "run",
+        "elastic",
+        "--specimen",
+        "al-d10",
+        "--controller",
+        "pi",
+        "--db",
+        &db,
+        "--json",
+        "--set",
+        "cycles=1",
+    ]);
     assert!(o.status.success());
     let before = std::fs::read(&db).unwrap();
-    for q in ["DELETE FROM samples", "UPDATE tests SET status = 'x'", "DROP TABLE results", "INSERT INTO results VALUES (1, 'a', 1, 'b')"] {
+    for q in [
+        "DELETE FROM samples",
+        "UPDATE tests SET status = 'x'",
+        "DROP TABLE results",
+        "INSERT INTO results VALUES (1, 'a', 1, 'b')",
+    ] {
         let o = run_ok(&["sql", q, "--db", &db]);
         assert!(!o.status.success(), "{q} was accepted");
     }
-    let o = run_ok(&["sql", "SELECT count(*) AS n FROM samples", "--db", &db, "--csv"]);
+    let o = run_ok(&[
+        "sql",
+        "SELECT count(*) AS n FROM samples",
+        "--db",
+        &db,
+        "--csv",
+    ]);
     assert_eq!(String::from_utf8_lossy(&o.stdout).trim(), "n\n125");
     assert_eq!(std::fs::read(&db).unwrap(), before);
 }

@@ -17,13 +17,35 @@ fn spec(name: &str) -> Specimen {
     specimen::load(name, Path::new("specimens")).unwrap().0
 }
 
-fn run(rig: &mut impl Rig, ctrl: &mut AnyController, proc_name: &str, sets: &[&str], s: &Specimen) -> Vec<Sample> {
+fn run(
+    rig: &mut impl Rig,
+    ctrl: &mut AnyController,
+    proc_name: &str,
+    sets: &[&str],
+    s: &Specimen,
+) -> Vec<Sample> {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-    let p = procedure::load(proc_name, Path::new("procedures"), &sets).unwrap().procedure;
+    let p = procedure::load(proc_name, Path::new("procedures"), &sets)
+        .unwrap()
+        .procedure;
     let demand = Demand::new(&p, s).unwrap();
     let mut out = Vec::new();
-    let o = run_test(rig, ctrl, &p, demand, s, &mut out, &AtomicBool::new(false), &RunOptions::default());
-    assert_eq!(o.status, servotest::record::Status::Completed, "{}", o.reason);
+    let o = run_test(
+        rig,
+        ctrl,
+        &p,
+        demand,
+        s,
+        &mut out,
+        &AtomicBool::new(false),
+        &RunOptions::default(),
+    );
+    assert_eq!(
+        o.status,
+        servotest::record::Status::Completed,
+        "{}",
+        o.reason
+    );
     out
 }
 
@@ -32,8 +54,18 @@ fn ce_matches_thesis_for_both_orders() {
     let d1 = McsSettings::default().derive(0.02).unwrap();
     assert!((d1.ce[0] - 0.35 / 8.0).abs() < 1e-12);
     assert!((d1.ce[0] - 0.04375).abs() < 1e-12);
-    let d2 = McsSettings { order: 2, ts_s: 0.25, ..Default::default() }.derive(0.01).unwrap();
-    assert!((d2.ce[0] - 0.01953).abs() < 1e-5 && (d2.ce[1] - 0.01624).abs() < 1e-5, "{:?}", d2.ce);
+    let d2 = McsSettings {
+        order: 2,
+        ts_s: 0.25,
+        ..Default::default()
+    }
+    .derive(0.01)
+    .unwrap();
+    assert!(
+        (d2.ce[0] - 0.01953).abs() < 1e-5 && (d2.ce[1] - 0.01624).abs() < 1e-5,
+        "{:?}",
+        d2.ce
+    );
 }
 
 /// P+I (k_p 2, k_i 24) on the ZOH plant at D = 20 ms: the closed-loop
@@ -63,10 +95,20 @@ fn pi_dominant_pole_near_minus_11() {
     m[(2, 2)] = 1.0;
     m[(2, 3)] = -cc;
     let eig = m.complex_eigenvalues();
-    let s: Vec<f64> = eig.iter().filter(|z| z.norm() > 1e-9).map(|z| z.norm().ln() / d).collect();
+    let s: Vec<f64> = eig
+        .iter()
+        .filter(|z| z.norm() > 1e-9)
+        .map(|z| z.norm().ln() / d)
+        .collect();
     let dominant = s.iter().cloned().fold(f64::MIN, f64::max);
-    assert!(eig.iter().all(|z| z.norm() < 1.0), "closed loop unstable: {eig:?}");
-    assert!((-12.5..=-10.5).contains(&dominant), "dominant real part {dominant} rad/s, all {s:?}");
+    assert!(
+        eig.iter().all(|z| z.norm() < 1.0),
+        "closed loop unstable: {eig:?}"
+    );
+    assert!(
+        (-12.5..=-10.5).contains(&dominant),
+        "dominant real part {dominant} rad/s, all {s:?}"
+    );
 }
 
 /// MCS order 1 from zero gains on `nominal`, 0.9 V square at 0.4 Hz for 40 s,
@@ -80,7 +122,10 @@ fn mcs_order1_converges_on_nominal() {
     let mut c = AnyController::Mcs(Mcs::new(McsSettings::default(), 0.02).unwrap());
     let out = run(&mut rig, &mut c, "elastic", &sets, &s);
     assert_eq!(out.len(), 2000);
-    let ise: f64 = out.iter().map(|x| (x.model_v - x.load_v).powi(2) * 0.02).sum();
+    let ise: f64 = out
+        .iter()
+        .map(|x| (x.model_v - x.load_v).powi(2) * 0.02)
+        .sum();
     assert!(ise < 0.1, "MCS ISE {ise}");
     assert!(ise > 0.01, "MCS ISE {ise} implausibly small");
     // K = integral(alpha y_e x) + beta y_e x: the beta term spikes at every
@@ -91,14 +136,24 @@ fn mcs_order1_converges_on_nominal() {
     let kmax = ends.iter().cloned().fold(f64::MIN, f64::max);
     let kmin = ends.iter().cloned().fold(f64::MAX, f64::min);
     assert!(kmin > 0.0, "{ends:?}");
-    assert!((kmax - kmin) / kmin < 0.05, "K varied {kmin}..{kmax} over the last 10 s");
+    assert!(
+        (kmax - kmin) / kmin < 0.05,
+        "K varied {kmin}..{kmax} over the last 10 s"
+    );
     // ... while it did change a lot in the first cycles (it adapted from zero).
-    assert!(out[124].gain_k1 - kmin > 0.05 * kmin, "{} vs {kmin}", out[124].gain_k1);
+    assert!(
+        out[124].gain_k1 - kmin > 0.05 * kmin,
+        "{} vs {kmin}",
+        out[124].gain_k1
+    );
 
     let mut rig = NominalRig::new(0.02, s.stiffness_n_per_mm(), s.length_mm, s.gauge_length_mm);
     let mut c = AnyController::Pi(Pi::new(PiSettings::default(), 0.02));
     let out = run(&mut rig, &mut c, "elastic", &sets, &s);
-    let ise_pi: f64 = out.iter().map(|x| (x.model_v - x.load_v).powi(2) * 0.02).sum();
+    let ise_pi: f64 = out
+        .iter()
+        .map(|x| (x.model_v - x.load_v).powi(2) * 0.02)
+        .sum();
     assert!((2.0..3.0).contains(&ise_pi), "P+I ISE {ise_pi}");
 }
 
@@ -126,7 +181,13 @@ fn esh_small_signal_matches_gp() {
     }
     // Simulated small-signal sweep of the nonlinear model (noise and
     // quantisation off): 0.1 V sine, fundamental by correlation over whole periods.
-    let quiet = EshParams { load_noise_v: 0.0, stroke_noise_v: 0.0, strain_noise_v: 0.0, quantise: false, ..Default::default() };
+    let quiet = EshParams {
+        load_noise_v: 0.0,
+        stroke_noise_v: 0.0,
+        strain_noise_v: 0.0,
+        quantise: false,
+        ..Default::default()
+    };
     for f in [0.1, 1.0, 5.0] {
         let d = 0.001;
         let mut rig = EshRig::new(quiet.clone(), &s, d, 1).unwrap();
@@ -149,7 +210,10 @@ fn esh_small_signal_matches_gp() {
         let g = gp(w);
         let mag = resp.norm() / g.norm();
         let dph = (resp.arg() - g.arg()).to_degrees();
-        assert!((mag - 1.0).abs() < 0.05, "sweep {f} Hz: magnitude ratio {mag}");
+        assert!(
+            (mag - 1.0).abs() < 0.05,
+            "sweep {f} Hz: magnitude ratio {mag}"
+        );
         assert!(dph.abs() < 5.0, "sweep {f} Hz: phase difference {dph} deg");
     }
 }
@@ -160,13 +224,27 @@ fn esh_small_signal_matches_gp() {
 fn esh_substep_convergence() {
     let s = spec("en24t-d10");
     let trace = |h: f64| {
-        let p = EshParams { max_substep_s: h, load_noise_v: 0.0, stroke_noise_v: 0.0, strain_noise_v: 0.0, quantise: false, ..Default::default() };
+        let p = EshParams {
+            max_substep_s: h,
+            load_noise_v: 0.0,
+            stroke_noise_v: 0.0,
+            strain_noise_v: 0.0,
+            quantise: false,
+            ..Default::default()
+        };
         let mut rig = EshRig::new(p, &s, 0.02, 1).unwrap();
         let mut c = AnyController::Pi(Pi::new(PiSettings::default(), 0.02));
-        run(&mut rig, &mut c, "elastic", &["cycles=2"], &s).iter().map(|x| x.load_v).collect::<Vec<_>>()
+        run(&mut rig, &mut c, "elastic", &["cycles=2"], &s)
+            .iter()
+            .map(|x| x.load_v)
+            .collect::<Vec<_>>()
     };
     let (a, b) = (trace(1e-4), trace(5e-5));
-    let worst = a.iter().zip(&b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+    let worst = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max);
     assert!(worst < 0.001 * 10.0, "worst difference {worst} V");
     assert!(a.iter().any(|v| v.abs() > 0.5), "trace never loaded");
 }
@@ -182,6 +260,100 @@ fn pi_esh_and_nominal_agree() {
     let mut esh = EshRig::new(EshParams::default(), &s, 0.02, 7).unwrap();
     let mut c = AnyController::Pi(Pi::new(PiSettings::default(), 0.02));
     let b = run(&mut esh, &mut c, "elastic", &[], &s);
-    let rms = (a.iter().zip(&b).map(|(x, y)| (x.load_v - y.load_v).powi(2)).sum::<f64>() / a.len() as f64).sqrt();
+    let rms = (a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| (x.load_v - y.load_v).powi(2))
+        .sum::<f64>()
+        / a.len() as f64)
+        .sqrt();
     assert!(rms < 0.1 * 0.9, "RMS difference {rms} V");
+}
+
+/// Specimen law (section 3): for every shipped specimen, the 0.2 % offset
+/// intersection of the simulated monotonic curve (interpolated between the
+/// bracketing samples) equals the configured proof stress within 1 %, and
+/// the unloading slope equals E within 0.5 %.
+#[test]
+fn shipped_specimens_hit_their_proof_stress_and_unload_elastically() {
+    for name in ["al-d10", "al-d7", "en24t-d10", "en24t-d7"] {
+        let s = spec(name);
+        let law = s.law().unwrap();
+        let e = s.modulus_mpa();
+        let mut st = servotest::specimen::MaterialState::default();
+        let (mut prev_eps, mut prev_sig, mut rp) = (0.0, 0.0, None);
+        let mut eps = 0.0;
+        // 1e-5 strain steps: 200 samples per 0.2 % of strain, as a slow test records.
+        while eps < 0.006 {
+            eps += 1e-5;
+            let sig = law.commit(&mut st, eps);
+            let (g0, g1) = (prev_sig - e * (prev_eps - 0.002), sig - e * (eps - 0.002));
+            if rp.is_none() && g0 > 0.0 && g1 <= 0.0 {
+                let f = g0 / (g0 - g1);
+                rp = Some(prev_sig + f * (sig - prev_sig));
+            }
+            (prev_eps, prev_sig) = (eps, sig);
+        }
+        let rp = rp.unwrap();
+        assert!(
+            (rp / s.proof_stress_mpa - 1.0).abs() < 0.01,
+            "{name}: Rp0.2 {rp} vs {}",
+            s.proof_stress_mpa
+        );
+        let de = 0.5 * prev_sig / e;
+        let sig_after = law.commit(&mut st, eps - de);
+        let slope = (prev_sig - sig_after) / de;
+        assert!(
+            (slope / e - 1.0).abs() < 0.005,
+            "{name}: unloading slope {slope} vs E {e}"
+        );
+    }
+}
+
+/// Anti-windup: a demand the loop cannot reach within a 3 V command limit
+/// locks the gains at the limit, and they are released (adapting again)
+/// once the demand comes back within reach. Slow adaptation (scale 20
+/// counts/V) keeps the gains sane so that the test is about the lock alone.
+#[test]
+fn mcs_gains_lock_at_saturation_and_release() {
+    use servotest::control::Controller;
+    let s = spec("al-d10");
+    let mut rig = NominalRig::new(0.02, s.stiffness_n_per_mm(), s.length_mm, s.gauge_length_mm);
+    let settings = McsSettings {
+        command_limit_v: 3.0,
+        scale_counts_per_v: 20.0,
+        ..Default::default()
+    };
+    let mut c = Mcs::new(settings, 0.02).unwrap();
+    let (mut locked_gains, mut saw_lock) = (None, false);
+    for k in 0..4000 {
+        let r = if k < 2000 {
+            0.9
+        } else if k < 2500 {
+            5.0
+        } else {
+            0.9
+        };
+        let y = rig.read().unwrap().load_v;
+        let u = c.step(r, y);
+        assert!(u.abs() <= 3.0);
+        if k < 2000 {
+            assert!(!c.locked(), "locked on a reachable demand at tick {k}");
+        }
+        if (2100..2500).contains(&k) && c.locked() {
+            saw_lock = true;
+            match locked_gains {
+                None => locked_gains = Some(c.gains()),
+                Some(g) => assert_eq!(g, c.gains(), "gains moved while locked"),
+            }
+        }
+        rig.apply(u).unwrap();
+    }
+    assert!(saw_lock, "never locked on an unreachable 5 V demand");
+    assert!(!c.locked(), "lock never released");
+    assert_ne!(
+        c.gains(),
+        locked_gains.unwrap(),
+        "gains did not adapt after the release"
+    );
 }

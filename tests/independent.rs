@@ -22,7 +22,12 @@ impl Plant {
         let (p1, p2) = ((110.0 - disc) / 2.0, (110.0 + disc) / 2.0);
         let a = 2900.0 / (p2 - p1);
         let e = [(-p1 * D).exp(), (-p2 * D).exp()];
-        Plant { e, g: [(1.0 - e[0]) / p1, (1.0 - e[1]) / p2], c: [a, -a], x: [0.0; 2] }
+        Plant {
+            e,
+            g: [(1.0 - e[0]) / p1, (1.0 - e[1]) / p2],
+            c: [a, -a],
+            x: [0.0; 2],
+        }
     }
     fn y(&self) -> f64 {
         self.c[0] * self.x[0] + self.c[1] * self.x[1]
@@ -47,23 +52,45 @@ fn cli_trace(controller: &str) -> Vec<(f64, f64, f64)> {
     let bin = env!("CARGO_BIN_EXE_servotest");
     let o = Command::new(bin)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(["run", "elastic", "--specimen", "al-d10", "--controller", controller, "--rig", "nominal", "--set", "cycles=16"])
+        .args([
+            "run",
+            "elastic",
+            "--specimen",
+            "al-d10",
+            "--controller",
+            controller,
+            "--rig",
+            "nominal",
+            "--set",
+            "cycles=16",
+        ])
         .arg("--db")
         .arg(&db)
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let o = Command::new(bin).args(["export", "1", "--csv"]).arg(&csv).arg("--db").arg(&db).output().unwrap();
+    let o = Command::new(bin)
+        .args(["export", "1", "--csv"])
+        .arg(&csv)
+        .arg("--db")
+        .arg(&db)
+        .output()
+        .unwrap();
     assert!(o.status.success());
     let mut r = csv::Reader::from_path(&csv).unwrap();
     let h = r.headers().unwrap().clone();
     let col = |n: &str| h.iter().position(|x| x == n).unwrap();
     let (ct, cl, cu) = (col("t_s"), col("load_v"), col("command_v"));
-    r.records().map(|rec| {
-        let rec = rec.unwrap();
-        (rec[ct].parse().unwrap(), rec[cl].parse().unwrap(), rec[cu].parse().unwrap())
-    })
-    .collect()
+    r.records()
+        .map(|rec| {
+            let rec = rec.unwrap();
+            (
+                rec[ct].parse().unwrap(),
+                rec[cl].parse().unwrap(),
+                rec[cu].parse().unwrap(),
+            )
+        })
+        .collect()
 }
 
 #[test]

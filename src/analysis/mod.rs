@@ -17,7 +17,10 @@ pub struct TrackingStats {
 impl TrackingStats {
     /// Statistics for a loop at `interval_s`.
     pub fn new(interval_s: f64) -> TrackingStats {
-        TrackingStats { interval_s, ..Default::default() }
+        TrackingStats {
+            interval_s,
+            ..Default::default()
+        }
     }
 
     /// Adds one tick's error x_m(k) - y(k), volts.
@@ -35,15 +38,27 @@ impl TrackingStats {
 
     /// RMS error, kN.
     pub fn rms_kn(&self) -> f64 {
-        if self.n == 0 { 0.0 } else { (self.sum_sq_v2 / self.n as f64).sqrt() * LOAD_KN_PER_V }
+        if self.n == 0 {
+            0.0
+        } else {
+            (self.sum_sq_v2 / self.n as f64).sqrt() * LOAD_KN_PER_V
+        }
     }
 
     /// Results named with their units.
     pub fn results(&self) -> Vec<ResultValue> {
-        let r = |name: &str, value: f64, unit: &str| ResultValue { name: name.into(), value, unit: unit.into() };
+        let r = |name: &str, value: f64, unit: &str| ResultValue {
+            name: name.into(),
+            value,
+            unit: unit.into(),
+        };
         vec![
             r("ise_v2s", self.ise_v2s(), "V^2 s"),
-            r("ise_kn2s", self.ise_v2s() * LOAD_KN_PER_V * LOAD_KN_PER_V, "kN^2 s"),
+            r(
+                "ise_kn2s",
+                self.ise_v2s() * LOAD_KN_PER_V * LOAD_KN_PER_V,
+                "kN^2 s",
+            ),
             r("rms_error_kn", self.rms_kn(), "kN"),
             r("max_abs_error_kn", self.max_abs_v * LOAD_KN_PER_V, "kN"),
         ]

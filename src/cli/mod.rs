@@ -126,7 +126,11 @@ where
         Ok(()) => EXIT_OK,
         Err(e) => {
             eprintln!("servotest: {e:#}");
-            if e.downcast_ref::<crate::error::DefinitionError>().is_some() { EXIT_USAGE } else { EXIT_FAILURE }
+            if e.downcast_ref::<crate::error::DefinitionError>().is_some() {
+                EXIT_USAGE
+            } else {
+                EXIT_FAILURE
+            }
         }
     }
 }

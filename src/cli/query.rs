@@ -7,7 +7,7 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 
 use super::{default_db, project_dir};
-use crate::store::{StoredTest, Store, TestFilter};
+use crate::store::{Store, StoredTest, TestFilter};
 
 /// Arguments of `servotest results`.
 #[derive(Debug, Args)]
@@ -50,7 +50,10 @@ pub fn specimens(json: bool) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
-    println!("{:<12} {:<22} {:>6} {:>7} {:>6} {:>9} {:>14}", "name", "material", "D mm", "L mm", "E GPa", "Rp0.2 MPa", "k N/mm");
+    println!(
+        "{:<12} {:<22} {:>6} {:>7} {:>6} {:>9} {:>14}",
+        "name", "material", "D mm", "L mm", "E GPa", "Rp0.2 MPa", "k N/mm"
+    );
     for s in &list {
         println!(
             "{:<12} {:<22} {:>6} {:>7} {:>6} {:>9} {:>14.0}",
@@ -76,14 +79,23 @@ pub fn procedures(json: bool) -> Result<()> {
     }
     for p in &list {
         let p = &p.procedure;
-        println!("{:<22} {:<9} D = {:<6} s  {}", p.name, format!("{:?}", p.waveform).to_lowercase(), p.interval_s, p.description);
+        println!(
+            "{:<22} {:<9} D = {:<6} s  {}",
+            p.name,
+            format!("{:?}", p.waveform).to_lowercase(),
+            p.interval_s,
+            p.description
+        );
     }
     Ok(())
 }
 
 fn open_existing(db: &Path) -> Result<Store> {
     if !db.exists() {
-        bail!("no database at {} (run a test first, or give --db)", db.display());
+        bail!(
+            "no database at {} (run a test first, or give --db)",
+            db.display()
+        );
     }
     Store::open_readonly(db).with_context(|| format!("opening {}", db.display()))
 }
@@ -92,13 +104,21 @@ fn open_existing(db: &Path) -> Result<Store> {
 pub fn results(a: ResultsArgs) -> Result<()> {
     let db = a.db.unwrap_or_else(default_db);
     let store = open_existing(&db)?;
-    let filter = TestFilter { specimen: a.specimen, procedure: a.procedure, controller: a.controller, status: a.status };
+    let filter = TestFilter {
+        specimen: a.specimen,
+        procedure: a.procedure,
+        controller: a.controller,
+        status: a.status,
+    };
     let list = store.list_tests(&filter)?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&list)?);
         return Ok(());
     }
-    println!("{:>5}  {:<20}  {:<11}  {:<18}  {:<4}  {:<8}  {:<11}  reason", "id", "created", "specimen", "procedure", "ctrl", "rig", "status");
+    println!(
+        "{:>5}  {:<20}  {:<11}  {:<18}  {:<4}  {:<8}  {:<11}  reason",
+        "id", "created", "specimen", "procedure", "ctrl", "rig", "status"
+    );
     for t in list {
         println!(
             "{:>5}  {:<20}  {:<11}  {:<18}  {:<4}  {:<8}  {:<11}  {}",
@@ -117,10 +137,16 @@ pub fn results(a: ResultsArgs) -> Result<()> {
 
 /// The JSON shape shared by `run --json` and `show --json`.
 pub fn test_json(t: &StoredTest) -> serde_json::Value {
-    let results: serde_json::Map<String, serde_json::Value> =
-        t.results.iter().map(|r| (r.name.clone(), serde_json::json!(r.value))).collect();
-    let units: serde_json::Map<String, serde_json::Value> =
-        t.results.iter().map(|r| (r.name.clone(), serde_json::json!(r.unit))).collect();
+    let results: serde_json::Map<String, serde_json::Value> = t
+        .results
+        .iter()
+        .map(|r| (r.name.clone(), serde_json::json!(r.value)))
+        .collect();
+    let units: serde_json::Map<String, serde_json::Value> = t
+        .results
+        .iter()
+        .map(|r| (r.name.clone(), serde_json::json!(r.unit)))
+        .collect();
     serde_json::json!({
         "id": t.id,
         "status": t.status.as_str(),
@@ -161,7 +187,9 @@ pub fn print_human(t: &StoredTest) {
 /// `show`.
 pub fn show(id: i64, db: &Path, json: bool) -> Result<()> {
     let store = open_existing(db)?;
-    let t = store.get_test(id)?.with_context(|| format!("no test with id {id} in {}", db.display()))?;
+    let t = store
+        .get_test(id)?
+        .with_context(|| format!("no test with id {id} in {}", db.display()))?;
     if json {
         println!("{}", serde_json::to_string_pretty(&test_json(&t))?);
     } else {
@@ -178,13 +206,17 @@ pub fn export(id: i64, db: &Path, csv: &Path) -> Result<()> {
     }
     let f = std::fs::File::create(csv).with_context(|| format!("creating {}", csv.display()))?;
     let n = store.export_csv(id, std::io::BufWriter::new(f))?;
-    eprintln!("servotest: wrote {n} samples of test {id} to {}", csv.display());
+    eprintln!(
+        "servotest: wrote {n} samples of test {id} to {}",
+        csv.display()
+    );
     Ok(())
 }
 
 /// `sql`: read-only query, as an aligned table or CSV.
 pub fn sql(query: &str, db: &Path, as_csv: bool) -> Result<()> {
-    let store = Store::open_readonly(db).with_context(|| format!("opening {} read-only", db.display()))?;
+    let store =
+        Store::open_readonly(db).with_context(|| format!("opening {} read-only", db.display()))?;
     let t = store.query_readonly(query)?;
     if as_csv {
         let mut w = csv::Writer::from_writer(std::io::stdout());
@@ -202,10 +234,22 @@ pub fn sql(query: &str, db: &Path, as_csv: bool) -> Result<()> {
         }
     }
     let line = |cells: &[String]| {
-        cells.iter().enumerate().map(|(i, c)| format!("{:<w$}", c, w = widths[i])).collect::<Vec<_>>().join("  ")
+        cells
+            .iter()
+            .enumerate()
+            .map(|(i, c)| format!("{:<w$}", c, w = widths[i]))
+            .collect::<Vec<_>>()
+            .join("  ")
     };
     println!("{}", line(&t.columns));
-    println!("{}", widths.iter().map(|w| "-".repeat(*w)).collect::<Vec<_>>().join("  "));
+    println!(
+        "{}",
+        widths
+            .iter()
+            .map(|w| "-".repeat(*w))
+            .collect::<Vec<_>>()
+            .join("  ")
+    );
     for r in &t.rows {
         println!("{}", line(r));
     }

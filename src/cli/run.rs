@@ -103,7 +103,11 @@ pub fn run(a: RunArgs) -> i32 {
         Ok(code) => code,
         Err(e) => {
             eprintln!("servotest: {e:#}");
-            if e.downcast_ref::<DefinitionError>().is_some() { EXIT_USAGE } else { EXIT_FAILURE }
+            if e.downcast_ref::<DefinitionError>().is_some() {
+                EXIT_USAGE
+            } else {
+                EXIT_FAILURE
+            }
         }
     }
 }
@@ -117,16 +121,21 @@ fn run_inner(a: &RunArgs) -> Result<i32> {
     let demand = Demand::new(proc, &spec).map_err(|m| DefinitionError::other(&loaded.path, m))?;
     let mut controller = match a.controller {
         ControllerKind::Mcs => AnyController::Mcs(
-            Mcs::new(proc.mcs.clone(), d).map_err(|e| DefinitionError::other(&loaded.path, e.to_string()))?,
+            Mcs::new(proc.mcs.clone(), d)
+                .map_err(|e| DefinitionError::other(&loaded.path, e.to_string()))?,
         ),
         ControllerKind::Pi => AnyController::Pi(Pi::new(proc.pi, d)),
     };
     let mut rig = match a.rig {
-        RigKind::Nominal => {
-            AnyRig::Nominal(NominalRig::new(d, spec.stiffness_n_per_mm(), spec.length_mm, spec.gauge_length_mm))
-        }
+        RigKind::Nominal => AnyRig::Nominal(NominalRig::new(
+            d,
+            spec.stiffness_n_per_mm(),
+            spec.length_mm,
+            spec.gauge_length_mm,
+        )),
         RigKind::Esh => AnyRig::Esh(Box::new(
-            EshRig::new(proc.rig.clone(), &spec, d, a.seed).map_err(|m| DefinitionError::other(&spec_path, m))?,
+            EshRig::new(proc.rig.clone(), &spec, d, a.seed)
+                .map_err(|m| DefinitionError::other(&spec_path, m))?,
         )),
     };
     if !a.json {
@@ -158,20 +167,41 @@ fn run_inner(a: &RunArgs) -> Result<i32> {
             db.display()
         );
     }
-    let id = store.create_test(&header, &host_name(), env!("CARGO_PKG_VERSION"), env!("SERVOTEST_GIT_REV"))?;
+    let id = store.create_test(
+        &header,
+        &host_name(),
+        env!("CARGO_PKG_VERSION"),
+        env!("SERVOTEST_GIT_REV"),
+    )?;
     let rec = Recorder::start(&db, id, 4096)?;
-    let mut sink = RecorderSink { rec, realtime: a.realtime };
+    let mut sink = RecorderSink {
+        rec,
+        realtime: a.realtime,
+    };
     // Ctrl-C / SIGTERM end the test through the executive, which makes the
     // rig safe; the record is then finished as `interrupted`.
     static STOP: AtomicBool = AtomicBool::new(false);
     let _ = ctrlc::set_handler(|| STOP.store(true, std::sync::atomic::Ordering::Relaxed));
     let stop = &STOP;
-    let mut outcome = run_test(&mut rig, &mut controller, proc, demand, &spec, &mut sink, stop, &RunOptions {
-        realtime: a.realtime,
-    });
+    let mut outcome = run_test(
+        &mut rig,
+        &mut controller,
+        proc,
+        demand,
+        &spec,
+        &mut sink,
+        stop,
+        &RunOptions {
+            realtime: a.realtime,
+        },
+    );
     match sink.rec.finish() {
         Ok(st) => {
-            outcome.results.push(ResultValue { name: "rows_recorded".into(), value: st.rows_written as f64, unit: "1".into() });
+            outcome.results.push(ResultValue {
+                name: "rows_recorded".into(),
+                value: st.rows_written as f64,
+                unit: "1".into(),
+            });
             if st.rows_dropped > 0 {
                 outcome.results.push(ResultValue {
                     name: "rows_dropped".into(),
@@ -186,9 +216,14 @@ fn run_inner(a: &RunArgs) -> Result<i32> {
         }
     }
     store.finish_test(id, &outcome)?;
-    let stored = store.get_test(id)?.context("test vanished from the database")?;
+    let stored = store
+        .get_test(id)?
+        .context("test vanished from the database")?;
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&super::query::test_json(&stored))?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&super::query::test_json(&stored))?
+        );
     } else {
         super::query::print_human(&stored);
     }

@@ -110,7 +110,10 @@ impl McsSettings {
         let (am, bm) = if n == 1 {
             (DMatrix::from_row_slice(1, 1, &[-w]), vec![w])
         } else {
-            (DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -w * w, -2.0 * w]), vec![0.0, w * w])
+            (
+                DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -w * w, -2.0 * w]),
+                vec![0.0, w * w],
+            )
         };
         let qm = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(q.clone()));
         let p = solve_continuous_lyapunov(&am, &qm).ok_or(McsError::Lyapunov)?;
@@ -174,7 +177,10 @@ impl ReferenceModel {
             self.xm = if self.order == 1 {
                 [self.a1 * x1 + self.b1 * self.r_prev, 0.0]
             } else {
-                [x1 + self.d * x2, -self.c21 * x1 + self.c22 * x2 + self.c21 * self.r_prev]
+                [
+                    x1 + self.d * x2,
+                    -self.c21 * x1 + self.c22 * x2 + self.c21 * self.r_prev,
+                ]
             };
         }
         self.started = true;
@@ -208,6 +214,13 @@ impl ReferenceModel {
 /// while locked, the command is computed with the locked gains and clamped,
 /// and the lock is released on the first tick where that command is back
 /// inside the limit. The past values y_e(k-1), x(k-1), r(k-1) always advance.
+///
+/// Known consequence, kept because it is the thesis's rule: gains locked at
+/// values that saturate for every reachable state (for example a positive
+/// feedback gain K with 1.45 K > 1 on G_p) never release. With the default
+/// counts scaling this happens on `nominal` for square waves of 2.2 V and
+/// more (the adaptation increments grow with the square of the signal); the
+/// test record then shows the saturation and a tripped limit.
 #[derive(Debug, Clone)]
 pub struct Mcs {
     settings: McsSettings,
@@ -312,7 +325,11 @@ impl Controller for Mcs {
         self.x_prev = x;
         self.r_prev = r;
         self.y_prev_v = y_v;
-        if u_v.is_nan() { 0.0 } else { u_v.clamp(-lim, lim) }
+        if u_v.is_nan() {
+            0.0
+        } else {
+            u_v.clamp(-lim, lim)
+        }
     }
 
     fn gains(&self) -> [f64; 3] {
@@ -334,7 +351,11 @@ mod tests {
 
     #[test]
     fn ce_order2_matches_thesis_2_7() {
-        let s = McsSettings { order: 2, ts_s: 0.25, ..Default::default() };
+        let s = McsSettings {
+            order: 2,
+            ts_s: 0.25,
+            ..Default::default()
+        };
         let d = s.derive(0.01).unwrap();
         assert!((d.ce[0] - 0.01953).abs() < 5e-6, "{:?}", d.ce);
         assert!((d.ce[1] - 0.01624).abs() < 5e-6, "{:?}", d.ce);
@@ -342,8 +363,18 @@ mod tests {
 
     #[test]
     fn bad_order_and_q_are_errors() {
-        assert_eq!(McsSettings { order: 3, ..Default::default() }.derive(0.02), Err(McsError::Order(3)));
-        let s = McsSettings { q: vec![1.0, 2.0], ..Default::default() };
+        assert_eq!(
+            McsSettings {
+                order: 3,
+                ..Default::default()
+            }
+            .derive(0.02),
+            Err(McsError::Order(3))
+        );
+        let s = McsSettings {
+            q: vec![1.0, 2.0],
+            ..Default::default()
+        };
         assert_eq!(s.derive(0.02), Err(McsError::Q(1)));
     }
 
@@ -357,7 +388,12 @@ mod tests {
 
     #[test]
     fn gains_lock_at_the_command_limit() {
-        let s = McsSettings { alpha: 1e3, beta: 1e2, command_limit_v: 1.0, ..Default::default() };
+        let s = McsSettings {
+            alpha: 1e3,
+            beta: 1e2,
+            command_limit_v: 1.0,
+            ..Default::default()
+        };
         let mut c = Mcs::new(s, 0.02).unwrap();
         let mut saw_lock = false;
         for _ in 0..50 {
@@ -366,5 +402,39 @@ mod tests {
             saw_lock |= c.locked();
         }
         assert!(saw_lock);
+    }
+}
+
+#[cfg(test)]
+mod emcs_tests {
+    use super::*;
+
+    /// The EMCS term N y_e/(|y_e| + xi) adds to the command, with the sign of
+    /// y_e, and is absent by default.
+    #[test]
+    fn emcs_term_adds_a_switching_component() {
+        let base = McsSettings {
+            alpha: 0.0,
+            beta: 0.0,
+            ..Default::default()
+        };
+        let mut plain = Mcs::new(base.clone(), 0.02).unwrap();
+        let mut emcs = Mcs::new(
+            McsSettings {
+                emcs_n_v: 0.5,
+                emcs_xi: 1e-3,
+                ..base
+            },
+            0.02,
+        )
+        .unwrap();
+        for _ in 0..3 {
+            plain.step(1.0, 0.0);
+            emcs.step(1.0, 0.0);
+        }
+        // Zero adaptive weights: plain MCS gives 0; EMCS gives ~N (y_e > 0 >> xi).
+        assert_eq!(plain.step(1.0, 0.0), 0.0);
+        let u = emcs.step(1.0, 0.0);
+        assert!((u - 0.5).abs() < 1e-3, "{u}");
     }
 }

@@ -23,6 +23,8 @@ pub trait Controller {
 
 /// The controllers servotest ships, as an enum so the loop dispatches
 /// statically (no virtual call per tick).
+/// One controller lives per run, so the size difference of the variants costs nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum AnyController {
     /// Minimal Control Synthesis.

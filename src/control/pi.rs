@@ -19,7 +19,11 @@ pub struct PiSettings {
 
 impl Default for PiSettings {
     fn default() -> Self {
-        PiSettings { kp: 2.0, ki: 24.0, command_limit_v: 10.0 }
+        PiSettings {
+            kp: 2.0,
+            ki: 24.0,
+            command_limit_v: 10.0,
+        }
     }
 }
 
@@ -39,7 +43,12 @@ pub struct Pi {
 impl Pi {
     /// A P+I at control interval `interval_s`, with u(-1) = e(-1) = 0.
     pub fn new(settings: PiSettings, interval_s: f64) -> Pi {
-        Pi { settings, interval_s, u_prev_v: 0.0, e_prev_v: 0.0 }
+        Pi {
+            settings,
+            interval_s,
+            u_prev_v: 0.0,
+            e_prev_v: 0.0,
+        }
     }
 
     /// The settings in use.

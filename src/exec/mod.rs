@@ -10,8 +10,8 @@ use crate::analysis::TrackingStats;
 use crate::control::{AnyController, Controller, ReferenceModel};
 use crate::procedure::{Demand, LimitAction, Procedure, WaveShape};
 use crate::record::{ResultValue, Sample, Status, TestOutcome};
-use crate::specimen::Specimen;
 use crate::rig::{EXTENSOMETER_MM_PER_V, LOAD_KN_PER_V, Rig, STROKE_MM_PER_V};
+use crate::specimen::Specimen;
 
 /// Where samples go (the SQLite recorder, a vector in tests, nothing in benches).
 pub trait SampleSink {
@@ -75,13 +75,23 @@ impl CycleTracker {
     /// Closes a cycle; returns its stiffness (N/mm) from the peak-valley ranges.
     fn close(&mut self) -> f64 {
         let de = self.ext_max - self.ext_min;
-        let k = if de > 0.0 { (self.load_max - self.load_min) * 1e3 / de } else { f64::NAN };
+        let k = if de > 0.0 {
+            (self.load_max - self.load_min) * 1e3 / de
+        } else {
+            f64::NAN
+        };
         self.cycle += 1;
         if (1..=10).contains(&self.cycle) && k.is_finite() {
             self.reference_n_per_mm = self.reference_n_per_mm.max(k);
         }
         self.last_n_per_mm = k;
-        *self = CycleTracker { load_max: f64::MIN, load_min: f64::MAX, ext_max: f64::MIN, ext_min: f64::MAX, ..*self };
+        *self = CycleTracker {
+            load_max: f64::MIN,
+            load_min: f64::MAX,
+            ext_max: f64::MIN,
+            ext_min: f64::MAX,
+            ..*self
+        };
         k
     }
 }
@@ -105,8 +115,14 @@ pub fn run_test<R: Rig, S: SampleSink>(
         WaveShape::Cyclic { freq_hz, .. } => freq_hz,
         _ => 0.0,
     };
-    let planned_s = if cyclic { proc.cycles.unwrap_or(1.0) / freq_hz } else { f64::INFINITY };
-    let cap_s = proc.duration_s.unwrap_or(if cyclic { f64::INFINITY } else { 3600.0 });
+    let planned_s = if cyclic {
+        proc.cycles.unwrap_or(1.0) / freq_hz
+    } else {
+        f64::INFINITY
+    };
+    let cap_s = proc
+        .duration_s
+        .unwrap_or(if cyclic { f64::INFINITY } else { 3600.0 });
     let run_s = planned_s.min(cap_s);
     let max_ticks = (run_s / d).round().max(1.0) as u64;
     let per_cycle = cyclic && max_ticks > proc.record.per_cycle_above_ticks;
@@ -117,7 +133,8 @@ pub fn run_test<R: Rig, S: SampleSink>(
     let mut peak_load_kn: f64 = 0.0;
     let mut max_strain: f64 = 0.0;
     let mut low_load_s = 0.0;
-    let mut limit_notes: Vec<ResultValue> = Vec::new();
+    // First trip time of each limit (fixed size: nothing allocated per tick).
+    let mut first_trip_s: [Option<f64>; 4] = [None; 4];
     let confirm_s = proc.end.fracture_confirm_s;
     let t0 = Instant::now();
 
@@ -200,7 +217,10 @@ pub fn run_test<R: Rig, S: SampleSink>(
         sink.tick(Instant::now());
 
         if let Some(trip) = proc.limits.check(&sample) {
-            limit_notes.push(ResultValue { name: format!("limit_{}_tripped_at_s", trip.limit), value: t_s, unit: "s".into() });
+            let slot = &mut first_trip_s[trip.index];
+            if slot.is_none() {
+                *slot = Some(t_s);
+            }
             if proc.limits.action == LimitAction::Stop {
                 if per_cycle && !cycle_closed && k != 0 {
                     sink.push(&sample);
@@ -241,7 +261,10 @@ pub fn run_test<R: Rig, S: SampleSink>(
         if cycle_closed {
             if let Some(drop) = e.stiffness_drop_fraction {
                 let kc = cycles.last_n_per_mm;
-                if cycles.cycle > 10 && cycles.reference_n_per_mm > 0.0 && kc < (1.0 - drop) * cycles.reference_n_per_mm {
+                if cycles.cycle > 10
+                    && cycles.reference_n_per_mm > 0.0
+                    && kc < (1.0 - drop) * cycles.reference_n_per_mm
+                {
                     status = Status::Fractured;
                     reason = format!(
                         "failure: cycle {} stiffness {:.0} N/mm is {:.1} % below the reference {:.0} N/mm (criterion {:.0} %)",
@@ -271,16 +294,28 @@ pub fn run_test<R: Rig, S: SampleSink>(
     rig.make_safe();
 
     let mut results = tracking.results();
-    let r = |name: &str, value: f64, unit: &str| ResultValue { name: name.into(), value, unit: unit.into() };
+    let r = |name: &str, value: f64, unit: &str| ResultValue {
+        name: name.into(),
+        value,
+        unit: unit.into(),
+    };
     results.push(r("peak_load_kn", peak_load_kn, "kN"));
     results.push(r("max_abs_strain", max_strain, "1"));
     if cyclic {
         results.push(r("cycles_completed", cycles.cycle as f64, "1"));
         if cycles.reference_n_per_mm > 0.0 {
-            results.push(r("cycle_stiffness_reference_n_per_mm", cycles.reference_n_per_mm, "N/mm"));
+            results.push(r(
+                "cycle_stiffness_reference_n_per_mm",
+                cycles.reference_n_per_mm,
+                "N/mm",
+            ));
         }
         if cycles.last_n_per_mm.is_finite() {
-            results.push(r("cycle_stiffness_last_n_per_mm", cycles.last_n_per_mm, "N/mm"));
+            results.push(r(
+                "cycle_stiffness_last_n_per_mm",
+                cycles.last_n_per_mm,
+                "N/mm",
+            ));
         }
     }
     if let AnyController::Mcs(_) = controller {
@@ -291,6 +326,19 @@ pub fn run_test<R: Rig, S: SampleSink>(
         }
         results.push(r("final_gain_kr", kr, "1"));
     }
-    results.extend(limit_notes.into_iter().take(16));
-    TestOutcome { status, reason, ticks, duration_s: ticks as f64 * d, results }
+    for (name, t) in crate::procedure::limits::LIMIT_NAMES
+        .iter()
+        .zip(first_trip_s)
+    {
+        if let Some(t) = t {
+            results.push(r(&format!("limit_{name}_first_tripped_at_s"), t, "s"));
+        }
+    }
+    TestOutcome {
+        status,
+        reason,
+        ticks,
+        duration_s: ticks as f64 * d,
+        results,
+    }
 }

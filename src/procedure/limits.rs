@@ -21,7 +21,8 @@ pub enum LimitAction {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Limits {
-    /// Load limit, kN. Default 50 (the ±10 V load-cell range, 6.7).
+    /// Load limit, kN. Default 47.5: 95 % of the ±10 V = ±50 kN load-cell
+    /// range (6.7), so the limit can trip before the channel saturates.
     pub load_kn: Option<f64>,
     /// Stroke limit, mm. Default 48 (inside the ±50 mm end stops).
     pub stroke_mm: Option<f64>,
@@ -35,15 +36,26 @@ pub struct Limits {
 
 impl Default for Limits {
     fn default() -> Self {
-        Limits { load_kn: Some(50.0), stroke_mm: Some(48.0), strain: None, tracking_error_kn: None, action: LimitAction::Stop }
+        Limits {
+            load_kn: Some(47.5),
+            stroke_mm: Some(48.0),
+            strain: None,
+            tracking_error_kn: None,
+            action: LimitAction::Stop,
+        }
     }
 }
+
+/// The limits in the order [`Trip::index`] counts them.
+pub const LIMIT_NAMES: [&str; 4] = ["load_kn", "stroke_mm", "strain", "tracking_error_kn"];
 
 /// A tripped limit.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Trip {
     /// Which limit (`load_kn`, `stroke_mm`, `strain`, `tracking_error_kn`).
     pub limit: &'static str,
+    /// Position of `limit` in [`LIMIT_NAMES`].
+    pub index: usize,
     /// Measured value.
     pub value: f64,
     /// Limit value.
@@ -54,15 +66,26 @@ impl Limits {
     /// The first limit that `s` exceeds, if any.
     pub fn check(&self, s: &Sample) -> Option<Trip> {
         let checks = [
-            ("load_kn", s.load_kn.abs(), self.load_kn),
-            ("stroke_mm", s.stroke_mm.abs(), self.stroke_mm),
-            ("strain", s.strain.abs(), self.strain),
-            ("tracking_error_kn", ((s.model_v - s.load_v) * crate::rig::LOAD_KN_PER_V).abs(), self.tracking_error_kn),
+            (s.load_kn.abs(), self.load_kn),
+            (s.stroke_mm.abs(), self.stroke_mm),
+            (s.strain.abs(), self.strain),
+            (
+                ((s.model_v - s.load_v) * crate::rig::LOAD_KN_PER_V).abs(),
+                self.tracking_error_kn,
+            ),
         ];
-        checks.into_iter().find_map(|(limit, value, th)| match th {
-            Some(threshold) if value > threshold => Some(Trip { limit, value, threshold }),
-            _ => None,
-        })
+        checks
+            .into_iter()
+            .enumerate()
+            .find_map(|(index, (value, th))| match th {
+                Some(threshold) if value > threshold => Some(Trip {
+                    limit: LIMIT_NAMES[index],
+                    index,
+                    value,
+                    threshold,
+                }),
+                _ => None,
+            })
     }
 
     pub(crate) fn validate(&self, file: &Path, text: &str) -> Result<(), DefinitionError> {
@@ -74,7 +97,12 @@ impl Limits {
         ] {
             if let Some(v) = v {
                 if !(v > 0.0 && v.is_finite()) {
-                    return Err(DefinitionError::field(file, text, f, format!("must be a positive number, got {v}")));
+                    return Err(DefinitionError::field(
+                        file,
+                        text,
+                        f,
+                        format!("must be a positive number, got {v}"),
+                    ));
                 }
             }
         }
@@ -116,7 +144,12 @@ impl EndCriteria {
             if v > 0.0 && v < 1.0 {
                 Ok(())
             } else {
-                Err(DefinitionError::field(file, text, f, format!("must be between 0 and 1, got {v}")))
+                Err(DefinitionError::field(
+                    file,
+                    text,
+                    f,
+                    format!("must be between 0 and 1, got {v}"),
+                ))
             }
         };
         in01("end.fracture_load_fraction", self.fracture_load_fraction)?;
@@ -124,7 +157,12 @@ impl EndCriteria {
             in01("end.stiffness_drop_fraction", v)?;
         }
         if !(self.fracture_confirm_s >= 0.0) {
-            return Err(DefinitionError::field(file, text, "end.fracture_confirm_s", "must be >= 0"));
+            return Err(DefinitionError::field(
+                file,
+                text,
+                "end.fracture_confirm_s",
+                "must be >= 0",
+            ));
         }
         Ok(())
     }
@@ -136,8 +174,18 @@ mod tests {
 
     #[test]
     fn limits_trip_on_magnitude() {
-        let l = Limits { strain: Some(0.05), tracking_error_kn: Some(2.0), ..Default::default() };
-        let mut s = Sample { load_kn: 49.0, load_v: 9.8, model_v: 9.8, stroke_mm: -10.0, ..Default::default() };
+        let l = Limits {
+            strain: Some(0.05),
+            tracking_error_kn: Some(2.0),
+            ..Default::default()
+        };
+        let mut s = Sample {
+            load_kn: 47.0,
+            load_v: 9.8,
+            model_v: 9.8,
+            stroke_mm: -10.0,
+            ..Default::default()
+        };
         assert_eq!(l.check(&s), None);
         s.load_kn = -50.5;
         assert_eq!(l.check(&s).unwrap().limit, "load_kn");

@@ -64,7 +64,9 @@ pub struct RecordSettings {
 
 impl Default for RecordSettings {
     fn default() -> Self {
-        RecordSettings { per_cycle_above_ticks: 200_000 }
+        RecordSettings {
+            per_cycle_above_ticks: 200_000,
+        }
     }
 }
 
@@ -145,8 +147,13 @@ pub struct LoadedProcedure {
 
 impl Procedure {
     /// Parses `text` (from `file`), applies `--set KEY=VALUE` overrides and validates.
-    pub fn from_toml(text: &str, file: &Path, sets: &[String]) -> Result<Procedure, DefinitionError> {
-        let mut value: toml::Table = toml::from_str(text).map_err(|e| DefinitionError::from_toml(file, text, &e))?;
+    pub fn from_toml(
+        text: &str,
+        file: &Path,
+        sets: &[String],
+    ) -> Result<Procedure, DefinitionError> {
+        let mut value: toml::Table =
+            toml::from_str(text).map_err(|e| DefinitionError::from_toml(file, text, &e))?;
         for s in sets {
             apply_set(&mut value, s)?;
         }
@@ -167,11 +174,18 @@ impl Procedure {
     fn validate(&self, file: &Path, text: &str) -> Result<(), DefinitionError> {
         let err = |field: &str, msg: String| DefinitionError::field(file, text, field, msg);
         let pos = |field: &str, v: f64| -> Result<(), DefinitionError> {
-            if v > 0.0 && v.is_finite() { Ok(()) } else { Err(err(field, format!("must be a positive number, got {v}"))) }
+            if v > 0.0 && v.is_finite() {
+                Ok(())
+            } else {
+                Err(err(field, format!("must be a positive number, got {v}")))
+            }
         };
         pos("interval_s", self.interval_s)?;
         if self.interval_s > 1.0 {
-            return Err(err("interval_s", format!("must be at most 1 s, got {}", self.interval_s)));
+            return Err(err(
+                "interval_s",
+                format!("must be at most 1 s, got {}", self.interval_s),
+            ));
         }
         if let Some(d) = self.duration_s {
             pos("duration_s", d)?;
@@ -179,7 +193,11 @@ impl Procedure {
         match self.waveform {
             Waveform::Ramp => {
                 let Some(r) = &self.ramp else {
-                    return Err(err("ramp", "waveform = \"ramp\" needs a [ramp] table with stress_rate_mpa_per_s".into()));
+                    return Err(err(
+                        "ramp",
+                        "waveform = \"ramp\" needs a [ramp] table with stress_rate_mpa_per_s"
+                            .into(),
+                    ));
                 };
                 pos("ramp.stress_rate_mpa_per_s", r.stress_rate_mpa_per_s)?;
                 if r.stop_strain.is_none() && r.stop_force_kn.is_none() {
@@ -193,16 +211,29 @@ impl Procedure {
                 }
             }
             _ => {
-                pos("frequency_hz", self.frequency_hz.unwrap_or(f64::NAN))
-                    .map_err(|e| DefinitionError { message: format!("{} (cyclic waveforms need it)", e.message), ..e })?;
-                pos("cycles", self.cycles.unwrap_or(f64::NAN))
-                    .map_err(|e| DefinitionError { message: format!("{} (cyclic waveforms need it)", e.message), ..e })?;
-                let given = [self.amplitude_v.is_some(), self.amplitude_kn.is_some(), self.amplitude_mpa.is_some()]
-                    .iter()
-                    .filter(|b| **b)
-                    .count();
+                pos("frequency_hz", self.frequency_hz.unwrap_or(f64::NAN)).map_err(|e| {
+                    DefinitionError {
+                        message: format!("{} (cyclic waveforms need it)", e.message),
+                        ..e
+                    }
+                })?;
+                pos("cycles", self.cycles.unwrap_or(f64::NAN)).map_err(|e| DefinitionError {
+                    message: format!("{} (cyclic waveforms need it)", e.message),
+                    ..e
+                })?;
+                let given = [
+                    self.amplitude_v.is_some(),
+                    self.amplitude_kn.is_some(),
+                    self.amplitude_mpa.is_some(),
+                ]
+                .iter()
+                .filter(|b| **b)
+                .count();
                 if given > 1 {
-                    return Err(err("amplitude_v", "give only one of amplitude_v, amplitude_kn, amplitude_mpa".into()));
+                    return Err(err(
+                        "amplitude_v",
+                        "give only one of amplitude_v, amplitude_kn, amplitude_mpa".into(),
+                    ));
                 }
                 if given == 0 && self.amplitude_per_specimen_kn.is_empty() {
                     return Err(err(
@@ -210,7 +241,11 @@ impl Procedure {
                         "cyclic waveforms need amplitude_v, amplitude_kn, amplitude_mpa or [amplitude_per_specimen_kn]".into(),
                     ));
                 }
-                for (f, v) in [("amplitude_v", self.amplitude_v), ("amplitude_kn", self.amplitude_kn), ("amplitude_mpa", self.amplitude_mpa)] {
+                for (f, v) in [
+                    ("amplitude_v", self.amplitude_v),
+                    ("amplitude_kn", self.amplitude_kn),
+                    ("amplitude_mpa", self.amplitude_mpa),
+                ] {
                     if let Some(v) = v {
                         pos(f, v)?;
                     }
@@ -237,7 +272,10 @@ impl Procedure {
         pos("mcs.scale_counts_per_v", m.scale_counts_per_v)?;
         pos("mcs.command_limit_v", m.command_limit_v)?;
         if m.derive(self.interval_s).is_err() {
-            return Err(err("mcs.q", format!("must list {} positive diagonal entries", m.order)));
+            return Err(err(
+                "mcs.q",
+                format!("must list {} positive diagonal entries", m.order),
+            ));
         }
         pos("pi.kp", self.pi.kp)?;
         if !(self.pi.ki >= 0.0 && self.pi.ki.is_finite()) {
@@ -262,7 +300,11 @@ impl Procedure {
             ));
         }
         if let Some(r) = &self.ramp {
-            let (lo, hi) = if specimen.modulus_gpa < 150.0 { (2.0, 20.0) } else { (6.0, 60.0) };
+            let (lo, hi) = if specimen.modulus_gpa < 150.0 {
+                (2.0, 20.0)
+            } else {
+                (6.0, 60.0)
+            };
             if r.stress_rate_mpa_per_s < lo || r.stress_rate_mpa_per_s > hi {
                 w.push(format!(
                     "ramp.stress_rate_mpa_per_s = {} is outside ISO 6892-1 method B's {lo}-{hi} MPa/s for E = {} GPa",
@@ -291,7 +333,11 @@ impl Procedure {
             "procedure `{}` has no amplitude for specimen `{}` (amplitude_per_specimen_kn lists {})",
             self.name,
             specimen.name,
-            self.amplitude_per_specimen_kn.keys().cloned().collect::<Vec<_>>().join(", ")
+            self.amplitude_per_specimen_kn
+                .keys()
+                .cloned()
+                .collect::<Vec<_>>()
+                .join(", ")
         ))
     }
 
@@ -311,20 +357,32 @@ impl Procedure {
 pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), DefinitionError> {
     let file = Path::new("--set");
     let Some((key, raw)) = set.split_once('=') else {
-        return Err(DefinitionError::other(file, format!("`{set}`: expected KEY=VALUE, for example mcs.alpha=0.1")));
+        return Err(DefinitionError::other(
+            file,
+            format!("`{set}`: expected KEY=VALUE, for example mcs.alpha=0.1"),
+        ));
     };
     let key = key.trim();
     let value: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {}", raw.trim())) {
-        Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(raw.to_string())),
+        Ok(mut t) => t
+            .remove("v")
+            .unwrap_or(toml::Value::String(raw.to_string())),
         Err(_) => toml::Value::String(raw.trim().to_string()),
     };
     let parts: Vec<&str> = key.split('.').collect();
     if parts.iter().any(|p| p.is_empty()) {
-        return Err(DefinitionError { file: file.into(), line: None, field: Some(key.into()), message: "empty key segment".into() });
+        return Err(DefinitionError {
+            file: file.into(),
+            line: None,
+            field: Some(key.into()),
+            message: "empty key segment".into(),
+        });
     }
     let mut cur = table;
     for p in &parts[..parts.len() - 1] {
-        let entry = cur.entry(p.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        let entry = cur
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
         cur = match entry {
             toml::Value::Table(t) => t,
             _ => {
@@ -342,7 +400,11 @@ pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), DefinitionErr
 }
 
 /// Finds and loads a procedure by name (in `dir`) or path, with overrides.
-pub fn load(name_or_path: &str, dir: &Path, sets: &[String]) -> Result<LoadedProcedure, DefinitionError> {
+pub fn load(
+    name_or_path: &str,
+    dir: &Path,
+    sets: &[String],
+) -> Result<LoadedProcedure, DefinitionError> {
     let path = crate::error::resolve_definition(name_or_path, dir, "procedure")?;
     let text = std::fs::read_to_string(&path).map_err(|e| DefinitionError::io(&path, e))?;
     let procedure = Procedure::from_toml(&text, &path, sets)?;
@@ -353,10 +415,16 @@ pub fn load(name_or_path: &str, dir: &Path, sets: &[String]) -> Result<LoadedPro
 pub fn list(dir: &Path) -> Result<Vec<LoadedProcedure>, DefinitionError> {
     crate::error::list_definitions(dir, "procedure")?
         .into_iter()
-        .filter(|p| !p.file_stem().is_some_and(|s| s.to_string_lossy().starts_with("campaign")))
+        .filter(|p| {
+            !p.file_stem()
+                .is_some_and(|s| s.to_string_lossy().starts_with("campaign"))
+        })
         .map(|p| {
             let text = std::fs::read_to_string(&p).map_err(|e| DefinitionError::io(&p, e))?;
-            Ok(LoadedProcedure { procedure: Procedure::from_toml(&text, &p, &[])?, path: p })
+            Ok(LoadedProcedure {
+                procedure: Procedure::from_toml(&text, &p, &[])?,
+                path: p,
+            })
         })
         .collect()
 }

@@ -85,7 +85,9 @@ impl Demand {
             Waveform::Ramp => {
                 let r = proc.ramp.as_ref().ok_or("ramp waveform without [ramp]")?;
                 WaveShape::Ramp {
-                    rate_v_per_s: r.stress_rate_mpa_per_s * specimen.area_mm2() / 1e3 / LOAD_KN_PER_V,
+                    rate_v_per_s: r.stress_rate_mpa_per_s * specimen.area_mm2()
+                        / 1e3
+                        / LOAD_KN_PER_V,
                     stop_strain: r.stop_strain,
                     stop_load_v: r.stop_force_kn.map(|f| f / LOAD_KN_PER_V),
                     unload: r.unload,
@@ -105,7 +107,13 @@ impl Demand {
             WaveShape::Cyclic { amp_v, mean_v, .. } => amp_v + mean_v.abs(),
             WaveShape::Ramp { stop_load_v, .. } => stop_load_v.unwrap_or(0.0),
         };
-        Ok(Demand { shape, level_v: 0.0, phase: RampPhase::Loading, interval_s: proc.interval_s, peak_v })
+        Ok(Demand {
+            shape,
+            level_v: 0.0,
+            phase: RampPhase::Loading,
+            interval_s: proc.interval_s,
+            peak_v,
+        })
     }
 
     /// Demand r(k) at time `t_s`, given the latest measured strain and load
@@ -113,14 +121,29 @@ impl Demand {
     #[inline]
     pub fn value(&mut self, t_s: f64, strain: f64, load_v: f64) -> f64 {
         match self.shape {
-            WaveShape::Cyclic { kind, amp_v, mean_v, freq_hz } => mean_v + amp_v * unit_wave(kind, freq_hz * t_s),
-            WaveShape::Ramp { rate_v_per_s, stop_strain, stop_load_v, unload } => {
+            WaveShape::Cyclic {
+                kind,
+                amp_v,
+                mean_v,
+                freq_hz,
+            } => mean_v + amp_v * unit_wave(kind, freq_hz * t_s),
+            WaveShape::Ramp {
+                rate_v_per_s,
+                stop_strain,
+                stop_load_v,
+                unload,
+            } => {
                 let dv = rate_v_per_s * self.interval_s;
                 match self.phase {
                     RampPhase::Loading => {
-                        let stop = stop_strain.is_some_and(|s| strain >= s) || stop_load_v.is_some_and(|l| load_v >= l);
+                        let stop = stop_strain.is_some_and(|s| strain >= s)
+                            || stop_load_v.is_some_and(|l| load_v >= l);
                         if stop {
-                            self.phase = if unload { RampPhase::Unloading } else { RampPhase::Done };
+                            self.phase = if unload {
+                                RampPhase::Unloading
+                            } else {
+                                RampPhase::Done
+                            };
                             self.peak_v = self.peak_v.max(self.level_v);
                         } else {
                             self.level_v += dv;
@@ -129,7 +152,11 @@ impl Demand {
                     }
                     RampPhase::Unloading => {
                         // Snap the last step to exactly zero (no rounding residue).
-                        self.level_v = if self.level_v <= dv * (1.0 + 1e-9) { 0.0 } else { self.level_v - dv };
+                        self.level_v = if self.level_v <= dv * (1.0 + 1e-9) {
+                            0.0
+                        } else {
+                            self.level_v - dv
+                        };
                         if self.level_v == 0.0 {
                             self.phase = RampPhase::Done;
                         }
@@ -173,7 +200,12 @@ mod tests {
     #[test]
     fn ramp_rises_stops_and_unloads() {
         let mut d = Demand {
-            shape: WaveShape::Ramp { rate_v_per_s: 1.0, stop_strain: Some(0.01), stop_load_v: None, unload: true },
+            shape: WaveShape::Ramp {
+                rate_v_per_s: 1.0,
+                stop_strain: Some(0.01),
+                stop_load_v: None,
+                unload: true,
+            },
             level_v: 0.0,
             phase: RampPhase::Loading,
             interval_s: 0.1,

@@ -46,7 +46,8 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 use super::{
-    CONVERTER_RANGE_V, EXTENSOMETER_MM_PER_V, LOAD_KN_PER_V, Reading, Rig, RigError, STROKE_MM_PER_V, quantise_12bit,
+    CONVERTER_RANGE_V, EXTENSOMETER_MM_PER_V, LOAD_KN_PER_V, Reading, Rig, RigError,
+    STROKE_MM_PER_V, quantise_12bit,
 };
 use crate::specimen::{MaterialLaw, MaterialState, Specimen};
 
@@ -140,7 +141,11 @@ impl EshParams {
         let k = CALIBRATION_STIFFNESS_N_PER_MM * 1e3;
         let kce = GP_SLOW_ROOT_RAD_S * a * a * (1.0 / k + 1.0 / kh);
         let kq = GP_DC_GAIN * LOAD_KN_PER_V * 1e3 * kce / a;
-        EshCalibration { oil_stiffness_n_per_m: kh, leakage_m3_per_s_pa: kce, valve_gain_m3_per_s_v: kq }
+        EshCalibration {
+            oil_stiffness_n_per_m: kh,
+            leakage_m3_per_s_pa: kce,
+            valve_gain_m3_per_s_v: kq,
+        }
     }
 }
 
@@ -178,7 +183,12 @@ pub struct EshRig {
 
 impl EshRig {
     /// The model with `specimen` at control interval `interval_s`, noise seeded by `seed`.
-    pub fn new(params: EshParams, specimen: &Specimen, interval_s: f64, seed: u64) -> Result<EshRig, String> {
+    pub fn new(
+        params: EshParams,
+        specimen: &Specimen,
+        interval_s: f64,
+        seed: u64,
+    ) -> Result<EshRig, String> {
         let law = specimen.law().map_err(|e| e.to_string())?;
         let cal = params.calibrate();
         let substeps = (interval_s / params.max_substep_s).ceil().max(1.0) as usize;
@@ -216,7 +226,8 @@ impl EshRig {
     /// from the committed material state.
     #[inline]
     fn specimen_force(&self, x: f64) -> (f64, f64) {
-        let force_at = |ds: f64| self.law.trial(&self.mat, ds / self.length_m).0 * self.spec_area_mm2;
+        let force_at =
+            |ds: f64| self.law.trial(&self.mat, ds / self.length_m).0 * self.spec_area_mm2;
         if self.kframe <= 0.0 {
             return (force_at(x), x);
         }
@@ -224,7 +235,8 @@ impl EshRig {
         let mut ds = self.ds;
         for _ in 0..20 {
             let g = force_at(ds) - self.kframe * (x - ds);
-            let kt = self.law.tangent(&self.mat, ds / self.length_m) * self.spec_area_mm2 / self.length_m;
+            let kt = self.law.tangent(&self.mat, ds / self.length_m) * self.spec_area_mm2
+                / self.length_m;
             let step = g / (kt + self.kframe);
             ds -= step;
             if step.abs() < 1e-12 {
@@ -244,7 +256,8 @@ impl EshRig {
             xv: self.params.valve_bandwidth_rad_s * (u - s.xv),
             p: self.c_p * (q - self.cal.leakage_m3_per_s_pa * s.p - self.area_m2 * s.v),
             x: s.v,
-            v: (self.area_m2 * s.p - self.params.damping_n_s_per_m * s.v - f) / self.params.moving_mass_kg,
+            v: (self.area_m2 * s.p - self.params.damping_n_s_per_m * s.v - f)
+                / self.params.moving_mass_kg,
         }
     }
 
@@ -282,7 +295,11 @@ impl EshRig {
     /// elastic stiffness: C (jw I - A)^-1 B.
     pub fn linearised_response(&self, omega_rad_s: f64) -> Complex<f64> {
         let k_spec = self.law.e_mpa * self.spec_area_mm2 / self.length_m; // N/m
-        let k = if self.kframe > 0.0 { k_spec * self.kframe / (k_spec + self.kframe) } else { k_spec };
+        let k = if self.kframe > 0.0 {
+            k_spec * self.kframe / (k_spec + self.kframe)
+        } else {
+            k_spec
+        };
         let p = &self.params;
         let kq = self.cal.valve_gain_m3_per_s_v * (self.ps / self.ps_nom).sqrt();
         let m = p.moving_mass_kg;
@@ -296,7 +313,10 @@ impl EshRig {
         let b = DMatrix::from_row_slice(4, 1, &[p.valve_bandwidth_rad_s, 0.0, 0.0, 0.0]);
         let jw = Complex::new(0.0, omega_rad_s);
         let lhs = DMatrix::<Complex<f64>>::identity(4, 4) * jw - a.map(|v| Complex::new(v, 0.0));
-        let x = lhs.lu().solve(&b.map(|v| Complex::new(v, 0.0))).unwrap_or_else(|| DMatrix::zeros(4, 1));
+        let x = lhs
+            .lu()
+            .solve(&b.map(|v| Complex::new(v, 0.0)))
+            .unwrap_or_else(|| DMatrix::zeros(4, 1));
         // Load volts = k x / 5000 N/V.
         x[(2, 0)] * (k / (LOAD_KN_PER_V * 1e3))
     }
@@ -314,16 +334,28 @@ impl Rig for EshRig {
         let ext_mm = ds / self.length_m * self.gauge_length_mm;
         let strain_v = ext_mm / EXTENSOMETER_MM_PER_V + self.params.strain_noise_v * n();
         let r = if self.params.quantise {
-            Reading { load_v: quantise_12bit(load_v), stroke_v: quantise_12bit(stroke_v), strain_v: quantise_12bit(strain_v) }
+            Reading {
+                load_v: quantise_12bit(load_v),
+                stroke_v: quantise_12bit(stroke_v),
+                strain_v: quantise_12bit(strain_v),
+            }
         } else {
             let c = |v: f64| v.clamp(-CONVERTER_RANGE_V, CONVERTER_RANGE_V);
-            Reading { load_v: c(load_v), stroke_v: c(stroke_v), strain_v: c(strain_v) }
+            Reading {
+                load_v: c(load_v),
+                stroke_v: c(stroke_v),
+                strain_v: c(strain_v),
+            }
         };
         Ok(r)
     }
 
     fn apply(&mut self, u_v: f64) -> Result<(), RigError> {
-        let u = if self.params.quantise { quantise_12bit(u_v) } else { u_v.clamp(-CONVERTER_RANGE_V, CONVERTER_RANGE_V) };
+        let u = if self.params.quantise {
+            quantise_12bit(u_v)
+        } else {
+            u_v.clamp(-CONVERTER_RANGE_V, CONVERTER_RANGE_V)
+        };
         for _ in 0..self.substeps {
             let mut s = self.rk4(&self.st, u, self.h);
             if s.x.abs() > self.xlim {

@@ -6,7 +6,10 @@
 
 use nalgebra::DMatrix;
 
-use super::{CONVERTER_RANGE_V, EXTENSOMETER_MM_PER_V, LOAD_KN_PER_V, Reading, Rig, RigError, STROKE_MM_PER_V};
+use super::{
+    CONVERTER_RANGE_V, EXTENSOMETER_MM_PER_V, LOAD_KN_PER_V, Reading, Rig, RigError,
+    STROKE_MM_PER_V,
+};
 use crate::control::lyapunov::zoh;
 
 /// Numerator 2900 of G_p (eq. 6.22).
@@ -34,7 +37,12 @@ impl NominalRig {
     /// The plant at control interval `interval_s`. Stroke and strain are
     /// reported as load / stiffness for an elastic bar of `length_mm` with an
     /// extensometer of `gauge_length_mm`.
-    pub fn new(interval_s: f64, stiffness_n_per_mm: f64, length_mm: f64, gauge_length_mm: f64) -> NominalRig {
+    pub fn new(
+        interval_s: f64,
+        stiffness_n_per_mm: f64,
+        length_mm: f64,
+        gauge_length_mm: f64,
+    ) -> NominalRig {
         let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -GP_A0, -GP_A1]);
         let b = DMatrix::from_row_slice(2, 1, &[0.0, 1.0]);
         let (phi, gam) = zoh(&a, &b, interval_s);

@@ -84,7 +84,11 @@ impl MaterialLaw {
         damage_exponent: f64,
     ) -> Result<MaterialLaw, MaterialError> {
         if !(0.0 < sigma_p_mpa && sigma_p_mpa < rp02_mpa && rp02_mpa < sat_mpa) {
-            return Err(MaterialError::Ordering { sp: sigma_p_mpa, rp: rp02_mpa, ss: sat_mpa });
+            return Err(MaterialError::Ordering {
+                sp: sigma_p_mpa,
+                rp: rp02_mpa,
+                ss: sat_mpa,
+            });
         }
         let span = sat_mpa - sigma_p_mpa;
         let gamma = -(1.0 - (rp02_mpa - sigma_p_mpa) / span).ln() / PROOF_OFFSET_STRAIN;
@@ -258,7 +262,11 @@ mod tests {
     /// interpolation between bracketing samples; and the unloading slope.
     #[test]
     fn proof_stress_and_unloading_slope() {
-        for law in [al(), MaterialLaw::calibrate(210_000.0, 300.0, 320.0, 853.0, 0.13, 1655.0, -0.0948, 9.0).unwrap()] {
+        for law in [
+            al(),
+            MaterialLaw::calibrate(210_000.0, 300.0, 320.0, 853.0, 0.13, 1655.0, -0.0948, 9.0)
+                .unwrap(),
+        ] {
             let mut st = MaterialState::default();
             let mut prev: Option<(f64, f64)> = None;
             let mut rp = None;
@@ -278,7 +286,8 @@ mod tests {
                 prev = Some((eps, g));
             }
             let rp = rp.expect("offset line crossed");
-            let target = law.sigma_p_mpa + law.c_mpa / law.gamma * (1.0 - (-law.gamma * 0.002).exp());
+            let target =
+                law.sigma_p_mpa + law.c_mpa / law.gamma * (1.0 - (-law.gamma * 0.002).exp());
             assert!((rp / target - 1.0).abs() < 0.01, "rp {rp} target {target}");
             // Unload by 50 MPa worth of strain.
             let s0 = st.stress_mpa;
@@ -323,7 +332,10 @@ mod tests {
     #[test]
     fn damage_lowers_stiffness_and_ends_in_fracture() {
         // A weak Basquin coefficient so the test needs ~10^3 cycles, not 10^7.
-        let l = MaterialLaw { basquin_sf_mpa: 300.0, ..al() };
+        let l = MaterialLaw {
+            basquin_sf_mpa: 300.0,
+            ..al()
+        };
         let mut st = MaterialState::default();
         // Load control: ±120 MPa (elastic, below sigma_p), strain follows the damaged modulus.
         let mut cycles = 0u64;

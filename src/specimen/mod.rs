@@ -82,7 +82,8 @@ impl Specimen {
 
     /// Parses and validates a definition from `text` (read from `file`).
     pub fn from_toml(text: &str, file: &Path) -> Result<Specimen, DefinitionError> {
-        let spec: Specimen = toml::from_str(text).map_err(|e| DefinitionError::from_toml(file, text, &e))?;
+        let spec: Specimen =
+            toml::from_str(text).map_err(|e| DefinitionError::from_toml(file, text, &e))?;
         spec.validate(file, text)?;
         Ok(spec)
     }
@@ -97,11 +98,19 @@ impl Specimen {
             ("proof_stress_mpa", self.proof_stress_mpa),
             ("hardening_saturation_mpa", self.hardening_saturation_mpa),
             ("elongation_at_break_pct", self.elongation_at_break_pct),
-            ("fatigue_strength_coefficient_mpa", self.fatigue_strength_coefficient_mpa),
+            (
+                "fatigue_strength_coefficient_mpa",
+                self.fatigue_strength_coefficient_mpa,
+            ),
         ];
         for (field, v) in positive {
             if !(v > 0.0 && v.is_finite()) {
-                return Err(DefinitionError::field(file, text, field, format!("must be a positive number, got {v}")));
+                return Err(DefinitionError::field(
+                    file,
+                    text,
+                    field,
+                    format!("must be a positive number, got {v}"),
+                ));
             }
         }
         if !(self.fatigue_strength_exponent < 0.0 && self.fatigue_strength_exponent > -1.0) {
@@ -113,16 +122,36 @@ impl Specimen {
             ));
         }
         if !(self.damage_exponent >= 0.0 && self.damage_exponent.is_finite()) {
-            return Err(DefinitionError::field(file, text, "damage_exponent", "must be >= 0"));
+            return Err(DefinitionError::field(
+                file,
+                text,
+                "damage_exponent",
+                "must be >= 0",
+            ));
         }
         if self.gauge_length_mm > self.length_mm {
-            return Err(DefinitionError::field(file, text, "gauge_length_mm", "must not exceed length_mm"));
+            return Err(DefinitionError::field(
+                file,
+                text,
+                "gauge_length_mm",
+                "must not exceed length_mm",
+            ));
         }
         if !(self.proportional_limit_mpa < self.proof_stress_mpa) {
-            return Err(DefinitionError::field(file, text, "proof_stress_mpa", "must be above proportional_limit_mpa"));
+            return Err(DefinitionError::field(
+                file,
+                text,
+                "proof_stress_mpa",
+                "must be above proportional_limit_mpa",
+            ));
         }
         if !(self.proof_stress_mpa < self.hardening_saturation_mpa) {
-            return Err(DefinitionError::field(file, text, "hardening_saturation_mpa", "must be above proof_stress_mpa"));
+            return Err(DefinitionError::field(
+                file,
+                text,
+                "hardening_saturation_mpa",
+                "must be above proof_stress_mpa",
+            ));
         }
         let e_mpa = self.modulus_mpa();
         let eps_p = self.proof_stress_mpa / e_mpa + material::PROOF_OFFSET_STRAIN;
