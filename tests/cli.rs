@@ -403,3 +403,55 @@ fn sql_refuses_writes_and_leaves_the_database_unchanged() {
     assert_eq!(String::from_utf8_lossy(&o.stdout).trim(), "n\n125");
     assert_eq!(std::fs::read(&db).unwrap(), before);
 }
+
+/// A fatigue test runs until the per-cycle stiffness has dropped 50 %, and a
+/// long test records one row per cycle. The specimen is al-d10 with a weak
+/// Basquin coefficient (200 MPa) so that it fails within a few thousand cycles.
+#[test]
+fn fatigue_ends_at_the_stiffness_drop_and_records_per_cycle() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = tmpdb(&dir);
+    let spec = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("specimens/al-d10.toml"),
+    )
+    .unwrap();
+    let weak = spec
+        .replace(
+            "fatigue_strength_coefficient_mpa = 927.0",
+            "fatigue_strength_coefficient_mpa = 200.0",
+        )
+        .replace("name = \"al-d10\"", "name = \"al-d10-weak\"");
+    assert_ne!(weak, spec);
+    let path = write(dir.path(), "weak.toml", &weak);
+    let o = run_ok(&[
+        "run",
+        "fatigue",
+        "--specimen",
+        &path,
+        "--controller",
+        "mcs",
+        "--db",
+        &db,
+        "--json",
+        "--set",
+        "cycles=20000",
+    ]);
+    assert_eq!(o.status.code(), Some(3));
+    let v = json(&o);
+    assert_eq!(v["status"], "fractured");
+    assert!(
+        v["reason"].as_str().unwrap().contains("stiffness"),
+        "{}",
+        v["reason"]
+    );
+    let r = &v["results"];
+    let cycles = r["cycles_completed"].as_f64().unwrap();
+    assert!(cycles > 100.0 && cycles < 20000.0, "{cycles}");
+    assert!(
+        r["cycle_stiffness_last_n_per_mm"].as_f64().unwrap()
+            < 0.5 * r["cycle_stiffness_reference_n_per_mm"].as_f64().unwrap()
+    );
+    // Per-cycle recording: the first tick plus one row per completed cycle.
+    assert_eq!(r["rows_recorded"].as_f64().unwrap(), cycles + 1.0);
+    assert!(v["ticks"].as_f64().unwrap() > 200_000.0);
+}

@@ -88,7 +88,7 @@ impl McsSettings {
     /// Derives A_m, B_m, P, C_e and sigma for control interval `interval_s`.
     ///
     /// Order 1: A_m = -4/t_s, B_m = 4/t_s (6.28; the thesis prints x where
-    /// x_m is meant). Order 2: A_m = [[0,1],[-w^2,-2w]], B_m = [0, w^2],
+    /// x_m is meant). Order 2: `A_m = [[0,1],[-w^2,-2w]]`, `B_m = [0, w^2]`,
     /// w = 4/t_s, critically damped (5.5.2). P solves A_m^T P + P A_m = -Q.
     /// B_e = [0 .. 0 1]^T, which gives C_e = t_s/8 for order 1 (6.31) and
     /// [0.01953, 0.01624] for order 2 at t_s = 0.25 s, Q = diag(10,1) (2.7).
@@ -203,7 +203,7 @@ impl ReferenceModel {
 /// K_r(k) = K_r(k-1) + beta y_e(k) r(k) - sigma y_e(k-1) r(k-1)
 /// y_e(k) = C_e (x_m(k) - x(k)), sigma = beta - alpha D
 ///
-/// with x = [y] for order 1 and x = [y, (y(k)-y(k-1))/D] for order 2, all
+/// with `x = [y]` for order 1 and `x = [y, (y(k)-y(k-1))/D]` for order 2, all
 /// signals scaled by s (counts per volt), command u/s volts. Initial gains
 /// and past values are zero (K(-1) = K_r(-1) = 0, y_e(-1) = 0).
 ///
