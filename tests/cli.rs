@@ -15,6 +15,22 @@ fn run_ok(args: &[&str]) -> Output {
     bin().args(args).output().unwrap()
 }
 
+/// `servotest run PROCEDURE --specimen S --controller C --db DB EXTRA...`
+fn run_test(db: &str, procedure: &str, specimen: &str, controller: &str, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "run",
+        procedure,
+        "--specimen",
+        specimen,
+        "--controller",
+        controller,
+        "--db",
+        db,
+    ];
+    args.extend_from_slice(extra);
+    run_ok(&args)
+}
+
 fn json(o: &Output) -> serde_json::Value {
     serde_json::from_slice(&o.stdout).unwrap_or_else(|e| {
         panic!(
@@ -51,19 +67,7 @@ fn every_procedure_on_every_specimen_with_both_controllers() {
         };
         for s in SPECIMENS {
             for c in ["mcs", "pi"] {
-                let o = run_ok(&[
-                    "run",
-                    p,
-                    "--specimen",
-                    s,
-                    "--controller",
-                    c,
-                    "--db",
-                    &db,
-                    "--json",
-                    "--set",
-                    cap,
-                ]);
+                let o = run_test(&db, p, s, c, &["--json", "--set", cap]);
                 let code = o.status.code().unwrap();
                 let v = json(&o);
                 let status = v["status"].as_str().unwrap().to_string();
@@ -164,21 +168,13 @@ fn same_seed_gives_byte_identical_exports() {
     let db = tmpdb(&dir);
     let mut ids = Vec::new();
     for seed in ["5", "5", "6"] {
-        let o = run_ok(&[
-            "run",
-            "elastic",
-            "--specimen",
-            "al-d7",
-            "--controller",
-            "mcs",
-            "--seed",
-            seed,
-            "--db",
+        let o = run_test(
             &db,
-            "--json",
-            "--set",
-            "cycles=2",
-        ]);
+            "elastic",
+            "al-d7",
+            "mcs",
+            &["--seed", seed, "--json", "--set", "cycles=2"],
+        );
         assert!(o.status.success());
         ids.push(json(&o)["id"].as_i64().unwrap());
     }
@@ -211,21 +207,13 @@ fn same_seed_gives_byte_identical_exports() {
 fn show_json_reports_the_derived_mcs_values() {
     let dir = tempfile::tempdir().unwrap();
     let db = tmpdb(&dir);
-    let o = run_ok(&[
-        "run",
-        "elastic",
-        "--specimen",
-        "al-d10",
-        "--controller",
-        "mcs",
-        "--rig",
-        "nominal",
-        "--db",
+    let o = run_test(
         &db,
-        "--json",
-        "--set",
-        "cycles=1",
-    ]);
+        "elastic",
+        "al-d10",
+        "mcs",
+        &["--rig", "nominal", "--json", "--set", "cycles=1"],
+    );
     let id = json(&o)["id"].as_i64().unwrap();
     let o = run_ok(&["show", &id.to_string(), "--db", &db, "--json"]);
     let v = json(&o);
@@ -279,16 +267,7 @@ fn malformed_definitions_name_file_line_and_field_and_exit_2() {
     ];
     for (name, text, field, line) in cases {
         let path = write(dir.path(), name, &text);
-        let o = run_ok(&[
-            "run",
-            &path,
-            "--specimen",
-            "al-d10",
-            "--controller",
-            "pi",
-            "--db",
-            &db,
-        ]);
+        let o = run_test(&db, &path, "al-d10", "pi", &[]);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{name}: {err}");
         assert!(
@@ -306,16 +285,7 @@ fn malformed_definitions_name_file_line_and_field_and_exit_2() {
         "bad-spec.toml",
         &spec.replace("diameter_mm = 10.0", "diameter_mm = 0.0"),
     );
-    let o = run_ok(&[
-        "run",
-        "elastic",
-        "--specimen",
-        &path,
-        "--controller",
-        "pi",
-        "--db",
-        &db,
-    ]);
+    let o = run_test(&db, "elastic", &path, "pi", &[]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(
@@ -323,18 +293,7 @@ fn malformed_definitions_name_file_line_and_field_and_exit_2() {
         "{err}"
     );
     // A bad --set value is a definition error too.
-    let o = run_ok(&[
-        "run",
-        "elastic",
-        "--specimen",
-        "al-d10",
-        "--controller",
-        "pi",
-        "--db",
-        &db,
-        "--set",
-        "mcs.beta=-1",
-    ]);
+    let o = run_test(&db, "elastic", "al-d10", "pi", &["--set", "mcs.beta=-1"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("mcs.beta"));
     // Nothing was recorded for refused definitions.
@@ -369,19 +328,13 @@ fn specimens_lists_table_7_1_stiffness() {
 fn sql_refuses_writes_and_leaves_the_database_unchanged() {
     let dir = tempfile::tempdir().unwrap();
     let db = tmpdb(&dir);
-    let o = run_ok(&[
-        "run",
-        "elastic",
-        "--specimen",
-        "al-d10",
-        "--controller",
-        "pi",
-        "--db",
+    let o = run_test(
         &db,
-        "--json",
-        "--set",
-        "cycles=1",
-    ]);
+        "elastic",
+        "al-d10",
+        "pi",
+        &["--json", "--set", "cycles=1"],
+    );
     assert!(o.status.success());
     let before = std::fs::read(&db).unwrap();
     for q in [
@@ -423,19 +376,13 @@ fn fatigue_ends_at_the_stiffness_drop_and_records_per_cycle() {
         .replace("name = \"al-d10\"", "name = \"al-d10-weak\"");
     assert_ne!(weak, spec);
     let path = write(dir.path(), "weak.toml", &weak);
-    let o = run_ok(&[
-        "run",
-        "fatigue",
-        "--specimen",
-        &path,
-        "--controller",
-        "mcs",
-        "--db",
+    let o = run_test(
         &db,
-        "--json",
-        "--set",
-        "cycles=20000",
-    ]);
+        "fatigue",
+        &path,
+        "mcs",
+        &["--json", "--set", "cycles=20000"],
+    );
     assert_eq!(o.status.code(), Some(3));
     let v = json(&o);
     assert_eq!(v["status"], "fractured");
