@@ -357,3 +357,38 @@ fn mcs_gains_lock_at_saturation_and_release() {
         "gains did not adapt after the release"
     );
 }
+
+/// Optional load-frame compliance in series: at a held load the stroke is
+/// F (1/k_specimen + 1/k_frame) while the extensometer still sees only the
+/// specimen, F / (E A).
+#[test]
+fn frame_compliance_adds_series_stroke() {
+    let s = spec("al-d10");
+    let quiet = EshParams {
+        frame_stiffness_n_per_mm: 100_000.0,
+        load_noise_v: 0.0,
+        stroke_noise_v: 0.0,
+        strain_noise_v: 0.0,
+        quantise: false,
+        ..Default::default()
+    };
+    let mut rig = EshRig::new(quiet, &s, 0.02, 1).unwrap();
+    let mut c = AnyController::Pi(Pi::new(PiSettings::default(), 0.02));
+    let out = run(&mut rig, &mut c, "elastic", &["cycles=1"], &s);
+    // End of the first (positive) half-cycle: settled at +4.5 kN.
+    let held = out[61];
+    assert!((held.load_kn - 4.5).abs() < 0.01, "{held:?}");
+    let f_n = held.load_kn * 1e3;
+    let want_stroke = f_n * (1.0 / s.stiffness_n_per_mm() + 1.0 / 100_000.0);
+    assert!(
+        (held.stroke_mm / want_stroke - 1.0).abs() < 0.01,
+        "stroke {} vs {want_stroke}",
+        held.stroke_mm
+    );
+    let want_strain = f_n / (s.modulus_mpa() * s.area_mm2());
+    assert!(
+        (held.strain / want_strain - 1.0).abs() < 0.01,
+        "strain {} vs {want_strain}",
+        held.strain
+    );
+}
