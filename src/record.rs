@@ -135,3 +135,40 @@ pub struct TestOutcome {
     /// Named results.
     pub results: Vec<ResultValue>,
 }
+
+/// One completed cycle of a cyclic test: the stiffness history and the
+/// per-cycle tracking figures (table `cycles`).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct CycleRow {
+    /// Cycle number, 1-based.
+    pub cycle: u64,
+    /// Time of the cycle's last tick, s.
+    pub t_end_s: f64,
+    /// Highest measured load in the cycle, kN.
+    pub peak_kn: f64,
+    /// Lowest measured load in the cycle, kN.
+    pub valley_kn: f64,
+    /// Highest demand in the cycle, kN.
+    pub demand_peak_kn: f64,
+    /// Lowest demand in the cycle, kN.
+    pub demand_valley_kn: f64,
+    /// ISE of x_m - y over the cycle, V^2 s.
+    pub ise_v2s: f64,
+    /// (peak - valley) load over the specimen-extension range, N/mm.
+    pub stiffness_n_per_mm: f64,
+}
+
+impl CycleRow {
+    /// Peak amplitude error: measured peak minus demanded peak, kN.
+    pub fn peak_error_kn(&self) -> f64 {
+        self.peak_kn - self.demand_peak_kn
+    }
+    /// Valley amplitude error: measured valley minus demanded valley, kN.
+    pub fn valley_error_kn(&self) -> f64 {
+        self.valley_kn - self.demand_valley_kn
+    }
+    /// Load amplitude (peak - valley) / 2, kN.
+    pub fn amplitude_kn(&self) -> f64 {
+        0.5 * (self.peak_kn - self.valley_kn)
+    }
+}

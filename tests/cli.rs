@@ -398,6 +398,24 @@ fn fatigue_ends_at_the_stiffness_drop_and_records_per_cycle() {
         r["cycle_stiffness_last_n_per_mm"].as_f64().unwrap()
             < 0.5 * r["cycle_stiffness_reference_n_per_mm"].as_f64().unwrap()
     );
+    // The stiffness history: one row per completed cycle in `cycles`, and the
+    // analysis finds the failure cycle from it.
+    let o = run_ok(&[
+        "sql",
+        "SELECT count(*), max(cycle) FROM cycles",
+        "--db",
+        &db,
+        "--csv",
+    ]);
+    let line = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .nth(1)
+        .unwrap()
+        .to_string();
+    assert_eq!(line, format!("{cycles},{cycles}"));
+    let fail = r["cycles_to_failure_stiffness"].as_f64().unwrap();
+    assert!(fail <= cycles && fail > 0.9 * cycles, "{fail} vs {cycles}");
+    assert!(r["stable_cycle_amplitude_kn"].as_f64().unwrap() > 3.0);
     // Per-cycle recording: the first tick plus one row per completed cycle.
     assert_eq!(r["rows_recorded"].as_f64().unwrap(), cycles + 1.0);
     assert!(v["ticks"].as_f64().unwrap() > 200_000.0);

@@ -41,10 +41,10 @@ fn run(
         &RunOptions::default(),
     );
     assert_eq!(
-        o.status,
+        o.outcome.status,
         servotest::record::Status::Completed,
         "{}",
-        o.reason
+        o.outcome.reason
     );
     out
 }

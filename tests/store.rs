@@ -114,8 +114,8 @@ fn migrations_create_tables_and_set_user_version() {
         .query_readonly("SELECT name FROM sqlite_master WHERE type = 'table' ORDER BY name")
         .unwrap();
     let names: Vec<&str> = tables.rows.iter().map(|r| r[0].as_str()).collect();
-    assert_eq!(names, ["results", "samples", "tests"]);
-    assert_eq!(SCHEMA_VERSION, 1);
+    assert_eq!(names, ["cycles", "results", "samples", "tests"]);
+    assert_eq!(SCHEMA_VERSION, 2);
     assert_eq!(scalar(&store, "PRAGMA user_version"), SCHEMA_VERSION);
     let mode: String = rusqlite::Connection::open(&path)
         .and_then(|c| c.pragma_query_value(None, "journal_mode", |r| r.get(0)))
@@ -144,7 +144,7 @@ fn newer_schema_is_refused_and_left_alone() {
                 err,
                 StoreError::SchemaTooNew {
                     found: 999,
-                    supported: 1,
+                    supported: SCHEMA_VERSION,
                     ..
                 }
             ),
@@ -153,7 +153,7 @@ fn newer_schema_is_refused_and_left_alone() {
         let msg = err.to_string();
         assert!(
             msg.contains(
-                "database schema version 999 is newer than this servotest supports (1); upgrade servotest"
+                "database schema version 999 is newer than this servotest supports (2); upgrade servotest"
             ),
             "{msg}"
         );
@@ -726,7 +726,8 @@ fn query_readonly_answers_reads_and_refuses_writes() {
         scalar(&ro, "SELECT count(*) FROM sqlite_master"),
         scalar(&ro, "PRAGMA user_version"),
     );
-    assert_eq!(before, (10, 1, 4, 1));
+    // Four tables plus the cycles table (migration 2) in sqlite_master.
+    assert_eq!(before, (10, 1, 5, 2));
     assert_eq!(after, before);
     assert!(!dir.path().join("x.db").exists(), "ATTACH never ran");
     assert!(!Path::new("copy.db").exists(), "VACUUM INTO never ran");

@@ -2,6 +2,7 @@
 //! and maps outcomes to exit codes (0 completed, 3 ended early with its
 //! record written, 2 usage or definition error, 1 anything else).
 
+mod analyze;
 mod query;
 mod run;
 
@@ -30,6 +31,8 @@ pub struct Cli {
 enum Command {
     /// Run a test procedure on a specimen and record it.
     Run(run::RunArgs),
+    /// Tensile properties (E, Rp0.2, Rm) of a curve in a foreign CSV file.
+    Analyze(analyze::AnalyzeArgs),
     /// List the shipped specimens with their computed stiffness.
     Specimens {
         /// Print JSON.
@@ -115,6 +118,7 @@ where
     let db = |d: Option<PathBuf>| d.unwrap_or_else(default_db);
     let res = match cli.command {
         Command::Run(a) => return run::run(a),
+        Command::Analyze(a) => return analyze::analyze(a),
         Command::Specimens { json } => query::specimens(json),
         Command::Procedures { json } => query::procedures(json),
         Command::Results(a) => query::results(a),

@@ -183,7 +183,7 @@ fn run_inner(a: &RunArgs) -> Result<i32> {
     static STOP: AtomicBool = AtomicBool::new(false);
     let _ = ctrlc::set_handler(|| STOP.store(true, std::sync::atomic::Ordering::Relaxed));
     let stop = &STOP;
-    let mut outcome = run_test(
+    let report = run_test(
         &mut rig,
         &mut controller,
         proc,
@@ -195,7 +195,8 @@ fn run_inner(a: &RunArgs) -> Result<i32> {
             realtime: a.realtime,
         },
     );
-    match sink.rec.finish() {
+    let mut outcome = report.outcome;
+    let per_tick = match sink.rec.finish() {
         Ok(st) => {
             outcome.results.push(ResultValue {
                 name: "rows_recorded".into(),
@@ -209,12 +210,30 @@ fn run_inner(a: &RunArgs) -> Result<i32> {
                     unit: "1".into(),
                 });
             }
+            st.rows_written == outcome.ticks && st.rows_dropped == 0
         }
         Err(e) => {
             outcome.status = Status::Aborted;
             outcome.reason = format!("recorder failed: {e}; {}", outcome.reason);
+            false
         }
-    }
+    };
+    // Analysis reads the stored record (samples only when every tick was kept).
+    let mut store = store;
+    store.insert_cycles(id, &report.cycles)?;
+    let samples = if per_tick {
+        store.samples(id)?
+    } else {
+        Vec::new()
+    };
+    outcome
+        .results
+        .extend(crate::analysis::record::analyze_record(
+            &samples,
+            &report.cycles,
+            &spec,
+            proc,
+        ));
     store.finish_test(id, &outcome)?;
     let stored = store
         .get_test(id)?

@@ -7,9 +7,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use crate::analysis::TrackingStats;
+use crate::analysis::tracking::ReversalCounter;
 use crate::control::{AnyController, Controller, ReferenceModel};
 use crate::procedure::{Demand, LimitAction, Procedure, WaveShape};
-use crate::record::{ResultValue, Sample, Status, TestOutcome};
+use crate::record::{CycleRow, ResultValue, Sample, Status, TestOutcome};
 use crate::rig::{EXTENSOMETER_MM_PER_V, LOAD_KN_PER_V, Rig, STROKE_MM_PER_V};
 use crate::specimen::Specimen;
 
@@ -41,59 +42,84 @@ pub struct RunOptions {
     pub realtime: bool,
 }
 
-/// Per-cycle peak/valley tracking for cyclic tests.
+/// Per-cycle peak/valley tracking for cyclic tests; closes one [`CycleRow`] per cycle.
 #[derive(Debug, Clone, Copy)]
 struct CycleTracker {
-    cycle: u64,
-    load_max: f64,
-    load_min: f64,
+    row: CycleRow,
     ext_max: f64,
     ext_min: f64,
+    sum_sq_v2: f64,
     reference_n_per_mm: f64,
-    last_n_per_mm: f64,
 }
 
 impl CycleTracker {
     fn new() -> Self {
         CycleTracker {
-            cycle: 0,
-            load_max: f64::MIN,
-            load_min: f64::MAX,
+            row: CycleRow {
+                cycle: 0,
+                ..CycleTracker::open_row()
+            },
             ext_max: f64::MIN,
             ext_min: f64::MAX,
+            sum_sq_v2: 0.0,
             reference_n_per_mm: 0.0,
-            last_n_per_mm: f64::NAN,
+        }
+    }
+    fn open_row() -> CycleRow {
+        CycleRow {
+            peak_kn: f64::MIN,
+            valley_kn: f64::MAX,
+            demand_peak_kn: f64::MIN,
+            demand_valley_kn: f64::MAX,
+            stiffness_n_per_mm: f64::NAN,
+            ..CycleRow::default()
         }
     }
     #[inline]
-    fn add(&mut self, load_kn: f64, ext_mm: f64) {
-        self.load_max = self.load_max.max(load_kn);
-        self.load_min = self.load_min.min(load_kn);
+    fn add(&mut self, load_kn: f64, demand_kn: f64, ext_mm: f64, e_v: f64) {
+        let r = &mut self.row;
+        r.peak_kn = r.peak_kn.max(load_kn);
+        r.valley_kn = r.valley_kn.min(load_kn);
+        r.demand_peak_kn = r.demand_peak_kn.max(demand_kn);
+        r.demand_valley_kn = r.demand_valley_kn.min(demand_kn);
         self.ext_max = self.ext_max.max(ext_mm);
         self.ext_min = self.ext_min.min(ext_mm);
+        self.sum_sq_v2 += e_v * e_v;
     }
-    /// Closes a cycle; returns its stiffness (N/mm) from the peak-valley ranges.
-    fn close(&mut self) -> f64 {
+    /// Closes a cycle ending at `t_end_s`; its stiffness is the peak-valley
+    /// load range over the specimen-extension range, N/mm.
+    fn close(&mut self, t_end_s: f64, interval_s: f64) -> CycleRow {
         let de = self.ext_max - self.ext_min;
-        let k = if de > 0.0 {
-            (self.load_max - self.load_min) * 1e3 / de
+        let mut row = self.row;
+        row.cycle += 1;
+        row.t_end_s = t_end_s;
+        row.ise_v2s = self.sum_sq_v2 * interval_s;
+        row.stiffness_n_per_mm = if de > 0.0 {
+            (row.peak_kn - row.valley_kn) * 1e3 / de
         } else {
             f64::NAN
         };
-        self.cycle += 1;
-        if (1..=10).contains(&self.cycle) && k.is_finite() {
-            self.reference_n_per_mm = self.reference_n_per_mm.max(k);
+        if (1..=10).contains(&row.cycle) && row.stiffness_n_per_mm.is_finite() {
+            self.reference_n_per_mm = self.reference_n_per_mm.max(row.stiffness_n_per_mm);
         }
-        self.last_n_per_mm = k;
-        *self = CycleTracker {
-            load_max: f64::MIN,
-            load_min: f64::MAX,
-            ext_max: f64::MIN,
-            ext_min: f64::MAX,
-            ..*self
+        self.row = CycleRow {
+            cycle: row.cycle,
+            ..CycleTracker::open_row()
         };
-        k
+        self.ext_max = f64::MIN;
+        self.ext_min = f64::MAX;
+        self.sum_sq_v2 = 0.0;
+        row
     }
+}
+
+/// What a run produces: the outcome and, for cyclic tests, one row per completed cycle.
+#[derive(Debug, Clone)]
+pub struct RunReport {
+    /// Status, reason, ticks, duration and the online results.
+    pub outcome: TestOutcome,
+    /// Per-cycle rows (empty for ramps).
+    pub cycles: Vec<CycleRow>,
 }
 
 /// Runs one test to its end and returns the outcome. Every end makes the
@@ -108,7 +134,7 @@ pub fn run_test<R: Rig, S: SampleSink>(
     sink: &mut S,
     stop: &AtomicBool,
     opts: &RunOptions,
-) -> TestOutcome {
+) -> RunReport {
     let d = proc.interval_s;
     let cyclic = matches!(demand.shape, WaveShape::Cyclic { .. });
     let freq_hz = match demand.shape {
@@ -130,6 +156,26 @@ pub fn run_test<R: Rig, S: SampleSink>(
     let mut reference = ReferenceModel::new(proc.mcs.order, proc.mcs.ts_s, d);
     let mut tracking = TrackingStats::new(d);
     let mut cycles = CycleTracker::new();
+    // Cycle count from the measured load by peak and valley detection
+    // (independent of the demand clock), gated at 25 % of the demand's
+    // peak-to-peak range so that overshoot ringing (P+I rings at about
+    // 15 % of the range on the square waves) is not counted.
+    let amp_kn = match demand.shape {
+        WaveShape::Cyclic { amp_v, .. } => amp_v * LOAD_KN_PER_V,
+        _ => f64::INFINITY,
+    };
+    let mut reversals = ReversalCounter::new(0.5 * amp_kn);
+    // Preallocated so the loop does not allocate per cycle (bounded to 10^7 rows).
+    let planned_cycles = if cyclic {
+        (run_s * freq_hz).ceil().min(1e7) as usize + 1
+    } else {
+        0
+    };
+    let mut cycle_rows: Vec<CycleRow> = Vec::with_capacity(planned_cycles);
+    let mut last_cycle = CycleRow {
+        stiffness_n_per_mm: f64::NAN,
+        ..CycleRow::default()
+    };
     let mut peak_load_kn: f64 = 0.0;
     let mut max_strain: f64 = 0.0;
     let mut low_load_s = 0.0;
@@ -204,10 +250,14 @@ pub fn run_test<R: Rig, S: SampleSink>(
         // Cycle bookkeeping and per-cycle recording.
         let mut cycle_closed = false;
         if cyclic {
-            cycles.add(load_kn, spec_ext_mm);
+            cycles.add(load_kn, r * LOAD_KN_PER_V, spec_ext_mm, xm - y);
+            reversals.add(load_kn);
             let cycle_of = |k: u64| (freq_hz * k as f64 * d + 1e-9).floor();
             if cycle_of(k + 1) > cycle_of(k) {
-                cycles.close();
+                last_cycle = cycles.close(t_s, d);
+                if cycle_rows.len() < cycle_rows.capacity() {
+                    cycle_rows.push(last_cycle);
+                }
                 cycle_closed = true;
             }
         }
@@ -260,15 +310,15 @@ pub fn run_test<R: Rig, S: SampleSink>(
         }
         if cycle_closed {
             if let Some(drop) = e.stiffness_drop_fraction {
-                let kc = cycles.last_n_per_mm;
-                if cycles.cycle > 10
+                let kc = last_cycle.stiffness_n_per_mm;
+                if last_cycle.cycle > 10
                     && cycles.reference_n_per_mm > 0.0
                     && kc < (1.0 - drop) * cycles.reference_n_per_mm
                 {
                     status = Status::Fractured;
                     reason = format!(
                         "failure: cycle {} stiffness {:.0} N/mm is {:.1} % below the reference {:.0} N/mm (criterion {:.0} %)",
-                        cycles.cycle,
+                        last_cycle.cycle,
                         kc,
                         (1.0 - kc / cycles.reference_n_per_mm) * 100.0,
                         cycles.reference_n_per_mm,
@@ -302,7 +352,8 @@ pub fn run_test<R: Rig, S: SampleSink>(
     results.push(r("peak_load_kn", peak_load_kn, "kN"));
     results.push(r("max_abs_strain", max_strain, "1"));
     if cyclic {
-        results.push(r("cycles_completed", cycles.cycle as f64, "1"));
+        results.push(r("cycles_completed", last_cycle.cycle as f64, "1"));
+        results.push(r("cycles_counted_peak_valley", reversals.cycles(), "1"));
         if cycles.reference_n_per_mm > 0.0 {
             results.push(r(
                 "cycle_stiffness_reference_n_per_mm",
@@ -310,10 +361,10 @@ pub fn run_test<R: Rig, S: SampleSink>(
                 "N/mm",
             ));
         }
-        if cycles.last_n_per_mm.is_finite() {
+        if last_cycle.stiffness_n_per_mm.is_finite() {
             results.push(r(
                 "cycle_stiffness_last_n_per_mm",
-                cycles.last_n_per_mm,
+                last_cycle.stiffness_n_per_mm,
                 "N/mm",
             ));
         }
@@ -334,11 +385,14 @@ pub fn run_test<R: Rig, S: SampleSink>(
             results.push(r(&format!("limit_{name}_first_tripped_at_s"), t, "s"));
         }
     }
-    TestOutcome {
-        status,
-        reason,
-        ticks,
-        duration_s: ticks as f64 * d,
-        results,
+    RunReport {
+        outcome: TestOutcome {
+            status,
+            reason,
+            ticks,
+            duration_s: ticks as f64 * d,
+            results,
+        },
+        cycles: cycle_rows,
     }
 }

@@ -32,10 +32,13 @@ use rusqlite::types::{FromSql, FromSqlError, FromSqlResult, ValueRef};
 use rusqlite::{Batch, Connection, OpenFlags, OptionalExtension, Row, TransactionBehavior};
 use serde::Serialize;
 
-use crate::record::{ResultValue, Sample, Status, TestHeader, TestOutcome};
+use crate::record::{CycleRow, ResultValue, Sample, Status, TestHeader, TestOutcome};
 
 /// The migrations, in order: entry `i` brings the schema to version `i + 1`.
-const MIGRATIONS: &[&str] = &[include_str!("../../db/0001_init.sql")];
+const MIGRATIONS: &[&str] = &[
+    include_str!("../../db/0001_init.sql"),
+    include_str!("../../db/0002_cycles.sql"),
+];
 
 /// The schema version this build creates and understands (`PRAGMA user_version`).
 pub const SCHEMA_VERSION: i64 = MIGRATIONS.len() as i64;
@@ -634,6 +637,79 @@ impl Store {
 
     /// Writes the samples of test `id` as CSV (header [`CSV_HEADER`], floats
     /// in Rust's shortest round-trip `Display`, so equal samples give
+
+    /// Stores the per-cycle summary rows of test `id` (replacing any), in one transaction.
+    pub fn insert_cycles(&mut self, id: i64, cycles: &[CycleRow]) -> Result<()> {
+        self.require_test(id)?;
+        let tx = self.conn.transaction().map_err(|source| StoreError::Sql {
+            path: self.path.clone(),
+            op: "begin",
+            source,
+        })?;
+        let sql_err = |source| StoreError::Sql {
+            path: self.path.clone(),
+            op: "insert cycles",
+            source,
+        };
+        tx.execute("DELETE FROM cycles WHERE test_id = ?1", [id])
+            .map_err(sql_err)?;
+        {
+            let mut insert = tx
+                .prepare_cached(
+                    "INSERT INTO cycles (test_id, cycle, t_end_s, peak_kn, valley_kn, demand_peak_kn, \
+                     demand_valley_kn, peak_error_kn, valley_error_kn, ise_v2s, stiffness_n_per_mm) \
+                     VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)",
+                )
+                .map_err(sql_err)?;
+            for c in cycles {
+                insert
+                    .execute(rusqlite::params![
+                        id,
+                        to_i64(c.cycle, "cycle")?,
+                        c.t_end_s,
+                        c.peak_kn,
+                        c.valley_kn,
+                        c.demand_peak_kn,
+                        c.demand_valley_kn,
+                        c.peak_error_kn(),
+                        c.valley_error_kn(),
+                        c.ise_v2s,
+                        c.stiffness_n_per_mm,
+                    ])
+                    .map_err(sql_err)?;
+            }
+        }
+        tx.commit().map_err(sql_err)
+    }
+
+    /// The per-cycle rows of test `id`, in cycle order.
+    pub fn cycles(&self, id: i64) -> Result<Vec<CycleRow>> {
+        self.require_test(id)?;
+        let mut stmt = self
+            .conn
+            .prepare_cached(
+                "SELECT cycle, t_end_s, peak_kn, valley_kn, demand_peak_kn, demand_valley_kn, ise_v2s, \
+                 stiffness_n_per_mm FROM cycles WHERE test_id = ?1 ORDER BY cycle",
+            )
+            .ctx(self, "read cycles")?;
+        let rows = stmt
+            .query_map([id], |r| {
+                Ok(CycleRow {
+                    cycle: r.get::<_, i64>(0)? as u64,
+                    t_end_s: real(r, 1)?,
+                    peak_kn: real(r, 2)?,
+                    valley_kn: real(r, 3)?,
+                    demand_peak_kn: real(r, 4)?,
+                    demand_valley_kn: real(r, 5)?,
+                    ise_v2s: real(r, 6)?,
+                    stiffness_n_per_mm: real(r, 7)?,
+                })
+            })
+            .ctx(self, "read cycles")?;
+        rows.collect::<rusqlite::Result<Vec<_>>>()
+            .ctx(self, "read cycles")
+    }
+
     /// byte-identical files) and returns the number of data rows.
     pub fn export_csv(&self, id: i64, writer: impl std::io::Write) -> Result<u64> {
         let mut w = csv::Writer::from_writer(writer);

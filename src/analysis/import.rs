@@ -1,0 +1,699 @@
+//! Foreign curves: reads a stress-strain or force-extension curve from
+//! someone else's CSV file (a test machine's export, a published data set)
+//! into strain and stress in MPa for [`analyze_tensile`](super::analyze_tensile).
+//!
+//! This module owns finding the header line (after an optional preamble),
+//! picking the requested columns, converting units (ksi, Pa; kN, m) and the
+//! force-extension to stress-strain conversion (round bar of diameter D,
+//! extensometer gauge length L), and the errors that name the file, the line,
+//! the column and the offending cell. It does no analysis.
+//!
+//! Rules:
+//! * Line numbers are 1-based physical lines of the file.
+//! * Header: with `skip_rows = Some(n)` it is line n + 1. Otherwise it is the
+//!   first line that, parsed as one CSV record, holds every requested column
+//!   name (cells trimmed; an exact match wins, else a case-insensitive one).
+//!   Preamble lines may have any number of fields, quotes or braces: each
+//!   line is parsed on its own while searching.
+//! * Data: every record after the header. A record whose cells are all empty
+//!   (a blank line, `,,`) is skipped; otherwise each requested cell must hold
+//!   a finite number. Other columns are not looked at.
+
+use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
+
+/// 1 ksi in MPa.
+pub const MPA_PER_KSI: f64 = 6.894757;
+
+/// Unit of a stress column.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum StressUnit {
+    /// Megapascal (N/mm^2).
+    #[default]
+    Mpa,
+    /// Kilo-pound per square inch (6.894757 MPa).
+    Ksi,
+    /// Pascal.
+    Pa,
+}
+
+impl StressUnit {
+    /// MPa per unit.
+    pub fn to_mpa(self) -> f64 {
+        match self {
+            StressUnit::Mpa => 1.0,
+            StressUnit::Ksi => MPA_PER_KSI,
+            StressUnit::Pa => 1e-6,
+        }
+    }
+}
+
+/// Unit of a force column.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum ForceUnit {
+    /// Newton.
+    N,
+    /// Kilonewton.
+    #[default]
+    Kn,
+}
+
+impl ForceUnit {
+    /// Newton per unit.
+    pub fn to_n(self) -> f64 {
+        match self {
+            ForceUnit::N => 1.0,
+            ForceUnit::Kn => 1e3,
+        }
+    }
+}
+
+/// Unit of an extension column.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum LengthUnit {
+    /// Millimetre.
+    #[default]
+    Mm,
+    /// Metre.
+    M,
+}
+
+impl LengthUnit {
+    /// Millimetre per unit.
+    pub fn to_mm(self) -> f64 {
+        match self {
+            LengthUnit::Mm => 1.0,
+            LengthUnit::M => 1e3,
+        }
+    }
+}
+
+/// Which columns hold the curve, and how to turn them into strain and stress.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CurveColumns {
+    /// Engineering strain (dimensionless) and engineering stress columns.
+    StressStrain {
+        /// Name of the strain column.
+        strain: String,
+        /// Name of the stress column.
+        stress: String,
+        /// Unit of the stress column.
+        stress_unit: StressUnit,
+    },
+    /// Force and extensometer extension of a round bar.
+    ForceExtension {
+        /// Name of the force column.
+        force: String,
+        /// Name of the extension column.
+        extension: String,
+        /// Unit of the force column.
+        force_unit: ForceUnit,
+        /// Unit of the extension column.
+        extension_unit: LengthUnit,
+        /// Bar diameter D, mm (area pi D^2 / 4).
+        diameter_mm: f64,
+        /// Extensometer gauge length L, mm (strain = extension / L).
+        gauge_length_mm: f64,
+    },
+}
+
+impl CurveColumns {
+    /// The two column names, x (strain or extension) first.
+    fn names(&self) -> [&str; 2] {
+        match self {
+            CurveColumns::StressStrain { strain, stress, .. } => [strain, stress],
+            CurveColumns::ForceExtension {
+                force, extension, ..
+            } => [extension, force],
+        }
+    }
+}
+
+/// A curve read from a file: engineering strain and stress in MPa.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Curve {
+    /// Engineering strain, dimensionless.
+    pub strain: Vec<f64>,
+    /// Engineering stress, MPa.
+    pub stress_mpa: Vec<f64>,
+    /// 1-based line of the header.
+    pub header_line: usize,
+    /// 1-based line of the first data row.
+    pub first_data_line: usize,
+}
+
+/// Why a curve could not be read. Every message names the file, and the
+/// line when there is one.
+#[derive(Debug, thiserror::Error)]
+pub enum ImportError {
+    /// The file could not be read.
+    #[error("{}: cannot read: {source}", file.display())]
+    Io {
+        /// The file.
+        file: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// No line holds all the requested columns.
+    #[error("{}: no header line with the column{} {} in its {lines} lines{}", file.display(), plural(wanted.len()), quoted(wanted), candidate_hint(candidate))]
+    NoHeader {
+        /// The file.
+        file: PathBuf,
+        /// The requested column names.
+        wanted: Vec<String>,
+        /// Lines searched.
+        lines: usize,
+        /// The first line that looks like a header (several cells, none of
+        /// them a number), with its cells, if there is one.
+        candidate: Option<(usize, Vec<String>)>,
+    },
+    /// `skip_rows` skips the whole file.
+    #[error("{}: skipping {skip} rows leaves no header line (the file has {lines} lines)", file.display())]
+    SkipPastEnd {
+        /// The file.
+        file: PathBuf,
+        /// Rows to skip.
+        skip: usize,
+        /// Lines in the file.
+        lines: usize,
+    },
+    /// The header lacks a requested column.
+    #[error("{}:{line}: no column {} in the header; its columns are {}", file.display(), quoted(missing), quoted(available))]
+    MissingColumn {
+        /// The file.
+        file: PathBuf,
+        /// 1-based line of the header.
+        line: usize,
+        /// The requested columns it lacks.
+        missing: Vec<String>,
+        /// The columns the header has, as written.
+        available: Vec<String>,
+    },
+    /// A header but no data row.
+    #[error("{}: no data rows after the header on line {header_line}", file.display())]
+    EmptyData {
+        /// The file.
+        file: PathBuf,
+        /// 1-based line of the header.
+        header_line: usize,
+    },
+    /// A data row too short to hold a requested column.
+    #[error("{}:{line}: the row has {fields} field{}, too few for column `{column}` (field {field})", file.display(), plural(*fields))]
+    ShortRow {
+        /// The file.
+        file: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// The column, as written in the header.
+        column: String,
+        /// 1-based field number of the column.
+        field: usize,
+        /// Fields in the row.
+        fields: usize,
+    },
+    /// An empty cell in a requested column.
+    #[error("{}:{line}: column `{column}`: empty cell", file.display())]
+    EmptyCell {
+        /// The file.
+        file: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// The column, as written in the header.
+        column: String,
+    },
+    /// A cell that is not a number.
+    #[error("{}:{line}: column `{column}`: `{text}` is not a number", file.display())]
+    NotANumber {
+        /// The file.
+        file: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// The column, as written in the header.
+        column: String,
+        /// The cell (trimmed, shortened if long).
+        text: String,
+    },
+    /// A NaN or infinite cell.
+    #[error("{}:{line}: column `{column}`: `{text}` is not a finite number", file.display())]
+    NonFinite {
+        /// The file.
+        file: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// The column, as written in the header.
+        column: String,
+        /// The cell (trimmed).
+        text: String,
+    },
+    /// A non-positive (or non-finite) specimen dimension.
+    #[error("{}: the {what} must be a positive number of mm (got {value})", file.display())]
+    BadGeometry {
+        /// The file.
+        file: PathBuf,
+        /// `diameter` or `gauge length`.
+        what: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// The CSV reader failed.
+    #[error("{}:{line}: {message}", file.display())]
+    Csv {
+        /// The file.
+        file: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// What the reader said.
+        message: String,
+    },
+}
+
+fn plural(n: usize) -> &'static str {
+    if n == 1 { "" } else { "s" }
+}
+
+fn quoted(names: &[String]) -> String {
+    names
+        .iter()
+        .map(|n| format!("`{n}`"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn candidate_hint(c: &Option<(usize, Vec<String>)>) -> String {
+    match c {
+        Some((line, cells)) => format!(
+            "; line {line} looks like a header with columns {}",
+            quoted(cells)
+        ),
+        None => String::new(),
+    }
+}
+
+/// A cell as it goes into a message: at most 40 characters.
+fn shown(cell: &str) -> String {
+    if cell.chars().count() <= 40 {
+        cell.to_string()
+    } else {
+        format!("{}...", cell.chars().take(40).collect::<String>())
+    }
+}
+
+/// The cells of one line parsed as a CSV record, trimmed.
+fn cells_of(line: &str) -> Vec<String> {
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .trim(csv::Trim::All)
+        .buffer_capacity(line.len().max(16))
+        .from_reader(line.as_bytes());
+    let mut rec = csv::ByteRecord::new();
+    match rdr.read_byte_record(&mut rec) {
+        Ok(true) => rec
+            .iter()
+            .map(|c| String::from_utf8_lossy(c).trim().to_string())
+            .collect(),
+        _ => Vec::new(),
+    }
+}
+
+/// Index of `name` in `cells`: an exact match, else the first case-insensitive one.
+fn find_column(cells: &[String], name: &str) -> Option<usize> {
+    let name = name.trim();
+    cells.iter().position(|c| c == name).or_else(|| {
+        let lower = name.to_lowercase();
+        cells.iter().position(|c| c.to_lowercase() == lower)
+    })
+}
+
+/// Reads the curve `cols` from the CSV file `path`; see the module doc for
+/// how the header is found.
+pub fn read_curve(
+    path: &Path,
+    cols: &CurveColumns,
+    skip_rows: Option<usize>,
+) -> Result<Curve, ImportError> {
+    let file = path.to_path_buf();
+    // Scale factors from the raw columns (x, y) to strain and MPa.
+    let (x_scale, y_scale) = match cols {
+        CurveColumns::StressStrain { stress_unit, .. } => (1.0, stress_unit.to_mpa()),
+        CurveColumns::ForceExtension {
+            force_unit,
+            extension_unit,
+            diameter_mm,
+            gauge_length_mm,
+            ..
+        } => {
+            for (what, value) in [
+                ("diameter", *diameter_mm),
+                ("gauge length", *gauge_length_mm),
+            ] {
+                if !(value > 0.0 && value.is_finite()) {
+                    return Err(ImportError::BadGeometry { file, what, value });
+                }
+            }
+            let area_mm2 = PI * diameter_mm * diameter_mm / 4.0;
+            (
+                extension_unit.to_mm() / gauge_length_mm,
+                force_unit.to_n() / area_mm2,
+            )
+        }
+    };
+    let bytes = std::fs::read(path).map_err(|source| ImportError::Io {
+        file: file.clone(),
+        source,
+    })?;
+    let text = String::from_utf8_lossy(&bytes);
+    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
+
+    // Physical lines with the byte offset where each starts.
+    let mut lines: Vec<(usize, &str)> = Vec::new();
+    let mut offset = 0;
+    for l in text.split_inclusive('\n') {
+        lines.push((offset, l.trim_end_matches(['\n', '\r'])));
+        offset += l.len();
+    }
+    let names = cols.names();
+    let wanted: Vec<String> = names.iter().map(|n| n.trim().to_string()).collect();
+
+    // The header: its 0-based index and its cells.
+    let (h, header) = match skip_rows {
+        Some(skip) => {
+            let Some(&(_, l)) = lines.get(skip) else {
+                return Err(ImportError::SkipPastEnd {
+                    file,
+                    skip,
+                    lines: lines.len(),
+                });
+            };
+            (skip, cells_of(l))
+        }
+        None => {
+            let lower: Vec<String> = wanted.iter().map(|w| w.to_lowercase()).collect();
+            let mut partial = None;
+            let mut found = None;
+            for (i, &(_, l)) in lines.iter().enumerate() {
+                // Cheap substring filter before parsing the line.
+                let ll = l.to_lowercase();
+                if !lower.iter().any(|w| ll.contains(w.as_str())) {
+                    continue;
+                }
+                let cells = cells_of(l);
+                let hits = wanted
+                    .iter()
+                    .filter(|w| find_column(&cells, w).is_some())
+                    .count();
+                if hits == wanted.len() {
+                    found = Some((i, cells));
+                    break;
+                }
+                if hits > 0 && partial.is_none() {
+                    partial = Some((i, cells));
+                }
+            }
+            match (found, partial) {
+                (Some(f), _) | (None, Some(f)) => f,
+                (None, None) => {
+                    let candidate = lines.iter().enumerate().find_map(|(i, &(_, l))| {
+                        let cells = cells_of(l);
+                        let looks = cells.len() >= 2
+                            && cells
+                                .iter()
+                                .all(|c| !c.is_empty() && c.parse::<f64>().is_err());
+                        looks.then_some((i + 1, cells))
+                    });
+                    return Err(ImportError::NoHeader {
+                        file,
+                        wanted,
+                        lines: lines.len(),
+                        candidate,
+                    });
+                }
+            }
+        }
+    };
+    let header_line = h + 1;
+    let mut idx = [0usize; 2];
+    let mut missing = Vec::new();
+    for (k, w) in wanted.iter().enumerate() {
+        match find_column(&header, w) {
+            Some(j) => idx[k] = j,
+            None => missing.push(w.clone()),
+        }
+    }
+    if !missing.is_empty() {
+        return Err(ImportError::MissingColumn {
+            file,
+            line: header_line,
+            missing,
+            available: header,
+        });
+    }
+    let col_names = [header[idx[0]].clone(), header[idx[1]].clone()];
+
+    // The data, from the line after the header.
+    let start = lines.get(h + 1).map_or(text.len(), |&(o, _)| o);
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .trim(csv::Trim::All)
+        .from_reader(&text.as_bytes()[start..]);
+    // The csv crate counts no blank lines, and a record's position is where
+    // the blank lines before it start: map the first byte after them instead.
+    let line_at = |byte: usize| {
+        let rest = text.as_bytes().get(byte..).unwrap_or_default();
+        let byte = byte
+            + rest
+                .iter()
+                .take_while(|b| matches!(b, b'\r' | b'\n'))
+                .count();
+        lines.partition_point(|&(o, _)| o <= byte)
+    };
+    let mut rec = csv::ByteRecord::new();
+    let (mut strain, mut stress) = (Vec::new(), Vec::new());
+    let mut first_data_line = None;
+    loop {
+        let more = rdr
+            .read_byte_record(&mut rec)
+            .map_err(|e| ImportError::Csv {
+                file: file.clone(),
+                line: e
+                    .position()
+                    .map_or(header_line + 1, |p| line_at(start + p.byte() as usize)),
+                message: e.to_string(),
+            })?;
+        if !more {
+            break;
+        }
+        let line = rec
+            .position()
+            .map_or(header_line + 1, |p| line_at(start + p.byte() as usize));
+        if rec
+            .iter()
+            .all(|c| c.iter().all(|b| b.is_ascii_whitespace()))
+        {
+            continue;
+        }
+        let mut v = [0.0; 2];
+        for k in 0..2 {
+            let column = &col_names[k];
+            let Some(cell) = rec.get(idx[k]) else {
+                return Err(ImportError::ShortRow {
+                    file,
+                    line,
+                    column: column.clone(),
+                    field: idx[k] + 1,
+                    fields: rec.len(),
+                });
+            };
+            let cell = String::from_utf8_lossy(cell);
+            let cell = cell.trim();
+            if cell.is_empty() {
+                return Err(ImportError::EmptyCell {
+                    file,
+                    line,
+                    column: column.clone(),
+                });
+            }
+            match cell.parse::<f64>() {
+                Ok(x) if x.is_finite() => v[k] = x,
+                Ok(_) => {
+                    return Err(ImportError::NonFinite {
+                        file,
+                        line,
+                        column: column.clone(),
+                        text: shown(cell),
+                    });
+                }
+                Err(_) => {
+                    return Err(ImportError::NotANumber {
+                        file,
+                        line,
+                        column: column.clone(),
+                        text: shown(cell),
+                    });
+                }
+            }
+        }
+        first_data_line.get_or_insert(line);
+        strain.push(v[0] * x_scale);
+        stress.push(v[1] * y_scale);
+    }
+    let Some(first_data_line) = first_data_line else {
+        return Err(ImportError::EmptyData { file, header_line });
+    };
+    Ok(Curve {
+        strain,
+        stress_mpa: stress,
+        header_line,
+        first_data_line,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn write(dir: &tempfile::TempDir, name: &str, text: &str) -> PathBuf {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    fn ss(strain: &str, stress: &str) -> CurveColumns {
+        CurveColumns::StressStrain {
+            strain: strain.into(),
+            stress: stress.into(),
+            stress_unit: StressUnit::Mpa,
+        }
+    }
+
+    #[test]
+    fn finds_header_after_preamble_and_counts_lines() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = write(
+            &dir,
+            "a.csv",
+            "{'temperature':533.07, 'direction':'R11' }\r\nnote,\"unbalanced\r\ntime,Strain,stress\r\n0,0,0\r\n\r\n1,0.001,70\r\n,,\r\n2,0.002,140\r\n",
+        );
+        let c = read_curve(&p, &ss("strain", "Stress"), None).unwrap();
+        assert_eq!((c.header_line, c.first_data_line), (3, 4));
+        assert_eq!(c.strain, vec![0.0, 0.001, 0.002]);
+        assert_eq!(c.stress_mpa, vec![0.0, 70.0, 140.0]);
+        let c = read_curve(&p, &ss("strain", "stress"), Some(2)).unwrap();
+        assert_eq!(c.header_line, 3);
+        // A bad cell after a blank line: the physical line number.
+        let p = write(&dir, "b.csv", "x\nstrain,stress\n0,0\n\n0.1,abc\n");
+        let e = read_curve(&p, &ss("strain", "stress"), None).unwrap_err();
+        assert!(
+            matches!(&e, ImportError::NotANumber { line: 5, column, text, .. } if column == "stress" && text == "abc"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn converts_units_and_force_extension() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = write(&dir, "a.csv", "F,dL\n7.853981633974483,0.025\n");
+        let cols = CurveColumns::ForceExtension {
+            force: "F".into(),
+            extension: "dL".into(),
+            force_unit: ForceUnit::Kn,
+            extension_unit: LengthUnit::Mm,
+            diameter_mm: 10.0,
+            gauge_length_mm: 25.0,
+        };
+        let c = read_curve(&p, &cols, None).unwrap();
+        assert!(
+            (c.stress_mpa[0] - 100.0).abs() < 1e-9 && (c.strain[0] - 0.001).abs() < 1e-15,
+            "{c:?}"
+        );
+        let bad = CurveColumns::ForceExtension {
+            force: "F".into(),
+            extension: "dL".into(),
+            force_unit: ForceUnit::N,
+            extension_unit: LengthUnit::M,
+            diameter_mm: 10.0,
+            gauge_length_mm: f64::NAN,
+        };
+        assert!(matches!(
+            read_curve(&p, &bad, None),
+            Err(ImportError::BadGeometry {
+                what: "gauge length",
+                ..
+            })
+        ));
+        let p = write(&dir, "b.csv", "e,s\n0.01,2\n");
+        let cols = CurveColumns::StressStrain {
+            strain: "e".into(),
+            stress: "s".into(),
+            stress_unit: StressUnit::Ksi,
+        };
+        assert!(
+            (read_curve(&p, &cols, None).unwrap().stress_mpa[0] - 2.0 * MPA_PER_KSI).abs() < 1e-12
+        );
+    }
+
+    #[test]
+    fn errors_name_what_is_wrong() {
+        let dir = tempfile::tempdir().unwrap();
+        let cols = ss("strain", "stress");
+        let p = write(&dir, "m.csv", "strain,load\n0,1\n");
+        let e = read_curve(&p, &cols, None).unwrap_err().to_string();
+        assert!(
+            e.contains("m.csv:1:") && e.contains("`stress`") && e.contains("`strain`, `load`"),
+            "{e}"
+        );
+        let p = write(&dir, "n.csv", "a,b\n0,1\n");
+        let e = read_curve(&p, &cols, None).unwrap_err().to_string();
+        assert!(
+            e.contains("no header") && e.contains("`strain`, `stress`") && e.contains("line 1"),
+            "{e}"
+        );
+        let e = read_curve(&p, &cols, Some(5)).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                ImportError::SkipPastEnd {
+                    skip: 5,
+                    lines: 2,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        let p = write(&dir, "e.csv", "strain,stress\n\n");
+        assert!(matches!(
+            read_curve(&p, &cols, None),
+            Err(ImportError::EmptyData { header_line: 1, .. })
+        ));
+        let p = write(&dir, "s.csv", "strain,stress\n0,0\n0.1\n");
+        assert!(matches!(
+            read_curve(&p, &cols, None),
+            Err(ImportError::ShortRow {
+                line: 3,
+                field: 2,
+                fields: 1,
+                ..
+            })
+        ));
+        let p = write(&dir, "c.csv", "strain,stress\n0,0\n,1\n");
+        assert!(matches!(
+            read_curve(&p, &cols, None),
+            Err(ImportError::EmptyCell { line: 3, .. })
+        ));
+        let p = write(&dir, "f.csv", "strain,stress\n0,0\n0.1,NaN\n");
+        assert!(matches!(
+            read_curve(&p, &cols, None),
+            Err(ImportError::NonFinite { line: 3, .. })
+        ));
+        let e = read_curve(&dir.path().join("nope.csv"), &cols, None)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("nope.csv: cannot read"), "{e}");
+        // Garbage does not panic.
+        let p = dir.path().join("g.bin");
+        std::fs::write(&p, [0xff, 0xfe, b'"', b'\n', 0, 1, 2, b',', b'\r']).unwrap();
+        assert!(read_curve(&p, &cols, None).is_err());
+        assert!(read_curve(&p, &cols, Some(0)).is_err());
+    }
+}

@@ -1,0 +1,223 @@
+//! Results of a recorded test, computed after the run from its samples and
+//! cycle rows: stiffness, machine stiffness, modulus, tensile properties
+//! (ramps) and fatigue life (cyclic tests).
+//!
+//! Choices where the standards leave room, and why:
+//! * **Elastic window.** Stiffness uses the samples on the loading parts of
+//!   the record (|demand| not decreasing) whose stress magnitude is at most
+//!   80 % of the specimen's stated proportional limit; extensometer samples
+//!   at the ±10 V rail are skipped. The specimen definition is the a-priori
+//!   knowledge a technician enters for this window.
+//! * **Regression direction.** Stiffness regresses specimen extension
+//!   (extensometer strain x bar length) on load and inverts the slope. The
+//!   load channel spans ~1000 converter counts on these tests, the
+//!   extensometer only a few (steel at 4.5 kN: about ±5 counts), so putting
+//!   the quantised, noisy channel on the dependent side avoids the
+//!   errors-in-variables bias of the other way round. Sensor noise (about
+//!   0.4 counts rms) dithers the quantiser, and the fit averages over the
+//!   many samples on each load plateau; the standard error of the fit is
+//!   reported as `stiffness_se_n_per_mm`.
+//! * **Modulus.** For ramps (tensile tests) `modulus_gpa` is the ISO 6892-1
+//!   Annex G fit of [`super::tensile`] (stress on strain), and
+//!   `modulus_from_stiffness_gpa` the inverse regression above times L / A.
+//!   On our 12-bit extensometer the elastic window spans only ~10 counts, so
+//!   the Annex G slope is biased low by the noise on its regressor (steel:
+//!   about -5 %, and flagged by its R^2); the inverse fit is not. For cyclic
+//!   tests `modulus_gpa` is the stiffness times L / A, with its standard error.
+//! * **Fatigue.** Cycles to failure: the first cycle whose stiffness (or peak
+//!   load amplitude) has dropped by the procedure's `end.stiffness_drop_fraction`
+//!   (default 50 %) below its reference, the largest of cycles 1-10. The
+//!   stable-cycle amplitude is the load amplitude at half the cycles run.
+
+use super::tensile::{TensileOptions, analyze_tensile};
+use crate::procedure::{Procedure, Waveform};
+use crate::record::{CycleRow, ResultValue, Sample};
+use crate::rig::{CONVERTER_RANGE_V, EXTENSOMETER_MM_PER_V};
+use crate::specimen::Specimen;
+
+/// Fraction of the proportional limit that bounds the elastic window.
+pub const ELASTIC_WINDOW_FRACTION: f64 = 0.8;
+/// Fewest points for a stiffness fit.
+pub const MIN_STIFFNESS_POINTS: usize = 20;
+
+/// Fit of y on x: (slope, standard error of the slope, points).
+fn regress(x: &[f64], y: &[f64]) -> Option<(f64, f64, usize)> {
+    let n = x.len();
+    if n < MIN_STIFFNESS_POINTS {
+        return None;
+    }
+    let mx = x.iter().sum::<f64>() / n as f64;
+    let my = y.iter().sum::<f64>() / n as f64;
+    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+    for (a, b) in x.iter().zip(y) {
+        sxx += (a - mx) * (a - mx);
+        sxy += (a - mx) * (b - my);
+        syy += (b - my) * (b - my);
+    }
+    if sxx <= 0.0 {
+        return None;
+    }
+    let slope = sxy / sxx;
+    let sse = (syy - slope * sxy).max(0.0);
+    Some((slope, (sse / (n as f64 - 2.0) / sxx).sqrt(), n))
+}
+
+/// Stiffness by inverse regression: `ext_mm` on `load_n`, inverted. Returns
+/// (stiffness N/mm, its standard error, points).
+pub fn stiffness_fit(load_n: &[f64], ext_mm: &[f64]) -> Option<(f64, f64, usize)> {
+    let (c, se_c, n) = regress(load_n, ext_mm)?;
+    (c > 0.0).then(|| (1.0 / c, se_c / (c * c), n))
+}
+
+fn res(name: &str, value: f64, unit: &str) -> ResultValue {
+    ResultValue {
+        name: name.into(),
+        value,
+        unit: unit.into(),
+    }
+}
+
+/// Results from per-tick `samples` (empty when the test recorded per cycle)
+/// and `cycles` of a test of `proc` on `spec`.
+pub fn analyze_record(
+    samples: &[Sample],
+    cycles: &[CycleRow],
+    spec: &Specimen,
+    proc: &Procedure,
+) -> Vec<ResultValue> {
+    let mut out = Vec::new();
+    let area = spec.area_mm2();
+    let limit_mpa = ELASTIC_WINDOW_FRACTION * spec.proportional_limit_mpa;
+    let ext_rail = 0.999 * CONVERTER_RANGE_V * EXTENSOMETER_MM_PER_V / spec.gauge_length_mm;
+    let ramp = proc.waveform == Waveform::Ramp;
+
+    // Loading parts inside the elastic window.
+    let (mut f_n, mut ext, mut stroke) = (Vec::new(), Vec::new(), Vec::new());
+    let mut peak_index = 0;
+    for (i, s) in samples.iter().enumerate() {
+        if s.load_kn > samples[peak_index].load_kn {
+            peak_index = i;
+        }
+        let loading = i == 0 || s.demand_v.abs() >= samples[i - 1].demand_v.abs();
+        let sigma = s.load_kn * 1e3 / area;
+        // Ramps: only the loading branch before the maximum load.
+        if loading
+            && sigma.abs() <= limit_mpa
+            && s.strain.abs() < ext_rail
+            && (!ramp || peak_index == i)
+        {
+            f_n.push(s.load_kn * 1e3);
+            ext.push(s.strain * spec.length_mm);
+            stroke.push(s.stroke_mm);
+        }
+    }
+    if let Some((k, se, n)) = stiffness_fit(&f_n, &ext) {
+        out.push(res("stiffness_n_per_mm", k, "N/mm"));
+        out.push(res("stiffness_se_n_per_mm", se, "N/mm"));
+        out.push(res("stiffness_points", n as f64, "1"));
+        out.push(res(
+            "stiffness_reference_n_per_mm",
+            spec.stiffness_n_per_mm(),
+            "N/mm",
+        ));
+        let to_gpa = spec.length_mm / area / 1e3;
+        let name = if ramp {
+            "modulus_from_stiffness_gpa"
+        } else {
+            "modulus_gpa"
+        };
+        out.push(res(name, k * to_gpa, "GPa"));
+        out.push(res(&name.replace("_gpa", "_se_gpa"), se * to_gpa, "GPa"));
+    }
+    if let Some((k, se, _)) = stiffness_fit(&f_n, &stroke) {
+        out.push(res("machine_stiffness_n_per_mm", k, "N/mm"));
+        out.push(res("machine_stiffness_se_n_per_mm", se, "N/mm"));
+    }
+
+    if ramp && !samples.is_empty() {
+        let end = samples
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.load_kn.total_cmp(&b.1.load_kn))
+            .map_or(0, |(i, _)| i);
+        let strain: Vec<f64> = samples[..=end].iter().map(|s| s.strain).collect();
+        let stress: Vec<f64> = samples[..=end]
+            .iter()
+            .map(|s| s.load_kn * 1e3 / area)
+            .collect();
+        match analyze_tensile(&strain, &stress, &TensileOptions::default()) {
+            Ok(t) => out.extend(t.results()),
+            Err(e) => {
+                out.push(res("flag_tensile_analysis_failed", 1.0, "flag"));
+                eprintln!("servotest: tensile analysis: {e}");
+            }
+        }
+    }
+
+    if !cycles.is_empty() {
+        let first = &cycles[0];
+        let last = &cycles[cycles.len() - 1];
+        out.push(res("ise_first_cycle_v2s", first.ise_v2s, "V^2 s"));
+        out.push(res("ise_last_cycle_v2s", last.ise_v2s, "V^2 s"));
+        out.push(res("peak_error_last_cycle_kn", last.peak_error_kn(), "kN"));
+        out.push(res(
+            "valley_error_last_cycle_kn",
+            last.valley_error_kn(),
+            "kN",
+        ));
+        let worst = cycles
+            .iter()
+            .map(|c| c.peak_error_kn().abs().max(c.valley_error_kn().abs()))
+            .fold(0.0, f64::max);
+        out.push(res("max_abs_amplitude_error_kn", worst, "kN"));
+        let stable = &cycles[(cycles.len() - 1) / 2];
+        out.push(res(
+            "stable_cycle_amplitude_kn",
+            stable.amplitude_kn(),
+            "kN",
+        ));
+        out.push(res("stable_cycle", stable.cycle as f64, "1"));
+        let drop = proc.end.stiffness_drop_fraction.unwrap_or(0.5);
+        let head = &cycles[..cycles.len().min(10)];
+        let k_ref = head
+            .iter()
+            .map(|c| c.stiffness_n_per_mm)
+            .filter(|k| k.is_finite())
+            .fold(f64::NAN, f64::max);
+        let a_ref = head
+            .iter()
+            .map(|c| c.amplitude_kn())
+            .fold(f64::NAN, f64::max);
+        let after_ref = cycles.iter().skip(head.len());
+        if let Some(c) = after_ref
+            .clone()
+            .find(|c| c.stiffness_n_per_mm < (1.0 - drop) * k_ref)
+        {
+            out.push(res("cycles_to_failure_stiffness", c.cycle as f64, "1"));
+        }
+        if let Some(c) = after_ref
+            .clone()
+            .find(|c| c.amplitude_kn() < (1.0 - drop) * a_ref)
+        {
+            out.push(res("cycles_to_failure_peak_load", c.cycle as f64, "1"));
+        }
+        out.push(res("failure_drop_fraction", drop, "1"));
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn inverse_regression_recovers_stiffness() {
+        let f: Vec<f64> = (0..100).map(|i| (i as f64 - 50.0) * 90.0).collect();
+        let x: Vec<f64> = f.iter().map(|f| f / 47_124.0).collect();
+        let (k, se, n) = stiffness_fit(&f, &x).unwrap();
+        assert!((k / 47_124.0 - 1.0).abs() < 1e-12);
+        assert!(se < 1e-6);
+        assert_eq!(n, 100);
+        assert!(stiffness_fit(&f[..10], &x[..10]).is_none());
+    }
+}

@@ -1,0 +1,497 @@
+//! Tensile properties from a stress-strain curve, the ISO 6892-1 way.
+//!
+//! * Young's modulus (Annex G): least-squares regression of stress on strain
+//!   over the loading curve between R1 and R2, by default 10 % and 40 % of
+//!   Rp0.2 (found by iteration: start from 10-40 % of Rm, compute Rp0.2,
+//!   refit), or of the highest stress when the curve never crosses the offset
+//!   line (the test stayed elastic). Reported with its intercept, R^2, the
+//!   relative standard error of the slope Sm(rel) and the number of points,
+//!   and flagged when R^2 <= 0.9995, Sm(rel) >= 1 % or fewer than 50 points.
+//! * Offset yield Rp (0.2 % by default): the first crossing of the curve
+//!   below the offset line, interpolated linearly between the two bracketing
+//!   samples. With a supplied E the line is sigma = E (eps - offset), through
+//!   the strain origin (the convention of the MatCal reference values). With
+//!   the fitted E the line also carries the fit's intercept, which moves the
+//!   strain origin to where the fitted line meets zero stress (toe
+//!   compensation, as tensile practice allows).
+//! * Proportional limit: the first departure from linearity by a stated
+//!   tolerance, taken as the same construction with a 0.01 % offset (the
+//!   "technical elastic limit" Rp0.01); the tolerance is an option.
+//! * Rm: the highest stress, and the strain at its first occurrence.
+//!
+//! Only the loading curve up to Rm is searched, so an unloading branch after
+//! the stop criterion does not disturb the fit or the crossing.
+
+use crate::record::ResultValue;
+
+/// Options of [`analyze_tensile`]. Defaults are ISO 6892-1's.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TensileOptions {
+    /// Supply E instead of fitting it, MPa (for example 68 948 MPa = 10 000 ksi).
+    pub modulus_mpa: Option<f64>,
+    /// Offset strain for Rp. Default 0.002 (0.2 %).
+    pub offset: f64,
+    /// Lower end of the modulus window as a fraction of Rp. Default 0.10.
+    pub r1_fraction: f64,
+    /// Upper end of the modulus window as a fraction of Rp. Default 0.40.
+    pub r2_fraction: f64,
+    /// Departure from linearity that defines the proportional limit, as a strain offset. Default 1e-4.
+    pub proportional_tolerance_strain: f64,
+    /// Fewer points than this in the modulus window raise a flag. Default 50.
+    pub min_fit_points: usize,
+}
+
+impl Default for TensileOptions {
+    fn default() -> Self {
+        TensileOptions {
+            modulus_mpa: None,
+            offset: 0.002,
+            r1_fraction: 0.10,
+            r2_fraction: 0.40,
+            proportional_tolerance_strain: 1e-4,
+            min_fit_points: 50,
+        }
+    }
+}
+
+/// Why a curve could not be analysed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum AnalysisError {
+    /// No points.
+    #[error("the curve is empty")]
+    Empty,
+    /// Strain and stress columns differ in length.
+    #[error("strain has {strain} points but stress has {stress}")]
+    LengthMismatch {
+        /// Strain points.
+        strain: usize,
+        /// Stress points.
+        stress: usize,
+    },
+    /// A NaN or infinite value.
+    #[error("point {index} is not a finite number")]
+    NonFinite {
+        /// 0-based index of the point.
+        index: usize,
+    },
+    /// The modulus window holds too few points to fit a line.
+    #[error(
+        "only {points} points between R1 = {r1_mpa:.3} MPa and R2 = {r2_mpa:.3} MPa: too few to fit the modulus (need at least 3)"
+    )]
+    TooFewPoints {
+        /// Points in the window.
+        points: usize,
+        /// R1, MPa.
+        r1_mpa: f64,
+        /// R2, MPa.
+        r2_mpa: f64,
+    },
+    /// The modulus came out non-positive.
+    #[error("the fitted modulus is not positive ({0} MPa)")]
+    BadModulus(f64),
+}
+
+/// A least-squares line of stress on strain.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModulusFit {
+    /// Slope E, MPa.
+    pub slope_mpa: f64,
+    /// Intercept, MPa.
+    pub intercept_mpa: f64,
+    /// Coefficient of determination.
+    pub r_squared: f64,
+    /// Relative standard error of the slope, percent (Annex G's Sm(rel)).
+    pub sm_rel_pct: f64,
+    /// Points in the window.
+    pub points: usize,
+    /// Window lower bound R1, MPa.
+    pub r1_mpa: f64,
+    /// Window upper bound R2, MPa.
+    pub r2_mpa: f64,
+}
+
+/// Least-squares fit of `y` on `x` over the points whose `y` lies in [lo, hi].
+pub fn fit_line(x: &[f64], y: &[f64], lo: f64, hi: f64) -> Result<ModulusFit, AnalysisError> {
+    let (mut n, mut sx, mut sy) = (0usize, 0.0, 0.0);
+    for (&xi, &yi) in x.iter().zip(y) {
+        if yi >= lo && yi <= hi {
+            n += 1;
+            sx += xi;
+            sy += yi;
+        }
+    }
+    if n < 3 {
+        return Err(AnalysisError::TooFewPoints {
+            points: n,
+            r1_mpa: lo,
+            r2_mpa: hi,
+        });
+    }
+    let (mx, my) = (sx / n as f64, sy / n as f64);
+    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+    for (&xi, &yi) in x.iter().zip(y) {
+        if yi >= lo && yi <= hi {
+            sxx += (xi - mx) * (xi - mx);
+            sxy += (xi - mx) * (yi - my);
+            syy += (yi - my) * (yi - my);
+        }
+    }
+    if sxx <= 0.0 {
+        return Err(AnalysisError::TooFewPoints {
+            points: n,
+            r1_mpa: lo,
+            r2_mpa: hi,
+        });
+    }
+    let slope = sxy / sxx;
+    let intercept = my - slope * mx;
+    let sse = (syy - slope * sxy).max(0.0);
+    let r_squared = if syy > 0.0 { 1.0 - sse / syy } else { 1.0 };
+    let s_slope = (sse / (n as f64 - 2.0).max(1.0) / sxx).sqrt();
+    Ok(ModulusFit {
+        slope_mpa: slope,
+        intercept_mpa: intercept,
+        r_squared,
+        sm_rel_pct: 100.0 * s_slope / slope.abs(),
+        points: n,
+        r1_mpa: lo,
+        r2_mpa: hi,
+    })
+}
+
+/// First crossing of the curve below the line `sigma = e (eps - offset) + b`,
+/// interpolated linearly between the bracketing samples; the stress there.
+pub fn offset_crossing(
+    strain: &[f64],
+    stress: &[f64],
+    e_mpa: f64,
+    b_mpa: f64,
+    offset: f64,
+) -> Option<f64> {
+    offset_crossing_at(strain, stress, e_mpa, b_mpa, offset, 1).map(|(_, s)| s)
+}
+
+/// [`offset_crossing`] searching only the segments that end at index `start`
+/// or later; returns the segment's end index and the stress.
+fn offset_crossing_at(
+    strain: &[f64],
+    stress: &[f64],
+    e_mpa: f64,
+    b_mpa: f64,
+    offset: f64,
+    start: usize,
+) -> Option<(usize, f64)> {
+    let g = |i: usize| stress[i] - (e_mpa * (strain[i] - offset) + b_mpa);
+    (start.max(1)..strain.len()).find_map(|i| {
+        let (g0, g1) = (g(i - 1), g(i));
+        (g0 > 0.0 && g1 <= 0.0).then(|| {
+            let f = g0 / (g0 - g1);
+            (i, stress[i - 1] + f * (stress[i] - stress[i - 1]))
+        })
+    })
+}
+
+/// Everything [`analyze_tensile`] finds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TensileResults {
+    /// The modulus regression, when the window held enough points.
+    pub fit: Option<ModulusFit>,
+    /// The E the offset line used, MPa.
+    pub modulus_used_mpa: f64,
+    /// True if E was supplied rather than fitted.
+    pub modulus_supplied: bool,
+    /// Offset strain of `rp_mpa`.
+    pub offset: f64,
+    /// Offset yield, MPa; `None` if the curve never crosses the offset line.
+    pub rp_mpa: Option<f64>,
+    /// Proportional limit, MPa (see the module doc).
+    pub proportional_limit_mpa: Option<f64>,
+    /// Maximum stress Rm, MPa.
+    pub rm_mpa: f64,
+    /// Strain at Rm.
+    pub strain_at_rm: f64,
+    /// Human-readable warnings (flags).
+    pub flags: Vec<String>,
+    /// The point count below which the fit was flagged.
+    pub min_fit_points: usize,
+}
+
+/// Analyses a stress-strain curve (`strain` dimensionless, `stress_mpa` in MPa).
+pub fn analyze_tensile(
+    strain: &[f64],
+    stress_mpa: &[f64],
+    opts: &TensileOptions,
+) -> Result<TensileResults, AnalysisError> {
+    if strain.len() != stress_mpa.len() {
+        return Err(AnalysisError::LengthMismatch {
+            strain: strain.len(),
+            stress: stress_mpa.len(),
+        });
+    }
+    if strain.is_empty() {
+        return Err(AnalysisError::Empty);
+    }
+    if let Some(index) = strain
+        .iter()
+        .zip(stress_mpa)
+        .position(|(e, s)| !e.is_finite() || !s.is_finite())
+    {
+        return Err(AnalysisError::NonFinite { index });
+    }
+    let (i_rm, rm) =
+        stress_mpa.iter().enumerate().fold(
+            (0, f64::MIN),
+            |(bi, bv), (i, &v)| if v > bv { (i, v) } else { (bi, bv) },
+        );
+    let (eps, sig) = (&strain[..=i_rm], &stress_mpa[..=i_rm]);
+    let mut flags = Vec::new();
+    // Crossings count only once the curve has first reached 10 % of Rm:
+    // scatter in the toe region (or a controller's start-up transient) can
+    // dip below the offset line at meaningless, even negative, stresses.
+    let start = sig.iter().position(|&v| v >= 0.1 * rm).unwrap_or(0);
+    let floor = 0.1 * rm;
+    let crossing = |e: f64, b: f64, off: f64| {
+        let mut from = start;
+        // Skip crossings below the 10 % floor (an oscillating curve); take the first real one.
+        loop {
+            let found = offset_crossing_at(eps, sig, e, b, off, from)?;
+            if found.1 >= floor {
+                return Some(found.1);
+            }
+            from = found.0 + 1;
+        }
+    };
+
+    // Fit the modulus; iterate the window on Rp (three passes are plenty:
+    // the window moves by a fraction of the Rp change each time).
+    let mut reference = rm;
+    let mut fit = None;
+    let mut fit_err = None;
+    for _ in 0..4 {
+        match fit_line(
+            eps,
+            sig,
+            opts.r1_fraction * reference,
+            opts.r2_fraction * reference,
+        ) {
+            Ok(f) => {
+                let rp = if f.slope_mpa > 0.0 {
+                    crossing(f.slope_mpa, f.intercept_mpa, opts.offset)
+                } else {
+                    None
+                };
+                let next = rp.unwrap_or(rm);
+                let done = (next - reference).abs() <= 1e-9 * rm.abs().max(1.0);
+                fit = Some(f);
+                reference = next;
+                if done {
+                    break;
+                }
+            }
+            Err(e) => {
+                fit_err = Some(e);
+                break;
+            }
+        }
+    }
+    let (e_used, b_used, supplied) = match (opts.modulus_mpa, fit) {
+        (Some(e), _) => (e, 0.0, true),
+        (None, Some(f)) if f.slope_mpa > 0.0 => (f.slope_mpa, f.intercept_mpa, false),
+        (None, Some(f)) => return Err(AnalysisError::BadModulus(f.slope_mpa)),
+        (None, None) => return Err(fit_err.unwrap_or(AnalysisError::Empty)),
+    };
+    if let Some(f) = fit {
+        if f.r_squared <= 0.9995 {
+            flags.push(format!("modulus: R^2 = {:.6} <= 0.9995", f.r_squared));
+        }
+        if f.sm_rel_pct >= 1.0 {
+            flags.push(format!("modulus: Sm(rel) = {:.3} % >= 1 %", f.sm_rel_pct));
+        }
+        if f.points < opts.min_fit_points {
+            flags.push(format!(
+                "modulus: only {} points in the window (< {})",
+                f.points, opts.min_fit_points
+            ));
+        }
+    }
+    let rp = crossing(e_used, b_used, opts.offset);
+    if rp.is_none() {
+        flags.push(format!(
+            "the curve never crosses the {} % offset line: no Rp (the test stayed elastic?)",
+            opts.offset * 100.0
+        ));
+    }
+    let proportional = crossing(e_used, b_used, opts.proportional_tolerance_strain);
+    Ok(TensileResults {
+        fit,
+        modulus_used_mpa: e_used,
+        modulus_supplied: supplied,
+        offset: opts.offset,
+        rp_mpa: rp,
+        proportional_limit_mpa: proportional,
+        rm_mpa: rm,
+        strain_at_rm: strain[i_rm],
+        flags,
+        min_fit_points: opts.min_fit_points,
+    })
+}
+
+impl TensileResults {
+    /// Name of the offset-yield result: `rp02_mpa` for 0.2 %, else `rp<pct>_mpa` (`rp0.1_mpa`).
+    pub fn rp_name(&self) -> String {
+        // Rounded so that 0.23 % is `rp0.23_mpa`, not `rp0.22999999999999998_mpa`.
+        let pct = (self.offset * 100.0 * 1e6).round() / 1e6;
+        if pct == 0.2 {
+            "rp02_mpa".into()
+        } else {
+            format!("rp{pct}_mpa")
+        }
+    }
+
+    /// Named results with units; flags are results of value 1 with unit `flag`.
+    pub fn results(&self) -> Vec<ResultValue> {
+        let r = |name: &str, value: f64, unit: &str| ResultValue {
+            name: name.into(),
+            value,
+            unit: unit.into(),
+        };
+        let mut v = Vec::new();
+        if let Some(f) = self.fit {
+            v.push(r("modulus_gpa", f.slope_mpa / 1e3, "GPa"));
+            v.push(r("modulus_intercept_mpa", f.intercept_mpa, "MPa"));
+            v.push(r("r_squared", f.r_squared, "1"));
+            v.push(r("modulus_sm_rel_pct", f.sm_rel_pct, "%"));
+            v.push(r("points_in_fit", f.points as f64, "1"));
+            v.push(r("modulus_r1_mpa", f.r1_mpa, "MPa"));
+            v.push(r("modulus_r2_mpa", f.r2_mpa, "MPa"));
+        }
+        v.push(r(
+            "offset_line_modulus_gpa",
+            self.modulus_used_mpa / 1e3,
+            "GPa",
+        ));
+        if let Some(rp) = self.rp_mpa {
+            v.push(r(&self.rp_name(), rp, "MPa"));
+        }
+        if let Some(p) = self.proportional_limit_mpa {
+            v.push(r("proportional_limit_mpa", p, "MPa"));
+        }
+        v.push(r("rm_mpa", self.rm_mpa, "MPa"));
+        v.push(r("strain_at_rm", self.strain_at_rm, "1"));
+        if let Some(f) = self.fit {
+            if f.r_squared <= 0.9995 {
+                v.push(r("flag_modulus_r_squared", 1.0, "flag"));
+            }
+            if f.sm_rel_pct >= 1.0 {
+                v.push(r("flag_modulus_sm_rel", 1.0, "flag"));
+            }
+            if f.points < self.min_fit_points {
+                v.push(r("flag_modulus_few_points", 1.0, "flag"));
+            }
+        }
+        if self.rp_mpa.is_none() {
+            v.push(r("flag_no_offset_crossing", 1.0, "flag"));
+        }
+        v
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn line_fit_is_exact_on_a_line() {
+        let x: Vec<f64> = (0..100).map(|i| i as f64 * 1e-5).collect();
+        let y: Vec<f64> = x.iter().map(|e| 70_000.0 * e + 3.0).collect();
+        let f = fit_line(&x, &y, 0.0, 1e9).unwrap();
+        assert!((f.slope_mpa - 70_000.0).abs() < 1e-6);
+        assert!((f.intercept_mpa - 3.0).abs() < 1e-9);
+        assert!((f.r_squared - 1.0).abs() < 1e-12);
+        assert!(f.sm_rel_pct < 1e-6);
+        assert_eq!(f.points, 100);
+    }
+
+    #[test]
+    fn crossing_interpolates_between_samples() {
+        // Elastic-perfectly plastic at 100 MPa, E = 100 GPa, coarse sampling.
+        let strain: Vec<f64> = (0..=40).map(|i| i as f64 * 1e-4).collect();
+        let stress: Vec<f64> = strain.iter().map(|e| (100_000.0 * e).min(100.0)).collect();
+        let rp = offset_crossing(&strain, &stress, 100_000.0, 0.0, 0.002).unwrap();
+        assert!((rp - 100.0).abs() < 1e-9, "{rp}");
+        // A hardening curve, where the nearest sample would be wrong.
+        let stress: Vec<f64> = strain
+            .iter()
+            .map(|e| {
+                if *e < 1e-3 {
+                    1e5 * e
+                } else {
+                    100.0 + 1e4 * (e - 1e-3)
+                }
+            })
+            .collect();
+        let rp = offset_crossing(&strain, &stress, 100_000.0, 0.0, 0.002).unwrap();
+        // Exact: 100 + 1e4 (eps - 1e-3) = 1e5 (eps - 0.002) -> eps = 290 / 9e4
+        let exact = 100.0 + 1e4 * (290.0 / 9e4 - 1e-3);
+        assert!((rp - exact).abs() < 1e-6, "{rp} vs {exact}");
+    }
+
+    #[test]
+    fn errors_for_bad_input() {
+        assert_eq!(
+            analyze_tensile(&[], &[], &TensileOptions::default()),
+            Err(AnalysisError::Empty)
+        );
+        assert!(matches!(
+            analyze_tensile(&[0.0, 1.0], &[0.0], &TensileOptions::default()),
+            Err(AnalysisError::LengthMismatch { .. })
+        ));
+        assert_eq!(
+            analyze_tensile(
+                &[0.0, f64::NAN, 1.0],
+                &[0.0, 1.0, 2.0],
+                &TensileOptions::default()
+            ),
+            Err(AnalysisError::NonFinite { index: 1 })
+        );
+        assert!(matches!(
+            analyze_tensile(
+                &[0.0, 0.01, 0.02],
+                &[0.0, 100.0, 200.0],
+                &TensileOptions::default()
+            ),
+            Err(AnalysisError::TooFewPoints { .. })
+        ));
+    }
+}
+
+#[cfg(test)]
+mod naming_tests {
+    use super::*;
+
+    #[test]
+    fn rp_names_round_the_offset() {
+        let strain: Vec<f64> = (0..400).map(|i| i as f64 * 2e-5).collect();
+        let stress: Vec<f64> = strain
+            .iter()
+            .map(|e| (70_000.0 * e).min(200.0 + 1000.0 * e))
+            .collect();
+        for (pct, name) in [
+            (0.2, "rp02_mpa"),
+            (0.23, "rp0.23_mpa"),
+            (0.1, "rp0.1_mpa"),
+            (0.45, "rp0.45_mpa"),
+        ] {
+            let t = analyze_tensile(
+                &strain,
+                &stress,
+                &TensileOptions {
+                    offset: pct / 100.0,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
+            assert_eq!(t.rp_name(), name);
+        }
+    }
+}
