@@ -635,8 +635,6 @@ impl Store {
         tx.commit().map_err(sql_err)
     }
 
-    /// Writes the samples of test `id` as CSV (header [`CSV_HEADER`], floats
-    /// in Rust's shortest round-trip `Display`, so equal samples give
 
     /// Stores the per-cycle summary rows of test `id` (replacing any), in one transaction.
     pub fn insert_cycles(&mut self, id: i64, cycles: &[CycleRow]) -> Result<()> {
@@ -710,6 +708,8 @@ impl Store {
             .ctx(self, "read cycles")
     }
 
+    /// Writes the samples of test `id` as CSV (header [`CSV_HEADER`], floats
+    /// in Rust's shortest round-trip `Display`, so equal samples give
     /// byte-identical files) and returns the number of data rows.
     pub fn export_csv(&self, id: i64, writer: impl std::io::Write) -> Result<u64> {
         let mut w = csv::Writer::from_writer(writer);
