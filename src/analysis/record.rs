@@ -145,7 +145,12 @@ pub fn analyze_record(
             .iter()
             .map(|s| s.load_kn * 1e3 / area)
             .collect();
-        match analyze_tensile(&strain, &stress, &TensileOptions::default()) {
+        let opts = TensileOptions {
+            modulus_mpa: proc.analysis.modulus_gpa.map(|e| e * 1e3),
+            offset: proc.analysis.offset_pct / 100.0,
+            ..TensileOptions::default()
+        };
+        match analyze_tensile(&strain, &stress, &opts) {
             Ok(t) => out.extend(t.results()),
             Err(e) => {
                 out.push(res("flag_tensile_analysis_failed", 1.0, "flag"));

@@ -70,6 +70,25 @@ impl Default for RecordSettings {
     }
 }
 
+/// How the recorded test is analysed afterwards (`analysis::record`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AnalysisSettings {
+    /// E for the offset line, GPa; none (default) fits it (ISO 6892-1 Annex G).
+    pub modulus_gpa: Option<f64>,
+    /// Offset of the proof stress, percent strain. Default 0.2.
+    pub offset_pct: f64,
+}
+
+impl Default for AnalysisSettings {
+    fn default() -> Self {
+        AnalysisSettings {
+            modulus_gpa: None,
+            offset_pct: 0.2,
+        }
+    }
+}
+
 /// A procedure definition, as written in `procedures/NAME.toml`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -134,6 +153,9 @@ pub struct Procedure {
     /// Overrides of the `esh` model's parameters (supply pressure, noise...).
     #[serde(default)]
     pub rig: EshParams,
+    /// Analysis settings (offset, supplied modulus).
+    #[serde(default)]
+    pub analysis: AnalysisSettings,
 }
 
 /// A procedure with its origin, after overrides.
@@ -284,6 +306,10 @@ impl Procedure {
         pos("pi.command_limit_v", self.pi.command_limit_v)?;
         pos("rig.supply_pressure_mpa", self.rig.supply_pressure_mpa)?;
         pos("rig.max_substep_s", self.rig.max_substep_s)?;
+        pos("analysis.offset_pct", self.analysis.offset_pct)?;
+        if let Some(e) = self.analysis.modulus_gpa {
+            pos("analysis.modulus_gpa", e)?;
+        }
         self.limits.validate(file, text)?;
         self.end.validate(file, text)?;
         Ok(())

@@ -635,7 +635,6 @@ impl Store {
         tx.commit().map_err(sql_err)
     }
 
-
     /// Stores the per-cycle summary rows of test `id` (replacing any), in one transaction.
     pub fn insert_cycles(&mut self, id: i64, cycles: &[CycleRow]) -> Result<()> {
         self.require_test(id)?;
