@@ -3,6 +3,8 @@
 //! the rig safe on every end and returns the outcome. Outputs receive
 //! samples through [`SampleSink`], which must not block on a real-time rig.
 
+pub mod session;
+
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 

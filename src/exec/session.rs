@@ -1,0 +1,291 @@
+//! One test from request to stored record: resolves the definitions, builds
+//! the rig and controller, opens the record, runs the executive, analyses
+//! the stored samples and finishes the record. The CLI's `run` and the
+//! campaign runner both call [`run_request`].
+
+use std::path::PathBuf;
+use std::str::FromStr;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+use super::{RunOptions, SampleSink, run_test};
+use crate::control::{AnyController, Mcs, Pi};
+use crate::error::DefinitionError;
+use crate::procedure::{self, Demand};
+use crate::record::{ResultValue, Sample, Status, TestHeader};
+use crate::rig::{AnyRig, EshRig, NominalRig, Rig};
+use crate::specimen;
+use crate::store::{Recorder, Store, StoreError, StoredTest};
+
+/// Controller choice.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum ControllerKind {
+    /// Minimal Control Synthesis.
+    Mcs,
+    /// Proportional plus integral.
+    Pi,
+}
+
+impl ControllerKind {
+    /// `"mcs"` or `"pi"`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ControllerKind::Mcs => "mcs",
+            ControllerKind::Pi => "pi",
+        }
+    }
+}
+
+/// Rig choice, as given on the command line.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RigChoice {
+    /// Nonlinear physical model of the ESH machine (default).
+    Esh,
+    /// The identified linear plant G_p (eq. 6.22).
+    Nominal,
+}
+
+impl RigChoice {
+    /// The name stored in the record.
+    pub fn as_str(&self) -> String {
+        match self {
+            RigChoice::Esh => "esh".into(),
+            RigChoice::Nominal => "nominal".into(),
+        }
+    }
+}
+
+impl FromStr for RigChoice {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "esh" => Ok(RigChoice::Esh),
+            "nominal" => Ok(RigChoice::Nominal),
+            _ => Err(format!("unknown rig `{s}`: use esh or nominal")),
+        }
+    }
+}
+
+/// Everything that defines one run.
+#[derive(Debug, Clone)]
+pub struct TestRequest {
+    /// Procedure name (in `procedures/`) or path.
+    pub procedure: String,
+    /// Specimen name (in `specimens/`) or path.
+    pub specimen: String,
+    /// Controller.
+    pub controller: ControllerKind,
+    /// Rig.
+    pub rig: RigChoice,
+    /// Noise seed.
+    pub seed: u64,
+    /// `KEY=VALUE` overrides of the procedure.
+    pub sets: Vec<String>,
+    /// Pace to the wall clock.
+    pub realtime: bool,
+    /// Database file.
+    pub db: PathBuf,
+    /// Directory holding `procedures/` and `specimens/`.
+    pub project_dir: PathBuf,
+}
+
+/// Why a run could not produce a record.
+#[derive(Debug, thiserror::Error)]
+pub enum SessionError {
+    /// A definition or override is wrong (exit code 2).
+    #[error(transparent)]
+    Definition(#[from] DefinitionError),
+    /// The database failed.
+    #[error(transparent)]
+    Store(#[from] StoreError),
+    /// Anything else.
+    #[error("{0}")]
+    Other(String),
+}
+
+/// A finished run: its stored record and what it warned about.
+#[derive(Debug, Clone)]
+pub struct TestRun {
+    /// The record as stored.
+    pub stored: StoredTest,
+    /// Warnings about the definitions (not fatal).
+    pub warnings: Vec<String>,
+    /// Unfinished tests found (and marked interrupted) when the database was opened.
+    pub interrupted_on_open: usize,
+}
+
+/// Adapts the recorder to the executive's sink: on a simulated rig the loop
+/// may wait for the writer (backpressure keeps the record complete and
+/// deterministic); when paced to the wall clock it never waits and counts
+/// what it drops.
+struct RecorderSink {
+    rec: Recorder,
+    realtime: bool,
+}
+
+impl SampleSink for RecorderSink {
+    #[inline]
+    fn push(&mut self, s: &Sample) {
+        if self.realtime {
+            self.rec.push_nonblocking(*s);
+        } else {
+            self.rec.push(*s);
+        }
+    }
+    #[inline]
+    fn tick(&mut self, now: Instant) {
+        self.rec.tick_flush(now);
+    }
+}
+
+fn host_name() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|s| s.trim().to_string())
+        .or_else(|_| std::env::var("HOSTNAME"))
+        .unwrap_or_else(|_| "unknown".into())
+}
+
+/// The controller settings actually used, with the derived MCS values.
+pub fn controller_json(c: &AnyController, interval_s: f64) -> serde_json::Value {
+    let mut v = match c {
+        AnyController::Mcs(m) => {
+            let mut v = serde_json::to_value(m.settings()).unwrap_or_default();
+            let dv = serde_json::to_value(m.derived()).unwrap_or_default();
+            if let (Some(o), Some(dm)) = (v.as_object_mut(), dv.as_object()) {
+                for (k, x) in dm {
+                    o.insert(k.clone(), x.clone());
+                }
+            }
+            v
+        }
+        AnyController::Pi(p) => serde_json::to_value(p.settings()).unwrap_or_default(),
+    };
+    if let Some(o) = v.as_object_mut() {
+        o.insert("kind".into(), c.kind().into());
+        o.insert("interval_s".into(), interval_s.into());
+    }
+    v
+}
+
+/// Runs one test into the database and returns its stored record.
+pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, SessionError> {
+    let (spec, spec_path) = specimen::load(&req.specimen, &req.project_dir.join("specimens"))?;
+    let loaded = procedure::load(
+        &req.procedure,
+        &req.project_dir.join("procedures"),
+        &req.sets,
+    )?;
+    let proc = &loaded.procedure;
+    let d = proc.interval_s;
+    let demand = Demand::new(proc, &spec).map_err(|m| DefinitionError::other(&loaded.path, m))?;
+    let mut controller = match req.controller {
+        ControllerKind::Mcs => AnyController::Mcs(
+            Mcs::new(proc.mcs.clone(), d)
+                .map_err(|e| DefinitionError::other(&loaded.path, e.to_string()))?,
+        ),
+        ControllerKind::Pi => AnyController::Pi(Pi::new(proc.pi, d)),
+    };
+    let mut rig = match req.rig {
+        RigChoice::Nominal => AnyRig::Nominal(NominalRig::new(
+            d,
+            spec.stiffness_n_per_mm(),
+            spec.length_mm,
+            spec.gauge_length_mm,
+        )),
+        RigChoice::Esh => AnyRig::Esh(Box::new(
+            EshRig::new(proc.rig.clone(), &spec, d, req.seed)
+                .map_err(|m| DefinitionError::other(&spec_path, m))?,
+        )),
+    };
+    let warnings = proc
+        .warnings(&spec)
+        .into_iter()
+        .map(|w| format!("{}: {w}", loaded.path.display()))
+        .collect();
+    let header = TestHeader {
+        specimen: spec.name.clone(),
+        procedure: proc.name.clone(),
+        controller: controller.kind().into(),
+        rig: req.rig.as_str(),
+        seed: req.seed,
+        procedure_json: serde_json::to_value(proc)
+            .map_err(|e| SessionError::Other(e.to_string()))?,
+        specimen_json: serde_json::to_value(&spec)
+            .map_err(|e| SessionError::Other(e.to_string()))?,
+        controller_json: controller_json(&controller, d),
+        rig_json: rig.describe(),
+    };
+    let mut store = Store::open(&req.db)?;
+    let interrupted_on_open = store.interrupted_on_open();
+    let id = store.create_test(
+        &header,
+        &host_name(),
+        env!("CARGO_PKG_VERSION"),
+        env!("SERVOTEST_GIT_REV"),
+    )?;
+    let rec = Recorder::start(&req.db, id, 4096)?;
+    let mut sink = RecorderSink {
+        rec,
+        realtime: req.realtime,
+    };
+    let report = run_test(
+        &mut rig,
+        &mut controller,
+        proc,
+        demand,
+        &spec,
+        &mut sink,
+        stop,
+        &RunOptions {
+            realtime: req.realtime,
+        },
+    );
+    let mut outcome = report.outcome;
+    let per_tick = match sink.rec.finish() {
+        Ok(st) => {
+            let r = |name: &str, value: u64| ResultValue {
+                name: name.into(),
+                value: value as f64,
+                unit: "1".into(),
+            };
+            outcome.results.push(r("rows_recorded", st.rows_written));
+            if st.rows_dropped > 0 {
+                outcome.results.push(r("rows_dropped", st.rows_dropped));
+            }
+            st.rows_written == outcome.ticks && st.rows_dropped == 0
+        }
+        Err(e) => {
+            outcome.status = Status::Aborted;
+            outcome.reason = format!("recorder failed: {e}; {}", outcome.reason);
+            false
+        }
+    };
+    // Analysis reads the stored record (samples only when every tick was kept).
+    store.insert_cycles(id, &report.cycles)?;
+    let samples = if per_tick {
+        store.samples(id)?
+    } else {
+        Vec::new()
+    };
+    outcome
+        .results
+        .extend(crate::analysis::record::analyze_record(
+            &samples,
+            &report.cycles,
+            &spec,
+            proc,
+        ));
+    store.finish_test(id, &outcome)?;
+    let stored = store
+        .get_test(id)?
+        .ok_or_else(|| SessionError::Other(format!("test {id} vanished from the database")))?;
+    Ok(TestRun {
+        stored,
+        warnings,
+        interrupted_on_open,
+    })
+}
