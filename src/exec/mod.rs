@@ -344,6 +344,7 @@ pub fn run_test<R: Rig, S: SampleSink>(
         reason = format!("duration_s = {cap_s} reached before the ramp finished");
     }
     rig.make_safe();
+    let rig_results = rig.results();
 
     let mut results = tracking.results();
     let r = |name: &str, value: f64, unit: &str| ResultValue {
@@ -387,6 +388,7 @@ pub fn run_test<R: Rig, S: SampleSink>(
             results.push(r(&format!("limit_{name}_first_tripped_at_s"), t, "s"));
         }
     }
+    results.extend(rig_results);
     RunReport {
         outcome: TestOutcome {
             status,

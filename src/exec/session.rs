@@ -228,9 +228,10 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
         env!("SERVOTEST_GIT_REV"),
     )?;
     let rec = Recorder::start(&req.db, id, 4096)?;
+    // A hardware-clocked rig never waits for the recorder.
     let mut sink = RecorderSink {
         rec,
-        realtime: req.realtime,
+        realtime: req.realtime || rig.real_time(),
     };
     let report = run_test(
         &mut rig,

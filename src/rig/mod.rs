@@ -74,6 +74,16 @@ pub trait Rig {
     fn specimen_fractured(&self) -> Option<bool> {
         None
     }
+    /// Results the rig adds to the record when the test ends (for example a
+    /// hardware link's latency and packet counts). Default: none.
+    fn results(&self) -> Vec<crate::record::ResultValue> {
+        Vec::new()
+    }
+    /// True if the rig is clocked by real hardware time: the loop must then
+    /// never wait for the recorder (samples are dropped and counted instead).
+    fn real_time(&self) -> bool {
+        false
+    }
 }
 
 /// The rigs servotest ships, as an enum for static dispatch in the loop.
@@ -115,6 +125,18 @@ impl Rig for AnyRig {
         match self {
             AnyRig::Nominal(r) => r.specimen_fractured(),
             AnyRig::Esh(r) => r.specimen_fractured(),
+        }
+    }
+    fn results(&self) -> Vec<crate::record::ResultValue> {
+        match self {
+            AnyRig::Nominal(r) => r.results(),
+            AnyRig::Esh(r) => r.results(),
+        }
+    }
+    fn real_time(&self) -> bool {
+        match self {
+            AnyRig::Nominal(r) => r.real_time(),
+            AnyRig::Esh(r) => r.real_time(),
         }
     }
 }
