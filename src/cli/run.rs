@@ -51,6 +51,7 @@ pub fn run(a: RunArgs) -> i32 {
         rig: a.rig,
         seed: a.seed,
         sets: a.sets,
+        specimen_sets: Vec::new(),
         realtime: a.realtime,
         db: db.clone(),
         project_dir: project_dir(),

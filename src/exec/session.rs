@@ -85,6 +85,8 @@ pub struct TestRequest {
     pub seed: u64,
     /// `KEY=VALUE` overrides of the procedure.
     pub sets: Vec<String>,
+    /// `KEY=VALUE` overrides of the specimen (campaign sweeps, e.g. `modulus_gpa=18`).
+    pub specimen_sets: Vec<String>,
     /// Pace to the wall clock.
     pub realtime: bool,
     /// Database file.
@@ -173,7 +175,8 @@ pub fn controller_json(c: &AnyController, interval_s: f64) -> serde_json::Value 
 
 /// Runs one test into the database and returns its stored record.
 pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, SessionError> {
-    let (spec, spec_path) = specimen::load(&req.specimen, &req.project_dir.join("specimens"))?;
+    let (spec, spec_path) =
+        specimen::load_with_sets(&req.specimen, &req.project_dir.join("specimens"), &req.specimen_sets)?;
     let loaded = procedure::load(
         &req.procedure,
         &req.project_dir.join("procedures"),

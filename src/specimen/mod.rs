@@ -170,9 +170,28 @@ impl Specimen {
 /// Finds and loads a specimen: a path to a `.toml` file, or a name looked
 /// up as `DIR/NAME.toml` in the specimens directory.
 pub fn load(name_or_path: &str, dir: &Path) -> Result<(Specimen, PathBuf), DefinitionError> {
+    load_with_sets(name_or_path, dir, &[])
+}
+
+/// [`load`] with `KEY=VALUE` overrides applied before validation (as
+/// `procedure::apply_set` does for procedures).
+pub fn load_with_sets(name_or_path: &str, dir: &Path, sets: &[String]) -> Result<(Specimen, PathBuf), DefinitionError> {
     let path = crate::error::resolve_definition(name_or_path, dir, "specimen")?;
     let text = std::fs::read_to_string(&path).map_err(|e| DefinitionError::io(&path, e))?;
-    Ok((Specimen::from_toml(&text, &path)?, path))
+    if sets.is_empty() {
+        return Ok((Specimen::from_toml(&text, &path)?, path));
+    }
+    let mut table: toml::Table = toml::from_str(&text).map_err(|e| DefinitionError::from_toml(&path, &text, &e))?;
+    for s in sets {
+        crate::procedure::apply_set(&mut table, s)?;
+    }
+    let spec: Specimen = table.try_into().map_err(|e: toml::de::Error| {
+        let mut d = DefinitionError::from_toml(&path, "", &e);
+        d.line = None;
+        d
+    })?;
+    spec.validate(&path, &text)?;
+    Ok((spec, path))
 }
 
 /// All specimens in `dir`, sorted by name.
