@@ -3,6 +3,7 @@
 //! stiffness, modulus, tensile and fatigue results of a recorded test
 //! (`record`), and foreign CSV curves (`import`).
 
+pub mod campaign;
 pub mod import;
 pub mod record;
 pub mod tensile;

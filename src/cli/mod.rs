@@ -3,6 +3,7 @@
 //! record written, 2 usage or definition error, 1 anything else).
 
 mod analyze;
+mod campaign;
 mod query;
 mod run;
 
@@ -69,6 +70,8 @@ enum Command {
         #[arg(long)]
         db: Option<PathBuf>,
     },
+    /// Run every test of a campaign and compare MCS with P+I.
+    Campaign(campaign::CampaignArgs),
     /// Run a read-only SQL query on the database.
     Sql {
         /// The query (SELECT, WITH, EXPLAIN, read-only PRAGMA).
@@ -118,6 +121,11 @@ where
     let db = |d: Option<PathBuf>| d.unwrap_or_else(default_db);
     let res = match cli.command {
         Command::Run(a) => return run::run(a),
+        Command::Campaign(a) => match campaign::campaign(a) {
+            Ok(true) => Ok(()),
+            Ok(false) => Err(anyhow::anyhow!("some campaign tests could not run")),
+            Err(e) => Err(e),
+        },
         Command::Analyze(a) => return analyze::analyze(a),
         Command::Specimens { json } => query::specimens(json),
         Command::Procedures { json } => query::procedures(json),

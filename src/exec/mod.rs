@@ -3,6 +3,7 @@
 //! the rig safe on every end and returns the outcome. Outputs receive
 //! samples through [`SampleSink`], which must not block on a real-time rig.
 
+pub mod campaign;
 pub mod session;
 
 use std::sync::atomic::{AtomicBool, Ordering};

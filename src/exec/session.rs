@@ -175,8 +175,11 @@ pub fn controller_json(c: &AnyController, interval_s: f64) -> serde_json::Value 
 
 /// Runs one test into the database and returns its stored record.
 pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, SessionError> {
-    let (spec, spec_path) =
-        specimen::load_with_sets(&req.specimen, &req.project_dir.join("specimens"), &req.specimen_sets)?;
+    let (spec, spec_path) = specimen::load_with_sets(
+        &req.specimen,
+        &req.project_dir.join("specimens"),
+        &req.specimen_sets,
+    )?;
     let loaded = procedure::load(
         &req.procedure,
         &req.project_dir.join("procedures"),

@@ -1,6 +1,8 @@
 //! Procedures: the TOML definitions in `procedures/`, `--set` overrides,
-//! waveforms (`waveform`), limits and end criteria (`limits`).
+//! waveforms (`waveform`), limits and end criteria (`limits`), and
+//! campaigns of many tests (`campaign`).
 
+pub mod campaign;
 pub mod limits;
 pub mod waveform;
 

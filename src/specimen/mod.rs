@@ -175,13 +175,18 @@ pub fn load(name_or_path: &str, dir: &Path) -> Result<(Specimen, PathBuf), Defin
 
 /// [`load`] with `KEY=VALUE` overrides applied before validation (as
 /// `procedure::apply_set` does for procedures).
-pub fn load_with_sets(name_or_path: &str, dir: &Path, sets: &[String]) -> Result<(Specimen, PathBuf), DefinitionError> {
+pub fn load_with_sets(
+    name_or_path: &str,
+    dir: &Path,
+    sets: &[String],
+) -> Result<(Specimen, PathBuf), DefinitionError> {
     let path = crate::error::resolve_definition(name_or_path, dir, "specimen")?;
     let text = std::fs::read_to_string(&path).map_err(|e| DefinitionError::io(&path, e))?;
     if sets.is_empty() {
         return Ok((Specimen::from_toml(&text, &path)?, path));
     }
-    let mut table: toml::Table = toml::from_str(&text).map_err(|e| DefinitionError::from_toml(&path, &text, &e))?;
+    let mut table: toml::Table =
+        toml::from_str(&text).map_err(|e| DefinitionError::from_toml(&path, &text, &e))?;
     for s in sets {
         crate::procedure::apply_set(&mut table, s)?;
     }

@@ -1,0 +1,156 @@
+//! The comparison a campaign exists for: for each set and specimen, MCS
+//! against P+I (ISE, its ratio, RMS and maximum error) beside the measured
+//! stiffness, modulus and proof stress and their references, and the
+//! geometric mean of the MCS/P+I ISE ratios.
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use crate::store::StoredTest;
+
+/// One finished campaign test, as the comparison sees it.
+#[derive(Debug, Clone)]
+pub struct CampaignEntry<'a> {
+    /// Set label.
+    pub label: &'a str,
+    /// The stored record.
+    pub test: &'a StoredTest,
+}
+
+/// One MCS/P+I pair.
+#[derive(Debug, Clone, Serialize)]
+pub struct PairRow {
+    /// Set label.
+    pub label: String,
+    /// Specimen.
+    pub specimen: String,
+    /// ISE of MCS, V^2 s.
+    pub ise_mcs_v2s: f64,
+    /// ISE of P+I, V^2 s.
+    pub ise_pi_v2s: f64,
+    /// ISE ratio MCS / P+I.
+    pub ratio_mcs_over_pi: f64,
+    /// RMS error of MCS, kN.
+    pub rms_error_mcs_kn: f64,
+    /// RMS error of P+I, kN.
+    pub rms_error_pi_kn: f64,
+    /// Max error of MCS, kN.
+    pub max_abs_error_mcs_kn: f64,
+    /// Max error of P+I, kN.
+    pub max_abs_error_pi_kn: f64,
+    /// Status of the MCS test.
+    pub status_mcs: String,
+    /// Status of the P+I test.
+    pub status_pi: String,
+    /// Stiffness measured in the MCS test, N/mm.
+    pub stiffness_mcs_n_per_mm: f64,
+    /// Stiffness measured in the P+I test, N/mm.
+    pub stiffness_pi_n_per_mm: f64,
+    /// Table 7.1 (k = E A / L), N/mm.
+    pub stiffness_reference_n_per_mm: f64,
+    /// Modulus measured in the MCS test, GPa.
+    pub modulus_mcs_gpa: f64,
+    /// Modulus measured in the P+I test, GPa.
+    pub modulus_pi_gpa: f64,
+    /// The specimen's E, GPa (72 or 210).
+    pub modulus_reference_gpa: f64,
+    /// Rp0.2 measured in the MCS test (ramps), MPa; NaN when none.
+    pub rp02_mcs_mpa: f64,
+    /// Rp0.2 measured in the P+I test (ramps), MPa; NaN when none.
+    pub rp02_pi_mpa: f64,
+    /// The specimen's proof stress (thesis: 150 or 320 MPa).
+    pub proof_stress_reference_mpa: f64,
+}
+
+/// The campaign's summary.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    /// Pairs compared.
+    pub pairs: usize,
+    /// Geometric mean of the MCS/P+I ISE ratios over the pairs.
+    pub geometric_mean_ratio: f64,
+    /// Pairs where MCS had the lower ISE.
+    pub mcs_lower_ise: usize,
+}
+
+fn result(t: &StoredTest, name: &str) -> f64 {
+    t.results
+        .iter()
+        .find(|r| r.name == name)
+        .map_or(f64::NAN, |r| r.value)
+}
+
+fn spec_value(t: &StoredTest, key: &str) -> f64 {
+    t.specimen_json
+        .get(key)
+        .and_then(|v| v.as_f64())
+        .unwrap_or(f64::NAN)
+}
+
+/// Pairs the entries by (label, specimen) and summarises.
+pub fn compare(entries: &[CampaignEntry<'_>]) -> (Vec<PairRow>, Summary) {
+    let mut by_key: BTreeMap<(usize, String, String), [Option<&StoredTest>; 2]> = BTreeMap::new();
+    let mut order: BTreeMap<(String, String), usize> = BTreeMap::new();
+    for e in entries {
+        let n = order.len();
+        let pos = *order
+            .entry((e.label.to_string(), e.test.specimen.clone()))
+            .or_insert(n);
+        let slot = by_key
+            .entry((pos, e.label.to_string(), e.test.specimen.clone()))
+            .or_default();
+        match e.test.controller.as_str() {
+            "mcs" => slot[0] = Some(e.test),
+            "pi" => slot[1] = Some(e.test),
+            _ => {}
+        }
+    }
+    let mut rows = Vec::new();
+    for ((_, label, specimen), pair) in by_key {
+        let [Some(m), Some(p)] = pair else { continue };
+        let d = spec_value(m, "diameter_mm");
+        let area = std::f64::consts::PI * d * d / 4.0;
+        let e_gpa = spec_value(m, "modulus_gpa");
+        let (im, ip) = (result(m, "ise_v2s"), result(p, "ise_v2s"));
+        rows.push(PairRow {
+            label,
+            specimen,
+            ise_mcs_v2s: im,
+            ise_pi_v2s: ip,
+            ratio_mcs_over_pi: im / ip,
+            rms_error_mcs_kn: result(m, "rms_error_kn"),
+            rms_error_pi_kn: result(p, "rms_error_kn"),
+            max_abs_error_mcs_kn: result(m, "max_abs_error_kn"),
+            max_abs_error_pi_kn: result(p, "max_abs_error_kn"),
+            status_mcs: m.status.as_str().into(),
+            status_pi: p.status.as_str().into(),
+            stiffness_mcs_n_per_mm: result(m, "stiffness_n_per_mm"),
+            stiffness_pi_n_per_mm: result(p, "stiffness_n_per_mm"),
+            stiffness_reference_n_per_mm: e_gpa * 1e3 * area / spec_value(m, "length_mm"),
+            modulus_mcs_gpa: result(m, "modulus_gpa"),
+            modulus_pi_gpa: result(p, "modulus_gpa"),
+            modulus_reference_gpa: e_gpa,
+            rp02_mcs_mpa: result(m, "rp02_mpa"),
+            rp02_pi_mpa: result(p, "rp02_mpa"),
+            proof_stress_reference_mpa: spec_value(m, "proof_stress_mpa"),
+        });
+    }
+    let logs: Vec<f64> = rows
+        .iter()
+        .map(|r| r.ratio_mcs_over_pi)
+        .filter(|r| r.is_finite() && *r > 0.0)
+        .map(f64::ln)
+        .collect();
+    let gm = if logs.is_empty() {
+        f64::NAN
+    } else {
+        (logs.iter().sum::<f64>() / logs.len() as f64).exp()
+    };
+    let summary = Summary {
+        pairs: rows.len(),
+        geometric_mean_ratio: gm,
+        mcs_lower_ise: rows.iter().filter(|r| r.ise_mcs_v2s < r.ise_pi_v2s).count(),
+    };
+    (rows, summary)
+}

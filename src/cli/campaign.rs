@@ -1,0 +1,214 @@
+//! `servotest campaign FILE [--db PATH] [--json] [--jobs N]`: runs every
+//! test of a campaign into the database and prints the per-test table and
+//! the MCS/P+I comparison.
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::Result;
+use clap::Args;
+
+use super::{default_db, project_dir};
+use crate::analysis::campaign::{CampaignEntry, compare};
+use crate::exec::campaign::run_campaign;
+use crate::procedure::campaign;
+
+/// Arguments of `servotest campaign`.
+#[derive(Debug, Args)]
+pub struct CampaignArgs {
+    /// Campaign name (in procedures/, e.g. campaign-ch7) or path to a .toml file.
+    pub file: String,
+    /// Database file.
+    #[arg(long)]
+    pub db: Option<PathBuf>,
+    /// Print JSON: one object per test, then the pair rows and the summary.
+    #[arg(long)]
+    pub json: bool,
+    /// Tests run in parallel (default: the available cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+}
+
+fn fmt(v: f64, prec: usize) -> String {
+    if v.is_finite() {
+        format!("{v:.prec$}")
+    } else {
+        "-".into()
+    }
+}
+
+/// Runs `servotest campaign`.
+pub fn campaign(a: CampaignArgs) -> Result<bool> {
+    let home = project_dir();
+    let (c, _path) = campaign::load(&a.file, &home.join("procedures"))?;
+    let db = a.db.unwrap_or_else(default_db);
+    let tests = c.expand(&db, &home);
+    // Create and migrate the database once, before the workers race to.
+    crate::store::Store::open(&db)?;
+    let jobs = a
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    static STOP: AtomicBool = AtomicBool::new(false);
+    let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed));
+    let quiet = a.json || !std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let runs = run_campaign(&tests, jobs, &STOP, &|done, total| {
+        if !quiet {
+            eprint!("\rservotest: campaign {}: {done}/{total} tests", c.name);
+        }
+    });
+    if !quiet {
+        eprintln!();
+    }
+    let mut entries = Vec::new();
+    let mut failed = 0;
+    let mut json_rows = Vec::new();
+    for (t, r) in tests.iter().zip(&runs) {
+        match r {
+            Ok(run) => {
+                entries.push(CampaignEntry {
+                    label: &t.label,
+                    test: &run.stored,
+                });
+                let mut o = serde_json::Map::new();
+                let s = &run.stored;
+                o.insert("row".into(), "test".into());
+                o.insert("index".into(), t.index.into());
+                o.insert("set".into(), t.label.clone().into());
+                o.insert("id".into(), s.id.into());
+                o.insert("specimen".into(), s.specimen.clone().into());
+                o.insert("procedure".into(), s.procedure.clone().into());
+                o.insert("controller".into(), s.controller.clone().into());
+                o.insert("rig".into(), s.rig.clone().into());
+                o.insert("seed".into(), s.seed.into());
+                o.insert("status".into(), s.status.as_str().into());
+                o.insert("reason".into(), s.reason.clone().into());
+                for res in &s.results {
+                    o.entry(res.name.clone())
+                        .or_insert_with(|| serde_json::json!(res.value));
+                }
+                json_rows.push(serde_json::Value::Object(o));
+            }
+            Err(e) => {
+                failed += 1;
+                eprintln!(
+                    "servotest: test {} ({} {} {}): {e}",
+                    t.index,
+                    t.label,
+                    t.request.specimen,
+                    t.request.controller.as_str()
+                );
+                json_rows.push(serde_json::json!({
+                    "row": "test", "index": t.index, "set": t.label, "specimen": t.request.specimen,
+                    "controller": t.request.controller.as_str(), "status": "error", "reason": e.to_string(),
+                }));
+            }
+        }
+    }
+    let (pairs, summary) = compare(&entries);
+    if a.json {
+        for p in &pairs {
+            let mut v = serde_json::to_value(p)?;
+            if let Some(o) = v.as_object_mut() {
+                o.insert("row".into(), "pair".into());
+            }
+            json_rows.push(v);
+        }
+        let mut v = serde_json::to_value(&summary)?;
+        if let Some(o) = v.as_object_mut() {
+            o.insert("row".into(), "summary".into());
+            o.insert("campaign".into(), c.name.clone().into());
+        }
+        json_rows.push(v);
+        println!("{}", serde_json::to_string_pretty(&json_rows)?);
+        return Ok(failed == 0);
+    }
+    println!(
+        "campaign {}: {} tests, {} jobs, database {}",
+        c.name,
+        tests.len(),
+        jobs,
+        db.display()
+    );
+    println!(
+        "{:>3} {:>5}  {:<20} {:<10} {:<4} {:<11} {:>10} {:>8} {:>8} {:>10} {:>7}",
+        "#",
+        "id",
+        "set",
+        "specimen",
+        "ctrl",
+        "status",
+        "ISE V^2s",
+        "RMS kN",
+        "max kN",
+        "k N/mm",
+        "E GPa"
+    );
+    for e in &entries {
+        let t = e.test;
+        let g = |n: &str| {
+            t.results
+                .iter()
+                .find(|r| r.name == n)
+                .map_or(f64::NAN, |r| r.value)
+        };
+        println!(
+            "{:>3} {:>5}  {:<20} {:<10} {:<4} {:<11} {:>10} {:>8} {:>8} {:>10} {:>7}",
+            entries
+                .iter()
+                .position(|x| std::ptr::eq(x.test, t))
+                .unwrap_or(0),
+            t.id,
+            e.label,
+            t.specimen,
+            t.controller,
+            t.status.as_str(),
+            fmt(g("ise_v2s"), 4),
+            fmt(g("rms_error_kn"), 3),
+            fmt(g("max_abs_error_kn"), 3),
+            fmt(g("stiffness_n_per_mm"), 0),
+            fmt(g("modulus_gpa"), 1),
+        );
+    }
+    println!("\nMCS against P+I (ratio < 1: MCS tracks its reference model better)");
+    println!(
+        "{:<20} {:<10} {:>10} {:>10} {:>8} {:>8} {:>8} {:>10} {:>8} {:>7} {:>6} {:>8} {:>6}",
+        "set",
+        "specimen",
+        "ISE MCS",
+        "ISE P+I",
+        "ratio",
+        "RMS MCS",
+        "RMS P+I",
+        "k MCS",
+        "k ref",
+        "E MCS",
+        "E ref",
+        "Rp02 P+I",
+        "Rp ref"
+    );
+    for p in &pairs {
+        println!(
+            "{:<20} {:<10} {:>10} {:>10} {:>8} {:>8} {:>8} {:>10} {:>8} {:>7} {:>6} {:>8} {:>6}",
+            p.label,
+            p.specimen,
+            fmt(p.ise_mcs_v2s, 4),
+            fmt(p.ise_pi_v2s, 4),
+            fmt(p.ratio_mcs_over_pi, 3),
+            fmt(p.rms_error_mcs_kn, 3),
+            fmt(p.rms_error_pi_kn, 3),
+            fmt(p.stiffness_mcs_n_per_mm, 0),
+            fmt(p.stiffness_reference_n_per_mm, 0),
+            fmt(p.modulus_mcs_gpa, 1),
+            fmt(p.modulus_reference_gpa, 0),
+            fmt(p.rp02_pi_mpa, 1),
+            fmt(p.proof_stress_reference_mpa, 0),
+        );
+    }
+    println!(
+        "\n{} pairs; MCS has the lower ISE in {}; geometric-mean ISE ratio MCS/P+I = {}",
+        summary.pairs,
+        summary.mcs_lower_ise,
+        fmt(summary.geometric_mean_ratio, 4)
+    );
+    Ok(failed == 0)
+}

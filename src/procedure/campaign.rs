@@ -1,0 +1,142 @@
+//! Campaigns: a TOML list of runs (procedure x specimens x controllers,
+//! with fixed seeds and overrides), expanded into test requests in a fixed
+//! order so that the same file gives the same tests at any `--jobs`.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::DefinitionError;
+use crate::exec::session::{ControllerKind, RigChoice, TestRequest};
+
+/// One `[[run]]` entry: every specimen with every controller.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CampaignRun {
+    /// Name of the set in the comparison table (default: the procedure name).
+    #[serde(default)]
+    pub label: Option<String>,
+    /// Procedure name or path.
+    pub procedure: String,
+    /// Specimen names or paths.
+    pub specimens: Vec<String>,
+    /// Controllers; default both, `["mcs", "pi"]`.
+    #[serde(default = "both")]
+    pub controllers: Vec<ControllerKind>,
+    /// Noise seed, the same for every test of the entry so that controllers
+    /// see the same noise. Default 1.
+    #[serde(default = "one")]
+    pub seed: u64,
+    /// Procedure overrides, `KEY=VALUE`.
+    #[serde(default)]
+    pub sets: Vec<String>,
+    /// Specimen overrides, `KEY=VALUE` (e.g. a scaled modulus).
+    #[serde(default)]
+    pub specimen_sets: Vec<String>,
+    /// Rig for this entry (default: the campaign's).
+    #[serde(default)]
+    pub rig: Option<RigChoice>,
+}
+
+fn both() -> Vec<ControllerKind> {
+    vec![ControllerKind::Mcs, ControllerKind::Pi]
+}
+fn one() -> u64 {
+    1
+}
+
+/// A campaign definition (`procedures/campaign-*.toml`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Campaign {
+    /// Short name.
+    pub name: String,
+    /// What the campaign tests.
+    #[serde(default)]
+    pub description: String,
+    /// Where its settings come from.
+    #[serde(default)]
+    pub source: String,
+    /// Default rig. Default `esh`.
+    #[serde(default = "esh")]
+    pub rig: RigChoice,
+    /// The runs.
+    pub run: Vec<CampaignRun>,
+}
+
+fn esh() -> RigChoice {
+    RigChoice::Esh
+}
+
+/// One expanded test of a campaign.
+#[derive(Debug, Clone)]
+pub struct CampaignTest {
+    /// Position in the campaign (0-based).
+    pub index: usize,
+    /// Set label.
+    pub label: String,
+    /// The request.
+    pub request: TestRequest,
+}
+
+impl Campaign {
+    /// Parses and validates a campaign from `text` (read from `file`).
+    pub fn from_toml(text: &str, file: &Path) -> Result<Campaign, DefinitionError> {
+        let c: Campaign =
+            toml::from_str(text).map_err(|e| DefinitionError::from_toml(file, text, &e))?;
+        if c.run.is_empty() {
+            return Err(DefinitionError::field(
+                file,
+                text,
+                "run",
+                "a campaign needs at least one [[run]]",
+            ));
+        }
+        for r in &c.run {
+            if r.specimens.is_empty() || r.controllers.is_empty() {
+                return Err(DefinitionError::field(
+                    file,
+                    text,
+                    "specimens",
+                    "every [[run]] needs specimens and controllers",
+                ));
+            }
+        }
+        Ok(c)
+    }
+
+    /// Expands the runs into tests, in file order: run, then specimen, then controller.
+    pub fn expand(&self, db: &Path, project_dir: &Path) -> Vec<CampaignTest> {
+        let mut out = Vec::new();
+        for r in &self.run {
+            for s in &r.specimens {
+                for c in &r.controllers {
+                    out.push(CampaignTest {
+                        index: out.len(),
+                        label: r.label.clone().unwrap_or_else(|| r.procedure.clone()),
+                        request: TestRequest {
+                            procedure: r.procedure.clone(),
+                            specimen: s.clone(),
+                            controller: *c,
+                            rig: r.rig.clone().unwrap_or_else(|| self.rig.clone()),
+                            seed: r.seed,
+                            sets: r.sets.clone(),
+                            specimen_sets: r.specimen_sets.clone(),
+                            realtime: false,
+                            db: db.to_path_buf(),
+                            project_dir: project_dir.to_path_buf(),
+                        },
+                    });
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Finds and loads a campaign by name (in `dir`) or path.
+pub fn load(name_or_path: &str, dir: &Path) -> Result<(Campaign, PathBuf), DefinitionError> {
+    let path = crate::error::resolve_definition(name_or_path, dir, "campaign")?;
+    let text = std::fs::read_to_string(&path).map_err(|e| DefinitionError::io(&path, e))?;
+    Ok((Campaign::from_toml(&text, &path)?, path))
+}
