@@ -193,7 +193,11 @@ pub fn campaign(a: CampaignArgs) -> Result<bool> {
             p.specimen,
             fmt(p.ise_mcs_v2s, 4),
             fmt(p.ise_pi_v2s, 4),
-            fmt(p.ratio_mcs_over_pi, 3),
+            if p.status_mcs == "completed" && p.status_pi == "completed" {
+                fmt(p.ratio_mcs_over_pi, 3)
+            } else {
+                format!("{}*", fmt(p.ratio_mcs_over_pi, 3))
+            },
             fmt(p.rms_error_mcs_kn, 3),
             fmt(p.rms_error_pi_kn, 3),
             fmt(p.stiffness_mcs_n_per_mm, 0),
@@ -203,6 +207,9 @@ pub fn campaign(a: CampaignArgs) -> Result<bool> {
             fmt(p.rp02_pi_mpa, 1),
             fmt(p.proof_stress_reference_mpa, 0),
         );
+    }
+    if pairs.iter().any(|p| p.status_mcs != "completed" || p.status_pi != "completed") {
+        println!("* a test of the pair did not complete (see its status): its ISE covers only the time it ran");
     }
     println!(
         "\n{} pairs; MCS has the lower ISE in {}; geometric-mean ISE ratio MCS/P+I = {}",
