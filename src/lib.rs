@@ -13,6 +13,7 @@
 //! * [`analysis`]: results computed from a record (tracking error, ...).
 //! * [`record`]: the test-record types every output shares.
 //! * [`store`]: the SQLite test record and the background recorder.
+//! * [`plot`]: PNG and SVG figures (plotters).
 //! * [`cli`]: the thin command-line layer.
 #![warn(missing_docs)]
 // `!(x > 0.0)` is used on purpose: it also rejects NaN, which `x <= 0.0` lets through.
@@ -23,6 +24,7 @@ pub mod cli;
 pub mod control;
 pub mod error;
 pub mod exec;
+pub mod plot;
 pub mod procedure;
 pub mod record;
 pub mod rig;

@@ -114,8 +114,11 @@ fn migrations_create_tables_and_set_user_version() {
         .query_readonly("SELECT name FROM sqlite_master WHERE type = 'table' ORDER BY name")
         .unwrap();
     let names: Vec<&str> = tables.rows.iter().map(|r| r[0].as_str()).collect();
-    assert_eq!(names, ["cycles", "results", "samples", "tests"]);
-    assert_eq!(SCHEMA_VERSION, 2);
+    assert_eq!(
+        names,
+        ["campaign_tests", "cycles", "results", "samples", "tests"]
+    );
+    assert_eq!(SCHEMA_VERSION, 3);
     assert_eq!(scalar(&store, "PRAGMA user_version"), SCHEMA_VERSION);
     let mode: String = rusqlite::Connection::open(&path)
         .and_then(|c| c.pragma_query_value(None, "journal_mode", |r| r.get(0)))
@@ -153,7 +156,7 @@ fn newer_schema_is_refused_and_left_alone() {
         let msg = err.to_string();
         assert!(
             msg.contains(
-                "database schema version 999 is newer than this servotest supports (2); upgrade servotest"
+                "database schema version 999 is newer than this servotest supports (3); upgrade servotest"
             ),
             "{msg}"
         );
@@ -726,8 +729,8 @@ fn query_readonly_answers_reads_and_refuses_writes() {
         scalar(&ro, "SELECT count(*) FROM sqlite_master"),
         scalar(&ro, "PRAGMA user_version"),
     );
-    // Four tables plus the cycles table (migration 2) in sqlite_master.
-    assert_eq!(before, (10, 1, 5, 2));
+    // The tables of migrations 1-3 in sqlite_master.
+    assert_eq!(before, (10, 1, 6, 3));
     assert_eq!(after, before);
     assert!(!dir.path().join("x.db").exists(), "ATTACH never ran");
     assert!(!Path::new("copy.db").exists(), "VACUUM INTO never ran");

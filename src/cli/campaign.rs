@@ -104,6 +104,17 @@ pub fn campaign(a: CampaignArgs) -> Result<bool> {
             }
         }
     }
+    let mut store = crate::store::Store::open(&db)?;
+    let done: Vec<(usize, String, i64)> = tests
+        .iter()
+        .zip(&runs)
+        .filter_map(|(t, r)| {
+            r.as_ref()
+                .ok()
+                .map(|run| (t.index, t.label.clone(), run.stored.id))
+        })
+        .collect();
+    store.record_campaign(&c.name, &done)?;
     let (pairs, summary) = compare(&entries);
     if a.json {
         for p in &pairs {
@@ -208,8 +219,13 @@ pub fn campaign(a: CampaignArgs) -> Result<bool> {
             fmt(p.proof_stress_reference_mpa, 0),
         );
     }
-    if pairs.iter().any(|p| p.status_mcs != "completed" || p.status_pi != "completed") {
-        println!("* a test of the pair did not complete (see its status): its ISE covers only the time it ran");
+    if pairs
+        .iter()
+        .any(|p| p.status_mcs != "completed" || p.status_pi != "completed")
+    {
+        println!(
+            "* a test of the pair did not complete (see its status): its ISE covers only the time it ran"
+        );
     }
     println!(
         "\n{} pairs; MCS has the lower ISE in {}; geometric-mean ISE ratio MCS/P+I = {}",
@@ -218,4 +234,95 @@ pub fn campaign(a: CampaignArgs) -> Result<bool> {
         fmt(summary.geometric_mean_ratio, 4)
     );
     Ok(failed == 0)
+}
+
+/// Arguments of `servotest campaign-plot`.
+#[derive(Debug, Args)]
+pub struct CampaignPlotArgs {
+    /// Campaign name (in procedures/) or path; its newest run in the database is drawn.
+    pub file: String,
+    /// Output directory for the PNG and SVG files.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Database file.
+    #[arg(long)]
+    pub db: Option<PathBuf>,
+}
+
+/// `servotest campaign-plot`: cumulative ISE over time per specimen, MCS
+/// against P+I, one figure per set (as the thesis's figs. 7.19, 7.20, 7.29
+/// and 7.30).
+pub fn campaign_plot(a: CampaignPlotArgs) -> Result<()> {
+    use crate::plot::{Panel, Series, grid_figure};
+    let home = project_dir();
+    let (c, _) = campaign::load(&a.file, &home.join("procedures"))?;
+    let db = a.db.unwrap_or_else(default_db);
+    let store = crate::store::Store::open_readonly(&db)?;
+    let tests = store.latest_campaign(&c.name)?;
+    if tests.is_empty() {
+        anyhow::bail!(
+            "no run of campaign `{}` in {}: run `servotest campaign {}` first",
+            c.name,
+            db.display(),
+            a.file
+        );
+    }
+    // label -> specimen -> series
+    let mut sets: Vec<(String, Vec<Panel>)> = Vec::new();
+    for (_, label, id) in &tests {
+        let Some(t) = store.get_test(*id)? else {
+            continue;
+        };
+        let samples = store.samples(*id)?;
+        if samples.len() < 2 || samples.len() as u64 != t.ticks {
+            eprintln!("servotest: test {id} recorded per cycle or not at all: skipped");
+            continue;
+        }
+        let dt = samples[1].t_s - samples[0].t_s;
+        let mut acc = 0.0;
+        let points: Vec<(f64, f64)> = samples
+            .iter()
+            .map(|s| {
+                acc += (s.model_v - s.load_v).powi(2) * dt;
+                (s.t_s, acc)
+            })
+            .collect();
+        let name = if t.controller == "mcs" { "MCS" } else { "P+I" };
+        let series = Series {
+            label: format!("{name} ({}, seed {})", t.status.as_str(), t.seed),
+            points,
+        };
+        let set = match sets.iter_mut().position(|(l, _)| l == label) {
+            Some(i) => &mut sets[i].1,
+            None => {
+                sets.push((label.clone(), Vec::new()));
+                &mut sets.last_mut().expect("just pushed").1
+            }
+        };
+        match set.iter_mut().find(|p| p.title == t.specimen) {
+            Some(p) => p.series.push(series),
+            None => set.push(Panel {
+                title: t.specimen.clone(),
+                series: vec![series],
+            }),
+        }
+    }
+    for (label, panels) in &sets {
+        let files = grid_figure(
+            &a.out,
+            &format!("{}-{}-ise", c.name, label),
+            &format!(
+                "campaign {}, {}: cumulative ISE of x_m - y (simulated, esh model)",
+                c.name, label
+            ),
+            panels,
+            "time (s)",
+            "ISE (V^2 s)",
+            Some(1e-4),
+        )?;
+        for f in files {
+            println!("{}", f.display());
+        }
+    }
+    Ok(())
 }

@@ -4,6 +4,7 @@
 
 mod analyze;
 mod campaign;
+mod emulator;
 mod query;
 mod run;
 
@@ -72,6 +73,10 @@ enum Command {
     },
     /// Run every test of a campaign and compare MCS with P+I.
     Campaign(campaign::CampaignArgs),
+    /// Draw cumulative ISE over time per specimen for a campaign's newest run.
+    CampaignPlot(campaign::CampaignPlotArgs),
+    /// Run the front-end emulator: the esh model in real time behind the UDP link protocol.
+    RigEmulator(emulator::EmulatorArgs),
     /// Run a read-only SQL query on the database.
     Sql {
         /// The query (SELECT, WITH, EXPLAIN, read-only PRAGMA).
@@ -121,12 +126,14 @@ where
     let db = |d: Option<PathBuf>| d.unwrap_or_else(default_db);
     let res = match cli.command {
         Command::Run(a) => return run::run(a),
+        Command::CampaignPlot(a) => campaign::campaign_plot(a),
         Command::Campaign(a) => match campaign::campaign(a) {
             Ok(true) => Ok(()),
             Ok(false) => Err(anyhow::anyhow!("some campaign tests could not run")),
             Err(e) => Err(e),
         },
         Command::Analyze(a) => return analyze::analyze(a),
+        Command::RigEmulator(a) => return emulator::rig_emulator(a),
         Command::Specimens { json } => query::specimens(json),
         Command::Procedures { json } => query::procedures(json),
         Command::Results(a) => query::results(a),

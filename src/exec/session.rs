@@ -13,7 +13,7 @@ use crate::control::{AnyController, Mcs, Pi};
 use crate::error::DefinitionError;
 use crate::procedure::{self, Demand};
 use crate::record::{ResultValue, Sample, Status, TestHeader};
-use crate::rig::{AnyRig, EshRig, NominalRig, Rig};
+use crate::rig::{AnyRig, EshParams, EshRig, NominalRig, Rig, UdpRig};
 use crate::specimen;
 use crate::store::{Recorder, Store, StoreError, StoredTest};
 
@@ -47,6 +47,8 @@ pub enum RigChoice {
     Esh,
     /// The identified linear plant G_p (eq. 6.22).
     Nominal,
+    /// A front end over the UDP link at `HOST:PORT` (`udp://HOST:PORT`).
+    Udp(String),
 }
 
 impl RigChoice {
@@ -55,6 +57,7 @@ impl RigChoice {
         match self {
             RigChoice::Esh => "esh".into(),
             RigChoice::Nominal => "nominal".into(),
+            RigChoice::Udp(addr) => format!("udp://{addr}"),
         }
     }
 }
@@ -65,7 +68,17 @@ impl FromStr for RigChoice {
         match s {
             "esh" => Ok(RigChoice::Esh),
             "nominal" => Ok(RigChoice::Nominal),
-            _ => Err(format!("unknown rig `{s}`: use esh or nominal")),
+            _ => match s.strip_prefix("udp://") {
+                Some(a)
+                    if a.rsplit_once(':')
+                        .is_some_and(|(h, p)| !h.is_empty() && p.parse::<u16>().is_ok()) =>
+                {
+                    Ok(RigChoice::Udp(a.to_string()))
+                }
+                _ => Err(format!(
+                    "unknown rig `{s}`: use esh, nominal or udp://HOST:PORT"
+                )),
+            },
         }
     }
 }
@@ -206,12 +219,27 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
             EshRig::new(proc.rig.clone(), &spec, d, req.seed)
                 .map_err(|m| DefinitionError::other(&spec_path, m))?,
         )),
+        RigChoice::Udp(ref addr) => {
+            AnyRig::Link(Box::new(UdpRig::connect(addr, d).map_err(|e| {
+                if e.is_definition() {
+                    SessionError::from(DefinitionError::other(&loaded.path, e.to_string()))
+                } else {
+                    SessionError::Other(e.to_string())
+                }
+            })?))
+        }
     };
-    let warnings = proc
+    let mut warnings: Vec<String> = proc
         .warnings(&spec)
         .into_iter()
         .map(|w| format!("{}: {w}", loaded.path.display()))
         .collect();
+    if matches!(req.rig, RigChoice::Udp(_)) && proc.rig != EshParams::default() {
+        warnings.push(format!(
+            "{}: rig.* settings do not reach a udp rig: the front end owns the machine",
+            loaded.path.display()
+        ));
+    }
     let header = TestHeader {
         specimen: spec.name.clone(),
         procedure: proc.name.clone(),

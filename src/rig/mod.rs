@@ -1,16 +1,21 @@
 //! Rigs: the machine behind one interface, owned by the executive like an
 //! OpenHTF plug. `nominal` is the identified linear plant (eq. 6.22),
-//! `esh` the nonlinear physical model; the hardware link of a later issue
-//! implements the same [`Rig`] trait.
+//! `esh` the nonlinear physical model; `link` is a hardware front end over
+//! UDP ([`protocol`], with [`emulator`] as a stand-in) behind the same
+//! [`Rig`] trait.
 //!
 //! Convention: at tick k, [`Rig::read`] reports y(k); the controller computes
 //! u(k); [`Rig::apply`] holds u(k) for one control interval, which brings the
 //! rig to tick k+1.
 
+pub mod emulator;
 pub mod esh;
+pub mod link;
 pub mod nominal;
+pub mod protocol;
 
 pub use esh::{EshParams, EshRig};
+pub use link::UdpRig;
 pub use nominal::NominalRig;
 
 /// Load-cell scale: 1 V = 5 kN (thesis 6.7).
@@ -92,6 +97,8 @@ pub enum AnyRig {
     Nominal(NominalRig),
     /// Nonlinear physical model.
     Esh(Box<EshRig>),
+    /// A front end over the UDP link (hardware or `rig-emulator`).
+    Link(Box<UdpRig>),
 }
 
 impl Rig for AnyRig {
@@ -100,6 +107,7 @@ impl Rig for AnyRig {
         match self {
             AnyRig::Nominal(r) => r.read(),
             AnyRig::Esh(r) => r.read(),
+            AnyRig::Link(r) => r.read(),
         }
     }
     #[inline]
@@ -107,36 +115,42 @@ impl Rig for AnyRig {
         match self {
             AnyRig::Nominal(r) => r.apply(u_v),
             AnyRig::Esh(r) => r.apply(u_v),
+            AnyRig::Link(r) => r.apply(u_v),
         }
     }
     fn make_safe(&mut self) {
         match self {
             AnyRig::Nominal(r) => r.make_safe(),
             AnyRig::Esh(r) => r.make_safe(),
+            AnyRig::Link(r) => r.make_safe(),
         }
     }
     fn describe(&self) -> serde_json::Value {
         match self {
             AnyRig::Nominal(r) => r.describe(),
             AnyRig::Esh(r) => r.describe(),
+            AnyRig::Link(r) => r.describe(),
         }
     }
     fn specimen_fractured(&self) -> Option<bool> {
         match self {
             AnyRig::Nominal(r) => r.specimen_fractured(),
             AnyRig::Esh(r) => r.specimen_fractured(),
+            AnyRig::Link(r) => r.specimen_fractured(),
         }
     }
     fn results(&self) -> Vec<crate::record::ResultValue> {
         match self {
             AnyRig::Nominal(r) => r.results(),
             AnyRig::Esh(r) => r.results(),
+            AnyRig::Link(r) => r.results(),
         }
     }
     fn real_time(&self) -> bool {
         match self {
             AnyRig::Nominal(r) => r.real_time(),
             AnyRig::Esh(r) => r.real_time(),
+            AnyRig::Link(r) => r.real_time(),
         }
     }
 }

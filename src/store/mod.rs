@@ -38,6 +38,7 @@ use crate::record::{CycleRow, ResultValue, Sample, Status, TestHeader, TestOutco
 const MIGRATIONS: &[&str] = &[
     include_str!("../../db/0001_init.sql"),
     include_str!("../../db/0002_cycles.sql"),
+    include_str!("../../db/0003_campaigns.sql"),
 ];
 
 /// The schema version this build creates and understands (`PRAGMA user_version`).
@@ -633,6 +634,69 @@ impl Store {
             }
         }
         tx.commit().map_err(sql_err)
+    }
+
+    /// Records that campaign `campaign` ran `tests` (index, label, test id);
+    /// returns the run id.
+    pub fn record_campaign(
+        &mut self,
+        campaign: &str,
+        tests: &[(usize, String, i64)],
+    ) -> Result<i64> {
+        let tx = self.conn.transaction().map_err(|source| StoreError::Sql {
+            path: self.path.clone(),
+            op: "begin",
+            source,
+        })?;
+        let sql_err = |source| StoreError::Sql {
+            path: self.path.clone(),
+            op: "record campaign",
+            source,
+        };
+        let run_id: i64 = tx
+            .query_row(
+                "SELECT coalesce(max(run_id), 0) + 1 FROM campaign_tests",
+                [],
+                |r| r.get(0),
+            )
+            .map_err(sql_err)?;
+        let created = utc_iso8601(SystemTime::now());
+        {
+            let mut ins = tx
+                .prepare_cached("INSERT INTO campaign_tests (run_id, campaign, created, idx, label, test_id) VALUES (?1, ?2, ?3, ?4, ?5, ?6)")
+                .map_err(sql_err)?;
+            for (idx, label, id) in tests {
+                ins.execute(rusqlite::params![
+                    run_id,
+                    campaign,
+                    created,
+                    *idx as i64,
+                    label,
+                    id
+                ])
+                .map_err(sql_err)?;
+            }
+        }
+        tx.commit().map_err(sql_err)?;
+        Ok(run_id)
+    }
+
+    /// The tests of the newest run of campaign `campaign`: (index, label, test id), in campaign order.
+    pub fn latest_campaign(&self, campaign: &str) -> Result<Vec<(usize, String, i64)>> {
+        let mut stmt = self
+            .conn
+            .prepare_cached(
+                "SELECT idx, label, test_id FROM campaign_tests WHERE run_id = \
+                 (SELECT max(run_id) FROM campaign_tests WHERE campaign = ?1) ORDER BY idx",
+            )
+            .ctx(self, "read campaign")?;
+        let rows = stmt
+            .query_map([campaign], |r| {
+                Ok((r.get::<_, i64>(0)? as usize, r.get(1)?, r.get(2)?))
+            })
+            .ctx(self, "read campaign")?;
+        rows.collect::<rusqlite::Result<Vec<_>>>()
+            .ctx(self, "read campaign")
     }
 
     /// Stores the per-cycle summary rows of test `id` (replacing any), in one transaction.

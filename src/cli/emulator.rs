@@ -1,0 +1,122 @@
+//! `servotest rig-emulator`: runs the front-end emulator
+//! ([`crate::rig::emulator`]) on a UDP port until Ctrl-C (or until
+//! `--die-after-s` kills it), then prints its statistics.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use clap::Args;
+
+use super::{EXIT_FAILURE, EXIT_OK, EXIT_USAGE, project_dir};
+use crate::rig::emulator::{Emulator, EmulatorConfig};
+use crate::specimen;
+
+/// Arguments of `servotest rig-emulator`.
+#[derive(Debug, Args)]
+pub struct EmulatorArgs {
+    /// Address to listen on, HOST:PORT (e.g. 127.0.0.1:9000; port 0 picks one).
+    #[arg(long)]
+    pub listen: String,
+    /// Specimen name (in specimens/) or path to a .toml file.
+    #[arg(long)]
+    pub specimen: String,
+    /// Seed of the sensor noise (use the same as `run --seed` to compare).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Sample interval, s (the procedure's interval_s must match).
+    #[arg(long, default_value_t = 0.02)]
+    pub interval_s: f64,
+    /// Probability that a sample packet is dropped (seeded).
+    #[arg(long, default_value_t = 0.0)]
+    pub drop_rate: f64,
+    /// One-way delay added to every sample packet, ms.
+    #[arg(long, default_value_t = 0.0)]
+    pub delay_ms: f64,
+    /// Die (stop sending and answering) this long after the first START, s.
+    #[arg(long)]
+    pub die_after_s: Option<f64>,
+    /// Print the final statistics as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs `servotest rig-emulator`; returns the exit code.
+pub fn rig_emulator(a: EmulatorArgs) -> i32 {
+    let spec = match specimen::load(&a.specimen, &project_dir().join("specimens")) {
+        Ok((s, _)) => s,
+        Err(e) => {
+            eprintln!("servotest: {e}");
+            return EXIT_USAGE;
+        }
+    };
+    let mut cfg = EmulatorConfig::new(spec);
+    cfg.seed = a.seed;
+    cfg.interval_s = a.interval_s;
+    cfg.drop_rate = a.drop_rate;
+    cfg.delay_s = a.delay_ms * 1e-3;
+    cfg.die_after_s = a.die_after_s;
+    let emu = match Emulator::bind(&a.listen, cfg.clone()) {
+        Ok(e) => e,
+        Err(e) => {
+            eprintln!("servotest: {e}");
+            return match e {
+                crate::rig::emulator::EmulatorError::Config(_) => EXIT_USAGE,
+                _ => EXIT_FAILURE,
+            };
+        }
+    };
+    let addr = emu
+        .local_addr()
+        .map(|a| a.to_string())
+        .unwrap_or_else(|_| a.listen.clone());
+    eprintln!(
+        "servotest rig-emulator: listening on {addr} (connect with --rig udp://{addr}); specimen {}, seed {}, interval {} s{}{}{}",
+        cfg.specimen.name,
+        cfg.seed,
+        cfg.interval_s,
+        if cfg.drop_rate > 0.0 {
+            format!(", drop rate {}", cfg.drop_rate)
+        } else {
+            String::new()
+        },
+        if cfg.delay_s > 0.0 {
+            format!(", delay {} ms", a.delay_ms)
+        } else {
+            String::new()
+        },
+        cfg.die_after_s
+            .map(|s| format!(", dies {s} s after the first START"))
+            .unwrap_or_default()
+    );
+    static STOP: AtomicBool = AtomicBool::new(false);
+    let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed));
+    match emu.run(&STOP) {
+        Ok(st) => {
+            if a.json {
+                match serde_json::to_string_pretty(&st) {
+                    Ok(s) => println!("{s}"),
+                    Err(e) => eprintln!("servotest: {e}"),
+                }
+            } else {
+                eprintln!(
+                    "servotest rig-emulator: {}; {} session(s), {} samples sent ({} dropped), {} commands on time, {} missed, {} late, {} malformed, {} foreign, {} watchdog trip(s), {} overrun(s)",
+                    if st.died { "died as asked" } else { "stopped" },
+                    st.sessions,
+                    st.samples_sent,
+                    st.samples_dropped,
+                    st.commands_on_time,
+                    st.missed_commands,
+                    st.late_commands,
+                    st.malformed_packets,
+                    st.foreign_packets,
+                    st.watchdog_trips,
+                    st.overruns
+                );
+            }
+            EXIT_OK
+        }
+        Err(e) => {
+            eprintln!("servotest: {e}");
+            EXIT_FAILURE
+        }
+    }
+}

@@ -1,0 +1,220 @@
+//! Figures drawn with plotters: PNG and SVG files for people who never open
+//! a viewer. This module owns the fonts and the figure layouts; the data
+//! comes from the stored record.
+//!
+//! Text needs a TrueType font. plotters' `ab_glyph` backend takes the font
+//! bytes from us, so no system font library is needed at build time; at run
+//! time we read DejaVu Sans (Debian package `fonts-dejavu-core`), or the
+//! file named by `$SERVOTEST_FONT`.
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use plotters::prelude::*;
+
+/// Where we look for a font, after `$SERVOTEST_FONT`.
+pub const FONT_PATHS: [&str; 3] = [
+    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/TTF/DejaVuSans.ttf",
+    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
+];
+
+/// A figure could not be drawn.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// No usable font.
+    #[error(
+        "no TrueType font found (looked at $SERVOTEST_FONT and {0}); install fonts-dejavu-core or set SERVOTEST_FONT"
+    )]
+    NoFont(String),
+    /// Drawing or writing failed.
+    #[error("drawing {path}: {message}")]
+    Draw {
+        /// The file being written.
+        path: PathBuf,
+        /// What went wrong.
+        message: String,
+    },
+}
+
+static FONT: OnceLock<Result<(), String>> = OnceLock::new();
+
+/// Registers the font once per process.
+pub fn ensure_font() -> Result<(), PlotError> {
+    FONT.get_or_init(|| {
+        let mut candidates: Vec<PathBuf> = std::env::var_os("SERVOTEST_FONT")
+            .map(PathBuf::from)
+            .into_iter()
+            .collect();
+        candidates.extend(FONT_PATHS.iter().map(PathBuf::from));
+        for p in candidates {
+            if let Ok(bytes) = std::fs::read(&p) {
+                // Leaked once per process: plotters keeps a 'static reference.
+                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+                if plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).is_ok() {
+                    return Ok(());
+                }
+            }
+        }
+        Err(FONT_PATHS.join(", "))
+    })
+    .clone()
+    .map_err(PlotError::NoFont)
+}
+
+/// One curve: a label and its (x, y) points.
+#[derive(Debug, Clone)]
+pub struct Series {
+    /// Legend text.
+    pub label: String,
+    /// Points.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// One panel of a grid figure.
+#[derive(Debug, Clone)]
+pub struct Panel {
+    /// Panel title.
+    pub title: String,
+    /// Curves.
+    pub series: Vec<Series>,
+}
+
+const PALETTE: [RGBColor; 4] = [
+    RGBColor(0, 90, 181),
+    RGBColor(220, 50, 32),
+    RGBColor(0, 150, 80),
+    RGBColor(120, 60, 160),
+];
+
+fn draw_grid<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    panels: &[Panel],
+    x_label: &str,
+    y_label: &str,
+    log_y_floor: Option<f64>,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let root = root
+        .titled(title, ("sans-serif", 26))
+        .map_err(|e| e.to_string())?;
+    let cols = if panels.len() > 1 { 2 } else { 1 };
+    let rows = panels.len().div_ceil(cols).max(1);
+    let areas = root.split_evenly((rows, cols));
+    for (panel, area) in panels.iter().zip(areas) {
+        let x_max = panel
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter().map(|p| p.0))
+            .fold(1e-9, f64::max);
+        let y_max = panel
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter().map(|p| p.1))
+            .fold(1e-9, f64::max)
+            * 1.2;
+        let mut builder = ChartBuilder::on(&area);
+        builder
+            .caption(&panel.title, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(70);
+        // Same mesh, curves and legend on either y axis (macro: the two
+        // coordinate types differ).
+        macro_rules! fill {
+            ($chart:expr, $map:expr) => {{
+                let mut chart = $chart;
+                chart
+                    .configure_mesh()
+                    .x_desc(x_label)
+                    .y_desc(y_label)
+                    .label_style(("sans-serif", 14))
+                    .draw()
+                    .map_err(|e| e.to_string())?;
+                for (i, s) in panel.series.iter().enumerate() {
+                    let c = PALETTE[i % PALETTE.len()];
+                    chart
+                        .draw_series(LineSeries::new(
+                            s.points.iter().map($map),
+                            c.stroke_width(2),
+                        ))
+                        .map_err(|e| e.to_string())?
+                        .label(&s.label)
+                        .legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
+                        });
+                }
+                chart
+                    .configure_series_labels()
+                    .background_style(WHITE.mix(0.8))
+                    .border_style(BLACK)
+                    .label_font(("sans-serif", 14))
+                    .position(SeriesLabelPosition::LowerRight)
+                    .draw()
+                    .map_err(|e| e.to_string())?;
+            }};
+        }
+        if let Some(floor) = log_y_floor {
+            let chart = builder
+                .build_cartesian_2d(0.0..x_max, (floor..y_max.max(floor * 10.0)).log_scale())
+                .map_err(|e| e.to_string())?;
+            fill!(chart, |&(x, y): &(f64, f64)| (x, y.max(floor)));
+        } else {
+            let chart = builder
+                .build_cartesian_2d(0.0..x_max, 0.0..y_max)
+                .map_err(|e| e.to_string())?;
+            fill!(chart, |&p: &(f64, f64)| p);
+        }
+    }
+    root.present().map_err(|e| e.to_string())
+}
+
+/// Draws `panels` as a grid into `DIR/NAME.png` and `DIR/NAME.svg`; returns both paths.
+pub fn grid_figure(
+    dir: &Path,
+    name: &str,
+    title: &str,
+    panels: &[Panel],
+    x_label: &str,
+    y_label: &str,
+    log_y_floor: Option<f64>,
+) -> Result<Vec<PathBuf>, PlotError> {
+    ensure_font()?;
+    std::fs::create_dir_all(dir).map_err(|e| PlotError::Draw {
+        path: dir.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    let rows = panels.len().div_ceil(2).max(1) as u32;
+    let size = (1400, 80 + 420 * rows);
+    let png = dir.join(format!("{name}.png"));
+    let svg = dir.join(format!("{name}.svg"));
+    draw_grid(
+        BitMapBackend::new(&png, size).into_drawing_area(),
+        title,
+        panels,
+        x_label,
+        y_label,
+        log_y_floor,
+    )
+    .map_err(|message| PlotError::Draw {
+        path: png.clone(),
+        message,
+    })?;
+    draw_grid(
+        SVGBackend::new(&svg, size).into_drawing_area(),
+        title,
+        panels,
+        x_label,
+        y_label,
+        log_y_floor,
+    )
+    .map_err(|message| PlotError::Draw {
+        path: svg.clone(),
+        message,
+    })?;
+    Ok(vec![png, svg])
+}
