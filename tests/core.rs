@@ -219,7 +219,8 @@ fn esh_small_signal_matches_gp() {
 }
 
 /// Convergence (2c): halving the substep changes the load trace by less
-/// than 0.1 % of full scale (10 V) on a P+I square-wave test.
+/// than 0.1 % of full scale (10 V) on a P+I square-wave test, from the
+/// default substep (the stiffest specimen: the highest resonance).
 #[test]
 fn esh_substep_convergence() {
     let s = spec("en24t-d10");
@@ -239,7 +240,8 @@ fn esh_substep_convergence() {
             .map(|x| x.load_v)
             .collect::<Vec<_>>()
     };
-    let (a, b) = (trace(1e-4), trace(5e-5));
+    let h = EshParams::default().max_substep_s;
+    let (a, b) = (trace(h), trace(h / 2.0));
     let worst = a
         .iter()
         .zip(&b)

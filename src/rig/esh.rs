@@ -32,10 +32,14 @@
 //! unmodelled dynamics of the reduced-order theory.
 //!
 //! Integration: classical fourth-order Runge-Kutta with `n` equal substeps per
-//! control interval, `n = ceil(D / max_substep_s)`; with the default
-//! `max_substep_s` = 1e-4 s the product w h at the resonance is about 0.25
-//! (steel 10 mm: 0.34), well inside RK4's stability limit of 2.8 and accurate
-//! to far better than the 0.1 % of full scale the convergence test asks.
+//! control interval, `n = ceil(D / max_substep_s)`. The resonance is about
+//! 2400 rad/s with al-d10 and 3070 rad/s with en24t-d10 (K_h = 98 kN/mm,
+//! M = 25 kg). With the default `max_substep_s` = 2.5e-4 s, w h is 0.6-0.77,
+//! well inside RK4's stability limit of 2.8. Halving the substep moves the
+//! load trace by at most 0.0024 % of full scale at 2e-4 s and 0.015 % at
+//! 4e-4 s (steel 10 mm, elastic-plastic P+I test: the worst case of
+//! `cargo run --release --example convergence`). The convergence test asks
+//! for 0.1 %. A 1 kHz loop then takes 4 substeps per tick, a 50 Hz loop 80.
 //! The material state is committed once per substep (return mapping from the
 //! committed state at every stage).
 
@@ -96,7 +100,7 @@ pub struct EshParams {
     pub strain_noise_v: f64,
     /// Apply 12-bit ADC/DAC quantisation. Default true.
     pub quantise: bool,
-    /// Largest integration substep, s. Default 1e-4 (see module doc).
+    /// Largest integration substep, s. Default 2.5e-4 (see module doc).
     pub max_substep_s: f64,
 }
 
@@ -117,7 +121,7 @@ impl Default for EshParams {
             stroke_noise_v: 0.002,
             strain_noise_v: 0.002,
             quantise: true,
-            max_substep_s: 1e-4,
+            max_substep_s: 2.5e-4,
         }
     }
 }
