@@ -306,6 +306,26 @@ impl<T> Ctx<T> for rusqlite::Result<T> {
     }
 }
 
+impl Store {
+    /// Runs `f` in one write transaction; SQL errors carry the path and `op`.
+    fn write<T>(
+        &mut self,
+        op: &'static str,
+        f: impl FnOnce(&rusqlite::Transaction<'_>, &dyn Fn(rusqlite::Error) -> StoreError) -> Result<T>,
+    ) -> Result<T> {
+        let path = self.path.clone();
+        let sql_err = move |source| StoreError::Sql {
+            path: path.clone(),
+            op,
+            source,
+        };
+        let tx = self.conn.transaction().map_err(&sql_err)?;
+        let out = f(&tx, &sql_err)?;
+        tx.commit().map_err(&sql_err)?;
+        Ok(out)
+    }
+}
+
 const SUMMARY_COLUMNS: &str =
     "id, created, specimen, procedure, controller, rig, seed, status, reason, ticks";
 
@@ -600,40 +620,32 @@ impl Store {
         if samples.is_empty() {
             return Ok(());
         }
-        let tx = self.conn.transaction().map_err(|source| StoreError::Sql {
-            path: self.path.clone(),
-            op: "begin",
-            source,
-        })?;
-        let sql_err = |source| StoreError::Sql {
-            path: self.path.clone(),
-            op: "insert samples",
-            source,
-        };
-        {
-            let mut insert = tx.prepare_cached(SAMPLE_INSERT).map_err(sql_err)?;
-            for s in samples {
-                let tick = to_i64(s.tick, "tick")?;
-                insert
-                    .execute(rusqlite::params![
-                        id,
-                        tick,
-                        s.t_s,
-                        s.demand_v,
-                        s.model_v,
-                        s.load_v,
-                        s.load_kn,
-                        s.stroke_mm,
-                        s.strain,
-                        s.command_v,
-                        s.gain_k1,
-                        s.gain_k2,
-                        s.gain_kr
-                    ])
-                    .map_err(sql_err)?;
+        self.write("insert samples", |tx, sql_err| {
+            {
+                let mut insert = tx.prepare_cached(SAMPLE_INSERT).map_err(sql_err)?;
+                for s in samples {
+                    let tick = to_i64(s.tick, "tick")?;
+                    insert
+                        .execute(rusqlite::params![
+                            id,
+                            tick,
+                            s.t_s,
+                            s.demand_v,
+                            s.model_v,
+                            s.load_v,
+                            s.load_kn,
+                            s.stroke_mm,
+                            s.strain,
+                            s.command_v,
+                            s.gain_k1,
+                            s.gain_k2,
+                            s.gain_kr
+                        ])
+                        .map_err(sql_err)?;
+                }
             }
-        }
-        tx.commit().map_err(sql_err)
+            Ok(())
+        })
     }
 
     /// Records that campaign `campaign` ran `tests` (index, label, test id);
@@ -643,16 +655,7 @@ impl Store {
         campaign: &str,
         tests: &[(usize, String, i64)],
     ) -> Result<i64> {
-        let tx = self.conn.transaction().map_err(|source| StoreError::Sql {
-            path: self.path.clone(),
-            op: "begin",
-            source,
-        })?;
-        let sql_err = |source| StoreError::Sql {
-            path: self.path.clone(),
-            op: "record campaign",
-            source,
-        };
+        self.write("record campaign", |tx, sql_err| {
         let run_id: i64 = tx
             .query_row(
                 "SELECT coalesce(max(run_id), 0) + 1 FROM campaign_tests",
@@ -677,8 +680,8 @@ impl Store {
                 .map_err(sql_err)?;
             }
         }
-        tx.commit().map_err(sql_err)?;
         Ok(run_id)
+        })
     }
 
     /// The tests of the newest run of campaign `campaign`: (index, label, test id), in campaign order.
@@ -702,16 +705,7 @@ impl Store {
     /// Stores the per-cycle summary rows of test `id` (replacing any), in one transaction.
     pub fn insert_cycles(&mut self, id: i64, cycles: &[CycleRow]) -> Result<()> {
         self.require_test(id)?;
-        let tx = self.conn.transaction().map_err(|source| StoreError::Sql {
-            path: self.path.clone(),
-            op: "begin",
-            source,
-        })?;
-        let sql_err = |source| StoreError::Sql {
-            path: self.path.clone(),
-            op: "insert cycles",
-            source,
-        };
+        self.write("insert cycles", |tx, sql_err| {
         tx.execute("DELETE FROM cycles WHERE test_id = ?1", [id])
             .map_err(sql_err)?;
         {
@@ -740,7 +734,8 @@ impl Store {
                     .map_err(sql_err)?;
             }
         }
-        tx.commit().map_err(sql_err)
+        Ok(())
+        })
     }
 
     /// The per-cycle rows of test `id`, in cycle order.
