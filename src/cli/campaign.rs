@@ -288,10 +288,10 @@ pub fn campaign_plot(a: CampaignPlotArgs) -> Result<()> {
             })
             .collect();
         let name = if t.controller == "mcs" { "MCS" } else { "P+I" };
-        let series = Series {
-            label: format!("{name} ({}, seed {})", t.status.as_str(), t.seed),
+        let series = Series::line(
+            format!("{name} ({}, seed {})", t.status.as_str(), t.seed),
             points,
-        };
+        );
         let set = match sets.iter_mut().position(|(l, _)| l == label) {
             Some(i) => &mut sets[i].1,
             None => {
@@ -303,6 +303,9 @@ pub fn campaign_plot(a: CampaignPlotArgs) -> Result<()> {
             Some(p) => p.series.push(series),
             None => set.push(Panel {
                 title: t.specimen.clone(),
+                x_label: "time (s)".into(),
+                y_label: "cumulative ISE (V^2 s)".into(),
+                log_y_floor: Some(1e-4),
                 series: vec![series],
             }),
         }
@@ -316,9 +319,6 @@ pub fn campaign_plot(a: CampaignPlotArgs) -> Result<()> {
                 c.name, label
             ),
             panels,
-            "time (s)",
-            "ISE (V^2 s)",
-            Some(1e-4),
         )?;
         for f in files {
             println!("{}", f.display());

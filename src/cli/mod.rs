@@ -5,6 +5,7 @@
 mod analyze;
 mod campaign;
 mod emulator;
+mod plot;
 mod query;
 mod run;
 
@@ -77,6 +78,10 @@ enum Command {
     CampaignPlot(campaign::CampaignPlotArgs),
     /// Run the front-end emulator: the esh model in real time behind the UDP link protocol.
     RigEmulator(emulator::EmulatorArgs),
+    /// Draw a test's figures (PNG and SVG).
+    Plot(plot::FigureArgs),
+    /// Write a self-contained HTML report of a test.
+    Report(plot::FigureArgs),
     /// Run a read-only SQL query on the database.
     Sql {
         /// The query (SELECT, WITH, EXPLAIN, read-only PRAGMA).
@@ -127,6 +132,8 @@ where
     let res = match cli.command {
         Command::Run(a) => return run::run(a),
         Command::CampaignPlot(a) => campaign::campaign_plot(a),
+        Command::Plot(a) => plot::plot(a),
+        Command::Report(a) => plot::report(a),
         Command::Campaign(a) => match campaign::campaign(a) {
             Ok(true) => Ok(()),
             Ok(false) => Err(anyhow::anyhow!("some campaign tests could not run")),

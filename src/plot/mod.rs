@@ -7,6 +7,8 @@
 //! time we read DejaVu Sans (Debian package `fonts-dejavu-core`), or the
 //! file named by `$SERVOTEST_FONT`.
 
+pub mod test_figures;
+
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
@@ -69,6 +71,19 @@ pub struct Series {
     pub label: String,
     /// Points.
     pub points: Vec<(f64, f64)>,
+    /// Draw as markers instead of a line (a few marked points, e.g. Rp0.2).
+    pub markers: bool,
+}
+
+impl Series {
+    /// A line series.
+    pub fn line(label: impl Into<String>, points: Vec<(f64, f64)>) -> Series {
+        Series {
+            label: label.into(),
+            points,
+            markers: false,
+        }
+    }
 }
 
 /// One panel of a grid figure.
@@ -76,6 +91,12 @@ pub struct Series {
 pub struct Panel {
     /// Panel title.
     pub title: String,
+    /// x-axis label, with its unit.
+    pub x_label: String,
+    /// y-axis label, with its unit.
+    pub y_label: String,
+    /// Logarithmic y axis clamped at this floor, or linear when `None`.
+    pub log_y_floor: Option<f64>,
     /// Curves.
     pub series: Vec<Series>,
 }
@@ -91,9 +112,6 @@ fn draw_grid<DB: DrawingBackend>(
     root: DrawingArea<DB, plotters::coord::Shift>,
     title: &str,
     panels: &[Panel],
-    x_label: &str,
-    y_label: &str,
-    log_y_floor: Option<f64>,
 ) -> Result<(), String>
 where
     DB::ErrorType: 'static,
@@ -106,17 +124,30 @@ where
     let rows = panels.len().div_ceil(cols).max(1);
     let areas = root.split_evenly((rows, cols));
     for (panel, area) in panels.iter().zip(areas) {
-        let x_max = panel
-            .series
-            .iter()
-            .flat_map(|s| s.points.iter().map(|p| p.0))
-            .fold(1e-9, f64::max);
-        let y_max = panel
-            .series
-            .iter()
-            .flat_map(|s| s.points.iter().map(|p| p.1))
-            .fold(1e-9, f64::max)
-            * 1.2;
+        let (x_label, y_label, log_y_floor) = (
+            panel.x_label.as_str(),
+            panel.y_label.as_str(),
+            panel.log_y_floor,
+        );
+        let xs = || {
+            panel
+                .series
+                .iter()
+                .flat_map(|s| s.points.iter().map(|p| p.0))
+        };
+        let ys = || {
+            panel
+                .series
+                .iter()
+                .flat_map(|s| s.points.iter().map(|p| p.1))
+        };
+        let (x_min, x_max) = (
+            xs().fold(f64::MAX, f64::min).min(0.0),
+            xs().fold(f64::MIN, f64::max).max(1e-9),
+        );
+        let (y_lo, y_hi) = (ys().fold(f64::MAX, f64::min), ys().fold(f64::MIN, f64::max));
+        let pad = 0.08 * (y_hi - y_lo).abs().max(1e-9);
+        let (y_min, y_max) = (y_lo - pad, y_hi + pad);
         let mut builder = ChartBuilder::on(&area);
         builder
             .caption(&panel.title, ("sans-serif", 20))
@@ -137,16 +168,29 @@ where
                     .map_err(|e| e.to_string())?;
                 for (i, s) in panel.series.iter().enumerate() {
                     let c = PALETTE[i % PALETTE.len()];
-                    chart
-                        .draw_series(LineSeries::new(
-                            s.points.iter().map($map),
-                            c.stroke_width(2),
-                        ))
-                        .map_err(|e| e.to_string())?
-                        .label(&s.label)
-                        .legend(move |(x, y)| {
-                            PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
-                        });
+                    if s.markers {
+                        chart
+                            .draw_series(
+                                s.points
+                                    .iter()
+                                    .map($map)
+                                    .map(|p| Circle::new(p, 7, c.filled())),
+                            )
+                            .map_err(|e| e.to_string())?
+                            .label(&s.label)
+                            .legend(move |(x, y)| Circle::new((x + 10, y), 5, c.filled()));
+                    } else {
+                        chart
+                            .draw_series(LineSeries::new(
+                                s.points.iter().map($map),
+                                c.stroke_width(2),
+                            ))
+                            .map_err(|e| e.to_string())?
+                            .label(&s.label)
+                            .legend(move |(x, y)| {
+                                PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
+                            });
+                    }
                 }
                 chart
                     .configure_series_labels()
@@ -160,12 +204,15 @@ where
         }
         if let Some(floor) = log_y_floor {
             let chart = builder
-                .build_cartesian_2d(0.0..x_max, (floor..y_max.max(floor * 10.0)).log_scale())
+                .build_cartesian_2d(
+                    x_min..x_max,
+                    (floor..(y_hi * 1.5).max(floor * 10.0)).log_scale(),
+                )
                 .map_err(|e| e.to_string())?;
             fill!(chart, |&(x, y): &(f64, f64)| (x, y.max(floor)));
         } else {
             let chart = builder
-                .build_cartesian_2d(0.0..x_max, 0.0..y_max)
+                .build_cartesian_2d(x_min..x_max, y_min..y_max)
                 .map_err(|e| e.to_string())?;
             fill!(chart, |&p: &(f64, f64)| p);
         }
@@ -179,9 +226,6 @@ pub fn grid_figure(
     name: &str,
     title: &str,
     panels: &[Panel],
-    x_label: &str,
-    y_label: &str,
-    log_y_floor: Option<f64>,
 ) -> Result<Vec<PathBuf>, PlotError> {
     ensure_font()?;
     std::fs::create_dir_all(dir).map_err(|e| PlotError::Draw {
@@ -196,9 +240,6 @@ pub fn grid_figure(
         BitMapBackend::new(&png, size).into_drawing_area(),
         title,
         panels,
-        x_label,
-        y_label,
-        log_y_floor,
     )
     .map_err(|message| PlotError::Draw {
         path: png.clone(),
@@ -208,9 +249,6 @@ pub fn grid_figure(
         SVGBackend::new(&svg, size).into_drawing_area(),
         title,
         panels,
-        x_label,
-        y_label,
-        log_y_floor,
     )
     .map_err(|message| PlotError::Draw {
         path: svg.clone(),

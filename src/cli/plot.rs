@@ -1,0 +1,144 @@
+//! `servotest plot ID --out DIR` and `servotest report ID --out DIR`.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use clap::Args;
+
+use super::default_db;
+use crate::plot::test_figures::test_figures;
+use crate::store::Store;
+
+/// Arguments of `plot` and `report`.
+#[derive(Debug, Args)]
+pub struct FigureArgs {
+    /// Test id.
+    pub id: i64,
+    /// Output directory.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Database file.
+    #[arg(long)]
+    pub db: Option<PathBuf>,
+}
+
+fn load(a: &FigureArgs) -> Result<(crate::store::StoredTest, Vec<crate::record::Sample>)> {
+    let db = a.db.clone().unwrap_or_else(default_db);
+    let store = Store::open_readonly(&db).with_context(|| format!("opening {}", db.display()))?;
+    let t = store
+        .get_test(a.id)?
+        .with_context(|| format!("no test with id {} in {}", a.id, db.display()))?;
+    let samples = store.samples(a.id)?;
+    if samples.len() < 2 {
+        anyhow::bail!(
+            "test {} has {} samples: nothing to draw",
+            a.id,
+            samples.len()
+        );
+    }
+    Ok((t, samples))
+}
+
+/// `plot`: PNG and SVG figures of one test.
+pub fn plot(a: FigureArgs) -> Result<()> {
+    let (t, samples) = load(&a)?;
+    for f in test_figures(&a.out, &t, &samples)? {
+        println!("{}", f.display());
+    }
+    Ok(())
+}
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+/// `report`: one self-contained HTML file (figures inlined as SVG).
+pub fn report(a: FigureArgs) -> Result<()> {
+    let (t, samples) = load(&a)?;
+    let files = test_figures(&a.out, &t, &samples)?;
+    let mut h = String::new();
+    let title = format!(
+        "servotest test {}: {} on {} with {}",
+        t.id, t.procedure, t.specimen, t.controller
+    );
+    let _ = write!(
+        h,
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{}</title>\n<style>\
+         body{{font-family:sans-serif;max-width:1450px;margin:2em auto;color:#222}}\
+         table{{border-collapse:collapse}}td,th{{border:1px solid #bbb;padding:3px 8px;text-align:left}}\
+         td.num{{text-align:right;font-variant-numeric:tabular-nums}}tr.flag td{{background:#fde2e0}}\
+         pre{{background:#f5f5f5;padding:8px;overflow-x:auto}}</style></head><body>\n<h1>{}</h1>\n",
+        esc(&title),
+        esc(&title)
+    );
+    let _ = writeln!(
+        h,
+        "<p>Status <b>{}</b>: {}. {} ticks, {:.3} s. Rig <code>{}</code> (a simulated rig is a model, not a machine), seed {}. \
+         Created {}, servotest {} ({}) on {}.</p>",
+        t.status.as_str(),
+        esc(&t.reason),
+        t.ticks,
+        t.duration_s,
+        esc(&t.rig),
+        t.seed,
+        esc(&t.created),
+        esc(&t.software_version),
+        esc(&t.git_revision),
+        esc(&t.host)
+    );
+    h.push_str("<h2>Results</h2>\n<table><tr><th>name</th><th>value</th><th>unit</th></tr>\n");
+    for r in &t.results {
+        let flag = r.unit == "flag";
+        let _ = writeln!(
+            h,
+            "<tr{}><td>{}</td><td class=\"num\">{}</td><td>{}</td></tr>",
+            if flag { " class=\"flag\"" } else { "" },
+            esc(&r.name),
+            if r.value.is_finite() {
+                format!("{:.6}", r.value)
+            } else {
+                "-".into()
+            },
+            esc(&r.unit)
+        );
+    }
+    h.push_str("</table>\n<h2>Figures</h2>\n");
+    for f in files
+        .iter()
+        .filter(|f| f.extension().is_some_and(|e| e == "svg"))
+    {
+        let svg = std::fs::read_to_string(f).with_context(|| format!("reading {}", f.display()))?;
+        let _ = writeln!(
+            h,
+            "<figure>{svg}<figcaption>{}</figcaption></figure>",
+            esc(&file_name(f))
+        );
+    }
+    h.push_str("<h2>Configuration</h2>\n");
+    for (name, v) in [
+        ("controller", &t.controller_json),
+        ("procedure", &t.procedure_json),
+        ("specimen", &t.specimen_json),
+        ("rig", &t.rig_json),
+    ] {
+        let _ = writeln!(
+            h,
+            "<h3>{name}</h3><pre>{}</pre>",
+            esc(&serde_json::to_string_pretty(v)?)
+        );
+    }
+    h.push_str("</body></html>\n");
+    let path = a.out.join(format!("test-{}-report.html", t.id));
+    std::fs::write(&path, h).with_context(|| format!("writing {}", path.display()))?;
+    println!("{}", path.display());
+    Ok(())
+}
+
+fn file_name(p: &Path) -> String {
+    p.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default()
+}
