@@ -17,8 +17,9 @@ use servotest::exec::session::{
     ControllerKind, RigChoice, SessionError, TestRequest, TestRun, run_request,
 };
 use servotest::record::{Sample, Status};
+use servotest::rig::Rig;
 use servotest::rig::emulator::{Emulator, EmulatorConfig, EmulatorHandle};
-use servotest::rig::link::LatencyHistogram;
+use servotest::rig::link::{LatencyHistogram, UdpRig};
 use servotest::rig::protocol::{
     self, COMMAND_LEN, CommandPacket, ControlMode, DecodeError, Packet, SAMPLE_LEN, SamplePacket,
     SeqCheck, SeqVerdict, flags, status,
@@ -27,6 +28,34 @@ use servotest::specimen;
 use servotest::store::Store;
 
 const SPECIMEN: &str = "al-d10";
+
+/// Counts allocations per thread, to show the host's tick path allocates nothing.
+struct CountingAlloc;
+
+thread_local! {
+    static ALLOCS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+unsafe impl std::alloc::GlobalAlloc for CountingAlloc {
+    unsafe fn alloc(&self, l: std::alloc::Layout) -> *mut u8 {
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+        unsafe { std::alloc::System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: std::alloc::Layout) {
+        unsafe { std::alloc::System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: std::alloc::Layout, n: usize) -> *mut u8 {
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+        unsafe { std::alloc::System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: CountingAlloc = CountingAlloc;
+
+fn allocations() -> u64 {
+    ALLOCS.with(|c| c.get())
+}
 
 fn project() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -277,6 +306,35 @@ fn malformed_and_foreign_packets_are_counted_and_ignored() {
     assert_eq!(st.foreign_packets, 3);
 }
 
+/// The host's tick (read, then apply) allocates nothing and answers every
+/// sample; `make_safe` ends the session.
+#[test]
+fn udp_rig_tick_does_not_allocate() {
+    let emu = emulator(config(2));
+    let mut rig = UdpRig::connect(&emu.local_addr().to_string(), 0.02).unwrap();
+    rig.read().unwrap(); // START and the first sample
+    rig.apply(0.1).unwrap();
+    let before = allocations();
+    for k in 0..25 {
+        let r = rig.read().unwrap();
+        assert!(r.load_v.abs() < 10.0);
+        rig.apply(if k % 2 == 0 { 0.2 } else { -0.2 }).unwrap();
+    }
+    assert_eq!(allocations() - before, 0, "allocations in 25 ticks");
+    rig.make_safe();
+    let c = rig.counters();
+    assert_eq!((c.samples_received, c.commands_sent), (26, 26));
+    assert_eq!(rig.latency().count(), 26);
+    let st = wait_for(|| {
+        let s = emu.stats();
+        s.peer.is_none().then_some(s)
+    });
+    assert_eq!(st.commands_on_time, 26);
+    assert_eq!(st.last_command_counts, 0);
+    assert!(rig.read().is_err(), "the link is closed after make_safe");
+    emu.stop().unwrap();
+}
+
 /// Sustained sample loss (half the samples dropped): the front end's
 /// watchdog or the host's gap limit ends the test, which keeps its ticks.
 #[test]
@@ -305,8 +363,7 @@ fn interval_mismatch_fails_clearly() {
     cfg.interval_s = 0.01;
     let emu = emulator(cfg);
     let err = run_request(&request(&db, udp(&emu), 1, 1.0), &AtomicBool::new(false))
-        .err()
-        .expect("a mismatch must fail");
+        .expect_err("a mismatch must fail");
     let msg = err.to_string();
     assert!(matches!(err, SessionError::Definition(_)), "{msg}");
     assert!(msg.contains("0.02") && msg.contains("0.01"), "{msg}");
@@ -324,8 +381,7 @@ fn silent_address_fails_clearly() {
         &request(&dir.path().join("t.sqlite"), rig, 1, 1.0),
         &AtomicBool::new(false),
     )
-    .err()
-    .expect("nobody answers");
+    .expect_err("nobody answers");
     assert!(t0.elapsed() < Duration::from_secs(4));
     assert!(err.to_string().contains("did not answer"), "{err}");
 }

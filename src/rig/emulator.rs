@@ -12,7 +12,11 @@
 //!
 //! Per interval k of a session the clock sends sample k at `t0 + k D`
 //! (plus `delay`), then waits for the command that echoes k until the
-//! interval ends at `t0 + (k+1) D`. On time, the model steps over the
+//! interval ends at `t0 + (k+1) D`. When the emulator itself sends late
+//! (it is not a hardware clock: the OS may deschedule it), the deadline
+//! moves by that lateness, so the host always gets a full interval and the
+//! count of late commands measures the host and the link, not the
+//! emulator; the configured `delay` does not move it. On time, the model steps over the
 //! interval with it; otherwise the DAC holds the last command, and after
 //! [`WATCHDOG_INTERVALS`] intervals in a row without one the watchdog trips:
 //! valve to zero and the watchdog bit set until the next `START`. The model
@@ -93,7 +97,7 @@ impl EmulatorConfig {
     /// Checks the settings (and that the model can be built).
     pub fn validate(&self) -> Result<(), String> {
         let d = self.interval_s;
-        if !(d >= 5e-5 && d <= 1.0) {
+        if !(5e-5..=1.0).contains(&d) {
             return Err(format!("interval_s must be in [5e-5, 1] s, got {d}"));
         }
         if !(0.0..=1.0).contains(&self.drop_rate) {
@@ -102,7 +106,7 @@ impl EmulatorConfig {
                 self.drop_rate
             ));
         }
-        if !(self.delay_s >= 0.0 && self.delay_s <= 10.0) {
+        if !(0.0..=10.0).contains(&self.delay_s) {
             return Err(format!("delay must be in [0, 10] s, got {}", self.delay_s));
         }
         if let Some(s) = self.die_after_s {
@@ -149,6 +153,11 @@ pub struct EmulatorStats {
     /// Samples sent more than one interval after their due time (the
     /// emulator itself fell behind).
     pub overruns: u64,
+    /// Largest delay of a sample's send after its due time, µs (the
+    /// emulator's own clock jitter).
+    pub send_jitter_max_us: u64,
+    /// Sum of those delays, µs (divide by `samples_sent` for the mean).
+    pub send_jitter_sum_us: u64,
     /// DAC counts of the last command received from a host (`STOP` counts as 0).
     pub last_command_counts: i16,
     /// DAC counts on the valve now.
@@ -195,6 +204,8 @@ struct Outgoing {
     nominal: Instant,
     /// A sample (not an injected malformed datagram).
     sample: bool,
+    /// The sample's sequence number.
+    seq: u32,
     len: usize,
     buf: [u8; SAMPLE_LEN + 4],
 }
@@ -257,6 +268,8 @@ impl Emulator {
                 cfg: &self.config,
                 shared: &self.stats,
                 st: EmulatorStats::default(),
+                early: Duration::ZERO,
+                late_ns: 0.0,
             }
             .run(&shared, stop);
             quit.store(true, Ordering::Relaxed);
@@ -370,6 +383,10 @@ struct Clock<'a> {
     cfg: &'a EmulatorConfig,
     shared: &'a Mutex<EmulatorStats>,
     st: EmulatorStats,
+    /// How long before a target time the clock stops sleeping and yields.
+    early: Duration,
+    /// Running mean of the lateness of timed waits, ns.
+    late_ns: f64,
 }
 
 fn at(t0: Instant, k: u64, d: f64) -> Instant {
@@ -377,6 +394,14 @@ fn at(t0: Instant, k: u64, d: f64) -> Instant {
 }
 
 impl Clock<'_> {
+    /// Updates the wake-up lateness estimate; `early` is its mean plus
+    /// 20 µs, at most a quarter of an interval and 300 µs.
+    fn learn(&mut self, late: Duration) {
+        self.late_ns = 0.95 * self.late_ns + 0.05 * late.as_nanos() as f64;
+        let cap = (self.cfg.interval_s / 4.0).min(300e-6);
+        self.early = Duration::from_secs_f64((self.late_ns * 1e-9 + 20e-6).min(cap));
+    }
+
     fn publish(&self) {
         *self.shared.lock().unwrap_or_else(|p| p.into_inner()) = self.st;
     }
@@ -406,16 +431,30 @@ impl Clock<'_> {
                 wake = wake.min(d);
             }
             {
+                // Timed waits wake late (timer slack, scheduling): sleep
+                // until `early` before the target, yield for the rest.
                 let mut g = lock(&shared.0);
                 loop {
                     let now = Instant::now();
                     if !g.events.is_empty() || now >= wake {
                         break;
                     }
-                    g = match shared.1.wait_timeout(g, wake - now) {
-                        Ok((g, _)) => g,
-                        Err(p) => p.into_inner().0,
-                    };
+                    let left = wake - now;
+                    if left > self.early {
+                        let want = now + (left - self.early);
+                        g = match shared.1.wait_timeout(g, left - self.early) {
+                            Ok((g, _)) => g,
+                            Err(p) => p.into_inner().0,
+                        };
+                        let woke = Instant::now();
+                        if woke >= want {
+                            self.learn(woke - want);
+                        }
+                    } else {
+                        drop(g);
+                        std::thread::yield_now();
+                        g = lock(&shared.0);
+                    }
                 }
                 events.extend(g.events.drain(..));
                 self.st.inbox_overflow = g.overflow;
@@ -455,6 +494,16 @@ impl Clock<'_> {
             let _ = self.socket.send_to(&p.buf[..p.len], s.peer);
             if p.sample {
                 self.st.samples_sent += 1;
+                let jitter = now.saturating_duration_since(p.due);
+                let j = jitter.as_micros() as u64;
+                self.st.send_jitter_max_us = self.st.send_jitter_max_us.max(j);
+                self.st.send_jitter_sum_us += j;
+                // The host gets a full interval from the actual send: the
+                // emulator's own lateness (not the configured delay) moves
+                // the deadline of the sample still awaiting its command.
+                if p.seq == s.k && s.got.is_none() {
+                    s.deadline = at(s.t0, s.k as u64 + 1, self.cfg.interval_s) + jitter;
+                }
                 let late = Duration::from_secs_f64(self.cfg.interval_s + self.cfg.delay_s);
                 if now > p.nominal + late {
                     self.st.overruns += 1;
@@ -653,6 +702,7 @@ impl Clock<'_> {
                 due,
                 nominal,
                 sample: true,
+                seq: s.k,
                 len: SAMPLE_LEN,
                 buf: [0; SAMPLE_LEN + 4],
             };
@@ -667,6 +717,7 @@ impl Clock<'_> {
                 due,
                 nominal,
                 sample: false,
+                seq: s.k,
                 len: SAMPLE_LEN,
                 buf: [0; SAMPLE_LEN + 4],
             };

@@ -180,9 +180,9 @@ impl LatencyHistogram {
             seen += n as u64;
             if seen >= rank {
                 let mid_us = if i < FINE_BINS {
-                    (i as f64 + 0.5) * 0.1
+                    (i * 100 + 50) as f64 / 1e3
                 } else if i < FINE_BINS + COARSE_BINS {
-                    1000.0 + ((i - FINE_BINS) as f64 + 0.5) * 10.0
+                    (1_000_000 + (i - FINE_BINS) * 10_000 + 5_000) as f64 / 1e3
                 } else {
                     self.max_us()
                 };
