@@ -14,6 +14,7 @@
 //! * [`record`]: the test-record types every output shares.
 //! * [`store`]: the SQLite test record and the background recorder.
 //! * [`plot`]: PNG and SVG figures (plotters).
+//! * [`live`]: the live view while a test runs (Rerun stream and recording, progress bar).
 //! * [`cli`]: the thin command-line layer.
 #![warn(missing_docs)]
 // `!(x > 0.0)` is used on purpose: it also rejects NaN, which `x <= 0.0` lets through.
@@ -24,6 +25,7 @@ pub mod cli;
 pub mod control;
 pub mod error;
 pub mod exec;
+pub mod live;
 pub mod plot;
 pub mod procedure;
 pub mod record;

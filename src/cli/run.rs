@@ -1,6 +1,7 @@
 //! `servotest run`: parses the arguments into a [`TestRequest`], runs it
 //! through [`run_request`] and prints the record.
 
+use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -8,6 +9,7 @@ use clap::Args;
 
 use super::{EXIT_EARLY, EXIT_FAILURE, EXIT_OK, EXIT_USAGE, default_db, project_dir};
 use crate::exec::session::{ControllerKind, RigChoice, SessionError, TestRequest, run_request};
+use crate::live::{DEFAULT_URL, LiveConfig, check_url};
 use crate::record::Status;
 
 /// Arguments of `servotest run`.
@@ -39,11 +41,23 @@ pub struct RunArgs {
     /// Pace the loop to the wall clock.
     #[arg(long)]
     pub realtime: bool,
+    /// Save a Rerun recording of the test to PATH (open it with `rerun PATH`).
+    #[arg(long, value_name = "PATH")]
+    pub rrd: Option<PathBuf>,
+    /// Stream the test to a running Rerun viewer (default rerun+http://127.0.0.1:9876/proxy).
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = DEFAULT_URL, value_parser = check_url)]
+    pub live: Option<String>,
 }
 
 /// Runs `servotest run`; returns the exit code.
 pub fn run(a: RunArgs) -> i32 {
     let db = a.db.clone().unwrap_or_else(default_db);
+    // The progress bar only on a terminal and never under --json.
+    let live = LiveConfig {
+        rrd: a.rrd.clone(),
+        url: a.live.clone(),
+        progress: !a.json && std::io::stderr().is_terminal(),
+    };
     let req = TestRequest {
         procedure: a.procedure,
         specimen: a.specimen,
@@ -55,6 +69,7 @@ pub fn run(a: RunArgs) -> i32 {
         realtime: a.realtime,
         db: db.clone(),
         project_dir: project_dir(),
+        live: (live != LiveConfig::default()).then_some(live),
     };
     // Ctrl-C / SIGTERM end the test through the executive, which makes the
     // rig safe; the record is then finished as `interrupted`.

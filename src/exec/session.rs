@@ -11,6 +11,7 @@ use std::time::Instant;
 use super::{RunOptions, SampleSink, run_test};
 use crate::control::{AnyController, Mcs, Pi};
 use crate::error::DefinitionError;
+use crate::live::{LiveConfig, LivePlan, LiveSink};
 use crate::procedure::{self, Demand};
 use crate::record::{ResultValue, Sample, Status, TestHeader};
 use crate::rig::{AnyRig, EshParams, EshRig, NominalRig, Rig, UdpRig};
@@ -106,6 +107,8 @@ pub struct TestRequest {
     pub db: PathBuf,
     /// Directory holding `procedures/` and `specimens/`.
     pub project_dir: PathBuf,
+    /// Live view (Rerun file and/or viewer, progress bar); `None`: none.
+    pub live: Option<LiveConfig>,
 }
 
 /// Why a run could not produce a record.
@@ -140,6 +143,7 @@ pub struct TestRun {
 struct RecorderSink {
     rec: Recorder,
     realtime: bool,
+    live: Option<LiveSink>,
 }
 
 impl SampleSink for RecorderSink {
@@ -150,10 +154,16 @@ impl SampleSink for RecorderSink {
         } else {
             self.rec.push(*s);
         }
+        if let Some(live) = &mut self.live {
+            live.push(s);
+        }
     }
     #[inline]
     fn tick(&mut self, now: Instant) {
         self.rec.tick_flush(now);
+        if let Some(live) = &mut self.live {
+            live.tick(now);
+        }
     }
 }
 
@@ -253,6 +263,20 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
         controller_json: controller_json(&controller, d),
         rig_json: rig.describe(),
     };
+    // Opened before the record so that a bad `--rrd` path leaves no record behind.
+    let live = match &req.live {
+        Some(cfg) => {
+            let plan = LivePlan::new(
+                proc,
+                &demand,
+                &spec,
+                matches!(controller, AnyController::Mcs(_)),
+            );
+            let name = format!("{} on {} ({})", proc.name, spec.name, controller.kind());
+            Some(LiveSink::start(cfg, plan, &name).map_err(SessionError::Other)?)
+        }
+        None => None,
+    };
     let mut store = Store::open(&req.db)?;
     let interrupted_on_open = store.interrupted_on_open();
     let id = store.create_test(
@@ -262,10 +286,14 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
         env!("SERVOTEST_GIT_REV"),
     )?;
     let rec = Recorder::start(&req.db, id, 4096)?;
+    if let Some(live) = &live {
+        live.begin(id, &header);
+    }
     // A hardware-clocked rig never waits for the recorder.
     let mut sink = RecorderSink {
         rec,
         realtime: req.realtime || rig.real_time(),
+        live,
     };
     let report = run_test(
         &mut rig,
@@ -280,6 +308,7 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
         },
     );
     let mut outcome = report.outcome;
+    let live = sink.live.take();
     let per_tick = match sink.rec.finish() {
         Ok(st) => {
             let r = |name: &str, value: u64| ResultValue {
@@ -318,6 +347,16 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
     let stored = store
         .get_test(id)?
         .ok_or_else(|| SessionError::Other(format!("test {id} vanished from the database")))?;
+    if let Some(live) = live {
+        let summary = live.finish(&stored, &report.cycles);
+        if summary.rows_dropped > 0 {
+            warnings.push(format!(
+                "live view: {} of {} samples dropped (the logger fell behind; the SQLite record is complete)",
+                summary.rows_dropped,
+                summary.rows_dropped + summary.rows_logged
+            ));
+        }
+    }
     Ok(TestRun {
         stored,
         warnings,

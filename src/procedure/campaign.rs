@@ -125,6 +125,7 @@ impl Campaign {
                             realtime: false,
                             db: db.to_path_buf(),
                             project_dir: project_dir.to_path_buf(),
+                            live: None,
                         },
                     });
                 }

@@ -1,0 +1,398 @@
+//! What the operator watches while a test runs: the Rerun live view and
+//! recording (`run --live`, `run --rrd`) and the terminal progress bar.
+//!
+//! This module owns the [`LiveSink`], the executive's second output beside
+//! the SQLite recorder. The control loop only hands it `Copy` samples through
+//! a bounded channel ([`CHANNEL_CAPACITY`]) with `try_send`: it never waits
+//! for the viewer, never allocates per tick, and counts what it drops when
+//! the channel is full. A dedicated thread owns the `RecordingStream`, drains
+//! the channel and logs column batches; long tests are decimated to at most
+//! one row every [`LivePlan::stride_ticks`] ticks (at most [`MAX_RATE_HZ`]
+//! rows per simulated second and [`MAX_ROWS`] rows per entity), and the
+//! recording says so in its `meta/live` document. After the run the sink
+//! logs the per-cycle rows, the results and the status, flushes, and closes
+//! the `.rrd` file before [`LiveSink::finish`] returns.
+//!
+//! Entity layout (one parent per plot; units in the names):
+//! * `signals/demand_kn`, `signals/model_kn`, `signals/load_kn`: demand r,
+//!   reference model x_m and measured load y, in kN (1 load volt = 5 kN);
+//! * `signals/stroke_mm`, `signals/strain` (m/m);
+//! * `command/u_v`: valve command u, V; `error/tracking_v`: x_m - y, V;
+//! * `gains/K`, `gains/K_r` (and `gains/K2_s` for order 2): MCS only;
+//! * `stress_strain/curve` (line strip, grows) and `stress_strain/now`
+//!   (point): x = strain in %, y = engineering stress in MPa (a static
+//!   `Transform3D` on each stretches x and flips y for display);
+//! * `cycles/stiffness_n_per_mm`, `cycles/peak_error_kn`,
+//!   `cycles/valley_error_kn`, `cycles/amplitude_kn`: cyclic tests, logged
+//!   from the executive's cycle rows after the run;
+//! * `meta` (specimen, procedure, controller, rig, seed, record id; then
+//!   status and results), `meta/live` (decimation and drops).
+//!
+//! Timelines: `tick` (sequence, the control tick k) and `time` (duration,
+//! k * interval). Rerun's own `log_tick`/`log_time` are switched off.
+
+mod progress;
+mod stream;
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc::{SyncSender, TrySendError};
+use std::thread::JoinHandle;
+use std::time::Instant;
+
+use crate::exec::SampleSink;
+use crate::procedure::{Demand, Procedure, WaveShape};
+use crate::record::{CycleRow, Sample, TestHeader};
+use crate::specimen::Specimen;
+use crate::store::StoredTest;
+
+pub use progress::Progress;
+
+/// Default viewer address for `--live` without a URL.
+pub const DEFAULT_URL: &str = "rerun+http://127.0.0.1:9876/proxy";
+/// Highest logging rate of the high-rate signals, rows per simulated second.
+pub const MAX_RATE_HZ: f64 = 1000.0;
+/// Most rows per signal entity in one recording (longer tests are decimated).
+pub const MAX_ROWS: u64 = 200_000;
+/// Capacity of the loop-to-logger channel, in samples.
+pub const CHANNEL_CAPACITY: usize = 16_384;
+
+/// What to show while the test runs. `None` of it by default.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct LiveConfig {
+    /// Save a Rerun recording to this `.rrd` file (complete when the run returns).
+    pub rrd: Option<PathBuf>,
+    /// Stream to a Rerun viewer at this `rerun+http://HOST:PORT/proxy` URL.
+    pub url: Option<String>,
+    /// Draw a progress bar on stderr (the caller decides: a TTY and no `--json`).
+    pub progress: bool,
+}
+
+impl LiveConfig {
+    /// True when the config asks for a Rerun stream (file or viewer).
+    pub fn wants_rerun(&self) -> bool {
+        self.rrd.is_some() || self.url.is_some()
+    }
+}
+
+/// What the live sink knows of the test before it starts.
+#[derive(Debug, Clone)]
+pub struct LivePlan {
+    /// Control interval, s.
+    pub interval_s: f64,
+    /// Ticks the executive will run at most.
+    pub planned_ticks: u64,
+    /// Demand frequency for cyclic tests, Hz (`None` for ramps).
+    pub freq_hz: Option<f64>,
+    /// Whether the recorder keeps one sample per cycle only (long cyclic tests).
+    pub per_cycle: bool,
+    /// Log at most one row every this many ticks (1: every tick).
+    pub stride_ticks: u64,
+    /// MCS order (1 or 2), `None` for P+I (no adaptive gains to log).
+    pub mcs_order: Option<u8>,
+    /// Specimen cross-section, mm^2 (stress = load / area).
+    pub area_mm2: f64,
+    /// Nominal modulus, MPa (scales the stress-strain view).
+    pub modulus_mpa: f64,
+}
+
+impl LivePlan {
+    /// The plan for `proc` on `spec`; mirrors the executive's tick budget
+    /// (`run_test`) to choose the decimation.
+    pub fn new(proc: &Procedure, demand: &Demand, spec: &Specimen, mcs: bool) -> LivePlan {
+        let d = proc.interval_s;
+        let freq_hz = match demand.shape {
+            WaveShape::Cyclic { freq_hz, .. } => Some(freq_hz),
+            _ => None,
+        };
+        let planned_s = match freq_hz {
+            Some(f) => proc.cycles.unwrap_or(1.0) / f,
+            None => f64::INFINITY,
+        };
+        let cap_s = proc.duration_s.unwrap_or(if freq_hz.is_some() {
+            f64::INFINITY
+        } else {
+            3600.0
+        });
+        let planned_ticks = (planned_s.min(cap_s) / d).round().max(1.0) as u64;
+        let per_cycle = freq_hz.is_some() && planned_ticks > proc.record.per_cycle_above_ticks;
+        LivePlan {
+            interval_s: d,
+            planned_ticks,
+            freq_hz,
+            per_cycle,
+            stride_ticks: stride(d, planned_ticks),
+            mcs_order: mcs.then_some(proc.mcs.order),
+            area_mm2: spec.area_mm2(),
+            modulus_mpa: spec.modulus_mpa(),
+        }
+    }
+
+    /// Planned cycles of a cyclic test.
+    pub fn planned_cycles(&self) -> Option<u64> {
+        self.freq_hz
+            .map(|f| (self.planned_ticks as f64 * self.interval_s * f).round() as u64)
+    }
+
+    /// One line on the decimation, as the recording states it.
+    pub fn decimation_note(&self) -> String {
+        let rate = 1.0 / (self.interval_s * self.stride_ticks as f64);
+        let mut s = if self.stride_ticks == 1 {
+            format!(
+                "Signals are logged at every control tick ({:.0} rows per simulated second, {} planned ticks).",
+                1.0 / self.interval_s,
+                self.planned_ticks
+            )
+        } else {
+            format!(
+                "Signals are decimated: one row every {} ticks (decimation factor {}), at most {:.1} rows per simulated second \
+                 (limits: {MAX_RATE_HZ:.0} rows/s and {MAX_ROWS} rows per entity; {} planned ticks).",
+                self.stride_ticks, self.stride_ticks, rate, self.planned_ticks
+            )
+        };
+        if self.per_cycle {
+            s.push_str(
+                " This long cyclic test is recorded one sample per cycle (procedure `record.per_cycle_above_ticks`), \
+                 so the signals show one row per cycle at the cycle's last tick.",
+            );
+        }
+        s
+    }
+}
+
+/// Checks a `--live` URL (`rerun+http://HOST:PORT/proxy`) and returns it.
+pub fn check_url(url: &str) -> Result<String, String> {
+    stream::parse_url(url).map(|_| url.to_string())
+}
+
+/// The decimation stride: at most [`MAX_RATE_HZ`] rows per simulated second
+/// and at most [`MAX_ROWS`] rows over `planned_ticks`.
+pub fn stride(interval_s: f64, planned_ticks: u64) -> u64 {
+    let by_rate = (1.0 / (interval_s * MAX_RATE_HZ)).ceil().max(1.0) as u64;
+    let by_rows = planned_ticks.div_ceil(MAX_ROWS).max(1);
+    by_rate.max(by_rows)
+}
+
+/// What the live view did, for the operator.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct LiveSummary {
+    /// Samples handed to the logger thread.
+    pub rows_logged: u64,
+    /// Samples dropped because the channel was full (the logger fell behind).
+    pub rows_dropped: u64,
+    /// The decimation stride, ticks.
+    pub stride_ticks: u64,
+    /// Problems met (viewer lost, file error); already printed once on stderr.
+    pub warnings: Vec<String>,
+}
+
+/// The executive's live output: Rerun (file and/or viewer) and progress.
+pub struct LiveSink {
+    tx: Option<SyncSender<Sample>>,
+    worker: Option<JoinHandle<stream::WorkerReport>>,
+    rec: Option<::rerun::RecordingStream>,
+    plan: LivePlan,
+    next_tick: u64,
+    last: Option<Sample>,
+    last_queued: bool,
+    queued: u64,
+    dropped: u64,
+    ticks: u64,
+    counter: Option<Arc<AtomicU64>>,
+    progress: Option<Progress>,
+    warnings: Vec<String>,
+}
+
+impl LiveSink {
+    /// Opens what `cfg` asks for. Fails only if the `.rrd` file cannot be
+    /// created; a viewer that does not answer is warned about once on
+    /// stderr and the test goes on without it.
+    pub fn start(cfg: &LiveConfig, plan: LivePlan, name: &str) -> Result<LiveSink, String> {
+        let mut warnings = Vec::new();
+        let (tx, worker, rec) = if cfg.wants_rerun() {
+            let opened = stream::open(cfg, name, &plan, &mut warnings)?;
+            match opened {
+                Some(rec) => {
+                    let (tx, rx) = std::sync::mpsc::sync_channel(CHANNEL_CAPACITY);
+                    let worker_rec = rec.clone();
+                    let worker_plan = plan.clone();
+                    let handle = std::thread::Builder::new()
+                        .name("servotest-live".into())
+                        .spawn(move || stream::worker(rx, worker_rec, worker_plan))
+                        .map_err(|e| format!("live view: cannot start the logger thread: {e}"))?;
+                    (Some(tx), Some(handle), Some(rec))
+                }
+                None => (None, None, None),
+            }
+        } else {
+            (None, None, None)
+        };
+        let (counter, progress) = if cfg.progress {
+            let c = Arc::new(AtomicU64::new(0));
+            let p = Progress::start(c.clone(), &plan);
+            (Some(c), Some(p))
+        } else {
+            (None, None)
+        };
+        Ok(LiveSink {
+            tx,
+            worker,
+            rec,
+            plan,
+            next_tick: 0,
+            last: None,
+            last_queued: false,
+            queued: 0,
+            dropped: 0,
+            ticks: 0,
+            counter,
+            progress,
+            warnings,
+        })
+    }
+
+    /// Logs the test's identity once the record exists (static `meta`).
+    pub fn begin(&self, record_id: i64, header: &TestHeader) {
+        if let Some(rec) = &self.rec {
+            stream::log_meta_start(rec, record_id, header, &self.plan);
+        }
+    }
+
+    /// Ends the live view: stops the progress bar, drains the channel, logs
+    /// the cycle rows, results and status, flushes and closes the recording.
+    pub fn finish(mut self, stored: &StoredTest, cycles: &[CycleRow]) -> LiveSummary {
+        if let Some(p) = self.progress.take() {
+            p.finish();
+        }
+        // The last sample, if decimation skipped it, so the plots reach the end.
+        if let (Some(tx), Some(s), false) = (&self.tx, self.last, self.last_queued) {
+            match tx.try_send(s) {
+                Ok(()) => self.queued += 1,
+                Err(_) => self.dropped += 1,
+            }
+        }
+        drop(self.tx.take());
+        let report = self.worker.take().and_then(|h| h.join().ok());
+        let mut warnings = std::mem::take(&mut self.warnings);
+        if let Some(rec) = self.rec.take() {
+            let report = report.unwrap_or_default();
+            warnings.extend(report.warnings.iter().cloned());
+            stream::log_end(&rec, stored, cycles, &self.plan, self.queued, self.dropped);
+            if let Err(w) = stream::close(rec) {
+                eprintln!("servotest: warning: {w}");
+                warnings.push(w);
+            }
+        }
+        LiveSummary {
+            rows_logged: self.queued,
+            rows_dropped: self.dropped,
+            stride_ticks: self.plan.stride_ticks,
+            warnings,
+        }
+    }
+}
+
+impl SampleSink for LiveSink {
+    #[inline]
+    fn push(&mut self, s: &Sample) {
+        self.last = Some(*s);
+        self.last_queued = false;
+        let Some(tx) = &self.tx else { return };
+        if s.tick < self.next_tick {
+            return;
+        }
+        self.next_tick = s.tick + self.plan.stride_ticks;
+        match tx.try_send(*s) {
+            Ok(()) => {
+                self.queued += 1;
+                self.last_queued = true;
+            }
+            Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => self.dropped += 1,
+        }
+    }
+
+    #[inline]
+    fn tick(&mut self, _now: Instant) {
+        self.ticks += 1;
+        if let Some(c) = &self.counter {
+            c.store(self.ticks, Ordering::Relaxed);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stride_limits_rate_and_rows() {
+        // 50 Hz, short: every tick.
+        assert_eq!(stride(0.02, 1250), 1);
+        // 1 kHz, 100 s: rate limit met, rows 100 000 < MAX_ROWS.
+        assert_eq!(stride(0.001, 100_000), 1);
+        // 10 kHz: rate-limited to 1 kHz.
+        assert_eq!(stride(0.0001, 10_000), 10);
+        // 1 kHz fatigue of 10^7 ticks: row-limited.
+        assert_eq!(stride(0.001, 10_000_000), 50);
+    }
+
+    fn sink(capacity: usize, stride_ticks: u64) -> (LiveSink, std::sync::mpsc::Receiver<Sample>) {
+        let (tx, rx) = std::sync::mpsc::sync_channel(capacity);
+        let plan = LivePlan {
+            interval_s: 0.001,
+            planned_ticks: 100,
+            freq_hz: None,
+            per_cycle: false,
+            stride_ticks,
+            mcs_order: Some(1),
+            area_mm2: 38.5,
+            modulus_mpa: 200e3,
+        };
+        let s = LiveSink {
+            tx: Some(tx),
+            worker: None,
+            rec: None,
+            plan,
+            next_tick: 0,
+            last: None,
+            last_queued: false,
+            queued: 0,
+            dropped: 0,
+            ticks: 0,
+            counter: None,
+            progress: None,
+            warnings: Vec::new(),
+        };
+        (s, rx)
+    }
+
+    #[test]
+    fn push_decimates_by_tick_and_drops_instead_of_waiting() {
+        // Nobody drains: the channel fills and the sink counts drops, never blocks.
+        let (mut s, rx) = sink(4, 3);
+        for k in 0..30 {
+            s.push(&Sample {
+                tick: k,
+                ..Sample::default()
+            });
+        }
+        // Ticks 0, 3, ..., 27 are due (10); 4 fit, 6 are dropped.
+        assert_eq!((s.queued, s.dropped), (4, 6));
+        let got: Vec<u64> = rx.try_iter().map(|x| x.tick).collect();
+        assert_eq!(got, [0, 3, 6, 9]);
+    }
+
+    #[test]
+    fn per_cycle_pushes_are_all_kept_under_a_smaller_stride() {
+        let (mut s, rx) = sink(64, 40);
+        for c in 0..10u64 {
+            s.push(&Sample {
+                tick: c * 100,
+                ..Sample::default()
+            });
+        }
+        assert_eq!((s.queued, s.dropped), (10, 0));
+        assert_eq!(rx.try_iter().count(), 10);
+    }
+}
