@@ -16,6 +16,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::BufReader;
 use std::net::TcpListener;
+use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -276,10 +277,21 @@ fn live_url_must_be_a_proxy_url() {
     );
 }
 
+/// The `rerun` receiver in its own process group (the pip `rerun` is a
+/// Python wrapper around the real binary: signals go to the whole group).
 struct Viewer(Child);
+impl Viewer {
+    fn signal(&self, sig: &str) {
+        let _ = Command::new("kill")
+            .args([sig, "--", &format!("-{}", self.0.id())])
+            .status();
+    }
+}
 impl Drop for Viewer {
     fn drop(&mut self) {
-        let _ = self.0.kill();
+        if let Ok(None) = self.0.try_wait() {
+            self.signal("-KILL");
+        }
         let _ = self.0.wait();
     }
 }
@@ -314,6 +326,7 @@ fn live_reaches_a_listening_viewer() {
             .arg(&received)
             .stdout(Stdio::null())
             .stderr(Stdio::null())
+            .process_group(0)
             .spawn()
             .unwrap(),
     );
@@ -328,9 +341,7 @@ fn live_reaches_a_listening_viewer() {
     assert!(!err.contains("no Rerun viewer"), "{err}");
     let v = json(&o);
     // The receiver writes as data arrives; it finishes the file when it stops.
-    let _ = Command::new("kill")
-        .args(["-INT", &viewer.0.id().to_string()])
-        .status();
+    viewer.signal("-INT");
     let t0 = Instant::now();
     while t0.elapsed() < Duration::from_secs(20) {
         if let Ok(Some(_)) = viewer.0.try_wait() {

@@ -139,7 +139,8 @@ pub struct TestRun {
 /// Adapts the recorder to the executive's sink: on a simulated rig the loop
 /// may wait for the writer (backpressure keeps the record complete and
 /// deterministic); when paced to the wall clock it never waits and counts
-/// what it drops.
+/// what it drops. The optional live sink (Rerun, progress) gets the same
+/// samples and never waits (see [`crate::live`]).
 struct RecorderSink {
     rec: Recorder,
     realtime: bool,

@@ -39,7 +39,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{SyncSender, TrySendError};
 use std::thread::JoinHandle;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use crate::exec::SampleSink;
 use crate::procedure::{Demand, Procedure, WaveShape};
@@ -57,6 +57,8 @@ pub const MAX_RATE_HZ: f64 = 1000.0;
 pub const MAX_ROWS: u64 = 200_000;
 /// Capacity of the loop-to-logger channel, in samples.
 pub const CHANNEL_CAPACITY: usize = 16_384;
+/// Longest wait at the end of a test for the logger to drain and close.
+pub const CLOSE_DEADLINE: Duration = Duration::from_secs(30);
 
 /// What to show while the test runs. `None` of it by default.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -273,15 +275,39 @@ impl LiveSink {
             }
         }
         drop(self.tx.take());
-        let report = self.worker.take().and_then(|h| h.join().ok());
         let mut warnings = std::mem::take(&mut self.warnings);
         if let Some(rec) = self.rec.take() {
-            let report = report.unwrap_or_default();
-            warnings.extend(report.warnings.iter().cloned());
-            stream::log_end(&rec, stored, cycles, &self.plan, self.queued, self.dropped);
-            if let Err(w) = stream::close(rec) {
-                eprintln!("servotest: warning: {w}");
-                warnings.push(w);
+            // Drain, log the end and close on a helper thread: a viewer that
+            // stays connected but stops reading would block the SDK, and
+            // `run` must not hang on it.
+            let (done_tx, done_rx) = std::sync::mpsc::channel();
+            let worker = self.worker.take();
+            let (stored, cycles, plan) = (stored.clone(), cycles.to_vec(), self.plan.clone());
+            let (queued, dropped) = (self.queued, self.dropped);
+            let closer = std::thread::Builder::new()
+                .name("servotest-live-close".into())
+                .spawn(move || {
+                    let report = worker.and_then(|h| h.join().ok()).unwrap_or_default();
+                    stream::log_end(&rec, &stored, &cycles, &plan, queued, dropped);
+                    let closed = stream::close(rec);
+                    let _ = done_tx.send((report, closed));
+                });
+            match closer.ok().map(|_| done_rx.recv_timeout(CLOSE_DEADLINE)) {
+                Some(Ok((report, closed))) => {
+                    warnings.extend(report.warnings);
+                    if let Err(w) = closed {
+                        eprintln!("servotest: warning: {w}");
+                        warnings.push(w);
+                    }
+                }
+                _ => {
+                    let w = format!(
+                        "live view: the viewer stopped taking data; gave up after {} s (a --rrd file written at the same time may be incomplete)",
+                        CLOSE_DEADLINE.as_secs()
+                    );
+                    eprintln!("servotest: warning: {w}");
+                    warnings.push(w);
+                }
             }
         }
         LiveSummary {

@@ -109,10 +109,10 @@ impl EmulatorConfig {
         if !(0.0..=10.0).contains(&self.delay_s) {
             return Err(format!("delay must be in [0, 10] s, got {}", self.delay_s));
         }
-        if let Some(s) = self.die_after_s {
-            if !(s >= 0.0 && s.is_finite()) {
-                return Err(format!("die-after must be >= 0 s, got {s}"));
-            }
+        if let Some(s) = self.die_after_s
+            && !(s >= 0.0 && s.is_finite())
+        {
+            return Err(format!("die-after must be >= 0 s, got {s}"));
         }
         if !(self.session_timeout_s > 0.0) {
             return Err("session timeout must be > 0 s".into());
@@ -712,7 +712,7 @@ impl Clock<'_> {
             s.pending.push_back(out);
         }
         let every = self.cfg.malformed_every;
-        if every > 0 && (s.k as u64 + 1) % every as u64 == 0 {
+        if every > 0 && (s.k as u64 + 1).is_multiple_of(every as u64) {
             let mut out = Outgoing {
                 due,
                 nominal,
