@@ -322,8 +322,10 @@ impl UdpRig {
         }
         rig.hello_status = hello.status;
         // From here on one read timeout spans the lost-link window (at least
-        // 1 ms: the kernel rounds it up to its tick anyway); `read` checks
-        // the window against the clock after every wake-up.
+        // 1 ms). The kernel rounds socket timeouts up to its tick (8 ms
+        // measured on a HZ=250 kernel), so at short intervals a silent link
+        // is noticed up to that late; `read` checks the window against the
+        // clock after every wake-up.
         let wait = (interval_s * LOST_LINK_INTERVALS as f64).clamp(1e-3, 60.0);
         rig.socket
             .set_read_timeout(Some(Duration::from_secs_f64(wait)))
@@ -541,8 +543,8 @@ impl Rig for UdpRig {
                     ))
                 } else {
                     self.lost(&format!(
-                        "no sample for {LOST_LINK_INTERVALS} intervals ({:.3} s)",
-                        self.window().as_secs_f64()
+                        "no sample for {LOST_LINK_INTERVALS} intervals ({:.1} ms)",
+                        self.window().as_secs_f64() * 1e3
                     ))
                 });
             }
