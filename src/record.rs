@@ -65,9 +65,14 @@ pub struct Sample {
     pub tick: u64,
     /// Time k * interval, in seconds.
     pub t_s: f64,
-    /// Demand r(k) in load volts (1 V = 5 kN).
+    /// Demand r(k) in the active loop's volts: load volts (1 V = 5 kN) in
+    /// load control, stroke volts in position control, load-equivalent
+    /// volts (extensometer volts times the elastic load/strain ratio,
+    /// `exec::modes`) in strain control. The `events` of the test say when
+    /// the mode changed; a test that never leaves load control has load
+    /// volts throughout.
     pub demand_v: f64,
-    /// Reference-model output x_m(k), load volts.
+    /// Reference-model output x_m(k), in the same volts as `demand_v`.
     pub model_v: f64,
     /// Measured load y(k), load volts.
     pub load_v: f64,
@@ -85,6 +90,21 @@ pub struct Sample {
     pub gain_k2: f64,
     /// Adaptive feedforward gain K_r; 0 for P+I.
     pub gain_kr: f64,
+}
+
+/// Something that happened during a run, at a tick (table `events`): a
+/// limit trip and its action, a fracture, a control-mode switch, a segment
+/// start, the end of specimen protect, an interruption.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Event {
+    /// Control tick.
+    pub tick: u64,
+    /// Time of the tick, s.
+    pub t_s: f64,
+    /// `limit`, `action`, `fracture`, `mode`, `segment`, `setup`, `interrupt`.
+    pub kind: String,
+    /// What happened, in words with values and units.
+    pub detail: String,
 }
 
 /// A named result with its unit, for example `ise_v2s` in `V^2 s`.

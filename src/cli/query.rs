@@ -8,6 +8,7 @@ use clap::Args;
 
 use super::{default_db, project_dir};
 use crate::store::{Store, StoredTest, TestFilter};
+use crate::record::Event;
 
 /// Arguments of `servotest results`.
 #[derive(Debug, Args)]
@@ -171,6 +172,26 @@ pub fn test_json(t: &StoredTest) -> serde_json::Value {
     })
 }
 
+/// `test_json` with the test's events added under `events`.
+pub fn test_json_with_events(t: &StoredTest, events: &[Event]) -> serde_json::Value {
+    let mut v = test_json(t);
+    if let Some(o) = v.as_object_mut() {
+        o.insert("events".into(), serde_json::json!(events));
+    }
+    v
+}
+
+/// The events of a test, one per line.
+pub fn print_events(events: &[Event]) {
+    if events.is_empty() {
+        return;
+    }
+    println!("events:");
+    for e in events {
+        println!("  t = {:>10.3} s  tick {:>9}  {:<9} {}", e.t_s, e.tick, e.kind, e.detail);
+    }
+}
+
 /// A short human summary of one test.
 pub fn print_human(t: &StoredTest) {
     println!(
@@ -190,10 +211,15 @@ pub fn show(id: i64, db: &Path, json: bool) -> Result<()> {
     let t = store
         .get_test(id)?
         .with_context(|| format!("no test with id {id} in {}", db.display()))?;
+    let events = store.events(id)?;
     if json {
-        println!("{}", serde_json::to_string_pretty(&test_json(&t))?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&test_json_with_events(&t, &events))?
+        );
     } else {
         print_human(&t);
+        print_events(&events);
     }
     Ok(())
 }

@@ -90,7 +90,10 @@ pub fn run(a: RunArgs) -> i32 {
                 }
             }
             if a.json {
-                match serde_json::to_string_pretty(&super::query::test_json(&run.stored)) {
+                match serde_json::to_string_pretty(&super::query::test_json_with_events(
+                    &run.stored,
+                    &run.events,
+                )) {
                     Ok(s) => println!("{s}"),
                     Err(e) => {
                         eprintln!("servotest: {e}");
@@ -99,6 +102,7 @@ pub fn run(a: RunArgs) -> i32 {
                 }
             } else {
                 super::query::print_human(&run.stored);
+                super::query::print_events(&run.events);
             }
             if run.stored.status == Status::Completed {
                 EXIT_OK

@@ -236,6 +236,9 @@ pub struct Mcs {
     y_prev_v: f64,
     xm_v: f64,
     locked: bool,
+    /// Bumpless-transfer offset added to the command, V, and its decay per tick.
+    offset_v: f64,
+    offset_decay: f64,
 }
 
 impl Mcs {
@@ -245,6 +248,7 @@ impl Mcs {
         let mut ce = [0.0; 2];
         ce[..derived.ce.len()].copy_from_slice(&derived.ce);
         let model = ReferenceModel::new(settings.order, settings.ts_s, interval_s);
+        let offset_decay = (-interval_s / settings.ts_s).exp();
         Ok(Mcs {
             settings,
             derived,
@@ -259,7 +263,41 @@ impl Mcs {
             y_prev_v: 0.0,
             xm_v: 0.0,
             locked: false,
+            offset_v: 0.0,
+            offset_decay,
         })
+    }
+
+    /// Bumpless transfer into this loop (a mode switch, or the start after
+    /// specimen protect): the reference model restarts at the measured
+    /// `y_v` with zero rate, the past values are set as if the loop had been
+    /// resting at `y_v`, the adaptive gains K and K_r carry over unchanged,
+    /// and the difference between the command the rig holds (`u_last_v`) and
+    /// what the gains would give at rest is added as an offset that decays
+    /// with the reference model's time constant t_s (a careful engineer's
+    /// choice: the thesis has no mode switching; the decay hands the command
+    /// to the adaptation, as the integral of the gains takes over, at the
+    /// speed the closed loop is asked to have).
+    pub fn transfer(&mut self, y_v: f64, u_last_v: f64) {
+        let s = self.settings.scale_counts_per_v;
+        self.model.reset_to(s * y_v);
+        self.xm_v = y_v;
+        self.ye_prev = 0.0;
+        self.x_prev = [s * y_v, 0.0];
+        self.r_prev = s * y_v;
+        self.y_prev_v = y_v;
+        self.locked = false;
+        let u_rest = (self.k[0] * s * y_v + self.kr * s * y_v) / s;
+        self.offset_v = if (u_last_v - u_rest).is_finite() {
+            u_last_v - u_rest
+        } else {
+            0.0
+        };
+    }
+
+    /// The bumpless-transfer offset still in the command, V.
+    pub fn transfer_offset_v(&self) -> f64 {
+        self.offset_v
     }
 
     /// The settings in use.
@@ -309,6 +347,8 @@ impl Controller for Mcs {
             0.0
         };
         let lim = self.settings.command_limit_v;
+        let emcs_v = emcs_v + self.offset_v;
+        self.offset_v *= self.offset_decay;
         let u_locked = (self.k[0] * x[0] + self.k[1] * x[1] + self.kr * r) / s + emcs_v;
         let u_v = if self.locked && !(u_locked.abs() < lim) {
             // Still saturated: gains stay locked.

@@ -4,6 +4,7 @@
 //! samples through [`SampleSink`], which must not block on a real-time rig.
 
 pub mod campaign;
+pub mod modes;
 pub mod session;
 
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -11,10 +12,12 @@ use std::time::{Duration, Instant};
 
 use crate::analysis::TrackingStats;
 use crate::analysis::tracking::ReversalCounter;
-use crate::control::{AnyController, Controller, ReferenceModel};
-use crate::procedure::{Demand, LimitAction, Procedure, WaveShape};
-use crate::record::{CycleRow, ResultValue, Sample, Status, TestOutcome};
-use crate::rig::{EXTENSOMETER_MM_PER_V, LOAD_KN_PER_V, Rig, STROKE_MM_PER_V};
+use crate::control::AnyController;
+use crate::procedure::limits::Trip;
+use crate::procedure::{ControlMode, Demand, LimitAction, Procedure, WaveShape};
+use crate::record::{CycleRow, Event, ResultValue, Sample, Status, TestOutcome};
+use crate::rig::{EXTENSOMETER_MM_PER_V, LOAD_KN_PER_V, Reading, Rig, STROKE_MM_PER_V};
+use modes::ModeLoops;
 use crate::specimen::Specimen;
 
 /// Where samples go (the SQLite recorder, a vector in tests, nothing in benches).
@@ -123,10 +126,133 @@ pub struct RunReport {
     pub outcome: TestOutcome,
     /// Per-cycle rows (empty for ramps).
     pub cycles: Vec<CycleRow>,
+    /// What happened during the run (limits, actions, modes, segments), in order.
+    pub events: Vec<Event>,
+}
+
+/// Specimen protect's valve relief, command volts per kN of load beyond the
+/// band: the thesis P+I's k_p = 2 V per load volt (6.11.1), i.e. 0.4 V/kN.
+pub const PROTECT_RELIEF_V_PER_KN: f64 = 0.4;
+
+/// Most events a run records (preallocated; later ones are counted only).
+pub const MAX_EVENTS: usize = 256;
+
+/// Why an action is running: it decides the final status.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Cause {
+    Limit,
+    Fracture,
+    Interrupt,
+}
+
+/// A running limit, fracture or interrupt action (hold, ramp to zero,
+/// position hold), after the program has stopped.
+#[derive(Debug, Clone, Copy)]
+struct Action {
+    kind: LimitAction,
+    mode: ControlMode,
+    /// Demand in the volts of `mode`'s channel.
+    r_v: f64,
+    /// Unloading rate (ramp to zero), load volts per tick.
+    step_v: f64,
+    /// The hold ends at this tick (set once a ramp reaches zero).
+    hold_end: Option<u64>,
+    hold_ticks: u64,
+    /// Hard end whatever happens, tick.
+    hard_end: u64,
+}
+
+impl Action {
+    fn start(
+        kind: LimitAction,
+        k: u64,
+        reading: &Reading,
+        current: ControlMode,
+        hold_s: f64,
+        unload_rate_kn_per_s: f64,
+        d: f64,
+    ) -> Action {
+        let hold_ticks = (hold_s / d).round() as u64;
+        let channel = |m: ControlMode| match m {
+            ControlMode::Load => reading.load_v,
+            ControlMode::Position => reading.stroke_v,
+            ControlMode::Strain => reading.strain_v,
+        };
+        let (mode, r_v) = match kind {
+            LimitAction::PositionHold => (ControlMode::Position, reading.stroke_v),
+            LimitAction::RampToZero => (ControlMode::Load, reading.load_v),
+            _ => (current, channel(current)),
+        };
+        let step_v = unload_rate_kn_per_s / LOAD_KN_PER_V * d;
+        let ramp_ticks = if kind == LimitAction::RampToZero {
+            (r_v.abs() / step_v).ceil() as u64
+        } else {
+            0
+        };
+        Action {
+            kind,
+            mode,
+            r_v,
+            step_v,
+            hold_end: (kind != LimitAction::RampToZero).then_some(k + hold_ticks),
+            hold_ticks,
+            hard_end: k + ramp_ticks + hold_ticks + 1,
+        }
+    }
+
+    /// Demand at tick `k`, in the channel volts of `self.mode`.
+    fn demand(&mut self, k: u64) -> f64 {
+        if self.kind == LimitAction::RampToZero && self.hold_end.is_none() {
+            if self.r_v.abs() <= self.step_v {
+                self.r_v = 0.0;
+                self.hold_end = Some(k + self.hold_ticks);
+            } else {
+                self.r_v -= self.step_v * self.r_v.signum();
+            }
+        }
+        self.r_v
+    }
+
+    fn done(&self, k: u64) -> bool {
+        k >= self.hard_end || self.hold_end.is_some_and(|e| k >= e)
+    }
+}
+
+/// Severity order of limit actions: the most severe tripped limit acts.
+fn severity(a: LimitAction) -> u8 {
+    match a {
+        LimitAction::Indicate => 0,
+        LimitAction::Hold => 1,
+        LimitAction::RampToZero => 2,
+        LimitAction::PositionHold => 3,
+        LimitAction::HydraulicsOff => 4,
+    }
+}
+
+/// Records an event if there is room (the vector never reallocates).
+fn note(events: &mut Vec<Event>, dropped: &mut u64, tick: u64, t_s: f64, kind: &str, detail: String) {
+    if events.len() < events.capacity() {
+        events.push(Event {
+            tick,
+            t_s,
+            kind: kind.into(),
+            detail,
+        });
+    } else {
+        *dropped += 1;
+    }
 }
 
 /// Runs one test to its end and returns the outcome. Every end makes the
-/// rig safe first. `stop` is polled each tick (Ctrl-C).
+/// rig safe first. `stop` is polled each tick (Ctrl-C): it starts a
+/// controlled unload (ramp to zero load at `limits.unload_rate_kn_per_s`,
+/// hold `limits.hold_s`), after which the test is `interrupted`.
+///
+/// Phases: specimen protect while the grips close (`[setup]`, position
+/// control), the program (the procedure's demand, in its modes), and, when
+/// a limit, a fracture or Ctrl-C asks for it, an action (hold, ramp to
+/// zero, position hold) that ends the test. Tracking statistics and cycles
+/// are taken over the program only, in load and strain control.
 #[allow(clippy::too_many_arguments)]
 pub fn run_test<R: Rig, S: SampleSink>(
     rig: &mut R,
@@ -155,8 +281,24 @@ pub fn run_test<R: Rig, S: SampleSink>(
     let run_s = planned_s.min(cap_s);
     let max_ticks = (run_s / d).round().max(1.0) as u64;
     let per_cycle = cyclic && max_ticks > proc.record.per_cycle_above_ticks;
+    let setup = proc.setup;
+    let setup_ticks = setup.map_or(0, |s| (s.grip_close_s / d).round().max(1.0) as u64);
+    // Specimen protect, two terms on the load beyond the band: the position
+    // demand moves to relieve it with a time constant of 0.1 s (from the
+    // specimen's nominal stiffness, kN per stroke volt), and the valve gets
+    // a proportional relief at once (`PROTECT_RELIEF_V_PER_KN`): the load
+    // cell resolves 0.024 kN per count, the stroke LVDT 0.024 mm, i.e.
+    // 1.2 kN on al-d10 and 3.4 kN on en24t-d10, too coarse to hold the load
+    // near zero through position alone.
+    let k_spec_kn_per_stroke_v = specimen.stiffness_n_per_mm() * STROKE_MM_PER_V / 1e3;
+    let protect_gain = 1.0 / (0.1 * k_spec_kn_per_stroke_v); // stroke V/s per kN
 
-    let mut reference = ReferenceModel::new(proc.mcs.order, proc.mcs.ts_s, d);
+    let start_mode = if setup_ticks > 0 {
+        ControlMode::Position
+    } else {
+        demand.mode()
+    };
+    let mut loops = ModeLoops::new(controller, proc, specimen, start_mode);
     let mut tracking = TrackingStats::new(d);
     let mut cycles = CycleTracker::new();
     // Cycle count from the measured load by peak and valley detection
@@ -175,6 +317,8 @@ pub fn run_test<R: Rig, S: SampleSink>(
         0
     };
     let mut cycle_rows: Vec<CycleRow> = Vec::with_capacity(planned_cycles);
+    let mut events: Vec<Event> = Vec::with_capacity(MAX_EVENTS);
+    let mut events_dropped = 0u64;
     let mut last_cycle = CycleRow {
         stiffness_n_per_mm: f64::NAN,
         ..CycleRow::default()
@@ -182,8 +326,14 @@ pub fn run_test<R: Rig, S: SampleSink>(
     let mut peak_load_kn: f64 = 0.0;
     let mut max_strain: f64 = 0.0;
     let mut low_load_s = 0.0;
-    // First trip time of each limit (fixed size: nothing allocated per tick).
+    let mut prev_load_kn: f64 = 0.0;
+    let mut prev_r_v: f64 = 0.0;
+    let mut drop_armed: Option<(f64, f64)> = None;
+    let mut peak_r_mode_v: f64 = 0.0;
+    // Per limit: first trip time, trips counted (onsets), tripped last tick.
     let mut first_trip_s: [Option<f64>; 4] = [None; 4];
+    let mut trip_count = [0u64; 4];
+    let mut tripped_before = [false; 4];
     let confirm_s = proc.end.fracture_confirm_s;
     let t0 = Instant::now();
 
@@ -195,11 +345,20 @@ pub fn run_test<R: Rig, S: SampleSink>(
     } else {
         String::new()
     };
+    let mut action: Option<(Cause, Action)> = None;
+    let mut setup_r_v = f64::NAN;
+    let mut relief_v = 0.0;
+    let mut last_segment: Option<usize> = None;
     let mut ticks = 0u64;
-    for k in 0..max_ticks {
-        if stop.load(Ordering::Relaxed) {
-            status = Status::Interrupted;
-            reason = "interrupted by the operator (Ctrl-C)".into();
+    let mut k: u64 = 0;
+    loop {
+        let in_setup = k < setup_ticks;
+        let kp = k.saturating_sub(setup_ticks); // program tick
+        if let Some((_, a)) = &action {
+            if a.done(k) {
+                break;
+            }
+        } else if !in_setup && kp >= max_ticks {
             break;
         }
         if opts.realtime {
@@ -218,25 +377,123 @@ pub fn run_test<R: Rig, S: SampleSink>(
             }
         };
         let t_s = k as f64 * d;
-        let y = reading.load_v;
-        let load_kn = y * LOAD_KN_PER_V;
+        let load_kn = reading.load_v * LOAD_KN_PER_V;
         let ext_mm = reading.strain_v * EXTENSOMETER_MM_PER_V;
         let strain = ext_mm / specimen.gauge_length_mm;
         // Specimen extension over its whole length (uniform bar), mm.
         let spec_ext_mm = strain * specimen.length_mm;
-        let r = demand.value(t_s, strain, y);
-        let u = controller.step(r, y);
-        let xm = match controller {
-            AnyController::Mcs(c) => c.model_output_v(),
-            AnyController::Pi(_) => reference.step(r)[0],
+
+        if action.is_none() && stop.load(Ordering::Relaxed) {
+            status = Status::Interrupted;
+            reason = format!(
+                "interrupted by the operator (Ctrl-C) at t = {t_s:.3} s; controlled unload to zero load at {} kN/s, hydraulics off",
+                proc.limits.unload_rate_kn_per_s
+            );
+            note(&mut events, &mut events_dropped, k, t_s, "interrupt", reason.clone());
+            let a = Action::start(
+                LimitAction::RampToZero,
+                k,
+                &reading,
+                loops.mode(),
+                proc.limits.hold_s,
+                proc.limits.unload_rate_kn_per_s,
+                d,
+            );
+            action = Some((Cause::Interrupt, a));
+        }
+
+        // The demand and its mode for this tick.
+        let (mode, r) = if let Some((_, a)) = &mut action {
+            (a.mode, a.demand(k))
+        } else if in_setup {
+            let s = setup.unwrap_or_default();
+            if setup_r_v.is_nan() {
+                setup_r_v = reading.stroke_v;
+                note(
+                    &mut events,
+                    &mut events_dropped,
+                    k,
+                    t_s,
+                    "setup",
+                    format!(
+                        "grips closing for {} s, {}",
+                        s.grip_close_s,
+                        if s.protect {
+                            format!("specimen protect on: position control keeps |load| within {} kN", s.protect_kn)
+                        } else {
+                            "specimen protect off: position held".into()
+                        }
+                    ),
+                );
+            }
+            rig.set_grip_misfit_mm(s.grip_misfit_mm * ((k + 1) as f64 / setup_ticks as f64).min(1.0));
+            if s.protect {
+                let excess = load_kn - load_kn.clamp(-s.protect_kn, s.protect_kn);
+                setup_r_v -= protect_gain * excess * d;
+                relief_v = -PROTECT_RELIEF_V_PER_KN * excess;
+            }
+            (ControlMode::Position, setup_r_v)
+        } else {
+            if kp == 0 && setup_ticks > 0 {
+                note(
+                    &mut events,
+                    &mut events_dropped,
+                    k,
+                    t_s,
+                    "setup",
+                    format!("grips closed; load {load_kn:.3} kN; program starts"),
+                );
+            }
+            let r = demand.value(kp as f64 * d, &reading, strain);
+            if let Some(p) = &demand.program {
+                let cur = p.current().map(|(i, _)| i);
+                if cur != last_segment {
+                    if let Some((i, name)) = p.current() {
+                        note(
+                            &mut events,
+                            &mut events_dropped,
+                            k,
+                            t_s,
+                            "segment",
+                            format!("segment {} `{name}` starts in {} control", i + 1, demand.mode().as_str()),
+                        );
+                    }
+                    last_segment = cur;
+                }
+            }
+            (demand.mode(), r)
         };
-        let [k1, k2, kr] = controller.gains();
+        let from = loops.mode();
+        if loops.switch(mode, &reading) {
+            peak_r_mode_v = 0.0;
+            note(
+                &mut events,
+                &mut events_dropped,
+                k,
+                t_s,
+                "mode",
+                format!(
+                    "{} -> {} control (bumpless: from the last command {:.4} V, reference model at the measured value)",
+                    from.as_str(),
+                    mode.as_str(),
+                    loops.last_command_v()
+                ),
+            );
+        }
+        let u = if relief_v != 0.0 {
+            loops.step_trimmed(r, &reading, relief_v)
+        } else {
+            loops.step(r, &reading)
+        };
+        relief_v = 0.0;
+        let xm = loops.model_v();
+        let [k1, k2, kr] = loops.gains();
         let sample = Sample {
             tick: k,
             t_s,
-            demand_v: r,
+            demand_v: loops.demand_loop_v(r),
             model_v: xm,
-            load_v: y,
+            load_v: reading.load_v,
             load_kn,
             stroke_mm: reading.stroke_v * STROKE_MM_PER_V,
             strain,
@@ -245,18 +502,22 @@ pub fn run_test<R: Rig, S: SampleSink>(
             gain_k2: k2,
             gain_kr: kr,
         };
-        tracking.add(xm - y);
+        let in_program = !in_setup && action.is_none();
+        if in_program && mode != ControlMode::Position {
+            tracking.add(loops.error_v());
+        }
         peak_load_kn = peak_load_kn.max(load_kn.abs());
+        peak_r_mode_v = peak_r_mode_v.max(r.abs());
         max_strain = max_strain.max(strain.abs());
         ticks = k + 1;
 
-        // Cycle bookkeeping and per-cycle recording.
+        // Cycle bookkeeping and per-cycle recording (program only).
         let mut cycle_closed = false;
-        if cyclic {
-            cycles.add(load_kn, r * LOAD_KN_PER_V, spec_ext_mm, xm - y);
+        if cyclic && in_program {
+            cycles.add(load_kn, r * LOAD_KN_PER_V, spec_ext_mm, loops.error_v());
             reversals.add(load_kn);
             let cycle_of = |k: u64| (freq_hz * k as f64 * d + 1e-9).floor();
-            if cycle_of(k + 1) > cycle_of(k) {
+            if cycle_of(kp + 1) > cycle_of(kp) {
                 last_cycle = cycles.close(t_s, d);
                 if cycle_rows.len() < cycle_rows.capacity() {
                     cycle_rows.push(last_cycle);
@@ -264,54 +525,204 @@ pub fn run_test<R: Rig, S: SampleSink>(
                 cycle_closed = true;
             }
         }
-        if !per_cycle || k == 0 || cycle_closed {
+        let recorded = !per_cycle || !in_program || kp == 0 || cycle_closed;
+        if recorded {
             sink.push(&sample);
         }
         sink.tick(Instant::now());
+        let mut end_now = false;
 
-        if let Some(trip) = proc.limits.check(&sample) {
-            let slot = &mut first_trip_s[trip.index];
-            if slot.is_none() {
-                *slot = Some(t_s);
-            }
-            if proc.limits.action == LimitAction::Stop {
-                if per_cycle && !cycle_closed && k != 0 {
-                    sink.push(&sample);
-                }
-                status = Status::Limit;
-                reason = format!(
-                    "limit {} tripped: |{}| = {:.4} > {} at t = {:.3} s; valve to zero",
-                    trip.limit, trip.limit, trip.value, trip.threshold, t_s
+        // Limits: every onset is an event; the most severe tripped action acts.
+        let err_kn = loops.error_v() * LOAD_KN_PER_V;
+        let trips = proc.limits.check_all(&sample, err_kn);
+        let mut worst: Option<Trip> = None;
+        for (i, t) in trips.iter().enumerate() {
+            let Some(t) = t else {
+                tripped_before[i] = false;
+                continue;
+            };
+            if !tripped_before[i] {
+                trip_count[i] += 1;
+                first_trip_s[i].get_or_insert(t_s);
+                note(
+                    &mut events,
+                    &mut events_dropped,
+                    k,
+                    t_s,
+                    "limit",
+                    format!(
+                        "limit {} tripped: |{}| = {:.4} > {}; action {}",
+                        t.limit,
+                        t.limit,
+                        t.value,
+                        t.threshold,
+                        t.action.as_str()
+                    ),
                 );
-                break;
+            }
+            tripped_before[i] = true;
+            if worst.is_none_or(|w| severity(t.action) > severity(w.action)) {
+                worst = Some(*t);
             }
         }
-        // Fracture: load collapsed while the demand asks for load.
+        if let Some(t) = worst {
+            let describe = |what: &str| {
+                format!(
+                    "limit {} tripped: |{}| = {:.4} > {} at t = {:.3} s; {what}",
+                    t.limit, t.limit, t.value, t.threshold, t_s
+                )
+            };
+            match t.action {
+                LimitAction::HydraulicsOff => {
+                    if per_cycle && !recorded {
+                        sink.push(&sample);
+                    }
+                    status = Status::Limit;
+                    reason = describe("valve to zero, hydraulics off");
+                    end_now = true;
+                }
+                LimitAction::Indicate => {}
+                kind if action.is_none() => {
+                    if per_cycle && !recorded {
+                        sink.push(&sample);
+                    }
+                    status = Status::Limit;
+                    reason = describe(&match kind {
+                        LimitAction::Hold => format!(
+                            "held in {} control for {} s, then hydraulics off",
+                            loops.mode().as_str(),
+                            proc.limits.hold_s
+                        ),
+                        LimitAction::RampToZero => format!(
+                            "load ramped to zero at {} kN/s and held {} s, then hydraulics off",
+                            proc.limits.unload_rate_kn_per_s, proc.limits.hold_s
+                        ),
+                        _ => format!(
+                            "switched to position control and held {} s, then hydraulics off",
+                            proc.limits.hold_s
+                        ),
+                    });
+                    note(&mut events, &mut events_dropped, k, t_s, "action", reason.clone());
+                    action = Some((
+                        Cause::Limit,
+                        Action::start(
+                            kind,
+                            k,
+                            &reading,
+                            loops.mode(),
+                            proc.limits.hold_s,
+                            proc.limits.unload_rate_kn_per_s,
+                            d,
+                        ),
+                    ));
+                }
+                _ => {}
+            }
+        }
+
+        // Fracture (program only): the load collapses while the demand asks
+        // for it, either in one tick or below a fraction of the peak for a while.
         let e = &proc.end;
-        if peak_load_kn >= e.fracture_min_peak_kn
-            && load_kn.abs() < e.fracture_load_fraction * peak_load_kn
-            && r.abs() > 0.5 * demand.peak_v.max(peak_load_kn / LOAD_KN_PER_V)
-        {
-            low_load_s += d;
-            if low_load_s >= confirm_s {
-                if per_cycle && !cycle_closed {
-                    sink.push(&sample);
+        let mut fracture: Option<String> = None;
+        let mut continue_check_now = false;
+        if in_program && !end_now && action.is_none() && mode != ControlMode::Position {
+            let s = prev_load_kn.signum();
+            let demand_holds = if mode == ControlMode::Load {
+                r.signum() == s && (r - prev_r_v) * s >= -1e-12
+            } else {
+                (r - prev_r_v) * r.signum() >= -1e-12
+            };
+            // A one-tick collapse arms the criterion; the load must then
+            // stay collapsed for fracture_confirm_s (sampled ringing of the
+            // resonance, or a chattering loop, passes through zero too).
+            if let Some((t_drop, pre_kn)) = drop_armed {
+                if load_kn.abs() >= (1.0 - e.fracture_drop_fraction) * pre_kn.abs() {
+                    drop_armed = None;
+                } else if t_s - t_drop >= confirm_s - 1e-9 {
+                    fracture = Some(format!(
+                        "fracture: load fell from {:.3} kN by more than {:.0} % in one tick at t = {:.3} s and stayed below {:.3} kN for {:.3} s",
+                        pre_kn,
+                        e.fracture_drop_fraction * 100.0,
+                        t_drop,
+                        (1.0 - e.fracture_drop_fraction) * pre_kn.abs(),
+                        t_s - t_drop
+                    ));
                 }
-                status = Status::Fractured;
-                reason = format!(
-                    "fracture: load {:.3} kN below {:.0} % of the peak {:.3} kN for {:.3} s at t = {:.3} s",
-                    load_kn,
-                    e.fracture_load_fraction * 100.0,
-                    peak_load_kn,
-                    low_load_s,
-                    t_s
-                );
-                break;
+            } else if prev_load_kn.abs() >= e.fracture_min_peak_kn
+                && demand_holds
+                && e.fracture_drop_fraction < 1.0
+                && load_kn.abs() < (1.0 - e.fracture_drop_fraction) * prev_load_kn.abs()
+            {
+                drop_armed = Some((t_s, prev_load_kn));
+                if confirm_s <= 0.0 {
+                    continue_check_now = true;
+                }
             }
-        } else {
-            low_load_s = 0.0;
+            if continue_check_now {
+                fracture = Some(format!(
+                    "fracture: load fell from {:.3} kN to {:.3} kN in one tick (more than {:.0} %) at t = {:.3} s",
+                    prev_load_kn,
+                    load_kn,
+                    e.fracture_drop_fraction * 100.0,
+                    t_s
+                ));
+            }
+            let asks = if mode == ControlMode::Load {
+                r.abs() > 0.5 * demand.peak_v.max(peak_load_kn / LOAD_KN_PER_V)
+            } else {
+                r.abs() >= 0.5 * peak_r_mode_v && r != 0.0
+            };
+            if peak_load_kn >= e.fracture_min_peak_kn
+                && load_kn.abs() < e.fracture_load_fraction * peak_load_kn
+                && asks
+            {
+                low_load_s += d;
+                if low_load_s >= confirm_s && fracture.is_none() {
+                    fracture = Some(format!(
+                        "fracture: load {:.3} kN below {:.0} % of the peak {:.3} kN for {:.3} s at t = {:.3} s",
+                        load_kn,
+                        e.fracture_load_fraction * 100.0,
+                        peak_load_kn,
+                        low_load_s,
+                        t_s
+                    ));
+                }
+            } else {
+                low_load_s = 0.0;
+            }
         }
-        if cycle_closed {
+        if let Some(msg) = fracture {
+            if per_cycle && !recorded {
+                sink.push(&sample);
+            }
+            status = Status::Fractured;
+            if e.on_fracture == LimitAction::PositionHold {
+                reason = format!(
+                    "{msg}; switched to position control and held {} s, then hydraulics off",
+                    e.fracture_hold_s
+                );
+                note(&mut events, &mut events_dropped, k, t_s, "fracture", reason.clone());
+                action = Some((
+                    Cause::Fracture,
+                    Action::start(
+                        LimitAction::PositionHold,
+                        k,
+                        &reading,
+                        mode,
+                        e.fracture_hold_s,
+                        proc.limits.unload_rate_kn_per_s,
+                        d,
+                    ),
+                ));
+            } else {
+                reason = format!("{msg}; valve to zero, hydraulics off");
+                note(&mut events, &mut events_dropped, k, t_s, "fracture", reason.clone());
+                end_now = true;
+            }
+        }
+        prev_load_kn = load_kn;
+        prev_r_v = r;
+        if cycle_closed && in_program && !end_now && action.is_none() {
             if let Some(drop) = e.stiffness_drop_fraction {
                 let kc = last_cycle.stiffness_n_per_mm;
                 if last_cycle.cycle > 10
@@ -327,12 +738,18 @@ pub fn run_test<R: Rig, S: SampleSink>(
                         cycles.reference_n_per_mm,
                         drop * 100.0
                     );
-                    break;
+                    end_now = true;
                 }
             }
         }
-        if demand.finished() {
-            reason = "ramp, stop criterion and unload done".into();
+        if end_now {
+            break;
+        }
+        if in_program && action.is_none() && demand.finished() {
+            reason = match demand.shape {
+                WaveShape::Segments => format!("all {} segments done", proc.segment.len()),
+                _ => "ramp, stop criterion and unload done".into(),
+            };
             break;
         }
         if let Err(e) = rig.apply(u) {
@@ -340,9 +757,25 @@ pub fn run_test<R: Rig, S: SampleSink>(
             reason = format!("rig fault: {e}");
             break;
         }
+        k += 1;
+    }
+    if let Some((cause, a)) = &action {
+        let what = match cause {
+            Cause::Limit => "limit action",
+            Cause::Fracture => "position hold after fracture",
+            Cause::Interrupt => "controlled unload",
+        };
+        note(
+            &mut events,
+            &mut events_dropped,
+            ticks.saturating_sub(1),
+            ticks.saturating_sub(1) as f64 * d,
+            "action",
+            format!("{what} ({}) done; hydraulics off", a.kind.as_str()),
+        );
     }
     if status == Status::Completed && !cyclic && !demand.finished() {
-        reason = format!("duration_s = {cap_s} reached before the ramp finished");
+        reason = format!("duration_s = {cap_s} reached before the program finished");
     }
     rig.make_safe();
     let rig_results = rig.results();
@@ -373,21 +806,22 @@ pub fn run_test<R: Rig, S: SampleSink>(
             ));
         }
     }
-    if let AnyController::Mcs(_) = controller {
-        let [k1, k2, kr] = controller.gains();
+    let [k1, k2, kr] = loops.gains();
+    if let AnyController::Mcs(_) = loops.main() {
         results.push(r("final_gain_k1", k1, "1"));
         if proc.mcs.order == 2 {
             results.push(r("final_gain_k2", k2, "s"));
         }
         results.push(r("final_gain_kr", kr, "1"));
     }
-    for (name, t) in crate::procedure::limits::LIMIT_NAMES
-        .iter()
-        .zip(first_trip_s)
-    {
-        if let Some(t) = t {
+    for (i, name) in crate::procedure::limits::LIMIT_NAMES.iter().enumerate() {
+        if let Some(t) = first_trip_s[i] {
             results.push(r(&format!("limit_{name}_first_tripped_at_s"), t, "s"));
+            results.push(r(&format!("limit_{name}_trips"), trip_count[i] as f64, "1"));
         }
+    }
+    if events_dropped > 0 {
+        results.push(r("events_not_recorded", events_dropped as f64, "1"));
     }
     results.extend(rig_results);
     RunReport {
@@ -399,5 +833,6 @@ pub fn run_test<R: Rig, S: SampleSink>(
             results,
         },
         cycles: cycle_rows,
+        events,
     }
 }

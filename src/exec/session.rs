@@ -134,6 +134,8 @@ pub struct TestRun {
     pub warnings: Vec<String>,
     /// Unfinished tests found (and marked interrupted) when the database was opened.
     pub interrupted_on_open: usize,
+    /// What happened during the run (as stored in `events`).
+    pub events: Vec<crate::record::Event>,
 }
 
 /// Adapts the recorder to the executive's sink: on a simulated rig the loop
@@ -331,6 +333,7 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
     };
     // Analysis reads the stored record (samples only when every tick was kept).
     store.insert_cycles(id, &report.cycles)?;
+    store.insert_events(id, &report.events)?;
     let samples = if per_tick {
         store.samples(id)?
     } else {
@@ -362,5 +365,6 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
         stored,
         warnings,
         interrupted_on_open,
+        events: report.events,
     })
 }

@@ -1,20 +1,108 @@
 //! Limits with actions, and end criteria (fracture, stiffness drop).
+//!
+//! Each limit is a threshold on a measured channel with its own action, as on
+//! MTS and Instron controllers: `indicate` (note it and carry on), `hold`
+//! (hold the active channel where it is), `ramp-to-zero` (unload in load
+//! control), `position-hold` (switch to position control and hold the
+//! stroke) or `hydraulics-off` (valve to zero at once). Every action other
+//! than `indicate` ends the program; the executive keeps the action going
+//! for [`Limits::hold_s`] (after the unload, for `ramp-to-zero`), records it,
+//! and then turns the hydraulics off.
 
+use std::fmt;
 use std::path::Path;
 
-use serde::{Deserialize, Serialize};
+use serde::de::{self, MapAccess, Visitor};
+use serde::{Deserialize, Deserializer, Serialize};
 
 use crate::error::DefinitionError;
 use crate::record::Sample;
 
-/// What a tripped limit does.
+/// What a tripped limit (or a detected fracture, or Ctrl-C) makes the machine do.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum LimitAction {
     /// Note it in the record and carry on.
     Indicate,
-    /// Valve to zero and end the test with status `limit`.
-    Stop,
+    /// Hold the active control channel at its value when the limit tripped.
+    Hold,
+    /// Switch (bumplessly) to load control and ramp the load to zero at
+    /// [`Limits::unload_rate_kn_per_s`], then hold it there.
+    RampToZero,
+    /// Switch (bumplessly) to position control and hold the stroke.
+    PositionHold,
+    /// Valve to zero, hydraulics off, end the test at once. `stop` is the
+    /// name earlier versions of servotest used for it.
+    #[serde(alias = "stop")]
+    HydraulicsOff,
+}
+
+impl LimitAction {
+    /// The name written in definitions and records.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            LimitAction::Indicate => "indicate",
+            LimitAction::Hold => "hold",
+            LimitAction::RampToZero => "ramp-to-zero",
+            LimitAction::PositionHold => "position-hold",
+            LimitAction::HydraulicsOff => "hydraulics-off",
+        }
+    }
+}
+
+/// One limit: the largest allowed absolute value and, optionally, its own
+/// action. In TOML either a number (`load_kn = 47.5`, using
+/// [`Limits::action`]) or a table (`stroke_mm = { max = 48, action = "position-hold" }`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LimitSpec {
+    /// Threshold on the absolute value, in the limit's unit.
+    pub max: f64,
+    /// Action; `None` takes [`Limits::action`].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub action: Option<LimitAction>,
+}
+
+impl From<f64> for LimitSpec {
+    fn from(max: f64) -> Self {
+        LimitSpec { max, action: None }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LimitTable {
+    max: f64,
+    #[serde(default)]
+    action: Option<LimitAction>,
+}
+
+impl<'de> Deserialize<'de> for LimitSpec {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = LimitSpec;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a number, or a table { max = NUMBER, action = \"indicate\" | \"hold\" | \"ramp-to-zero\" | \"position-hold\" | \"hydraulics-off\" }")
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<LimitSpec, E> {
+                Ok(v.into())
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<LimitSpec, E> {
+                Ok((v as f64).into())
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<LimitSpec, E> {
+                Ok((v as f64).into())
+            }
+            fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<LimitSpec, A::Error> {
+                let t = LimitTable::deserialize(de::value::MapAccessDeserializer::new(map))?;
+                Ok(LimitSpec {
+                    max: t.max,
+                    action: t.action,
+                })
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 /// Per-procedure limits on the measured channels (absolute values).
@@ -23,25 +111,38 @@ pub enum LimitAction {
 pub struct Limits {
     /// Load limit, kN. Default 47.5: 95 % of the ±10 V = ±50 kN load-cell
     /// range (6.7), so the limit can trip before the channel saturates.
-    pub load_kn: Option<f64>,
+    pub load_kn: Option<LimitSpec>,
     /// Stroke limit, mm. Default 48 (inside the ±50 mm end stops).
-    pub stroke_mm: Option<f64>,
+    pub stroke_mm: Option<LimitSpec>,
     /// Strain limit (m/m). Default none.
-    pub strain: Option<f64>,
-    /// Tracking-error limit |x_m - y|, kN. Default none.
-    pub tracking_error_kn: Option<f64>,
-    /// Action when any limit trips. Default `stop`.
+    pub strain: Option<LimitSpec>,
+    /// Tracking-error limit |x_m - y|, in kN of load (in load control; in
+    /// the active channel's load-equivalent volts times 5 kN/V otherwise).
+    /// Default none.
+    pub tracking_error_kn: Option<LimitSpec>,
+    /// Action of limits that do not name their own. Default `hydraulics-off`.
     pub action: LimitAction,
+    /// How long a `hold`, `ramp-to-zero` (after reaching zero) or
+    /// `position-hold` action is kept, and recorded, before the executive
+    /// turns the hydraulics off and ends the test, s. Default 1 (a batch
+    /// executive has no operator to hand the machine to; one second shows
+    /// in the record that the hold settled).
+    pub hold_s: f64,
+    /// Unloading rate of `ramp-to-zero` and of the controlled unload on
+    /// Ctrl-C, kN/s. Default 10 (a 47.5 kN load is gone in under 5 s).
+    pub unload_rate_kn_per_s: f64,
 }
 
 impl Default for Limits {
     fn default() -> Self {
         Limits {
-            load_kn: Some(47.5),
-            stroke_mm: Some(48.0),
+            load_kn: Some(47.5.into()),
+            stroke_mm: Some(48.0.into()),
             strain: None,
             tracking_error_kn: None,
-            action: LimitAction::Stop,
+            action: LimitAction::HydraulicsOff,
+            hold_s: 1.0,
+            unload_rate_kn_per_s: 10.0,
         }
     }
 }
@@ -50,7 +151,7 @@ impl Default for Limits {
 pub const LIMIT_NAMES: [&str; 4] = ["load_kn", "stroke_mm", "strain", "tracking_error_kn"];
 
 /// A tripped limit.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Trip {
     /// Which limit (`load_kn`, `stroke_mm`, `strain`, `tracking_error_kn`).
     pub limit: &'static str,
@@ -60,51 +161,78 @@ pub struct Trip {
     pub value: f64,
     /// Limit value.
     pub threshold: f64,
+    /// The action this limit takes.
+    pub action: LimitAction,
 }
 
 impl Limits {
-    /// The first limit that `s` exceeds, if any.
-    pub fn check(&self, s: &Sample) -> Option<Trip> {
-        let checks = [
-            (s.load_kn.abs(), self.load_kn),
-            (s.stroke_mm.abs(), self.stroke_mm),
-            (s.strain.abs(), self.strain),
-            (
-                ((s.model_v - s.load_v) * crate::rig::LOAD_KN_PER_V).abs(),
-                self.tracking_error_kn,
-            ),
+    fn specs(&self) -> [Option<LimitSpec>; 4] {
+        [
+            self.load_kn,
+            self.stroke_mm,
+            self.strain,
+            self.tracking_error_kn,
+        ]
+    }
+
+    /// Every limit that `s` exceeds, by [`LIMIT_NAMES`] index (fixed size,
+    /// nothing allocated: the loop calls this every tick). `tracking_error_kn`
+    /// is the active loop's x_m - y in kN (load-equivalent in strain control).
+    pub fn check_all(&self, s: &Sample, tracking_error_kn: f64) -> [Option<Trip>; 4] {
+        let values = [
+            s.load_kn.abs(),
+            s.stroke_mm.abs(),
+            s.strain.abs(),
+            tracking_error_kn.abs(),
         ];
-        checks
-            .into_iter()
-            .enumerate()
-            .find_map(|(index, (value, th))| match th {
-                Some(threshold) if value > threshold => Some(Trip {
-                    limit: LIMIT_NAMES[index],
-                    index,
-                    value,
-                    threshold,
-                }),
-                _ => None,
-            })
+        let specs = self.specs();
+        std::array::from_fn(|index| match specs[index] {
+            Some(spec) if values[index] > spec.max => Some(Trip {
+                limit: LIMIT_NAMES[index],
+                index,
+                value: values[index],
+                threshold: spec.max,
+                action: spec.action.unwrap_or(self.action),
+            }),
+            _ => None,
+        })
+    }
+
+    /// The first limit that `s` exceeds, if any, taking the tracking error
+    /// as `model_v - load_v` (load control).
+    pub fn check(&self, s: &Sample) -> Option<Trip> {
+        let e_kn = (s.model_v - s.load_v) * crate::rig::LOAD_KN_PER_V;
+        self.check_all(s, e_kn).into_iter().flatten().next()
     }
 
     pub(crate) fn validate(&self, file: &Path, text: &str) -> Result<(), DefinitionError> {
-        for (f, v) in [
-            ("limits.load_kn", self.load_kn),
-            ("limits.stroke_mm", self.stroke_mm),
-            ("limits.strain", self.strain),
-            ("limits.tracking_error_kn", self.tracking_error_kn),
-        ] {
-            if let Some(v) = v {
-                if !(v > 0.0 && v.is_finite()) {
-                    return Err(DefinitionError::field(
-                        file,
-                        text,
-                        f,
-                        format!("must be a positive number, got {v}"),
-                    ));
-                }
+        for (name, spec) in LIMIT_NAMES.iter().zip(self.specs()) {
+            if let Some(LimitSpec { max: v, .. }) = spec
+                && !(v > 0.0 && v.is_finite())
+            {
+                return Err(DefinitionError::field(
+                    file,
+                    text,
+                    &format!("limits.{name}"),
+                    format!("must be a positive number, got {v}"),
+                ));
             }
+        }
+        if !(self.hold_s >= 0.0 && self.hold_s <= 3600.0) {
+            return Err(DefinitionError::field(
+                file,
+                text,
+                "limits.hold_s",
+                format!("must be between 0 and 3600 s, got {}", self.hold_s),
+            ));
+        }
+        if !(self.unload_rate_kn_per_s > 0.0 && self.unload_rate_kn_per_s.is_finite()) {
+            return Err(DefinitionError::field(
+                file,
+                text,
+                "limits.unload_rate_kn_per_s",
+                format!("must be a positive number, got {}", self.unload_rate_kn_per_s),
+            ));
         }
         Ok(())
     }
@@ -121,6 +249,24 @@ pub struct EndCriteria {
     pub fracture_confirm_s: f64,
     /// ... once the peak |load| has passed this, kN. Default 1.
     pub fracture_min_peak_kn: f64,
+    /// Fracture: |load|, loaded in the direction of the demand, collapses
+    /// to below (1 - this fraction) of its previous value in one tick while
+    /// the demand holds or rises, and stays below that for
+    /// `fracture_confirm_s`. Default 0.8. A broken bar unloads within one
+    /// control interval (the load cell then carries nothing). The
+    /// confirmation is needed at 50 Hz: the sampled ringing of the hydraulic
+    /// resonance after a square-wave step, and a chattering loop (MCS on
+    /// en24t-d7 in the elastic-plastic set swings 13.0 -> -0.2 -> 8.4 kN on
+    /// successive ticks), pass through zero without a fracture. Set to 1 to
+    /// disable.
+    pub fracture_drop_fraction: f64,
+    /// What the machine does on a detected fracture: `position-hold`
+    /// (default: a load loop chasing a broken specimen drives the actuator
+    /// into its stops) or `hydraulics-off`.
+    pub on_fracture: LimitAction,
+    /// How long the position hold after a fracture is kept and recorded
+    /// before the hydraulics go off, s. Default 1.
+    pub fracture_hold_s: f64,
     /// Cyclic tests: end when the per-cycle stiffness has fallen by this
     /// fraction of its reference (the largest of the first 10 cycles).
     /// Default none; the fatigue procedure sets 0.5.
@@ -133,6 +279,9 @@ impl Default for EndCriteria {
             fracture_load_fraction: 0.02,
             fracture_confirm_s: 0.05,
             fracture_min_peak_kn: 1.0,
+            fracture_drop_fraction: 0.8,
+            on_fracture: LimitAction::PositionHold,
+            fracture_hold_s: 1.0,
             stiffness_drop_fraction: None,
         }
     }
@@ -156,12 +305,50 @@ impl EndCriteria {
         if let Some(v) = self.stiffness_drop_fraction {
             in01("end.stiffness_drop_fraction", v)?;
         }
-        if !(self.fracture_confirm_s >= 0.0) {
+        if !(self.fracture_drop_fraction > 0.0 && self.fracture_drop_fraction <= 1.0) {
             return Err(DefinitionError::field(
                 file,
                 text,
-                "end.fracture_confirm_s",
-                "must be >= 0",
+                "end.fracture_drop_fraction",
+                format!(
+                    "must be above 0 and at most 1 (1 disables the one-tick criterion), got {}",
+                    self.fracture_drop_fraction
+                ),
+            ));
+        }
+        if !matches!(
+            self.on_fracture,
+            LimitAction::PositionHold | LimitAction::HydraulicsOff
+        ) {
+            return Err(DefinitionError::field(
+                file,
+                text,
+                "end.on_fracture",
+                format!(
+                    "must be \"position-hold\" or \"hydraulics-off\", got \"{}\" (holding load on a broken specimen drives the actuator into its stops)",
+                    self.on_fracture.as_str()
+                ),
+            ));
+        }
+        for (f, v) in [
+            ("end.fracture_confirm_s", self.fracture_confirm_s),
+            ("end.fracture_hold_s", self.fracture_hold_s),
+        ] {
+            if !(v >= 0.0 && v <= 3600.0) {
+                return Err(DefinitionError::field(
+                    file,
+                    text,
+                    f,
+                    format!("must be between 0 and 3600 s, got {v}"),
+                ));
+            }
+        }
+        if !(self.fracture_min_peak_kn >= 0.0 && self.fracture_min_peak_kn.is_finite()) {
+            return Err(DefinitionError::field(
+                file,
+                text,
+                "end.fracture_min_peak_kn",
+                format!("must be >= 0, got {}", self.fracture_min_peak_kn),
             ));
         }
         Ok(())
@@ -175,8 +362,8 @@ mod tests {
     #[test]
     fn limits_trip_on_magnitude() {
         let l = Limits {
-            strain: Some(0.05),
-            tracking_error_kn: Some(2.0),
+            strain: Some(0.05.into()),
+            tracking_error_kn: Some(2.0.into()),
             ..Default::default()
         };
         let mut s = Sample {

@@ -4,6 +4,7 @@
 
 pub mod campaign;
 pub mod limits;
+pub mod segments;
 pub mod waveform;
 
 use std::collections::BTreeMap;
@@ -11,7 +12,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-pub use limits::{EndCriteria, LimitAction, Limits};
+pub use limits::{EndCriteria, LimitAction, LimitSpec, Limits};
+pub use segments::{ControlMode, PositionLoop, Segment, Setup};
 pub use waveform::{Demand, WaveShape};
 
 use crate::control::{McsSettings, PiSettings};
@@ -31,6 +33,8 @@ pub enum Waveform {
     Triangle,
     /// Monotonic load ramp at a stress rate, then unload (`[ramp]`).
     Ramp,
+    /// A program of `[[segment]]`s, each in its own control mode.
+    Segments,
 }
 
 /// The monotonic ramp of a tensile (stress-strain) procedure.
@@ -137,6 +141,15 @@ pub struct Procedure {
     /// Ramp settings (waveform `ramp`).
     #[serde(default)]
     pub ramp: Option<RampSettings>,
+    /// The program of waveform `segments`, in order.
+    #[serde(default)]
+    pub segment: Vec<Segment>,
+    /// Specimen protect while the grips close, before the program. Default none.
+    #[serde(default)]
+    pub setup: Option<Setup>,
+    /// The position loop (set-up, position segments, holds after limits and fracture).
+    #[serde(default)]
+    pub position: PositionLoop,
     /// MCS defaults.
     #[serde(default)]
     pub mcs: McsSettings,
@@ -215,6 +228,7 @@ impl Procedure {
             pos("duration_s", d)?;
         }
         match self.waveform {
+            Waveform::Segments => segments::validate_segments(&self.segment, file, text)?,
             Waveform::Ramp => {
                 let Some(r) = &self.ramp else {
                     return Err(err(
@@ -312,6 +326,7 @@ impl Procedure {
         if let Some(e) = self.analysis.modulus_gpa {
             pos("analysis.modulus_gpa", e)?;
         }
+        segments::validate_modes(self.setup.as_ref(), &self.position, file, text)?;
         self.limits.validate(file, text)?;
         self.end.validate(file, text)?;
         Ok(())

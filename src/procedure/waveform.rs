@@ -1,8 +1,10 @@
-//! Demand generators: square, sine and triangle cycles, and the monotonic
-//! load ramp of a tensile test with its stop criterion and unload.
+//! Demand generators: square, sine and triangle cycles, the monotonic
+//! load ramp of a tensile test with its stop criterion and unload, and
+//! programs of segments in load, position or strain control. A demand is in
+//! the volts of the channel its mode controls ([`Demand::mode`]).
 
-use super::{Procedure, Waveform};
-use crate::rig::LOAD_KN_PER_V;
+use super::{ControlMode, Procedure, Segment, Waveform};
+use crate::rig::{EXTENSOMETER_MM_PER_V, LOAD_KN_PER_V, Reading, STROKE_MM_PER_V};
 use crate::specimen::Specimen;
 
 /// Shape of the demand, in load volts.
@@ -30,6 +32,148 @@ pub enum WaveShape {
         /// Unload after stopping.
         unload: bool,
     },
+    /// A program of segments ([`SegmentProgram`]).
+    Segments,
+}
+
+/// One segment, converted to the volts of its channel.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct SegmentPlan {
+    mode: ControlMode,
+    rate_v_per_s: f64,
+    target_v: Option<f64>,
+    hold_s: f64,
+    until_strain: Option<f64>,
+    until_load_v: Option<f64>,
+    until_stroke_v: Option<f64>,
+    duration_s: Option<f64>,
+}
+
+/// The running state of a `segments` program. Each segment's demand starts
+/// at the measured value of its channel at the segment's first tick.
+#[derive(Debug, Clone)]
+pub struct SegmentProgram {
+    plans: Vec<SegmentPlan>,
+    names: Vec<String>,
+    index: usize,
+    started: bool,
+    t_in_s: f64,
+    reached_at_s: Option<f64>,
+    level_v: f64,
+}
+
+impl SegmentProgram {
+    fn new(segments: &[Segment], specimen: &Specimen) -> SegmentProgram {
+        // Extensometer volts per unit strain (gauge length over the scale).
+        let strain_v = specimen.gauge_length_mm / EXTENSOMETER_MM_PER_V;
+        let plans = segments
+            .iter()
+            .map(|s| {
+                let (rate, target) = match s.mode {
+                    ControlMode::Load => (
+                        s.rate_kn_per_s
+                            .or(s.rate_mpa_per_s.map(|r| r * specimen.area_mm2() / 1e3))
+                            .map(|r| r / LOAD_KN_PER_V),
+                        s.to_kn.map(|v| v / LOAD_KN_PER_V),
+                    ),
+                    ControlMode::Position => (
+                        s.rate_mm_per_s.map(|r| r / STROKE_MM_PER_V),
+                        s.to_mm.map(|v| v / STROKE_MM_PER_V),
+                    ),
+                    ControlMode::Strain => (
+                        s.rate_per_s.map(|r| r * strain_v),
+                        s.to_strain.map(|v| v * strain_v),
+                    ),
+                };
+                SegmentPlan {
+                    mode: s.mode,
+                    rate_v_per_s: rate.unwrap_or(0.0),
+                    target_v: target,
+                    hold_s: s.hold_s,
+                    until_strain: s.until_strain,
+                    until_load_v: s.until_load_kn.map(|v| v / LOAD_KN_PER_V),
+                    until_stroke_v: s.until_stroke_mm.map(|v| v / STROKE_MM_PER_V),
+                    duration_s: s.duration_s,
+                }
+            })
+            .collect();
+        SegmentProgram {
+            plans,
+            names: segments.iter().map(|s| s.name.clone()).collect(),
+            index: 0,
+            started: false,
+            t_in_s: 0.0,
+            reached_at_s: None,
+            level_v: 0.0,
+        }
+    }
+
+    /// Index (0-based) and name of the running segment; `None` when done.
+    pub fn current(&self) -> Option<(usize, &str)> {
+        self.names
+            .get(self.index)
+            .map(|n| (self.index, n.as_str()))
+    }
+
+    fn mode(&self) -> ControlMode {
+        self.plans
+            .get(self.index)
+            .or(self.plans.last())
+            .map_or(ControlMode::Load, |p| p.mode)
+    }
+
+    fn done(&self) -> bool {
+        self.index >= self.plans.len()
+    }
+
+    fn value(&mut self, d: f64, reading: &Reading, strain: f64) -> f64 {
+        // At most one segment boundary per tick (the next segment starts at once).
+        for _ in 0..2 {
+            let Some(p) = self.plans.get(self.index).copied() else {
+                return self.level_v;
+            };
+            if !self.started {
+                self.started = true;
+                self.t_in_s = 0.0;
+                self.reached_at_s = None;
+                self.level_v = match p.mode {
+                    ControlMode::Load => reading.load_v,
+                    ControlMode::Position => reading.stroke_v,
+                    ControlMode::Strain => reading.strain_v,
+                };
+            } else {
+                self.t_in_s += d;
+            }
+            let reached = |lim: Option<f64>, v: f64| lim.is_some_and(|l| v.abs() >= l);
+            let ended = reached(p.until_strain, strain)
+                || reached(p.until_load_v, reading.load_v)
+                || reached(p.until_stroke_v, reading.stroke_v)
+                || p.duration_s.is_some_and(|t| self.t_in_s >= t - 1e-9)
+                || self
+                    .reached_at_s
+                    .is_some_and(|t| self.t_in_s - t >= p.hold_s - 1e-9);
+            if ended {
+                self.index += 1;
+                self.started = false;
+                continue;
+            }
+            let dv = p.rate_v_per_s * d;
+            match p.target_v {
+                Some(target) => {
+                    let gap = target - self.level_v;
+                    if gap.abs() <= dv * (1.0 + 1e-9) {
+                        self.level_v = target;
+                        self.reached_at_s.get_or_insert(self.t_in_s);
+                    } else {
+                        self.level_v += dv * gap.signum();
+                    }
+                }
+                None => self.level_v += dv,
+            }
+            return self.level_v;
+        }
+        self.level_v
+    }
 }
 
 /// Unit-periodic waveform value at phase `ph` in cycles: square is +1 in the
@@ -55,7 +199,7 @@ pub fn unit_wave(kind: Waveform, ph: f64) -> f64 {
                 4.0 * f - 4.0
             }
         }
-        Waveform::Ramp => 0.0,
+        Waveform::Ramp | Waveform::Segments => 0.0,
     }
 }
 
@@ -76,12 +220,15 @@ pub struct Demand {
     interval_s: f64,
     /// Peak demand magnitude the generator can reach, V (for fracture arming).
     pub peak_v: f64,
+    /// The program of a `segments` demand.
+    pub program: Option<SegmentProgram>,
 }
 
 impl Demand {
     /// Builds the demand of `proc` for `specimen`.
     pub fn new(proc: &Procedure, specimen: &Specimen) -> Result<Demand, String> {
         let shape = match proc.waveform {
+            Waveform::Segments => WaveShape::Segments,
             Waveform::Ramp => {
                 let r = proc.ramp.as_ref().ok_or("ramp waveform without [ramp]")?;
                 WaveShape::Ramp {
@@ -106,21 +253,41 @@ impl Demand {
         let peak_v = match shape {
             WaveShape::Cyclic { amp_v, mean_v, .. } => amp_v + mean_v.abs(),
             WaveShape::Ramp { stop_load_v, .. } => stop_load_v.unwrap_or(0.0),
+            WaveShape::Segments => 0.0,
         };
+        let program = matches!(shape, WaveShape::Segments)
+            .then(|| SegmentProgram::new(&proc.segment, specimen));
         Ok(Demand {
             shape,
             level_v: 0.0,
             phase: RampPhase::Loading,
             interval_s: proc.interval_s,
             peak_v,
+            program,
         })
     }
 
-    /// Demand r(k) at time `t_s`, given the latest measured strain and load
-    /// (the ramp's stop criterion looks at them).
+    /// The control mode the demand is for (load, except in segment programs).
     #[inline]
-    pub fn value(&mut self, t_s: f64, strain: f64, load_v: f64) -> f64 {
+    pub fn mode(&self) -> ControlMode {
+        match &self.program {
+            Some(p) => p.mode(),
+            None => ControlMode::Load,
+        }
+    }
+
+    /// Demand r(k) at time `t_s`, in the volts of [`Demand::mode`]'s
+    /// channel, given the latest reading and measured strain (stop criteria
+    /// and segment starts look at them). Call [`Demand::mode`] afterwards:
+    /// a segment boundary may have changed it.
+    #[inline]
+    pub fn value(&mut self, t_s: f64, reading: &Reading, strain: f64) -> f64 {
+        let load_v = reading.load_v;
         match self.shape {
+            WaveShape::Segments => match &mut self.program {
+                Some(p) => p.value(self.interval_s, reading, strain),
+                None => 0.0,
+            },
             WaveShape::Cyclic {
                 kind,
                 amp_v,
@@ -168,9 +335,13 @@ impl Demand {
         }
     }
 
-    /// True once a ramp has finished (cyclic demands end by tick count).
+    /// True once a ramp or a segment program has finished (cyclic demands
+    /// end by tick count).
     pub fn finished(&self) -> bool {
-        self.phase == RampPhase::Done
+        match &self.program {
+            Some(p) => p.done(),
+            None => self.phase == RampPhase::Done,
+        }
     }
 
     /// True while a ramp is still loading.
@@ -210,22 +381,23 @@ mod tests {
             phase: RampPhase::Loading,
             interval_s: 0.1,
             peak_v: 0.0,
+            program: None,
         };
         let mut v = 0.0;
         for _ in 0..10 {
-            v = d.value(0.0, 0.0, 0.0);
+            v = d.value(0.0, &Reading::default(), 0.0);
         }
         assert!((v - 1.0).abs() < 1e-12);
         assert!(d.loading());
         // Strain criterion reached: holds, then unloads at the same rate.
-        assert!((d.value(0.0, 0.02, 0.0) - 1.0).abs() < 1e-12);
+        assert!((d.value(0.0, &Reading::default(), 0.02) - 1.0).abs() < 1e-12);
         assert!(!d.loading());
         for _ in 0..9 {
-            v = d.value(0.0, 0.0, 0.0);
+            v = d.value(0.0, &Reading::default(), 0.0);
         }
         assert!((v - 0.1).abs() < 1e-9);
         assert!(!d.finished());
-        assert_eq!(d.value(0.0, 0.0, 0.0), 0.0);
+        assert_eq!(d.value(0.0, &Reading::default(), 0.0), 0.0);
         assert!(d.finished());
     }
 }

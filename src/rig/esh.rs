@@ -181,6 +181,7 @@ pub struct EshRig {
     kframe: f64,
     xlim: f64,
     ds: f64,
+    grip_m: f64,
     rng: ChaCha8Rng,
     t_s: f64,
 }
@@ -215,6 +216,7 @@ impl EshRig {
             kframe: params.frame_stiffness_n_per_mm * 1e3,
             xlim: params.stroke_limit_mm * 1e-3,
             ds: 0.0,
+            grip_m: 0.0,
             rng: ChaCha8Rng::seed_from_u64(seed),
             t_s: 0.0,
             params,
@@ -227,9 +229,12 @@ impl EshRig {
     }
 
     /// Specimen force (N) and extension (m) for piston displacement `x`,
-    /// from the committed material state.
+    /// from the committed material state. The grip misfit (specimen
+    /// protect's simulated grip closing, zero otherwise) adds to the
+    /// piston's displacement as seen by the specimen.
     #[inline]
     fn specimen_force(&self, x: f64) -> (f64, f64) {
+        let x = x + self.grip_m;
         let force_at =
             |ds: f64| self.law.trial(&self.mat, ds / self.length_m).0 * self.spec_area_mm2;
         if self.kframe <= 0.0 {
@@ -380,6 +385,10 @@ impl Rig for EshRig {
 
     fn make_safe(&mut self) {
         self.st.xv = 0.0;
+    }
+
+    fn set_grip_misfit_mm(&mut self, mm: f64) {
+        self.grip_m = mm * 1e-3;
     }
 
     fn describe(&self) -> serde_json::Value {

@@ -71,6 +71,10 @@ pub trait Rig {
     fn apply(&mut self, u_v: f64) -> Result<(), RigError>;
     /// Makes the rig safe (valve to zero). Called by the executive on any end.
     fn make_safe(&mut self) {}
+    /// Simulation only: the axial displacement the closing grips impose on
+    /// the specimen so far, mm (specimen protect, `[setup]`). Hardware and
+    /// the load-only `nominal` plant ignore it.
+    fn set_grip_misfit_mm(&mut self, _mm: f64) {}
     /// Parameters for the test record.
     fn describe(&self) -> serde_json::Value;
     /// Simulation-only truth of whether the specimen is broken. Hardware
@@ -123,6 +127,11 @@ impl Rig for AnyRig {
             AnyRig::Nominal(r) => r.make_safe(),
             AnyRig::Esh(r) => r.make_safe(),
             AnyRig::Link(r) => r.make_safe(),
+        }
+    }
+    fn set_grip_misfit_mm(&mut self, mm: f64) {
+        if let AnyRig::Esh(r) = self {
+            r.set_grip_misfit_mm(mm)
         }
     }
     fn describe(&self) -> serde_json::Value {

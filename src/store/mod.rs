@@ -32,13 +32,14 @@ use rusqlite::types::{FromSql, FromSqlError, FromSqlResult, ValueRef};
 use rusqlite::{Batch, Connection, OpenFlags, OptionalExtension, Row, TransactionBehavior};
 use serde::Serialize;
 
-use crate::record::{CycleRow, ResultValue, Sample, Status, TestHeader, TestOutcome};
+use crate::record::{CycleRow, Event, ResultValue, Sample, Status, TestHeader, TestOutcome};
 
 /// The migrations, in order: entry `i` brings the schema to version `i + 1`.
 const MIGRATIONS: &[&str] = &[
     include_str!("../../db/0001_init.sql"),
     include_str!("../../db/0002_cycles.sql"),
     include_str!("../../db/0003_campaigns.sql"),
+    include_str!("../../db/0004_events.sql"),
 ];
 
 /// The schema version this build creates and understands (`PRAGMA user_version`).
@@ -736,6 +737,57 @@ impl Store {
         }
         Ok(())
         })
+    }
+
+    /// Stores the events of test `id` (replacing any), in one transaction.
+    pub fn insert_events(&mut self, id: i64, events: &[Event]) -> Result<()> {
+        self.require_test(id)?;
+        self.write("insert events", |tx, sql_err| {
+            tx.execute("DELETE FROM events WHERE test_id = ?1", [id])
+                .map_err(sql_err)?;
+            let mut insert = tx
+                .prepare_cached(
+                    "INSERT INTO events (test_id, seq, tick, t_s, kind, detail) \
+                     VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+                )
+                .map_err(sql_err)?;
+            for (seq, e) in events.iter().enumerate() {
+                insert
+                    .execute(rusqlite::params![
+                        id,
+                        seq as i64,
+                        to_i64(e.tick, "tick")?,
+                        e.t_s,
+                        e.kind,
+                        e.detail,
+                    ])
+                    .map_err(sql_err)?;
+            }
+            Ok(())
+        })
+    }
+
+    /// The events of test `id`, in order.
+    pub fn events(&self, id: i64) -> Result<Vec<Event>> {
+        self.require_test(id)?;
+        let mut stmt = self
+            .conn
+            .prepare_cached(
+                "SELECT tick, t_s, kind, detail FROM events WHERE test_id = ?1 ORDER BY seq",
+            )
+            .ctx(self, "read events")?;
+        let rows = stmt
+            .query_map([id], |r| {
+                Ok(Event {
+                    tick: r.get::<_, i64>(0)? as u64,
+                    t_s: real(r, 1)?,
+                    kind: r.get(2)?,
+                    detail: r.get(3)?,
+                })
+            })
+            .ctx(self, "read events")?;
+        rows.collect::<rusqlite::Result<Vec<_>>>()
+            .ctx(self, "read events")
     }
 
     /// The per-cycle rows of test `id`, in cycle order.

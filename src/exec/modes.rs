@@ -1,0 +1,193 @@
+//! Control modes at run time: which loop closes on which channel, and the
+//! bumpless transfer between them.
+//!
+//! * Load control: the test's controller (MCS or P+I) on load volts, as in
+//!   the thesis.
+//! * Strain control: the same controller instance on the extensometer,
+//!   presented in load-equivalent volts, `c * strain_v`, with `c` the
+//!   elastic specimen's load volts per extensometer volt (E A s_e /
+//!   (5000 N/V L_g), s_e = 0.25 mm/V). In the elastic range the strain loop
+//!   is then the load loop itself, so the adaptive gains (and the P+I's
+//!   tuning) carry over between load and strain without rescaling; past
+//!   yield the strain channel's gain grows and MCS adapts to it.
+//! * Position control: a fixed-gain P+I on stroke volts (`[position]`), as
+//!   on commercial controllers; MCS gains of the load loop are kept while in
+//!   position and resume on the way back.
+//!
+//! A switch re-initialises the new loop at the measured value of its channel
+//! and starts it from the last command (P+I: `preset`; MCS: `transfer`, with
+//! a decaying offset), and every demand that follows a switch starts at the
+//! measured value, so the valve command does not jump.
+
+use crate::control::{AnyController, Controller, Pi, PiSettings, ReferenceModel};
+use crate::procedure::{ControlMode, PositionLoop, Procedure};
+use crate::rig::{EXTENSOMETER_MM_PER_V, LOAD_KN_PER_V, Reading};
+use crate::specimen::Specimen;
+
+/// Load-equivalent volts per extensometer volt for `specimen` in its elastic range.
+pub fn strain_equivalent(specimen: &Specimen) -> f64 {
+    // load_v = E A eps / 5000; strain_v = eps L_g / 0.25.
+    specimen.modulus_gpa * 1e3 * specimen.area_mm2() * EXTENSOMETER_MM_PER_V
+        / (LOAD_KN_PER_V * 1e3 * specimen.gauge_length_mm)
+}
+
+/// The loops of one run and the mode they are in.
+pub struct ModeLoops<'a> {
+    mode: ControlMode,
+    main: &'a mut AnyController,
+    position: Pi,
+    strain_equiv: f64,
+    reference: ReferenceModel,
+    last_u_v: f64,
+    xm_v: f64,
+    y_v: f64,
+}
+
+impl<'a> ModeLoops<'a> {
+    /// The loops for `proc`, starting in `mode` at rest.
+    pub fn new(
+        main: &'a mut AnyController,
+        proc: &Procedure,
+        specimen: &Specimen,
+        mode: ControlMode,
+    ) -> ModeLoops<'a> {
+        let PositionLoop {
+            kp,
+            ki,
+            command_limit_v,
+        } = proc.position;
+        ModeLoops {
+            mode,
+            main,
+            position: Pi::new(
+                PiSettings {
+                    kp,
+                    ki,
+                    command_limit_v,
+                },
+                proc.interval_s,
+            ),
+            strain_equiv: strain_equivalent(specimen),
+            reference: ReferenceModel::new(proc.mcs.order, proc.mcs.ts_s, proc.interval_s),
+            last_u_v: 0.0,
+            xm_v: 0.0,
+            y_v: 0.0,
+        }
+    }
+
+    /// The active mode.
+    pub fn mode(&self) -> ControlMode {
+        self.mode
+    }
+
+    /// The test's controller (load and strain control).
+    pub fn main(&self) -> &AnyController {
+        self.main
+    }
+
+    /// The measured value the loop of `mode` closes on, in its volts.
+    #[inline]
+    pub fn feedback_v(&self, mode: ControlMode, reading: &Reading) -> f64 {
+        match mode {
+            ControlMode::Load => reading.load_v,
+            ControlMode::Position => reading.stroke_v,
+            ControlMode::Strain => self.strain_equiv * reading.strain_v,
+        }
+    }
+
+    /// Converts a demand in the volts of `mode`'s channel to the loop's volts.
+    #[inline]
+    fn loop_demand_v(&self, mode: ControlMode, r_channel_v: f64) -> f64 {
+        match mode {
+            ControlMode::Strain => self.strain_equiv * r_channel_v,
+            _ => r_channel_v,
+        }
+    }
+
+    /// Bumpless switch to `to` at the current `reading`. Returns true if the mode changed.
+    pub fn switch(&mut self, to: ControlMode, reading: &Reading) -> bool {
+        if to == self.mode {
+            return false;
+        }
+        let y = self.feedback_v(to, reading);
+        match to {
+            ControlMode::Position => self.position.preset(self.last_u_v),
+            ControlMode::Load | ControlMode::Strain => match &mut *self.main {
+                AnyController::Mcs(m) => m.transfer(y, self.last_u_v),
+                AnyController::Pi(p) => p.preset(self.last_u_v),
+            },
+        }
+        self.reference.reset_to(y);
+        self.mode = to;
+        true
+    }
+
+    /// One tick: demand `r_channel_v` in the volts of the active mode's
+    /// channel; returns the valve command, V.
+    #[inline]
+    pub fn step(&mut self, r_channel_v: f64, reading: &Reading) -> f64 {
+        let mode = self.mode;
+        let y = self.feedback_v(mode, reading);
+        let r = self.loop_demand_v(mode, r_channel_v);
+        let u = match (mode, &mut *self.main) {
+            (ControlMode::Position, _) => {
+                let u = self.position.step(r, y);
+                self.xm_v = self.reference.step(r)[0];
+                u
+            }
+            (_, AnyController::Mcs(m)) => {
+                let u = m.step(r, y);
+                self.xm_v = m.model_output_v();
+                u
+            }
+            (_, AnyController::Pi(p)) => {
+                let u = p.step(r, y);
+                self.xm_v = self.reference.step(r)[0];
+                u
+            }
+        };
+        self.y_v = y;
+        self.last_u_v = u;
+        u
+    }
+
+    /// [`ModeLoops::step`] plus a trim added to the command (specimen
+    /// protect's load relief), clamped to ±10 V; the trimmed command is
+    /// what the next bumpless transfer starts from.
+    #[inline]
+    pub fn step_trimmed(&mut self, r_channel_v: f64, reading: &Reading, trim_v: f64) -> f64 {
+        let u = (self.step(r_channel_v, reading) + trim_v)
+            .clamp(-crate::rig::CONVERTER_RANGE_V, crate::rig::CONVERTER_RANGE_V);
+        self.last_u_v = u;
+        u
+    }
+
+    /// Reference-model output x_m of the last step, in the loop's volts.
+    #[inline]
+    pub fn model_v(&self) -> f64 {
+        self.xm_v
+    }
+
+    /// Tracking error x_m - y of the last step, in the loop's volts.
+    #[inline]
+    pub fn error_v(&self) -> f64 {
+        self.xm_v - self.y_v
+    }
+
+    /// The demand of the last step in the loop's volts, from the channel's.
+    #[inline]
+    pub fn demand_loop_v(&self, r_channel_v: f64) -> f64 {
+        self.loop_demand_v(self.mode, r_channel_v)
+    }
+
+    /// The command the rig holds, V.
+    pub fn last_command_v(&self) -> f64 {
+        self.last_u_v
+    }
+
+    /// Gains of the test's controller.
+    #[inline]
+    pub fn gains(&self) -> [f64; 3] {
+        self.main.gains()
+    }
+}
