@@ -1,0 +1,346 @@
+//! Issue 8, parts 1-3: limits with actions, fracture handling, specimen
+//! protect, control modes with bumpless transfer, and the controlled unload
+//! on Ctrl-C. Everything runs on the simulated `esh` rig through the
+//! `servotest` binary; values are read back from the stored record.
+
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use servotest::record::Sample;
+use servotest::store::Store;
+
+fn bin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_servotest"));
+    c.current_dir(env!("CARGO_MANIFEST_DIR"));
+    c
+}
+
+/// `servotest run PROCEDURE --specimen S --controller C --json --db DB --set ...`.
+fn run(db: &Path, procedure: &str, specimen: &str, controller: &str, sets: &[&str]) -> Output {
+    let mut c = bin();
+    c.args(["run", procedure, "--specimen", specimen, "--controller", controller, "--json", "--db"])
+        .arg(db);
+    for s in sets {
+        c.args(["--set", s]);
+    }
+    c.output().unwrap()
+}
+
+fn json(o: &Output) -> serde_json::Value {
+    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| {
+        panic!(
+            "not JSON ({e}): {}\n{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        )
+    })
+}
+
+fn samples(db: &Path, id: i64) -> Vec<Sample> {
+    Store::open(db).unwrap().samples(id).unwrap()
+}
+
+fn events(v: &serde_json::Value) -> Vec<(u64, String, String)> {
+    v["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| {
+            (
+                e["tick"].as_u64().unwrap(),
+                e["kind"].as_str().unwrap().to_string(),
+                e["detail"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect()
+}
+
+fn first_tick(ev: &[(u64, String, String)], kind: &str, contains: &str) -> u64 {
+    ev.iter()
+        .find(|(_, k, d)| k == kind && d.contains(contains))
+        .unwrap_or_else(|| panic!("no {kind} event containing `{contains}` in {ev:#?}"))
+        .0
+}
+
+/// The elastic square wave (4.5 kN) against a 3 kN load limit with each action.
+fn trip_with(action: &str) -> (serde_json::Value, Vec<Sample>) {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("s.sqlite");
+    let limit = format!("limits.load_kn={{ max = 3.0, action = \"{action}\" }}");
+    let o = run(&db, "elastic", "al-d10", "pi", &[&limit, "cycles=2"]);
+    let v = json(&o);
+    let id = v["id"].as_i64().unwrap();
+    (v.clone(), samples(&db, id))
+}
+
+#[test]
+fn indicate_notes_every_trip_and_carries_on() {
+    let (v, s) = trip_with("indicate");
+    assert_eq!(v["status"], "completed", "{}", v["reason"]);
+    assert_eq!(s.len(), 250, "2 cycles at 0.4 Hz, 50 Hz");
+    let trips = v["results"]["limit_load_kn_trips"].as_f64().unwrap();
+    // The square wave crosses 3 kN once per half-cycle: 4 onsets in 2 cycles.
+    assert_eq!(trips, 4.0, "{:#?}", events(&v));
+    let ev = events(&v);
+    assert_eq!(ev.iter().filter(|e| e.1 == "limit").count(), 4);
+    assert!(ev.iter().all(|e| e.1 != "action"));
+}
+
+#[test]
+fn hold_keeps_the_load_where_it_tripped() {
+    let (v, s) = trip_with("hold");
+    assert_eq!(v["status"], "limit");
+    let reason = v["reason"].as_str().unwrap();
+    assert!(reason.contains("limit load_kn tripped") && reason.contains("held in load control"), "{reason}");
+    let ev = events(&v);
+    let trip = first_tick(&ev, "limit", "load_kn") as usize;
+    // Kept for hold_s = 1 s (50 ticks) after the trip, then hydraulics off.
+    assert!((s.len() as i64 - (trip as i64 + 50)).abs() <= 1, "{} samples, trip at {trip}", s.len());
+    let held = s[trip].load_kn;
+    for x in &s[trip + 25..] {
+        assert!((x.load_kn - held).abs() < 0.5, "load {} drifted from {held}", x.load_kn);
+        assert!((x.demand_v * 5.0 - held).abs() < 1e-9, "demand frozen at the tripping load");
+    }
+}
+
+#[test]
+fn ramp_to_zero_unloads_at_the_set_rate() {
+    let (v, s) = trip_with("ramp-to-zero");
+    assert_eq!(v["status"], "limit");
+    let ev = events(&v);
+    let trip = first_tick(&ev, "limit", "load_kn") as usize;
+    let from_kn = s[trip].load_kn;
+    // 10 kN/s at 50 Hz: 0.2 kN per tick down to zero, then 1 s of hold.
+    let ramp_ticks = (from_kn / 0.2).ceil() as usize;
+    assert!((s.len() as i64 - (trip + ramp_ticks + 50) as i64).abs() <= 2, "{}", s.len());
+    for w in s[trip + 1..trip + ramp_ticks].windows(2) {
+        let dr = (w[1].demand_v - w[0].demand_v) * 5.0;
+        assert!((dr + 0.2).abs() < 1e-9, "demand falls 0.2 kN per tick, got {dr}");
+    }
+    let last = s.last().unwrap();
+    assert!(last.load_kn.abs() < 0.3, "unloaded: {} kN", last.load_kn);
+    assert_eq!(last.demand_v, 0.0);
+}
+
+#[test]
+fn position_hold_switches_mode_and_holds_the_stroke() {
+    let (v, s) = trip_with("position-hold");
+    assert_eq!(v["status"], "limit");
+    let ev = events(&v);
+    let trip = first_tick(&ev, "limit", "load_kn") as usize;
+    let switch = first_tick(&ev, "mode", "load -> position") as usize;
+    assert_eq!(switch, trip + 1, "the action starts on the next tick");
+    // Bumpless: the command moves by less than a few counts at the switch.
+    let du = (s[switch].command_v - s[switch - 1].command_v).abs();
+    assert!(du < 0.2, "command jumped {du} V at the switch");
+    let x0 = s[switch].stroke_mm;
+    let (lo, hi) = s[switch..]
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(lo, hi), x| (lo.min(x.stroke_mm), hi.max(x.stroke_mm)));
+    assert!(hi - lo < 0.1, "stroke held within 0.1 mm: {lo}..{hi} (from {x0})");
+}
+
+#[test]
+fn hydraulics_off_ends_at_the_tripping_tick() {
+    let (v, s) = trip_with("hydraulics-off");
+    assert_eq!(v["status"], "limit");
+    let ev = events(&v);
+    let trip = first_tick(&ev, "limit", "load_kn") as usize;
+    assert_eq!(s.len(), trip + 1);
+    assert!(v["reason"].as_str().unwrap().contains("hydraulics off"));
+}
+
+/// al-d10 in the elastic-plastic set under MCS breaks at about 0.56 s
+/// (its saturated command drives the bar past its elongation at fracture).
+#[test]
+fn fracture_hands_over_to_position_control_instead_of_chasing_the_load() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("f.sqlite");
+    let v = json(&run(&db, "elastic-plastic", "al-d10", "mcs", &[]));
+    assert_eq!(v["status"], "fractured", "{}", v["reason"]);
+    let ev = events(&v);
+    let fr = first_tick(&ev, "fracture", "fracture") as usize;
+    let sw = first_tick(&ev, "mode", "load -> position") as usize;
+    assert_eq!(sw, fr + 1);
+    let s = samples(&db, v["id"].as_i64().unwrap());
+    assert_eq!(s.len(), fr + 1 + 49, "1 s of position hold at 50 Hz");
+    let settled = &s[sw + 10..];
+    let (lo, hi) = settled
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(lo, hi), x| (lo.min(x.stroke_mm), hi.max(x.stroke_mm)));
+    assert!(hi - lo < 0.5, "stroke held: {lo}..{hi} mm");
+    assert!(hi < 30.0, "far from the 48 mm limit: {hi}");
+
+    // The same test with fracture detection disarmed: the load loop chases
+    // the broken bar until the actuator reaches the stroke limit.
+    let v = json(&run(&db, "elastic-plastic", "al-d10", "mcs", &["end.fracture_min_peak_kn=1000"]));
+    assert_eq!(v["status"], "limit", "{}", v["reason"]);
+    assert!(v["reason"].as_str().unwrap().contains("stroke_mm"), "{}", v["reason"]);
+}
+
+#[test]
+fn specimen_protect_keeps_the_grip_load_near_zero() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("p.sqlite");
+    let mut at_close = Vec::new();
+    for protect in ["true", "false"] {
+        let set = format!("setup.protect={protect}");
+        let v = json(&run(&db, "elastic", "al-d10", "pi", &[&set, "cycles=1"]));
+        assert_eq!(v["status"], "completed", "{}", v["reason"]);
+        let ev = events(&v);
+        let start = first_tick(&ev, "mode", "position -> load") as usize;
+        assert_eq!(start, 100, "2 s of grip closing at 50 Hz");
+        let s = samples(&db, v["id"].as_i64().unwrap());
+        // Grips closed: the last 10 ticks of the set-up.
+        let mean = s[90..100].iter().map(|x| x.load_kn).sum::<f64>() / 10.0;
+        at_close.push(mean);
+        // The program starts with its own 4.5 kN step: the P+I continues from
+        // the last command, u(k) = u(k-1) + k_p e(k), with no other jump.
+        let x = &s[start];
+        let du = x.command_v - s[start - 1].command_v - 2.0 * (x.demand_v - x.load_v);
+        assert!(du.abs() < 1e-9, "bumpless start of the program: {du} V");
+    }
+    // 0.2 mm of grip misfit on a 47 kN/mm bar.
+    assert!(at_close[0].abs() < 1.5, "protected: {} kN", at_close[0]);
+    assert!(at_close[1] > 5.0, "unprotected: {} kN", at_close[1]);
+}
+
+/// Load ramp, strain ramp through yield, position hold, load unload: three
+/// bumpless mode switches at segment boundaries.
+#[test]
+fn segments_switch_modes_without_a_bump() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("m.sqlite");
+    let v = json(&run(&db, "tensile-modes", "al-d10", "pi", &[]));
+    assert_eq!(v["status"], "completed", "{}", v["reason"]);
+    let ev = events(&v);
+    let s = samples(&db, v["id"].as_i64().unwrap());
+    for (from_to, max_du) in [("load -> strain", 0.2), ("strain -> position", 0.2), ("position -> load", 0.2)] {
+        let k = first_tick(&ev, "mode", from_to) as usize;
+        let du = (s[k].command_v - s[k - 1].command_v).abs();
+        assert!(du < max_du, "{from_to}: command jumped {du} V");
+    }
+    // The strain segment reached its target, 0.6 %, in strain control.
+    let k_pos = first_tick(&ev, "mode", "strain -> position") as usize;
+    assert!((s[k_pos - 1].strain - 0.006).abs() < 2e-4, "{}", s[k_pos - 1].strain);
+    // Position hold: stroke constant to a count or two.
+    let k_load = first_tick(&ev, "mode", "position -> load") as usize;
+    let x0 = s[k_pos].stroke_mm;
+    assert!(s[k_pos..k_load].iter().all(|x| (x.stroke_mm - x0).abs() < 0.1));
+    // Unloaded to zero at the end.
+    assert!(s.last().unwrap().load_kn.abs() < 0.3);
+    // The aluminium yielded in strain control: the proof stress was passed.
+    let peak = v["results"]["peak_load_kn"].as_f64().unwrap();
+    assert!(peak / 78.54e-3 > 150.0, "peak stress {} MPa", peak / 78.54e-3);
+}
+
+/// MCS gains carry over across a load -> strain switch (same loop in the
+/// elastic range): no jump in K or K_r at the switch.
+#[test]
+fn mcs_gains_carry_over_into_strain_control() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("g.sqlite");
+    let v = json(&run(&db, "tensile-modes", "al-d10", "mcs", &[]));
+    let ev = events(&v);
+    let s = samples(&db, v["id"].as_i64().unwrap());
+    let k = first_tick(&ev, "mode", "load -> strain") as usize;
+    assert!(s[k - 1].gain_kr > 0.3, "adapted before the switch: {}", s[k - 1].gain_kr);
+    assert!((s[k].gain_k1 - s[k - 1].gain_k1).abs() < 0.02);
+    assert!((s[k].gain_kr - s[k - 1].gain_kr).abs() < 0.02);
+    assert!((s[k].command_v - s[k - 1].command_v).abs() < 0.2);
+}
+
+#[test]
+fn sigint_unloads_under_control_and_records_interrupted() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("i.sqlite");
+    let mut child = bin()
+        .args([
+            "run", "stress-strain", "--specimen", "al-d10", "--controller", "pi", "--realtime", "--db",
+        ])
+        .arg(&db)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // Wait until the ramp has loaded the bar beyond 2 kN (bounded), then SIGINT.
+    let t0 = Instant::now();
+    loop {
+        std::thread::sleep(Duration::from_millis(200));
+        let loaded = Store::open_readonly(&db)
+            .ok()
+            .and_then(|st| st.query_readonly("SELECT max(load_kn) FROM samples").ok())
+            .and_then(|t| t.rows.first().and_then(|r| r[0].parse::<f64>().ok()))
+            .unwrap_or(0.0);
+        if loaded > 2.0 {
+            break;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(60), "no load recorded");
+    }
+    let pid = child.id().to_string();
+    assert!(Command::new("kill").args(["-INT", &pid]).status().unwrap().success());
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(3), "early end exits 3");
+    let st = Store::open(&db).unwrap();
+    let t = st.get_test(1).unwrap().unwrap();
+    assert_eq!(t.status.as_str(), "interrupted");
+    assert!(t.reason.contains("controlled unload"), "{}", t.reason);
+    let ev = st.events(1).unwrap();
+    let k = ev.iter().find(|e| e.kind == "interrupt").expect("interrupt event").tick as usize;
+    let s = st.samples(1).unwrap();
+    assert!(s[k].load_kn > 2.0);
+    let last = s.last().unwrap();
+    assert!(last.load_kn.abs() < 0.3, "unloaded before the hydraulics went off: {}", last.load_kn);
+    assert_eq!(last.demand_v, 0.0);
+}
+
+#[test]
+fn bad_segments_and_limits_are_refused_with_file_and_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("e.sqlite");
+    let cases: [(&[&str], &str); 4] = [
+        (&["limits.load_kn={ max = 40, acton = \"hold\" }"], "acton"),
+        (&["end.on_fracture=hold"], "end.on_fracture"),
+        (&["limits.stroke_mm={ max = -1 }"], "limits.stroke_mm"),
+        (&["limits.hold_s=-2"], "limits.hold_s"),
+    ];
+    for (sets, field) in cases {
+        let o = run(&db, "elastic", "al-d10", "pi", sets);
+        assert_eq!(o.status.code(), Some(2), "{sets:?}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(field), "{sets:?}: {err}");
+    }
+    // A rate in the wrong unit for its segment's mode, named with its line.
+    let bad = dir.path().join("bad.toml");
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("procedures/tensile-modes.toml"),
+    )
+    .unwrap()
+    .replacen("rate_per_s = 0.00025", "rate_mm_per_s = 0.1", 1);
+    std::fs::write(&bad, &text).unwrap();
+    let o = run(&db, bad.to_str().unwrap(), "al-d10", "pi", &[]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    let line = text.lines().position(|l| l.starts_with("rate_mm_per_s")).unwrap() + 1;
+    assert!(
+        err.contains("bad.toml") && err.contains(&format!(":{line}")) && err.contains("segment[2].rate_mm_per_s"),
+        "{err}"
+    );
+    assert!(err.contains("rate_per_s"), "says what is allowed: {err}");
+}
+
+/// No shipped square-wave test trips the one-tick fracture criterion
+/// falsely: every elastic test completes on every specimen.
+#[test]
+fn no_false_fracture_in_the_elastic_set() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("n.sqlite");
+    for sp in ["al-d10", "al-d7", "en24t-d10", "en24t-d7"] {
+        for c in ["mcs", "pi"] {
+            let v = json(&run(&db, "elastic", sp, c, &["cycles=4"]));
+            assert_eq!(v["status"], "completed", "{sp} {c}: {}", v["reason"]);
+            assert!(events(&v).iter().all(|e| e.1 != "fracture"));
+        }
+    }
+}
