@@ -155,9 +155,9 @@ fn newer_schema_is_refused_and_left_alone() {
         );
         let msg = err.to_string();
         assert!(
-            msg.contains(
-                "database schema version 999 is newer than this servotest supports (3); upgrade servotest"
-            ),
+            msg.contains(&format!(
+                "database schema version 999 is newer than this servotest supports ({SCHEMA_VERSION}); upgrade servotest"
+            )),
             "{msg}"
         );
         assert!(msg.contains("future.db"), "{msg}");
@@ -729,8 +729,8 @@ fn query_readonly_answers_reads_and_refuses_writes() {
         scalar(&ro, "SELECT count(*) FROM sqlite_master"),
         scalar(&ro, "PRAGMA user_version"),
     );
-    // The tables of migrations 1-3 in sqlite_master.
-    assert_eq!(before, (10, 1, 6, 3));
+    // The tables of migrations 1-4 in sqlite_master.
+    assert_eq!(before, (10, 1, 7, SCHEMA_VERSION));
     assert_eq!(after, before);
     assert!(!dir.path().join("x.db").exists(), "ATTACH never ran");
     assert!(!Path::new("copy.db").exists(), "VACUUM INTO never ran");

@@ -89,7 +89,10 @@ pub fn analyze_record(
     let area = spec.area_mm2();
     let limit_mpa = ELASTIC_WINDOW_FRACTION * spec.proportional_limit_mpa;
     let ext_rail = 0.999 * CONVERTER_RANGE_V * EXTENSOMETER_MM_PER_V / spec.gauge_length_mm;
-    let ramp = proc.waveform == Waveform::Ramp;
+    // Segment programs are monotonic tensile tests in several modes
+    // (`tensile-modes`): analysed like a ramp, over the loading branch up to
+    // the maximum load.
+    let ramp = matches!(proc.waveform, Waveform::Ramp | Waveform::Segments);
 
     // Loading parts inside the elastic window.
     let (mut f_n, mut ext, mut stroke) = (Vec::new(), Vec::new(), Vec::new());
