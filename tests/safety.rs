@@ -249,6 +249,13 @@ fn mcs_gains_carry_over_into_strain_control() {
     assert!((s[k].gain_k1 - s[k - 1].gain_k1).abs() < 0.02);
     assert!((s[k].gain_kr - s[k - 1].gain_kr).abs() < 0.02);
     assert!((s[k].command_v - s[k - 1].command_v).abs() < 0.2);
+    // Past yield, MCS with the thesis's counts scaling latches at the
+    // command limit (docs/reproduction.md): the tracking-error limit of the
+    // procedure catches it and unloads under control.
+    assert_eq!(v["status"], "limit", "{}", v["reason"]);
+    let reason = v["reason"].as_str().unwrap();
+    assert!(reason.contains("tracking_error_kn") && reason.contains("ramped to zero"), "{reason}");
+    assert!(s.last().unwrap().load_kn.abs() < 0.3);
 }
 
 #[test]

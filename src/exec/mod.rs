@@ -400,6 +400,7 @@ pub fn run_test<R: Rig, S: SampleSink>(
                 d,
             );
             action = Some((Cause::Interrupt, a));
+            loops.engage_safe(&reading);
         }
 
         // The demand and its mode for this tick.
@@ -603,6 +604,7 @@ pub fn run_test<R: Rig, S: SampleSink>(
                         ),
                     });
                     note(&mut events, &mut events_dropped, k, t_s, "action", reason.clone());
+                    loops.engage_safe(&reading);
                     action = Some((
                         Cause::Limit,
                         Action::start(
@@ -625,7 +627,7 @@ pub fn run_test<R: Rig, S: SampleSink>(
         let e = &proc.end;
         let mut fracture: Option<String> = None;
         let mut continue_check_now = false;
-        if in_program && !end_now && action.is_none() && mode != ControlMode::Position {
+        if in_program && !end_now && action.is_none() {
             let s = prev_load_kn.signum();
             let demand_holds = if mode == ControlMode::Load {
                 r.signum() == s && (r - prev_r_v) * s >= -1e-12
@@ -702,6 +704,7 @@ pub fn run_test<R: Rig, S: SampleSink>(
                     e.fracture_hold_s
                 );
                 note(&mut events, &mut events_dropped, k, t_s, "fracture", reason.clone());
+                loops.engage_safe(&reading);
                 action = Some((
                     Cause::Fracture,
                     Action::start(

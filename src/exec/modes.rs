@@ -14,6 +14,12 @@
 //!   on commercial controllers; MCS gains of the load loop are kept while in
 //!   position and resume on the way back.
 //!
+//! * Actions after a limit, a fracture or Ctrl-C: load and strain control
+//!   hand over to a fixed-gain P+I with the procedure's `[pi]` settings
+//!   ([`ModeLoops::engage_safe`]), because the adaptive loop may be what
+//!   tripped the limit (MCS gains latched at the command limit cannot
+//!   unload a specimen).
+//!
 //! A switch re-initialises the new loop at the measured value of its channel
 //! and starts it from the last command (P+I: `preset`; MCS: `transfer`, with
 //! a decaying offset), and every demand that follows a switch starts at the
@@ -36,6 +42,8 @@ pub struct ModeLoops<'a> {
     mode: ControlMode,
     main: &'a mut AnyController,
     position: Pi,
+    safe_pi: Pi,
+    safe: bool,
     strain_equiv: f64,
     reference: ReferenceModel,
     last_u_v: f64,
@@ -67,6 +75,8 @@ impl<'a> ModeLoops<'a> {
                 },
                 proc.interval_s,
             ),
+            safe_pi: Pi::new(proc.pi, proc.interval_s),
+            safe: false,
             strain_equiv: strain_equivalent(specimen),
             reference: ReferenceModel::new(proc.mcs.order, proc.mcs.ts_s, proc.interval_s),
             last_u_v: 0.0,
@@ -112,6 +122,7 @@ impl<'a> ModeLoops<'a> {
         let y = self.feedback_v(to, reading);
         match to {
             ControlMode::Position => self.position.preset(self.last_u_v),
+            _ if self.safe => self.safe_pi.preset(self.last_u_v),
             ControlMode::Load | ControlMode::Strain => match &mut *self.main {
                 AnyController::Mcs(m) => m.transfer(y, self.last_u_v),
                 AnyController::Pi(p) => p.preset(self.last_u_v),
@@ -120,6 +131,20 @@ impl<'a> ModeLoops<'a> {
         self.reference.reset_to(y);
         self.mode = to;
         true
+    }
+
+    /// From now on, load and strain control use the fixed-gain P+I
+    /// (bumpless: it starts from the last command, and the reference model
+    /// restarts at the measured value of the active channel).
+    pub fn engage_safe(&mut self, reading: &Reading) {
+        if self.safe {
+            return;
+        }
+        self.safe = true;
+        if self.mode != ControlMode::Position {
+            self.safe_pi.preset(self.last_u_v);
+            self.reference.reset_to(self.feedback_v(self.mode, reading));
+        }
     }
 
     /// One tick: demand `r_channel_v` in the volts of the active mode's
@@ -132,6 +157,11 @@ impl<'a> ModeLoops<'a> {
         let u = match (mode, &mut *self.main) {
             (ControlMode::Position, _) => {
                 let u = self.position.step(r, y);
+                self.xm_v = self.reference.step(r)[0];
+                u
+            }
+            _ if self.safe => {
+                let u = self.safe_pi.step(r, y);
                 self.xm_v = self.reference.step(r)[0];
                 u
             }

@@ -7,7 +7,9 @@
 //! stroke) or `hydraulics-off` (valve to zero at once). Every action other
 //! than `indicate` ends the program; the executive keeps the action going
 //! for [`Limits::hold_s`] (after the unload, for `ramp-to-zero`), records it,
-//! and then turns the hydraulics off.
+//! and then turns the hydraulics off. Actions in load or strain control run
+//! on the fixed-gain P+I of `[pi]`, never on MCS: the adaptive loop may be
+//! what tripped the limit (`exec::modes`).
 
 use std::fmt;
 use std::path::Path;
