@@ -19,8 +19,17 @@ fn bin() -> Command {
 /// `servotest run PROCEDURE --specimen S --controller C --json --db DB --set ...`.
 fn run(db: &Path, procedure: &str, specimen: &str, controller: &str, sets: &[&str]) -> Output {
     let mut c = bin();
-    c.args(["run", procedure, "--specimen", specimen, "--controller", controller, "--json", "--db"])
-        .arg(db);
+    c.args([
+        "run",
+        procedure,
+        "--specimen",
+        specimen,
+        "--controller",
+        controller,
+        "--json",
+        "--db",
+    ])
+    .arg(db);
     for s in sets {
         c.args(["--set", s]);
     }
@@ -92,15 +101,29 @@ fn hold_keeps_the_load_where_it_tripped() {
     let (v, s) = trip_with("hold");
     assert_eq!(v["status"], "limit");
     let reason = v["reason"].as_str().unwrap();
-    assert!(reason.contains("limit load_kn tripped") && reason.contains("held in load control"), "{reason}");
+    assert!(
+        reason.contains("limit load_kn tripped") && reason.contains("held in load control"),
+        "{reason}"
+    );
     let ev = events(&v);
     let trip = first_tick(&ev, "limit", "load_kn") as usize;
     // Kept for hold_s = 1 s (50 ticks) after the trip, then hydraulics off.
-    assert!((s.len() as i64 - (trip as i64 + 50)).abs() <= 1, "{} samples, trip at {trip}", s.len());
+    assert!(
+        (s.len() as i64 - (trip as i64 + 50)).abs() <= 1,
+        "{} samples, trip at {trip}",
+        s.len()
+    );
     let held = s[trip].load_kn;
     for x in &s[trip + 25..] {
-        assert!((x.load_kn - held).abs() < 0.5, "load {} drifted from {held}", x.load_kn);
-        assert!((x.demand_v * 5.0 - held).abs() < 1e-9, "demand frozen at the tripping load");
+        assert!(
+            (x.load_kn - held).abs() < 0.5,
+            "load {} drifted from {held}",
+            x.load_kn
+        );
+        assert!(
+            (x.demand_v * 5.0 - held).abs() < 1e-9,
+            "demand frozen at the tripping load"
+        );
     }
 }
 
@@ -113,10 +136,17 @@ fn ramp_to_zero_unloads_at_the_set_rate() {
     let from_kn = s[trip].load_kn;
     // 10 kN/s at 50 Hz: 0.2 kN per tick down to zero, then 1 s of hold.
     let ramp_ticks = (from_kn / 0.2).ceil() as usize;
-    assert!((s.len() as i64 - (trip + ramp_ticks + 50) as i64).abs() <= 2, "{}", s.len());
+    assert!(
+        (s.len() as i64 - (trip + ramp_ticks + 50) as i64).abs() <= 2,
+        "{}",
+        s.len()
+    );
     for w in s[trip + 1..trip + ramp_ticks].windows(2) {
         let dr = (w[1].demand_v - w[0].demand_v) * 5.0;
-        assert!((dr + 0.2).abs() < 1e-9, "demand falls 0.2 kN per tick, got {dr}");
+        assert!(
+            (dr + 0.2).abs() < 1e-9,
+            "demand falls 0.2 kN per tick, got {dr}"
+        );
     }
     let last = s.last().unwrap();
     assert!(last.load_kn.abs() < 0.3, "unloaded: {} kN", last.load_kn);
@@ -137,8 +167,13 @@ fn position_hold_switches_mode_and_holds_the_stroke() {
     let x0 = s[switch].stroke_mm;
     let (lo, hi) = s[switch..]
         .iter()
-        .fold((f64::MAX, f64::MIN), |(lo, hi), x| (lo.min(x.stroke_mm), hi.max(x.stroke_mm)));
-    assert!(hi - lo < 0.1, "stroke held within 0.1 mm: {lo}..{hi} (from {x0})");
+        .fold((f64::MAX, f64::MIN), |(lo, hi), x| {
+            (lo.min(x.stroke_mm), hi.max(x.stroke_mm))
+        });
+    assert!(
+        hi - lo < 0.1,
+        "stroke held within 0.1 mm: {lo}..{hi} (from {x0})"
+    );
 }
 
 #[test]
@@ -166,17 +201,27 @@ fn fracture_hands_over_to_position_control_instead_of_chasing_the_load() {
     let s = samples(&db, v["id"].as_i64().unwrap());
     assert_eq!(s.len(), fr + 1 + 49, "1 s of position hold at 50 Hz");
     let settled = &s[sw + 10..];
-    let (lo, hi) = settled
-        .iter()
-        .fold((f64::MAX, f64::MIN), |(lo, hi), x| (lo.min(x.stroke_mm), hi.max(x.stroke_mm)));
+    let (lo, hi) = settled.iter().fold((f64::MAX, f64::MIN), |(lo, hi), x| {
+        (lo.min(x.stroke_mm), hi.max(x.stroke_mm))
+    });
     assert!(hi - lo < 0.5, "stroke held: {lo}..{hi} mm");
     assert!(hi < 30.0, "far from the 48 mm limit: {hi}");
 
     // The same test with fracture detection disarmed: the load loop chases
     // the broken bar until the actuator reaches the stroke limit.
-    let v = json(&run(&db, "elastic-plastic", "al-d10", "mcs", &["end.fracture_min_peak_kn=1000"]));
+    let v = json(&run(
+        &db,
+        "elastic-plastic",
+        "al-d10",
+        "mcs",
+        &["end.fracture_min_peak_kn=1000"],
+    ));
     assert_eq!(v["status"], "limit", "{}", v["reason"]);
-    assert!(v["reason"].as_str().unwrap().contains("stroke_mm"), "{}", v["reason"]);
+    assert!(
+        v["reason"].as_str().unwrap().contains("stroke_mm"),
+        "{}",
+        v["reason"]
+    );
 }
 
 #[test]
@@ -216,23 +261,39 @@ fn segments_switch_modes_without_a_bump() {
     assert_eq!(v["status"], "completed", "{}", v["reason"]);
     let ev = events(&v);
     let s = samples(&db, v["id"].as_i64().unwrap());
-    for (from_to, max_du) in [("load -> strain", 0.2), ("strain -> position", 0.2), ("position -> load", 0.2)] {
+    for (from_to, max_du) in [
+        ("load -> strain", 0.2),
+        ("strain -> position", 0.2),
+        ("position -> load", 0.2),
+    ] {
         let k = first_tick(&ev, "mode", from_to) as usize;
         let du = (s[k].command_v - s[k - 1].command_v).abs();
         assert!(du < max_du, "{from_to}: command jumped {du} V");
     }
     // The strain segment reached its target, 0.6 %, in strain control.
     let k_pos = first_tick(&ev, "mode", "strain -> position") as usize;
-    assert!((s[k_pos - 1].strain - 0.006).abs() < 2e-4, "{}", s[k_pos - 1].strain);
+    assert!(
+        (s[k_pos - 1].strain - 0.006).abs() < 2e-4,
+        "{}",
+        s[k_pos - 1].strain
+    );
     // Position hold: stroke constant to a count or two.
     let k_load = first_tick(&ev, "mode", "position -> load") as usize;
     let x0 = s[k_pos].stroke_mm;
-    assert!(s[k_pos..k_load].iter().all(|x| (x.stroke_mm - x0).abs() < 0.1));
+    assert!(
+        s[k_pos..k_load]
+            .iter()
+            .all(|x| (x.stroke_mm - x0).abs() < 0.1)
+    );
     // Unloaded to zero at the end.
     assert!(s.last().unwrap().load_kn.abs() < 0.3);
     // The aluminium yielded in strain control: the proof stress was passed.
     let peak = v["results"]["peak_load_kn"].as_f64().unwrap();
-    assert!(peak / 78.54e-3 > 150.0, "peak stress {} MPa", peak / 78.54e-3);
+    assert!(
+        peak / 78.54e-3 > 150.0,
+        "peak stress {} MPa",
+        peak / 78.54e-3
+    );
 }
 
 /// MCS gains carry over across a load -> strain switch (same loop in the
@@ -245,7 +306,11 @@ fn mcs_gains_carry_over_into_strain_control() {
     let ev = events(&v);
     let s = samples(&db, v["id"].as_i64().unwrap());
     let k = first_tick(&ev, "mode", "load -> strain") as usize;
-    assert!(s[k - 1].gain_kr > 0.3, "adapted before the switch: {}", s[k - 1].gain_kr);
+    assert!(
+        s[k - 1].gain_kr > 0.3,
+        "adapted before the switch: {}",
+        s[k - 1].gain_kr
+    );
     assert!((s[k].gain_k1 - s[k - 1].gain_k1).abs() < 0.02);
     assert!((s[k].gain_kr - s[k - 1].gain_kr).abs() < 0.02);
     assert!((s[k].command_v - s[k - 1].command_v).abs() < 0.2);
@@ -254,7 +319,10 @@ fn mcs_gains_carry_over_into_strain_control() {
     // procedure catches it and unloads under control.
     assert_eq!(v["status"], "limit", "{}", v["reason"]);
     let reason = v["reason"].as_str().unwrap();
-    assert!(reason.contains("tracking_error_kn") && reason.contains("ramped to zero"), "{reason}");
+    assert!(
+        reason.contains("tracking_error_kn") && reason.contains("ramped to zero"),
+        "{reason}"
+    );
     assert!(s.last().unwrap().load_kn.abs() < 0.3);
 }
 
@@ -264,7 +332,14 @@ fn sigint_unloads_under_control_and_records_interrupted() {
     let db = dir.path().join("i.sqlite");
     let mut child = bin()
         .args([
-            "run", "stress-strain", "--specimen", "al-d10", "--controller", "pi", "--realtime", "--db",
+            "run",
+            "stress-strain",
+            "--specimen",
+            "al-d10",
+            "--controller",
+            "pi",
+            "--realtime",
+            "--db",
         ])
         .arg(&db)
         .stdout(Stdio::null())
@@ -286,7 +361,13 @@ fn sigint_unloads_under_control_and_records_interrupted() {
         assert!(t0.elapsed() < Duration::from_secs(60), "no load recorded");
     }
     let pid = child.id().to_string();
-    assert!(Command::new("kill").args(["-INT", &pid]).status().unwrap().success());
+    assert!(
+        Command::new("kill")
+            .args(["-INT", &pid])
+            .status()
+            .unwrap()
+            .success()
+    );
     let status = child.wait().unwrap();
     assert_eq!(status.code(), Some(3), "early end exits 3");
     let st = Store::open(&db).unwrap();
@@ -294,11 +375,19 @@ fn sigint_unloads_under_control_and_records_interrupted() {
     assert_eq!(t.status.as_str(), "interrupted");
     assert!(t.reason.contains("controlled unload"), "{}", t.reason);
     let ev = st.events(1).unwrap();
-    let k = ev.iter().find(|e| e.kind == "interrupt").expect("interrupt event").tick as usize;
+    let k = ev
+        .iter()
+        .find(|e| e.kind == "interrupt")
+        .expect("interrupt event")
+        .tick as usize;
     let s = st.samples(1).unwrap();
     assert!(s[k].load_kn > 2.0);
     let last = s.last().unwrap();
-    assert!(last.load_kn.abs() < 0.3, "unloaded before the hydraulics went off: {}", last.load_kn);
+    assert!(
+        last.load_kn.abs() < 0.3,
+        "unloaded before the hydraulics went off: {}",
+        last.load_kn
+    );
     assert_eq!(last.demand_v, 0.0);
 }
 
@@ -329,9 +418,15 @@ fn bad_segments_and_limits_are_refused_with_file_and_field() {
     let o = run(&db, bad.to_str().unwrap(), "al-d10", "pi", &[]);
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
-    let line = text.lines().position(|l| l.starts_with("rate_mm_per_s")).unwrap() + 1;
+    let line = text
+        .lines()
+        .position(|l| l.starts_with("rate_mm_per_s"))
+        .unwrap()
+        + 1;
     assert!(
-        err.contains("bad.toml") && err.contains(&format!(":{line}")) && err.contains("segment[2].rate_mm_per_s"),
+        err.contains("bad.toml")
+            && err.contains(&format!(":{line}"))
+            && err.contains("segment[2].rate_mm_per_s"),
         "{err}"
     );
     assert!(err.contains("rate_per_s"), "says what is allowed: {err}");

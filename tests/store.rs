@@ -116,7 +116,14 @@ fn migrations_create_tables_and_set_user_version() {
     let names: Vec<&str> = tables.rows.iter().map(|r| r[0].as_str()).collect();
     assert_eq!(
         names,
-        ["campaign_tests", "cycles", "events", "results", "samples", "tests"]
+        [
+            "campaign_tests",
+            "cycles",
+            "events",
+            "results",
+            "samples",
+            "tests"
+        ]
     );
     assert_eq!(SCHEMA_VERSION, 4);
     assert_eq!(scalar(&store, "PRAGMA user_version"), SCHEMA_VERSION);

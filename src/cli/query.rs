@@ -7,8 +7,8 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 
 use super::{default_db, project_dir};
-use crate::store::{Store, StoredTest, TestFilter};
 use crate::record::Event;
+use crate::store::{Store, StoredTest, TestFilter};
 
 /// Arguments of `servotest results`.
 #[derive(Debug, Args)]
@@ -188,7 +188,10 @@ pub fn print_events(events: &[Event]) {
     }
     println!("events:");
     for e in events {
-        println!("  t = {:>10.3} s  tick {:>9}  {:<9} {}", e.t_s, e.tick, e.kind, e.detail);
+        println!(
+            "  t = {:>10.3} s  tick {:>9}  {:<9} {}",
+            e.t_s, e.tick, e.kind, e.detail
+        );
     }
 }
 

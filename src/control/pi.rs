@@ -61,7 +61,10 @@ impl Pi {
     /// and a demand that starts at the measured value (every mode switch and
     /// segment start does) makes e(k) zero: no bump.
     pub fn preset(&mut self, u_v: f64) {
-        self.u_prev_v = u_v.clamp(-self.settings.command_limit_v, self.settings.command_limit_v);
+        self.u_prev_v = u_v.clamp(
+            -self.settings.command_limit_v,
+            self.settings.command_limit_v,
+        );
         self.e_prev_v = 0.0;
     }
 }

@@ -17,8 +17,8 @@ use crate::procedure::limits::Trip;
 use crate::procedure::{ControlMode, Demand, LimitAction, Procedure, WaveShape};
 use crate::record::{CycleRow, Event, ResultValue, Sample, Status, TestOutcome};
 use crate::rig::{EXTENSOMETER_MM_PER_V, LOAD_KN_PER_V, Reading, Rig, STROKE_MM_PER_V};
-use modes::ModeLoops;
 use crate::specimen::Specimen;
+use modes::ModeLoops;
 
 /// Where samples go (the SQLite recorder, a vector in tests, nothing in benches).
 pub trait SampleSink {
@@ -230,7 +230,14 @@ fn severity(a: LimitAction) -> u8 {
 }
 
 /// Records an event if there is room (the vector never reallocates).
-fn note(events: &mut Vec<Event>, dropped: &mut u64, tick: u64, t_s: f64, kind: &str, detail: String) {
+fn note(
+    events: &mut Vec<Event>,
+    dropped: &mut u64,
+    tick: u64,
+    t_s: f64,
+    kind: &str,
+    detail: String,
+) {
     if events.len() < events.capacity() {
         events.push(Event {
             tick,
@@ -389,7 +396,14 @@ pub fn run_test<R: Rig, S: SampleSink>(
                 "interrupted by the operator (Ctrl-C) at t = {t_s:.3} s; controlled unload to zero load at {} kN/s, hydraulics off",
                 proc.limits.unload_rate_kn_per_s
             );
-            note(&mut events, &mut events_dropped, k, t_s, "interrupt", reason.clone());
+            note(
+                &mut events,
+                &mut events_dropped,
+                k,
+                t_s,
+                "interrupt",
+                reason.clone(),
+            );
             let a = Action::start(
                 LimitAction::RampToZero,
                 k,
@@ -420,14 +434,19 @@ pub fn run_test<R: Rig, S: SampleSink>(
                         "grips closing for {} s, {}",
                         s.grip_close_s,
                         if s.protect {
-                            format!("specimen protect on: position control keeps |load| within {} kN", s.protect_kn)
+                            format!(
+                                "specimen protect on: position control keeps |load| within {} kN",
+                                s.protect_kn
+                            )
                         } else {
                             "specimen protect off: position held".into()
                         }
                     ),
                 );
             }
-            rig.set_grip_misfit_mm(s.grip_misfit_mm * ((k + 1) as f64 / setup_ticks as f64).min(1.0));
+            rig.set_grip_misfit_mm(
+                s.grip_misfit_mm * ((k + 1) as f64 / setup_ticks as f64).min(1.0),
+            );
             if s.protect {
                 let excess = load_kn - load_kn.clamp(-s.protect_kn, s.protect_kn);
                 setup_r_v -= protect_gain * excess * d;
@@ -456,7 +475,11 @@ pub fn run_test<R: Rig, S: SampleSink>(
                             k,
                             t_s,
                             "segment",
-                            format!("segment {} `{name}` starts in {} control", i + 1, demand.mode().as_str()),
+                            format!(
+                                "segment {} `{name}` starts in {} control",
+                                i + 1,
+                                demand.mode().as_str()
+                            ),
                         );
                     }
                     last_segment = cur;
@@ -603,7 +626,14 @@ pub fn run_test<R: Rig, S: SampleSink>(
                             proc.limits.hold_s
                         ),
                     });
-                    note(&mut events, &mut events_dropped, k, t_s, "action", reason.clone());
+                    note(
+                        &mut events,
+                        &mut events_dropped,
+                        k,
+                        t_s,
+                        "action",
+                        reason.clone(),
+                    );
                     loops.engage_safe(&reading);
                     action = Some((
                         Cause::Limit,
@@ -703,7 +733,14 @@ pub fn run_test<R: Rig, S: SampleSink>(
                     "{msg}; switched to position control and held {} s, then hydraulics off",
                     e.fracture_hold_s
                 );
-                note(&mut events, &mut events_dropped, k, t_s, "fracture", reason.clone());
+                note(
+                    &mut events,
+                    &mut events_dropped,
+                    k,
+                    t_s,
+                    "fracture",
+                    reason.clone(),
+                );
                 loops.engage_safe(&reading);
                 action = Some((
                     Cause::Fracture,
@@ -719,30 +756,40 @@ pub fn run_test<R: Rig, S: SampleSink>(
                 ));
             } else {
                 reason = format!("{msg}; valve to zero, hydraulics off");
-                note(&mut events, &mut events_dropped, k, t_s, "fracture", reason.clone());
+                note(
+                    &mut events,
+                    &mut events_dropped,
+                    k,
+                    t_s,
+                    "fracture",
+                    reason.clone(),
+                );
                 end_now = true;
             }
         }
         prev_load_kn = load_kn;
         prev_r_v = r;
-        if cycle_closed && in_program && !end_now && action.is_none() {
-            if let Some(drop) = e.stiffness_drop_fraction {
-                let kc = last_cycle.stiffness_n_per_mm;
-                if last_cycle.cycle > 10
-                    && cycles.reference_n_per_mm > 0.0
-                    && kc < (1.0 - drop) * cycles.reference_n_per_mm
-                {
-                    status = Status::Fractured;
-                    reason = format!(
-                        "failure: cycle {} stiffness {:.0} N/mm is {:.1} % below the reference {:.0} N/mm (criterion {:.0} %)",
-                        last_cycle.cycle,
-                        kc,
-                        (1.0 - kc / cycles.reference_n_per_mm) * 100.0,
-                        cycles.reference_n_per_mm,
-                        drop * 100.0
-                    );
-                    end_now = true;
-                }
+        if cycle_closed
+            && in_program
+            && !end_now
+            && action.is_none()
+            && let Some(drop) = e.stiffness_drop_fraction
+        {
+            let kc = last_cycle.stiffness_n_per_mm;
+            if last_cycle.cycle > 10
+                && cycles.reference_n_per_mm > 0.0
+                && kc < (1.0 - drop) * cycles.reference_n_per_mm
+            {
+                status = Status::Fractured;
+                reason = format!(
+                    "failure: cycle {} stiffness {:.0} N/mm is {:.1} % below the reference {:.0} N/mm (criterion {:.0} %)",
+                    last_cycle.cycle,
+                    kc,
+                    (1.0 - kc / cycles.reference_n_per_mm) * 100.0,
+                    cycles.reference_n_per_mm,
+                    drop * 100.0
+                );
+                end_now = true;
             }
         }
         if end_now {

@@ -186,8 +186,10 @@ impl<'a> ModeLoops<'a> {
     /// what the next bumpless transfer starts from.
     #[inline]
     pub fn step_trimmed(&mut self, r_channel_v: f64, reading: &Reading, trim_v: f64) -> f64 {
-        let u = (self.step(r_channel_v, reading) + trim_v)
-            .clamp(-crate::rig::CONVERTER_RANGE_V, crate::rig::CONVERTER_RANGE_V);
+        let u = (self.step(r_channel_v, reading) + trim_v).clamp(
+            -crate::rig::CONVERTER_RANGE_V,
+            crate::rig::CONVERTER_RANGE_V,
+        );
         self.last_u_v = u;
         u
     }

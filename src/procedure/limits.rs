@@ -220,7 +220,7 @@ impl Limits {
                 ));
             }
         }
-        if !(self.hold_s >= 0.0 && self.hold_s <= 3600.0) {
+        if !(0.0..=3600.0).contains(&self.hold_s) {
             return Err(DefinitionError::field(
                 file,
                 text,
@@ -233,7 +233,10 @@ impl Limits {
                 file,
                 text,
                 "limits.unload_rate_kn_per_s",
-                format!("must be a positive number, got {}", self.unload_rate_kn_per_s),
+                format!(
+                    "must be a positive number, got {}",
+                    self.unload_rate_kn_per_s
+                ),
             ));
         }
         Ok(())
@@ -336,7 +339,7 @@ impl EndCriteria {
             ("end.fracture_confirm_s", self.fracture_confirm_s),
             ("end.fracture_hold_s", self.fracture_hold_s),
         ] {
-            if !(v >= 0.0 && v <= 3600.0) {
+            if !(0.0..=3600.0).contains(&v) {
                 return Err(DefinitionError::field(
                     file,
                     text,

@@ -110,9 +110,7 @@ impl SegmentProgram {
 
     /// Index (0-based) and name of the running segment; `None` when done.
     pub fn current(&self) -> Option<(usize, &str)> {
-        self.names
-            .get(self.index)
-            .map(|n| (self.index, n.as_str()))
+        self.names.get(self.index).map(|n| (self.index, n.as_str()))
     }
 
     fn mode(&self) -> ControlMode {
