@@ -73,11 +73,13 @@ impl DefinitionError {
     }
 }
 
-/// 1-based line number of byte `offset` in `text`.
+/// 1-based line number of byte `offset` in `text`. Counts bytes, so an
+/// offset past the end or inside a multi-byte character cannot panic (a
+/// `&text[..offset]` slice would).
 pub fn line_of_offset(text: &str, offset: usize) -> usize {
-    text[..offset.min(text.len())]
-        .bytes()
-        .filter(|b| *b == b'\n')
+    text.as_bytes()[..offset.min(text.len())]
+        .iter()
+        .filter(|b| **b == b'\n')
         .count()
         + 1
 }
@@ -168,5 +170,13 @@ mod tests {
         assert_eq!(line_of_key(t, "mcs.alpha"), Some(4));
         assert_eq!(line_of_key(t, "alpha"), None);
         assert_eq!(line_of_key("mcs.beta = 1\n", "mcs.beta"), Some(1));
+    }
+
+    #[test]
+    fn line_of_offset_never_panics() {
+        let t = "a\né = 1\n";
+        assert_eq!(line_of_offset(t, 0), 1);
+        assert_eq!(line_of_offset(t, 3), 2); // inside `é`
+        assert_eq!(line_of_offset(t, 10_000), 3);
     }
 }

@@ -77,10 +77,11 @@ pub fn run(a: RunArgs) -> i32 {
     let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed));
     match run_request(&req, &STOP) {
         Ok(run) => {
+            // Warnings go to stderr with or without --json: stdout stays JSON.
+            for w in &run.warnings {
+                eprintln!("servotest: warning: {w}");
+            }
             if !a.json {
-                for w in &run.warnings {
-                    eprintln!("servotest: warning: {w}");
-                }
                 if run.interrupted_on_open > 0 {
                     eprintln!(
                         "servotest: {} unfinished test(s) found in {} and marked interrupted",

@@ -276,6 +276,27 @@ impl Procedure {
                 }
             }
         }
+        // A per-specimen amplitude is a load like the others: positive.
+        for (name, v) in &self.amplitude_per_specimen_kn {
+            let f = format!("amplitude_per_specimen_kn.{name}");
+            if !(*v > 0.0 && v.is_finite()) {
+                let mut e = err(&f, format!("must be a positive number of kN, got {v}"));
+                // `line_of_key` looks for `[amplitude_per_specimen_kn]` then `name =`;
+                // a quoted name (`"al-d10" = 4.5`) is found the same way.
+                e.line = e
+                    .line
+                    .or_else(|| crate::error::line_of_key(text, "amplitude_per_specimen_kn"));
+                return Err(e);
+            }
+        }
+        if let Some(m) = self.mean_kn {
+            if !m.is_finite() {
+                return Err(err(
+                    "mean_kn",
+                    format!("must be a finite number of kN, got {m}"),
+                ));
+            }
+        }
         if self.mean_kn.is_some() && self.r_ratio.is_some() {
             return Err(err("r_ratio", "give mean_kn or r_ratio, not both".into()));
         }
@@ -294,6 +315,14 @@ impl Procedure {
             return Err(err("mcs.beta", format!("must be >= 0, got {}", m.beta)));
         }
         pos("mcs.scale_counts_per_v", m.scale_counts_per_v)?;
+        // EMCS (3.4): N is a gain that may be 0 (off), xi divides |y_e|.
+        if !(m.emcs_n_v >= 0.0 && m.emcs_n_v.is_finite()) {
+            return Err(err(
+                "mcs.emcs_n_v",
+                format!("must be >= 0 V, got {}", m.emcs_n_v),
+            ));
+        }
+        pos("mcs.emcs_xi", m.emcs_xi)?;
         pos("mcs.command_limit_v", m.command_limit_v)?;
         if m.derive(self.interval_s).is_err() {
             return Err(err(
@@ -308,6 +337,52 @@ impl Procedure {
         pos("pi.command_limit_v", self.pi.command_limit_v)?;
         pos("rig.supply_pressure_mpa", self.rig.supply_pressure_mpa)?;
         pos("rig.max_substep_s", self.rig.max_substep_s)?;
+        // The model takes ceil(interval_s / max_substep_s) substeps a tick:
+        // below 1 us a 1-s interval would need more than a million.
+        if self.rig.max_substep_s < 1e-6 {
+            return Err(err(
+                "rig.max_substep_s",
+                format!("must be at least 1e-6 s, got {}", self.rig.max_substep_s),
+            ));
+        }
+        // The physical model's parameters (rig::esh): the pressures, the
+        // piston area, the oil's bulk modulus and volume, the mass, the valve
+        // bandwidth and the stroke are physically positive (the calibration
+        // divides by the volume and the area); damping, frame stiffness
+        // (0 = rigid) and noise may be zero, never negative.
+        let r = &self.rig;
+        for (f, v) in [
+            ("rig.rated_supply_pressure_mpa", r.rated_supply_pressure_mpa),
+            ("rig.piston_area_mm2", r.piston_area_mm2),
+            ("rig.oil_bulk_modulus_mpa", r.oil_bulk_modulus_mpa),
+            ("rig.oil_volume_mm3", r.oil_volume_mm3),
+            ("rig.moving_mass_kg", r.moving_mass_kg),
+            ("rig.valve_bandwidth_rad_s", r.valve_bandwidth_rad_s),
+            ("rig.stroke_limit_mm", r.stroke_limit_mm),
+        ] {
+            pos(f, v)?;
+        }
+        for (f, v) in [
+            ("rig.damping_n_s_per_m", r.damping_n_s_per_m),
+            ("rig.frame_stiffness_n_per_mm", r.frame_stiffness_n_per_mm),
+            ("rig.load_noise_v", r.load_noise_v),
+            ("rig.stroke_noise_v", r.stroke_noise_v),
+            ("rig.strain_noise_v", r.strain_noise_v),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err(err(f, format!("must be a number >= 0, got {v}")));
+            }
+        }
+        // `end.validate` (limits.rs) checks the fractions; these two are
+        // times and loads that must be finite and not negative.
+        for (f, v) in [
+            ("end.fracture_confirm_s", self.end.fracture_confirm_s),
+            ("end.fracture_min_peak_kn", self.end.fracture_min_peak_kn),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err(err(f, format!("must be a number >= 0, got {v}")));
+            }
+        }
         pos("analysis.offset_pct", self.analysis.offset_pct)?;
         if let Some(e) = self.analysis.modulus_gpa {
             pos("analysis.modulus_gpa", e)?;

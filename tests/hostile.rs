@@ -1,0 +1,586 @@
+//! Part 4 of the hardening issue, "hostile input": what the other test files
+//! did not already show, or showed more weakly.
+//!
+//! Already covered elsewhere (not repeated here):
+//! * procedure files: unknown key, negative interval, alpha = 0, wrong type,
+//!   each with file, line and field (`cli.rs`,
+//!   `malformed_definitions_name_file_line_and_field_and_exit_2`);
+//! * CSV import: NaN, non-numeric and empty cells with the line, missing
+//!   column, header without data (`analyze.rs`, `import.rs` unit tests);
+//! * a newer schema refused by `Store::open` and `open_readonly` (`store.rs`);
+//! * `sql` refusing DELETE/UPDATE/DROP/INSERT on `samples` with the file
+//!   byte-identical afterwards (`cli.rs`);
+//! * packets with a wrong magic, version, kind, length or mode, and stale,
+//!   duplicate and skipped sequence numbers (`link.rs`).
+//!
+//! Added here: the specimen-file cases (syntax error, unknown key, negative
+//! diameter) through the binary; every physically positive field of a
+//! specimen and of a procedure refused at <= 0 and non-finite, with the line;
+//! the D > t_s/10 warning; an empty file and an `inf` cell in `analyze`;
+//! `sql "DELETE FROM tests"` with the test count unchanged; a newer schema
+//! refused by the commands; and a `--realtime` run killed 6 s in, then
+//! listed `interrupted` and exported.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use servotest::procedure::Procedure;
+use servotest::specimen::Specimen;
+
+fn manifest() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn bin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_servotest"));
+    c.current_dir(manifest());
+    c
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.to_string_lossy().into_owned()
+}
+
+fn shipped(rel: &str) -> String {
+    std::fs::read_to_string(manifest().join(rel)).unwrap()
+}
+
+/// One value of a `--csv` `sql` answer (first row, whole line).
+fn sql1(db: &str, q: &str) -> String {
+    let o = run(&["sql", q, "--csv", "--db", db]);
+    assert!(o.status.success(), "{q}: {}", stderr(&o));
+    String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .nth(1)
+        .unwrap_or_default()
+        .to_string()
+}
+
+// ------------------------------------------------------------ specimen files
+
+/// The three "must be shown" specimen cases, through `run`: each exits 2
+/// with the file named; the diameter error also names the field and line.
+#[test]
+fn specimen_syntax_error_unknown_key_and_negative_diameter_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("t.sqlite");
+    let db = db.to_str().unwrap();
+    let good = shipped("specimens/al-d10.toml");
+    assert!(good.contains("diameter_mm = 10.0\n"));
+    let cases = [
+        (
+            "syntax.toml",
+            good.replace("diameter_mm = 10.0", "diameter_mm = = 10.0"),
+            vec!["syntax.toml:4"],
+        ),
+        (
+            "unknown.toml",
+            good.replace("length_mm = 120.0", "length_mm = 120.0\ncolour = \"red\""),
+            vec!["unknown.toml:6", "colour"],
+        ),
+        (
+            "negative.toml",
+            good.replace("diameter_mm = 10.0", "diameter_mm = -10.0"),
+            vec!["negative.toml:4", "field `diameter_mm`", "positive", "-10"],
+        ),
+    ];
+    for (name, text, wants) in cases {
+        let path = write(dir.path(), name, &text);
+        let o = run(&[
+            "run",
+            "elastic",
+            "--specimen",
+            &path,
+            "--controller",
+            "pi",
+            "--db",
+            db,
+        ]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{name}: {e}");
+        for w in wants {
+            assert!(e.contains(w), "{name}: no `{w}` in: {e}");
+        }
+    }
+    // Nothing was recorded (the database may not even exist).
+    let o = run(&["results", "--db", db, "--json"]);
+    assert!(!o.status.success() || String::from_utf8_lossy(&o.stdout).trim() == "[]");
+}
+
+/// Every physically positive specimen value is refused at 0, below 0, NaN
+/// and infinity, naming the file, its line and the field.
+#[test]
+fn every_positive_specimen_value_is_refused_when_not_positive() {
+    let good = shipped("specimens/al-d10.toml");
+    let file = Path::new("specimens/al-d10.toml");
+    Specimen::from_toml(&good, file).expect("the shipped file is valid");
+    let fields = [
+        "diameter_mm",
+        "length_mm",
+        "gauge_length_mm",
+        "modulus_gpa",
+        "proportional_limit_mpa",
+        "proof_stress_mpa",
+        "hardening_saturation_mpa",
+        "elongation_at_break_pct",
+        "fatigue_strength_coefficient_mpa",
+    ];
+    for field in fields {
+        let (line_no, line) = good
+            .lines()
+            .enumerate()
+            .find(|(_, l)| l.starts_with(&format!("{field} =")))
+            .unwrap();
+        for bad in ["0.0", "-1.0", "nan", "inf", "-inf"] {
+            let text = good.replace(line, &format!("{field} = {bad}"));
+            let e = Specimen::from_toml(&text, file).unwrap_err();
+            assert_eq!(e.field.as_deref(), Some(field), "{field} = {bad}: {e}");
+            assert_eq!(e.line, Some(line_no + 1), "{field} = {bad}: {e}");
+            assert!(e.to_string().contains("al-d10.toml"), "{e}");
+        }
+    }
+    // b in (-1, 0) and m >= 0.
+    for (field, bad) in [
+        ("fatigue_strength_exponent", "0.1"),
+        ("fatigue_strength_exponent", "-1.5"),
+        ("fatigue_strength_exponent", "nan"),
+        ("damage_exponent", "-1.0"),
+        ("damage_exponent", "inf"),
+    ] {
+        let line = good
+            .lines()
+            .find(|l| l.starts_with(&format!("{field} =")))
+            .unwrap();
+        let text = good.replace(line, &format!("{field} = {bad}"));
+        let e = Specimen::from_toml(&text, file).unwrap_err();
+        assert_eq!(e.field.as_deref(), Some(field), "{field} = {bad}: {e}");
+        assert!(e.line.is_some(), "{e}");
+    }
+    // Unknown keys in the `[sources]` table are free text by design; an
+    // unknown table is not.
+    let e = Specimen::from_toml(&format!("{good}\n[extra]\na = 1\n"), file).unwrap_err();
+    assert!(e.to_string().contains("extra"), "{e}");
+}
+
+// ------------------------------------------------------------ procedure files
+
+/// Every physically positive procedure value, set in the file, is refused at
+/// 0, below 0 and NaN with the file, the line and the field; alpha <= 0 and
+/// beta < 0 too.
+#[test]
+fn procedure_physical_values_are_refused_with_the_line() {
+    let good = shipped("procedures/elastic.toml");
+    let file = Path::new("procedures/elastic.toml");
+    Procedure::from_toml(&good, file, &[]).expect("the shipped file is valid");
+    // (field, key as written in the file, bad values)
+    let cases: &[(&str, &str, &[&str])] = &[
+        ("interval_s", "interval_s", &["0.0", "-0.02", "nan"]),
+        ("frequency_hz", "frequency_hz", &["0.0", "-0.4", "inf"]),
+        ("cycles", "cycles", &["0", "-10", "nan"]),
+        ("amplitude_v", "amplitude_v", &["0.0", "-0.9", "nan"]),
+        ("mcs.ts_s", "ts_s", &["0.0", "-0.35", "nan"]),
+        ("mcs.alpha", "alpha", &["0.0", "-0.01", "nan", "inf"]),
+        ("mcs.beta", "beta", &["-0.001", "nan", "-inf"]),
+        (
+            "mcs.scale_counts_per_v",
+            "scale_counts_per_v",
+            &["0.0", "-1.0"],
+        ),
+        ("pi.kp", "kp", &["0.0", "-2.0", "nan"]),
+        ("pi.ki", "ki", &["-24.0", "nan"]),
+        ("limits.load_kn", "load_kn", &["0.0", "-47.5", "nan"]),
+        ("limits.stroke_mm", "stroke_mm", &["0.0", "-48.0"]),
+        (
+            "end.fracture_load_fraction",
+            "fracture_load_fraction",
+            &["0.0", "-0.02", "1.5"],
+        ),
+        (
+            "end.fracture_confirm_s",
+            "fracture_confirm_s",
+            &["-0.05", "nan", "inf"],
+        ),
+        (
+            "end.fracture_min_peak_kn",
+            "fracture_min_peak_kn",
+            &["-1.0", "nan", "inf"],
+        ),
+    ];
+    for (field, key, bads) in cases {
+        let (line_no, line) = good
+            .lines()
+            .enumerate()
+            .find(|(_, l)| l.trim_start().starts_with(&format!("{key} =")))
+            .unwrap_or_else(|| panic!("{key} not in elastic.toml"));
+        for bad in *bads {
+            let text = good.replace(line, &format!("{key} = {bad}"));
+            let e = Procedure::from_toml(&text, file, &[]).unwrap_err();
+            assert_eq!(e.field.as_deref(), Some(*field), "{key} = {bad}: {e}");
+            assert_eq!(e.line, Some(line_no + 1), "{key} = {bad}: {e}");
+            assert!(e.to_string().contains("elastic.toml"), "{e}");
+        }
+    }
+}
+
+/// The `[rig]`, EMCS, mean-load and per-specimen-amplitude values that the
+/// validation did not check before this issue (they were accepted and fed
+/// to the model): refused in a file with the line, and through `--set`.
+#[test]
+fn model_and_amplitude_values_are_validated() {
+    let good = shipped("procedures/elastic.toml");
+    let file = Path::new("procedures/elastic.toml");
+    let positive = [
+        "rig.rated_supply_pressure_mpa",
+        "rig.piston_area_mm2",
+        "rig.oil_bulk_modulus_mpa",
+        "rig.oil_volume_mm3",
+        "rig.moving_mass_kg",
+        "rig.valve_bandwidth_rad_s",
+        "rig.stroke_limit_mm",
+        "rig.supply_pressure_mpa",
+        "rig.max_substep_s",
+        "mcs.emcs_xi",
+    ];
+    let non_negative = [
+        "rig.damping_n_s_per_m",
+        "rig.frame_stiffness_n_per_mm",
+        "rig.load_noise_v",
+        "rig.stroke_noise_v",
+        "rig.strain_noise_v",
+        "mcs.emcs_n_v",
+    ];
+    let mut cases: Vec<(&str, &str)> = Vec::new();
+    for f in positive {
+        cases.extend([(f, "0.0"), (f, "-1.0"), (f, "nan")]);
+    }
+    for f in non_negative {
+        cases.extend([(f, "-1.0"), (f, "nan"), (f, "inf")]);
+    }
+    cases.extend([
+        ("rig.max_substep_s", "1e-9"),
+        ("mean_kn", "nan"),
+        ("mean_kn", "inf"),
+    ]);
+    for (field, bad) in cases {
+        // In the file: a dotted key appended at the end (TOML allows
+        // `rig.x = 1` only before the first table, so put it in its table).
+        let text = match field.split_once('.') {
+            Some((table, key)) if good.contains(&format!("[{table}]\n")) => good.replace(
+                &format!("[{table}]\n"),
+                &format!("[{table}]\n{key} = {bad}\n"),
+            ),
+            Some((table, key)) => format!("{good}\n[{table}]\n{key} = {bad}\n"),
+            None => good.replace(
+                "amplitude_v = 0.9",
+                &format!("amplitude_v = 0.9\n{field} = {bad}"),
+            ),
+        };
+        let e = Procedure::from_toml(&text, file, &[]).unwrap_err();
+        assert_eq!(e.field.as_deref(), Some(field), "{field} = {bad}: {e}");
+        let line = e
+            .line
+            .unwrap_or_else(|| panic!("{field} = {bad}: no line: {e}"));
+        let written = text.lines().nth(line - 1).unwrap();
+        assert!(
+            written.contains(bad),
+            "{field} = {bad}: line {line} is `{written}`"
+        );
+        // And through --set.
+        let e = Procedure::from_toml(&good, file, &[format!("{field}={bad}")]).unwrap_err();
+        assert_eq!(e.field.as_deref(), Some(field), "--set {field}={bad}: {e}");
+    }
+    // Per-specimen amplitudes (table 7.2's form).
+    let text = good.replace(
+        "amplitude_v = 0.9",
+        "[amplitude_per_specimen_kn]\n\"al-d10\" = 4.5\n\"al-d7\" = -2.0",
+    );
+    // The table must come after the top-level keys: move it to the end.
+    let (head, tail) = text.split_once("[amplitude_per_specimen_kn]").unwrap();
+    let (table, rest) = tail.split_once("\n\n").unwrap();
+    let text = format!("{head}{rest}\n[amplitude_per_specimen_kn]{table}\n");
+    let e = Procedure::from_toml(&text, file, &[]).unwrap_err();
+    assert_eq!(
+        e.field.as_deref(),
+        Some("amplitude_per_specimen_kn.al-d7"),
+        "{e}"
+    );
+    let line = e.line.expect("line of the per-specimen amplitude");
+    assert!(text.lines().nth(line - 1).unwrap().contains("-2.0"), "{e}");
+    Procedure::from_toml(&text.replace("-2.0", "2.0"), file, &[]).expect("positive is fine");
+}
+
+/// D > t_s/10 (thesis 6.11.1) is a warning, not an error: the run goes on,
+/// and stderr names the file and the rule, with and without `--json`.
+#[test]
+fn interval_above_ts_over_10_is_warned_about_with_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("w.sqlite");
+    let db = db.to_str().unwrap();
+    let base = [
+        "run",
+        "elastic",
+        "--specimen",
+        "al-d10",
+        "--controller",
+        "pi",
+        "--set",
+        "cycles=1",
+        "--db",
+        db,
+    ];
+    // 0.05 s > 0.35 s / 10.
+    for extra in [
+        &["--set", "interval_s=0.05"][..],
+        &["--set", "interval_s=0.05", "--json"],
+    ] {
+        let mut a = base.to_vec();
+        a.extend_from_slice(extra);
+        let o = run(&a);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(0), "{extra:?}: {e}");
+        assert!(
+            e.contains("warning")
+                && e.contains("elastic.toml")
+                && e.contains("interval_s = 0.05")
+                && e.contains("t_s/10"),
+            "{extra:?}: {e}"
+        );
+    }
+    // The shipped 0.02 s does not warn.
+    let o = run(&base);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("t_s/10"), "{}", stderr(&o));
+}
+
+// ------------------------------------------------------------ CSV import
+
+/// `analyze` refuses an empty file, a whitespace-only file, a BOM-only
+/// file, an infinite cell and a missing column, each naming the file.
+#[test]
+fn analyze_refuses_empty_nan_and_missing_column_csvs() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases = [
+        ("empty.csv", "", vec!["empty.csv", "no header"]),
+        ("blank.csv", "\n \r\n\n", vec!["blank.csv", "no header"]),
+        ("bom.csv", "\u{feff}", vec!["bom.csv", "no header"]),
+        (
+            "nodata.csv",
+            "strain,stress\n,\n",
+            vec!["nodata.csv", "no data rows"],
+        ),
+        (
+            "nan.csv",
+            "strain,stress\n0,0\n1e-5,nan\n",
+            vec!["nan.csv:3:", "`stress`", "not a finite number"],
+        ),
+        (
+            "inf.csv",
+            "strain,stress\r\n0,0\r\n-inf,1\r\n",
+            vec!["inf.csv:3:", "`strain`", "not a finite number"],
+        ),
+        (
+            "missing.csv",
+            "strain,load\n0,0\n",
+            vec!["missing.csv:1:", "`stress`", "`strain`, `load`"],
+        ),
+    ];
+    for (name, text, wants) in cases {
+        let f = write(dir.path(), name, text);
+        let o = run(&["analyze", &f, "--strain", "strain", "--stress", "stress"]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{name}: {e}");
+        assert!(o.stdout.is_empty(), "{name}");
+        for w in wants {
+            assert!(e.contains(w), "{name}: no `{w}` in: {e}");
+        }
+    }
+}
+
+// ------------------------------------------------------------ the database
+
+fn one_test_db(dir: &Path) -> String {
+    let db = dir.join("t.sqlite").to_string_lossy().into_owned();
+    let o = run(&[
+        "run",
+        "elastic",
+        "--specimen",
+        "al-d10",
+        "--controller",
+        "pi",
+        "--set",
+        "cycles=1",
+        "--db",
+        &db,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    db
+}
+
+#[test]
+fn sql_delete_from_tests_is_refused_and_the_count_is_unchanged() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = one_test_db(dir.path());
+    assert_eq!(sql1(&db, "SELECT count(*) FROM tests"), "1");
+    let before = std::fs::read(&db).unwrap();
+    for q in [
+        "DELETE FROM tests",
+        "delete from tests where id = 1",
+        "  DELETE FROM tests; SELECT 1",
+        "SELECT 1; DELETE FROM tests",
+        "WITH t AS (SELECT 1) DELETE FROM tests",
+        "PRAGMA user_version = 0",
+        "ATTACH DATABASE ':memory:' AS x",
+        "VACUUM",
+    ] {
+        let o = run(&["sql", q, "--db", &db]);
+        assert!(!o.status.success(), "`{q}` was accepted");
+        assert!(!stderr(&o).is_empty(), "`{q}`: no message");
+        assert_eq!(sql1(&db, "SELECT count(*) FROM tests"), "1", "after `{q}`");
+    }
+    let o = run(&["sql", "DELETE FROM tests", "--db", &db]);
+    assert!(stderr(&o).contains("read-only"), "{}", stderr(&o));
+    assert_eq!(std::fs::read(&db).unwrap(), before, "file unchanged");
+}
+
+/// A database written by a newer schema is refused by every command that
+/// opens one, with the file and the versions named, and is left alone.
+#[test]
+fn newer_schema_is_refused_by_the_commands() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("future.sqlite");
+    rusqlite::Connection::open(&db)
+        .and_then(|c| c.pragma_update(None, "user_version", 999))
+        .unwrap();
+    let before = std::fs::read(&db).unwrap();
+    let db = db.to_str().unwrap();
+    for args in [
+        vec!["results", "--db", db],
+        vec!["show", "1", "--db", db],
+        vec!["sql", "SELECT 1", "--db", db],
+        vec![
+            "run",
+            "elastic",
+            "--specimen",
+            "al-d10",
+            "--controller",
+            "pi",
+            "--set",
+            "cycles=1",
+            "--db",
+            db,
+        ],
+    ] {
+        let o = run(&args);
+        let e = stderr(&o);
+        assert!(!o.status.success(), "{args:?} accepted");
+        assert!(
+            e.contains("future.sqlite") && e.contains("999") && e.contains("newer"),
+            "{args:?}: {e}"
+        );
+    }
+    assert_eq!(std::fs::read(db).unwrap(), before, "left alone");
+}
+
+/// The "must be shown" kill: SIGKILL 6 s into a `--realtime` run; the next
+/// start marks the test `interrupted`, `results` lists it so, and `export`
+/// writes its samples, contiguous from tick 0.
+#[test]
+fn sigkill_6s_into_a_realtime_run_then_interrupted_and_exported() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("k.sqlite").to_string_lossy().into_owned();
+    // 100 cycles at 0.4 Hz: 250 s if left alone.
+    let mut child = bin()
+        .args([
+            "run",
+            "elastic",
+            "--specimen",
+            "al-d10",
+            "--controller",
+            "mcs",
+            "--realtime",
+            "--set",
+            "cycles=100",
+            "--db",
+            &db,
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    std::thread::sleep(Duration::from_secs(6));
+    assert!(child.try_wait().unwrap().is_none(), "the run ended early");
+    child.kill().unwrap(); // SIGKILL on Unix
+    child.wait().unwrap();
+    let killed_after = t0.elapsed().as_secs_f64();
+
+    // The next start: any read-write open, here a short run of another test.
+    let o = run(&[
+        "run",
+        "elastic",
+        "--specimen",
+        "al-d10",
+        "--controller",
+        "pi",
+        "--set",
+        "cycles=1",
+        "--db",
+        &db,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("marked interrupted"), "{}", stderr(&o));
+
+    // `results` lists it as interrupted (human and JSON).
+    let o = run(&["results", "--db", &db]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    let row = out
+        .lines()
+        .find(|l| l.trim_start().starts_with("1 "))
+        .unwrap_or_else(|| panic!("no test 1 in:\n{out}"));
+    assert!(row.contains("interrupted"), "{row}");
+    let o = run(&["results", "--db", &db, "--json", "--status", "interrupted"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let list = v.as_array().unwrap();
+    assert_eq!(list.len(), 1, "{v}");
+    assert_eq!(list[0]["id"], 1, "{v}");
+
+    // Its samples: the recorder commits at least every 0.5 s, and the run
+    // is paced at 50 Hz (interval 0.02 s), so 6 s give at most 301 ticks and,
+    // allowing 2 s for start-up on a loaded machine, at least 150.
+    let ticks: u64 = sql1(&db, "SELECT ticks FROM tests WHERE id = 1")
+        .parse()
+        .unwrap();
+    let max = (killed_after / 0.02).ceil() as u64 + 1;
+    assert!(
+        (150..=max).contains(&ticks),
+        "{ticks} ticks after {killed_after:.2} s"
+    );
+    let csv: PathBuf = dir.path().join("killed.csv");
+    let o = run(&["export", "1", "--csv", csv.to_str().unwrap(), "--db", &db]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains(&format!("wrote {ticks} samples")),
+        "{}",
+        stderr(&o)
+    );
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert!(lines.next().unwrap().starts_with("tick,"), "header row");
+    let exported: Vec<u64> = lines
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(exported, (0..ticks).collect::<Vec<_>>(), "ticks 0..{ticks}");
+    assert_eq!(sql1(&db, "PRAGMA integrity_check"), "ok");
+}
