@@ -21,7 +21,22 @@ impl DefinitionError {
     /// From a TOML parse or deserialisation error, with the line taken from its span.
     pub fn from_toml(file: &Path, text: &str, e: &toml::de::Error) -> DefinitionError {
         let line = e.span().map(|s| line_of_offset(text, s.start));
-        let msg = e.message().trim().to_string();
+        let mut msg = e.message().trim().to_string();
+        if msg.is_empty() {
+            // toml gives no message for a stray control character (a bare
+            // CR, a NUL): say what is there and what TOML allows.
+            let c = e
+                .span()
+                .and_then(|s| text.get(s.start..))
+                .and_then(|t| t.chars().next());
+            msg = match c {
+                Some(c) => format!(
+                    "unexpected character {c:?} (U+{:04X}): TOML allows no control characters but tab, and CR only before LF",
+                    c as u32
+                ),
+                None => "invalid TOML here".to_string(),
+            };
+        }
         // The field: toml quotes it in backticks for unknown or missing
         // fields; otherwise it is the key assigned on the offending line.
         let field = msg.split('`').nth(1).map(str::to_string).or_else(|| {
@@ -50,6 +65,24 @@ impl DefinitionError {
             field: Some(field.to_string()),
             message: message.into(),
         }
+    }
+
+    /// Re-attributes a validation error to the `--set KEY=VALUE` override of
+    /// its field, if there is one: the file's line then holds a value that
+    /// was replaced, so the line is dropped and the override is named.
+    pub fn after_sets(mut self, sets: &[String]) -> DefinitionError {
+        let Some(field) = &self.field else {
+            return self;
+        };
+        let set = sets.iter().rev().find(|s| {
+            s.split_once('=')
+                .is_some_and(|(k, _)| k.trim() == field.as_str())
+        });
+        if let Some(set) = set {
+            self.line = None;
+            self.message = format!("{} (set by --set {set})", self.message);
+        }
+        self
     }
 
     /// The file could not be read.
@@ -170,6 +203,33 @@ mod tests {
         assert_eq!(line_of_key(t, "mcs.alpha"), Some(4));
         assert_eq!(line_of_key(t, "alpha"), None);
         assert_eq!(line_of_key("mcs.beta = 1\n", "mcs.beta"), Some(1));
+    }
+
+    #[test]
+    fn toml_errors_without_a_message_get_one() {
+        for text in ["\r\0", "a = 1\n\r"] {
+            let e = toml::from_str::<toml::Table>(text).unwrap_err();
+            let d = DefinitionError::from_toml(Path::new("f.toml"), text, &e);
+            assert!(
+                d.message.contains("unexpected character") && d.line.is_some(),
+                "{d}"
+            );
+        }
+    }
+
+    #[test]
+    fn after_sets_names_the_override() {
+        let text = "[mcs]\nalpha = 0.1\n";
+        let e = DefinitionError::field(Path::new("p.toml"), text, "mcs.alpha", "bad");
+        assert_eq!(e.line, Some(2));
+        let e = e.after_sets(&["mcs.alpha=-1".into()]);
+        assert_eq!(e.line, None);
+        assert_eq!(
+            e.to_string(),
+            "p.toml: field `mcs.alpha`: bad (set by --set mcs.alpha=-1)"
+        );
+        let e = DefinitionError::field(Path::new("p.toml"), text, "mcs.alpha", "bad");
+        assert_eq!(e.after_sets(&["mcs.beta=1".into()]).line, Some(2));
     }
 
     #[test]

@@ -584,3 +584,68 @@ fn sigkill_6s_into_a_realtime_run_then_interrupted_and_exported() {
     assert_eq!(exported, (0..ticks).collect::<Vec<_>>(), "ticks 0..{ticks}");
     assert_eq!(sql1(&db, "PRAGMA integrity_check"), "ok");
 }
+
+/// Found by `tests/fuzz.rs`: values that pass "positive and finite" but are
+/// still not a bar (the stiffness or the hardening law came out infinite).
+#[test]
+fn specimen_values_that_break_the_derived_quantities_are_refused() {
+    let good = shipped("specimens/al-d10.toml");
+    let file = Path::new("al-d10.toml");
+    for (from, to, field) in [
+        ("modulus_gpa = 72.0", "modulus_gpa = 1e308", "modulus_gpa"),
+        ("modulus_gpa = 72.0", "modulus_gpa = 72000.0", "modulus_gpa"),
+        ("diameter_mm = 10.0", "diameter_mm = 1e-300", "diameter_mm"),
+        ("diameter_mm = 10.0", "diameter_mm = 1e200", "diameter_mm"),
+        ("length_mm = 120.0", "length_mm = 1e-320", "length_mm"),
+        (
+            "hardening_saturation_mpa = 210.0",
+            "hardening_saturation_mpa = 1e300",
+            "hardening_saturation_mpa",
+        ),
+        (
+            "fatigue_strength_coefficient_mpa = 927.0",
+            "fatigue_strength_coefficient_mpa = 72000.0",
+            "fatigue_strength_coefficient_mpa",
+        ),
+    ] {
+        let text = good.replace(from, to);
+        assert_ne!(text, good);
+        let e = Specimen::from_toml(&text, file).unwrap_err();
+        assert_eq!(e.field.as_deref(), Some(field), "{to}: {e}");
+        assert!(
+            e.line.is_some() && e.to_string().contains("al-d10.toml"),
+            "{e}"
+        );
+    }
+}
+
+/// A value given by `--set` that fails validation names the override, not
+/// the file's line (which holds the value that was replaced).
+#[test]
+fn set_overrides_that_fail_validation_name_the_override() {
+    let good = shipped("procedures/elastic.toml");
+    let file = Path::new("procedures/elastic.toml");
+    let e = Procedure::from_toml(&good, file, &["mcs.alpha=-1".into()]).unwrap_err();
+    assert_eq!(e.field.as_deref(), Some("mcs.alpha"), "{e}");
+    assert_eq!(e.line, None, "{e}");
+    assert!(e.to_string().contains("(set by --set mcs.alpha=-1)"), "{e}");
+    // Without an override the same error points at the line.
+    let e =
+        Procedure::from_toml(&good.replace("alpha = 0.01", "alpha = -1.0"), file, &[]).unwrap_err();
+    assert_eq!(e.line, Some(13), "{e}");
+    let (e, _) = match servotest::specimen::load_with_sets(
+        "al-d10",
+        &manifest().join("specimens"),
+        &["diameter_mm=-3".into()],
+    ) {
+        Err(e) => (e, ()),
+        Ok(_) => panic!("accepted"),
+    };
+    assert_eq!(e.line, None, "{e}");
+    assert!(
+        e.to_string().contains("al-d10.toml")
+            && e.to_string().contains("diameter_mm")
+            && e.to_string().contains("--set diameter_mm=-3"),
+        "{e}"
+    );
+}

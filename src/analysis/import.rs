@@ -245,6 +245,23 @@ pub enum ImportError {
         /// The cell (trimmed).
         text: String,
     },
+    /// A finite cell that is not finite once converted to strain or MPa
+    /// (a huge value times the unit's scale).
+    #[error("{}:{line}: column `{column}`: `{text}` is out of range: {what} is {value} after the unit conversion", file.display())]
+    OutOfRange {
+        /// The file.
+        file: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// The column, as written in the header.
+        column: String,
+        /// The cell (trimmed, shortened if long).
+        text: String,
+        /// `strain` or `stress`.
+        what: &'static str,
+        /// The converted value.
+        value: f64,
+    },
     /// A non-positive (or non-finite) specimen dimension.
     #[error("{}: the {what} must be a positive number of mm (got {value})", file.display())]
     BadGeometry {
@@ -352,10 +369,27 @@ pub fn read_curve(
                 }
             }
             let area_mm2 = PI * diameter_mm * diameter_mm / 4.0;
-            (
+            let scales = (
                 extension_unit.to_mm() / gauge_length_mm,
                 force_unit.to_n() / area_mm2,
-            )
+            );
+            // A tiny diameter or gauge length gives a zero area or an
+            // infinite scale: every stress or strain would be inf or NaN.
+            if !(scales.1.is_finite() && area_mm2 > 0.0) {
+                return Err(ImportError::BadGeometry {
+                    file,
+                    what: "diameter",
+                    value: *diameter_mm,
+                });
+            }
+            if !scales.0.is_finite() {
+                return Err(ImportError::BadGeometry {
+                    file,
+                    what: "gauge length",
+                    value: *gauge_length_mm,
+                });
+            }
+            scales
         }
     };
     let bytes = std::fs::read(path).map_err(|source| ImportError::Io {
@@ -534,9 +568,23 @@ pub fn read_curve(
                 }
             }
         }
+        let (x, y) = (v[0] * x_scale, v[1] * y_scale);
+        for (k, what, value) in [(0, "strain", x), (1, "stress", y)] {
+            if !value.is_finite() {
+                let cell = String::from_utf8_lossy(rec.get(idx[k]).unwrap_or_default());
+                return Err(ImportError::OutOfRange {
+                    file,
+                    line,
+                    column: col_names[k].clone(),
+                    text: shown(cell.trim()),
+                    what,
+                    value,
+                });
+            }
+        }
         first_data_line.get_or_insert(line);
-        strain.push(v[0] * x_scale);
-        stress.push(v[1] * y_scale);
+        strain.push(x);
+        stress.push(y);
     }
     let Some(first_data_line) = first_data_line else {
         return Err(ImportError::EmptyData { file, header_line });
@@ -622,6 +670,43 @@ mod tests {
                 ..
             })
         ));
+        // Positive but so small that the area underflows or the strain
+        // scale overflows (found by tests/fuzz.rs: stress came back NaN).
+        for (d, l, what) in [(1e-300, 25.0, "diameter"), (10.0, 1e-310, "gauge length")] {
+            let tiny = CurveColumns::ForceExtension {
+                force: "F".into(),
+                extension: "dL".into(),
+                force_unit: ForceUnit::N,
+                extension_unit: LengthUnit::M,
+                diameter_mm: d,
+                gauge_length_mm: l,
+            };
+            let e = read_curve(&p, &tiny, None).unwrap_err();
+            assert!(
+                matches!(e, ImportError::BadGeometry { what: w, .. } if w == what),
+                "{e}"
+            );
+        }
+        // A finite cell that overflows once converted: named with its line.
+        let p = write(&dir, "big.csv", "e,s\n0,0\n0.01,1e308\n");
+        let ksi = CurveColumns::StressStrain {
+            strain: "e".into(),
+            stress: "s".into(),
+            stress_unit: StressUnit::Ksi,
+        };
+        let e = read_curve(&p, &ksi, None).unwrap_err();
+        assert!(
+            matches!(
+                &e,
+                ImportError::OutOfRange {
+                    line: 3,
+                    what: "stress",
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        assert!(e.to_string().contains("big.csv:3:"), "{e}");
         let p = write(&dir, "b.csv", "e,s\n0.01,2\n");
         let cols = CurveColumns::StressStrain {
             strain: "e".into(),

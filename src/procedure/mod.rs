@@ -191,7 +191,7 @@ impl Procedure {
                 d
             })?
         };
-        proc.validate(file, text)?;
+        proc.validate(file, text).map_err(|e| e.after_sets(sets))?;
         Ok(proc)
     }
 

@@ -113,6 +113,67 @@ impl Specimen {
                 ));
             }
         }
+        // Diamond, the stiffest solid known, has E of about 1200 GPa: a
+        // larger value is a typo (often MPa written for GPa).
+        if self.modulus_gpa > 1500.0 {
+            return Err(DefinitionError::field(
+                file,
+                text,
+                "modulus_gpa",
+                format!(
+                    "must be at most 1500 GPa (diamond, the stiffest solid, is about 1200 GPa), got {}; is it in MPa?",
+                    self.modulus_gpa
+                ),
+            ));
+        }
+        // The stiffness k = E A / L (eq. 7.5) must come out finite and
+        // positive: a diameter so small or large that A under- or overflows,
+        // or a length that makes k infinite, is not a bar.
+        let area = self.area_mm2();
+        let ea = self.modulus_mpa() * area;
+        if !(area > 0.0 && ea.is_finite()) {
+            return Err(DefinitionError::field(
+                file,
+                text,
+                "diameter_mm",
+                format!(
+                    "gives a cross-section A = pi D^2/4 = {area} mm^2 and E A = {ea} N: both must be finite and positive"
+                ),
+            ));
+        }
+        let k = self.stiffness_n_per_mm();
+        if !(k > 0.0 && k.is_finite()) {
+            return Err(DefinitionError::field(
+                file,
+                text,
+                "length_mm",
+                format!("gives a stiffness k = E A / L = {k} N/mm: it must be finite and positive"),
+            ));
+        }
+        // No stress of a solid reaches its modulus: that would be an elastic
+        // strain of 100 %. (It also keeps the hardening law's C = gamma
+        // (sat - sigma_p) finite.)
+        for (field, v) in [
+            ("proportional_limit_mpa", self.proportional_limit_mpa),
+            ("proof_stress_mpa", self.proof_stress_mpa),
+            ("hardening_saturation_mpa", self.hardening_saturation_mpa),
+            (
+                "fatigue_strength_coefficient_mpa",
+                self.fatigue_strength_coefficient_mpa,
+            ),
+        ] {
+            if !(v < self.modulus_mpa()) {
+                return Err(DefinitionError::field(
+                    file,
+                    text,
+                    field,
+                    format!(
+                        "must be below E = {} MPa (a stress equal to the modulus is an elastic strain of 100 %), got {v}",
+                        self.modulus_mpa()
+                    ),
+                ));
+            }
+        }
         if !(self.fatigue_strength_exponent < 0.0 && self.fatigue_strength_exponent > -1.0) {
             return Err(DefinitionError::field(
                 file,
@@ -151,6 +212,19 @@ impl Specimen {
                 text,
                 "hardening_saturation_mpa",
                 "must be above proof_stress_mpa",
+            ));
+        }
+        // The Armstrong-Frederick calibration (material.rs) takes
+        // ln(1 - (Rp0.2 - sigma_p) / (sat - sigma_p)): the ratio must be
+        // below 1 in floating point too, or the hardening rate is infinite.
+        let ratio = (self.proof_stress_mpa - self.proportional_limit_mpa)
+            / (self.hardening_saturation_mpa - self.proportional_limit_mpa);
+        if !(ratio < 1.0 && ratio.is_finite()) {
+            return Err(DefinitionError::field(
+                file,
+                text,
+                "hardening_saturation_mpa",
+                "is too close to proof_stress_mpa for the hardening law: give a saturation clearly above the proof stress",
             ));
         }
         let e_mpa = self.modulus_mpa();
@@ -195,7 +269,8 @@ pub fn load_with_sets(
         d.line = None;
         d
     })?;
-    spec.validate(&path, &text)?;
+    spec.validate(&path, &text)
+        .map_err(|e| e.after_sets(sets))?;
     Ok((spec, path))
 }
 
