@@ -59,9 +59,20 @@ impl DefinitionError {
         field: &str,
         message: impl Into<String>,
     ) -> DefinitionError {
+        // A key inside an inline table (`mcs = { alpha = 0 }`) has no line
+        // of its own: fall back to the line of the nearest enclosing key.
+        let mut line = line_of_key(text, field);
+        let mut parent = field;
+        while line.is_none() {
+            let Some((p, _)) = parent.rsplit_once('.') else {
+                break;
+            };
+            parent = p;
+            line = line_of_key(text, parent).or_else(|| line_of_table(text, parent));
+        }
         DefinitionError {
             file: file.to_path_buf(),
-            line: line_of_key(text, field),
+            line,
             field: Some(field.to_string()),
             message: message.into(),
         }
@@ -146,6 +157,16 @@ pub fn line_of_key(text: &str, key: &str) -> Option<usize> {
     None
 }
 
+/// 1-based line of the header `[table]` (or `[[table]]`).
+fn line_of_table(text: &str, table: &str) -> Option<usize> {
+    text.lines()
+        .position(|l| {
+            let l = l.trim();
+            l.starts_with('[') && l.trim_matches(|c| c == '[' || c == ']').trim() == table
+        })
+        .map(|i| i + 1)
+}
+
 /// Resolves a definition given as a path (contains `/` or ends in `.toml`)
 /// or as a name in `dir`.
 pub fn resolve_definition(
@@ -215,6 +236,18 @@ mod tests {
                 "{d}"
             );
         }
+    }
+
+    #[test]
+    fn inline_tables_give_the_line_of_their_key() {
+        let t = "name = \"x\"\nmcs = { alpha = 0.0 }\n";
+        let e = DefinitionError::field(Path::new("p.toml"), t, "mcs.alpha", "bad");
+        assert_eq!(e.line, Some(2));
+        let t = "name = \"x\"\n[ramp]\nunload = true\n";
+        let e = DefinitionError::field(Path::new("p.toml"), t, "ramp.stop_strain", "bad");
+        assert_eq!(e.line, Some(2));
+        let e = DefinitionError::field(Path::new("p.toml"), t, "cycles", "bad");
+        assert_eq!(e.line, None);
     }
 
     #[test]

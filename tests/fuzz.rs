@@ -17,7 +17,9 @@
 //!
 //! Each target runs `SERVOTEST_FUZZ_CASES` cases (default 2048, so the whole
 //! file takes well under a minute in a debug build) and prints its number of
-//! executions and its time. Failures are saved to
+//! executions and its time; `SERVOTEST_FUZZ_SECONDS=S` repeats batches until
+//! each target has run S seconds (a long run:
+//! `SERVOTEST_FUZZ_SECONDS=25 cargo test --test fuzz -- --nocapture --test-threads 1`). Failures are saved to
 //! `tests/fuzz.proptest-regressions` and replayed first on the next run. The
 //! hand-made corpus in `tests/corpus/` runs through the loaders in
 //! `corpus_files_are_refused_or_loaded_without_panics`.
@@ -56,36 +58,48 @@ fn cases() -> u32 {
         .unwrap_or(2048)
 }
 
+/// Seconds per target for long runs: `SERVOTEST_FUZZ_SECONDS`, unset by default.
+fn seconds() -> Option<f64> {
+    std::env::var("SERVOTEST_FUZZ_SECONDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+}
+
 /// Runs `test` on `cases()` values of `strategy`, counting executions
-/// (shrinking included), and reports the count and time on stderr.
+/// (shrinking included), and reports the count and time on stderr. With
+/// `SERVOTEST_FUZZ_SECONDS`, batches of `cases()` (each with a fresh random
+/// seed) repeat until that many seconds have passed.
 fn fuzz<S: Strategy>(
     name: &str,
     strategy: S,
     test: impl Fn(S::Value) -> Result<(), TestCaseError>,
 ) {
-    let mut runner = TestRunner::new(Config {
-        cases: cases(),
-        failure_persistence: Some(Box::new(FileFailurePersistence::Direct(
-            "tests/fuzz.proptest-regressions",
-        ))),
-        // Hostile input is mostly rejected: that is the point, not a filter.
-        max_global_rejects: 1_000_000,
-        ..Config::default()
-    });
     let n = AtomicU64::new(0);
     let t0 = Instant::now();
-    let result = runner.run(&strategy, |v| {
-        n.fetch_add(1, Ordering::Relaxed);
-        test(v)
-    });
+    loop {
+        let mut runner = TestRunner::new(Config {
+            cases: cases(),
+            failure_persistence: Some(Box::new(FileFailurePersistence::Direct(
+                "tests/fuzz.proptest-regressions",
+            ))),
+            ..Config::default()
+        });
+        let result = runner.run(&strategy, |v| {
+            n.fetch_add(1, Ordering::Relaxed);
+            test(v)
+        });
+        if let Err(e) = result {
+            panic!("fuzz {name}: {e}");
+        }
+        if seconds().is_none_or(|s| t0.elapsed().as_secs_f64() >= s) {
+            break;
+        }
+    }
     eprintln!(
         "fuzz {name}: {} executions in {:.1} s",
         n.load(Ordering::Relaxed),
         t0.elapsed().as_secs_f64()
     );
-    if let Err(e) = result {
-        panic!("fuzz {name}: {e}");
-    }
 }
 
 // ------------------------------------------------------------ text mutations

@@ -167,10 +167,23 @@ fn every_positive_specimen_value_is_refused_when_not_positive() {
         assert_eq!(e.field.as_deref(), Some(field), "{field} = {bad}: {e}");
         assert!(e.line.is_some(), "{e}");
     }
-    // Unknown keys in the `[sources]` table are free text by design; an
-    // unknown table is not.
+    // An unknown table is refused, and so is a `[sources]` key that names
+    // no value (a typo would leave the value unsourced).
     let e = Specimen::from_toml(&format!("{good}\n[extra]\na = 1\n"), file).unwrap_err();
     assert!(e.to_string().contains("extra"), "{e}");
+    let text = good.replace("\nlength_mm = \"thesis", "\nlenght_mm = \"thesis");
+    assert_ne!(text, good);
+    let e = Specimen::from_toml(&text, file).unwrap_err();
+    assert_eq!(e.field.as_deref(), Some("sources.lenght_mm"), "{e}");
+    let line = e.line.expect("line");
+    assert!(
+        text.lines().nth(line - 1).unwrap().starts_with("lenght_mm"),
+        "{e}"
+    );
+    assert!(
+        e.message.contains("allowed: name, material, diameter_mm"),
+        "{e}"
+    );
 }
 
 // ------------------------------------------------------------ procedure files
@@ -180,6 +193,32 @@ fn every_positive_specimen_value_is_refused_when_not_positive() {
 /// beta < 0 too.
 #[test]
 fn procedure_physical_values_are_refused_with_the_line() {
+    // An interval below 10 us (100 kHz) is no servohydraulic loop.
+    let e = Procedure::from_toml(
+        &shipped("procedures/elastic.toml").replace("interval_s = 0.02", "interval_s = 1e-300"),
+        Path::new("elastic.toml"),
+        &[],
+    )
+    .unwrap_err();
+    assert_eq!(
+        (e.field.as_deref(), e.line),
+        (Some("interval_s"), Some(4)),
+        "{e}"
+    );
+    // A key in an inline table: the line of the table's key.
+    let e = Procedure::from_toml(
+        &shipped("procedures/elastic.toml")
+            .replace("[pi]\nkp = 2.0\nki = 24.0\n", "")
+            .replace("amplitude_v = 0.9", "amplitude_v = 0.9\npi = { kp = -2.0 }"),
+        Path::new("elastic.toml"),
+        &[],
+    )
+    .unwrap_err();
+    assert_eq!(
+        (e.field.as_deref(), e.line),
+        (Some("pi.kp"), Some(9)),
+        "{e}"
+    );
     let good = shipped("procedures/elastic.toml");
     let file = Path::new("procedures/elastic.toml");
     Procedure::from_toml(&good, file, &[]).expect("the shipped file is valid");

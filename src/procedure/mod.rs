@@ -205,6 +205,15 @@ impl Procedure {
             }
         };
         pos("interval_s", self.interval_s)?;
+        // Servohydraulic loops close at 1-10 kHz (the thesis at 50 Hz):
+        // below 10 us no controller's converters keep up, and the run's
+        // tick count would be astronomical.
+        if self.interval_s < 1e-5 {
+            return Err(err(
+                "interval_s",
+                format!("must be at least 1e-5 s (100 kHz), got {}", self.interval_s),
+            ));
+        }
         if self.interval_s > 1.0 {
             return Err(err(
                 "interval_s",

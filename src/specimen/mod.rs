@@ -50,6 +50,23 @@ pub struct Specimen {
     pub sources: BTreeMap<String, String>,
 }
 
+/// The keys `[sources]` may hold: the specimen's values.
+const SOURCED_FIELDS: [&str; 13] = [
+    "name",
+    "material",
+    "diameter_mm",
+    "length_mm",
+    "gauge_length_mm",
+    "modulus_gpa",
+    "proportional_limit_mpa",
+    "proof_stress_mpa",
+    "hardening_saturation_mpa",
+    "elongation_at_break_pct",
+    "fatigue_strength_coefficient_mpa",
+    "fatigue_strength_exponent",
+    "damage_exponent",
+];
+
 impl Specimen {
     /// Cross-section A = pi D^2 / 4, mm^2 (eq. 6.2).
     pub fn area_mm2(&self) -> f64 {
@@ -89,6 +106,21 @@ impl Specimen {
     }
 
     fn validate(&self, file: &Path, text: &str) -> Result<(), DefinitionError> {
+        // `[sources]` notes where each value comes from: a key that names no
+        // value is a typo (`diamter_mm`) that would leave a value unsourced.
+        for key in self.sources.keys() {
+            if !SOURCED_FIELDS.contains(&key.as_str()) {
+                return Err(DefinitionError::field(
+                    file,
+                    text,
+                    &format!("sources.{key}"),
+                    format!(
+                        "names no value of the specimen; allowed: {}",
+                        SOURCED_FIELDS.join(", ")
+                    ),
+                ));
+            }
+        }
         let positive = [
             ("diameter_mm", self.diameter_mm),
             ("length_mm", self.length_mm),
