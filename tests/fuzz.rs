@@ -35,7 +35,9 @@ use proptest::prelude::*;
 use proptest::sample::Index;
 use proptest::test_runner::{Config, FileFailurePersistence, TestCaseError, TestRunner};
 
-use servotest::analysis::import::{CurveColumns, ForceUnit, LengthUnit, StressUnit, read_curve};
+use servotest::analysis::import::{
+    CurveColumns, ForceUnit, ImportError, LengthUnit, StressUnit, read_curve,
+};
 use servotest::analysis::{TensileOptions, analyze_tensile};
 use servotest::error::DefinitionError;
 use servotest::procedure::Procedure;
@@ -692,6 +694,25 @@ fn check_csv(path: &Path, cols: &CurveColumns, skip: Option<usize>) -> Result<()
         Err(e) => {
             let msg = e.to_string();
             prop_assert!(msg.contains(&name), "error does not name the file: {}", msg);
+            // A cell error's line holds the cell (unless quotes, which may
+            // escape or span lines, are in play).
+            let bytes = std::fs::read(path).unwrap();
+            let text = String::from_utf8_lossy(&bytes);
+            let cell = match &e {
+                ImportError::NotANumber { line, text, .. }
+                | ImportError::NonFinite { line, text, .. }
+                | ImportError::OutOfRange { line, text, .. } => Some((*line, text.clone())),
+                _ => None,
+            };
+            if let (Some((line, cell)), false) = (cell, text.contains('"')) {
+                let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
+                let physical = text.split_inclusive('\n').nth(line - 1).unwrap_or("");
+                let cell = cell.strip_suffix("...").unwrap_or(&cell);
+                prop_assert!(
+                    physical.contains(cell),
+                    "{msg}: line {line} is {physical:?}"
+                );
+            }
         }
     }
     Ok(())
