@@ -109,9 +109,9 @@ fn fuzz<S: Strategy>(
 /// Values a mutation writes after `key =`.
 fn hostile_value() -> impl Strategy<Value = String> {
     prop_oneof![
-        any::<f64>().prop_map(|x| toml_float(x)),
+        any::<f64>().prop_map(toml_float),
         any::<i64>().prop_map(|x| x.to_string()),
-        (-1e6f64..1e6).prop_map(|x| toml_float(x)),
+        (-1e6f64..1e6).prop_map(toml_float),
         prop::sample::select(vec![
             "nan",
             "+nan",
@@ -303,7 +303,7 @@ fn shipped(dir: &str, skip_campaigns: bool, only_campaigns: bool) -> Vec<(PathBu
                 .unwrap()
                 .to_string_lossy()
                 .starts_with("campaign");
-            !(skip_campaigns && c) && !(only_campaigns && !c)
+            (!skip_campaigns || !c) && (!only_campaigns || c)
         })
         .map(|p| {
             let t = std::fs::read_to_string(&p).unwrap();
@@ -452,16 +452,16 @@ fn definition_value_replaced_gives_its_line() {
                 let t = l.trim();
                 if t.starts_with('[') {
                     table = t.trim_matches(['[', ']']).to_string();
-                } else if let Some((key, _)) = t.split_once('=') {
-                    if !t.starts_with('#') {
-                        let key = key.trim().trim_matches('"');
-                        let dotted = if table.is_empty() {
-                            key.to_string()
-                        } else {
-                            format!("{table}.{key}")
-                        };
-                        keyed.push((n, dotted, key.to_string()));
-                    }
+                } else if let Some((key, _)) = t.split_once('=')
+                    && !t.starts_with('#')
+                {
+                    let key = key.trim().trim_matches('"');
+                    let dotted = if table.is_empty() {
+                        key.to_string()
+                    } else {
+                        format!("{table}.{key}")
+                    };
+                    keyed.push((n, dotted, key.to_string()));
                 }
             }
             let (n, dotted, key) = &keyed[k.index(keyed.len())];
@@ -1011,10 +1011,10 @@ fn corpus_files_are_refused_or_loaded_without_panics() {
             (Err(e), false) => named(&p, &e.to_string()),
             _ => panic!("{}: {:?}", p.display(), r.map(|l| l.path)),
         }
-        if let Ok(text) = std::fs::read_to_string(&p) {
-            if let Err(e) = Specimen::from_toml(&text, &p) {
-                named(&p, &e.to_string());
-            }
+        if let Ok(text) = std::fs::read_to_string(&p)
+            && let Err(e) = Specimen::from_toml(&text, &p)
+        {
+            named(&p, &e.to_string());
         }
         n += 1;
     }

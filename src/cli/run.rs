@@ -81,14 +81,12 @@ pub fn run(a: RunArgs) -> i32 {
             for w in &run.warnings {
                 eprintln!("servotest: warning: {w}");
             }
-            if !a.json {
-                if run.interrupted_on_open > 0 {
-                    eprintln!(
-                        "servotest: {} unfinished test(s) found in {} and marked interrupted",
-                        run.interrupted_on_open,
-                        db.display()
-                    );
-                }
+            if !a.json && run.interrupted_on_open > 0 {
+                eprintln!(
+                    "servotest: {} unfinished test(s) found in {} and marked interrupted",
+                    run.interrupted_on_open,
+                    db.display()
+                );
             }
             if a.json {
                 match serde_json::to_string_pretty(&super::query::test_json(&run.stored)) {

@@ -298,13 +298,13 @@ impl Procedure {
                 return Err(e);
             }
         }
-        if let Some(m) = self.mean_kn {
-            if !m.is_finite() {
-                return Err(err(
-                    "mean_kn",
-                    format!("must be a finite number of kN, got {m}"),
-                ));
-            }
+        if let Some(m) = self.mean_kn
+            && !m.is_finite()
+        {
+            return Err(err(
+                "mean_kn",
+                format!("must be a finite number of kN, got {m}"),
+            ));
         }
         if self.mean_kn.is_some() && self.r_ratio.is_some() {
             return Err(err("r_ratio", "give mean_kn or r_ratio, not both".into()));
