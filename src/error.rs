@@ -21,7 +21,22 @@ impl DefinitionError {
     /// From a TOML parse or deserialisation error, with the line taken from its span.
     pub fn from_toml(file: &Path, text: &str, e: &toml::de::Error) -> DefinitionError {
         let line = e.span().map(|s| line_of_offset(text, s.start));
-        let msg = e.message().trim().to_string();
+        let mut msg = e.message().trim().to_string();
+        if msg.is_empty() {
+            // toml gives no message for a stray control character (a bare
+            // CR, a NUL): say what is there and what TOML allows.
+            let c = e
+                .span()
+                .and_then(|s| text.get(s.start..))
+                .and_then(|t| t.chars().next());
+            msg = match c {
+                Some(c) => format!(
+                    "unexpected character {c:?} (U+{:04X}): TOML allows no control characters but tab, and CR only before LF",
+                    c as u32
+                ),
+                None => "invalid TOML here".to_string(),
+            };
+        }
         // The field: toml quotes it in backticks for unknown or missing
         // fields; otherwise it is the key assigned on the offending line.
         let field = msg.split('`').nth(1).map(str::to_string).or_else(|| {
@@ -44,12 +59,41 @@ impl DefinitionError {
         field: &str,
         message: impl Into<String>,
     ) -> DefinitionError {
+        // A key inside an inline table (`mcs = { alpha = 0 }`) has no line
+        // of its own: fall back to the line of the nearest enclosing key.
+        let mut line = line_of_key(text, field);
+        let mut parent = field;
+        while line.is_none() {
+            let Some((p, _)) = parent.rsplit_once('.') else {
+                break;
+            };
+            parent = p;
+            line = line_of_key(text, parent).or_else(|| line_of_table(text, parent));
+        }
         DefinitionError {
             file: file.to_path_buf(),
-            line: line_of_key(text, field),
+            line,
             field: Some(field.to_string()),
             message: message.into(),
         }
+    }
+
+    /// Re-attributes a validation error to the `--set KEY=VALUE` override of
+    /// its field, if there is one: the file's line then holds a value that
+    /// was replaced, so the line is dropped and the override is named.
+    pub fn after_sets(mut self, sets: &[String]) -> DefinitionError {
+        let Some(field) = &self.field else {
+            return self;
+        };
+        let set = sets.iter().rev().find(|s| {
+            s.split_once('=')
+                .is_some_and(|(k, _)| k.trim() == field.as_str())
+        });
+        if let Some(set) = set {
+            self.line = None;
+            self.message = format!("{} (set by --set {set})", self.message);
+        }
+        self
     }
 
     /// The file could not be read.
@@ -73,11 +117,13 @@ impl DefinitionError {
     }
 }
 
-/// 1-based line number of byte `offset` in `text`.
+/// 1-based line number of byte `offset` in `text`. Counts bytes, so an
+/// offset past the end or inside a multi-byte character cannot panic (a
+/// `&text[..offset]` slice would).
 pub fn line_of_offset(text: &str, offset: usize) -> usize {
-    text[..offset.min(text.len())]
-        .bytes()
-        .filter(|b| *b == b'\n')
+    text.as_bytes()[..offset.min(text.len())]
+        .iter()
+        .filter(|b| **b == b'\n')
         .count()
         + 1
 }
@@ -109,6 +155,16 @@ pub fn line_of_key(text: &str, key: &str) -> Option<usize> {
         }
     }
     None
+}
+
+/// 1-based line of the header `[table]` (or `[[table]]`).
+fn line_of_table(text: &str, table: &str) -> Option<usize> {
+    text.lines()
+        .position(|l| {
+            let l = l.trim();
+            l.starts_with('[') && l.trim_matches(|c| c == '[' || c == ']').trim() == table
+        })
+        .map(|i| i + 1)
 }
 
 /// Resolves a definition given as a path (contains `/` or ends in `.toml`)
@@ -168,5 +224,52 @@ mod tests {
         assert_eq!(line_of_key(t, "mcs.alpha"), Some(4));
         assert_eq!(line_of_key(t, "alpha"), None);
         assert_eq!(line_of_key("mcs.beta = 1\n", "mcs.beta"), Some(1));
+    }
+
+    #[test]
+    fn toml_errors_without_a_message_get_one() {
+        for text in ["\r\0", "a = 1\n\r"] {
+            let e = toml::from_str::<toml::Table>(text).unwrap_err();
+            let d = DefinitionError::from_toml(Path::new("f.toml"), text, &e);
+            assert!(
+                d.message.contains("unexpected character") && d.line.is_some(),
+                "{d}"
+            );
+        }
+    }
+
+    #[test]
+    fn inline_tables_give_the_line_of_their_key() {
+        let t = "name = \"x\"\nmcs = { alpha = 0.0 }\n";
+        let e = DefinitionError::field(Path::new("p.toml"), t, "mcs.alpha", "bad");
+        assert_eq!(e.line, Some(2));
+        let t = "name = \"x\"\n[ramp]\nunload = true\n";
+        let e = DefinitionError::field(Path::new("p.toml"), t, "ramp.stop_strain", "bad");
+        assert_eq!(e.line, Some(2));
+        let e = DefinitionError::field(Path::new("p.toml"), t, "cycles", "bad");
+        assert_eq!(e.line, None);
+    }
+
+    #[test]
+    fn after_sets_names_the_override() {
+        let text = "[mcs]\nalpha = 0.1\n";
+        let e = DefinitionError::field(Path::new("p.toml"), text, "mcs.alpha", "bad");
+        assert_eq!(e.line, Some(2));
+        let e = e.after_sets(&["mcs.alpha=-1".into()]);
+        assert_eq!(e.line, None);
+        assert_eq!(
+            e.to_string(),
+            "p.toml: field `mcs.alpha`: bad (set by --set mcs.alpha=-1)"
+        );
+        let e = DefinitionError::field(Path::new("p.toml"), text, "mcs.alpha", "bad");
+        assert_eq!(e.after_sets(&["mcs.beta=1".into()]).line, Some(2));
+    }
+
+    #[test]
+    fn line_of_offset_never_panics() {
+        let t = "a\né = 1\n";
+        assert_eq!(line_of_offset(t, 0), 1);
+        assert_eq!(line_of_offset(t, 3), 2); // inside `é`
+        assert_eq!(line_of_offset(t, 10_000), 3);
     }
 }

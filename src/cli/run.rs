@@ -77,17 +77,16 @@ pub fn run(a: RunArgs) -> i32 {
     let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed));
     match run_request(&req, &STOP) {
         Ok(run) => {
-            if !a.json {
-                for w in &run.warnings {
-                    eprintln!("servotest: warning: {w}");
-                }
-                if run.interrupted_on_open > 0 {
-                    eprintln!(
-                        "servotest: {} unfinished test(s) found in {} and marked interrupted",
-                        run.interrupted_on_open,
-                        db.display()
-                    );
-                }
+            // Warnings go to stderr with or without --json: stdout stays JSON.
+            for w in &run.warnings {
+                eprintln!("servotest: warning: {w}");
+            }
+            if !a.json && run.interrupted_on_open > 0 {
+                eprintln!(
+                    "servotest: {} unfinished test(s) found in {} and marked interrupted",
+                    run.interrupted_on_open,
+                    db.display()
+                );
             }
             if a.json {
                 match serde_json::to_string_pretty(&super::query::test_json_with_events(
