@@ -396,16 +396,6 @@ impl Procedure {
                 return Err(err(f, format!("must be a number >= 0, got {v}")));
             }
         }
-        // `end.validate` (limits.rs) checks the fractions; these two are
-        // times and loads that must be finite and not negative.
-        for (f, v) in [
-            ("end.fracture_confirm_s", self.end.fracture_confirm_s),
-            ("end.fracture_min_peak_kn", self.end.fracture_min_peak_kn),
-        ] {
-            if !(v >= 0.0 && v.is_finite()) {
-                return Err(err(f, format!("must be a number >= 0, got {v}")));
-            }
-        }
         pos("analysis.offset_pct", self.analysis.offset_pct)?;
         if let Some(e) = self.analysis.modulus_gpa {
             pos("analysis.modulus_gpa", e)?;
