@@ -343,6 +343,7 @@ pub fn run_test<R: Rig, S: SampleSink>(
     let mut tripped_before = [false; 4];
     let confirm_s = proc.end.fracture_confirm_s;
     let t0 = Instant::now();
+    let clock_every_tick = opts.realtime || rig.real_time();
 
     let mut status = Status::Completed;
     let mut reason = if cyclic && planned_s <= cap_s {
@@ -553,7 +554,12 @@ pub fn run_test<R: Rig, S: SampleSink>(
         if recorded {
             sink.push(&sample);
         }
-        sink.tick(Instant::now());
+        // The sink's flush clock: every tick when paced (real time), every
+        // 64th otherwise; a simulated tick takes well under a microsecond, so
+        // the 0.5 s commit cadence is kept while clock reads stop costing 3 %.
+        if clock_every_tick || k % 64 == 0 {
+            sink.tick(Instant::now());
+        }
         let mut end_now = false;
 
         // Limits: every onset is an event; the most severe tripped action acts.
