@@ -1,6 +1,7 @@
 //! Throughput of whole pieces: the ch7 campaign (16 tests), a fatigue run on
-//! `esh` at 1 kHz, the nominal MCS loop alone, recorder ingest into SQLite,
-//! and the analysis of a 10^6-sample record.
+//! `esh` at 1 kHz (P+I and MCS), the nominal MCS loop alone, and the
+//! analysis of a 10^6-sample record. Recorder ingest into SQLite is in
+//! `benches/recorder.rs`.
 //!
 //! `cargo bench --bench throughput`
 
@@ -10,12 +11,12 @@ use std::time::Duration;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use servotest::analysis::record::analyze_record;
-use servotest::control::{AnyController, Controller, Mcs, McsSettings, Pi, PiSettings};
+use servotest::control::{AnyController, Controller, Mcs, McsSettings, Pi};
 use servotest::exec::{NullSink, RunOptions, run_test};
 use servotest::procedure::{self, Demand};
-use servotest::record::{Sample, TestHeader};
+use servotest::record::Sample;
 use servotest::rig::{EshParams, EshRig, NominalRig, Rig};
-use servotest::store::{Recorder, Store};
+use servotest::store::Store;
 
 fn bench(c: &mut Criterion) {
     let spec = servotest::specimen::load("al-d10", Path::new("specimens"))
@@ -39,7 +40,11 @@ fn bench(c: &mut Criterion) {
             let mut ctrl = Mcs::new(McsSettings::default(), 0.02).unwrap();
             let mut y = 0.0;
             for k in 0..n {
-                let r = if (k / 62) % 2 == 0 { 0.9 } else { -0.9 };
+                let r = if (k / 62).is_multiple_of(2) {
+                    0.9
+                } else {
+                    -0.9
+                };
                 let u = ctrl.step(r, y);
                 rig.apply(u).unwrap();
                 y = rig.read().unwrap().load_v;
@@ -53,70 +58,37 @@ fn bench(c: &mut Criterion) {
         .unwrap()
         .procedure;
     g.throughput(Throughput::Elements(1_000_000));
-    g.bench_function("esh-fatigue-1kHz-1e6-ticks-pi", |b| {
-        b.iter(|| {
-            let mut rig = EshRig::new(EshParams::default(), &spec, 0.001, 1).unwrap();
-            let mut ctrl = AnyController::Pi(Pi::new(PiSettings::default(), 0.001));
-            let d = Demand::new(&fatigue, &spec).unwrap();
-            let ticks = run_test(
-                &mut rig,
-                &mut ctrl,
-                &fatigue,
-                d,
-                &spec,
-                &mut NullSink,
-                &stop,
-                &RunOptions::default(),
-            )
-            .outcome
-            .ticks;
-            assert_eq!(ticks, 1_000_000);
-            ticks
-        })
-    });
+    for kind in ["pi", "mcs"] {
+        g.bench_function(format!("esh-fatigue-1kHz-1e6-ticks-{kind}"), |b| {
+            b.iter(|| {
+                let mut rig = EshRig::new(EshParams::default(), &spec, 0.001, 1).unwrap();
+                let mut ctrl = if kind == "pi" {
+                    AnyController::Pi(Pi::new(fatigue.pi, 0.001))
+                } else {
+                    AnyController::Mcs(Mcs::new(fatigue.mcs.clone(), 0.001).unwrap())
+                };
+                let d = Demand::new(&fatigue, &spec).unwrap();
+                let ticks = run_test(
+                    &mut rig,
+                    &mut ctrl,
+                    &fatigue,
+                    d,
+                    &spec,
+                    &mut NullSink,
+                    &stop,
+                    &RunOptions::default(),
+                )
+                .outcome
+                .ticks;
+                assert_eq!(ticks, 1_000_000);
+                ticks
+            })
+        });
+    }
     g.finish();
 
     let mut g = c.benchmark_group("pieces");
     g.sample_size(10).measurement_time(Duration::from_secs(5));
-    // Recorder ingest: rows per second into SQLite through the bounded queue.
-    let rows = 200_000u64;
-    g.throughput(Throughput::Elements(rows));
-    g.bench_function("recorder-ingest-2e5-rows", |b| {
-        b.iter_with_setup(
-            || {
-                let dir = tempfile::tempdir().unwrap();
-                let path = dir.path().join("r.sqlite");
-                let store = Store::open(&path).unwrap();
-                let h = TestHeader {
-                    specimen: "s".into(),
-                    procedure: "p".into(),
-                    controller: "pi".into(),
-                    rig: "esh".into(),
-                    seed: 1,
-                    procedure_json: serde_json::json!({}),
-                    specimen_json: serde_json::json!({}),
-                    controller_json: serde_json::json!({}),
-                    rig_json: serde_json::json!({}),
-                };
-                let id = store.create_test(&h, "h", "v", "r").unwrap();
-                (dir, path, id)
-            },
-            |(dir, path, id)| {
-                let mut rec = Recorder::start(&path, id, 4096).unwrap();
-                for k in 0..rows {
-                    rec.push(Sample {
-                        tick: k,
-                        t_s: k as f64 * 1e-3,
-                        load_v: 0.5,
-                        ..Default::default()
-                    });
-                }
-                let st = rec.finish().unwrap();
-                drop(dir);
-                st.rows_written
-            },
-        )
-    });
     // Analysis of a 10^6-sample record (stiffness fits and cycle summary).
     let samples: Vec<Sample> = (0..1_000_000u64)
         .map(|k| {

@@ -45,7 +45,11 @@ fn bench(c: &mut Criterion) {
         g.bench_function(format!("controller/{name}"), |b| {
             b.iter(|| {
                 k += 1;
-                let r = if (k / 50) % 2 == 0 { 0.9 } else { -0.9 };
+                let r = if (k / 50).is_multiple_of(2) {
+                    0.9
+                } else {
+                    -0.9
+                };
                 black_box(ctrl.step(black_box(r), black_box(0.5)))
             })
         });
@@ -61,7 +65,11 @@ fn bench(c: &mut Criterion) {
         g.bench_function(format!("nominal/{name}"), |b| {
             b.iter(|| {
                 k += 1;
-                let r = if (k / 50) % 2 == 0 { 0.9 } else { -0.9 };
+                let r = if (k / 50).is_multiple_of(2) {
+                    0.9
+                } else {
+                    -0.9
+                };
                 let y = rig.read().unwrap().load_v;
                 let u = ctrl.step(r, y);
                 rig.apply(u).unwrap();
@@ -82,7 +90,11 @@ fn bench(c: &mut Criterion) {
             g.bench_function(format!("esh-{label}/{name}"), |b| {
                 b.iter(|| {
                     k += 1;
-                    let r = if (k / period) % 2 == 0 { 0.9 } else { -0.9 };
+                    let r = if (k / period).is_multiple_of(2) {
+                        0.9
+                    } else {
+                        -0.9
+                    };
                     let y = rig.read().unwrap().load_v;
                     let u = ctrl.step(r, y);
                     rig.apply(u).unwrap();

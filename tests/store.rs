@@ -116,9 +116,17 @@ fn migrations_create_tables_and_set_user_version() {
     let names: Vec<&str> = tables.rows.iter().map(|r| r[0].as_str()).collect();
     assert_eq!(
         names,
-        ["campaign_tests", "cycles", "results", "samples", "tests"]
+        [
+            "campaign_tests",
+            "cycles",
+            "decimation",
+            "results",
+            "samples",
+            "tests"
+        ]
     );
-    assert_eq!(SCHEMA_VERSION, 3);
+    // 0001-0003 and 0005_decimation (0004 belongs to another branch).
+    assert_eq!(SCHEMA_VERSION, 4);
     assert_eq!(scalar(&store, "PRAGMA user_version"), SCHEMA_VERSION);
     let mode: String = rusqlite::Connection::open(&path)
         .and_then(|c| c.pragma_query_value(None, "journal_mode", |r| r.get(0)))
@@ -155,9 +163,9 @@ fn newer_schema_is_refused_and_left_alone() {
         );
         let msg = err.to_string();
         assert!(
-            msg.contains(
-                "database schema version 999 is newer than this servotest supports (3); upgrade servotest"
-            ),
+            msg.contains(&format!(
+                "database schema version 999 is newer than this servotest supports ({SCHEMA_VERSION}); upgrade servotest"
+            )),
             "{msg}"
         );
         assert!(msg.contains("future.db"), "{msg}");
@@ -413,7 +421,13 @@ fn running_test_is_marked_interrupted_on_reopen_with_samples_kept() {
             store.get_test(dead).unwrap().unwrap().status,
             Status::Running
         );
-        assert_eq!(rec.finish().unwrap(), RecorderStats::default());
+        assert_eq!(
+            rec.finish().unwrap(),
+            RecorderStats {
+                max_factor: 1,
+                ..RecorderStats::default()
+            }
+        );
         (dead, done)
         // Dropped without finish_test: the process "died".
     };
@@ -463,6 +477,8 @@ fn recorder_writes_every_row_across_chunks_and_csv_is_reproducible() {
             RecorderStats {
                 rows_written: n,
                 rows_dropped: 0,
+                rows_skipped: 0,
+                max_factor: 1,
                 commits: 3
             }
         );
@@ -556,13 +572,24 @@ fn nonblocking_recorder_accounts_for_every_sample() {
         .create_test(&header("s", "p", "mcs", 1), "h", "v", "r")
         .unwrap();
     let n = 50_000u64;
-    let mut rec = Recorder::start(&path, id, 64).unwrap();
-    let accepted = (0..n).filter(|&k| rec.push_nonblocking(sample(k))).count() as u64;
+    // A small queue (2 chunks of 64 rows): whether it decimates depends on
+    // the machine; the accounting must hold either way.
+    let mut rec = Recorder::start_with_queue(&path, id, 64, 2).unwrap();
+    for k in 0..n {
+        rec.push(sample(k));
+    }
     let stats = rec.finish().unwrap();
-    assert_eq!(stats.rows_written + stats.rows_dropped, n);
-    assert_eq!(stats.rows_written, accepted);
+    assert_eq!(stats.rows_dropped, 0);
+    assert_eq!(stats.rows_written + stats.rows_skipped, n);
+    let skipped: u64 = store
+        .decimation(id)
+        .unwrap()
+        .iter()
+        .map(|d| d.rows_skipped)
+        .sum();
+    assert_eq!(skipped, stats.rows_skipped);
     let stored = store.samples(id).unwrap();
-    assert_eq!(stored.len() as u64, accepted);
+    assert_eq!(stored.len() as u64, stats.rows_written);
     assert!(stored.windows(2).all(|w| w[0].tick < w[1].tick));
     assert!(stored.iter().all(|s| *s == sample(s.tick)));
 }
@@ -585,12 +612,8 @@ fn recorder_loop_side_does_not_allocate_per_sample() {
     }
     let before = allocs_on_this_thread();
     let n = 200_000;
-    for i in 0..n {
-        if i % 2 == 0 {
-            rec.push(sample(k));
-        } else {
-            rec.push_nonblocking(sample(k));
-        }
+    for _ in 0..n {
+        rec.push(sample(k));
         rec.tick_flush(std::time::Instant::now());
         k += 1;
     }
@@ -599,7 +622,10 @@ fn recorder_loop_side_does_not_allocate_per_sample() {
     // one per chunk (782 chunks) or per sample would not.
     assert!(allocs < 16, "{allocs} allocations for {n} samples");
     let stats = rec.finish().unwrap();
-    assert_eq!(stats.rows_written + stats.rows_dropped, k);
+    assert_eq!(
+        stats.rows_written + stats.rows_skipped + stats.rows_dropped,
+        k
+    );
     let count = format!("SELECT count(*) FROM samples WHERE test_id = {id}");
     assert_eq!(scalar(&store, &count) as u64, stats.rows_written);
 }
@@ -620,7 +646,7 @@ fn recorder_writer_error_surfaces_from_finish() {
     rec.push(sample(0)); // duplicate tick: the writer fails on this chunk
     for k in 1..1000 {
         rec.push(sample(k)); // must not panic (nor block forever)
-        rec.push_nonblocking(sample(k));
+        rec.push_blocking(sample(k + 1000));
     }
     let err = rec.finish().expect_err("writer error must surface");
     assert!(matches!(err, StoreError::Sql { .. }), "{err:?}");
@@ -729,8 +755,9 @@ fn query_readonly_answers_reads_and_refuses_writes() {
         scalar(&ro, "SELECT count(*) FROM sqlite_master"),
         scalar(&ro, "PRAGMA user_version"),
     );
-    // The tables of migrations 1-3 in sqlite_master.
-    assert_eq!(before, (10, 1, 6, 3));
+    // The tables of migrations 1-3 and 5 in sqlite_master (and the
+    // autoindex of `results`).
+    assert_eq!(before, (10, 1, 7, 4));
     assert_eq!(after, before);
     assert!(!dir.path().join("x.db").exists(), "ATTACH never ran");
     assert!(!Path::new("copy.db").exists(), "VACUUM INTO never ran");

@@ -168,6 +168,7 @@ pub fn test_json(t: &StoredTest) -> serde_json::Value {
         "procedure_definition": t.procedure_json,
         "specimen_definition": t.specimen_json,
         "rig_definition": t.rig_json,
+        "decimation": t.decimation,
     })
 }
 
@@ -181,6 +182,16 @@ pub fn print_human(t: &StoredTest) {
     println!("ran {} ticks, {:.3} s", t.ticks, t.duration_s);
     for r in &t.results {
         println!("  {:<36} {:>14.6} {}", r.name, r.value, r.unit);
+    }
+    if !t.decimation.is_empty() {
+        let skipped: u64 = t.decimation.iter().map(|d| d.rows_skipped).sum();
+        println!("decimated: {skipped} samples skipped (the recorder fell behind):");
+        for d in &t.decimation {
+            println!(
+                "  ticks {}..={}: every {}th kept, {} kept, {} skipped",
+                d.first_tick, d.last_tick, d.factor, d.rows_kept, d.rows_skipped
+            );
+        }
     }
 }
 

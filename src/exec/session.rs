@@ -16,7 +16,7 @@ use crate::procedure::{self, Demand};
 use crate::record::{ResultValue, Sample, Status, TestHeader};
 use crate::rig::{AnyRig, EshParams, EshRig, NominalRig, Rig, UdpRig};
 use crate::specimen;
-use crate::store::{Recorder, Store, StoreError, StoredTest};
+use crate::store::{CHUNK_ROWS, Recorder, Store, StoreError, StoredTest};
 
 /// Controller choice.
 #[derive(
@@ -136,25 +136,22 @@ pub struct TestRun {
     pub interrupted_on_open: usize,
 }
 
-/// Adapts the recorder to the executive's sink: on a simulated rig the loop
-/// may wait for the writer (backpressure keeps the record complete and
-/// deterministic); when paced to the wall clock it never waits and counts
-/// what it drops. The optional live sink (Rerun, progress) gets the same
-/// samples and never waits (see [`crate::live`]).
+/// Adapts the recorder to the executive's sink. The loop never waits for
+/// the writer, on any rig: when the writer falls behind the recorder
+/// decimates and the record says so (the `decimation` table, the
+/// `rows_skipped` result); its queue is sized so that short tests are never
+/// decimated and stay deterministic (see [`Recorder`]). The optional live
+/// sink (Rerun, progress) gets the same samples and never waits (see
+/// [`crate::live`]).
 struct RecorderSink {
     rec: Recorder,
-    realtime: bool,
     live: Option<LiveSink>,
 }
 
 impl SampleSink for RecorderSink {
     #[inline]
     fn push(&mut self, s: &Sample) {
-        if self.realtime {
-            self.rec.push_nonblocking(*s);
-        } else {
-            self.rec.push(*s);
-        }
+        self.rec.push(*s);
         if let Some(live) = &mut self.live {
             live.push(s);
         }
@@ -286,16 +283,11 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
         env!("CARGO_PKG_VERSION"),
         env!("SERVOTEST_GIT_REV"),
     )?;
-    let rec = Recorder::start(&req.db, id, 4096)?;
+    let rec = Recorder::start(&req.db, id, CHUNK_ROWS)?;
     if let Some(live) = &live {
         live.begin(id, &header);
     }
-    // A hardware-clocked rig never waits for the recorder.
-    let mut sink = RecorderSink {
-        rec,
-        realtime: req.realtime || rig.real_time(),
-        live,
-    };
+    let mut sink = RecorderSink { rec, live };
     let report = run_test(
         &mut rig,
         &mut controller,
@@ -320,6 +312,12 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
             outcome.results.push(r("rows_recorded", st.rows_written));
             if st.rows_dropped > 0 {
                 outcome.results.push(r("rows_dropped", st.rows_dropped));
+            }
+            if st.rows_skipped > 0 {
+                outcome.results.push(r("rows_skipped", st.rows_skipped));
+                outcome
+                    .results
+                    .push(r("decimation_factor_max", st.max_factor));
             }
             st.rows_written == outcome.ticks && st.rows_dropped == 0
         }

@@ -22,7 +22,7 @@
 
 mod recorder;
 
-pub use recorder::{FLUSH_INTERVAL, QUEUE_CHUNKS, Recorder, RecorderStats};
+pub use recorder::{CHUNK_ROWS, FLUSH_INTERVAL, QUEUE_CHUNKS, Recorder, RecorderStats};
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -39,6 +39,10 @@ const MIGRATIONS: &[&str] = &[
     include_str!("../../db/0001_init.sql"),
     include_str!("../../db/0002_cycles.sql"),
     include_str!("../../db/0003_campaigns.sql"),
+    // 0004 is the `events` table of the other branch: on merging, list
+    // `0004_events.sql` here, before 0005 (which is written with IF NOT
+    // EXISTS so that a database that already has it migrates cleanly).
+    include_str!("../../db/0005_decimation.sql"),
 ];
 
 /// The schema version this build creates and understands (`PRAGMA user_version`).
@@ -271,6 +275,25 @@ pub struct StoredTest {
     pub finished: Option<String>,
     /// Named results, in the order they were given to [`Store::finish_test`].
     pub results: Vec<ResultValue>,
+    /// What the recorder decimated, in tick order; empty: every sample
+    /// offered was stored.
+    pub decimation: Vec<DecimationRange>,
+}
+
+/// One tick range that the [`Recorder`] decimated (a row of `decimation`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct DecimationRange {
+    /// First tick offered to the recorder in the range.
+    pub first_tick: u64,
+    /// Last tick offered in the range.
+    pub last_tick: u64,
+    /// Every `factor`-th sample offered was kept (counted from the start
+    /// of each recorder chunk in the range).
+    pub factor: u64,
+    /// Rows of the range that are in `samples`.
+    pub rows_kept: u64,
+    /// Samples offered in the range that were not stored.
+    pub rows_skipped: u64,
 }
 
 /// The answer to [`Store::query_readonly`], every value as text.
@@ -339,6 +362,96 @@ const SAMPLE_SELECT: &str = "SELECT tick, t_s, demand_v, model_v, load_v, load_k
 const SAMPLE_INSERT: &str = "INSERT INTO samples (test_id, tick, t_s, demand_v, model_v, load_v, \
      load_kn, stroke_mm, strain, command_v, gain_k1, gain_k2, gain_kr) \
      VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13)";
+
+/// Rows per multi-row sample `INSERT`. Measured with
+/// `cargo bench --bench recorder` (see `benches/recorder.rs`): the gain flattens
+/// out above a few dozen rows; 64 rows are 832 bound parameters, far below
+/// SQLite's limit of 32 766, and the statement text stays small (about 4 kB).
+pub const INSERT_BATCH_ROWS: usize = 64;
+
+/// Columns of a `samples` row (test_id plus the 12 of [`CSV_HEADER`]).
+const SAMPLE_COLUMNS: usize = 13;
+
+/// The multi-row insert of [`INSERT_BATCH_ROWS`] rows, built once.
+fn sample_insert_batch_sql() -> &'static str {
+    static SQL: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    SQL.get_or_init(|| {
+        let mut sql = String::from(
+            "INSERT INTO samples (test_id, tick, t_s, demand_v, model_v, load_v, load_kn, \
+             stroke_mm, strain, command_v, gain_k1, gain_k2, gain_kr) VALUES ",
+        );
+        for row in 0..INSERT_BATCH_ROWS {
+            if row > 0 {
+                sql.push(',');
+            }
+            sql.push('(');
+            for col in 0..SAMPLE_COLUMNS {
+                if col > 0 {
+                    sql.push(',');
+                }
+                let _ = write!(sql, "?{}", row * SAMPLE_COLUMNS + col + 1);
+            }
+            sql.push(')');
+        }
+        sql
+    })
+}
+
+/// An error inside [`insert_sample_rows`]: SQLite's, or a tick out of range.
+enum InsertError {
+    Sql(rusqlite::Error),
+    Store(StoreError),
+}
+
+impl From<rusqlite::Error> for InsertError {
+    fn from(e: rusqlite::Error) -> Self {
+        InsertError::Sql(e)
+    }
+}
+
+/// Binds the 13 columns of `s` (test `id`) at parameters `base + 1 ..= base + 13`.
+#[inline]
+fn bind_sample(
+    stmt: &mut rusqlite::CachedStatement<'_>,
+    base: usize,
+    id: i64,
+    s: &Sample,
+) -> Result<(), InsertError> {
+    let tick = to_i64(s.tick, "tick").map_err(InsertError::Store)?;
+    stmt.raw_bind_parameter(base + 1, id)?;
+    stmt.raw_bind_parameter(base + 2, tick)?;
+    for (i, v) in sample_reals(s).into_iter().enumerate() {
+        stmt.raw_bind_parameter(base + 3 + i, v)?;
+    }
+    Ok(())
+}
+
+/// Inserts `samples` of test `id` inside the caller's transaction.
+fn insert_sample_rows(
+    tx: &rusqlite::Transaction<'_>,
+    id: i64,
+    samples: &[Sample],
+) -> Result<(), InsertError> {
+    let mut batches = samples.chunks_exact(INSERT_BATCH_ROWS);
+    if batches.len() > 0 {
+        let mut insert = tx.prepare_cached(sample_insert_batch_sql())?;
+        for batch in batches.by_ref() {
+            for (row, s) in batch.iter().enumerate() {
+                bind_sample(&mut insert, row * SAMPLE_COLUMNS, id, s)?;
+            }
+            insert.raw_execute()?;
+        }
+    }
+    let rest = batches.remainder();
+    if !rest.is_empty() {
+        let mut insert = tx.prepare_cached(SAMPLE_INSERT)?;
+        for s in rest {
+            bind_sample(&mut insert, 0, id, s)?;
+            insert.raw_execute()?;
+        }
+    }
+    Ok(())
+}
 
 impl Store {
     /// Opens (creating it and its parent directories if needed) the database
@@ -573,7 +686,32 @@ impl Store {
             })
             .and_then(|rows| rows.collect::<rusqlite::Result<Vec<_>>>())
             .ctx(self, "get results")?;
-        raw.into_stored(results).map(Some)
+        let decimation = self.decimation(id)?;
+        raw.into_stored(results, decimation).map(Some)
+    }
+
+    /// The decimated tick ranges of test `id`, in tick order (empty: none).
+    pub fn decimation(&self, id: i64) -> Result<Vec<DecimationRange>> {
+        let mut stmt = self
+            .conn
+            .prepare_cached(
+                "SELECT first_tick, last_tick, factor, rows_kept, rows_skipped FROM decimation \
+                 WHERE test_id = ?1 ORDER BY first_tick",
+            )
+            .ctx(self, "read decimation")?;
+        let rows = stmt
+            .query_map([id], |r| {
+                Ok(DecimationRange {
+                    first_tick: r.get(0)?,
+                    last_tick: r.get(1)?,
+                    factor: r.get(2)?,
+                    rows_kept: r.get(3)?,
+                    rows_skipped: r.get(4)?,
+                })
+            })
+            .ctx(self, "read decimation")?;
+        rows.collect::<rusqlite::Result<Vec<_>>>()
+            .ctx(self, "read decimation")
     }
 
     /// All samples of test `id`, ordered by tick.
@@ -616,36 +754,91 @@ impl Store {
 
     /// Appends `samples` to test `id` in one transaction. A tick already
     /// stored for this test is an error (and nothing of this call is kept).
+    ///
+    /// Speed (the recorder's writer spends its time here): rows go in
+    /// [`INSERT_BATCH_ROWS`] at a time through one cached multi-row
+    /// `INSERT ... VALUES (...), (...), ...` whose parameters are bound one
+    /// by one (`raw_bind_parameter`, no parameter slice per row). Compared with
+    /// one single-row statement per sample this saves a `sqlite3_step` and
+    /// `sqlite3_reset` and the statement's setup per row. The rest of a
+    /// chunk (fewer than [`INSERT_BATCH_ROWS`] rows) uses the single-row
+    /// statement.
     pub fn insert_samples(&mut self, id: i64, samples: &[Sample]) -> Result<()> {
         if samples.is_empty() {
             return Ok(());
         }
         self.write("insert samples", |tx, sql_err| {
-            {
-                let mut insert = tx.prepare_cached(SAMPLE_INSERT).map_err(sql_err)?;
-                for s in samples {
-                    let tick = to_i64(s.tick, "tick")?;
-                    insert
-                        .execute(rusqlite::params![
-                            id,
-                            tick,
-                            s.t_s,
-                            s.demand_v,
-                            s.model_v,
-                            s.load_v,
-                            s.load_kn,
-                            s.stroke_mm,
-                            s.strain,
-                            s.command_v,
-                            s.gain_k1,
-                            s.gain_k2,
-                            s.gain_kr
-                        ])
-                        .map_err(sql_err)?;
-                }
-            }
+            insert_sample_rows(tx, id, samples).map_err(|e| match e {
+                InsertError::Sql(e) => sql_err(e),
+                InsertError::Store(e) => e,
+            })
+        })
+    }
+
+    /// The recorder's write: `samples` of test `id` and, if given, the
+    /// decimation range they belong to, in one transaction (so the record
+    /// never has rows without the note of what was skipped around them).
+    /// `merge`: the first tick of the stored range to extend with `dec`
+    /// (same factor, the chunk before); `None` inserts `dec` as a new range.
+    pub(crate) fn insert_chunk(
+        &mut self,
+        id: i64,
+        samples: &[Sample],
+        dec: Option<&DecimationRange>,
+        merge: Option<u64>,
+    ) -> Result<()> {
+        if samples.is_empty() && dec.is_none() {
+            return Ok(());
+        }
+        self.write("insert samples", |tx, sql_err| {
+            insert_sample_rows(tx, id, samples).map_err(|e| match e {
+                InsertError::Sql(e) => sql_err(e),
+                InsertError::Store(e) => e,
+            })?;
+            let Some(d) = dec else { return Ok(()) };
+            let first = to_i64(d.first_tick, "tick")?;
+            let last = to_i64(d.last_tick, "tick")?;
+            let factor = to_i64(d.factor, "factor")?;
+            let kept = to_i64(d.rows_kept, "rows")?;
+            let skipped = to_i64(d.rows_skipped, "rows")?;
+            let key = merge.map(|k| to_i64(k, "tick")).transpose()?;
+            match key {
+                Some(key) => tx
+                    .prepare_cached(
+                        "UPDATE decimation SET last_tick = ?3, rows_kept = rows_kept + ?4, \
+                         rows_skipped = rows_skipped + ?5 WHERE test_id = ?1 AND first_tick = ?2",
+                    )
+                    .and_then(|mut u| u.execute(rusqlite::params![id, key, last, kept, skipped]))
+                    .map_err(sql_err)?,
+                None => tx
+                    .prepare_cached(
+                        "INSERT INTO decimation (test_id, first_tick, last_tick, factor, \
+                         rows_kept, rows_skipped) VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+                    )
+                    .and_then(|mut i| {
+                        i.execute(rusqlite::params![id, first, last, factor, kept, skipped])
+                    })
+                    .map_err(sql_err)?,
+            };
             Ok(())
         })
+    }
+
+    /// Connection settings for the recorder's writer, which only appends.
+    /// `cache_size = -16384` (16 MiB instead of SQLite's 2 MiB): a chunk of
+    /// 4096 rows is about 100 pages, and the pages of the B-tree's right
+    /// edge and of the `tests` table (the foreign-key check of each row)
+    /// stay cached across commits.
+    fn tune_for_bulk_insert(&self) -> Result<()> {
+        self.conn
+            .pragma_update(None, "cache_size", -16_384)
+            .ctx(self, "set cache_size")?;
+        self.conn
+            .pragma_update(None, "foreign_keys", false)
+            .ctx(self, "set foreign_keys")?;
+        self.conn
+            .pragma_update(None, "wal_autocheckpoint", 8000)
+            .ctx(self, "set wal_autocheckpoint")
     }
 
     /// Records that campaign `campaign` ran `tests` (index, label, test id);
@@ -951,7 +1144,11 @@ impl RawTest {
         })
     }
 
-    fn into_stored(self, results: Vec<ResultValue>) -> Result<StoredTest> {
+    fn into_stored(
+        self,
+        results: Vec<ResultValue>,
+        decimation: Vec<DecimationRange>,
+    ) -> Result<StoredTest> {
         let id = self.id;
         let [procedure, specimen, controller, rig] = self.json;
         let parse = |column: &'static str, text: String| {
@@ -978,6 +1175,7 @@ impl RawTest {
             duration_s: self.duration_s,
             finished: self.finished,
             results,
+            decimation,
         })
     }
 }

@@ -1,16 +1,30 @@
 //! Background sample recording for one test: [`Recorder`].
 
 use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use super::{Result, Store, StoreError};
+use super::{DecimationRange, Result, Store, StoreError};
 use crate::record::Sample;
 
-/// Chunks the queue to the writer holds before [`Recorder::push`] blocks
-/// (or [`Recorder::push_nonblocking`] drops).
-pub const QUEUE_CHUNKS: usize = 8;
+/// Rows per chunk (one chunk = one transaction) that the session uses.
+pub const CHUNK_ROWS: usize = 4096;
+
+/// Chunks the queue to the writer holds before [`Recorder::push`] starts to
+/// decimate.
+///
+/// Why 32: with [`CHUNK_ROWS`] rows per chunk the queue holds 131 072 rows,
+/// and with the chunk being filled and the one being written, 139 264 rows
+/// fit in memory before a single sample has to be skipped, even if the
+/// writer wrote nothing at all meanwhile. So a short test (up to about
+/// 10^5 recorded samples) is never decimated, however slow the disk or busy
+/// the machine, and same-seed runs stay byte-identical. The price is memory:
+/// `(QUEUE_CHUNKS + 2) * CHUNK_ROWS` samples of 96 bytes, 13.4 MB, allocated
+/// once per test (pages are only touched when used).
+pub const QUEUE_CHUNKS: usize = 32;
 
 /// [`Recorder::tick_flush`] sends a partial chunk this long after the last send.
 pub const FLUSH_INTERVAL: Duration = Duration::from_millis(500);
@@ -20,48 +34,124 @@ pub const FLUSH_INTERVAL: Duration = Duration::from_millis(500);
 pub struct RecorderStats {
     /// Rows committed to the database.
     pub rows_written: u64,
-    /// Rows dropped: by [`Recorder::push_nonblocking`] because the queue was
-    /// full, or after the writer failed.
+    /// Rows dropped after the writer failed (nothing else drops rows).
     pub rows_dropped: u64,
+    /// Rows skipped by decimation because the writer fell behind; the
+    /// `decimation` table says which tick ranges and by what factor.
+    pub rows_skipped: u64,
+    /// The largest decimation factor used (1: none).
+    pub max_factor: u64,
     /// Transactions committed (one per chunk sent).
     pub commits: u64,
+}
+
+/// One chunk: rows kept, and how they were picked from the samples offered.
+#[derive(Debug)]
+struct Chunk {
+    rows: Vec<Sample>,
+    /// Every `factor`-th sample offered while this chunk was filled is in
+    /// `rows` (offered samples number 0, factor, 2 factor, ...).
+    factor: u64,
+    /// Samples offered to this chunk (kept or skipped).
+    offered: u64,
+    /// Tick of the first and last sample offered.
+    first_tick: u64,
+    last_tick: u64,
+}
+
+impl Chunk {
+    fn new(rows: Vec<Sample>, factor: u64) -> Chunk {
+        Chunk {
+            rows,
+            factor,
+            offered: 0,
+            first_tick: 0,
+            last_tick: 0,
+        }
+    }
+
+    /// The decimation record of this chunk, if it skipped anything.
+    fn decimation(&self) -> Option<DecimationRange> {
+        let kept = self.rows.len() as u64;
+        (self.factor > 1 && self.offered > kept).then_some(DecimationRange {
+            first_tick: self.first_tick,
+            last_tick: self.last_tick,
+            factor: self.factor,
+            rows_kept: kept,
+            rows_skipped: self.offered - kept,
+        })
+    }
+
+    /// Keeps every other row and doubles the factor: the rows left are the
+    /// offered samples number 0, 2 factor, 4 factor, ..., so the chunk stays
+    /// uniformly decimated. No allocation.
+    fn halve(&mut self) {
+        let mut i = 0usize;
+        self.rows.retain(|_| {
+            i += 1;
+            i % 2 == 1
+        });
+        self.factor = self.factor.saturating_mul(2);
+    }
 }
 
 /// What the writer thread reports when it ends normally.
 struct WriterStats {
     rows: u64,
+    skipped: u64,
+    max_factor: u64,
     commits: u64,
 }
 
-/// Writes the samples of one test on a background thread.
+/// Writes the samples of one test on a background thread; the control loop
+/// never waits for it.
 ///
 /// The control loop owns a [`Recorder`]; a writer thread owns its own
 /// [`Store`] connection on the same database. Samples go into a preallocated
 /// chunk (a `Vec<Sample>` with capacity `chunk_rows`); a full chunk is sent
-/// over a bounded channel of [`QUEUE_CHUNKS`] chunks to the writer, which
-/// inserts it in one transaction (one chunk = one commit) and sends the
-/// emptied `Vec` back for reuse. All `QUEUE_CHUNKS + 2` chunks are allocated
-/// in [`Recorder::start`], so the loop side allocates nothing afterwards.
+/// over a bounded channel of `queue_chunks` chunks ([`QUEUE_CHUNKS`]) to the
+/// writer, which inserts it in one transaction (one chunk = one commit,
+/// together with its decimation record) and sends the emptied `Vec` back
+/// for reuse. All `queue_chunks + 2` chunks are allocated in
+/// [`Recorder::start`], so the loop side allocates nothing afterwards.
 ///
-/// Why `QUEUE_CHUNKS + 2` is always enough: a chunk is in exactly one place
+/// Why `queue_chunks + 2` is always enough: a chunk is in exactly one place
 /// (the loop, the queue, the writer, the return channel). Right after the
-/// loop has sent a chunk, at most `QUEUE_CHUNKS` are queued and one is with
+/// loop has sent a chunk, at most `queue_chunks` are queued and one is with
 /// the writer, so at least one is waiting in the return channel.
+///
+/// **Never waiting: decimation.** When the chunk is full and the queue too
+/// (the writer is behind: slow disk, another process holding the database's
+/// write lock, a busy machine), [`Recorder::push`] does not wait and does not
+/// drop a run of samples. It halves the chunk in place, keeping every other
+/// row, and doubles the chunk's decimation factor N: the chunk then holds
+/// every N-th sample offered since it was started, and takes every N-th from
+/// now on. While the queue stays full N keeps doubling (the record thins out
+/// evenly rather than losing its end). When a chunk is sent and the queue is
+/// at most half full again (the writer caught up), the next chunk starts
+/// with N = 1; if the queue is still more than half full it keeps N, so a
+/// writer that is just keeping up is not flooded again at once; and while
+/// decimating, a push that finds the writer idle (everything sent is
+/// committed) sends the partial chunk at once, so recovery does not wait
+/// for a sparse chunk to fill. Which
+/// samples are kept depends only on the sample count and on when the queue
+/// was full, so the scheme is as deterministic as a race with a disk can be,
+/// and with the queue sized as [`QUEUE_CHUNKS`] explains, short tests never
+/// decimate at all.
+///
+/// **The record says what was decimated.** Each chunk sent with N > 1 and
+/// something skipped comes with a [`DecimationRange`] (first and last tick
+/// offered, N, rows kept and skipped) that the writer stores in the
+/// `decimation` table in the same transaction as the rows, merging it into
+/// the previous range when that one had the same N. So for every test,
+/// rows in `samples` + the `rows_skipped` of its ranges = samples offered.
 ///
 /// Commit cadence: the loop calls [`Recorder::tick_flush`] with the current
 /// time (cheap: one comparison). If more than [`FLUSH_INTERVAL`] (0.5 s) has
-/// passed since the last chunk was sent, the partial chunk is sent too. As
-/// the writer commits every chunk it receives, samples flowing at any rate
-/// are committed within about a second of wall time (0.5 s plus the time to
-/// write the chunks queued before it).
-///
-/// Two ways to push: [`Recorder::push`] blocks while the queue is full
-/// (simulated rigs: complete, deterministic records), and
-/// [`Recorder::push_nonblocking`] drops and counts the sample instead (real
-/// rigs: the loop never waits for the disk).
-///
-/// Memory: `(QUEUE_CHUNKS + 2) * chunk_rows` samples of 96 bytes (3.9 MB
-/// for 4096-row chunks).
+/// passed since the last chunk was sent, the partial chunk is sent too (if
+/// the queue has room). As the writer commits every chunk it receives,
+/// samples flowing at any rate are committed within about a second of wall
+/// time when the writer keeps up.
 ///
 /// A writer error (for example a duplicate tick) ends the writer thread;
 /// later pushes count their samples as dropped, and [`Recorder::finish`]
@@ -70,12 +160,16 @@ struct WriterStats {
 /// samples), but discards the statistics and any error.
 #[derive(Debug)]
 pub struct Recorder {
-    chunk: Vec<Sample>,
+    chunk: Chunk,
     chunk_rows: usize,
+    queue_chunks: u64,
     /// `None` once finished (or after the writer hung up).
-    full_tx: Option<SyncSender<Vec<Sample>>>,
+    full_tx: Option<SyncSender<Chunk>>,
     empty_rx: Receiver<Vec<Sample>>,
     writer: Option<JoinHandle<Result<WriterStats>>>,
+    /// Chunks sent, and chunks the writer has committed (its counter).
+    sent: u64,
+    committed: Arc<AtomicU64>,
     dropped: u64,
     last_send: Instant,
 }
@@ -84,74 +178,149 @@ impl Recorder {
     /// Opens the database at `path` on a new connection (without marking
     /// `running` tests interrupted: `test_id` is one), checks that test
     /// `test_id` exists, and starts the writer thread. `chunk_rows` (at
-    /// least 1; 4096 is a good size) rows are written per transaction.
+    /// least 1; [`CHUNK_ROWS`] is a good size) rows are written per
+    /// transaction, with a queue of [`QUEUE_CHUNKS`] chunks.
     pub fn start(path: &Path, test_id: i64, chunk_rows: usize) -> Result<Recorder> {
+        Recorder::start_with_queue(path, test_id, chunk_rows, QUEUE_CHUNKS)
+    }
+
+    /// [`Recorder::start`] with a queue of `queue_chunks` (at least 1)
+    /// chunks instead of [`QUEUE_CHUNKS`].
+    pub fn start_with_queue(
+        path: &Path,
+        test_id: i64,
+        chunk_rows: usize,
+        queue_chunks: usize,
+    ) -> Result<Recorder> {
         let mut store = Store::open_rw(path, false)?;
         store.require_test(test_id)?;
+        store.tune_for_bulk_insert()?;
         let chunk_rows = chunk_rows.max(1);
-        let pool = QUEUE_CHUNKS + 2;
-        let (full_tx, full_rx) = sync_channel::<Vec<Sample>>(QUEUE_CHUNKS);
+        let queue_chunks = queue_chunks.max(1);
+        let pool = queue_chunks + 2;
+        let (full_tx, full_rx) = sync_channel::<Chunk>(queue_chunks);
         let (empty_tx, empty_rx) = sync_channel::<Vec<Sample>>(pool);
         for _ in 1..pool {
             // Cannot fail: the channel has room for the whole pool and
             // `empty_rx` is alive.
             let _ = empty_tx.try_send(Vec::with_capacity(chunk_rows));
         }
+        let committed = Arc::new(AtomicU64::new(0));
+        let done = Arc::clone(&committed);
         let writer = std::thread::Builder::new()
             .name(format!("recorder-{test_id}"))
             .spawn(move || {
                 let mut stats = WriterStats {
                     rows: 0,
+                    skipped: 0,
+                    max_factor: 1,
                     commits: 0,
                 };
-                for mut chunk in full_rx {
-                    store.insert_samples(test_id, &chunk)?;
-                    stats.rows += chunk.len() as u64;
+                // The decimation range the previous chunk wrote, if any
+                // (its first tick is the key to merge into).
+                let mut open: Option<DecimationRange> = None;
+                for chunk in full_rx {
+                    let dec = chunk.decimation();
+                    let merge = match (&open, &dec) {
+                        (Some(o), Some(d)) if o.factor == d.factor => Some(o.first_tick),
+                        _ => None,
+                    };
+                    store.insert_chunk(test_id, &chunk.rows, dec.as_ref(), merge)?;
+                    stats.rows += chunk.rows.len() as u64;
                     stats.commits += 1;
-                    chunk.clear();
+                    if let Some(d) = &dec {
+                        stats.skipped += d.rows_skipped;
+                        stats.max_factor = stats.max_factor.max(d.factor);
+                    }
+                    open = match (merge, dec) {
+                        (Some(first), Some(d)) => Some(DecimationRange {
+                            first_tick: first,
+                            ..d
+                        }),
+                        (None, d) => d,
+                        (Some(_), None) => None,
+                    };
+                    let mut rows = chunk.rows;
+                    rows.clear();
                     // Full only if the loop had to allocate extra chunks.
-                    let _ = empty_tx.try_send(chunk);
+                    let _ = empty_tx.try_send(rows);
+                    done.fetch_add(1, Ordering::Release);
                 }
                 Ok(stats)
             })
             .map_err(StoreError::Spawn)?;
         Ok(Recorder {
-            chunk: Vec::with_capacity(chunk_rows),
+            chunk: Chunk::new(Vec::with_capacity(chunk_rows), 1),
             chunk_rows,
+            queue_chunks: queue_chunks as u64,
             full_tx: Some(full_tx),
             empty_rx,
             writer: Some(writer),
+            sent: 0,
+            committed,
             dropped: 0,
             last_send: Instant::now(),
         })
     }
 
-    /// Records `s`, blocking while the writer's queue is full.
+    /// Records `s` (or skips it, by decimation). Never blocks and never
+    /// allocates: see the type's documentation.
     pub fn push(&mut self, s: Sample) {
-        if self.chunk.len() >= self.chunk_rows {
-            self.send(true);
+        if self.full_tx.is_none() {
+            self.dropped += 1;
+            return;
         }
-        self.store(s);
+        if self.is_kept() && self.chunk.rows.len() >= self.chunk_rows && !self.send(false) {
+            if self.full_tx.is_none() {
+                self.dropped += 1;
+                return;
+            }
+            // Queue full: thin the chunk out until `s` is skipped or fits.
+            // Ends: with one row left, a factor above `offered` skips `s`.
+            while self.is_kept() && self.chunk.rows.len() >= self.chunk_rows {
+                self.chunk.halve();
+            }
+        } else if self.chunk.factor > 1
+            && self.is_kept()
+            && self.sent == self.committed.load(Ordering::Acquire)
+        {
+            // Decimating, and the writer has committed everything: send the
+            // partial chunk now so that the next one starts at factor 1
+            // (one atomic load per kept sample, only while decimating).
+            self.send(false);
+        }
+        self.offer(s);
     }
 
-    /// Records `s` if there is room; when the chunk is full and the queue
-    /// too, drops `s`, counts it and returns `false`. Never blocks.
-    pub fn push_nonblocking(&mut self, s: Sample) -> bool {
-        if self.chunk.len() >= self.chunk_rows && !self.send(false) {
+    /// Records `s`, waiting while the queue is full; never decimates. For
+    /// bulk imports and the ingest benchmark, which want every row and can
+    /// wait: the control loop uses [`Recorder::push`].
+    pub fn push_blocking(&mut self, s: Sample) {
+        if self.full_tx.is_none() {
             self.dropped += 1;
-            return false;
+            return;
         }
-        self.store(s)
+        if self.is_kept() && self.chunk.rows.len() >= self.chunk_rows && !self.send(true) {
+            self.dropped += 1; // the writer is gone
+            return;
+        }
+        self.offer(s);
     }
 
     /// Sends the partial chunk if more than [`FLUSH_INTERVAL`] has passed
     /// since the last send, so it is committed soon. Call it every tick (or
     /// every few ticks) with the current time; it never blocks.
     pub fn tick_flush(&mut self, now: Instant) {
-        if !self.chunk.is_empty() && now.saturating_duration_since(self.last_send) > FLUSH_INTERVAL
+        if !self.chunk.rows.is_empty()
+            && now.saturating_duration_since(self.last_send) > FLUSH_INTERVAL
         {
             self.send(false);
         }
+    }
+
+    /// The decimation factor of the chunk being filled (1: every sample kept).
+    pub fn factor(&self) -> u64 {
+        self.chunk.factor
     }
 
     /// Rows dropped so far (see [`RecorderStats::rows_dropped`]).
@@ -167,18 +336,31 @@ impl Recorder {
         Ok(RecorderStats {
             rows_written: stats.rows,
             rows_dropped: self.dropped,
+            rows_skipped: stats.skipped,
+            max_factor: stats.max_factor,
             commits: stats.commits,
         })
     }
 
-    /// Puts `s` in the current chunk, or counts it dropped if the writer is gone.
-    fn store(&mut self, s: Sample) -> bool {
-        if self.full_tx.is_none() {
-            self.dropped += 1;
-            return false;
+    /// Whether the next sample offered to the current chunk is one to keep.
+    #[inline]
+    fn is_kept(&self) -> bool {
+        self.chunk.offered % self.chunk.factor == 0
+    }
+
+    /// Offers `s` to the current chunk, which has room if `s` is kept.
+    #[inline]
+    fn offer(&mut self, s: Sample) {
+        let keep = self.is_kept();
+        let c = &mut self.chunk;
+        if c.offered == 0 {
+            c.first_tick = s.tick;
         }
-        self.chunk.push(s);
-        true
+        c.offered += 1;
+        c.last_tick = s.tick;
+        if keep {
+            c.rows.push(s);
+        }
     }
 
     /// Sends the current chunk (blocking or not) and takes an empty one.
@@ -188,8 +370,12 @@ impl Recorder {
         let Some(tx) = &self.full_tx else {
             return false;
         };
+        let factor = self.chunk.factor;
+        // Chunks ahead of this one, queued or being written (read before
+        // sending: afterwards the writer may already have committed it).
+        let backlog = self.sent - self.committed.load(Ordering::Acquire);
         // `Vec::new` does not allocate; the chunk comes back if refused.
-        let chunk = std::mem::take(&mut self.chunk);
+        let chunk = std::mem::replace(&mut self.chunk, Chunk::new(Vec::new(), factor));
         let sent = if block {
             tx.send(chunk).map_err(|e| TrySendError::Disconnected(e.0))
         } else {
@@ -197,11 +383,19 @@ impl Recorder {
         };
         match sent {
             Ok(()) => {
-                // Never empty (see the module doc); allocating beats losing data.
-                self.chunk = self
+                self.sent += 1;
+                // Caught up (queue at most half full): back to every sample.
+                let factor = if 2 * backlog <= self.queue_chunks {
+                    1
+                } else {
+                    factor
+                };
+                // Never empty (see the type's doc); allocating beats losing data.
+                let rows = self
                     .empty_rx
                     .try_recv()
                     .unwrap_or_else(|_| Vec::with_capacity(self.chunk_rows));
+                self.chunk = Chunk::new(rows, factor);
                 self.last_send = Instant::now();
                 true
             }
@@ -210,8 +404,8 @@ impl Recorder {
                 false
             }
             Err(TrySendError::Disconnected(mut chunk)) => {
-                self.dropped += chunk.len() as u64;
-                chunk.clear();
+                self.dropped += chunk.rows.len() as u64;
+                chunk.rows.clear();
                 self.chunk = chunk;
                 self.full_tx = None;
                 false
@@ -222,7 +416,7 @@ impl Recorder {
     /// Sends the partial chunk, closes the queue and joins the writer.
     /// `None` if there is no writer any more or it panicked.
     fn shut_down(&mut self) -> Option<Result<WriterStats>> {
-        if !self.chunk.is_empty() {
+        if self.chunk.offered > 0 {
             self.send(true);
         }
         self.full_tx = None;
