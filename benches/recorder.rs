@@ -15,11 +15,19 @@
 //!   so the recorder decimates: the cost per sample the loop pays when the
 //!   disk falls behind.
 //!
+//!
+//! The `recorder-cpu` group runs the ingest and the single-row reference
+//! again, timed in CPU seconds of the whole process (both threads, from
+//! `/proc/self/stat`, 10 ms resolution) instead of wall time: on a shared
+//! machine the wall-time figures move with the other load, the CPU cost
+//! per row much less. Its "throughput" is rows per CPU-second.
+//!
 //! `cargo bench --bench recorder`
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+use criterion::measurement::{Measurement, ValueFormatter, WallTime};
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use servotest::record::{Sample, TestHeader};
 use servotest::store::{CHUNK_ROWS, Recorder, Store};
@@ -105,6 +113,75 @@ fn single_row_insert(path: &Path, id: i64, rows: &[Sample]) {
     }
 }
 
+/// CPU time (user + system) of this process, all threads.
+struct ProcessCpu;
+
+fn process_cpu() -> Duration {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap();
+    // Fields after the command name (which ends with the last ')').
+    let rest = &stat[stat.rfind(')').unwrap() + 2..];
+    let f: Vec<&str> = rest.split(' ').collect();
+    // utime and stime are fields 14 and 15 of stat(5): 12 and 13 here.
+    let ticks: u64 = f[11].parse::<u64>().unwrap() + f[12].parse::<u64>().unwrap();
+    Duration::from_millis(ticks * 10) // USER_HZ = 100 (getconf CLK_TCK)
+}
+
+static WALL: WallTime = WallTime;
+
+impl Measurement for ProcessCpu {
+    type Intermediate = Duration;
+    type Value = Duration;
+    fn start(&self) -> Duration {
+        process_cpu()
+    }
+    fn end(&self, i: Duration) -> Duration {
+        process_cpu().saturating_sub(i)
+    }
+    fn add(&self, a: &Duration, b: &Duration) -> Duration {
+        *a + *b
+    }
+    fn zero(&self) -> Duration {
+        Duration::ZERO
+    }
+    fn to_f64(&self, v: &Duration) -> f64 {
+        v.as_nanos() as f64
+    }
+    fn formatter(&self) -> &dyn ValueFormatter {
+        WALL.formatter()
+    }
+}
+
+fn bench_cpu(c: &mut Criterion<ProcessCpu>) {
+    let rows: Vec<Sample> = (0..ROWS).map(sample).collect();
+    let mut g = c.benchmark_group("recorder-cpu");
+    g.sample_size(10).measurement_time(Duration::from_secs(10));
+    g.throughput(Throughput::Elements(ROWS));
+    g.bench_function("recorder-ingest-1e6-rows", |b| {
+        b.iter_batched(
+            fresh,
+            |(dir, path, id)| {
+                let mut rec = Recorder::start(&path, id, CHUNK_ROWS).unwrap();
+                for s in &rows {
+                    rec.push_blocking(*s);
+                }
+                (dir, rec.finish().unwrap())
+            },
+            BatchSize::PerIteration,
+        )
+    });
+    g.bench_function("single-row-insert-1e6-rows", |b| {
+        b.iter_batched(
+            fresh,
+            |(dir, path, id)| {
+                single_row_insert(&path, id, &rows);
+                dir
+            },
+            BatchSize::PerIteration,
+        )
+    });
+    g.finish();
+}
+
 fn bench(c: &mut Criterion) {
     let rows: Vec<Sample> = (0..ROWS).map(sample).collect();
     let mut g = c.benchmark_group("recorder");
@@ -173,4 +250,9 @@ fn bench(c: &mut Criterion) {
 }
 
 criterion_group!(benches, bench);
-criterion_main!(benches);
+criterion_group! {
+    name = cpu;
+    config = Criterion::default().with_measurement(ProcessCpu);
+    targets = bench_cpu
+}
+criterion_main!(benches, cpu);

@@ -6,7 +6,13 @@
 //!   tracked with `PRAGMA user_version`) and refuses a database made by a
 //!   newer servotest;
 //! * opens read-write connections in WAL mode with `synchronous=NORMAL` and
-//!   foreign keys on, and read-only connections for ad-hoc queries;
+//!   foreign keys on, and read-only connections for ad-hoc queries.
+//!   Durability of WAL + NORMAL: a commit is not fsynced (the WAL is synced
+//!   at each checkpoint), so a power loss or OS crash may lose the last
+//!   commits (at most the last second or so of samples); it never corrupts
+//!   the file, and a killed process (SIGKILL) loses nothing that was
+//!   committed (`tests/kill.rs`). FULL would add an fsync to every
+//!   recorder commit for no gain in consistency;
 //! * marks tests left `running` by a process that died as `interrupted`
 //!   when the database is next opened read-write;
 //! * stores and reads back [`TestHeader`]s, [`TestOutcome`]s and
@@ -47,6 +53,20 @@ const MIGRATIONS: &[&str] = &[
 
 /// The schema version this build creates and understands (`PRAGMA user_version`).
 pub const SCHEMA_VERSION: i64 = MIGRATIONS.len() as i64;
+
+/// Page size of new database files, bytes (SQLite's default is 4096).
+///
+/// Why 16 KiB: the recorder appends to the `samples` B-tree, a WITHOUT
+/// ROWID (index) tree, for which SQLite has no cheap append split, so every
+/// full leaf costs a rebalance over its siblings; four times fewer, larger
+/// pages mean fewer splits, WAL frame headers and checksums. Measured in CPU
+/// time, which the other load of the shared 2-core machine disturbs less
+/// than wall time (`cargo bench --bench recorder -- recorder-cpu/recorder-ingest`):
+/// 802 ms of CPU per 10^6 rows with 4 KiB pages, 731 ms with 16 KiB (-9 %).
+/// 64 KiB pages looked worse in wall time (a partly filled page is
+/// rewritten whole to the WAL at every commit). Existing files keep their
+/// page size (SQLite only applies it to an empty file).
+pub const PAGE_SIZE: i64 = 16_384;
 
 /// How long a connection waits for another connection's write lock.
 const BUSY_TIMEOUT: Duration = Duration::from_secs(5);
@@ -363,10 +383,11 @@ const SAMPLE_INSERT: &str = "INSERT INTO samples (test_id, tick, t_s, demand_v, 
      load_kn, stroke_mm, strain, command_v, gain_k1, gain_k2, gain_kr) \
      VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13)";
 
-/// Rows per multi-row sample `INSERT`. Measured with
-/// `cargo bench --bench recorder` (see `benches/recorder.rs`): the gain flattens
-/// out above a few dozen rows; 64 rows are 832 bound parameters, far below
-/// SQLite's limit of 32 766, and the statement text stays small (about 4 kB).
+/// Rows per multi-row sample `INSERT`: 64 rows are 832 bound parameters,
+/// far below SQLite's limit of 32 766, and the statement text stays small
+/// (about 4 kB). Not tuned: `perf` shows the time in SQLite's B-tree insert,
+/// page rebalancing and commit/checkpoint rather than in per-statement
+/// overhead, so other batch sizes were not measured.
 pub const INSERT_BATCH_ROWS: usize = 64;
 
 /// Columns of a `samples` row (test_id plus the 12 of [`CSV_HEADER`]).
@@ -507,6 +528,9 @@ impl Store {
         conn.busy_timeout(BUSY_TIMEOUT).map_err(open_err)?;
         // Refuse a newer database before touching it (even its journal mode).
         check_version(&conn, path)?;
+        // Only takes effect on a new, empty file (see `PAGE_SIZE`).
+        conn.pragma_update(None, "page_size", PAGE_SIZE)
+            .map_err(open_err)?;
         conn.pragma_update_and_check(None, "journal_mode", "WAL", |r| r.get::<_, String>(0))
             .map_err(open_err)?;
         conn.pragma_update(None, "synchronous", "NORMAL")
@@ -825,20 +849,21 @@ impl Store {
     }
 
     /// Connection settings for the recorder's writer, which only appends.
-    /// `cache_size = -16384` (16 MiB instead of SQLite's 2 MiB): a chunk of
-    /// 4096 rows is about 100 pages, and the pages of the B-tree's right
-    /// edge and of the `tests` table (the foreign-key check of each row)
-    /// stay cached across commits.
+    ///
+    /// * `cache_size = -16384` (16 MiB instead of SQLite's 2 MiB): the pages
+    ///   of the B-tree's right edge stay cached across commits.
+    /// * `foreign_keys = OFF` on this connection only: otherwise every row
+    ///   looks its parent up in `tests` (about 4 % of the insert time in
+    ///   `perf`). [`Recorder::start`] checks once that the test exists, the
+    ///   writer inserts nothing else, and the cascade on deleting a test is
+    ///   done by the connection that deletes.
     fn tune_for_bulk_insert(&self) -> Result<()> {
         self.conn
             .pragma_update(None, "cache_size", -16_384)
             .ctx(self, "set cache_size")?;
         self.conn
             .pragma_update(None, "foreign_keys", false)
-            .ctx(self, "set foreign_keys")?;
-        self.conn
-            .pragma_update(None, "wal_autocheckpoint", 8000)
-            .ctx(self, "set wal_autocheckpoint")
+            .ctx(self, "set foreign_keys")
     }
 
     /// Records that campaign `campaign` ran `tests` (index, label, test id);
