@@ -345,7 +345,7 @@ impl Recorder {
     /// Whether the next sample offered to the current chunk is one to keep.
     #[inline]
     fn is_kept(&self) -> bool {
-        self.chunk.offered % self.chunk.factor == 0
+        self.chunk.offered.is_multiple_of(self.chunk.factor)
     }
 
     /// Offers `s` to the current chunk, which has room if `s` is kept.
