@@ -621,7 +621,25 @@ fn recorder_loop_side_does_not_allocate_per_sample() {
     // Zero in practice; a handful of one-time std allocations would be fine,
     // one per chunk (782 chunks) or per sample would not.
     assert!(allocs < 16, "{allocs} allocations for {n} samples");
+    // Again with the writer stalled (another connection holds the write
+    // lock), so that the pushes go through the decimation path.
+    let lock = rusqlite::Connection::open(&path).unwrap();
+    lock.execute_batch("BEGIN IMMEDIATE").unwrap();
+    let before = allocs_on_this_thread();
+    for _ in 0..n {
+        rec.push(sample(k));
+        rec.tick_flush(std::time::Instant::now());
+        k += 1;
+    }
+    let allocs = allocs_on_this_thread() - before;
+    assert!(rec.factor() > 1, "decimating");
+    assert!(
+        allocs < 16,
+        "{allocs} allocations for {n} decimated samples"
+    );
+    drop(lock);
     let stats = rec.finish().unwrap();
+    assert!(stats.rows_skipped > 0);
     assert_eq!(
         stats.rows_written + stats.rows_skipped + stats.rows_dropped,
         k

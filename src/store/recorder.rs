@@ -287,7 +287,10 @@ impl Recorder {
             // Decimating, and the writer has committed everything: send the
             // partial chunk now so that the next one starts at factor 1
             // (one atomic load per kept sample, only while decimating).
-            self.send(false);
+            if !self.send(false) && self.full_tx.is_none() {
+                self.dropped += 1;
+                return;
+            }
         }
         self.offer(s);
     }
