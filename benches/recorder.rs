@@ -1,12 +1,12 @@
 //! Recorder ingest into SQLite, rows per second:
 //!
 //! * `recorder-ingest-1e6-rows`: 10^6 samples through [`Recorder`] (the
-//!   bounded queue and the writer thread, 4096-row chunks, one transaction
+//!   bounded queue and the writer thread, `CHUNK_ROWS`-row chunks, one transaction
 //!   each), from the first push to the last commit. `push_blocking`, so that
 //!   every row is written and the figure is the writer's rate, not how fast
 //!   decimation can skip;
 //! * `insert-samples-1e6-rows`: the writer's work alone, `Store::insert_samples`
-//!   on 4096-row chunks on the calling thread;
+//!   on `CHUNK_ROWS`-row chunks on the calling thread;
 //! * `single-row-insert-1e6-rows`: the same rows with the one-row prepared
 //!   `INSERT` per sample that the store used before the multi-row insert
 //!   (the reference the speed-up is measured against);
@@ -73,7 +73,7 @@ fn fresh() -> (tempfile::TempDir, PathBuf, i64) {
 }
 
 /// The pre-batching insert: one single-row prepared statement per sample,
-/// one transaction per 4096-row chunk, on a connection set up like the
+/// one transaction per `CHUNK_ROWS`-row chunk, on a connection set up like the
 /// store's (WAL, synchronous=NORMAL, foreign keys on).
 fn single_row_insert(path: &Path, id: i64, rows: &[Sample]) {
     let mut c = rusqlite::Connection::open(path).unwrap();

@@ -11,20 +11,28 @@ use super::{DecimationRange, Result, Store, StoreError};
 use crate::record::Sample;
 
 /// Rows per chunk (one chunk = one transaction) that the session uses.
-pub const CHUNK_ROWS: usize = 4096;
+///
+/// Why 16 384 rather than 4096: fewer, larger commits cost less per row
+/// (commit bookkeeping, and the partly filled pages at the B-tree's right
+/// edge that each commit writes to the WAL again). Measured in process CPU time
+/// (`cargo bench --bench recorder -- recorder-cpu/recorder-ingest`, shared
+/// machine): 775 ms per 10^6 rows with 4096-row chunks, 717 ms with 16 384.
+/// Commit latency does not grow with it: [`FLUSH_INTERVAL`] still sends
+/// a partial chunk after 0.5 s.
+pub const CHUNK_ROWS: usize = 16_384;
 
 /// Chunks the queue to the writer holds before [`Recorder::push`] starts to
 /// decimate.
 ///
-/// Why 32: with [`CHUNK_ROWS`] rows per chunk the queue holds 131 072 rows,
-/// and with the chunk being filled and the one being written, 139 264 rows
+/// Why 8: with [`CHUNK_ROWS`] rows per chunk the queue holds 131 072 rows.
+/// Add the chunk being filled and the one being written, and 163 840 rows
 /// fit in memory before a single sample has to be skipped, even if the
-/// writer wrote nothing at all meanwhile. So a short test (up to about
+/// writer writes nothing at all meanwhile. So a short test (up to about
 /// 10^5 recorded samples) is never decimated, however slow the disk or busy
 /// the machine, and same-seed runs stay byte-identical. The price is memory:
-/// `(QUEUE_CHUNKS + 2) * CHUNK_ROWS` samples of 96 bytes, 13.4 MB, allocated
-/// once per test (pages are only touched when used).
-pub const QUEUE_CHUNKS: usize = 32;
+/// `(QUEUE_CHUNKS + 2) * CHUNK_ROWS` samples of 96 bytes, 15.7 MB, allocated
+/// once per test. Only the pages that get used are touched.
+pub const QUEUE_CHUNKS: usize = 8;
 
 /// [`Recorder::tick_flush`] sends a partial chunk this long after the last send.
 pub const FLUSH_INTERVAL: Duration = Duration::from_millis(500);
