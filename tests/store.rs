@@ -119,13 +119,15 @@ fn migrations_create_tables_and_set_user_version() {
         [
             "campaign_tests",
             "cycles",
+            "decimation",
             "events",
             "results",
             "samples",
             "tests"
         ]
     );
-    assert_eq!(SCHEMA_VERSION, 4);
+    // 0001_init to 0005_decimation.
+    assert_eq!(SCHEMA_VERSION, 5);
     assert_eq!(scalar(&store, "PRAGMA user_version"), SCHEMA_VERSION);
     let mode: String = rusqlite::Connection::open(&path)
         .and_then(|c| c.pragma_query_value(None, "journal_mode", |r| r.get(0)))
@@ -420,7 +422,13 @@ fn running_test_is_marked_interrupted_on_reopen_with_samples_kept() {
             store.get_test(dead).unwrap().unwrap().status,
             Status::Running
         );
-        assert_eq!(rec.finish().unwrap(), RecorderStats::default());
+        assert_eq!(
+            rec.finish().unwrap(),
+            RecorderStats {
+                max_factor: 1,
+                ..RecorderStats::default()
+            }
+        );
         (dead, done)
         // Dropped without finish_test: the process "died".
     };
@@ -470,6 +478,8 @@ fn recorder_writes_every_row_across_chunks_and_csv_is_reproducible() {
             RecorderStats {
                 rows_written: n,
                 rows_dropped: 0,
+                rows_skipped: 0,
+                max_factor: 1,
                 commits: 3
             }
         );
@@ -563,13 +573,24 @@ fn nonblocking_recorder_accounts_for_every_sample() {
         .create_test(&header("s", "p", "mcs", 1), "h", "v", "r")
         .unwrap();
     let n = 50_000u64;
-    let mut rec = Recorder::start(&path, id, 64).unwrap();
-    let accepted = (0..n).filter(|&k| rec.push_nonblocking(sample(k))).count() as u64;
+    // A small queue (2 chunks of 64 rows): whether it decimates depends on
+    // the machine; the accounting must hold either way.
+    let mut rec = Recorder::start_with_queue(&path, id, 64, 2).unwrap();
+    for k in 0..n {
+        rec.push(sample(k));
+    }
     let stats = rec.finish().unwrap();
-    assert_eq!(stats.rows_written + stats.rows_dropped, n);
-    assert_eq!(stats.rows_written, accepted);
+    assert_eq!(stats.rows_dropped, 0);
+    assert_eq!(stats.rows_written + stats.rows_skipped, n);
+    let skipped: u64 = store
+        .decimation(id)
+        .unwrap()
+        .iter()
+        .map(|d| d.rows_skipped)
+        .sum();
+    assert_eq!(skipped, stats.rows_skipped);
     let stored = store.samples(id).unwrap();
-    assert_eq!(stored.len() as u64, accepted);
+    assert_eq!(stored.len() as u64, stats.rows_written);
     assert!(stored.windows(2).all(|w| w[0].tick < w[1].tick));
     assert!(stored.iter().all(|s| *s == sample(s.tick)));
 }
@@ -592,12 +613,8 @@ fn recorder_loop_side_does_not_allocate_per_sample() {
     }
     let before = allocs_on_this_thread();
     let n = 200_000;
-    for i in 0..n {
-        if i % 2 == 0 {
-            rec.push(sample(k));
-        } else {
-            rec.push_nonblocking(sample(k));
-        }
+    for _ in 0..n {
+        rec.push(sample(k));
         rec.tick_flush(std::time::Instant::now());
         k += 1;
     }
@@ -605,8 +622,29 @@ fn recorder_loop_side_does_not_allocate_per_sample() {
     // Zero in practice; a handful of one-time std allocations would be fine,
     // one per chunk (782 chunks) or per sample would not.
     assert!(allocs < 16, "{allocs} allocations for {n} samples");
+    // Again with the writer stalled (another connection holds the write
+    // lock), so that the pushes go through the decimation path.
+    let lock = rusqlite::Connection::open(&path).unwrap();
+    lock.execute_batch("BEGIN IMMEDIATE").unwrap();
+    let before = allocs_on_this_thread();
+    for _ in 0..n {
+        rec.push(sample(k));
+        rec.tick_flush(std::time::Instant::now());
+        k += 1;
+    }
+    let allocs = allocs_on_this_thread() - before;
+    assert!(rec.factor() > 1, "decimating");
+    assert!(
+        allocs < 16,
+        "{allocs} allocations for {n} decimated samples"
+    );
+    drop(lock);
     let stats = rec.finish().unwrap();
-    assert_eq!(stats.rows_written + stats.rows_dropped, k);
+    assert!(stats.rows_skipped > 0);
+    assert_eq!(
+        stats.rows_written + stats.rows_skipped + stats.rows_dropped,
+        k
+    );
     let count = format!("SELECT count(*) FROM samples WHERE test_id = {id}");
     assert_eq!(scalar(&store, &count) as u64, stats.rows_written);
 }
@@ -627,7 +665,7 @@ fn recorder_writer_error_surfaces_from_finish() {
     rec.push(sample(0)); // duplicate tick: the writer fails on this chunk
     for k in 1..1000 {
         rec.push(sample(k)); // must not panic (nor block forever)
-        rec.push_nonblocking(sample(k));
+        rec.push_blocking(sample(k + 1000));
     }
     let err = rec.finish().expect_err("writer error must surface");
     assert!(matches!(err, StoreError::Sql { .. }), "{err:?}");
@@ -736,8 +774,9 @@ fn query_readonly_answers_reads_and_refuses_writes() {
         scalar(&ro, "SELECT count(*) FROM sqlite_master"),
         scalar(&ro, "PRAGMA user_version"),
     );
-    // The tables of migrations 1-4 in sqlite_master.
-    assert_eq!(before, (10, 1, 7, SCHEMA_VERSION));
+    // The tables of migrations 1-5 in sqlite_master (and the autoindex of
+    // `results`).
+    assert_eq!(before, (10, 1, 8, SCHEMA_VERSION));
     assert_eq!(after, before);
     assert!(!dir.path().join("x.db").exists(), "ATTACH never ran");
     assert!(!Path::new("copy.db").exists(), "VACUUM INTO never ran");
