@@ -218,6 +218,33 @@ impl Action {
     }
 }
 
+/// Starts an action: the load and strain loops hand over to the fixed-gain
+/// P+I ([`ModeLoops::engage_safe`]) and the action's demand starts from
+/// `reading`.
+#[allow(clippy::too_many_arguments)]
+fn start_action(
+    loops: &mut ModeLoops,
+    cause: Cause,
+    kind: LimitAction,
+    k: u64,
+    reading: &Reading,
+    hold_s: f64,
+    unload_rate_kn_per_s: f64,
+    d: f64,
+) -> Option<(Cause, Action)> {
+    loops.engage_safe(reading);
+    let a = Action::start(
+        kind,
+        k,
+        reading,
+        loops.mode(),
+        hold_s,
+        unload_rate_kn_per_s,
+        d,
+    );
+    Some((cause, a))
+}
+
 /// Severity order of limit actions: the most severe tripped limit acts.
 fn severity(a: LimitAction) -> u8 {
     match a {
@@ -405,17 +432,16 @@ pub fn run_test<R: Rig, S: SampleSink>(
                 "interrupt",
                 reason.clone(),
             );
-            let a = Action::start(
+            action = start_action(
+                &mut loops,
+                Cause::Interrupt,
                 LimitAction::RampToZero,
                 k,
                 &reading,
-                loops.mode(),
                 proc.limits.hold_s,
                 proc.limits.unload_rate_kn_per_s,
                 d,
             );
-            action = Some((Cause::Interrupt, a));
-            loops.engage_safe(&reading);
         }
 
         // The demand and its mode for this tick.
@@ -640,19 +666,16 @@ pub fn run_test<R: Rig, S: SampleSink>(
                         "action",
                         reason.clone(),
                     );
-                    loops.engage_safe(&reading);
-                    action = Some((
+                    action = start_action(
+                        &mut loops,
                         Cause::Limit,
-                        Action::start(
-                            kind,
-                            k,
-                            &reading,
-                            loops.mode(),
-                            proc.limits.hold_s,
-                            proc.limits.unload_rate_kn_per_s,
-                            d,
-                        ),
-                    ));
+                        kind,
+                        k,
+                        &reading,
+                        proc.limits.hold_s,
+                        proc.limits.unload_rate_kn_per_s,
+                        d,
+                    );
                 }
                 _ => {}
             }
@@ -747,19 +770,16 @@ pub fn run_test<R: Rig, S: SampleSink>(
                     "fracture",
                     reason.clone(),
                 );
-                loops.engage_safe(&reading);
-                action = Some((
+                action = start_action(
+                    &mut loops,
                     Cause::Fracture,
-                    Action::start(
-                        LimitAction::PositionHold,
-                        k,
-                        &reading,
-                        mode,
-                        e.fracture_hold_s,
-                        proc.limits.unload_rate_kn_per_s,
-                        d,
-                    ),
-                ));
+                    LimitAction::PositionHold,
+                    k,
+                    &reading,
+                    e.fracture_hold_s,
+                    proc.limits.unload_rate_kn_per_s,
+                    d,
+                );
             } else {
                 reason = format!("{msg}; valve to zero, hydraulics off");
                 note(
