@@ -583,7 +583,7 @@ pub fn run_test<R: Rig, S: SampleSink>(
         // The sink's flush clock: every tick when paced (real time), every
         // 64th otherwise; a simulated tick takes well under a microsecond, so
         // the 0.5 s commit cadence is kept while clock reads stop costing 3 %.
-        if clock_every_tick || k % 64 == 0 {
+        if clock_every_tick || k.is_multiple_of(64) {
             sink.tick(Instant::now());
         }
         let mut end_now = false;

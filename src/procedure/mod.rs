@@ -323,10 +323,10 @@ impl Procedure {
         if self.mean_kn.is_some() && self.r_ratio.is_some() {
             return Err(err("r_ratio", "give mean_kn or r_ratio, not both".into()));
         }
-        if let Some(r) = self.r_ratio {
-            if !(r < 1.0 && r.is_finite()) {
-                return Err(err("r_ratio", format!("must be below 1, got {r}")));
-            }
+        if let Some(r) = self.r_ratio
+            && !(r < 1.0 && r.is_finite())
+        {
+            return Err(err("r_ratio", format!("must be below 1, got {r}")));
         }
         let m = &self.mcs;
         if !(m.order == 1 || m.order == 2) {

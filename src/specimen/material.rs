@@ -276,12 +276,14 @@ mod tests {
                 eps += deps;
                 let s = law.commit(&mut st, eps);
                 let g = s - law.e_mpa * (eps - PROOF_OFFSET_STRAIN);
-                if let Some((pe, pg)) = prev {
-                    if rp.is_none() && pg > 0.0 && g <= 0.0 {
-                        let f = pg / (pg - g);
-                        let ps = law.e_mpa * (pe - PROOF_OFFSET_STRAIN) + pg;
-                        rp = Some(ps + f * (s - ps));
-                    }
+                if let Some((pe, pg)) = prev
+                    && rp.is_none()
+                    && pg > 0.0
+                    && g <= 0.0
+                {
+                    let f = pg / (pg - g);
+                    let ps = law.e_mpa * (pe - PROOF_OFFSET_STRAIN) + pg;
+                    rp = Some(ps + f * (s - ps));
                 }
                 prev = Some((eps, g));
             }

@@ -653,10 +653,10 @@ impl Store {
 
     /// The tests matching `filter`, oldest first.
     pub fn list_tests(&self, filter: &TestFilter) -> Result<Vec<TestSummary>> {
-        if let Some(s) = &filter.status {
-            if Status::parse(s).is_none() {
-                return Err(StoreError::UnknownStatus(s.clone()));
-            }
+        if let Some(s) = &filter.status
+            && Status::parse(s).is_none()
+        {
+            return Err(StoreError::UnknownStatus(s.clone()));
         }
         let mut sql = format!("SELECT {SUMMARY_COLUMNS} FROM tests WHERE 1");
         let mut args: Vec<&str> = Vec::new();
