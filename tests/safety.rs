@@ -446,3 +446,59 @@ fn no_false_fracture_in_the_elastic_set() {
         }
     }
 }
+
+/// Events reach the database while the test runs: a SIGKILLed test keeps
+/// the ones that happened before the kill.
+#[test]
+fn events_survive_sigkill() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("k.sqlite");
+    let mut child = bin()
+        .args([
+            "run",
+            "elastic",
+            "--specimen",
+            "al-d10",
+            "--controller",
+            "pi",
+            "--realtime",
+            "--set",
+            "setup.grip_close_s=1",
+            "--set",
+            "cycles=100",
+            "--db",
+        ])
+        .arg(&db)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // The set-up ends at tick 50 (1 s); wait for samples past it, then kill -9.
+    let t0 = Instant::now();
+    loop {
+        std::thread::sleep(Duration::from_millis(200));
+        let n = Store::open_readonly(&db)
+            .ok()
+            .and_then(|st| st.query_readonly("SELECT count(*) FROM samples").ok())
+            .and_then(|t| t.rows.first().and_then(|r| r[0].parse::<u64>().ok()))
+            .unwrap_or(0);
+        if n > 60 {
+            break;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "no samples recorded"
+        );
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let st = Store::open(&db).unwrap();
+    assert_eq!(
+        st.get_test(1).unwrap().unwrap().status.as_str(),
+        "interrupted"
+    );
+    let ev = st.events(1).unwrap();
+    let kinds: Vec<&str> = ev.iter().map(|e| e.kind.as_str()).collect();
+    assert_eq!(&kinds[..3], ["setup", "setup", "mode"], "{ev:#?}");
+    assert_eq!(ev[2].tick, 50);
+}

@@ -26,6 +26,10 @@ pub trait SampleSink {
     fn push(&mut self, s: &Sample);
     /// Called once per tick with the wall clock, so a sink can flush on time.
     fn tick(&mut self, _now: Instant) {}
+    /// Takes one event, when it happens (rare: limit trips, mode switches,
+    /// segment starts). Must not block; may drop (the run's report keeps
+    /// every event and the session stores them all at the end).
+    fn event(&mut self, _e: &Event) {}
 }
 
 /// A sink that keeps everything in memory (tests, analysis).
@@ -353,6 +357,8 @@ pub fn run_test<R: Rig, S: SampleSink>(
     let mut cycle_rows: Vec<CycleRow> = Vec::with_capacity(planned_cycles);
     let mut events: Vec<Event> = Vec::with_capacity(MAX_EVENTS);
     let mut events_dropped = 0u64;
+    // Events handed to the sink so far (the rest go at the next tick or the end).
+    let mut events_sent = 0usize;
     let mut last_cycle = CycleRow {
         stiffness_n_per_mm: f64::NAN,
         ..CycleRow::default()
@@ -587,6 +593,12 @@ pub fn run_test<R: Rig, S: SampleSink>(
             sink.tick(Instant::now());
         }
         let mut end_now = false;
+        if events_sent < events.len() {
+            for e in &events[events_sent..] {
+                sink.event(e);
+            }
+            events_sent = events.len();
+        }
 
         // Limits: every onset is an event; the most severe tripped action acts.
         let err_kn = loops.error_v() * LOAD_KN_PER_V;
@@ -849,6 +861,9 @@ pub fn run_test<R: Rig, S: SampleSink>(
             "action",
             format!("{what} ({}) done; hydraulics off", a.kind.as_str()),
         );
+    }
+    for e in &events[events_sent..] {
+        sink.event(e);
     }
     if status == Status::Completed && !cyclic && !demand.finished() {
         reason = format!("duration_s = {cap_s} reached before the program finished");

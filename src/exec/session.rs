@@ -16,7 +16,7 @@ use crate::procedure::{self, Demand};
 use crate::record::{ResultValue, Sample, Status, TestHeader};
 use crate::rig::{AnyRig, EshParams, EshRig, NominalRig, Rig, UdpRig};
 use crate::specimen;
-use crate::store::{CHUNK_ROWS, Recorder, Store, StoreError, StoredTest};
+use crate::store::{CHUNK_ROWS, EventWriter, Recorder, Store, StoreError, StoredTest};
 
 /// Controller choice.
 #[derive(
@@ -147,6 +147,7 @@ pub struct TestRun {
 /// [`crate::live`]).
 struct RecorderSink {
     rec: Recorder,
+    events: EventWriter,
     live: Option<LiveSink>,
 }
 
@@ -164,6 +165,9 @@ impl SampleSink for RecorderSink {
         if let Some(live) = &mut self.live {
             live.tick(now);
         }
+    }
+    fn event(&mut self, e: &crate::record::Event) {
+        self.events.send(e);
     }
 }
 
@@ -289,7 +293,8 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
     if let Some(live) = &live {
         live.begin(id, &header);
     }
-    let mut sink = RecorderSink { rec, live };
+    let events = EventWriter::start(&req.db, id)?;
+    let mut sink = RecorderSink { rec, events, live };
     let report = run_test(
         &mut rig,
         &mut controller,
@@ -304,6 +309,8 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
     );
     let mut outcome = report.outcome;
     let live = sink.live.take();
+    // The complete list is stored below; the live writer only has to be done first.
+    sink.events.finish();
     let per_tick = match sink.rec.finish() {
         Ok(st) => {
             let r = |name: &str, value: u64| ResultValue {

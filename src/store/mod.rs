@@ -26,8 +26,10 @@
 //! negative; [`Store`] converts them back. SQLite stores NaN as NULL; the
 //! store reads NULL reals back as NaN.
 
+mod events;
 mod recorder;
 
+pub use events::{EVENT_QUEUE, EventWriter};
 pub use recorder::{CHUNK_ROWS, FLUSH_INTERVAL, QUEUE_CHUNKS, Recorder, RecorderStats};
 
 use std::fmt::Write as _;
@@ -978,6 +980,28 @@ impl Store {
                     ])
                     .map_err(sql_err)?;
             }
+            Ok(())
+        })
+    }
+
+    /// Appends one event of test `id` at position `seq` (replacing one
+    /// already there), in its own transaction: the executive's events reach
+    /// the database while the test runs, so a killed process keeps them.
+    pub fn append_event(&mut self, id: i64, seq: u64, e: &Event) -> Result<()> {
+        self.write("append event", |tx, sql_err| {
+            tx.execute(
+                "INSERT OR REPLACE INTO events (test_id, seq, tick, t_s, kind, detail) \
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+                rusqlite::params![
+                    id,
+                    to_i64(seq, "seq")?,
+                    to_i64(e.tick, "tick")?,
+                    e.t_s,
+                    e.kind,
+                    e.detail,
+                ],
+            )
+            .map_err(sql_err)?;
             Ok(())
         })
     }
