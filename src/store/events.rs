@@ -11,6 +11,9 @@ use crate::record::Event;
 /// executive records at most `exec::MAX_EVENTS` per test).
 pub const EVENT_QUEUE: usize = 64;
 
+/// An event with its position in the test.
+type Queued = (u64, Event);
+
 /// Writes the events of one running test as they happen, on its own thread
 /// and connection, so that a killed process keeps them (the samples go
 /// through the [`super::Recorder`]). The loop never waits: a full queue
@@ -19,7 +22,7 @@ pub const EVENT_QUEUE: usize = 64;
 /// then only one that was dropped. Events are rare (limit trips, mode
 /// switches): one transaction each.
 pub struct EventWriter {
-    tx: Option<SyncSender<(u64, Event)>>,
+    tx: Option<SyncSender<Queued>>,
     handle: Option<JoinHandle<()>>,
     next_seq: u64,
     dropped: u64,
@@ -29,8 +32,7 @@ impl EventWriter {
     /// Starts the writer for test `id` on the database at `path`.
     pub fn start(path: &Path, id: i64) -> Result<EventWriter> {
         let mut store = Store::open_rw(path, false)?;
-        let (tx, rx): (SyncSender<(u64, Event)>, Receiver<(u64, Event)>) =
-            sync_channel(EVENT_QUEUE);
+        let (tx, rx): (SyncSender<Queued>, Receiver<Queued>) = sync_channel(EVENT_QUEUE);
         let handle = std::thread::Builder::new()
             .name("servotest-events".into())
             .spawn(move || {
