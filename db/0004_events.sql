@@ -4,7 +4,8 @@
 -- measured value, the threshold, the action), the action it started and its
 -- end, a detected fracture and the position hold after it, a control-mode
 -- switch, a segment start, specimen protect, an operator interrupt. Written
--- when the test ends; `seq` keeps their order.
+-- as they happen (store::EventWriter, so a killed test keeps them) and
+-- again, complete, when the test ends; `seq` keeps their order.
 
 CREATE TABLE events (
     test_id INTEGER NOT NULL REFERENCES tests(id) ON DELETE CASCADE,
