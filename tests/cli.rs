@@ -2,14 +2,11 @@
 //! database: every shipped procedure on every specimen with both
 //! controllers, the record, determinism, and definition errors.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+use common::{bin, json};
 
-fn bin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_servotest"));
-    c.current_dir(env!("CARGO_MANIFEST_DIR"));
-    c
-}
+use std::path::{Path, PathBuf};
+use std::process::Output;
 
 fn run_ok(args: &[&str]) -> Output {
     bin().args(args).output().unwrap()
@@ -29,16 +26,6 @@ fn run_test(db: &str, procedure: &str, specimen: &str, controller: &str, extra: 
     ];
     args.extend_from_slice(extra);
     run_ok(&args)
-}
-
-fn json(o: &Output) -> serde_json::Value {
-    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| {
-        panic!(
-            "not JSON ({e}): {}\n{}",
-            String::from_utf8_lossy(&o.stdout),
-            String::from_utf8_lossy(&o.stderr)
-        )
-    })
 }
 
 fn tmpdb(dir: &tempfile::TempDir) -> String {

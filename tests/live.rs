@@ -13,6 +13,9 @@
 //!
 //! No window, no GPU, loopback only; every wait is bounded.
 
+mod common;
+use common::{bin, json};
+
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::BufReader;
 use std::net::TcpListener;
@@ -24,12 +27,6 @@ use std::time::{Duration, Instant};
 use rerun::external::re_log_encoding::DecoderApp;
 use rerun::log::{Chunk, LogMsg};
 use rerun::{StoreKind, TextDocument};
-
-fn bin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_servotest"));
-    c.current_dir(env!("CARGO_MANIFEST_DIR"));
-    c
-}
 
 /// A short elastic test (4 s at 50 Hz: 200 ticks) with extra arguments.
 fn run_elastic(db: &Path, extra: &[&str]) -> Output {
@@ -49,16 +46,6 @@ fn run_elastic(db: &Path, extra: &[&str]) -> Output {
     .arg(db)
     .args(extra);
     c.output().unwrap()
-}
-
-fn json(o: &Output) -> serde_json::Value {
-    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| {
-        panic!(
-            "not JSON ({e}): {}\n{}",
-            String::from_utf8_lossy(&o.stdout),
-            String::from_utf8_lossy(&o.stderr)
-        )
-    })
 }
 
 fn result(v: &serde_json::Value, name: &str) -> f64 {

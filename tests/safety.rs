@@ -3,18 +3,15 @@
 //! on Ctrl-C. Everything runs on the simulated `esh` rig through the
 //! `servotest` binary; values are read back from the stored record.
 
-use std::path::Path;
-use std::process::{Command, Output, Stdio};
-use std::time::{Duration, Instant};
+mod common;
 
+use std::path::Path;
+use std::process::{Command, Output};
+use std::time::Duration;
+
+use common::{bin, json, spawn_realtime, wait_until_above};
 use servotest::record::Sample;
 use servotest::store::Store;
-
-fn bin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_servotest"));
-    c.current_dir(env!("CARGO_MANIFEST_DIR"));
-    c
-}
 
 /// `servotest run PROCEDURE --specimen S --controller C --json --db DB --set ...`.
 fn run(db: &Path, procedure: &str, specimen: &str, controller: &str, sets: &[&str]) -> Output {
@@ -34,16 +31,6 @@ fn run(db: &Path, procedure: &str, specimen: &str, controller: &str, sets: &[&st
         c.args(["--set", s]);
     }
     c.output().unwrap()
-}
-
-fn json(o: &Output) -> serde_json::Value {
-    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| {
-        panic!(
-            "not JSON ({e}): {}\n{}",
-            String::from_utf8_lossy(&o.stdout),
-            String::from_utf8_lossy(&o.stderr)
-        )
-    })
 }
 
 fn samples(db: &Path, id: i64) -> Vec<Sample> {
@@ -330,36 +317,14 @@ fn mcs_gains_carry_over_into_strain_control() {
 fn sigint_unloads_under_control_and_records_interrupted() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("i.sqlite");
-    let mut child = bin()
-        .args([
-            "run",
-            "stress-strain",
-            "--specimen",
-            "al-d10",
-            "--controller",
-            "pi",
-            "--realtime",
-            "--db",
-        ])
-        .arg(&db)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_realtime(&db, "stress-strain", "al-d10", "pi", &[]);
     // Wait until the ramp has loaded the bar beyond 2 kN (bounded), then SIGINT.
-    let t0 = Instant::now();
-    loop {
-        std::thread::sleep(Duration::from_millis(200));
-        let loaded = Store::open_readonly(&db)
-            .ok()
-            .and_then(|st| st.query_readonly("SELECT max(load_kn) FROM samples").ok())
-            .and_then(|t| t.rows.first().and_then(|r| r[0].parse::<f64>().ok()))
-            .unwrap_or(0.0);
-        if loaded > 2.0 {
-            break;
-        }
-        assert!(t0.elapsed() < Duration::from_secs(60), "no load recorded");
-    }
+    wait_until_above(
+        &db,
+        "SELECT max(load_kn) FROM samples",
+        2.0,
+        Duration::from_secs(60),
+    );
     let pid = child.id().to_string();
     assert!(
         Command::new("kill")
@@ -453,43 +418,20 @@ fn no_false_fracture_in_the_elastic_set() {
 fn events_survive_sigkill() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("k.sqlite");
-    let mut child = bin()
-        .args([
-            "run",
-            "elastic",
-            "--specimen",
-            "al-d10",
-            "--controller",
-            "pi",
-            "--realtime",
-            "--set",
-            "setup.grip_close_s=1",
-            "--set",
-            "cycles=100",
-            "--db",
-        ])
-        .arg(&db)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_realtime(
+        &db,
+        "elastic",
+        "al-d10",
+        "pi",
+        &["setup.grip_close_s=1", "cycles=100"],
+    );
     // The set-up ends at tick 50 (1 s); wait for samples past it, then kill -9.
-    let t0 = Instant::now();
-    loop {
-        std::thread::sleep(Duration::from_millis(200));
-        let n = Store::open_readonly(&db)
-            .ok()
-            .and_then(|st| st.query_readonly("SELECT count(*) FROM samples").ok())
-            .and_then(|t| t.rows.first().and_then(|r| r[0].parse::<u64>().ok()))
-            .unwrap_or(0);
-        if n > 60 {
-            break;
-        }
-        assert!(
-            t0.elapsed() < Duration::from_secs(60),
-            "no samples recorded"
-        );
-    }
+    wait_until_above(
+        &db,
+        "SELECT count(*) FROM samples",
+        60.0,
+        Duration::from_secs(60),
+    );
     child.kill().unwrap();
     child.wait().unwrap();
     let st = Store::open(&db).unwrap();

@@ -1,0 +1,80 @@
+//! Helpers shared by the end-to-end test files (`mod common;` in each):
+//! the binary, its JSON answers, and waiting on a running test's record.
+#![allow(dead_code)] // each test file uses its own subset
+
+use std::path::Path;
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+/// The `servotest` binary, run from the project directory.
+pub fn bin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_servotest"));
+    c.current_dir(env!("CARGO_MANIFEST_DIR"));
+    c
+}
+
+/// The JSON a command printed on stdout (panics with stdout and stderr if it is not JSON).
+pub fn json(o: &Output) -> serde_json::Value {
+    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| {
+        panic!(
+            "not JSON ({e}): {}\n{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        )
+    })
+}
+
+/// The first value of a read-only query on `db`, as f64 (0 while the file
+/// or the table does not exist yet).
+pub fn scalar(db: &Path, sql: &str) -> f64 {
+    servotest::store::Store::open_readonly(db)
+        .ok()
+        .and_then(|st| st.query_readonly(sql).ok())
+        .and_then(|t| t.rows.first().and_then(|r| r[0].parse::<f64>().ok()))
+        .unwrap_or(0.0)
+}
+
+/// Polls `sql` on `db` every 200 ms until it exceeds `above`; panics after `within`.
+pub fn wait_until_above(db: &Path, sql: &str, above: f64, within: Duration) {
+    let t0 = Instant::now();
+    loop {
+        std::thread::sleep(Duration::from_millis(200));
+        if scalar(db, sql) > above {
+            return;
+        }
+        assert!(
+            t0.elapsed() < within,
+            "`{sql}` never exceeded {above} within {within:?}"
+        );
+    }
+}
+
+/// Starts `servotest run PROCEDURE --specimen S --controller C --realtime
+/// --db DB --set ...` in the background, its output discarded.
+pub fn spawn_realtime(
+    db: &Path,
+    procedure: &str,
+    specimen: &str,
+    controller: &str,
+    sets: &[&str],
+) -> Child {
+    let mut c = bin();
+    c.args([
+        "run",
+        procedure,
+        "--specimen",
+        specimen,
+        "--controller",
+        controller,
+        "--realtime",
+        "--db",
+    ])
+    .arg(db);
+    for s in sets {
+        c.args(["--set", s]);
+    }
+    c.stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap()
+}
