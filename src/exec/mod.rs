@@ -177,16 +177,12 @@ impl Action {
         d: f64,
     ) -> Action {
         let hold_ticks = (hold_s / d).round() as u64;
-        let channel = |m: ControlMode| match m {
-            ControlMode::Load => reading.load_v,
-            ControlMode::Position => reading.stroke_v,
-            ControlMode::Strain => reading.strain_v,
+        let mode = match kind {
+            LimitAction::PositionHold => ControlMode::Position,
+            LimitAction::RampToZero => ControlMode::Load,
+            _ => current,
         };
-        let (mode, r_v) = match kind {
-            LimitAction::PositionHold => (ControlMode::Position, reading.stroke_v),
-            LimitAction::RampToZero => (ControlMode::Load, reading.load_v),
-            _ => (current, channel(current)),
-        };
+        let r_v = mode.channel_v(reading);
         let step_v = unload_rate_kn_per_s / LOAD_KN_PER_V * d;
         let ramp_ticks = if kind == LimitAction::RampToZero {
             (r_v.abs() / step_v).ceil() as u64
@@ -697,7 +693,6 @@ pub fn run_test<R: Rig, S: SampleSink>(
         // for it, either in one tick or below a fraction of the peak for a while.
         let e = &proc.end;
         let mut fracture: Option<String> = None;
-        let mut continue_check_now = false;
         if in_program && !end_now && action.is_none() {
             let s = prev_load_kn.signum();
             let demand_holds = if mode == ControlMode::Load {
@@ -728,17 +723,14 @@ pub fn run_test<R: Rig, S: SampleSink>(
             {
                 drop_armed = Some((t_s, prev_load_kn));
                 if confirm_s <= 0.0 {
-                    continue_check_now = true;
+                    fracture = Some(format!(
+                        "fracture: load fell from {:.3} kN to {:.3} kN in one tick (more than {:.0} %) at t = {:.3} s",
+                        prev_load_kn,
+                        load_kn,
+                        e.fracture_drop_fraction * 100.0,
+                        t_s
+                    ));
                 }
-            }
-            if continue_check_now {
-                fracture = Some(format!(
-                    "fracture: load fell from {:.3} kN to {:.3} kN in one tick (more than {:.0} %) at t = {:.3} s",
-                    prev_load_kn,
-                    load_kn,
-                    e.fracture_drop_fraction * 100.0,
-                    t_s
-                ));
             }
             let asks = if mode == ControlMode::Load {
                 r.abs() > 0.5 * demand.peak_v.max(peak_load_kn / LOAD_KN_PER_V)

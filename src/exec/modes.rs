@@ -99,9 +99,8 @@ impl<'a> ModeLoops<'a> {
     #[inline]
     pub fn feedback_v(&self, mode: ControlMode, reading: &Reading) -> f64 {
         match mode {
-            ControlMode::Load => reading.load_v,
-            ControlMode::Position => reading.stroke_v,
             ControlMode::Strain => self.strain_equiv * reading.strain_v,
+            _ => mode.channel_v(reading),
         }
     }
 

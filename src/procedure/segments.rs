@@ -32,6 +32,17 @@ impl ControlMode {
             ControlMode::Strain => "strain",
         }
     }
+
+    /// The measured value of this mode's channel in `reading`, in its
+    /// converter volts (load cell, stroke LVDT, extensometer).
+    #[inline]
+    pub fn channel_v(self, reading: &crate::rig::Reading) -> f64 {
+        match self {
+            ControlMode::Load => reading.load_v,
+            ControlMode::Position => reading.stroke_v,
+            ControlMode::Strain => reading.strain_v,
+        }
+    }
 }
 
 /// The position (stroke) loop: a fixed-gain P+I in velocity form on stroke

@@ -134,11 +134,7 @@ impl SegmentProgram {
                 self.started = true;
                 self.t_in_s = 0.0;
                 self.reached_at_s = None;
-                self.level_v = match p.mode {
-                    ControlMode::Load => reading.load_v,
-                    ControlMode::Position => reading.stroke_v,
-                    ControlMode::Strain => reading.strain_v,
-                };
+                self.level_v = p.mode.channel_v(reading);
             } else {
                 self.t_in_s += d;
             }
