@@ -350,6 +350,20 @@ impl<T> Ctx<T> for rusqlite::Result<T> {
 }
 
 impl Store {
+    /// Runs the cached query `sql` with one parameter and maps every row
+    /// with `f`; SQL errors carry the path and `op`.
+    fn rows_of<T, P: rusqlite::ToSql>(
+        &self,
+        op: &'static str,
+        sql: &str,
+        param: P,
+        f: impl FnMut(&rusqlite::Row<'_>) -> rusqlite::Result<T>,
+    ) -> Result<Vec<T>> {
+        let mut stmt = self.conn.prepare_cached(sql).ctx(self, op)?;
+        let rows = stmt.query_map([param], f).ctx(self, op)?;
+        rows.collect::<rusqlite::Result<Vec<_>>>().ctx(self, op)
+    }
+
     /// Runs `f` in one write transaction; SQL errors carry the path and `op`.
     fn write<T>(
         &mut self,
@@ -367,6 +381,31 @@ impl Store {
         tx.commit().map_err(&sql_err)?;
         Ok(out)
     }
+}
+
+/// One event row; `OR REPLACE` lets the end-of-test write overwrite the
+/// rows the live [`EventWriter`] wrote.
+const EVENT_INSERT: &str = "INSERT OR REPLACE INTO events (test_id, seq, tick, t_s, kind, detail) \
+     VALUES (?1, ?2, ?3, ?4, ?5, ?6)";
+
+fn insert_event(
+    insert: &mut rusqlite::CachedStatement<'_>,
+    id: i64,
+    seq: u64,
+    e: &Event,
+    sql_err: &dyn Fn(rusqlite::Error) -> StoreError,
+) -> Result<()> {
+    insert
+        .execute(rusqlite::params![
+            id,
+            to_i64(seq, "seq")?,
+            to_i64(e.tick, "tick")?,
+            e.t_s,
+            e.kind,
+            e.detail,
+        ])
+        .map_err(sql_err)?;
+    Ok(())
 }
 
 const SUMMARY_COLUMNS: &str =
@@ -716,15 +755,12 @@ impl Store {
 
     /// The decimated tick ranges of test `id`, in tick order (empty: none).
     pub fn decimation(&self, id: i64) -> Result<Vec<DecimationRange>> {
-        let mut stmt = self
-            .conn
-            .prepare_cached(
-                "SELECT first_tick, last_tick, factor, rows_kept, rows_skipped FROM decimation \
-                 WHERE test_id = ?1 ORDER BY first_tick",
-            )
-            .ctx(self, "read decimation")?;
-        let rows = stmt
-            .query_map([id], |r| {
+        self.rows_of(
+            "read decimation",
+            "SELECT first_tick, last_tick, factor, rows_kept, rows_skipped FROM decimation \
+             WHERE test_id = ?1 ORDER BY first_tick",
+            id,
+            |r| {
                 Ok(DecimationRange {
                     first_tick: r.get(0)?,
                     last_tick: r.get(1)?,
@@ -732,10 +768,8 @@ impl Store {
                     rows_kept: r.get(3)?,
                     rows_skipped: r.get(4)?,
                 })
-            })
-            .ctx(self, "read decimation")?;
-        rows.collect::<rusqlite::Result<Vec<_>>>()
-            .ctx(self, "read decimation")
+            },
+        )
     }
 
     /// All samples of test `id`, ordered by tick.
@@ -904,20 +938,13 @@ impl Store {
 
     /// The tests of the newest run of campaign `campaign`: (index, label, test id), in campaign order.
     pub fn latest_campaign(&self, campaign: &str) -> Result<Vec<(usize, String, i64)>> {
-        let mut stmt = self
-            .conn
-            .prepare_cached(
-                "SELECT idx, label, test_id FROM campaign_tests WHERE run_id = \
-                 (SELECT max(run_id) FROM campaign_tests WHERE campaign = ?1) ORDER BY idx",
-            )
-            .ctx(self, "read campaign")?;
-        let rows = stmt
-            .query_map([campaign], |r| {
-                Ok((r.get::<_, i64>(0)? as usize, r.get(1)?, r.get(2)?))
-            })
-            .ctx(self, "read campaign")?;
-        rows.collect::<rusqlite::Result<Vec<_>>>()
-            .ctx(self, "read campaign")
+        self.rows_of(
+            "read campaign",
+            "SELECT idx, label, test_id FROM campaign_tests WHERE run_id = \
+             (SELECT max(run_id) FROM campaign_tests WHERE campaign = ?1) ORDER BY idx",
+            campaign,
+            |r| Ok((r.get::<_, i64>(0)? as usize, r.get(1)?, r.get(2)?)),
+        )
     }
 
     /// Stores the per-cycle summary rows of test `id` (replacing any), in one transaction.
@@ -962,23 +989,9 @@ impl Store {
         self.write("insert events", |tx, sql_err| {
             tx.execute("DELETE FROM events WHERE test_id = ?1", [id])
                 .map_err(sql_err)?;
-            let mut insert = tx
-                .prepare_cached(
-                    "INSERT INTO events (test_id, seq, tick, t_s, kind, detail) \
-                     VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
-                )
-                .map_err(sql_err)?;
+            let mut insert = tx.prepare_cached(EVENT_INSERT).map_err(sql_err)?;
             for (seq, e) in events.iter().enumerate() {
-                insert
-                    .execute(rusqlite::params![
-                        id,
-                        seq as i64,
-                        to_i64(e.tick, "tick")?,
-                        e.t_s,
-                        e.kind,
-                        e.detail,
-                    ])
-                    .map_err(sql_err)?;
+                insert_event(&mut insert, id, seq as u64, e, sql_err)?;
             }
             Ok(())
         })
@@ -989,58 +1002,38 @@ impl Store {
     /// the database while the test runs, so a killed process keeps them.
     pub fn append_event(&mut self, id: i64, seq: u64, e: &Event) -> Result<()> {
         self.write("append event", |tx, sql_err| {
-            tx.execute(
-                "INSERT OR REPLACE INTO events (test_id, seq, tick, t_s, kind, detail) \
-                 VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
-                rusqlite::params![
-                    id,
-                    to_i64(seq, "seq")?,
-                    to_i64(e.tick, "tick")?,
-                    e.t_s,
-                    e.kind,
-                    e.detail,
-                ],
-            )
-            .map_err(sql_err)?;
-            Ok(())
+            let mut insert = tx.prepare_cached(EVENT_INSERT).map_err(sql_err)?;
+            insert_event(&mut insert, id, seq, e, sql_err)
         })
     }
 
     /// The events of test `id`, in order.
     pub fn events(&self, id: i64) -> Result<Vec<Event>> {
         self.require_test(id)?;
-        let mut stmt = self
-            .conn
-            .prepare_cached(
-                "SELECT tick, t_s, kind, detail FROM events WHERE test_id = ?1 ORDER BY seq",
-            )
-            .ctx(self, "read events")?;
-        let rows = stmt
-            .query_map([id], |r| {
+        self.rows_of(
+            "read events",
+            "SELECT tick, t_s, kind, detail FROM events WHERE test_id = ?1 ORDER BY seq",
+            id,
+            |r| {
                 Ok(Event {
                     tick: r.get::<_, i64>(0)? as u64,
                     t_s: real(r, 1)?,
                     kind: r.get(2)?,
                     detail: r.get(3)?,
                 })
-            })
-            .ctx(self, "read events")?;
-        rows.collect::<rusqlite::Result<Vec<_>>>()
-            .ctx(self, "read events")
+            },
+        )
     }
 
     /// The per-cycle rows of test `id`, in cycle order.
     pub fn cycles(&self, id: i64) -> Result<Vec<CycleRow>> {
         self.require_test(id)?;
-        let mut stmt = self
-            .conn
-            .prepare_cached(
-                "SELECT cycle, t_end_s, peak_kn, valley_kn, demand_peak_kn, demand_valley_kn, ise_v2s, \
-                 stiffness_n_per_mm FROM cycles WHERE test_id = ?1 ORDER BY cycle",
-            )
-            .ctx(self, "read cycles")?;
-        let rows = stmt
-            .query_map([id], |r| {
+        self.rows_of(
+            "read cycles",
+            "SELECT cycle, t_end_s, peak_kn, valley_kn, demand_peak_kn, demand_valley_kn, ise_v2s, \
+             stiffness_n_per_mm FROM cycles WHERE test_id = ?1 ORDER BY cycle",
+            id,
+            |r| {
                 Ok(CycleRow {
                     cycle: r.get::<_, i64>(0)? as u64,
                     t_end_s: real(r, 1)?,
@@ -1051,10 +1044,8 @@ impl Store {
                     ise_v2s: real(r, 6)?,
                     stiffness_n_per_mm: real(r, 7)?,
                 })
-            })
-            .ctx(self, "read cycles")?;
-        rows.collect::<rusqlite::Result<Vec<_>>>()
-            .ctx(self, "read cycles")
+            },
+        )
     }
 
     /// Writes the samples of test `id` as CSV (header [`CSV_HEADER`], floats
