@@ -21,21 +21,18 @@
 //! refused by the commands; and a `--realtime` run killed 6 s in, then
 //! listed `interrupted` and exported.
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::Output;
 use std::time::{Duration, Instant};
 
+use common::{bin, run_short, spawn_realtime, sql1};
 use servotest::procedure::Procedure;
 use servotest::specimen::Specimen;
 
 fn manifest() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn bin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_servotest"));
-    c.current_dir(manifest());
-    c
 }
 
 fn run(args: &[&str]) -> Output {
@@ -54,17 +51,6 @@ fn write(dir: &Path, name: &str, text: &str) -> String {
 
 fn shipped(rel: &str) -> String {
     std::fs::read_to_string(manifest().join(rel)).unwrap()
-}
-
-/// One value of a `--csv` `sql` answer (first row, whole line).
-fn sql1(db: &str, q: &str) -> String {
-    let o = run(&["sql", q, "--csv", "--db", db]);
-    assert!(o.status.success(), "{q}: {}", stderr(&o));
-    String::from_utf8_lossy(&o.stdout)
-        .lines()
-        .nth(1)
-        .unwrap_or_default()
-        .to_string()
 }
 
 // ------------------------------------------------------------ specimen files
@@ -450,18 +436,7 @@ fn analyze_refuses_empty_nan_and_missing_column_csvs() {
 
 fn one_test_db(dir: &Path) -> String {
     let db = dir.join("t.sqlite").to_string_lossy().into_owned();
-    let o = run(&[
-        "run",
-        "elastic",
-        "--specimen",
-        "al-d10",
-        "--controller",
-        "pi",
-        "--set",
-        "cycles=1",
-        "--db",
-        &db,
-    ]);
+    let o = run_short(&db);
     assert!(o.status.success(), "{}", stderr(&o));
     db
 }
@@ -539,24 +514,7 @@ fn sigkill_6s_into_a_realtime_run_then_interrupted_and_exported() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("k.sqlite").to_string_lossy().into_owned();
     // 100 cycles at 0.4 Hz: 250 s if left alone.
-    let mut child = bin()
-        .args([
-            "run",
-            "elastic",
-            "--specimen",
-            "al-d10",
-            "--controller",
-            "mcs",
-            "--realtime",
-            "--set",
-            "cycles=100",
-            "--db",
-            &db,
-        ])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_realtime(Path::new(&db), "elastic", "al-d10", "mcs", &["cycles=100"]);
     let t0 = Instant::now();
     std::thread::sleep(Duration::from_secs(6));
     assert!(child.try_wait().unwrap().is_none(), "the run ended early");
@@ -565,18 +523,7 @@ fn sigkill_6s_into_a_realtime_run_then_interrupted_and_exported() {
     let killed_after = t0.elapsed().as_secs_f64();
 
     // The next start: any read-write open, here a short run of another test.
-    let o = run(&[
-        "run",
-        "elastic",
-        "--specimen",
-        "al-d10",
-        "--controller",
-        "pi",
-        "--set",
-        "cycles=1",
-        "--db",
-        &db,
-    ]);
+    let o = run_short(&db);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("marked interrupted"), "{}", stderr(&o));
 

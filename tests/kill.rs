@@ -3,74 +3,25 @@
 //! without gaps, and the database passes `PRAGMA integrity_check`.
 //! (Part of the safety issue; the recorder commits at least every 0.5 s.)
 
-use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+mod common;
 
-fn servotest() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_servotest"));
-    c.current_dir(env!("CARGO_MANIFEST_DIR"));
-    c
-}
+use std::time::Duration;
 
-fn sql(db: &std::path::Path, q: &str) -> String {
-    let o = servotest()
-        .args(["sql", q, "--csv", "--db"])
-        .arg(db)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    String::from_utf8_lossy(&o.stdout)
-        .lines()
-        .nth(1)
-        .unwrap_or_default()
-        .to_string()
-}
+use common::{run_short, spawn_realtime, sql1 as sql, wait_until_above};
 
 #[test]
 fn sigkill_keeps_committed_samples_and_the_database_intact() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("k.sqlite");
     // A paced test (real time) that would run for a minute.
-    let mut child = servotest()
-        .args([
-            "run",
-            "elastic",
-            "--specimen",
-            "al-d10",
-            "--controller",
-            "pi",
-            "--realtime",
-            "--set",
-            "cycles=100",
-            "--db",
-        ])
-        .arg(&db)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_realtime(&db, "elastic", "al-d10", "pi", &["cycles=100"]);
     // Wait until samples have been committed (bounded), then kill -9.
-    let t0 = Instant::now();
-    loop {
-        std::thread::sleep(Duration::from_millis(200));
-        let n: u64 = if db.exists() {
-            let o = servotest()
-                .args(["sql", "SELECT count(*) FROM samples", "--csv", "--db"])
-                .arg(&db)
-                .output()
-                .unwrap();
-            String::from_utf8_lossy(&o.stdout)
-                .lines()
-                .nth(1)
-                .and_then(|l| l.trim().parse().ok())
-                .unwrap_or(0)
-        } else {
-            0
-        };
-        if n >= 50 || t0.elapsed() > Duration::from_secs(30) {
-            break;
-        }
-    }
+    wait_until_above(
+        &db,
+        "SELECT count(*) FROM samples",
+        49.0,
+        Duration::from_secs(30),
+    );
     std::thread::sleep(Duration::from_millis(700));
     child.kill().unwrap(); // SIGKILL on Unix
     child.wait().unwrap();
@@ -92,21 +43,7 @@ fn sigkill_keeps_committed_samples_and_the_database_intact() {
     assert_eq!(sql(&db, "PRAGMA integrity_check"), "ok");
 
     // The next start (any read-write open: here `run` of another test) marks it interrupted.
-    let o = servotest()
-        .args([
-            "run",
-            "elastic",
-            "--specimen",
-            "al-d10",
-            "--controller",
-            "pi",
-            "--set",
-            "cycles=1",
-            "--db",
-        ])
-        .arg(&db)
-        .output()
-        .unwrap();
+    let o = run_short(&db);
     assert!(o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("marked interrupted"));
     assert_eq!(

@@ -78,3 +78,43 @@ pub fn spawn_realtime(
         .spawn()
         .unwrap()
 }
+
+/// The first data row of `servotest sql QUERY --csv --db DB` (through the
+/// binary, as a technician would ask), or "" when there is none.
+pub fn sql1(db: impl AsRef<Path>, q: &str) -> String {
+    let o = bin()
+        .args(["sql", q, "--csv", "--db"])
+        .arg(db.as_ref())
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "{q}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .nth(1)
+        .unwrap_or_default()
+        .to_string()
+}
+
+/// A short run (one elastic cycle, P+I, al-d10) on `db`: the "next start"
+/// of the kill tests, and a quick way to put one test in a database.
+pub fn run_short(db: impl AsRef<Path>) -> Output {
+    bin()
+        .args([
+            "run",
+            "elastic",
+            "--specimen",
+            "al-d10",
+            "--controller",
+            "pi",
+            "--set",
+            "cycles=1",
+            "--db",
+        ])
+        .arg(db.as_ref())
+        .output()
+        .unwrap()
+}
