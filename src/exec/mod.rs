@@ -761,19 +761,24 @@ pub fn run_test<R: Rig, S: SampleSink>(
                 sink.push(&sample);
             }
             status = Status::Fractured;
-            if e.on_fracture == LimitAction::PositionHold {
-                reason = format!(
+            let hold = e.on_fracture == LimitAction::PositionHold;
+            reason = if hold {
+                format!(
                     "{msg}; switched to position control and held {} s, then hydraulics off",
                     e.fracture_hold_s
-                );
-                note(
-                    &mut events,
-                    &mut events_dropped,
-                    k,
-                    t_s,
-                    "fracture",
-                    reason.clone(),
-                );
+                )
+            } else {
+                format!("{msg}; valve to zero, hydraulics off")
+            };
+            note(
+                &mut events,
+                &mut events_dropped,
+                k,
+                t_s,
+                "fracture",
+                reason.clone(),
+            );
+            if hold {
                 action = start_action(
                     &mut loops,
                     Cause::Fracture,
@@ -785,15 +790,6 @@ pub fn run_test<R: Rig, S: SampleSink>(
                     d,
                 );
             } else {
-                reason = format!("{msg}; valve to zero, hydraulics off");
-                note(
-                    &mut events,
-                    &mut events_dropped,
-                    k,
-                    t_s,
-                    "fracture",
-                    reason.clone(),
-                );
                 end_now = true;
             }
         }
