@@ -118,6 +118,17 @@ pub struct ResultValue {
     pub unit: String,
 }
 
+impl ResultValue {
+    /// A result `name` = `value` in `unit`.
+    pub fn new(name: &str, value: f64, unit: &str) -> ResultValue {
+        ResultValue {
+            name: name.into(),
+            value,
+            unit: unit.into(),
+        }
+    }
+}
+
 /// Everything known about a test when it starts.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct TestHeader {

@@ -312,8 +312,8 @@ fn shipped_specimens_hit_their_proof_stress_and_unload_elastically() {
     }
 }
 
-/// Anti-windup: a demand the loop cannot reach within a 3 V command limit
-/// locks the gains at the limit, and they are released (adapting again)
+/// The conference paper's anti-windup (`lock`): a demand the loop cannot
+/// reach within a 3 V command limit locks the gains at the limit, and they are released (adapting again)
 /// once the demand comes back within reach. Slow adaptation (scale 20
 /// counts/V) keeps the gains sane so that the test is about the lock alone.
 #[test]
@@ -323,7 +323,8 @@ fn mcs_gains_lock_at_saturation_and_release() {
     let mut rig = NominalRig::new(0.02, s.stiffness_n_per_mm(), s.length_mm, s.gauge_length_mm);
     let settings = McsSettings {
         command_limit_v: 3.0,
-        scale_counts_per_v: 20.0,
+        adaptation_scale_per_v: 20.0,
+        anti_windup: servotest::control::AntiWindup::Lock,
         ..Default::default()
     };
     let mut c = Mcs::new(settings, 0.02).unwrap();

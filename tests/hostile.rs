@@ -218,8 +218,8 @@ fn procedure_physical_values_are_refused_with_the_line() {
         ("mcs.alpha", "alpha", &["0.0", "-0.01", "nan", "inf"]),
         ("mcs.beta", "beta", &["-0.001", "nan", "-inf"]),
         (
-            "mcs.scale_counts_per_v",
-            "scale_counts_per_v",
+            "mcs.adaptation_scale_per_v",
+            "adaptation_scale_per_v",
             &["0.0", "-1.0"],
         ),
         ("pi.kp", "kp", &["0.0", "-2.0", "nan"]),

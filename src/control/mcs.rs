@@ -8,32 +8,111 @@ use serde::{Deserialize, Serialize};
 use super::Controller;
 use super::lyapunov::solve_continuous_lyapunov;
 
-/// MCS settings. Defaults are the chapter-7 values (tables 7.3-7.4).
+/// The adaptive law's signal scaling the shipped procedures use: 50 per volt.
+///
+/// The thesis never says in which units alpha and beta act, and the
+/// adaptation rate grows with the square of this factor. 50/V is the one
+/// round value consistent with all of the thesis's ESH evidence: one alpha,
+/// beta (0.01, 0.001) stable on every test from 0.9 V to 5.2 V (table 7.2)
+/// and in 7.3.3, with gains that settle in about 14-16 s (6.12). The first
+/// default, 204.8 (the 12-bit converter's counts per volt), was a wrong
+/// inference: it makes first-order MCS saturate and latch on most tests the
+/// thesis ran successfully (digest, "Signal units of the adaptive law,
+/// revised"; `docs/reproduction.md`, the scaling sensitivity).
+pub const DEFAULT_ADAPTATION_SCALE_PER_V: f64 = 50.0;
+
+/// Which adaptive law runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum AdaptationLaw {
+    /// Exactly the thesis law (6.23-6.27): the increments grow with the
+    /// square of the signal amplitude.
+    #[default]
+    Thesis,
+    /// The thesis law with its increments divided by a normalising signal
+    /// (see [`Mcs`]): the adaptation rate no longer depends on amplitude.
+    #[serde(alias = "normalized")]
+    Normalised,
+}
+
+/// What the adaptive gains do while the command sits at its limit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum AntiWindup {
+    /// Conditional integration: while the command is at its limit, a gain
+    /// update that would push it further into the limit is skipped, and one
+    /// that brings it back is taken. It cannot latch (see [`Mcs`]).
+    #[default]
+    Conditional,
+    /// The conference paper's literal rule: the gains lock while the command
+    /// saturates and are released when |u| is back inside the limit. It
+    /// latches when the locked gains keep the command saturated.
+    Lock,
+}
+
+/// Where the adaptive gains start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum GainStart {
+    /// From `k0` and `kr0`; both default to zero, the thesis's start (6.11.2).
+    #[default]
+    Given,
+    /// From the final gains of the newest completed MCS test of the same
+    /// procedure, material and order in the database; from `k0`, `kr0` when
+    /// there is none. The executive resolves it (`exec::session`).
+    Last,
+}
+
+/// MCS settings. Defaults are the chapter-7 values (tables 7.3-7.4), with
+/// the adaptation scale of [`DEFAULT_ADAPTATION_SCALE_PER_V`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct McsSettings {
     /// 1 (the reduced form used on the ESH machine, 6.11.2) or 2 (chapter 5).
     pub order: u8,
-    /// Reference-model settling time t_s in seconds. Default 0.35 (table 7.4).
+    /// Reference-model settling time t_s in seconds (table 7.4).
     pub ts_s: f64,
-    /// Integral adaptive weight alpha. Default 0.01 (table 7.4).
+    /// Integral adaptive weight alpha (table 7.4).
     pub alpha: f64,
-    /// Proportional adaptive weight beta. Default 0.001 (table 7.4).
+    /// Proportional adaptive weight beta (table 7.4).
     pub beta: f64,
-    /// Signal scaling s in converter counts per volt: the adaptive law sees
-    /// x, r and x_m multiplied by s. Default 204.8 = 4096 counts / 20 V, the
-    /// 12-bit ±10 V converters of the ESH PC (digest, "Signal units").
-    pub scale_counts_per_v: f64,
+    /// Signal scaling s, per volt: the adaptive law sees x, r and x_m
+    /// multiplied by s, so its rate grows with s^2. Not the converter's
+    /// resolution. The key `scale_counts_per_v` of older files is accepted.
+    #[serde(alias = "scale_counts_per_v")]
+    pub adaptation_scale_per_v: f64,
+    /// The adaptive law: `thesis` or `normalised`.
+    pub adaptation: AdaptationLaw,
+    /// Normalised law: the floor rho of the normalising signal, V. Below it
+    /// the law behaves as the thesis law scaled up; it keeps sensor noise at
+    /// rest from being amplified without bound.
+    pub norm_rho_v: f64,
+    /// Normalised law: the signal level a, V, at which it adapts exactly as
+    /// the thesis law does (envelope of y^2 + r^2 = a^2).
+    pub norm_ref_v: f64,
+    /// Normalised law: release time constant of the signal envelope, s. The
+    /// envelope follows a rise of y^2 + r^2 at once and decays with this
+    /// time constant, so that within a load cycle the normalisation is
+    /// nearly constant and does not weight peaks against valleys.
+    pub norm_release_s: f64,
     /// Diagonal of the Lyapunov weight Q. Empty means the default:
     /// `[1]` for order 1 (6.31), `[10, 1]` for order 2 (2.7).
     pub q: Vec<f64>,
-    /// Command limit in volts; the gains lock while the command sits at it
-    /// (anti-windup, conference paper). Default 10.
+    /// Command limit in volts.
     pub command_limit_v: f64,
-    /// EMCS switching gain N in volts (3.4): adds `N y_e/(|y_e| + xi)`. Default 0 (off).
+    /// What the gains do at the command limit: `conditional` or `lock`.
+    pub anti_windup: AntiWindup,
+    /// EMCS switching gain N in volts (3.4): adds `N y_e/(|y_e| + xi)`; 0 is off.
     pub emcs_n_v: f64,
-    /// EMCS smoothing xi, in the scaled units of y_e. Default 1.
+    /// EMCS smoothing xi, in the scaled units of y_e.
     pub emcs_xi: f64,
+    /// Where the gains start: `given` (from `k0`, `kr0`) or `last`.
+    pub start: GainStart,
+    /// Initial feedback gains K(-1), one per state (order entries); empty
+    /// means zero.
+    pub k0: Vec<f64>,
+    /// Initial feed-forward gain K_r(-1).
+    pub kr0: f64,
 }
 
 impl Default for McsSettings {
@@ -43,14 +122,29 @@ impl Default for McsSettings {
             ts_s: 0.35,
             alpha: 0.01,
             beta: 0.001,
-            scale_counts_per_v: 204.8,
+            adaptation_scale_per_v: DEFAULT_ADAPTATION_SCALE_PER_V,
+            adaptation: AdaptationLaw::Thesis,
+            norm_rho_v: DEFAULT_NORM_RHO_V,
+            norm_ref_v: DEFAULT_NORM_REF_V,
+            norm_release_s: DEFAULT_NORM_RELEASE_S,
             q: Vec::new(),
             command_limit_v: 10.0,
+            anti_windup: AntiWindup::Conditional,
             emcs_n_v: 0.0,
             emcs_xi: 1.0,
+            start: GainStart::Given,
+            k0: Vec::new(),
+            kr0: 0.0,
         }
     }
 }
+
+/// Default floor rho of the normalised law, V.
+pub const DEFAULT_NORM_RHO_V: f64 = 0.1;
+/// Default reference level a of the normalised law, V.
+pub const DEFAULT_NORM_REF_V: f64 = 2.0;
+/// Default release time constant of the normalised law's envelope, s.
+pub const DEFAULT_NORM_RELEASE_S: f64 = 5.0;
 
 /// Values derived from [`McsSettings`] and the control interval, reported in
 /// the test record so a reader can check them against the thesis.
@@ -79,6 +173,9 @@ pub enum McsError {
     /// Q of wrong length or not positive.
     #[error("mcs.q must list {0} positive diagonal entries")]
     Q(usize),
+    /// Initial gains of the wrong length or not finite.
+    #[error("mcs.k0 must list {0} finite gain(s) (one per state) or be empty, and mcs.kr0 must be finite")]
+    InitialGains(usize),
     /// Lyapunov equation did not solve.
     #[error("the Lyapunov equation for this reference model has no unique solution")]
     Lyapunov,
@@ -204,23 +301,69 @@ impl ReferenceModel {
 /// y_e(k) = C_e (x_m(k) - x(k)), sigma = beta - alpha D
 ///
 /// with `x = [y]` for order 1 and `x = [y, (y(k)-y(k-1))/D]` for order 2, all
-/// signals scaled by s (counts per volt), command u/s volts. Initial gains
-/// and past values are zero (K(-1) = K_r(-1) = 0, y_e(-1) = 0).
+/// signals scaled by s ([`McsSettings::adaptation_scale_per_v`]), command
+/// u/s volts. Initial past values are zero (y_e(-1) = 0); the initial gains
+/// K(-1), K_r(-1) are `k0`, `kr0`, zero by default as in the thesis.
 ///
-/// Anti-windup, as the conference paper at the end of the thesis states it:
-/// "during periods of saturation ... the adaptive gains are locked at their
-/// current values, and then released when |u| < limit". A tick whose
-/// command (with the just-updated gains) reaches the limit locks the gains;
-/// while locked, the command is computed with the locked gains and clamped,
-/// and the lock is released on the first tick where that command is back
-/// inside the limit. The past values y_e(k-1), x(k-1), r(k-1) always advance.
+/// **Normalised law** (`adaptation = "normalised"`, beyond the thesis). The
+/// thesis increments beta y_e x grow with the square of the amplitude,
+/// because both y_e and x scale with it: one alpha, beta cannot adapt well
+/// at 0.2 V and stay stable at 9 V. The normalised law replaces each
+/// product y_e(k) x(k) (and y_e(k) r(k)) by y_e(k) x(k) n(k) with
 ///
-/// Known consequence, kept because it is the thesis's rule: gains locked at
-/// values that saturate for every reachable state (for example a positive
-/// feedback gain K with 1.45 K > 1 on G_p) never release. With the default
-/// counts scaling this happens on `nominal` for square waves of 2.2 V and
-/// more (the adaptation increments grow with the square of the signal); the
-/// test record then shows the saturation and a tripped limit.
+/// n(k) = (rho^2 + a^2) / (rho^2 + p(k)),
+/// p(k) = max(y(k)^2 + r(k)^2, lambda p(k-1)),  lambda = exp(-D/T_rel)
+///
+/// (y, r in volts). This is the normalisation 1/m^2, m^2 = 1 + p/rho^2, of
+/// the robust adaptive control literature (Ioannou and Sun, "Robust
+/// Adaptive Control", 1996, the normalised gradient laws of ch. 4 and 8),
+/// with the adaptive weights multiplied by (rho^2 + a^2)/rho^2 so that the
+/// law equals the thesis law where p = a^2. Above rho the increments no
+/// longer depend on amplitude (y_e x / p is a ratio); the floor rho keeps
+/// noise at rest from driving the gains. The normalising signal p is an
+/// envelope (fast attack, release time constant T_rel) rather than the
+/// instantaneous y^2 + r^2 or a plain low-pass filter of it (Ioannou and
+/// Sun's dynamic normalisation): p >= y^2 + r^2 at every tick keeps the
+/// normalised regressor bounded by 1 through a step, as the static form
+/// does, and a p that is nearly constant over a load cycle leaves the
+/// averaged law's equilibrium where the thesis law has it. The
+/// instantaneous form, measured on the 10 Hz fatigue sine with its mean
+/// load, weights the valleys 5-10x more than the peaks and drove the load
+/// amplitude 40 % past the demand. The same n(k) enters
+/// both the beta and the sigma term (the latter through n(k-1)), so the law
+/// stays the discrete form of K = integral(alpha n y_e x) + beta n y_e x.
+/// With the thesis law n = 1 exactly and the arithmetic is the thesis's.
+/// Only x and r, not the order-2 rate state, enter m^2: the rate scales with
+/// amplitude as well, and its units (V/s) would dominate the sum.
+///
+/// **Anti-windup.** `lock` is the conference paper's rule: "during periods
+/// of saturation ... the adaptive gains are locked at their current values,
+/// and then released when |u| < limit". A tick whose command (with the
+/// just-updated gains) reaches the limit locks the gains; while locked, the
+/// command is computed with the locked gains and clamped, and the lock is
+/// released on the first tick where that command is back inside the limit.
+/// It latches when the locked gains saturate for every reachable state (for
+/// example a positive feedback gain K with 1.45 K > 1 on G_p): nothing can
+/// then release them.
+///
+/// `conditional` (the default) is conditional integration, the anti-windup
+/// of industrial PI loops applied to the adaptive gains: the update of tick
+/// k is computed as always; if the command with the gains kept, u_kept =
+/// K(k-1) x(k) + K_r(k-1) r(k), is already at the limit and the update
+/// would move it further out ((u_new - u_kept) u_kept > 0), the update is
+/// skipped; otherwise it is taken (and the command clamped). Judging by
+/// u_kept, not u_new, matters: a first update that alone jumps past the
+/// limit is taken, so the gains cannot stay stuck at zero (measured: judged
+/// by u_new, a 9 V square from zero gains never moved them). It cannot
+/// latch: whenever the tracking error asks the command back inside the
+/// limit, the adaptive law's own update points inward and is taken.
+/// It still prevents windup, because an update the saturated plant cannot
+/// act on is never accumulated. Chosen over back-calculation (which needs a
+/// tracking time constant the thesis gives no basis for) and over a bounded
+/// lock time (which would release gains that still saturate and let them
+/// wind up further).
+///
+/// In both schemes the past values y_e(k-1), x(k-1), r(k-1) always advance.
 #[derive(Debug, Clone)]
 pub struct Mcs {
     settings: McsSettings,
@@ -233,6 +376,14 @@ pub struct Mcs {
     ye_prev: f64,
     x_prev: [f64; 2],
     r_prev: f64,
+    /// Normalising factor n(k-1) of the last tick (1 for the thesis law).
+    n_prev: f64,
+    /// rho^2 + a^2 and rho^2 of the normalised law, V^2, the envelope's
+    /// release factor per tick and the envelope p(k-1), V^2.
+    norm_num_v2: f64,
+    norm_rho2_v2: f64,
+    norm_release: f64,
+    env_v2: f64,
     y_prev_v: f64,
     xm_v: f64,
     locked: bool,
@@ -242,24 +393,41 @@ pub struct Mcs {
 }
 
 impl Mcs {
-    /// Builds the controller for control interval `interval_s`.
+    /// Builds the controller for control interval `interval_s`, with the
+    /// gains K(-1) = `k0` and K_r(-1) = `kr0` of the settings.
     pub fn new(settings: McsSettings, interval_s: f64) -> Result<Mcs, McsError> {
         let derived = settings.derive(interval_s)?;
+        let n = derived.ce.len();
+        if !(settings.k0.is_empty() || settings.k0.len() == n)
+            || settings.k0.iter().chain([&settings.kr0]).any(|v| !v.is_finite())
+        {
+            return Err(McsError::InitialGains(n));
+        }
         let mut ce = [0.0; 2];
-        ce[..derived.ce.len()].copy_from_slice(&derived.ce);
+        ce[..n].copy_from_slice(&derived.ce);
+        let mut k = [0.0; 2];
+        k[..settings.k0.len()].copy_from_slice(&settings.k0);
         let model = ReferenceModel::new(settings.order, settings.ts_s, interval_s);
         let offset_decay = (-interval_s / settings.ts_s).exp();
+        let rho2 = settings.norm_rho_v * settings.norm_rho_v;
+        let a2 = settings.norm_ref_v * settings.norm_ref_v;
+        let norm_release = (-interval_s / settings.norm_release_s).exp();
         Ok(Mcs {
+            kr: settings.kr0,
             settings,
             derived,
             interval_s,
             ce,
             model,
-            k: [0.0; 2],
-            kr: 0.0,
+            k,
             ye_prev: 0.0,
             x_prev: [0.0; 2],
             r_prev: 0.0,
+            n_prev: 1.0,
+            norm_num_v2: rho2 + a2,
+            norm_rho2_v2: rho2,
+            norm_release,
+            env_v2: 0.0,
             y_prev_v: 0.0,
             xm_v: 0.0,
             locked: false,
@@ -279,12 +447,14 @@ impl Mcs {
     /// to the adaptation, as the integral of the gains takes over, at the
     /// speed the closed loop is asked to have).
     pub fn transfer(&mut self, y_v: f64, u_last_v: f64) {
-        let s = self.settings.scale_counts_per_v;
+        let s = self.settings.adaptation_scale_per_v;
         self.model.reset_to(s * y_v);
         self.xm_v = y_v;
         self.ye_prev = 0.0;
         self.x_prev = [s * y_v, 0.0];
         self.r_prev = s * y_v;
+        self.env_v2 = 0.0;
+        self.n_prev = self.normaliser(y_v, y_v);
         self.y_prev_v = y_v;
         self.locked = false;
         let u_rest = (self.k[0] * s * y_v + self.kr * s * y_v) / s;
@@ -295,9 +465,18 @@ impl Mcs {
         };
     }
 
-    /// The bumpless-transfer offset still in the command, V.
-    pub fn transfer_offset_v(&self) -> f64 {
-        self.offset_v
+    /// Advances the envelope with measurement `y_v` and demand `r_v` and
+    /// returns the normalising factor n (1 for the thesis law).
+    #[inline]
+    fn normaliser(&mut self, y_v: f64, r_v: f64) -> f64 {
+        match self.settings.adaptation {
+            AdaptationLaw::Thesis => 1.0,
+            AdaptationLaw::Normalised => {
+                let p = y_v * y_v + r_v * r_v;
+                self.env_v2 = p.max(self.norm_release * self.env_v2);
+                self.norm_num_v2 / (self.norm_rho2_v2 + self.env_v2)
+            }
+        }
     }
 
     /// The settings in use.
@@ -315,7 +494,8 @@ impl Mcs {
         self.xm_v
     }
 
-    /// True if the last step locked the gains (command at its limit).
+    /// True if the last step kept the gains because of the command limit
+    /// (locked under `lock`, an update skipped under `conditional`).
     pub fn locked(&self) -> bool {
         self.locked
     }
@@ -324,7 +504,7 @@ impl Mcs {
 impl Controller for Mcs {
     #[inline]
     fn step(&mut self, r_v: f64, y_v: f64) -> f64 {
-        let s = self.settings.scale_counts_per_v;
+        let s = self.settings.adaptation_scale_per_v;
         let x = if self.settings.order == 1 {
             [s * y_v, 0.0]
         } else {
@@ -334,13 +514,17 @@ impl Controller for Mcs {
         let xm = self.model.step(r);
         self.xm_v = xm[0] / s;
         let ye = self.ce[0] * (xm[0] - x[0]) + self.ce[1] * (xm[1] - x[1]);
+        let n = self.normaliser(y_v, r_v);
         let beta = self.settings.beta;
         let sigma = self.derived.sigma;
+        // (beta y_e n) x: with n = 1 this is bit for bit the thesis's beta y_e x.
+        let bn = beta * ye * n;
+        let sn = sigma * self.ye_prev * self.n_prev;
         let k_new = [
-            self.k[0] + beta * ye * x[0] - sigma * self.ye_prev * self.x_prev[0],
-            self.k[1] + beta * ye * x[1] - sigma * self.ye_prev * self.x_prev[1],
+            self.k[0] + bn * x[0] - sn * self.x_prev[0],
+            self.k[1] + bn * x[1] - sn * self.x_prev[1],
         ];
-        let kr_new = self.kr + beta * ye * r - sigma * self.ye_prev * self.r_prev;
+        let kr_new = self.kr + bn * r - sn * self.r_prev;
         let emcs_v = if self.settings.emcs_n_v != 0.0 {
             self.settings.emcs_n_v * ye / (ye.abs() + self.settings.emcs_xi)
         } else {
@@ -349,21 +533,30 @@ impl Controller for Mcs {
         let lim = self.settings.command_limit_v;
         let emcs_v = emcs_v + self.offset_v;
         self.offset_v *= self.offset_decay;
-        let u_locked = (self.k[0] * x[0] + self.k[1] * x[1] + self.kr * r) / s + emcs_v;
-        let u_v = if self.locked && !(u_locked.abs() < lim) {
-            // Still saturated: gains stay locked.
-            u_locked
+        let u_kept = (self.k[0] * x[0] + self.k[1] * x[1] + self.kr * r) / s + emcs_v;
+        let u_new = (k_new[0] * x[0] + k_new[1] * x[1] + kr_new * r) / s + emcs_v;
+        let keep = match self.settings.anti_windup {
+            // Locked and still saturated: the gains stay locked.
+            AntiWindup::Lock => self.locked && !(u_kept.abs() < lim),
+            // Already at the limit and pushed further out: skip this update.
+            AntiWindup::Conditional => !(u_kept.abs() < lim) && (u_new - u_kept) * u_kept > 0.0,
+        };
+        let u_v = if keep {
+            self.locked = true;
+            u_kept
         } else {
-            // Unlocked (or released now that |u| < limit): the adaptive law runs.
             self.k = k_new;
             self.kr = kr_new;
-            let u = (k_new[0] * x[0] + k_new[1] * x[1] + kr_new * r) / s + emcs_v;
-            self.locked = !(u.abs() < lim);
-            u
+            self.locked = match self.settings.anti_windup {
+                AntiWindup::Lock => !(u_new.abs() < lim),
+                AntiWindup::Conditional => false,
+            };
+            u_new
         };
         self.ye_prev = ye;
         self.x_prev = x;
         self.r_prev = r;
+        self.n_prev = n;
         self.y_prev_v = y_v;
         if u_v.is_nan() {
             0.0

@@ -9,7 +9,10 @@ pub mod lyapunov;
 pub mod mcs;
 pub mod pi;
 
-pub use mcs::{Mcs, McsDerived, McsSettings, ReferenceModel};
+pub use mcs::{
+    AdaptationLaw, AntiWindup, DEFAULT_ADAPTATION_SCALE_PER_V, GainStart, Mcs, McsDerived,
+    McsSettings, ReferenceModel,
+};
 pub use pi::{Pi, PiSettings};
 
 /// A sample-by-sample load controller.

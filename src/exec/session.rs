@@ -9,7 +9,7 @@ use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use super::{RunOptions, SampleSink, run_test};
-use crate::control::{AnyController, Mcs, Pi};
+use crate::control::{AnyController, GainStart, Mcs, Pi};
 use crate::error::DefinitionError;
 use crate::live::{LiveConfig, LivePlan, LiveSink};
 use crate::procedure::{self, Demand};
@@ -200,6 +200,51 @@ pub fn controller_json(c: &AnyController, interval_s: f64) -> serde_json::Value 
     v
 }
 
+/// The gains an MCS run starts from, and the test they came from.
+#[derive(Debug, Clone, Copy, Default)]
+struct WarmStart {
+    from_test: Option<i64>,
+    k: [f64; 2],
+    kr: f64,
+}
+
+impl WarmStart {
+    /// `initial_gain_*` results, and `initial_gains_from_test` for a warm start.
+    fn results(&self, order: u8) -> Vec<ResultValue> {
+        let mut v = vec![ResultValue::new("initial_gain_k1", self.k[0], "1")];
+        if order == 2 {
+            v.push(ResultValue::new("initial_gain_k2", self.k[1], "s"));
+        }
+        v.push(ResultValue::new("initial_gain_kr", self.kr, "1"));
+        if let Some(id) = self.from_test {
+            v.push(ResultValue::new("initial_gains_from_test", id as f64, "1"));
+        }
+        v
+    }
+}
+
+/// `mcs.start = "last"`: the newest completed test's final gains, read from
+/// `db` without creating it (a missing database has no earlier test).
+fn last_gains(
+    db: &std::path::Path,
+    procedure: &str,
+    material: &str,
+    order: u8,
+) -> Result<WarmStart, SessionError> {
+    if !db.exists() {
+        return Ok(WarmStart::default());
+    }
+    let store = Store::open_readonly(db)?;
+    Ok(match store.last_mcs_gains(procedure, material, order)? {
+        Some(g) => WarmStart {
+            from_test: Some(g.test_id),
+            k: g.k,
+            kr: g.kr,
+        },
+        None => WarmStart::default(),
+    })
+}
+
 /// Runs one test into the database and returns its stored record.
 pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, SessionError> {
     let (spec, spec_path) = specimen::load_with_sets(
@@ -215,11 +260,35 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
     let proc = &loaded.procedure;
     let d = proc.interval_s;
     let demand = Demand::new(proc, &spec).map_err(|m| DefinitionError::other(&loaded.path, m))?;
+    let mut warnings: Vec<String> = Vec::new();
+    let mut warm = WarmStart::default();
     let mut controller = match req.controller {
-        ControllerKind::Mcs => AnyController::Mcs(
-            Mcs::new(proc.mcs.clone(), d)
-                .map_err(|e| DefinitionError::other(&loaded.path, e.to_string()))?,
-        ),
+        ControllerKind::Mcs => {
+            let mut settings = proc.mcs.clone();
+            if settings.start == GainStart::Last {
+                warm = last_gains(&req.db, &proc.name, &spec.material, settings.order)?;
+                match warm.from_test {
+                    // The record names the test (`initial_gains_from_test`).
+                    Some(_) => {
+                        settings.k0 = warm.k[..usize::from(settings.order)].to_vec();
+                        settings.kr0 = warm.kr;
+                    }
+                    None => warnings.push(format!(
+                        "mcs.start = last: no completed MCS test of `{}` on {} in {}; starting from mcs.k0, mcs.kr0",
+                        proc.name,
+                        spec.material,
+                        req.db.display()
+                    )),
+                }
+            }
+            warm.k = [0.0; 2];
+            warm.k[..settings.k0.len()].copy_from_slice(&settings.k0);
+            warm.kr = settings.kr0;
+            AnyController::Mcs(
+                Mcs::new(settings, d)
+                    .map_err(|e| DefinitionError::other(&loaded.path, e.to_string()))?,
+            )
+        }
         ControllerKind::Pi => AnyController::Pi(Pi::new(proc.pi, d)),
     };
     let mut rig = match req.rig {
@@ -243,11 +312,11 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
             })?))
         }
     };
-    let mut warnings: Vec<String> = proc
-        .warnings(&spec)
-        .into_iter()
-        .map(|w| format!("{}: {w}", loaded.path.display()))
-        .collect();
+    warnings.extend(
+        proc.warnings(&spec)
+            .into_iter()
+            .map(|w| format!("{}: {w}", loaded.path.display())),
+    );
     if matches!(req.rig, RigChoice::Udp(_)) && proc.rig != EshParams::default() {
         warnings.push(format!(
             "{}: rig.* settings do not reach a udp rig: the front end owns the machine",
@@ -264,7 +333,13 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
             .map_err(|e| SessionError::Other(e.to_string()))?,
         specimen_json: serde_json::to_value(&spec)
             .map_err(|e| SessionError::Other(e.to_string()))?,
-        controller_json: controller_json(&controller, d),
+        controller_json: {
+            let mut v = controller_json(&controller, d);
+            if let (Some(o), AnyController::Mcs(_)) = (v.as_object_mut(), &controller) {
+                o.insert("start_from_test".into(), warm.from_test.into());
+            }
+            v
+        },
         rig_json: rig.describe(),
     };
     // Opened before the record so that a bad `--rrd` path leaves no record behind.
@@ -308,6 +383,9 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
         },
     );
     let mut outcome = report.outcome;
+    if let AnyController::Mcs(m) = &controller {
+        outcome.results.extend(warm.results(m.settings().order));
+    }
     let live = sink.live.take();
     // The complete list is stored below; the live writer only has to be done first.
     sink.events.finish();

@@ -337,7 +337,27 @@ impl Procedure {
         if !(m.beta >= 0.0 && m.beta.is_finite()) {
             return Err(err("mcs.beta", format!("must be >= 0, got {}", m.beta)));
         }
-        pos("mcs.scale_counts_per_v", m.scale_counts_per_v)?;
+        pos("mcs.adaptation_scale_per_v", m.adaptation_scale_per_v)?;
+        pos("mcs.norm_rho_v", m.norm_rho_v)?;
+        pos("mcs.norm_ref_v", m.norm_ref_v)?;
+        pos("mcs.norm_release_s", m.norm_release_s)?;
+        if !(m.k0.is_empty() || m.k0.len() == usize::from(m.order)) {
+            return Err(err(
+                "mcs.k0",
+                format!(
+                    "must list {} gain(s), one per state of the order-{} law, or be empty (zero), got {}",
+                    m.order,
+                    m.order,
+                    m.k0.len()
+                ),
+            ));
+        }
+        if let Some(v) = m.k0.iter().find(|v| !v.is_finite()) {
+            return Err(err("mcs.k0", format!("must be finite numbers, got {v}")));
+        }
+        if !m.kr0.is_finite() {
+            return Err(err("mcs.kr0", format!("must be a finite number, got {}", m.kr0)));
+        }
         // EMCS (3.4): N is a gain that may be 0 (off), xi divides |y_e|.
         if !(m.emcs_n_v >= 0.0 && m.emcs_n_v.is_finite()) {
             return Err(err(

@@ -28,8 +28,10 @@
 
 mod events;
 mod recorder;
+mod warm_start;
 
 pub use events::{EVENT_QUEUE, EventWriter};
+pub use warm_start::FinalGains;
 pub use recorder::{CHUNK_ROWS, FLUSH_INTERVAL, QUEUE_CHUNKS, Recorder, RecorderStats};
 
 use std::fmt::Write as _;
