@@ -122,7 +122,7 @@ fn bench(c: &mut Criterion) {
                         .unwrap();
                 let db = dir.path().join("c.sqlite");
                 Store::open(&db).unwrap();
-                let tests = camp.expand(&db, Path::new("."));
+                let tests = servotest::exec::campaign::expand(&camp, &db, Path::new("."));
                 let runs = servotest::exec::campaign::run_campaign(&tests, 2, &stop, &|_, _| {});
                 assert!(runs.iter().all(|r| r.is_ok()));
                 runs.len()

@@ -11,7 +11,8 @@
 //! * [`procedure`]: procedure definitions, waveforms, limits and end criteria.
 //! * [`exec`]: the executive that runs one test and produces its record.
 //! * [`analysis`]: results computed from a record (tracking error, ...).
-//! * [`record`]: the test-record types every output shares.
+//! * [`record`]: the test-record types every output shares, and the sink they go to.
+//! * [`linalg`]: the Lyapunov equation and the ZOH, shared by controllers and rig models.
 //! * [`store`]: the SQLite test record and the background recorder.
 //! * [`plot`]: PNG and SVG figures (plotters).
 //! * [`live`]: the live view while a test runs (Rerun stream and recording, progress bar).
@@ -25,6 +26,7 @@ pub mod cli;
 pub mod control;
 pub mod error;
 pub mod exec;
+pub mod linalg;
 pub mod live;
 pub mod plot;
 pub mod procedure;

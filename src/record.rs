@@ -7,6 +7,8 @@
 //! The SQLite store (`store`) and any other sink consume these types; nothing
 //! else defines its own copy of them.
 
+use std::time::Instant;
+
 use serde::{Deserialize, Serialize};
 
 /// How a test ended. Stored as the lowercase string (see [`Status::as_str`]).
@@ -101,10 +103,73 @@ pub struct Event {
     pub tick: u64,
     /// Time of the tick, s.
     pub t_s: f64,
-    /// `limit`, `action`, `fracture`, `mode`, `segment`, `setup`, `interrupt`.
-    pub kind: String,
+    /// What kind of thing happened.
+    pub kind: EventKind,
     /// What happened, in words with values and units.
     pub detail: String,
+}
+
+/// The kinds of [`Event`]; stored and printed as the lowercase word.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EventKind {
+    /// Specimen protect: the grips close, then the program starts.
+    Setup,
+    /// A segment of a segment program starts.
+    Segment,
+    /// A control-mode switch.
+    Mode,
+    /// A limit tripped (its onset).
+    Limit,
+    /// An action started or ended (limit action, unload, position hold).
+    Action,
+    /// A fracture was detected.
+    Fracture,
+    /// The operator interrupted the test (Ctrl-C).
+    Interrupt,
+}
+
+impl EventKind {
+    /// Every kind, in declaration order.
+    pub const ALL: [EventKind; 7] = [
+        EventKind::Setup,
+        EventKind::Segment,
+        EventKind::Mode,
+        EventKind::Limit,
+        EventKind::Action,
+        EventKind::Fracture,
+        EventKind::Interrupt,
+    ];
+
+    /// The word stored in the database and printed.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            EventKind::Setup => "setup",
+            EventKind::Segment => "segment",
+            EventKind::Mode => "mode",
+            EventKind::Limit => "limit",
+            EventKind::Action => "action",
+            EventKind::Fracture => "fracture",
+            EventKind::Interrupt => "interrupt",
+        }
+    }
+
+    /// The kind named by `word`, if any.
+    pub fn parse(word: &str) -> Option<EventKind> {
+        EventKind::ALL.into_iter().find(|k| k.as_str() == word)
+    }
+}
+
+impl std::fmt::Display for EventKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.as_str())
+    }
+}
+
+impl PartialEq<&str> for EventKind {
+    fn eq(&self, other: &&str) -> bool {
+        self.as_str() == *other
+    }
 }
 
 /// A named result with its unit, for example `ise_v2s` in `V^2 s`.
@@ -202,4 +267,29 @@ impl CycleRow {
     pub fn amplitude_kn(&self) -> f64 {
         0.5 * (self.peak_kn - self.valley_kn)
     }
+}
+
+/// Where samples go (the SQLite recorder, a vector in tests, nothing in benches).
+pub trait SampleSink {
+    /// Takes one sample. Called from the control loop: no allocation, no blocking I/O.
+    fn push(&mut self, s: &Sample);
+    /// Called once per tick with the wall clock, so a sink can flush on time.
+    fn tick(&mut self, _now: Instant) {}
+    /// Takes one event, when it happens (rare: limit trips, mode switches,
+    /// segment starts). Must not block; may drop (the run's report keeps
+    /// every event and the session stores them all at the end).
+    fn event(&mut self, _e: &Event) {}
+}
+
+/// A sink that keeps everything in memory (tests, analysis).
+impl SampleSink for Vec<Sample> {
+    fn push(&mut self, s: &Sample) {
+        Vec::push(self, *s)
+    }
+}
+
+/// A sink that drops everything (benchmarks).
+pub struct NullSink;
+impl SampleSink for NullSink {
+    fn push(&mut self, _s: &Sample) {}
 }

@@ -42,7 +42,7 @@ pub fn campaign(a: CampaignArgs) -> Result<bool> {
     let home = project_dir();
     let (c, _path) = campaign::load(&a.file, &home.join("procedures"))?;
     let db = a.db.unwrap_or_else(default_db);
-    let tests = c.expand(&db, &home);
+    let tests = crate::exec::campaign::expand(&c, &db, &home);
     // Create and migrate the database once, before the workers race to.
     crate::store::Store::open(&db)?;
     let jobs = a

@@ -6,7 +6,7 @@ use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
 use super::Controller;
-use super::lyapunov::solve_continuous_lyapunov;
+use crate::linalg::solve_continuous_lyapunov;
 
 /// The adaptive law's signal scaling the shipped procedures use: 50 per volt.
 ///
@@ -567,6 +567,14 @@ impl Controller for Mcs {
 
     fn gains(&self) -> [f64; 3] {
         [self.k[0], self.k[1], self.kr]
+    }
+
+    fn transfer(&mut self, y_v: f64, u_last_v: f64) {
+        Mcs::transfer(self, y_v, u_last_v)
+    }
+
+    fn model_output_v(&self) -> Option<f64> {
+        Some(Mcs::model_output_v(self))
     }
 }
 

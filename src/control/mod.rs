@@ -5,7 +5,8 @@
 //! controller computes u(k) from the demand r(k) and y(k), and u(k) is held
 //! by the rig until tick k+1. Controllers allocate nothing in [`Controller::step`].
 
-pub mod lyapunov;
+/// The Lyapunov solution and the ZOH, kept here under their old path.
+pub use crate::linalg as lyapunov;
 pub mod mcs;
 pub mod pi;
 
@@ -22,6 +23,16 @@ pub trait Controller {
     fn step(&mut self, r_v: f64, y_v: f64) -> f64;
     /// Current gains `[K1, K2, K_r]` (zeros where a controller has none).
     fn gains(&self) -> [f64; 3];
+    /// Bumpless transfer into this loop (a mode switch, or the start after
+    /// specimen protect) at measurement `y_v`, continuing from the command
+    /// the rig holds, `u_last_v`.
+    fn transfer(&mut self, y_v: f64, u_last_v: f64);
+    /// The output of the controller's own reference model at the last
+    /// step, load volts; `None` if it has none (the executive then
+    /// measures it against the first-order model of `[mcs]`).
+    fn model_output_v(&self) -> Option<f64> {
+        None
+    }
 }
 
 /// The controllers servotest ships, as an enum so the loop dispatches
@@ -51,6 +62,19 @@ impl Controller for AnyController {
             AnyController::Pi(c) => c.gains(),
         }
     }
+    fn transfer(&mut self, y_v: f64, u_last_v: f64) {
+        match self {
+            AnyController::Mcs(c) => Controller::transfer(c, y_v, u_last_v),
+            AnyController::Pi(c) => Controller::transfer(c, y_v, u_last_v),
+        }
+    }
+    #[inline]
+    fn model_output_v(&self) -> Option<f64> {
+        match self {
+            AnyController::Mcs(c) => Controller::model_output_v(c),
+            AnyController::Pi(c) => Controller::model_output_v(c),
+        }
+    }
 }
 
 impl AnyController {
@@ -59,6 +83,28 @@ impl AnyController {
         match self {
             AnyController::Mcs(_) => "mcs",
             AnyController::Pi(_) => "pi",
+        }
+    }
+}
+
+/// Controller choice.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum ControllerKind {
+    /// Minimal Control Synthesis.
+    Mcs,
+    /// Proportional plus integral.
+    Pi,
+}
+
+impl ControllerKind {
+    /// `"mcs"` or `"pi"`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ControllerKind::Mcs => "mcs",
+            ControllerKind::Pi => "pi",
         }
     }
 }

@@ -83,4 +83,9 @@ impl Controller for Pi {
     fn gains(&self) -> [f64; 3] {
         [0.0; 3]
     }
+    /// A P+I takes over from the held command ([`Pi::preset`]); it has no
+    /// use for the measurement.
+    fn transfer(&mut self, _y_v: f64, u_last_v: f64) {
+        self.preset(u_last_v)
+    }
 }

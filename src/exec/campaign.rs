@@ -6,8 +6,10 @@
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-use super::session::{SessionError, TestRun, run_request};
-use crate::procedure::campaign::CampaignTest;
+use std::path::Path;
+
+use super::session::{SessionError, TestRequest, TestRun, run_request};
+use crate::procedure::campaign::Campaign;
 
 /// Runs `tests` with `jobs` workers; `progress(done, total)` is called after each test.
 pub fn run_campaign(
@@ -46,4 +48,45 @@ pub fn run_campaign(
                 .unwrap_or_else(|| Err(SessionError::Other("not run (interrupted)".into())))
         })
         .collect()
+}
+
+/// One expanded test of a campaign.
+#[derive(Debug, Clone)]
+pub struct CampaignTest {
+    /// Position in the campaign (0-based).
+    pub index: usize,
+    /// Set label.
+    pub label: String,
+    /// The request.
+    pub request: TestRequest,
+}
+
+/// Expands `campaign`'s runs into tests, in file order: run, then
+/// specimen, then controller.
+pub fn expand(campaign: &Campaign, db: &Path, project_dir: &Path) -> Vec<CampaignTest> {
+    let mut out = Vec::new();
+    for r in &campaign.run {
+        for s in &r.specimens {
+            for c in &r.controllers {
+                out.push(CampaignTest {
+                    index: out.len(),
+                    label: r.label.clone().unwrap_or_else(|| r.procedure.clone()),
+                    request: TestRequest {
+                        procedure: r.procedure.clone(),
+                        specimen: s.clone(),
+                        controller: *c,
+                        rig: r.rig.clone().unwrap_or_else(|| campaign.rig.clone()),
+                        seed: r.seed,
+                        sets: r.sets.clone(),
+                        specimen_sets: r.specimen_sets.clone(),
+                        realtime: false,
+                        db: db.to_path_buf(),
+                        project_dir: project_dir.to_path_buf(),
+                        live: None,
+                    },
+                });
+            }
+        }
+    }
+    out
 }

@@ -122,10 +122,7 @@ impl<'a> ModeLoops<'a> {
         match to {
             ControlMode::Position => self.position.preset(self.last_u_v),
             _ if self.safe => self.safe_pi.preset(self.last_u_v),
-            ControlMode::Load | ControlMode::Strain => match &mut *self.main {
-                AnyController::Mcs(m) => m.transfer(y, self.last_u_v),
-                AnyController::Pi(p) => p.preset(self.last_u_v),
-            },
+            ControlMode::Load | ControlMode::Strain => self.main.transfer(y, self.last_u_v),
         }
         self.reference.reset_to(y);
         self.mode = to;
@@ -153,27 +150,18 @@ impl<'a> ModeLoops<'a> {
         let mode = self.mode;
         let y = self.feedback_v(mode, reading);
         let r = self.loop_demand_v(mode, r_channel_v);
-        let u = match (mode, &mut *self.main) {
-            (ControlMode::Position, _) => {
-                let u = self.position.step(r, y);
-                self.xm_v = self.reference.step(r)[0];
-                u
-            }
-            _ if self.safe => {
-                let u = self.safe_pi.step(r, y);
-                self.xm_v = self.reference.step(r)[0];
-                u
-            }
-            (_, AnyController::Mcs(m)) => {
-                let u = m.step(r, y);
-                self.xm_v = m.model_output_v();
-                u
-            }
-            (_, AnyController::Pi(p)) => {
-                let u = p.step(r, y);
-                self.xm_v = self.reference.step(r)[0];
-                u
-            }
+        let u = if mode == ControlMode::Position {
+            self.position.step(r, y)
+        } else if self.safe {
+            self.safe_pi.step(r, y)
+        } else {
+            self.main.step(r, y)
+        };
+        // The controller's own reference model if it has one (MCS), else
+        // the executive's, so both controllers are measured alike.
+        self.xm_v = match (mode, self.safe, self.main.model_output_v()) {
+            (ControlMode::Load | ControlMode::Strain, false, Some(xm)) => xm,
+            _ => self.reference.step(r)[0],
         };
         self.y_v = y;
         self.last_u_v = u;

@@ -4,7 +4,6 @@
 //! campaign runner both call [`run_request`].
 
 use std::path::PathBuf;
-use std::str::FromStr;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
@@ -18,71 +17,8 @@ use crate::rig::{AnyRig, EshParams, EshRig, NominalRig, Rig, UdpRig};
 use crate::specimen;
 use crate::store::{CHUNK_ROWS, EventWriter, Recorder, Store, StoreError, StoredTest};
 
-/// Controller choice.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize,
-)]
-#[serde(rename_all = "lowercase")]
-pub enum ControllerKind {
-    /// Minimal Control Synthesis.
-    Mcs,
-    /// Proportional plus integral.
-    Pi,
-}
-
-impl ControllerKind {
-    /// `"mcs"` or `"pi"`.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            ControllerKind::Mcs => "mcs",
-            ControllerKind::Pi => "pi",
-        }
-    }
-}
-
-/// Rig choice, as given on the command line.
-#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum RigChoice {
-    /// Nonlinear physical model of the ESH machine (default).
-    Esh,
-    /// The identified linear plant G_p (eq. 6.22).
-    Nominal,
-    /// A front end over the UDP link at `HOST:PORT` (`udp://HOST:PORT`).
-    Udp(String),
-}
-
-impl RigChoice {
-    /// The name stored in the record.
-    pub fn as_str(&self) -> String {
-        match self {
-            RigChoice::Esh => "esh".into(),
-            RigChoice::Nominal => "nominal".into(),
-            RigChoice::Udp(addr) => format!("udp://{addr}"),
-        }
-    }
-}
-
-impl FromStr for RigChoice {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "esh" => Ok(RigChoice::Esh),
-            "nominal" => Ok(RigChoice::Nominal),
-            _ => match s.strip_prefix("udp://") {
-                Some(a)
-                    if a.rsplit_once(':')
-                        .is_some_and(|(h, p)| !h.is_empty() && p.parse::<u16>().is_ok()) =>
-                {
-                    Ok(RigChoice::Udp(a.to_string()))
-                }
-                _ => Err(format!(
-                    "unknown rig `{s}`: use esh, nominal or udp://HOST:PORT"
-                )),
-            },
-        }
-    }
-}
+pub use crate::control::ControllerKind;
+pub use crate::rig::RigChoice;
 
 /// Everything that defines one run.
 #[derive(Debug, Clone)]

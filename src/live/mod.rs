@@ -41,7 +41,7 @@ use std::sync::mpsc::{SyncSender, TrySendError};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use crate::exec::SampleSink;
+use crate::record::SampleSink;
 use crate::procedure::{Demand, Procedure, WaveShape};
 use crate::record::{CycleRow, Sample, TestHeader};
 use crate::specimen::Specimen;

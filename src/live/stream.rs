@@ -36,52 +36,118 @@ const PROBE_TIMEOUT: Duration = Duration::from_millis(500);
 /// Longest wait for the viewer to take the last data at the end.
 const CLOSE_TIMEOUT: Duration = Duration::from_secs(10);
 
-/// Signal entities: path, series name, colour.
-const SIGNALS: [(&str, &str, [u8; 3]); 10] = [
-    ("signals/demand_kn", "demand r (kN)", [140, 140, 140]),
-    (
-        "signals/model_kn",
-        "reference model x_m (kN)",
-        [255, 127, 14],
-    ),
-    ("signals/load_kn", "load y (kN)", [31, 119, 180]),
-    ("signals/stroke_mm", "stroke (mm)", [44, 160, 44]),
-    ("signals/strain", "strain (m/m)", [148, 103, 189]),
-    ("command/u_v", "valve command u (V)", [44, 160, 44]),
-    (
-        "error/tracking_v",
-        "tracking error x_m - y (V)",
-        [214, 39, 40],
-    ),
-    ("gains/K", "K (feedback, order 1: 1)", [148, 103, 189]),
-    ("gains/K2_s", "K2 (s)", [227, 119, 194]),
-    ("gains/K_r", "K_r (feedforward, 1)", [140, 86, 75]),
+/// Which tests an entity applies to.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Shown {
+    /// Every test.
+    Always,
+    /// MCS tests (the gains).
+    Mcs,
+    /// Order-2 MCS tests (K2).
+    McsOrder2,
+    /// Cyclic tests (the per-cycle figures).
+    Cyclic,
+}
+
+/// One entity of the view: path, series name, colour, and which tests show it.
+#[derive(Debug, Clone, Copy)]
+struct Entity {
+    path: &'static str,
+    name: &'static str,
+    rgb: [u8; 3],
+    shown: Shown,
+}
+
+const fn entity(path: &'static str, name: &'static str, rgb: [u8; 3], shown: Shown) -> Entity {
+    Entity {
+        path,
+        name,
+        rgb,
+        shown,
+    }
+}
+
+/// A per-tick signal: its entity and how it is read off a sample.
+#[derive(Debug, Clone, Copy)]
+struct Signal {
+    entity: Entity,
+    value: fn(&Sample) -> f64,
+}
+
+/// The per-tick signals.
+const SIGNALS: [Signal; 10] = [
+    Signal {
+        entity: entity("signals/demand_kn", "demand r (kN)", [140, 140, 140], Shown::Always),
+        value: |s| s.demand_v * LOAD_KN_PER_V,
+    },
+    Signal {
+        entity: entity(
+            "signals/model_kn",
+            "reference model x_m (kN)",
+            [255, 127, 14],
+            Shown::Always,
+        ),
+        value: |s| s.model_v * LOAD_KN_PER_V,
+    },
+    Signal {
+        entity: entity("signals/load_kn", "load y (kN)", [31, 119, 180], Shown::Always),
+        value: |s| s.load_kn,
+    },
+    Signal {
+        entity: entity("signals/stroke_mm", "stroke (mm)", [44, 160, 44], Shown::Always),
+        value: |s| s.stroke_mm,
+    },
+    Signal {
+        entity: entity("signals/strain", "strain (m/m)", [148, 103, 189], Shown::Always),
+        value: |s| s.strain,
+    },
+    Signal {
+        entity: entity("command/u_v", "valve command u (V)", [44, 160, 44], Shown::Always),
+        value: |s| s.command_v,
+    },
+    Signal {
+        entity: entity(
+            "error/tracking_v",
+            "tracking error x_m - y (V)",
+            [214, 39, 40],
+            Shown::Always,
+        ),
+        value: |s| s.model_v - s.load_v,
+    },
+    Signal {
+        entity: entity("gains/K", "K (feedback, order 1: 1)", [148, 103, 189], Shown::Mcs),
+        value: |s| s.gain_k1,
+    },
+    Signal {
+        entity: entity("gains/K2_s", "K2 (s)", [227, 119, 194], Shown::McsOrder2),
+        value: |s| s.gain_k2,
+    },
+    Signal {
+        entity: entity("gains/K_r", "K_r (feedforward, 1)", [140, 86, 75], Shown::Mcs),
+        value: |s| s.gain_kr,
+    },
 ];
 
-/// Cycle entities: path, series name, colour.
-const CYCLES: [(&str, &str, [u8; 3]); 4] = [
-    (
+/// The per-cycle entities (logged when the test ends).
+const CYCLES: [Entity; 4] = [
+    entity(
         "cycles/stiffness_n_per_mm",
         "cycle stiffness (N/mm)",
         [31, 119, 180],
+        Shown::Cyclic,
     ),
-    ("cycles/peak_error_kn", "peak error (kN)", [214, 39, 40]),
-    (
-        "cycles/valley_error_kn",
-        "valley error (kN)",
-        [255, 127, 14],
-    ),
-    ("cycles/amplitude_kn", "load amplitude (kN)", [44, 160, 44]),
+    entity("cycles/peak_error_kn", "peak error (kN)", [214, 39, 40], Shown::Cyclic),
+    entity("cycles/valley_error_kn", "valley error (kN)", [255, 127, 14], Shown::Cyclic),
+    entity("cycles/amplitude_kn", "load amplitude (kN)", [44, 160, 44], Shown::Cyclic),
 ];
 
-/// Whether entity `i` of [`SIGNALS`] then [`CYCLES`] applies to this test:
-/// gains for MCS only (K2 for order 2), cycle figures for cyclic tests.
-fn wanted(i: usize, plan: &LivePlan) -> bool {
-    match i {
-        7 | 9 => plan.mcs_order.is_some(),
-        8 => plan.mcs_order == Some(2),
-        10.. => plan.freq_hz.is_some(),
-        _ => true,
+/// Whether an entity shown for `shown` applies to this test.
+fn wanted(shown: Shown, plan: &LivePlan) -> bool {
+    match shown {
+        Shown::Always => true,
+        Shown::Mcs => plan.mcs_order.is_some(),
+        Shown::McsOrder2 => plan.mcs_order == Some(2),
+        Shown::Cyclic => plan.freq_hz.is_some(),
     }
 }
 
@@ -247,15 +313,16 @@ fn blueprint(plan: &LivePlan) -> Blueprint {
 
 /// Static series names and colours, and the stress-strain display transform.
 fn log_styling(rec: &RecordingStream, plan: &LivePlan) {
-    for (i, (path, name, [r, g, b])) in SIGNALS.iter().chain(CYCLES.iter()).enumerate() {
-        if !wanted(i, plan) {
+    for e in SIGNALS.iter().map(|s| &s.entity).chain(CYCLES.iter()) {
+        if !wanted(e.shown, plan) {
             continue;
         }
+        let [r, g, b] = e.rgb;
         let _ = rec.log_static(
-            *path,
+            e.path,
             &SeriesLines::new()
-                .with_names([*name])
-                .with_colors([Color::from_rgb(*r, *g, *b)]),
+                .with_names([e.name])
+                .with_colors([Color::from_rgb(r, g, b)]),
         );
     }
     // Data stay in strain % and MPa (hover shows them); the view stretches x
@@ -317,20 +384,8 @@ impl Batch {
     fn push(&mut self, s: &Sample) {
         self.tick.push(s.tick as i64);
         self.time.push(s.t_s);
-        let v = [
-            s.demand_v * LOAD_KN_PER_V,
-            s.model_v * LOAD_KN_PER_V,
-            s.load_kn,
-            s.stroke_mm,
-            s.strain,
-            s.command_v,
-            s.model_v - s.load_v,
-            s.gain_k1,
-            s.gain_k2,
-            s.gain_kr,
-        ];
-        for (c, x) in self.cols.iter_mut().zip(v) {
-            c.push(x);
+        for (c, sig) in self.cols.iter_mut().zip(&SIGNALS) {
+            c.push((sig.value)(s));
         }
     }
     fn len(&self) -> usize {
@@ -340,16 +395,17 @@ impl Batch {
         if self.tick.is_empty() {
             return;
         }
-        for (i, (path, _, _)) in SIGNALS.iter().enumerate() {
-            if !wanted(i, plan) {
+        for (i, sig) in SIGNALS.iter().enumerate() {
+            if !wanted(sig.entity.shown, plan) {
                 continue;
             }
+            let path = sig.entity.path;
             let sent = Scalars::new(self.cols[i].iter().copied())
                 .columns_of_unit_batches()
                 .map_err(|e| e.to_string())
                 .and_then(|cols| {
                     rec.send_columns(
-                        *path,
+                        path,
                         [
                             TimeColumn::new_sequence("tick", self.tick.iter().copied()),
                             TimeColumn::new_duration_secs("time", self.time.iter().copied()),
@@ -496,10 +552,10 @@ pub(super) fn log_end(
             cycles.iter().map(|c| c.valley_error_kn()).collect(),
             cycles.iter().map(|c| c.amplitude_kn()).collect(),
         ];
-        for ((path, _, _), v) in CYCLES.iter().zip(values) {
+        for (e, v) in CYCLES.iter().zip(values) {
             if let Ok(cols) = Scalars::new(v).columns_of_unit_batches() {
                 let _ = rec.send_columns(
-                    *path,
+                    e.path,
                     [
                         TimeColumn::new_sequence("tick", ticks.iter().copied()),
                         TimeColumn::new_duration_secs("time", times.iter().copied()),

@@ -7,7 +7,8 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::error::DefinitionError;
-use crate::exec::session::{ControllerKind, RigChoice, TestRequest};
+use crate::control::ControllerKind;
+use crate::rig::RigChoice;
 
 /// One `[[run]]` entry: every specimen with every controller.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -68,17 +69,6 @@ fn esh() -> RigChoice {
     RigChoice::Esh
 }
 
-/// One expanded test of a campaign.
-#[derive(Debug, Clone)]
-pub struct CampaignTest {
-    /// Position in the campaign (0-based).
-    pub index: usize,
-    /// Set label.
-    pub label: String,
-    /// The request.
-    pub request: TestRequest,
-}
-
 impl Campaign {
     /// Parses and validates a campaign from `text` (read from `file`).
     pub fn from_toml(text: &str, file: &Path) -> Result<Campaign, DefinitionError> {
@@ -103,35 +93,6 @@ impl Campaign {
             }
         }
         Ok(c)
-    }
-
-    /// Expands the runs into tests, in file order: run, then specimen, then controller.
-    pub fn expand(&self, db: &Path, project_dir: &Path) -> Vec<CampaignTest> {
-        let mut out = Vec::new();
-        for r in &self.run {
-            for s in &r.specimens {
-                for c in &r.controllers {
-                    out.push(CampaignTest {
-                        index: out.len(),
-                        label: r.label.clone().unwrap_or_else(|| r.procedure.clone()),
-                        request: TestRequest {
-                            procedure: r.procedure.clone(),
-                            specimen: s.clone(),
-                            controller: *c,
-                            rig: r.rig.clone().unwrap_or_else(|| self.rig.clone()),
-                            seed: r.seed,
-                            sets: r.sets.clone(),
-                            specimen_sets: r.specimen_sets.clone(),
-                            realtime: false,
-                            db: db.to_path_buf(),
-                            project_dir: project_dir.to_path_buf(),
-                            live: None,
-                        },
-                    });
-                }
-            }
-        }
-        out
     }
 }
 

@@ -223,11 +223,6 @@ impl EshRig {
         })
     }
 
-    /// The calibrated coefficients.
-    pub fn calibration(&self) -> EshCalibration {
-        self.cal
-    }
-
     /// Specimen force (N) and extension (m) for piston displacement `x`,
     /// from the committed material state. The grip misfit (specimen
     /// protect's simulated grip closing, zero otherwise) adds to the
@@ -287,16 +282,6 @@ impl EshRig {
             x: s.x + h / 6.0 * (k1.x + 2.0 * k2.x + 2.0 * k3.x + k4.x),
             v: s.v + h / 6.0 * (k1.v + 2.0 * k2.v + 2.0 * k3.v + k4.v),
         }
-    }
-
-    /// True specimen force, N (no noise, no quantisation).
-    pub fn true_force_n(&self) -> f64 {
-        self.specimen_force(self.st.x).0
-    }
-
-    /// The material state (for tests and diagnostics).
-    pub fn material(&self) -> &MaterialState {
-        &self.mat
     }
 
     /// Small-signal frequency response from command volts to load volts of
@@ -400,9 +385,5 @@ impl Rig for EshRig {
             "substep_s": self.h,
             "interval_s": self.interval_s,
         })
-    }
-
-    fn specimen_fractured(&self) -> Option<bool> {
-        Some(self.mat.fractured)
     }
 }

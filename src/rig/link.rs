@@ -333,11 +333,6 @@ impl UdpRig {
         Ok(rig)
     }
 
-    /// The front end's address.
-    pub fn front_end(&self) -> SocketAddr {
-        self.front_end
-    }
-
     /// The local address the host receives on.
     pub fn local_addr(&self) -> io::Result<SocketAddr> {
         self.socket.local_addr()

@@ -18,6 +18,8 @@ pub use esh::{EshParams, EshRig};
 pub use link::UdpRig;
 pub use nominal::NominalRig;
 
+use std::str::FromStr;
+
 /// Load-cell scale: 1 V = 5 kN (thesis 6.7).
 pub const LOAD_KN_PER_V: f64 = 5.0;
 /// Stroke LVDT scale, mm per volt. The thesis gives no stroke range; we
@@ -77,12 +79,6 @@ pub trait Rig {
     fn set_grip_misfit_mm(&mut self, _mm: f64) {}
     /// Parameters for the test record.
     fn describe(&self) -> serde_json::Value;
-    /// Simulation-only truth of whether the specimen is broken. Hardware
-    /// cannot know this; the executive uses it only to label a fracture it
-    /// has also detected from the load signal.
-    fn specimen_fractured(&self) -> Option<bool> {
-        None
-    }
     /// Results the rig adds to the record when the test ends (for example a
     /// hardware link's latency and packet counts). Default: none.
     fn results(&self) -> Vec<crate::record::ResultValue> {
@@ -105,29 +101,28 @@ pub enum AnyRig {
     Link(Box<UdpRig>),
 }
 
+/// Calls the same method on whichever rig `self` holds (static dispatch).
+macro_rules! each_rig {
+    ($self:expr, $r:ident => $e:expr) => {
+        match $self {
+            AnyRig::Nominal($r) => $e,
+            AnyRig::Esh($r) => $e,
+            AnyRig::Link($r) => $e,
+        }
+    };
+}
+
 impl Rig for AnyRig {
     #[inline]
     fn read(&mut self) -> Result<Reading, RigError> {
-        match self {
-            AnyRig::Nominal(r) => r.read(),
-            AnyRig::Esh(r) => r.read(),
-            AnyRig::Link(r) => r.read(),
-        }
+        each_rig!(self, r => r.read())
     }
     #[inline]
     fn apply(&mut self, u_v: f64) -> Result<(), RigError> {
-        match self {
-            AnyRig::Nominal(r) => r.apply(u_v),
-            AnyRig::Esh(r) => r.apply(u_v),
-            AnyRig::Link(r) => r.apply(u_v),
-        }
+        each_rig!(self, r => r.apply(u_v))
     }
     fn make_safe(&mut self) {
-        match self {
-            AnyRig::Nominal(r) => r.make_safe(),
-            AnyRig::Esh(r) => r.make_safe(),
-            AnyRig::Link(r) => r.make_safe(),
-        }
+        each_rig!(self, r => r.make_safe())
     }
     fn set_grip_misfit_mm(&mut self, mm: f64) {
         if let AnyRig::Esh(r) = self {
@@ -135,31 +130,56 @@ impl Rig for AnyRig {
         }
     }
     fn describe(&self) -> serde_json::Value {
-        match self {
-            AnyRig::Nominal(r) => r.describe(),
-            AnyRig::Esh(r) => r.describe(),
-            AnyRig::Link(r) => r.describe(),
-        }
-    }
-    fn specimen_fractured(&self) -> Option<bool> {
-        match self {
-            AnyRig::Nominal(r) => r.specimen_fractured(),
-            AnyRig::Esh(r) => r.specimen_fractured(),
-            AnyRig::Link(r) => r.specimen_fractured(),
-        }
+        each_rig!(self, r => r.describe())
     }
     fn results(&self) -> Vec<crate::record::ResultValue> {
-        match self {
-            AnyRig::Nominal(r) => r.results(),
-            AnyRig::Esh(r) => r.results(),
-            AnyRig::Link(r) => r.results(),
-        }
+        each_rig!(self, r => r.results())
     }
     fn real_time(&self) -> bool {
+        each_rig!(self, r => r.real_time())
+    }
+}
+
+/// Rig choice, as given on the command line.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RigChoice {
+    /// Nonlinear physical model of the ESH machine (default).
+    Esh,
+    /// The identified linear plant G_p (eq. 6.22).
+    Nominal,
+    /// A front end over the UDP link at `HOST:PORT` (`udp://HOST:PORT`).
+    Udp(String),
+}
+
+impl RigChoice {
+    /// The name stored in the record.
+    pub fn as_str(&self) -> String {
         match self {
-            AnyRig::Nominal(r) => r.real_time(),
-            AnyRig::Esh(r) => r.real_time(),
-            AnyRig::Link(r) => r.real_time(),
+            RigChoice::Esh => "esh".into(),
+            RigChoice::Nominal => "nominal".into(),
+            RigChoice::Udp(addr) => format!("udp://{addr}"),
+        }
+    }
+}
+
+impl FromStr for RigChoice {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "esh" => Ok(RigChoice::Esh),
+            "nominal" => Ok(RigChoice::Nominal),
+            _ => match s.strip_prefix("udp://") {
+                Some(a)
+                    if a.rsplit_once(':')
+                        .is_some_and(|(h, p)| !h.is_empty() && p.parse::<u16>().is_ok()) =>
+                {
+                    Ok(RigChoice::Udp(a.to_string()))
+                }
+                _ => Err(format!(
+                    "unknown rig `{s}`: use esh, nominal or udp://HOST:PORT"
+                )),
+            },
         }
     }
 }

@@ -10,7 +10,7 @@ use super::{
     CONVERTER_RANGE_V, EXTENSOMETER_MM_PER_V, LOAD_KN_PER_V, Reading, Rig, RigError,
     STROKE_MM_PER_V,
 };
-use crate::control::lyapunov::zoh;
+use crate::linalg::zoh;
 
 /// Numerator 2900 of G_p (eq. 6.22).
 pub const GP_NUM: f64 = 2900.0;

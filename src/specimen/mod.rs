@@ -280,7 +280,7 @@ pub fn load(name_or_path: &str, dir: &Path) -> Result<(Specimen, PathBuf), Defin
 }
 
 /// [`load`] with `KEY=VALUE` overrides applied before validation (as
-/// `procedure::apply_set` does for procedures).
+/// `error::apply_set` does for procedures).
 pub fn load_with_sets(
     name_or_path: &str,
     dir: &Path,
@@ -294,7 +294,7 @@ pub fn load_with_sets(
     let mut table: toml::Table =
         toml::from_str(&text).map_err(|e| DefinitionError::from_toml(&path, &text, &e))?;
     for s in sets {
-        crate::procedure::apply_set(&mut table, s)?;
+        crate::error::apply_set(&mut table, s)?;
     }
     let spec: Specimen = table.try_into().map_err(|e: toml::de::Error| {
         let mut d = DefinitionError::from_toml(&path, "", &e);

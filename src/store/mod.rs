@@ -26,12 +26,25 @@
 //! negative; [`Store`] converts them back. SQLite stores NaN as NULL; the
 //! store reads NULL reals back as NaN.
 
+mod error;
 mod events;
+mod query;
 mod recorder;
+mod samples;
+mod schema;
+mod tables;
 mod warm_start;
 
 pub use events::{EVENT_QUEUE, EventWriter};
+pub use error::{Result, StoreError};
+pub use query::QueryTable;
+pub use samples::INSERT_BATCH_ROWS;
+pub use schema::SCHEMA_VERSION;
 pub use warm_start::FinalGains;
+use query::*;
+use samples::*;
+use schema::*;
+use tables::*;
 pub use recorder::{CHUNK_ROWS, FLUSH_INTERVAL, QUEUE_CHUNKS, Recorder, RecorderStats};
 
 use std::fmt::Write as _;
@@ -43,18 +56,6 @@ use rusqlite::{Batch, Connection, OpenFlags, OptionalExtension, Row, Transaction
 use serde::Serialize;
 
 use crate::record::{CycleRow, Event, ResultValue, Sample, Status, TestHeader, TestOutcome};
-
-/// The migrations, in order: entry `i` brings the schema to version `i + 1`.
-const MIGRATIONS: &[&str] = &[
-    include_str!("../../db/0001_init.sql"),
-    include_str!("../../db/0002_cycles.sql"),
-    include_str!("../../db/0003_campaigns.sql"),
-    include_str!("../../db/0004_events.sql"),
-    include_str!("../../db/0005_decimation.sql"),
-];
-
-/// The schema version this build creates and understands (`PRAGMA user_version`).
-pub const SCHEMA_VERSION: i64 = MIGRATIONS.len() as i64;
 
 /// Page size of new database files, bytes (SQLite's default is 4096).
 ///
@@ -91,129 +92,6 @@ pub const CSV_HEADER: [&str; 12] = [
     "gain_k2",
     "gain_kr",
 ];
-
-/// Everything that can go wrong in the store.
-#[derive(Debug, thiserror::Error)]
-pub enum StoreError {
-    /// The parent directory of the database could not be created.
-    #[error("cannot create directory {}: {source}", path.display())]
-    CreateDir {
-        /// The directory.
-        path: PathBuf,
-        /// The I/O error.
-        source: std::io::Error,
-    },
-    /// `open_readonly` on a path that does not exist.
-    #[error("database {} does not exist", path.display())]
-    NotFound {
-        /// The database path.
-        path: PathBuf,
-    },
-    /// SQLite could not open the file (or set up the connection).
-    #[error("cannot open database {}: {source}", path.display())]
-    Open {
-        /// The database path.
-        path: PathBuf,
-        /// The SQLite error.
-        source: rusqlite::Error,
-    },
-    /// The database was written by a newer servotest.
-    #[error(
-        "{}: database schema version {found} is newer than this servotest supports ({supported}); upgrade servotest",
-        path.display()
-    )]
-    SchemaTooNew {
-        /// The database path.
-        path: PathBuf,
-        /// `PRAGMA user_version` of the file.
-        found: i64,
-        /// [`SCHEMA_VERSION`].
-        supported: i64,
-    },
-    /// A migration failed (the database is left at the version before it).
-    #[error("database {}: migration to schema version {version} failed: {source}", path.display())]
-    Migration {
-        /// The database path.
-        path: PathBuf,
-        /// The version the failed migration would have produced.
-        version: i64,
-        /// The SQLite error.
-        source: rusqlite::Error,
-    },
-    /// Any other SQLite error, with what the store was doing.
-    #[error("database {}: {op}: {source}", path.display())]
-    Sql {
-        /// The database path.
-        path: PathBuf,
-        /// What the store was doing (`"list tests"`, `"insert samples"`, `"sql"`).
-        op: &'static str,
-        /// The SQLite error.
-        source: rusqlite::Error,
-    },
-    /// No row in `tests` has this id.
-    #[error("no test with id {0}")]
-    NoSuchTest(i64),
-    /// [`Store::query_readonly`] was given a statement that may write.
-    #[error(
-        "sql: only read-only statements are allowed (SELECT, WITH ... SELECT, EXPLAIN, read-only PRAGMA)"
-    )]
-    NotReadOnly,
-    /// [`Store::query_readonly`] was given ATTACH or DETACH.
-    #[error("sql: ATTACH and DETACH are not allowed")]
-    Attach,
-    /// [`Store::query_readonly`] was given more than one statement.
-    #[error("sql: only one statement is allowed")]
-    MultipleStatements,
-    /// [`Store::query_readonly`] was given no statement at all.
-    #[error("sql: no statement given")]
-    EmptyQuery,
-    /// A stored JSON snapshot could not be parsed.
-    #[error("test {id}: column {column} does not hold valid JSON: {source}")]
-    Json {
-        /// The test id.
-        id: i64,
-        /// The column (`procedure_json`, ...).
-        column: &'static str,
-        /// The parse error.
-        source: serde_json::Error,
-    },
-    /// A stored status string is not a known [`Status`].
-    #[error("unknown status {0:?} in the database")]
-    BadStatus(String),
-    /// A [`TestFilter`] asked for a status that does not exist.
-    #[error(
-        "unknown status {0:?} (expected running, completed, fractured, limit, interrupted or aborted)"
-    )]
-    UnknownStatus(String),
-    /// A [`TestOutcome`] has two results with the same name.
-    #[error("test {id}: result {name:?} appears more than once")]
-    DuplicateResult {
-        /// The test id.
-        id: i64,
-        /// The repeated name.
-        name: String,
-    },
-    /// A `u64` (ticks) does not fit in SQLite's signed 64-bit INTEGER.
-    #[error("{what} = {value} does not fit in a SQLite INTEGER")]
-    OutOfRange {
-        /// Which value.
-        what: &'static str,
-        /// The value.
-        value: u64,
-    },
-    /// Writing CSV failed.
-    #[error("cannot write CSV: {0}")]
-    Csv(#[from] csv::Error),
-    /// The recorder's writer thread could not be started.
-    #[error("cannot start the sample recorder thread: {0}")]
-    Spawn(std::io::Error),
-    /// The recorder's writer thread panicked.
-    #[error("the sample recorder's writer thread panicked")]
-    RecorderPanicked,
-}
-
-/// Result with [`StoreError`].
-pub type Result<T, E = StoreError> = std::result::Result<T, E>;
 
 /// Selects tests in [`Store::list_tests`]; `None` fields match everything.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -318,16 +196,6 @@ pub struct DecimationRange {
     pub rows_skipped: u64,
 }
 
-/// The answer to [`Store::query_readonly`], every value as text.
-#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
-pub struct QueryTable {
-    /// Column names.
-    pub columns: Vec<String>,
-    /// Rows; NULL is the empty string, reals use Rust's `Display`, blobs are
-    /// `x'hex'`.
-    pub rows: Vec<Vec<String>>,
-}
-
 /// A connection to one servotest database.
 #[derive(Debug)]
 pub struct Store {
@@ -385,135 +253,12 @@ impl Store {
     }
 }
 
-/// One event row; `OR REPLACE` lets the end-of-test write overwrite the
-/// rows the live [`EventWriter`] wrote.
-const EVENT_INSERT: &str = "INSERT OR REPLACE INTO events (test_id, seq, tick, t_s, kind, detail) \
-     VALUES (?1, ?2, ?3, ?4, ?5, ?6)";
-
-fn insert_event(
-    insert: &mut rusqlite::CachedStatement<'_>,
-    id: i64,
-    seq: u64,
-    e: &Event,
-    sql_err: &dyn Fn(rusqlite::Error) -> StoreError,
-) -> Result<()> {
-    insert
-        .execute(rusqlite::params![
-            id,
-            to_i64(seq, "seq")?,
-            to_i64(e.tick, "tick")?,
-            e.t_s,
-            e.kind,
-            e.detail,
-        ])
-        .map_err(sql_err)?;
-    Ok(())
-}
-
 const SUMMARY_COLUMNS: &str =
     "id, created, specimen, procedure, controller, rig, seed, status, reason, ticks";
 
 const TEST_COLUMNS: &str = "id, created, host, software_version, git_revision, specimen, \
      procedure, controller, rig, seed, procedure_json, specimen_json, controller_json, \
      rig_json, status, reason, ticks, duration_s, finished";
-
-const SAMPLE_SELECT: &str = "SELECT tick, t_s, demand_v, model_v, load_v, load_kn, stroke_mm, \
-     strain, command_v, gain_k1, gain_k2, gain_kr FROM samples WHERE test_id = ?1 ORDER BY tick";
-
-const SAMPLE_INSERT: &str = "INSERT INTO samples (test_id, tick, t_s, demand_v, model_v, load_v, \
-     load_kn, stroke_mm, strain, command_v, gain_k1, gain_k2, gain_kr) \
-     VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13)";
-
-/// Rows per multi-row sample `INSERT`: 64 rows are 832 bound parameters,
-/// far below SQLite's limit of 32 766, and the statement text stays small
-/// (about 4 kB). Not tuned: `perf` shows the time in SQLite's B-tree insert,
-/// page rebalancing and commit/checkpoint rather than in per-statement
-/// overhead, so other batch sizes were not measured.
-pub const INSERT_BATCH_ROWS: usize = 64;
-
-/// Columns of a `samples` row (test_id plus the 12 of [`CSV_HEADER`]).
-const SAMPLE_COLUMNS: usize = 13;
-
-/// The multi-row insert of [`INSERT_BATCH_ROWS`] rows, built once.
-fn sample_insert_batch_sql() -> &'static str {
-    static SQL: std::sync::OnceLock<String> = std::sync::OnceLock::new();
-    SQL.get_or_init(|| {
-        let mut sql = String::from(
-            "INSERT INTO samples (test_id, tick, t_s, demand_v, model_v, load_v, load_kn, \
-             stroke_mm, strain, command_v, gain_k1, gain_k2, gain_kr) VALUES ",
-        );
-        for row in 0..INSERT_BATCH_ROWS {
-            if row > 0 {
-                sql.push(',');
-            }
-            sql.push('(');
-            for col in 0..SAMPLE_COLUMNS {
-                if col > 0 {
-                    sql.push(',');
-                }
-                let _ = write!(sql, "?{}", row * SAMPLE_COLUMNS + col + 1);
-            }
-            sql.push(')');
-        }
-        sql
-    })
-}
-
-/// An error inside [`insert_sample_rows`]: SQLite's, or a tick out of range.
-enum InsertError {
-    Sql(rusqlite::Error),
-    Store(StoreError),
-}
-
-impl From<rusqlite::Error> for InsertError {
-    fn from(e: rusqlite::Error) -> Self {
-        InsertError::Sql(e)
-    }
-}
-
-/// Binds the 13 columns of `s` (test `id`) at parameters `base + 1 ..= base + 13`.
-#[inline]
-fn bind_sample(
-    stmt: &mut rusqlite::CachedStatement<'_>,
-    base: usize,
-    id: i64,
-    s: &Sample,
-) -> Result<(), InsertError> {
-    let tick = to_i64(s.tick, "tick").map_err(InsertError::Store)?;
-    stmt.raw_bind_parameter(base + 1, id)?;
-    stmt.raw_bind_parameter(base + 2, tick)?;
-    for (i, v) in sample_reals(s).into_iter().enumerate() {
-        stmt.raw_bind_parameter(base + 3 + i, v)?;
-    }
-    Ok(())
-}
-
-/// Inserts `samples` of test `id` inside the caller's transaction.
-fn insert_sample_rows(
-    tx: &rusqlite::Transaction<'_>,
-    id: i64,
-    samples: &[Sample],
-) -> Result<(), InsertError> {
-    let mut batches = samples.chunks_exact(INSERT_BATCH_ROWS);
-    if batches.len() > 0 {
-        let mut insert = tx.prepare_cached(sample_insert_batch_sql())?;
-        for batch in batches.by_ref() {
-            for (row, s) in batch.iter().enumerate() {
-                bind_sample(&mut insert, row * SAMPLE_COLUMNS, id, s)?;
-            }
-            insert.raw_execute()?;
-        }
-    }
-    let rest = batches.remainder();
-    if !rest.is_empty() {
-        let mut insert = tx.prepare_cached(SAMPLE_INSERT)?;
-        for s in rest {
-            bind_sample(&mut insert, 0, id, s)?;
-            insert.raw_execute()?;
-        }
-    }
-    Ok(())
-}
 
 impl Store {
     /// Opens (creating it and its parent directories if needed) the database
@@ -755,54 +500,6 @@ impl Store {
         raw.into_stored(results, decimation).map(Some)
     }
 
-    /// The decimated tick ranges of test `id`, in tick order (empty: none).
-    pub fn decimation(&self, id: i64) -> Result<Vec<DecimationRange>> {
-        self.rows_of(
-            "read decimation",
-            "SELECT first_tick, last_tick, factor, rows_kept, rows_skipped FROM decimation \
-             WHERE test_id = ?1 ORDER BY first_tick",
-            id,
-            |r| {
-                Ok(DecimationRange {
-                    first_tick: r.get(0)?,
-                    last_tick: r.get(1)?,
-                    factor: r.get(2)?,
-                    rows_kept: r.get(3)?,
-                    rows_skipped: r.get(4)?,
-                })
-            },
-        )
-    }
-
-    /// All samples of test `id`, ordered by tick.
-    pub fn samples(&self, id: i64) -> Result<Vec<Sample>> {
-        let mut out = Vec::new();
-        self.for_each_sample(id, |s| out.push(*s))?;
-        Ok(out)
-    }
-
-    /// Calls `f` for every sample of test `id` in tick order, without
-    /// loading them all into memory.
-    pub fn for_each_sample(&self, id: i64, mut f: impl FnMut(&Sample)) -> Result<()> {
-        self.try_for_each_sample(id, |s| {
-            f(s);
-            Ok(())
-        })
-    }
-
-    fn try_for_each_sample(&self, id: i64, mut f: impl FnMut(&Sample) -> Result<()>) -> Result<()> {
-        self.require_test(id)?;
-        let mut stmt = self
-            .conn
-            .prepare_cached(SAMPLE_SELECT)
-            .ctx(self, "read samples")?;
-        let mut rows = stmt.query([id]).ctx(self, "read samples")?;
-        while let Some(row) = rows.next().ctx(self, "read samples")? {
-            f(&sample_from_row(row).ctx(self, "read samples")?)?;
-        }
-        Ok(())
-    }
-
     fn require_test(&self, id: i64) -> Result<()> {
         let found = self
             .conn
@@ -812,385 +509,6 @@ impl Store {
         found.ok_or(StoreError::NoSuchTest(id))
     }
 
-    /// Appends `samples` to test `id` in one transaction. A tick already
-    /// stored for this test is an error (and nothing of this call is kept).
-    ///
-    /// Speed (the recorder's writer spends its time here): rows go in
-    /// [`INSERT_BATCH_ROWS`] at a time through one cached multi-row
-    /// `INSERT ... VALUES (...), (...), ...` whose parameters are bound one
-    /// by one (`raw_bind_parameter`, no parameter slice per row). Compared with
-    /// one single-row statement per sample this saves a `sqlite3_step` and
-    /// `sqlite3_reset` and the statement's setup per row. The rest of a
-    /// chunk (fewer than [`INSERT_BATCH_ROWS`] rows) uses the single-row
-    /// statement.
-    pub fn insert_samples(&mut self, id: i64, samples: &[Sample]) -> Result<()> {
-        if samples.is_empty() {
-            return Ok(());
-        }
-        self.write("insert samples", |tx, sql_err| {
-            insert_sample_rows(tx, id, samples).map_err(|e| match e {
-                InsertError::Sql(e) => sql_err(e),
-                InsertError::Store(e) => e,
-            })
-        })
-    }
-
-    /// The recorder's write: `samples` of test `id` and, if given, the
-    /// decimation range they belong to, in one transaction (so the record
-    /// never has rows without the note of what was skipped around them).
-    /// `merge`: the first tick of the stored range to extend with `dec`
-    /// (same factor, the chunk before); `None` inserts `dec` as a new range.
-    pub(crate) fn insert_chunk(
-        &mut self,
-        id: i64,
-        samples: &[Sample],
-        dec: Option<&DecimationRange>,
-        merge: Option<u64>,
-    ) -> Result<()> {
-        if samples.is_empty() && dec.is_none() {
-            return Ok(());
-        }
-        self.write("insert samples", |tx, sql_err| {
-            insert_sample_rows(tx, id, samples).map_err(|e| match e {
-                InsertError::Sql(e) => sql_err(e),
-                InsertError::Store(e) => e,
-            })?;
-            let Some(d) = dec else { return Ok(()) };
-            let first = to_i64(d.first_tick, "tick")?;
-            let last = to_i64(d.last_tick, "tick")?;
-            let factor = to_i64(d.factor, "factor")?;
-            let kept = to_i64(d.rows_kept, "rows")?;
-            let skipped = to_i64(d.rows_skipped, "rows")?;
-            let key = merge.map(|k| to_i64(k, "tick")).transpose()?;
-            match key {
-                Some(key) => tx
-                    .prepare_cached(
-                        "UPDATE decimation SET last_tick = ?3, rows_kept = rows_kept + ?4, \
-                         rows_skipped = rows_skipped + ?5 WHERE test_id = ?1 AND first_tick = ?2",
-                    )
-                    .and_then(|mut u| u.execute(rusqlite::params![id, key, last, kept, skipped]))
-                    .map_err(sql_err)?,
-                None => tx
-                    .prepare_cached(
-                        "INSERT INTO decimation (test_id, first_tick, last_tick, factor, \
-                         rows_kept, rows_skipped) VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
-                    )
-                    .and_then(|mut i| {
-                        i.execute(rusqlite::params![id, first, last, factor, kept, skipped])
-                    })
-                    .map_err(sql_err)?,
-            };
-            Ok(())
-        })
-    }
-
-    /// Connection settings for the recorder's writer, which only appends.
-    ///
-    /// * `cache_size = -16384` (16 MiB instead of SQLite's 2 MiB): the pages
-    ///   of the B-tree's right edge stay cached across commits.
-    /// * `foreign_keys = OFF` on this connection only: otherwise every row
-    ///   looks its parent up in `tests` (about 4 % of the insert time in
-    ///   `perf`). [`Recorder::start`] checks once that the test exists, the
-    ///   writer inserts nothing else, and the cascade on deleting a test is
-    ///   done by the connection that deletes.
-    fn tune_for_bulk_insert(&self) -> Result<()> {
-        self.conn
-            .pragma_update(None, "cache_size", -16_384)
-            .ctx(self, "set cache_size")?;
-        self.conn
-            .pragma_update(None, "foreign_keys", false)
-            .ctx(self, "set foreign_keys")
-    }
-
-    /// Records that campaign `campaign` ran `tests` (index, label, test id);
-    /// returns the run id.
-    pub fn record_campaign(
-        &mut self,
-        campaign: &str,
-        tests: &[(usize, String, i64)],
-    ) -> Result<i64> {
-        self.write("record campaign", |tx, sql_err| {
-        let run_id: i64 = tx
-            .query_row(
-                "SELECT coalesce(max(run_id), 0) + 1 FROM campaign_tests",
-                [],
-                |r| r.get(0),
-            )
-            .map_err(sql_err)?;
-        let created = utc_iso8601(SystemTime::now());
-        {
-            let mut ins = tx
-                .prepare_cached("INSERT INTO campaign_tests (run_id, campaign, created, idx, label, test_id) VALUES (?1, ?2, ?3, ?4, ?5, ?6)")
-                .map_err(sql_err)?;
-            for (idx, label, id) in tests {
-                ins.execute(rusqlite::params![
-                    run_id,
-                    campaign,
-                    created,
-                    *idx as i64,
-                    label,
-                    id
-                ])
-                .map_err(sql_err)?;
-            }
-        }
-        Ok(run_id)
-        })
-    }
-
-    /// The tests of the newest run of campaign `campaign`: (index, label, test id), in campaign order.
-    pub fn latest_campaign(&self, campaign: &str) -> Result<Vec<(usize, String, i64)>> {
-        self.rows_of(
-            "read campaign",
-            "SELECT idx, label, test_id FROM campaign_tests WHERE run_id = \
-             (SELECT max(run_id) FROM campaign_tests WHERE campaign = ?1) ORDER BY idx",
-            campaign,
-            |r| Ok((r.get::<_, i64>(0)? as usize, r.get(1)?, r.get(2)?)),
-        )
-    }
-
-    /// Stores the per-cycle summary rows of test `id` (replacing any), in one transaction.
-    pub fn insert_cycles(&mut self, id: i64, cycles: &[CycleRow]) -> Result<()> {
-        self.require_test(id)?;
-        self.write("insert cycles", |tx, sql_err| {
-        tx.execute("DELETE FROM cycles WHERE test_id = ?1", [id])
-            .map_err(sql_err)?;
-        {
-            let mut insert = tx
-                .prepare_cached(
-                    "INSERT INTO cycles (test_id, cycle, t_end_s, peak_kn, valley_kn, demand_peak_kn, \
-                     demand_valley_kn, peak_error_kn, valley_error_kn, ise_v2s, stiffness_n_per_mm) \
-                     VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)",
-                )
-                .map_err(sql_err)?;
-            for c in cycles {
-                insert
-                    .execute(rusqlite::params![
-                        id,
-                        to_i64(c.cycle, "cycle")?,
-                        c.t_end_s,
-                        c.peak_kn,
-                        c.valley_kn,
-                        c.demand_peak_kn,
-                        c.demand_valley_kn,
-                        c.peak_error_kn(),
-                        c.valley_error_kn(),
-                        c.ise_v2s,
-                        c.stiffness_n_per_mm,
-                    ])
-                    .map_err(sql_err)?;
-            }
-        }
-        Ok(())
-        })
-    }
-
-    /// Stores the events of test `id` (replacing any), in one transaction.
-    pub fn insert_events(&mut self, id: i64, events: &[Event]) -> Result<()> {
-        self.require_test(id)?;
-        self.write("insert events", |tx, sql_err| {
-            tx.execute("DELETE FROM events WHERE test_id = ?1", [id])
-                .map_err(sql_err)?;
-            let mut insert = tx.prepare_cached(EVENT_INSERT).map_err(sql_err)?;
-            for (seq, e) in events.iter().enumerate() {
-                insert_event(&mut insert, id, seq as u64, e, sql_err)?;
-            }
-            Ok(())
-        })
-    }
-
-    /// Appends one event of test `id` at position `seq` (replacing one
-    /// already there), in its own transaction: the executive's events reach
-    /// the database while the test runs, so a killed process keeps them.
-    pub fn append_event(&mut self, id: i64, seq: u64, e: &Event) -> Result<()> {
-        self.write("append event", |tx, sql_err| {
-            let mut insert = tx.prepare_cached(EVENT_INSERT).map_err(sql_err)?;
-            insert_event(&mut insert, id, seq, e, sql_err)
-        })
-    }
-
-    /// The events of test `id`, in order.
-    pub fn events(&self, id: i64) -> Result<Vec<Event>> {
-        self.require_test(id)?;
-        self.rows_of(
-            "read events",
-            "SELECT tick, t_s, kind, detail FROM events WHERE test_id = ?1 ORDER BY seq",
-            id,
-            |r| {
-                Ok(Event {
-                    tick: r.get::<_, i64>(0)? as u64,
-                    t_s: real(r, 1)?,
-                    kind: r.get(2)?,
-                    detail: r.get(3)?,
-                })
-            },
-        )
-    }
-
-    /// The per-cycle rows of test `id`, in cycle order.
-    pub fn cycles(&self, id: i64) -> Result<Vec<CycleRow>> {
-        self.require_test(id)?;
-        self.rows_of(
-            "read cycles",
-            "SELECT cycle, t_end_s, peak_kn, valley_kn, demand_peak_kn, demand_valley_kn, ise_v2s, \
-             stiffness_n_per_mm FROM cycles WHERE test_id = ?1 ORDER BY cycle",
-            id,
-            |r| {
-                Ok(CycleRow {
-                    cycle: r.get::<_, i64>(0)? as u64,
-                    t_end_s: real(r, 1)?,
-                    peak_kn: real(r, 2)?,
-                    valley_kn: real(r, 3)?,
-                    demand_peak_kn: real(r, 4)?,
-                    demand_valley_kn: real(r, 5)?,
-                    ise_v2s: real(r, 6)?,
-                    stiffness_n_per_mm: real(r, 7)?,
-                })
-            },
-        )
-    }
-
-    /// Writes the samples of test `id` as CSV (header [`CSV_HEADER`], floats
-    /// in Rust's shortest round-trip `Display`, so equal samples give
-    /// byte-identical files) and returns the number of data rows.
-    pub fn export_csv(&self, id: i64, writer: impl std::io::Write) -> Result<u64> {
-        let mut w = csv::Writer::from_writer(writer);
-        w.write_record(CSV_HEADER)?;
-        let mut fields: [String; 12] = Default::default();
-        let mut n = 0u64;
-        self.try_for_each_sample(id, |s| {
-            for f in &mut fields {
-                f.clear();
-            }
-            let _ = write!(fields[0], "{}", s.tick);
-            for (field, v) in fields[1..].iter_mut().zip(sample_reals(s)) {
-                let _ = write!(field, "{v}");
-            }
-            w.write_record(&fields)?;
-            n += 1;
-            Ok(())
-        })?;
-        w.flush().map_err(csv::Error::from)?;
-        Ok(n)
-    }
-
-    /// Runs one read-only SQL statement and returns its result as text.
-    ///
-    /// Refused before anything executes: more than one statement, ATTACH and
-    /// DETACH, statements not starting with SELECT, WITH, VALUES, EXPLAIN or
-    /// PRAGMA, statements SQLite does not report read-only
-    /// (`sqlite3_stmt_readonly`), and PRAGMA assignments (`PRAGMA x = v`).
-    /// Use it on a store from [`Store::open_readonly`] so that the connection
-    /// itself cannot write either.
-    pub fn query_readonly(&self, sql: &str) -> Result<QueryTable> {
-        let mut batch = Batch::new(&self.conn, sql);
-        let Some(mut stmt) = batch.next().ctx(self, "sql")? else {
-            return Err(StoreError::EmptyQuery);
-        };
-        // Anything after the first statement but whitespace, `;` and comments.
-        if !matches!(batch.next(), Ok(None)) {
-            return Err(StoreError::MultipleStatements);
-        }
-        let (keyword, rest) = first_keyword(sql);
-        match keyword.as_str() {
-            "ATTACH" | "DETACH" => return Err(StoreError::Attach),
-            "SELECT" | "WITH" | "VALUES" | "EXPLAIN" => {}
-            "PRAGMA" if !rest.contains('=') => {}
-            _ => return Err(StoreError::NotReadOnly),
-        }
-        if !stmt.readonly() {
-            return Err(StoreError::NotReadOnly);
-        }
-        let columns: Vec<String> = stmt.column_names().into_iter().map(String::from).collect();
-        let mut rows = stmt.query([]).ctx(self, "sql")?;
-        let mut out = Vec::new();
-        while let Some(row) = rows.next().ctx(self, "sql")? {
-            let mut cells = Vec::with_capacity(columns.len());
-            for i in 0..columns.len() {
-                cells.push(match row.get_ref(i).ctx(self, "sql")? {
-                    ValueRef::Null => String::new(),
-                    ValueRef::Integer(v) => v.to_string(),
-                    ValueRef::Real(v) => v.to_string(),
-                    ValueRef::Text(t) => String::from_utf8_lossy(t).into_owned(),
-                    ValueRef::Blob(b) => {
-                        let mut s = String::with_capacity(3 + 2 * b.len());
-                        s.push_str("x'");
-                        for byte in b {
-                            let _ = write!(s, "{byte:02x}");
-                        }
-                        s.push('\'');
-                        s
-                    }
-                });
-            }
-            out.push(cells);
-        }
-        Ok(QueryTable { columns, rows: out })
-    }
-}
-
-/// Refuses a database whose schema is newer than this build.
-fn check_version(conn: &Connection, path: &Path) -> Result<i64> {
-    let found: i64 = conn
-        .pragma_query_value(None, "user_version", |r| r.get(0))
-        .map_err(|source| StoreError::Open {
-            path: path.into(),
-            source,
-        })?;
-    if found > SCHEMA_VERSION {
-        return Err(StoreError::SchemaTooNew {
-            path: path.into(),
-            found,
-            supported: SCHEMA_VERSION,
-        });
-    }
-    Ok(found)
-}
-
-/// Applies the pending migrations in one immediate transaction (so two
-/// processes opening a new file at once do not both migrate it).
-fn migrate(conn: &mut Connection, path: &Path) -> Result<()> {
-    let mig_err = |version| {
-        move |source| StoreError::Migration {
-            path: path.into(),
-            version,
-            source,
-        }
-    };
-    if check_version(conn, path)? == SCHEMA_VERSION {
-        return Ok(());
-    }
-    let tx = conn
-        .transaction_with_behavior(TransactionBehavior::Immediate)
-        .map_err(mig_err(SCHEMA_VERSION))?;
-    let current = check_version(&tx, path)?;
-    for version in current + 1..=SCHEMA_VERSION {
-        let sql = MIGRATIONS[(version - 1) as usize];
-        tx.execute_batch(sql).map_err(mig_err(version))?;
-        tx.pragma_update(None, "user_version", version)
-            .map_err(mig_err(version))?;
-    }
-    tx.commit().map_err(mig_err(SCHEMA_VERSION))
-}
-
-/// The first keyword of `sql` (upper case) after whitespace, `;` and
-/// comments, and the text after it.
-fn first_keyword(sql: &str) -> (String, &str) {
-    let mut s = sql;
-    loop {
-        s = s.trim_start_matches(|c: char| c.is_whitespace() || c == ';');
-        if let Some(rest) = s.strip_prefix("--") {
-            s = rest.split_once('\n').map_or("", |(_, r)| r);
-        } else if let Some(rest) = s.strip_prefix("/*") {
-            s = rest.split_once("*/").map_or("", |(_, r)| r);
-        } else {
-            break;
-        }
-    }
-    let end = s
-        .find(|c: char| !c.is_ascii_alphabetic())
-        .unwrap_or(s.len());
-    (s[..end].to_ascii_uppercase(), &s[end..])
 }
 
 /// `tests` row as read, before JSON and status parsing.
@@ -1271,6 +589,14 @@ impl RawTest {
     }
 }
 
+impl FromSql for crate::record::EventKind {
+    fn column_result(value: ValueRef<'_>) -> FromSqlResult<Self> {
+        let s = value.as_str()?;
+        crate::record::EventKind::parse(s)
+            .ok_or_else(|| FromSqlError::Other(format!("unknown event kind {s:?}").into()))
+    }
+}
+
 impl FromSql for Status {
     fn column_result(value: ValueRef<'_>) -> FromSqlResult<Status> {
         let text = value.as_str()?;
@@ -1299,68 +625,15 @@ fn real(r: &Row<'_>, i: usize) -> rusqlite::Result<f64> {
     Ok(r.get::<_, Option<f64>>(i)?.unwrap_or(f64::NAN))
 }
 
-fn sample_from_row(r: &Row<'_>) -> rusqlite::Result<Sample> {
-    Ok(Sample {
-        tick: r.get(0)?,
-        t_s: real(r, 1)?,
-        demand_v: real(r, 2)?,
-        model_v: real(r, 3)?,
-        load_v: real(r, 4)?,
-        load_kn: real(r, 5)?,
-        stroke_mm: real(r, 6)?,
-        strain: real(r, 7)?,
-        command_v: real(r, 8)?,
-        gain_k1: real(r, 9)?,
-        gain_k2: real(r, 10)?,
-        gain_kr: real(r, 11)?,
-    })
-}
-
-/// The real-valued columns of a sample, in [`CSV_HEADER`] order.
-fn sample_reals(s: &Sample) -> [f64; 11] {
-    [
-        s.t_s,
-        s.demand_v,
-        s.model_v,
-        s.load_v,
-        s.load_kn,
-        s.stroke_mm,
-        s.strain,
-        s.command_v,
-        s.gain_k1,
-        s.gain_k2,
-        s.gain_kr,
-    ]
-}
-
 fn to_i64(value: u64, what: &'static str) -> Result<i64> {
     i64::try_from(value).map_err(|_| StoreError::OutOfRange { what, value })
 }
 
 /// `t` as UTC ISO-8601 with whole seconds, e.g. `2026-12-13T02:40:00Z`.
 fn utc_iso8601(t: SystemTime) -> String {
-    let secs = match t.duration_since(UNIX_EPOCH) {
-        Ok(d) => d.as_secs() as i64,
-        Err(e) => -(e.duration().as_secs() as i64),
-    };
-    let (days, sod) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
-    // Civil date from days since 1970-01-01 (H. Hinnant, "chrono-Compatible
-    // Low-Level Date Algorithms").
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let day = doy - (153 * mp + 2) / 5 + 1;
-    let month = if mp < 10 { mp + 3 } else { mp - 9 };
-    let year = yoe + era * 400 + i64::from(month <= 2);
-    format!(
-        "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z",
-        sod / 3600,
-        sod / 60 % 60,
-        sod % 60
-    )
+    chrono::DateTime::<chrono::Utc>::from(t)
+        .format("%Y-%m-%dT%H:%M:%SZ")
+        .to_string()
 }
 
 #[cfg(test)]
@@ -1375,13 +648,4 @@ mod tests {
         assert_eq!(at(1_797_129_600), "2026-12-13T02:40:00Z");
     }
 
-    #[test]
-    fn first_keyword_skips_comments() {
-        assert_eq!(first_keyword(" -- x\n /* y */ select 1").0, "SELECT");
-        assert_eq!(first_keyword(";attach 'x' as y").0, "ATTACH");
-        assert_eq!(
-            first_keyword("PRAGMA user_version=5"),
-            ("PRAGMA".into(), " user_version=5")
-        );
-    }
 }

@@ -1,5 +1,7 @@
-//! Continuous Lyapunov equation and exact zero-order-hold discretisation,
-//! both done with nalgebra (Kronecker product + LU solve, matrix exponential).
+//! Linear-systems arithmetic shared by the controllers and the rig models:
+//! the continuous Lyapunov equation and exact zero-order-hold
+//! discretisation, both with nalgebra (Kronecker product + LU solve,
+//! matrix exponential).
 
 use nalgebra::DMatrix;
 

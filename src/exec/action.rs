@@ -1,0 +1,119 @@
+//! Actions that end a test under control: a limit's action, the position
+//! hold after a fracture, and the unload on Ctrl-C.
+
+use super::modes::ModeLoops;
+use crate::procedure::{ControlMode, LimitAction};
+use crate::rig::{LOAD_KN_PER_V, Reading};
+
+/// Why an action is running: it decides the final status.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) enum Cause {
+    Limit,
+    Fracture,
+    Interrupt,
+}
+
+impl Cause {
+    /// How the end of the action is described in its event.
+    pub(super) fn what(self) -> &'static str {
+        match self {
+            Cause::Limit => "limit action",
+            Cause::Fracture => "position hold after fracture",
+            Cause::Interrupt => "controlled unload",
+        }
+    }
+}
+
+/// A running limit, fracture or interrupt action (hold, ramp to zero,
+/// position hold), after the program has stopped.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Action {
+    pub(super) cause: Cause,
+    pub(super) kind: LimitAction,
+    pub(super) mode: ControlMode,
+    /// Demand in the volts of `mode`'s channel.
+    r_v: f64,
+    /// Unloading rate (ramp to zero), load volts per tick.
+    step_v: f64,
+    /// The hold ends at this tick (set once a ramp reaches zero).
+    hold_end: Option<u64>,
+    hold_ticks: u64,
+    /// Hard end whatever happens, tick.
+    hard_end: u64,
+}
+
+/// How long actions hold and how fast they unload.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct ActionTiming {
+    pub(super) hold_s: f64,
+    pub(super) unload_rate_kn_per_s: f64,
+    pub(super) interval_s: f64,
+}
+
+impl Action {
+    /// Starts an action at tick `k`: the load and strain loops hand over to
+    /// the fixed-gain P+I ([`ModeLoops::engage_safe`]) and the action's
+    /// demand starts from `reading`.
+    pub(super) fn start(
+        loops: &mut ModeLoops,
+        cause: Cause,
+        kind: LimitAction,
+        k: u64,
+        reading: &Reading,
+        timing: ActionTiming,
+    ) -> Action {
+        loops.engage_safe(reading);
+        let d = timing.interval_s;
+        let hold_ticks = (timing.hold_s / d).round() as u64;
+        let mode = match kind {
+            LimitAction::PositionHold => ControlMode::Position,
+            LimitAction::RampToZero => ControlMode::Load,
+            _ => loops.mode(),
+        };
+        let r_v = mode.channel_v(reading);
+        let step_v = timing.unload_rate_kn_per_s / LOAD_KN_PER_V * d;
+        let ramp_ticks = if kind == LimitAction::RampToZero {
+            (r_v.abs() / step_v).ceil() as u64
+        } else {
+            0
+        };
+        Action {
+            cause,
+            kind,
+            mode,
+            r_v,
+            step_v,
+            hold_end: (kind != LimitAction::RampToZero).then_some(k + hold_ticks),
+            hold_ticks,
+            hard_end: k + ramp_ticks + hold_ticks + 1,
+        }
+    }
+
+    /// Demand at tick `k`, in the channel volts of `self.mode`.
+    pub(super) fn demand(&mut self, k: u64) -> f64 {
+        if self.kind == LimitAction::RampToZero && self.hold_end.is_none() {
+            if self.r_v.abs() <= self.step_v {
+                self.r_v = 0.0;
+                self.hold_end = Some(k + self.hold_ticks);
+            } else {
+                self.r_v -= self.step_v * self.r_v.signum();
+            }
+        }
+        self.r_v
+    }
+
+    pub(super) fn done(&self, k: u64) -> bool {
+        k >= self.hard_end || self.hold_end.is_some_and(|e| k >= e)
+    }
+}
+
+/// Severity order of limit actions: the most severe tripped limit acts.
+pub(super) fn severity(a: LimitAction) -> u8 {
+    match a {
+        LimitAction::Indicate => 0,
+        LimitAction::Hold => 1,
+        LimitAction::RampToZero => 2,
+        LimitAction::PositionHold => 3,
+        LimitAction::HydraulicsOff => 4,
+    }
+}

@@ -1,0 +1,281 @@
+//! The `samples` table: the multi-row insert the recorder uses, reading
+//! samples back in tick order, and the CSV export.
+
+use super::*;
+
+pub(super) const SAMPLE_SELECT: &str = "SELECT tick, t_s, demand_v, model_v, load_v, load_kn, stroke_mm, \
+     strain, command_v, gain_k1, gain_k2, gain_kr FROM samples WHERE test_id = ?1 ORDER BY tick";
+
+pub(super) const SAMPLE_INSERT: &str = "INSERT INTO samples (test_id, tick, t_s, demand_v, model_v, load_v, \
+     load_kn, stroke_mm, strain, command_v, gain_k1, gain_k2, gain_kr) \
+     VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13)";
+
+/// Rows per multi-row sample `INSERT`: 64 rows are 832 bound parameters,
+/// far below SQLite's limit of 32 766, and the statement text stays small
+/// (about 4 kB). Not tuned: `perf` shows the time in SQLite's B-tree insert,
+/// page rebalancing and commit/checkpoint rather than in per-statement
+/// overhead, so other batch sizes were not measured.
+pub const INSERT_BATCH_ROWS: usize = 64;
+
+/// Columns of a `samples` row (test_id plus the 12 of [`CSV_HEADER`]).
+pub(super) const SAMPLE_COLUMNS: usize = 13;
+
+/// The multi-row insert of [`INSERT_BATCH_ROWS`] rows, built once.
+pub(super) fn sample_insert_batch_sql() -> &'static str {
+    static SQL: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    SQL.get_or_init(|| {
+        let mut sql = String::from(
+            "INSERT INTO samples (test_id, tick, t_s, demand_v, model_v, load_v, load_kn, \
+             stroke_mm, strain, command_v, gain_k1, gain_k2, gain_kr) VALUES ",
+        );
+        for row in 0..INSERT_BATCH_ROWS {
+            if row > 0 {
+                sql.push(',');
+            }
+            sql.push('(');
+            for col in 0..SAMPLE_COLUMNS {
+                if col > 0 {
+                    sql.push(',');
+                }
+                let _ = write!(sql, "?{}", row * SAMPLE_COLUMNS + col + 1);
+            }
+            sql.push(')');
+        }
+        sql
+    })
+}
+
+/// An error inside [`insert_sample_rows`]: SQLite's, or a tick out of range.
+pub(super) enum InsertError {
+    Sql(rusqlite::Error),
+    Store(StoreError),
+}
+
+impl From<rusqlite::Error> for InsertError {
+    fn from(e: rusqlite::Error) -> Self {
+        InsertError::Sql(e)
+    }
+}
+
+/// Binds the 13 columns of `s` (test `id`) at parameters `base + 1 ..= base + 13`.
+#[inline]
+pub(super) fn bind_sample(
+    stmt: &mut rusqlite::CachedStatement<'_>,
+    base: usize,
+    id: i64,
+    s: &Sample,
+) -> Result<(), InsertError> {
+    let tick = to_i64(s.tick, "tick").map_err(InsertError::Store)?;
+    stmt.raw_bind_parameter(base + 1, id)?;
+    stmt.raw_bind_parameter(base + 2, tick)?;
+    for (i, v) in sample_reals(s).into_iter().enumerate() {
+        stmt.raw_bind_parameter(base + 3 + i, v)?;
+    }
+    Ok(())
+}
+
+/// Inserts `samples` of test `id` inside the caller's transaction.
+pub(super) fn insert_sample_rows(
+    tx: &rusqlite::Transaction<'_>,
+    id: i64,
+    samples: &[Sample],
+) -> Result<(), InsertError> {
+    let mut batches = samples.chunks_exact(INSERT_BATCH_ROWS);
+    if batches.len() > 0 {
+        let mut insert = tx.prepare_cached(sample_insert_batch_sql())?;
+        for batch in batches.by_ref() {
+            for (row, s) in batch.iter().enumerate() {
+                bind_sample(&mut insert, row * SAMPLE_COLUMNS, id, s)?;
+            }
+            insert.raw_execute()?;
+        }
+    }
+    let rest = batches.remainder();
+    if !rest.is_empty() {
+        let mut insert = tx.prepare_cached(SAMPLE_INSERT)?;
+        for s in rest {
+            bind_sample(&mut insert, 0, id, s)?;
+            insert.raw_execute()?;
+        }
+    }
+    Ok(())
+}
+
+pub(super) fn sample_from_row(r: &Row<'_>) -> rusqlite::Result<Sample> {
+    Ok(Sample {
+        tick: r.get(0)?,
+        t_s: real(r, 1)?,
+        demand_v: real(r, 2)?,
+        model_v: real(r, 3)?,
+        load_v: real(r, 4)?,
+        load_kn: real(r, 5)?,
+        stroke_mm: real(r, 6)?,
+        strain: real(r, 7)?,
+        command_v: real(r, 8)?,
+        gain_k1: real(r, 9)?,
+        gain_k2: real(r, 10)?,
+        gain_kr: real(r, 11)?,
+    })
+}
+
+/// The real-valued columns of a sample, in [`CSV_HEADER`] order.
+pub(super) fn sample_reals(s: &Sample) -> [f64; 11] {
+    [
+        s.t_s,
+        s.demand_v,
+        s.model_v,
+        s.load_v,
+        s.load_kn,
+        s.stroke_mm,
+        s.strain,
+        s.command_v,
+        s.gain_k1,
+        s.gain_k2,
+        s.gain_kr,
+    ]
+}
+
+impl Store {
+    /// All samples of test `id`, ordered by tick.
+    pub fn samples(&self, id: i64) -> Result<Vec<Sample>> {
+        let mut out = Vec::new();
+        self.for_each_sample(id, |s| out.push(*s))?;
+        Ok(out)
+    }
+
+    /// Calls `f` for every sample of test `id` in tick order, without
+    /// loading them all into memory.
+    pub fn for_each_sample(&self, id: i64, mut f: impl FnMut(&Sample)) -> Result<()> {
+        self.try_for_each_sample(id, |s| {
+            f(s);
+            Ok(())
+        })
+    }
+
+    pub(super) fn try_for_each_sample(&self, id: i64, mut f: impl FnMut(&Sample) -> Result<()>) -> Result<()> {
+        self.require_test(id)?;
+        let mut stmt = self
+            .conn
+            .prepare_cached(SAMPLE_SELECT)
+            .ctx(self, "read samples")?;
+        let mut rows = stmt.query([id]).ctx(self, "read samples")?;
+        while let Some(row) = rows.next().ctx(self, "read samples")? {
+            f(&sample_from_row(row).ctx(self, "read samples")?)?;
+        }
+        Ok(())
+    }
+
+    /// Appends `samples` to test `id` in one transaction. A tick already
+    /// stored for this test is an error (and nothing of this call is kept).
+    ///
+    /// Speed (the recorder's writer spends its time here): rows go in
+    /// [`INSERT_BATCH_ROWS`] at a time through one cached multi-row
+    /// `INSERT ... VALUES (...), (...), ...` whose parameters are bound one
+    /// by one (`raw_bind_parameter`, no parameter slice per row). Compared with
+    /// one single-row statement per sample this saves a `sqlite3_step` and
+    /// `sqlite3_reset` and the statement's setup per row. The rest of a
+    /// chunk (fewer than [`INSERT_BATCH_ROWS`] rows) uses the single-row
+    /// statement.
+    pub fn insert_samples(&mut self, id: i64, samples: &[Sample]) -> Result<()> {
+        if samples.is_empty() {
+            return Ok(());
+        }
+        self.write("insert samples", |tx, sql_err| {
+            insert_sample_rows(tx, id, samples).map_err(|e| match e {
+                InsertError::Sql(e) => sql_err(e),
+                InsertError::Store(e) => e,
+            })
+        })
+    }
+
+    /// The recorder's write: `samples` of test `id` and, if given, the
+    /// decimation range they belong to, in one transaction (so the record
+    /// never has rows without the note of what was skipped around them).
+    /// `merge`: the first tick of the stored range to extend with `dec`
+    /// (same factor, the chunk before); `None` inserts `dec` as a new range.
+    pub(crate) fn insert_chunk(
+        &mut self,
+        id: i64,
+        samples: &[Sample],
+        dec: Option<&DecimationRange>,
+        merge: Option<u64>,
+    ) -> Result<()> {
+        if samples.is_empty() && dec.is_none() {
+            return Ok(());
+        }
+        self.write("insert samples", |tx, sql_err| {
+            insert_sample_rows(tx, id, samples).map_err(|e| match e {
+                InsertError::Sql(e) => sql_err(e),
+                InsertError::Store(e) => e,
+            })?;
+            let Some(d) = dec else { return Ok(()) };
+            let first = to_i64(d.first_tick, "tick")?;
+            let last = to_i64(d.last_tick, "tick")?;
+            let factor = to_i64(d.factor, "factor")?;
+            let kept = to_i64(d.rows_kept, "rows")?;
+            let skipped = to_i64(d.rows_skipped, "rows")?;
+            let key = merge.map(|k| to_i64(k, "tick")).transpose()?;
+            match key {
+                Some(key) => tx
+                    .prepare_cached(
+                        "UPDATE decimation SET last_tick = ?3, rows_kept = rows_kept + ?4, \
+                         rows_skipped = rows_skipped + ?5 WHERE test_id = ?1 AND first_tick = ?2",
+                    )
+                    .and_then(|mut u| u.execute(rusqlite::params![id, key, last, kept, skipped]))
+                    .map_err(sql_err)?,
+                None => tx
+                    .prepare_cached(
+                        "INSERT INTO decimation (test_id, first_tick, last_tick, factor, \
+                         rows_kept, rows_skipped) VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+                    )
+                    .and_then(|mut i| {
+                        i.execute(rusqlite::params![id, first, last, factor, kept, skipped])
+                    })
+                    .map_err(sql_err)?,
+            };
+            Ok(())
+        })
+    }
+
+    /// Connection settings for the recorder's writer, which only appends.
+    ///
+    /// * `cache_size = -16384` (16 MiB instead of SQLite's 2 MiB): the pages
+    ///   of the B-tree's right edge stay cached across commits.
+    /// * `foreign_keys = OFF` on this connection only: otherwise every row
+    ///   looks its parent up in `tests` (about 4 % of the insert time in
+    ///   `perf`). [`Recorder::start`] checks once that the test exists, the
+    ///   writer inserts nothing else, and the cascade on deleting a test is
+    ///   done by the connection that deletes.
+    pub(super) fn tune_for_bulk_insert(&self) -> Result<()> {
+        self.conn
+            .pragma_update(None, "cache_size", -16_384)
+            .ctx(self, "set cache_size")?;
+        self.conn
+            .pragma_update(None, "foreign_keys", false)
+            .ctx(self, "set foreign_keys")
+    }
+
+    /// Writes the samples of test `id` as CSV (header [`CSV_HEADER`], floats
+    /// in Rust's shortest round-trip `Display`, so equal samples give
+    /// byte-identical files) and returns the number of data rows.
+    pub fn export_csv(&self, id: i64, writer: impl std::io::Write) -> Result<u64> {
+        let mut w = csv::Writer::from_writer(writer);
+        w.write_record(CSV_HEADER)?;
+        let mut fields: [String; 12] = Default::default();
+        let mut n = 0u64;
+        self.try_for_each_sample(id, |s| {
+            for f in &mut fields {
+                f.clear();
+            }
+            let _ = write!(fields[0], "{}", s.tick);
+            for (field, v) in fields[1..].iter_mut().zip(sample_reals(s)) {
+                let _ = write!(field, "{v}");
+            }
+            w.write_record(&fields)?;
+            n += 1;
+            Ok(())
+        })?;
+        w.flush().map_err(csv::Error::from)?;
+        Ok(n)
+    }
+}

@@ -1,0 +1,198 @@
+//! The per-test tables besides samples: cycles, events, campaigns and the
+//! recorder's decimation ranges.
+
+use super::*;
+
+/// One event row; `OR REPLACE` lets the end-of-test write overwrite the
+/// rows the live [`EventWriter`] wrote.
+pub(super) const EVENT_INSERT: &str = "INSERT OR REPLACE INTO events (test_id, seq, tick, t_s, kind, detail) \
+     VALUES (?1, ?2, ?3, ?4, ?5, ?6)";
+
+pub(super) fn insert_event(
+    insert: &mut rusqlite::CachedStatement<'_>,
+    id: i64,
+    seq: u64,
+    e: &Event,
+    sql_err: &dyn Fn(rusqlite::Error) -> StoreError,
+) -> Result<()> {
+    insert
+        .execute(rusqlite::params![
+            id,
+            to_i64(seq, "seq")?,
+            to_i64(e.tick, "tick")?,
+            e.t_s,
+            e.kind.as_str(),
+            e.detail,
+        ])
+        .map_err(sql_err)?;
+    Ok(())
+}
+
+impl Store {
+    /// The decimated tick ranges of test `id`, in tick order (empty: none).
+    pub fn decimation(&self, id: i64) -> Result<Vec<DecimationRange>> {
+        self.rows_of(
+            "read decimation",
+            "SELECT first_tick, last_tick, factor, rows_kept, rows_skipped FROM decimation \
+             WHERE test_id = ?1 ORDER BY first_tick",
+            id,
+            |r| {
+                Ok(DecimationRange {
+                    first_tick: r.get(0)?,
+                    last_tick: r.get(1)?,
+                    factor: r.get(2)?,
+                    rows_kept: r.get(3)?,
+                    rows_skipped: r.get(4)?,
+                })
+            },
+        )
+    }
+
+    /// Records that campaign `campaign` ran `tests` (index, label, test id);
+    /// returns the run id.
+    pub fn record_campaign(
+        &mut self,
+        campaign: &str,
+        tests: &[(usize, String, i64)],
+    ) -> Result<i64> {
+        self.write("record campaign", |tx, sql_err| {
+        let run_id: i64 = tx
+            .query_row(
+                "SELECT coalesce(max(run_id), 0) + 1 FROM campaign_tests",
+                [],
+                |r| r.get(0),
+            )
+            .map_err(sql_err)?;
+        let created = utc_iso8601(SystemTime::now());
+        {
+            let mut ins = tx
+                .prepare_cached("INSERT INTO campaign_tests (run_id, campaign, created, idx, label, test_id) VALUES (?1, ?2, ?3, ?4, ?5, ?6)")
+                .map_err(sql_err)?;
+            for (idx, label, id) in tests {
+                ins.execute(rusqlite::params![
+                    run_id,
+                    campaign,
+                    created,
+                    *idx as i64,
+                    label,
+                    id
+                ])
+                .map_err(sql_err)?;
+            }
+        }
+        Ok(run_id)
+        })
+    }
+
+    /// The tests of the newest run of campaign `campaign`: (index, label, test id), in campaign order.
+    pub fn latest_campaign(&self, campaign: &str) -> Result<Vec<(usize, String, i64)>> {
+        self.rows_of(
+            "read campaign",
+            "SELECT idx, label, test_id FROM campaign_tests WHERE run_id = \
+             (SELECT max(run_id) FROM campaign_tests WHERE campaign = ?1) ORDER BY idx",
+            campaign,
+            |r| Ok((r.get::<_, i64>(0)? as usize, r.get(1)?, r.get(2)?)),
+        )
+    }
+
+    /// Stores the per-cycle summary rows of test `id` (replacing any), in one transaction.
+    pub fn insert_cycles(&mut self, id: i64, cycles: &[CycleRow]) -> Result<()> {
+        self.require_test(id)?;
+        self.write("insert cycles", |tx, sql_err| {
+        tx.execute("DELETE FROM cycles WHERE test_id = ?1", [id])
+            .map_err(sql_err)?;
+        {
+            let mut insert = tx
+                .prepare_cached(
+                    "INSERT INTO cycles (test_id, cycle, t_end_s, peak_kn, valley_kn, demand_peak_kn, \
+                     demand_valley_kn, peak_error_kn, valley_error_kn, ise_v2s, stiffness_n_per_mm) \
+                     VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)",
+                )
+                .map_err(sql_err)?;
+            for c in cycles {
+                insert
+                    .execute(rusqlite::params![
+                        id,
+                        to_i64(c.cycle, "cycle")?,
+                        c.t_end_s,
+                        c.peak_kn,
+                        c.valley_kn,
+                        c.demand_peak_kn,
+                        c.demand_valley_kn,
+                        c.peak_error_kn(),
+                        c.valley_error_kn(),
+                        c.ise_v2s,
+                        c.stiffness_n_per_mm,
+                    ])
+                    .map_err(sql_err)?;
+            }
+        }
+        Ok(())
+        })
+    }
+
+    /// Stores the events of test `id` (replacing any), in one transaction.
+    pub fn insert_events(&mut self, id: i64, events: &[Event]) -> Result<()> {
+        self.require_test(id)?;
+        self.write("insert events", |tx, sql_err| {
+            tx.execute("DELETE FROM events WHERE test_id = ?1", [id])
+                .map_err(sql_err)?;
+            let mut insert = tx.prepare_cached(EVENT_INSERT).map_err(sql_err)?;
+            for (seq, e) in events.iter().enumerate() {
+                insert_event(&mut insert, id, seq as u64, e, sql_err)?;
+            }
+            Ok(())
+        })
+    }
+
+    /// Appends one event of test `id` at position `seq` (replacing one
+    /// already there), in its own transaction: the executive's events reach
+    /// the database while the test runs, so a killed process keeps them.
+    pub fn append_event(&mut self, id: i64, seq: u64, e: &Event) -> Result<()> {
+        self.write("append event", |tx, sql_err| {
+            let mut insert = tx.prepare_cached(EVENT_INSERT).map_err(sql_err)?;
+            insert_event(&mut insert, id, seq, e, sql_err)
+        })
+    }
+
+    /// The events of test `id`, in order.
+    pub fn events(&self, id: i64) -> Result<Vec<Event>> {
+        self.require_test(id)?;
+        self.rows_of(
+            "read events",
+            "SELECT tick, t_s, kind, detail FROM events WHERE test_id = ?1 ORDER BY seq",
+            id,
+            |r| {
+                Ok(Event {
+                    tick: r.get::<_, i64>(0)? as u64,
+                    t_s: real(r, 1)?,
+                    kind: r.get(2)?,
+                    detail: r.get(3)?,
+                })
+            },
+        )
+    }
+
+    /// The per-cycle rows of test `id`, in cycle order.
+    pub fn cycles(&self, id: i64) -> Result<Vec<CycleRow>> {
+        self.require_test(id)?;
+        self.rows_of(
+            "read cycles",
+            "SELECT cycle, t_end_s, peak_kn, valley_kn, demand_peak_kn, demand_valley_kn, ise_v2s, \
+             stiffness_n_per_mm FROM cycles WHERE test_id = ?1 ORDER BY cycle",
+            id,
+            |r| {
+                Ok(CycleRow {
+                    cycle: r.get::<_, i64>(0)? as u64,
+                    t_end_s: real(r, 1)?,
+                    peak_kn: real(r, 2)?,
+                    valley_kn: real(r, 3)?,
+                    demand_peak_kn: real(r, 4)?,
+                    demand_valley_kn: real(r, 5)?,
+                    ise_v2s: real(r, 6)?,
+                    stiffness_n_per_mm: real(r, 7)?,
+                })
+            },
+        )
+    }
+}
