@@ -112,8 +112,9 @@ fn pi_dominant_pole_near_minus_11() {
 }
 
 /// MCS order 1 from zero gains on `nominal`, 0.9 V square at 0.4 Hz for 40 s,
-/// thesis settings: gains settle and ISE(x_m - y) < 0.1 V^2 s (~0.03 by the
-/// thesis equations), against ~2.5 V^2 s for P+I on the same demand.
+/// thesis law and settings at the default 50/V: gains settle and
+/// ISE(x_m - y) < 0.35 V^2 s (0.247 by the thesis equations), against
+/// ~2.5 V^2 s for P+I on the same demand.
 #[test]
 fn mcs_order1_converges_on_nominal() {
     let s = spec("al-d10");
@@ -126,8 +127,11 @@ fn mcs_order1_converges_on_nominal() {
         .iter()
         .map(|x| (x.model_v - x.load_v).powi(2) * 0.02)
         .sum();
-    assert!(ise < 0.1, "MCS ISE {ise}");
-    assert!(ise > 0.01, "MCS ISE {ise} implausibly small");
+    assert!(ise < 0.35, "MCS ISE {ise}");
+    assert!(
+        ise > 0.1,
+        "MCS ISE {ise} implausibly small for the thesis law at 50/V"
+    );
     // K = integral(alpha y_e x) + beta y_e x: the beta term spikes at every
     // step, so "settled" is judged on K at the same phase of each cycle
     // (the end of the cycle, 125 ticks at 0.4 Hz and D = 20 ms), over the last 10 s.
@@ -136,8 +140,10 @@ fn mcs_order1_converges_on_nominal() {
     let kmax = ends.iter().cloned().fold(f64::MIN, f64::max);
     let kmin = ends.iter().cloned().fold(f64::MAX, f64::min);
     assert!(kmin > 0.0, "{ends:?}");
+    // At 50/V K still creeps by about 6 % over 30-40 s (0.138..0.146; at
+    // the old 204.8 it was within 5 %): settled to 10 %.
     assert!(
-        (kmax - kmin) / kmin < 0.05,
+        (kmax - kmin) / kmin < 0.10,
         "K varied {kmin}..{kmax} over the last 10 s"
     );
     // ... while it did change a lot in the first cycles (it adapted from zero).

@@ -45,7 +45,7 @@ fn square(t: f64) -> f64 {
     if ph - ph.floor() < 0.5 { 0.9 } else { -0.9 }
 }
 
-fn cli_trace(controller: &str) -> Vec<(f64, f64, f64)> {
+fn cli_trace(controller: &str, sets: &[String]) -> Vec<(f64, f64, f64)> {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("x.sqlite");
     let csv = dir.path().join("x.csv");
@@ -64,6 +64,7 @@ fn cli_trace(controller: &str) -> Vec<(f64, f64, f64)> {
             "--set",
             "cycles=16",
         ])
+        .args(sets.iter().flat_map(|s| ["--set", s.as_str()]))
         .arg("--db")
         .arg(&db)
         .output()
@@ -93,12 +94,27 @@ fn cli_trace(controller: &str) -> Vec<(f64, f64, f64)> {
         .collect()
 }
 
+/// The thesis law (selected; the shipped `elastic` runs the normalised
+/// one) at three signal scalings, with the shipped anti-windup: the run
+/// never saturates, so the anti-windup must not act.
 #[test]
 fn mcs_order1_on_nominal_matches_the_thesis_equations() {
-    let trace = cli_trace("mcs");
+    for s in [20.0, 50.0, 204.8] {
+        mcs_matches_at_scale(s);
+    }
+}
+
+fn mcs_matches_at_scale(s: f64) {
+    let trace = cli_trace(
+        "mcs",
+        &[
+            "mcs.adaptation=thesis".into(),
+            format!("mcs.adaptation_scale_per_v={s}"),
+        ],
+    );
     assert_eq!(trace.len(), 2000);
-    // 6.23-6.29 with the digest's scaling s = 204.8 counts/V, zero initial values.
-    let (alpha, beta, ts, s) = (0.01, 0.001, 0.35, 204.8);
+    // 6.23-6.29 with scaling s, zero initial values.
+    let (alpha, beta, ts) = (0.01, 0.001, 0.35);
     let ce = ts / 8.0;
     let sigma = beta - alpha * D;
     let mut p = Plant::new();
@@ -120,12 +136,12 @@ fn mcs_order1_on_nominal_matches_the_thesis_equations() {
         worst = worst.max((load - p.y()).abs()).max((cmd - u).abs());
         p.step(u);
     }
-    assert!(worst < 1e-5, "worst difference {worst} V");
+    assert!(worst < 1e-5, "scale {s}: worst difference {worst} V");
 }
 
 #[test]
 fn pi_on_nominal_matches_the_thesis_equations() {
-    let trace = cli_trace("pi");
+    let trace = cli_trace("pi", &[]);
     let (kp, ki) = (2.0, 24.0);
     let mut p = Plant::new();
     let (mut u1, mut e1) = (0.0, 0.0);

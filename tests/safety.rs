@@ -173,13 +173,23 @@ fn hydraulics_off_ends_at_the_tripping_tick() {
     assert!(v["reason"].as_str().unwrap().contains("hydraulics off"));
 }
 
-/// al-d10 in the elastic-plastic set under MCS breaks at about 0.56 s
-/// (its saturated command drives the bar past its elongation at fracture).
+/// MCS as first shipped: the thesis law at the 12-bit converter's 204.8
+/// counts/V with the paper's gain lock. It breaks al-d10 in the
+/// elastic-plastic set (docs/reproduction.md, the scaling sensitivity), which
+/// makes it the way to reach the fracture and limit paths on `esh`.
+const MCS_AT_204_8: [&str; 3] = [
+    "mcs.adaptation=thesis",
+    "mcs.anti_windup=lock",
+    "mcs.adaptation_scale_per_v=204.8",
+];
+
+/// al-d10 in the elastic-plastic set under MCS at 204.8/V breaks at about
+/// 0.56 s (its saturated command drives the bar past its elongation at fracture).
 #[test]
 fn fracture_hands_over_to_position_control_instead_of_chasing_the_load() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("f.sqlite");
-    let v = json(&run(&db, "elastic-plastic", "al-d10", "mcs", &[]));
+    let v = json(&run(&db, "elastic-plastic", "al-d10", "mcs", &MCS_AT_204_8));
     assert_eq!(v["status"], "fractured", "{}", v["reason"]);
     let ev = events(&v);
     let fr = first_tick(&ev, "fracture", "fracture") as usize;
@@ -201,7 +211,12 @@ fn fracture_hands_over_to_position_control_instead_of_chasing_the_load() {
         "elastic-plastic",
         "al-d10",
         "mcs",
-        &["end.fracture_min_peak_kn=1000"],
+        &[
+            MCS_AT_204_8[0],
+            MCS_AT_204_8[1],
+            MCS_AT_204_8[2],
+            "end.fracture_min_peak_kn=1000",
+        ],
     ));
     assert_eq!(v["status"], "limit", "{}", v["reason"]);
     assert!(
@@ -289,7 +304,7 @@ fn segments_switch_modes_without_a_bump() {
 fn mcs_gains_carry_over_into_strain_control() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("g.sqlite");
-    let v = json(&run(&db, "tensile-modes", "al-d10", "mcs", &[]));
+    let v = json(&run(&db, "tensile-modes", "al-d10", "mcs", &MCS_AT_204_8));
     let ev = events(&v);
     let s = samples(&db, v["id"].as_i64().unwrap());
     let k = first_tick(&ev, "mode", "load -> strain") as usize;
@@ -301,9 +316,10 @@ fn mcs_gains_carry_over_into_strain_control() {
     assert!((s[k].gain_k1 - s[k - 1].gain_k1).abs() < 0.02);
     assert!((s[k].gain_kr - s[k - 1].gain_kr).abs() < 0.02);
     assert!((s[k].command_v - s[k - 1].command_v).abs() < 0.2);
-    // Past yield, MCS with the thesis's counts scaling latches at the
-    // command limit (docs/reproduction.md): the tracking-error limit of the
-    // procedure catches it and unloads under control.
+    // Past yield, MCS at 204.8/V with the lock latches at the command limit
+    // (docs/reproduction.md): the tracking-error limit of the procedure
+    // catches it and unloads under control. (The shipped settings complete:
+    // tests/mcs.rs.)
     assert_eq!(v["status"], "limit", "{}", v["reason"]);
     let reason = v["reason"].as_str().unwrap();
     assert!(

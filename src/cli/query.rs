@@ -196,6 +196,55 @@ pub fn print_events(events: &[Event]) {
     }
 }
 
+/// The MCS settings of a record in one line: order, t_s, alpha, beta, the
+/// adaptation scale (recorded as `adaptation_scale_per_v`, or as
+/// `scale_counts_per_v` by servotest before the 50/V default), the law,
+/// the anti-windup and where the gains started. Records written before the
+/// law and anti-windup were selectable ran the thesis law with the lock.
+fn mcs_settings_line(c: &serde_json::Value) -> Option<String> {
+    if c["kind"] != "mcs" {
+        return None;
+    }
+    let num = |k: &str| c[k].as_f64().map_or("?".into(), |v| v.to_string());
+    let scale = c
+        .get("adaptation_scale_per_v")
+        .or_else(|| c.get("scale_counts_per_v"))
+        .and_then(|v| v.as_f64())
+        .map_or("?".into(), |v| v.to_string());
+    let law = c["adaptation"].as_str().unwrap_or("thesis");
+    let law = if law == "normalised" {
+        format!(
+            "normalised (rho {} V, a {} V)",
+            num("norm_rho_v"),
+            num("norm_ref_v")
+        )
+    } else {
+        law.to_string()
+    };
+    let start = match c["start_from_test"].as_i64() {
+        Some(id) => format!("final gains of test {id}"),
+        None if c["k0"]
+            .as_array()
+            .is_none_or(|k| k.iter().all(|v| v == 0.0))
+            && c["kr0"].as_f64().unwrap_or(0.0) == 0.0 =>
+        {
+            "zero gains".into()
+        }
+        None => format!("K {} K_r {}", c["k0"], num("kr0")),
+    };
+    Some(format!(
+        "mcs: order {}, t_s {} s, alpha {}, beta {}, adaptation scale {} /V, {} law, anti-windup {}, start {}",
+        num("order"),
+        num("ts_s"),
+        num("alpha"),
+        num("beta"),
+        scale,
+        law,
+        c["anti_windup"].as_str().unwrap_or("lock"),
+        start
+    ))
+}
+
 /// A short human summary of one test.
 pub fn print_human(t: &StoredTest) {
     println!(
@@ -204,6 +253,9 @@ pub fn print_human(t: &StoredTest) {
     );
     println!("status: {} ({})", t.status.as_str(), t.reason);
     println!("ran {} ticks, {:.3} s", t.ticks, t.duration_s);
+    if let Some(line) = mcs_settings_line(&t.controller_json) {
+        println!("{line}");
+    }
     for r in &t.results {
         println!("  {:<36} {:>14.6} {}", r.name, r.value, r.unit);
     }

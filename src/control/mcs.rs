@@ -174,7 +174,9 @@ pub enum McsError {
     #[error("mcs.q must list {0} positive diagonal entries")]
     Q(usize),
     /// Initial gains of the wrong length or not finite.
-    #[error("mcs.k0 must list {0} finite gain(s) (one per state) or be empty, and mcs.kr0 must be finite")]
+    #[error(
+        "mcs.k0 must list {0} finite gain(s) (one per state) or be empty, and mcs.kr0 must be finite"
+    )]
     InitialGains(usize),
     /// Lyapunov equation did not solve.
     #[error("the Lyapunov equation for this reference model has no unique solution")]
@@ -399,7 +401,11 @@ impl Mcs {
         let derived = settings.derive(interval_s)?;
         let n = derived.ce.len();
         if !(settings.k0.is_empty() || settings.k0.len() == n)
-            || settings.k0.iter().chain([&settings.kr0]).any(|v| !v.is_finite())
+            || settings
+                .k0
+                .iter()
+                .chain([&settings.kr0])
+                .any(|v| !v.is_finite())
         {
             return Err(McsError::InitialGains(n));
         }
@@ -635,6 +641,103 @@ mod tests {
             saw_lock |= c.locked();
         }
         assert!(saw_lock);
+    }
+}
+
+#[cfg(test)]
+mod law_tests {
+    use super::*;
+
+    /// A first-order plant with G_p's DC gain 1.45: y(k+1) = 0.8 y + 0.29 u.
+    fn gains_trace(settings: &McsSettings, amplitude_v: f64) -> Vec<[f64; 3]> {
+        let mut c = Mcs::new(settings.clone(), 0.02).unwrap();
+        let mut y = 0.0;
+        (0..500)
+            .map(|k| {
+                let r = if (k / 125) % 2 == 0 {
+                    amplitude_v
+                } else {
+                    -amplitude_v
+                };
+                let u = c.step(r, y);
+                y = 0.8 * y + 0.29 * u;
+                c.gains()
+            })
+            .collect()
+    }
+
+    /// With the floor rho negligible, the normalised law's gains do not
+    /// depend on the amplitude: y_e x n is invariant under scaling.
+    #[test]
+    fn normalised_gains_do_not_depend_on_amplitude() {
+        let s = McsSettings {
+            adaptation: AdaptationLaw::Normalised,
+            norm_rho_v: 1e-9,
+            ..Default::default()
+        };
+        let (a, b) = (gains_trace(&s, 0.5), gains_trace(&s, 8.0));
+        for (ga, gb) in a.iter().zip(&b) {
+            for i in 0..3 {
+                assert!(
+                    (ga[i] - gb[i]).abs() <= 1e-9 * (1.0 + ga[i].abs()),
+                    "{ga:?} {gb:?}"
+                );
+            }
+        }
+        // The thesis law's gains do depend on it (16^2 faster at 8 V).
+        let t = McsSettings::default();
+        assert!((gains_trace(&t, 0.5)[10][2] - gains_trace(&t, 8.0)[10][2]).abs() > 0.1);
+    }
+
+    /// The normaliser is 1 where the envelope y^2 + r^2 equals a^2: the
+    /// first update of a step of amplitude a from y = 0 is the thesis law's.
+    #[test]
+    fn normalised_first_update_equals_the_thesis_law_at_the_reference_level() {
+        let n = McsSettings {
+            adaptation: AdaptationLaw::Normalised,
+            norm_ref_v: 1.5,
+            ..Default::default()
+        };
+        let (mut a, mut b) = (
+            Mcs::new(n, 0.02).unwrap(),
+            Mcs::new(McsSettings::default(), 0.02).unwrap(),
+        );
+        for _ in 0..2 {
+            a.step(1.5, 0.0);
+            b.step(1.5, 0.0);
+        }
+        assert!(
+            (a.gains()[2] / b.gains()[2] - 1.0).abs() < 1e-12,
+            "{:?} {:?}",
+            a.gains(),
+            b.gains()
+        );
+    }
+
+    /// Conditional anti-windup: a first update that alone jumps past the
+    /// limit is taken (the gains do not stay at zero); once at the limit,
+    /// an update pushing further out is skipped and one bringing the
+    /// command back is taken.
+    #[test]
+    fn conditional_anti_windup_takes_inward_updates_only() {
+        let s = McsSettings {
+            alpha: 1.0,
+            beta: 0.1,
+            command_limit_v: 1.0,
+            ..Default::default()
+        };
+        let mut c = Mcs::new(s, 0.02).unwrap();
+        c.step(5.0, 0.0);
+        assert_eq!(c.step(5.0, 0.0), 1.0, "saturated");
+        let g = c.gains();
+        assert!(g[2] > 0.0, "first update taken: {g:?}");
+        // Still below the demand: the law pushes outward, the update is skipped.
+        c.step(5.0, 0.0);
+        assert_eq!(c.gains(), g);
+        assert!(c.locked());
+        // Far above the model: y_e < 0 pulls the command in, the update is taken.
+        c.step(5.0, 50.0);
+        assert!(c.gains()[2] < g[2], "{:?}", c.gains());
     }
 }
 

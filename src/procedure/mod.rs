@@ -356,7 +356,10 @@ impl Procedure {
             return Err(err("mcs.k0", format!("must be finite numbers, got {v}")));
         }
         if !m.kr0.is_finite() {
-            return Err(err("mcs.kr0", format!("must be a finite number, got {}", m.kr0)));
+            return Err(err(
+                "mcs.kr0",
+                format!("must be a finite number, got {}", m.kr0),
+            ));
         }
         // EMCS (3.4): N is a gain that may be 0 (off), xi divides |y_e|.
         if !(m.emcs_n_v >= 0.0 && m.emcs_n_v.is_finite()) {

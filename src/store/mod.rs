@@ -31,8 +31,8 @@ mod recorder;
 mod warm_start;
 
 pub use events::{EVENT_QUEUE, EventWriter};
-pub use warm_start::FinalGains;
 pub use recorder::{CHUNK_ROWS, FLUSH_INTERVAL, QUEUE_CHUNKS, Recorder, RecorderStats};
+pub use warm_start::FinalGains;
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
