@@ -40,12 +40,12 @@ pub use error::{Result, StoreError};
 pub use query::QueryTable;
 pub use samples::INSERT_BATCH_ROWS;
 pub use schema::SCHEMA_VERSION;
-pub use warm_start::FinalGains;
 use query::*;
 use samples::*;
 use schema::*;
 use tables::*;
 pub use recorder::{CHUNK_ROWS, FLUSH_INTERVAL, QUEUE_CHUNKS, Recorder, RecorderStats};
+pub use warm_start::FinalGains;
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
