@@ -671,7 +671,7 @@ mod tests {
             })
         ));
         // Positive but so small that the area underflows or the strain
-        // scale overflows (found by tests/fuzz.rs: stress came back NaN).
+        // scale overflows (found by tests/it/fuzz.rs: stress came back NaN).
         for (d, l, what) in [(1e-300, 25.0, "diameter"), (10.0, 1e-310, "gauge length")] {
             let tiny = CurveColumns::ForceExtension {
                 force: "F".into(),

@@ -90,7 +90,12 @@ pub(super) struct CycleBook {
 impl CycleBook {
     /// For a test of at most `planned_cycles` cycles at `freq_hz`, counting
     /// reversals beyond `gate_kn`.
-    pub(super) fn new(planned_cycles: usize, freq_hz: f64, interval_s: f64, gate_kn: f64) -> CycleBook {
+    pub(super) fn new(
+        planned_cycles: usize,
+        freq_hz: f64,
+        interval_s: f64,
+        gate_kn: f64,
+    ) -> CycleBook {
         CycleBook {
             tracker: CycleTracker::new(),
             reversals: ReversalCounter::new(gate_kn),
@@ -107,7 +112,15 @@ impl CycleBook {
     /// Program tick `kp` at `t_s`: adds the tick to the open cycle and
     /// closes it when the demand's clock passes a cycle boundary. Returns
     /// true when a cycle closed.
-    pub(super) fn add(&mut self, kp: u64, t_s: f64, load_kn: f64, demand_kn: f64, ext_mm: f64, e_v: f64) -> bool {
+    pub(super) fn add(
+        &mut self,
+        kp: u64,
+        t_s: f64,
+        load_kn: f64,
+        demand_kn: f64,
+        ext_mm: f64,
+        e_v: f64,
+    ) -> bool {
         self.tracker.add(load_kn, demand_kn, ext_mm, e_v);
         self.reversals.add(load_kn);
         let (f, d) = (self.freq_hz, self.interval_s);

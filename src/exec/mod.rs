@@ -16,7 +16,6 @@ pub mod session;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-
 use crate::analysis::TrackingStats;
 use crate::control::AnyController;
 use crate::procedure::limits::Trip;
@@ -246,7 +245,14 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
     /// action of `kind` for `cause` that takes over from the next tick.
     fn start_action(&mut self, cause: Cause, kind: LimitAction, k: u64, m: &Measured, hold_s: f64) {
         let timing = self.timing(hold_s);
-        self.action = Some(Action::start(&mut self.loops, cause, kind, k, &m.reading, timing));
+        self.action = Some(Action::start(
+            &mut self.loops,
+            cause,
+            kind,
+            k,
+            &m.reading,
+            timing,
+        ));
     }
 
     /// One tick `k`; `Flow::Stop` ends the loop before `rig.apply`.
@@ -315,7 +321,14 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
         self.ticks = k + 1;
         let cycle_closed = self.plan.cyclic
             && in_program
-            && self.cycles.add(kp, m.t_s, m.load_kn, r * LOAD_KN_PER_V, m.spec_ext_mm, self.loops.error_v());
+            && self.cycles.add(
+                kp,
+                m.t_s,
+                m.load_kn,
+                r * LOAD_KN_PER_V,
+                m.spec_ext_mm,
+                self.loops.error_v(),
+            );
         let mut recorded = !self.plan.per_cycle || !in_program || kp == 0 || cycle_closed;
         if recorded {
             self.sink.push(&sample);
@@ -327,7 +340,16 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
             self.sink.tick(Instant::now());
         }
         self.log.send(self.sink);
-        let end_now = self.end_checks(k, in_program, cycle_closed, mode, r, &m, &sample, &mut recorded);
+        let end_now = self.end_checks(
+            k,
+            in_program,
+            cycle_closed,
+            mode,
+            r,
+            &m,
+            &sample,
+            &mut recorded,
+        );
         self.fracture.remember(m.load_kn, r);
         if end_now {
             return Flow::Stop;
@@ -358,18 +380,38 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
             "interrupted by the operator (Ctrl-C) at t = {:.3} s; controlled unload to zero load at {} kN/s, hydraulics off",
             m.t_s, self.proc.limits.unload_rate_kn_per_s
         );
-        self.log.note(k, m.t_s, EventKind::Interrupt, self.reason.clone());
-        self.start_action(Cause::Interrupt, LimitAction::RampToZero, k, m, self.proc.limits.hold_s);
+        self.log
+            .note(k, m.t_s, EventKind::Interrupt, self.reason.clone());
+        self.start_action(
+            Cause::Interrupt,
+            LimitAction::RampToZero,
+            k,
+            m,
+            self.proc.limits.hold_s,
+        );
     }
 
     /// The mode, demand (channel volts) and valve relief of tick `k`: the
     /// running action's, the set-up's, or the program's.
-    fn demand_of_phase(&mut self, k: u64, kp: u64, in_setup: bool, m: &Measured) -> (ControlMode, f64, f64) {
+    fn demand_of_phase(
+        &mut self,
+        k: u64,
+        kp: u64,
+        in_setup: bool,
+        m: &Measured,
+    ) -> (ControlMode, f64, f64) {
         if let Some(a) = &mut self.action {
             return (a.mode, a.demand(k), 0.0);
         }
         if in_setup {
-            let (r, relief) = self.protect.demand(k, m.t_s, m.reading.stroke_v, m.load_kn, self.rig, &mut self.log);
+            let (r, relief) = self.protect.demand(
+                k,
+                m.t_s,
+                m.reading.stroke_v,
+                m.load_kn,
+                self.rig,
+                &mut self.log,
+            );
             return (ControlMode::Position, r, relief);
         }
         if kp == 0 && self.protect.ticks > 0 {
@@ -380,7 +422,9 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
                 format!("grips closed; load {:.3} kN; program starts", m.load_kn),
             );
         }
-        let r = self.demand.value(kp as f64 * self.plan.d, &m.reading, m.strain);
+        let r = self
+            .demand
+            .value(kp as f64 * self.plan.d, &m.reading, m.strain);
         if let Some(p) = &self.demand.program {
             let cur = p.current().map(|(i, _)| i);
             if cur != self.last_segment {
@@ -437,7 +481,9 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
         recorded: &mut bool,
     ) -> bool {
         let err_kn = self.loops.error_v() * LOAD_KN_PER_V;
-        let worst = self.limits.check(&self.proc.limits, sample, err_kn, &mut self.log);
+        let worst = self
+            .limits
+            .check(&self.proc.limits, sample, err_kn, &mut self.log);
         if let Some(t) = worst
             && self.limit_acts(t, k, m, sample, recorded)
         {
@@ -466,17 +512,28 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
                 } else {
                     format!("{msg}; valve to zero, hydraulics off")
                 };
-                self.log.note(k, m.t_s, EventKind::Fracture, self.reason.clone());
+                self.log
+                    .note(k, m.t_s, EventKind::Fracture, self.reason.clone());
                 if !hold {
                     return true;
                 }
-                self.start_action(Cause::Fracture, LimitAction::PositionHold, k, m, e.fracture_hold_s);
+                self.start_action(
+                    Cause::Fracture,
+                    LimitAction::PositionHold,
+                    k,
+                    m,
+                    e.fracture_hold_s,
+                );
             }
         }
         if cycle_closed
             && in_program
             && self.action.is_none()
-            && let Some(msg) = fracture::stiffness_failure(e, &self.cycles.last, self.cycles.tracker.reference_n_per_mm)
+            && let Some(msg) = fracture::stiffness_failure(
+                e,
+                &self.cycles.last,
+                self.cycles.tracker.reference_n_per_mm,
+            )
         {
             self.status = Status::Fractured;
             self.reason = msg;
@@ -495,7 +552,14 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
 
     /// The most severe tripped limit `t` acts (the first action wins; an
     /// `indicate` only notes). Returns true when the test ends at once.
-    fn limit_acts(&mut self, t: Trip, k: u64, m: &Measured, sample: &Sample, recorded: &mut bool) -> bool {
+    fn limit_acts(
+        &mut self,
+        t: Trip,
+        k: u64,
+        m: &Measured,
+        sample: &Sample,
+        recorded: &mut bool,
+    ) -> bool {
         let describe = |what: &str| {
             format!(
                 "limit {} tripped: |{}| = {:.4} > {} at t = {:.3} s; {what}",
@@ -524,9 +588,13 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
                         "load ramped to zero at {} kN/s and held {} s, then hydraulics off",
                         l.unload_rate_kn_per_s, l.hold_s
                     ),
-                    _ => format!("switched to position control and held {} s, then hydraulics off", l.hold_s),
+                    _ => format!(
+                        "switched to position control and held {} s, then hydraulics off",
+                        l.hold_s
+                    ),
                 });
-                self.log.note(k, m.t_s, EventKind::Action, self.reason.clone());
+                self.log
+                    .note(k, m.t_s, EventKind::Action, self.reason.clone());
                 self.start_action(Cause::Limit, kind, k, m, l.hold_s);
                 false
             }
@@ -544,12 +612,19 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
                 last,
                 last as f64 * d,
                 EventKind::Action,
-                format!("{} ({}) done; hydraulics off", a.cause.what(), a.kind.as_str()),
+                format!(
+                    "{} ({}) done; hydraulics off",
+                    a.cause.what(),
+                    a.kind.as_str()
+                ),
             );
         }
         self.log.send(self.sink);
         if self.status == Status::Completed && !self.plan.cyclic && !self.demand.finished() {
-            self.reason = format!("duration_s = {} reached before the program finished", self.plan.cap_s);
+            self.reason = format!(
+                "duration_s = {} reached before the program finished",
+                self.plan.cap_s
+            );
         }
         self.rig.make_safe();
         let results = self.results();
@@ -576,10 +651,18 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
             results.push(r("cycles_completed", last.cycle as f64, "1"));
             results.push(r("cycles_counted_peak_valley", c.reversals.cycles(), "1"));
             if c.tracker.reference_n_per_mm > 0.0 {
-                results.push(r("cycle_stiffness_reference_n_per_mm", c.tracker.reference_n_per_mm, "N/mm"));
+                results.push(r(
+                    "cycle_stiffness_reference_n_per_mm",
+                    c.tracker.reference_n_per_mm,
+                    "N/mm",
+                ));
             }
             if last.stiffness_n_per_mm.is_finite() {
-                results.push(r("cycle_stiffness_last_n_per_mm", last.stiffness_n_per_mm, "N/mm"));
+                results.push(r(
+                    "cycle_stiffness_last_n_per_mm",
+                    last.stiffness_n_per_mm,
+                    "N/mm",
+                ));
             }
         }
         let [k1, k2, kr] = self.loops.gains();

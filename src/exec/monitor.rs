@@ -61,7 +61,11 @@ impl LimitMonitor {
     pub(super) fn results(&self, out: &mut Vec<ResultValue>) {
         for (i, name) in LIMIT_NAMES.iter().enumerate() {
             if let Some(t) = self.first_trip_s[i] {
-                out.push(ResultValue::new(&format!("limit_{name}_first_tripped_at_s"), t, "s"));
+                out.push(ResultValue::new(
+                    &format!("limit_{name}_first_tripped_at_s"),
+                    t,
+                    "s",
+                ));
                 out.push(ResultValue::new(
                     &format!("limit_{name}_trips"),
                     self.trip_count[i] as f64,

@@ -2,8 +2,8 @@
 //! that keeps the grip load inside a band.
 
 use super::events::EventLog;
-use crate::record::EventKind;
 use crate::procedure::Setup;
+use crate::record::EventKind;
 use crate::rig::{Rig, STROKE_MM_PER_V};
 use crate::specimen::Specimen;
 

@@ -181,24 +181,18 @@ fn last_gains(
     })
 }
 
-/// Runs one test into the database and returns its stored record.
-pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, SessionError> {
-    let (spec, spec_path) = specimen::load_with_sets(
-        &req.specimen,
-        &req.project_dir.join("specimens"),
-        &req.specimen_sets,
-    )?;
-    let loaded = procedure::load(
-        &req.procedure,
-        &req.project_dir.join("procedures"),
-        &req.sets,
-    )?;
-    let proc = &loaded.procedure;
+/// The controller of `req`: MCS with its initial gains resolved (a warm
+/// start reads the database), or P+I.
+fn build_controller(
+    req: &TestRequest,
+    proc: &procedure::Procedure,
+    spec: &specimen::Specimen,
+    proc_path: &std::path::Path,
+    warnings: &mut Vec<String>,
+) -> Result<(AnyController, WarmStart), SessionError> {
     let d = proc.interval_s;
-    let demand = Demand::new(proc, &spec).map_err(|m| DefinitionError::other(&loaded.path, m))?;
-    let mut warnings: Vec<String> = Vec::new();
     let mut warm = WarmStart::default();
-    let mut controller = match req.controller {
+    let controller = match req.controller {
         ControllerKind::Mcs => {
             let mut settings = proc.mcs.clone();
             if settings.start == GainStart::Last {
@@ -222,12 +216,25 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
             warm.kr = settings.kr0;
             AnyController::Mcs(
                 Mcs::new(settings, d)
-                    .map_err(|e| DefinitionError::other(&loaded.path, e.to_string()))?,
+                    .map_err(|e| DefinitionError::other(proc_path, e.to_string()))?,
             )
         }
         ControllerKind::Pi => AnyController::Pi(Pi::new(proc.pi, d)),
     };
-    let mut rig = match req.rig {
+    Ok((controller, warm))
+}
+
+/// The rig of `req`: a model built for `spec` (`esh` takes the procedure's
+/// `[rig]`), or the link to a front end.
+fn build_rig(
+    req: &TestRequest,
+    proc: &procedure::Procedure,
+    spec: &specimen::Specimen,
+    spec_path: &std::path::Path,
+    proc_path: &std::path::Path,
+) -> Result<AnyRig, SessionError> {
+    let d = proc.interval_s;
+    Ok(match req.rig {
         RigChoice::Nominal => AnyRig::Nominal(NominalRig::new(
             d,
             spec.stiffness_n_per_mm(),
@@ -235,19 +242,39 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
             spec.gauge_length_mm,
         )),
         RigChoice::Esh => AnyRig::Esh(Box::new(
-            EshRig::new(proc.rig.clone(), &spec, d, req.seed)
-                .map_err(|m| DefinitionError::other(&spec_path, m))?,
+            EshRig::new(proc.rig.clone(), spec, d, req.seed)
+                .map_err(|m| DefinitionError::other(spec_path, m))?,
         )),
         RigChoice::Udp(ref addr) => {
             AnyRig::Link(Box::new(UdpRig::connect(addr, d).map_err(|e| {
                 if e.is_definition() {
-                    SessionError::from(DefinitionError::other(&loaded.path, e.to_string()))
+                    SessionError::from(DefinitionError::other(proc_path, e.to_string()))
                 } else {
                     SessionError::Other(e.to_string())
                 }
             })?))
         }
-    };
+    })
+}
+
+/// Runs one test into the database and returns its stored record.
+pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, SessionError> {
+    let (spec, spec_path) = specimen::load_with_sets(
+        &req.specimen,
+        &req.project_dir.join("specimens"),
+        &req.specimen_sets,
+    )?;
+    let loaded = procedure::load(
+        &req.procedure,
+        &req.project_dir.join("procedures"),
+        &req.sets,
+    )?;
+    let proc = &loaded.procedure;
+    let d = proc.interval_s;
+    let demand = Demand::new(proc, &spec).map_err(|m| DefinitionError::other(&loaded.path, m))?;
+    let mut warnings: Vec<String> = Vec::new();
+    let (mut controller, warm) = build_controller(req, proc, &spec, &loaded.path, &mut warnings)?;
+    let mut rig = build_rig(req, proc, &spec, &spec_path, &loaded.path)?;
     warnings.extend(
         proc.warnings(&spec)
             .into_iter()

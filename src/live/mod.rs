@@ -41,8 +41,8 @@ use std::sync::mpsc::{SyncSender, TrySendError};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use crate::record::SampleSink;
 use crate::procedure::{Demand, Procedure, WaveShape};
+use crate::record::SampleSink;
 use crate::record::{CycleRow, Sample, TestHeader};
 use crate::specimen::Specimen;
 use crate::store::StoredTest;

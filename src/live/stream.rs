@@ -77,7 +77,12 @@ struct Signal {
 /// The per-tick signals.
 const SIGNALS: [Signal; 10] = [
     Signal {
-        entity: entity("signals/demand_kn", "demand r (kN)", [140, 140, 140], Shown::Always),
+        entity: entity(
+            "signals/demand_kn",
+            "demand r (kN)",
+            [140, 140, 140],
+            Shown::Always,
+        ),
         value: |s| s.demand_v * LOAD_KN_PER_V,
     },
     Signal {
@@ -90,19 +95,39 @@ const SIGNALS: [Signal; 10] = [
         value: |s| s.model_v * LOAD_KN_PER_V,
     },
     Signal {
-        entity: entity("signals/load_kn", "load y (kN)", [31, 119, 180], Shown::Always),
+        entity: entity(
+            "signals/load_kn",
+            "load y (kN)",
+            [31, 119, 180],
+            Shown::Always,
+        ),
         value: |s| s.load_kn,
     },
     Signal {
-        entity: entity("signals/stroke_mm", "stroke (mm)", [44, 160, 44], Shown::Always),
+        entity: entity(
+            "signals/stroke_mm",
+            "stroke (mm)",
+            [44, 160, 44],
+            Shown::Always,
+        ),
         value: |s| s.stroke_mm,
     },
     Signal {
-        entity: entity("signals/strain", "strain (m/m)", [148, 103, 189], Shown::Always),
+        entity: entity(
+            "signals/strain",
+            "strain (m/m)",
+            [148, 103, 189],
+            Shown::Always,
+        ),
         value: |s| s.strain,
     },
     Signal {
-        entity: entity("command/u_v", "valve command u (V)", [44, 160, 44], Shown::Always),
+        entity: entity(
+            "command/u_v",
+            "valve command u (V)",
+            [44, 160, 44],
+            Shown::Always,
+        ),
         value: |s| s.command_v,
     },
     Signal {
@@ -115,7 +140,12 @@ const SIGNALS: [Signal; 10] = [
         value: |s| s.model_v - s.load_v,
     },
     Signal {
-        entity: entity("gains/K", "K (feedback, order 1: 1)", [148, 103, 189], Shown::Mcs),
+        entity: entity(
+            "gains/K",
+            "K (feedback, order 1: 1)",
+            [148, 103, 189],
+            Shown::Mcs,
+        ),
         value: |s| s.gain_k1,
     },
     Signal {
@@ -123,7 +153,12 @@ const SIGNALS: [Signal; 10] = [
         value: |s| s.gain_k2,
     },
     Signal {
-        entity: entity("gains/K_r", "K_r (feedforward, 1)", [140, 86, 75], Shown::Mcs),
+        entity: entity(
+            "gains/K_r",
+            "K_r (feedforward, 1)",
+            [140, 86, 75],
+            Shown::Mcs,
+        ),
         value: |s| s.gain_kr,
     },
 ];
@@ -136,9 +171,24 @@ const CYCLES: [Entity; 4] = [
         [31, 119, 180],
         Shown::Cyclic,
     ),
-    entity("cycles/peak_error_kn", "peak error (kN)", [214, 39, 40], Shown::Cyclic),
-    entity("cycles/valley_error_kn", "valley error (kN)", [255, 127, 14], Shown::Cyclic),
-    entity("cycles/amplitude_kn", "load amplitude (kN)", [44, 160, 44], Shown::Cyclic),
+    entity(
+        "cycles/peak_error_kn",
+        "peak error (kN)",
+        [214, 39, 40],
+        Shown::Cyclic,
+    ),
+    entity(
+        "cycles/valley_error_kn",
+        "valley error (kN)",
+        [255, 127, 14],
+        Shown::Cyclic,
+    ),
+    entity(
+        "cycles/amplitude_kn",
+        "load amplitude (kN)",
+        [44, 160, 44],
+        Shown::Cyclic,
+    ),
 ];
 
 /// Whether an entity shown for `shown` applies to this test.

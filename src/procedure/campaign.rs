@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::DefinitionError;
 use crate::control::ControllerKind;
+use crate::error::DefinitionError;
 use crate::rig::RigChoice;
 
 /// One `[[run]]` entry: every specimen with every controller.

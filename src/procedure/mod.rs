@@ -494,7 +494,6 @@ impl Procedure {
 
 pub use crate::error::apply_set;
 
-
 /// Finds and loads a procedure by name (in `dir`) or path, with overrides.
 pub fn load(
     name_or_path: &str,

@@ -94,7 +94,7 @@ pub struct Setup {
     /// Axial displacement the closing grips impose on the specimen, mm
     /// (simulated rigs only; real grips do what they do). Default 0.2:
     /// wedge grips draw the specimen by tenths of a millimetre as the wedges
-    /// seat. Measured on `esh`, al-d10, P+I (`tests/safety.rs`): about
+    /// seat. Measured on `esh`, al-d10, P+I (`tests/it/safety.rs`): about
     /// 7.6 kN when only position is held (the actuator's leakage creep
     /// relieves part of the 9.4 kN), about 0.9 kN with protect on.
     pub grip_misfit_mm: f64,

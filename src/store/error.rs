@@ -2,7 +2,6 @@
 
 use super::*;
 
-
 /// Everything that can go wrong in the store.
 #[derive(Debug, thiserror::Error)]
 pub enum StoreError {

@@ -11,7 +11,7 @@
 //!   at each checkpoint), so a power loss or OS crash may lose the last
 //!   commits (at most the last second or so of samples); it never corrupts
 //!   the file, and a killed process (SIGKILL) loses nothing that was
-//!   committed (`tests/kill.rs`). FULL would add an fsync to every
+//!   committed (`tests/it/kill.rs`). FULL would add an fsync to every
 //!   recorder commit for no gain in consistency;
 //! * marks tests left `running` by a process that died as `interrupted`
 //!   when the database is next opened read-write;
@@ -20,6 +20,11 @@
 //!   to be read-only ([`Store::query_readonly`]);
 //! * records samples from the control loop on a background thread without
 //!   allocating per sample ([`Recorder`]).
+//!
+//! Files: `schema` (migrations), `error`, this file (the `tests` table and
+//! connections), `samples` (insert, read back, CSV export), `tables`
+//! (cycles, events, campaigns, decimation), `query` (the read-only SQL
+//! gateway), `recorder` and `events` (the background writers), `warm_start`.
 //!
 //! Integers are SQLite `INTEGER` (i64). Seeds are `u64` and stored as their
 //! two's-complement `i64`, so a raw `SELECT seed` shows seeds >= 2^63 as
@@ -35,21 +40,18 @@ mod schema;
 mod tables;
 mod warm_start;
 
-pub use events::{EVENT_QUEUE, EventWriter};
 pub use error::{Result, StoreError};
+pub use events::{EVENT_QUEUE, EventWriter};
 pub use query::QueryTable;
+pub use recorder::{CHUNK_ROWS, FLUSH_INTERVAL, QUEUE_CHUNKS, Recorder, RecorderStats};
 pub use samples::INSERT_BATCH_ROWS;
 pub use schema::SCHEMA_VERSION;
-use query::*;
-use samples::*;
 use schema::*;
-use tables::*;
-pub use recorder::{CHUNK_ROWS, FLUSH_INTERVAL, QUEUE_CHUNKS, Recorder, RecorderStats};
 pub use warm_start::FinalGains;
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::time::{Duration, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, SystemTime};
 
 use rusqlite::types::{FromSql, FromSqlError, FromSqlResult, ValueRef};
 use rusqlite::{Batch, Connection, OpenFlags, OptionalExtension, Row, TransactionBehavior};
@@ -64,8 +66,8 @@ use crate::record::{CycleRow, Event, ResultValue, Sample, Status, TestHeader, Te
 /// full leaf costs a rebalance over its siblings; four times fewer, larger
 /// pages mean fewer splits, WAL frame headers and checksums. Measured in CPU
 /// time, which the other load of the shared 2-core machine disturbs less
-/// than wall time (`cargo bench --bench recorder -- recorder-cpu/recorder-ingest`):
-/// 802 ms of CPU per 10^6 rows with 4 KiB pages, 731 ms with 16 KiB (-9 %).
+/// than wall time (`cargo bench --bench recorder -- recorder-cpu/recorder-ingest`;
+/// figures in `docs/performance.md`: 9 % less CPU than 4 KiB pages).
 /// 64 KiB pages looked worse in wall time (a partly filled page is
 /// rewritten whole to the WAL at every commit). Existing files keep their
 /// page size (SQLite only applies it to an empty file).
@@ -508,7 +510,6 @@ impl Store {
             .ctx(self, "find test")?;
         found.ok_or(StoreError::NoSuchTest(id))
     }
-
 }
 
 /// `tests` row as read, before JSON and status parsing.
@@ -639,6 +640,7 @@ fn utc_iso8601(t: SystemTime) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::time::UNIX_EPOCH;
 
     #[test]
     fn iso8601_known_instants() {
@@ -647,5 +649,4 @@ mod tests {
         assert_eq!(at(951_868_799), "2000-02-29T23:59:59Z");
         assert_eq!(at(1_797_129_600), "2026-12-13T02:40:00Z");
     }
-
 }

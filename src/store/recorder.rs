@@ -14,10 +14,9 @@ use crate::record::Sample;
 ///
 /// Why 16 384 rather than 4096: fewer, larger commits cost less per row
 /// (commit bookkeeping, and the partly filled pages at the B-tree's right
-/// edge that each commit writes to the WAL again). Measured in process CPU time
-/// (`cargo bench --bench recorder -- recorder-cpu/recorder-ingest`, shared
-/// machine): 775 ms per 10^6 rows with 4096-row chunks, 717 ms with 16 384.
-/// Commit latency does not grow with it: [`FLUSH_INTERVAL`] still sends
+/// edge that each commit writes to the WAL again), measured in process CPU
+/// time with `cargo bench --bench recorder -- recorder-cpu/recorder-ingest`
+/// (figures in `docs/performance.md`). Commit latency does not grow with it: [`FLUSH_INTERVAL`] still sends
 /// a partial chunk after 0.5 s.
 pub const CHUNK_ROWS: usize = 16_384;
 

@@ -152,7 +152,11 @@ impl Store {
         })
     }
 
-    pub(super) fn try_for_each_sample(&self, id: i64, mut f: impl FnMut(&Sample) -> Result<()>) -> Result<()> {
+    pub(super) fn try_for_each_sample(
+        &self,
+        id: i64,
+        mut f: impl FnMut(&Sample) -> Result<()>,
+    ) -> Result<()> {
         self.require_test(id)?;
         let mut stmt = self
             .conn

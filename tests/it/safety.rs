@@ -1,9 +1,9 @@
-//! Issue 8, parts 1-3: limits with actions, fracture handling, specimen
+//! Limits with actions, fracture handling, specimen
 //! protect, control modes with bumpless transfer, and the controlled unload
 //! on Ctrl-C. Everything runs on the simulated `esh` rig through the
 //! `servotest` binary; values are read back from the stored record.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::process::{Command, Output};

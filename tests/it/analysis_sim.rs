@@ -1,12 +1,9 @@
-//! Issue 4, simulated validation through the command line: elastic tests
+//! Simulated validation through the command line: elastic tests
 //! under MCS on `esh` measure each specimen's stiffness and modulus, and
 //! stress-strain tests under P+I recover each specimen's proof stress.
 
-use std::process::Command;
-
 fn run_json(db: &std::path::Path, args: &[&str]) -> serde_json::Value {
-    let o = Command::new(env!("CARGO_BIN_EXE_servotest"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+    let o = crate::common::bin()
         .args(args)
         .arg("--db")
         .arg(db)

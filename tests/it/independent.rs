@@ -3,8 +3,6 @@
 //! fractions and scalar exponentials instead of nalgebra's matrix
 //! exponential), must match `run --rig nominal` tick by tick.
 
-use std::process::Command;
-
 const D: f64 = 0.02;
 
 /// G_p = 2900/((s+p1)(s+p2)) = a/(s+p1) - a/(s+p2), a = 2900/(p2-p1), each
@@ -49,9 +47,7 @@ fn cli_trace(controller: &str, sets: &[String]) -> Vec<(f64, f64, f64)> {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("x.sqlite");
     let csv = dir.path().join("x.csv");
-    let bin = env!("CARGO_BIN_EXE_servotest");
-    let o = Command::new(bin)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+    let o = crate::common::bin()
         .args([
             "run",
             "elastic",
@@ -70,7 +66,7 @@ fn cli_trace(controller: &str, sets: &[String]) -> Vec<(f64, f64, f64)> {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let o = Command::new(bin)
+    let o = crate::common::bin()
         .args(["export", "1", "--csv"])
         .arg(&csv)
         .arg("--db")

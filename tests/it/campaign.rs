@@ -1,11 +1,8 @@
-//! Issue 7: the chapter-7 campaign through the binary: 16 tests with finite
+//! The chapter-7 campaign through the binary: 16 tests with finite
 //! ISE, 8 MCS/P+I pairs, and the same numbers at any `--jobs`.
 
-use std::process::Command;
-
 fn campaign_json(db: &std::path::Path, jobs: &str) -> Vec<serde_json::Value> {
-    let o = Command::new(env!("CARGO_BIN_EXE_servotest"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+    let o = crate::common::bin()
         .args(["campaign", "campaign-ch7", "--json", "--jobs", jobs, "--db"])
         .arg(db)
         .output()
@@ -74,16 +71,13 @@ fn campaign_plot_draws_the_ise_figures() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("p.sqlite");
     let out = dir.path().join("figs");
-    let bin = env!("CARGO_BIN_EXE_servotest");
-    let o = Command::new(bin)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+    let o = crate::common::bin()
         .args(["campaign", "campaign-ch6", "--db"])
         .arg(&db)
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let o = Command::new(bin)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+    let o = crate::common::bin()
         .args(["campaign-plot", "campaign-ch6", "--db"])
         .arg(&db)
         .arg("--out")
@@ -101,8 +95,7 @@ fn campaign_plot_draws_the_ise_figures() {
             "{set}"
         );
     }
-    let o = Command::new(bin)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+    let o = crate::common::bin()
         .args(["campaign-plot", "campaign-ch7", "--db"])
         .arg(&db)
         .arg("--out")

@@ -1,11 +1,8 @@
-//! Issue 5 (plots and report): `plot` and `report` write valid PNG, SVG and
+//! Figures: `plot` and `report` write valid PNG, SVG and
 //! HTML for a cyclic and a tensile test, with no window, GPU or network.
 
-use std::process::Command;
-
 fn servotest(args: &[&str], db: &std::path::Path) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_servotest"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+    crate::common::bin()
         .args(args)
         .arg("--db")
         .arg(db)

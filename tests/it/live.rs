@@ -1,4 +1,4 @@
-//! Issue 5, section 1: the Rerun live view of `servotest run`.
+//! The Rerun live view of `servotest run`.
 //!
 //! * `--rrd PATH` writes a complete recording; it is decoded here with the
 //!   SDK's own decoder (`rerun::external::re_log_encoding`) and must hold the
@@ -13,7 +13,7 @@
 //!
 //! No window, no GPU, loopback only; every wait is bounded.
 
-mod common;
+use crate::common;
 use common::{bin, json};
 
 use std::collections::{BTreeMap, BTreeSet};

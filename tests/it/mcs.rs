@@ -3,7 +3,7 @@
 //! adaptation on `nominal`, an anti-windup that cannot latch, tensile and
 //! fatigue tests under MCS, and the warm start.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 

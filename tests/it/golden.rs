@@ -5,7 +5,7 @@
 //! with `SERVOTEST_BLESS=1 cargo test --test golden` and say why in the
 //! commit.
 
-mod common;
+use crate::common;
 
 use common::bin;
 

@@ -1,7 +1,5 @@
 //! Integration tests of the SQLite test record (`servotest::store`).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::path::{Path, PathBuf};
 
 use servotest::record::{ResultValue, Sample, Status, TestHeader, TestOutcome};
@@ -9,34 +7,7 @@ use servotest::store::{
     INTERRUPTED_REASON, Recorder, RecorderStats, SCHEMA_VERSION, Store, StoreError, TestFilter,
 };
 
-/// Counts allocations per thread, to check that the recorder's loop side
-/// allocates nothing per sample.
-struct CountingAlloc;
-
-thread_local! {
-    static ALLOCS: Cell<u64> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for CountingAlloc {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: CountingAlloc = CountingAlloc;
-
-fn allocs_on_this_thread() -> u64 {
-    ALLOCS.with(Cell::get)
-}
+use crate::common::allocations_on_this_thread as allocs_on_this_thread;
 
 fn db_path(dir: &tempfile::TempDir) -> PathBuf {
     dir.path().join("nested/dir/record.db")

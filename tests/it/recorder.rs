@@ -6,7 +6,6 @@
 //! a single row.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::sync::atomic::AtomicBool;
 
 use servotest::control::{AnyController, Pi, PiSettings};
@@ -306,10 +305,8 @@ fn loop_finishes_with_a_stalled_recorder_and_show_reports_the_decimation() {
 
     // `show` and `show --json` carry the decimation record.
     let show = |json: bool| {
-        let mut c = Command::new(env!("CARGO_BIN_EXE_servotest"));
-        c.current_dir(env!("CARGO_MANIFEST_DIR"))
-            .args(["show", &id.to_string(), "--db"])
-            .arg(&path);
+        let mut c = crate::common::bin();
+        c.args(["show", &id.to_string(), "--db"]).arg(&path);
         if json {
             c.arg("--json");
         }
@@ -345,8 +342,7 @@ fn loop_finishes_with_a_stalled_recorder_and_show_reports_the_decimation() {
 fn undecimated_run_shows_an_empty_decimation_list() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("u.sqlite");
-    let o = Command::new(env!("CARGO_BIN_EXE_servotest"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+    let o = crate::common::bin()
         .args([
             "run",
             "elastic",

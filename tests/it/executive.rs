@@ -16,12 +16,13 @@ use servotest::record::{Sample, Status};
 use servotest::rig::{Reading, Rig, RigError};
 use servotest::specimen::{self, Specimen};
 
-/// Tick, last command (V) -> reading.
+/// Tick, the load of a plain lag driven by the commands (V) -> reading.
 type Script = Box<dyn Fn(u64, f64) -> Reading>;
 
 struct ScriptedRig {
     k: u64,
-    u_v: f64,
+    /// y(k+1) = 0.9 y(k) + 0.145 u(k): G_p's DC gain 1.45, a 0.19 s lag.
+    lag_v: f64,
     script: Script,
     /// Sets the stop flag when the rig reaches this tick (Ctrl-C).
     stop_at: Option<(u64, Arc<AtomicBool>)>,
@@ -34,7 +35,7 @@ impl ScriptedRig {
     fn new(script: Script) -> ScriptedRig {
         ScriptedRig {
             k: 0,
-            u_v: 0.0,
+            lag_v: 0.0,
             script,
             stop_at: None,
             misfits: Rc::new(Cell::new((0, 0.0))),
@@ -50,10 +51,10 @@ impl Rig for ScriptedRig {
         {
             flag.store(true, Ordering::Relaxed);
         }
-        Ok((self.script)(self.k, self.u_v))
+        Ok((self.script)(self.k, self.lag_v))
     }
     fn apply(&mut self, u_v: f64) -> Result<(), RigError> {
-        self.u_v = u_v;
+        self.lag_v = 0.9 * self.lag_v + 0.145 * u_v;
         self.k += 1;
         Ok(())
     }
@@ -69,10 +70,10 @@ impl Rig for ScriptedRig {
     }
 }
 
-/// A load that follows the command with G_p's DC gain, one tick late.
-fn follows(u_v: f64) -> Reading {
+/// The lag's load and nothing else.
+fn follows(lag_v: f64) -> Reading {
     Reading {
-        load_v: 1.45 * u_v,
+        load_v: lag_v,
         ..Reading::default()
     }
 }
@@ -90,7 +91,16 @@ fn run(rig: &mut ScriptedRig, sets: &[&str], stop: &AtomicBool) -> (RunReport, V
     let demand = Demand::new(&p, &s).unwrap();
     let mut ctrl = AnyController::Pi(Pi::new(PiSettings::default(), p.interval_s));
     let mut out = Vec::new();
-    let report = run_test(rig, &mut ctrl, &p, demand, &s, &mut out, stop, &RunOptions::default());
+    let report = run_test(
+        rig,
+        &mut ctrl,
+        &p,
+        demand,
+        &s,
+        &mut out,
+        stop,
+        &RunOptions::default(),
+    );
     (report, out)
 }
 
@@ -106,18 +116,36 @@ fn has_event(r: &RunReport, kind: &str, text: &str) -> Option<u64> {
 /// the misfit is closed in 10 equal steps, and the program starts at tick 10.
 #[test]
 fn protect_relieves_the_grip_load_then_the_program_starts() {
-    let mut rig = ScriptedRig::new(Box::new(|k, u| if k < 10 { Reading { load_v: 0.4, ..Reading::default() } } else { follows(u) }));
+    let mut rig = ScriptedRig::new(Box::new(|k, u| {
+        if k < 10 {
+            Reading {
+                load_v: 0.4,
+                ..Reading::default()
+            }
+        } else {
+            follows(u)
+        }
+    }));
     let misfits = rig.misfits.clone();
     let stop = AtomicBool::new(false);
-    let (r, s) = run(&mut rig, &["setup.grip_close_s=0.2", "setup.grip_misfit_mm=0.1", "cycles=1"], &stop);
+    let (r, s) = run(
+        &mut rig,
+        &[
+            "setup.grip_close_s=0.2",
+            "setup.grip_misfit_mm=0.1",
+            "cycles=1",
+        ],
+        &stop,
+    );
     assert_eq!(r.outcome.status, Status::Completed, "{}", r.outcome.reason);
     assert_eq!(misfits.get(), (10, 0.1));
     assert_eq!(has_event(&r, "setup", "grips closing"), Some(0));
     assert_eq!(has_event(&r, "setup", "program starts"), Some(10));
     assert_eq!(has_event(&r, "mode", "position -> load"), Some(10));
-    // Position demand at the measured 0 V stroke, so the command is the
-    // relief alone on the first tick: -0.4 V/kN * (2 - 0.5) kN.
-    assert!((s[0].command_v + 0.6).abs() < 1e-9, "{}", s[0].command_v);
+    // The first tick's command is the relief, -0.4 V/kN * (2 - 0.5) kN, plus
+    // the position loop's answer to its demand moving back by 0.1 s worth
+    // of the excess: a little more negative, never positive.
+    assert!((-0.7..-0.6).contains(&s[0].command_v), "{}", s[0].command_v);
     // One cycle at 0.4 Hz after the set-up: 125 program ticks.
     assert_eq!(s.len(), 10 + 125);
     assert!(rig.safe.get());
@@ -138,33 +166,68 @@ fn a_stroke_limit_trip_ends_the_test_on_its_tick() {
     assert!(r.outcome.reason.contains("stroke_mm") && r.outcome.reason.contains("hydraulics off"));
     assert_eq!(has_event(&r, "limit", "stroke_mm"), Some(30));
     assert_eq!(s.len(), 31);
-    let trips = r.outcome.results.iter().find(|v| v.name == "limit_stroke_mm_trips").unwrap();
+    let trips = r
+        .outcome
+        .results
+        .iter()
+        .find(|v| v.name == "limit_stroke_mm_trips")
+        .unwrap();
     assert_eq!(trips.value, 1.0);
     // With `position-hold` the action holds 1 s (50 ticks) in position control.
     let mut rig = ScriptedRig::new(Box::new(|k, u| Reading {
-        stroke_v: if (30..32).contains(&k) { 49.0 / 5.0 } else { 0.0 },
+        stroke_v: if (30..32).contains(&k) {
+            49.0 / 5.0
+        } else {
+            0.0
+        },
         ..follows(u)
     }));
     let (r, s) = run(&mut rig, &["limits.action=position-hold"], &stop);
     assert_eq!(r.outcome.status, Status::Limit);
     assert_eq!(has_event(&r, "mode", "load -> position"), Some(31));
     assert!(has_event(&r, "action", "done").is_some());
-    assert_eq!(s.len(), 31 + 50);
+    // The hold runs from the trip's tick for 50 ticks.
+    assert_eq!(s.len(), 30 + 50);
 }
 
 /// A fracture: the load follows the command until tick 40, then reads
 /// zero. After 50 ms (2.5 ticks, so 3) below 2 % of the peak, the test ends
-/// `fractured` with the valve at zero.
+/// `fractured`, holding position for `end.fracture_hold_s` (1 s, 50 ticks).
 #[test]
 fn a_load_collapse_is_a_fracture() {
-    let mut rig = ScriptedRig::new(Box::new(|k, u| if k < 40 { follows(u) } else { Reading::default() }));
+    let mut rig = ScriptedRig::new(Box::new(|k, u| {
+        if k < 40 {
+            follows(u)
+        } else {
+            Reading::default()
+        }
+    }));
     let stop = AtomicBool::new(false);
     let (r, s) = run(&mut rig, &[], &stop);
     assert_eq!(r.outcome.status, Status::Fractured, "{}", r.outcome.reason);
-    assert!(r.outcome.reason.contains("fracture"), "{}", r.outcome.reason);
+    assert!(
+        r.outcome.reason.contains("fracture"),
+        "{}",
+        r.outcome.reason
+    );
     let t = has_event(&r, "fracture", "fracture").unwrap();
     assert!((40..=43).contains(&t), "fracture at tick {t}");
-    assert_eq!(s.len() as u64, t + 1);
+    assert!(r.outcome.reason.contains("switched to position control"));
+    assert_eq!(s.len() as u64, t + 50);
+    // With `end.on_fracture = "hydraulics-off"` it ends on the tick.
+    let mut rig = ScriptedRig::new(Box::new(|k, u| {
+        if k < 40 {
+            follows(u)
+        } else {
+            Reading::default()
+        }
+    }));
+    let (r, s) = run(&mut rig, &["end.on_fracture=hydraulics-off"], &stop);
+    assert_eq!(r.outcome.status, Status::Fractured);
+    assert_eq!(
+        s.len() as u64,
+        has_event(&r, "fracture", "fracture").unwrap() + 1
+    );
 }
 
 /// An interruption: Ctrl-C at tick 20 unloads to zero at 10 kN/s under the
@@ -175,7 +238,12 @@ fn ctrl_c_unloads_under_control() {
     let mut rig = ScriptedRig::new(Box::new(|_, u| follows(u)));
     rig.stop_at = Some((20, stop.clone()));
     let (r, s) = run(&mut rig, &[], &stop);
-    assert_eq!(r.outcome.status, Status::Interrupted, "{}", r.outcome.reason);
+    assert_eq!(
+        r.outcome.status,
+        Status::Interrupted,
+        "{}",
+        r.outcome.reason
+    );
     assert_eq!(has_event(&r, "interrupt", "Ctrl-C"), Some(20));
     // The unload's demand falls from the measured load by 0.2 kN a tick.
     let d: Vec<f64> = s[21..25].iter().map(|x| x.demand_v).collect();

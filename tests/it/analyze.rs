@@ -20,9 +20,7 @@ fn manifest() -> &'static Path {
 }
 
 fn bin() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_servotest"));
-    c.current_dir(env!("CARGO_MANIFEST_DIR"));
-    c
+    crate::common::bin()
 }
 
 fn analyze_cmd(args: &[&str]) -> Output {

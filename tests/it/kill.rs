@@ -3,7 +3,7 @@
 //! without gaps, and the database passes `PRAGMA integrity_check`.
 //! (Part of the safety issue; the recorder commits at least every 0.5 s.)
 
-mod common;
+use crate::common;
 
 use std::time::Duration;
 

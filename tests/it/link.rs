@@ -1,4 +1,4 @@
-//! Issue 6: the front-end link on loopback. The emulator runs in-process on
+//! The front-end link on loopback. The emulator runs in-process on
 //! an ephemeral 127.0.0.1 port; the host side is `--rig udp://...` through
 //! `run_request`, exactly as the CLI runs it. Interval 0.02 s and short
 //! durations keep the whole file to a few seconds; no timing is asserted
@@ -7,7 +7,7 @@
 use std::io::{BufRead, BufReader, Read};
 use std::net::{SocketAddr, UdpSocket};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
@@ -29,33 +29,7 @@ use servotest::store::Store;
 
 const SPECIMEN: &str = "al-d10";
 
-/// Counts allocations per thread, to show the host's tick path allocates nothing.
-struct CountingAlloc;
-
-thread_local! {
-    static ALLOCS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
-}
-
-unsafe impl std::alloc::GlobalAlloc for CountingAlloc {
-    unsafe fn alloc(&self, l: std::alloc::Layout) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        unsafe { std::alloc::System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: std::alloc::Layout) {
-        unsafe { std::alloc::System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: std::alloc::Layout, n: usize) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        unsafe { std::alloc::System.realloc(p, l, n) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: CountingAlloc = CountingAlloc;
-
-fn allocations() -> u64 {
-    ALLOCS.with(|c| c.get())
-}
+use crate::common::allocations_on_this_thread as allocations;
 
 fn project() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -412,8 +386,7 @@ fn rig_choice_parses_udp_urls() {
 fn cli_emulator_and_run() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("t.sqlite");
-    let bin = env!("CARGO_BIN_EXE_servotest");
-    let mut emu = Command::new(bin)
+    let mut emu = crate::common::bin()
         .current_dir(project())
         .args([
             "rig-emulator",
@@ -442,7 +415,7 @@ fn cli_emulator_and_run() {
             panic!("no address in `{line}`")
         })
         .to_string();
-    let out = Command::new(bin)
+    let out = crate::common::bin()
         .current_dir(project())
         .args([
             "run",

@@ -1,4 +1,4 @@
-//! Part 4 of the hardening issue, "hostile input": what the other test files
+//! Hostile input: what the other test files
 //! did not already show, or showed more weakly.
 //!
 //! Already covered elsewhere (not repeated here):
@@ -21,7 +21,7 @@
 //! refused by the commands; and a `--realtime` run killed 6 s in, then
 //! listed `interrupted` and exported.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::process::Output;

@@ -1,4 +1,4 @@
-//! Issue 2: the core, pinned to the thesis. Each test asserts a number the
+//! The core, pinned to the thesis. Each test asserts a number the
 //! thesis (or the digest's reading of it) gives.
 
 use std::path::Path;

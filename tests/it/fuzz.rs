@@ -1,4 +1,4 @@
-//! Part 5 of the hardening issue: property tests (proptest) that feed hostile
+//! Property tests (proptest) that feed hostile
 //! input to every user-facing parser and check that nothing panics and that
 //! every error names its file.
 //!

@@ -1,8 +1,8 @@
-//! Issue 3: end-to-end tests of the `servotest` binary against a temporary
+//! End-to-end tests of the `servotest` binary against a temporary
 //! database: every shipped procedure on every specimen with both
 //! controllers, the record, determinism, and definition errors.
 
-mod common;
+use crate::common;
 use common::{bin, json};
 
 use std::path::{Path, PathBuf};

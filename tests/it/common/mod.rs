@@ -1,4 +1,4 @@
-//! Helpers shared by the end-to-end test files (`mod common;` in each):
+//! Helpers shared by the test modules (`use crate::common;`):
 //! the binary, its JSON answers, and waiting on a running test's record.
 #![allow(dead_code)] // each test file uses its own subset
 
@@ -117,4 +117,35 @@ pub fn run_short(db: impl AsRef<Path>) -> Output {
         .arg(db.as_ref())
         .output()
         .unwrap()
+}
+
+/// Counts allocations per thread (the one global allocator of the test
+/// binary), to show that a loop's tick path allocates nothing. Counting is
+/// per thread, so tests running in parallel do not disturb each other.
+struct CountingAlloc;
+
+thread_local! {
+    static ALLOCS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+unsafe impl std::alloc::GlobalAlloc for CountingAlloc {
+    unsafe fn alloc(&self, l: std::alloc::Layout) -> *mut u8 {
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+        unsafe { std::alloc::System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: std::alloc::Layout) {
+        unsafe { std::alloc::System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: std::alloc::Layout, n: usize) -> *mut u8 {
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+        unsafe { std::alloc::System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: CountingAlloc = CountingAlloc;
+
+/// Allocations made by this thread so far.
+pub fn allocations_on_this_thread() -> u64 {
+    ALLOCS.with(|c| c.get())
 }

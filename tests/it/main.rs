@@ -1,0 +1,29 @@
+//! servotest's integration tests, one binary with a module per topic
+//! (ripgrep's layout): the thesis numbers (`core`, `independent`), MCS at
+//! every load (`mcs`), the executive on a scripted rig (`executive`), the
+//! command line end to end (`cli`, `campaign`, `figures`, `analyze`,
+//! `analysis_sim`, `golden`), the record (`store`, `recorder`, `kill`),
+//! safety (`safety`), the hardware link (`link`), the live view (`live`),
+//! and hostile input (`hostile`, `fuzz`). `common` holds the command
+//! helper and the counting allocator.
+
+mod common;
+
+mod analysis_sim;
+mod analyze;
+mod campaign;
+mod cli;
+mod core;
+mod executive;
+mod figures;
+mod fuzz;
+mod golden;
+mod hostile;
+mod independent;
+mod kill;
+mod link;
+mod live;
+mod mcs;
+mod recorder;
+mod safety;
+mod store;
