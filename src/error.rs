@@ -213,6 +213,53 @@ pub fn list_definitions(dir: &Path, what: &str) -> Result<Vec<PathBuf>, Definiti
     Ok(v)
 }
 
+/// Applies one `KEY=VALUE` override by dotted path. VALUE is read as a TOML
+/// value (number, boolean, array, quoted string); anything else is a string.
+pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), DefinitionError> {
+    let file = Path::new("--set");
+    let Some((key, raw)) = set.split_once('=') else {
+        return Err(DefinitionError::other(
+            file,
+            format!("`{set}`: expected KEY=VALUE, for example mcs.alpha=0.1"),
+        ));
+    };
+    let key = key.trim();
+    let value: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {}", raw.trim())) {
+        Ok(mut t) => t
+            .remove("v")
+            .unwrap_or(toml::Value::String(raw.to_string())),
+        Err(_) => toml::Value::String(raw.trim().to_string()),
+    };
+    let parts: Vec<&str> = key.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err(DefinitionError {
+            file: file.into(),
+            line: None,
+            field: Some(key.into()),
+            message: "empty key segment".into(),
+        });
+    }
+    let mut cur = table;
+    for p in &parts[..parts.len() - 1] {
+        let entry = cur
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        cur = match entry {
+            toml::Value::Table(t) => t,
+            _ => {
+                return Err(DefinitionError {
+                    file: file.into(),
+                    line: None,
+                    field: Some(key.into()),
+                    message: format!("`{p}` is not a table"),
+                });
+            }
+        };
+    }
+    cur.insert(parts[parts.len() - 1].to_string(), value);
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -272,51 +319,4 @@ mod tests {
         assert_eq!(line_of_offset(t, 3), 2); // inside `é`
         assert_eq!(line_of_offset(t, 10_000), 3);
     }
-}
-
-/// Applies one `KEY=VALUE` override by dotted path. VALUE is read as a TOML
-/// value (number, boolean, array, quoted string); anything else is a string.
-pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), DefinitionError> {
-    let file = Path::new("--set");
-    let Some((key, raw)) = set.split_once('=') else {
-        return Err(DefinitionError::other(
-            file,
-            format!("`{set}`: expected KEY=VALUE, for example mcs.alpha=0.1"),
-        ));
-    };
-    let key = key.trim();
-    let value: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {}", raw.trim())) {
-        Ok(mut t) => t
-            .remove("v")
-            .unwrap_or(toml::Value::String(raw.to_string())),
-        Err(_) => toml::Value::String(raw.trim().to_string()),
-    };
-    let parts: Vec<&str> = key.split('.').collect();
-    if parts.iter().any(|p| p.is_empty()) {
-        return Err(DefinitionError {
-            file: file.into(),
-            line: None,
-            field: Some(key.into()),
-            message: "empty key segment".into(),
-        });
-    }
-    let mut cur = table;
-    for p in &parts[..parts.len() - 1] {
-        let entry = cur
-            .entry(p.to_string())
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        cur = match entry {
-            toml::Value::Table(t) => t,
-            _ => {
-                return Err(DefinitionError {
-                    file: file.into(),
-                    line: None,
-                    field: Some(key.into()),
-                    message: format!("`{p}` is not a table"),
-                });
-            }
-        };
-    }
-    cur.insert(parts[parts.len() - 1].to_string(), value);
-    Ok(())
 }

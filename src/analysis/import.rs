@@ -350,9 +350,33 @@ pub fn read_curve(
     skip_rows: Option<usize>,
 ) -> Result<Curve, ImportError> {
     let file = path.to_path_buf();
-    // Scale factors from the raw columns (x, y) to strain and MPa.
-    let (x_scale, y_scale) = match cols {
-        CurveColumns::StressStrain { stress_unit, .. } => (1.0, stress_unit.to_mpa()),
+    let scales = curve_scales(&file, cols)?;
+    let bytes = std::fs::read(path).map_err(|source| ImportError::Io {
+        file: file.clone(),
+        source,
+    })?;
+    let text = String::from_utf8_lossy(&bytes);
+    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
+    let lines = physical_lines(text);
+    let names = cols.names();
+    let wanted: Vec<String> = names.iter().map(|n| n.trim().to_string()).collect();
+
+    // The header: its 0-based index and its cells.
+    let (h, header) = match skip_rows {
+        Some(skip) => skipped_header(&file, &lines, skip)?,
+        None => searched_header(&file, &lines, &wanted)?,
+    };
+    let header_line = h + 1;
+    let (idx, col_names) = header_columns(&file, header_line, &wanted, header)?;
+    read_data(&file, text, &lines, header_line, &idx, &col_names, scales)
+}
+
+/// Scale factors from the raw columns (x, y) to strain and MPa; checks the
+/// specimen geometry of a force-extension curve.
+fn curve_scales(file: &Path, cols: &CurveColumns) -> Result<(f64, f64), ImportError> {
+    let file = file.to_path_buf();
+    match cols {
+        CurveColumns::StressStrain { stress_unit, .. } => Ok((1.0, stress_unit.to_mpa())),
         CurveColumns::ForceExtension {
             force_unit,
             extension_unit,
@@ -389,83 +413,101 @@ pub fn read_curve(
                     value: *gauge_length_mm,
                 });
             }
-            scales
+            Ok(scales)
         }
-    };
-    let bytes = std::fs::read(path).map_err(|source| ImportError::Io {
-        file: file.clone(),
-        source,
-    })?;
-    let text = String::from_utf8_lossy(&bytes);
-    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
+    }
+}
 
-    // Physical lines with the byte offset where each starts.
+/// Physical lines of `text` (line ends stripped) with the byte offset where
+/// each starts.
+fn physical_lines(text: &str) -> Vec<(usize, &str)> {
     let mut lines: Vec<(usize, &str)> = Vec::new();
     let mut offset = 0;
     for l in text.split_inclusive('\n') {
         lines.push((offset, l.trim_end_matches(['\n', '\r'])));
         offset += l.len();
     }
-    let names = cols.names();
-    let wanted: Vec<String> = names.iter().map(|n| n.trim().to_string()).collect();
+    lines
+}
 
-    // The header: its 0-based index and its cells.
-    let (h, header) = match skip_rows {
-        Some(skip) => {
-            let Some(&(_, l)) = lines.get(skip) else {
-                return Err(ImportError::SkipPastEnd {
-                    file,
-                    skip,
-                    lines: lines.len(),
-                });
-            };
-            (skip, cells_of(l))
-        }
-        None => {
-            let lower: Vec<String> = wanted.iter().map(|w| w.to_lowercase()).collect();
-            let mut partial = None;
-            let mut found = None;
-            for (i, &(_, l)) in lines.iter().enumerate() {
-                // Cheap substring filter before parsing the line.
-                let ll = l.to_lowercase();
-                if !lower.iter().any(|w| ll.contains(w.as_str())) {
-                    continue;
-                }
-                let cells = cells_of(l);
-                let hits = wanted
-                    .iter()
-                    .filter(|w| find_column(&cells, w).is_some())
-                    .count();
-                if hits == wanted.len() {
-                    found = Some((i, cells));
-                    break;
-                }
-                if hits > 0 && partial.is_none() {
-                    partial = Some((i, cells));
-                }
-            }
-            match (found, partial) {
-                (Some(f), _) | (None, Some(f)) => f,
-                (None, None) => {
-                    let candidate = lines.iter().enumerate().find_map(|(i, &(_, l))| {
-                        let cells = cells_of(l);
-                        let looks = cells.len() >= 2
-                            && cells
-                                .iter()
-                                .all(|c| !c.is_empty() && c.parse::<f64>().is_err());
-                        looks.then_some((i + 1, cells))
-                    });
-                    return Err(ImportError::NoHeader {
-                        file,
-                        wanted,
-                        lines: lines.len(),
-                        candidate,
-                    });
-                }
-            }
-        }
+/// The header given by `skip_rows = Some(skip)`: line `skip` (0-based) and
+/// its cells.
+fn skipped_header(
+    file: &Path,
+    lines: &[(usize, &str)],
+    skip: usize,
+) -> Result<(usize, Vec<String>), ImportError> {
+    let Some(&(_, l)) = lines.get(skip) else {
+        return Err(ImportError::SkipPastEnd {
+            file: file.to_path_buf(),
+            skip,
+            lines: lines.len(),
+        });
     };
-    let header_line = h + 1;
+    Ok((skip, cells_of(l)))
+}
+
+/// The header found by searching: the first line holding every `wanted`
+/// column, else the first holding some; its 0-based index and its cells.
+fn searched_header(
+    file: &Path,
+    lines: &[(usize, &str)],
+    wanted: &[String],
+) -> Result<(usize, Vec<String>), ImportError> {
+    let lower: Vec<String> = wanted.iter().map(|w| w.to_lowercase()).collect();
+    let mut partial = None;
+    let mut found = None;
+    for (i, &(_, l)) in lines.iter().enumerate() {
+        // Cheap substring filter before parsing the line.
+        let ll = l.to_lowercase();
+        if !lower.iter().any(|w| ll.contains(w.as_str())) {
+            continue;
+        }
+        let cells = cells_of(l);
+        let hits = wanted
+            .iter()
+            .filter(|w| find_column(&cells, w).is_some())
+            .count();
+        if hits == wanted.len() {
+            found = Some((i, cells));
+            break;
+        }
+        if hits > 0 && partial.is_none() {
+            partial = Some((i, cells));
+        }
+    }
+    match (found, partial) {
+        (Some(f), _) | (None, Some(f)) => Ok(f),
+        (None, None) => Err(ImportError::NoHeader {
+            file: file.to_path_buf(),
+            wanted: wanted.to_vec(),
+            lines: lines.len(),
+            candidate: header_candidate(lines),
+        }),
+    }
+}
+
+/// The first line that looks like a header (two or more cells, none empty
+/// or a number): its 1-based line and its cells.
+fn header_candidate(lines: &[(usize, &str)]) -> Option<(usize, Vec<String>)> {
+    lines.iter().enumerate().find_map(|(i, &(_, l))| {
+        let cells = cells_of(l);
+        let looks = cells.len() >= 2
+            && cells
+                .iter()
+                .all(|c| !c.is_empty() && c.parse::<f64>().is_err());
+        looks.then_some((i + 1, cells))
+    })
+}
+
+/// The header fields of the `wanted` columns and their names as written in
+/// the header; an error naming every missing column.
+fn header_columns(
+    file: &Path,
+    header_line: usize,
+    wanted: &[String],
+    header: Vec<String>,
+) -> Result<([usize; 2], [String; 2]), ImportError> {
     let mut idx = [0usize; 2];
     let mut missing = Vec::new();
     for (k, w) in wanted.iter().enumerate() {
@@ -476,32 +518,47 @@ pub fn read_curve(
     }
     if !missing.is_empty() {
         return Err(ImportError::MissingColumn {
-            file,
+            file: file.to_path_buf(),
             line: header_line,
             missing,
             available: header,
         });
     }
     let col_names = [header[idx[0]].clone(), header[idx[1]].clone()];
+    Ok((idx, col_names))
+}
 
+/// The 1-based physical line holding byte `byte` of `text`, skipping the
+/// blank lines that start there (the csv crate counts no blank lines, and a
+/// record's position is where the blank lines before it start).
+fn line_at(text: &str, lines: &[(usize, &str)], byte: usize) -> usize {
+    let rest = text.as_bytes().get(byte..).unwrap_or_default();
+    let byte = byte
+        + rest
+            .iter()
+            .take_while(|b| matches!(b, b'\r' | b'\n'))
+            .count();
+    lines.partition_point(|&(o, _)| o <= byte)
+}
+
+/// Reads the data records after the header on line `header_line` into the
+/// curve, scaling columns `idx` (x, y) by `scales`.
+fn read_data(
+    file: &Path,
+    text: &str,
+    lines: &[(usize, &str)],
+    header_line: usize,
+    idx: &[usize; 2],
+    col_names: &[String; 2],
+    scales: (f64, f64),
+) -> Result<Curve, ImportError> {
     // The data, from the line after the header.
-    let start = lines.get(h + 1).map_or(text.len(), |&(o, _)| o);
+    let start = lines.get(header_line).map_or(text.len(), |&(o, _)| o);
     let mut rdr = csv::ReaderBuilder::new()
         .has_headers(false)
         .flexible(true)
         .trim(csv::Trim::All)
         .from_reader(&text.as_bytes()[start..]);
-    // The csv crate counts no blank lines, and a record's position is where
-    // the blank lines before it start: map the first byte after them instead.
-    let line_at = |byte: usize| {
-        let rest = text.as_bytes().get(byte..).unwrap_or_default();
-        let byte = byte
-            + rest
-                .iter()
-                .take_while(|b| matches!(b, b'\r' | b'\n'))
-                .count();
-        lines.partition_point(|&(o, _)| o <= byte)
-    };
     let mut rec = csv::ByteRecord::new();
     let (mut strain, mut stress) = (Vec::new(), Vec::new());
     let mut first_data_line = None;
@@ -509,85 +566,34 @@ pub fn read_curve(
         let more = rdr
             .read_byte_record(&mut rec)
             .map_err(|e| ImportError::Csv {
-                file: file.clone(),
-                line: e
-                    .position()
-                    .map_or(header_line + 1, |p| line_at(start + p.byte() as usize)),
+                file: file.to_path_buf(),
+                line: e.position().map_or(header_line + 1, |p| {
+                    line_at(text, lines, start + p.byte() as usize)
+                }),
                 message: e.to_string(),
             })?;
         if !more {
             break;
         }
-        let line = rec
-            .position()
-            .map_or(header_line + 1, |p| line_at(start + p.byte() as usize));
+        let line = rec.position().map_or(header_line + 1, |p| {
+            line_at(text, lines, start + p.byte() as usize)
+        });
         if rec
             .iter()
             .all(|c| c.iter().all(|b| b.is_ascii_whitespace()))
         {
             continue;
         }
-        let mut v = [0.0; 2];
-        for k in 0..2 {
-            let column = &col_names[k];
-            let Some(cell) = rec.get(idx[k]) else {
-                return Err(ImportError::ShortRow {
-                    file,
-                    line,
-                    column: column.clone(),
-                    field: idx[k] + 1,
-                    fields: rec.len(),
-                });
-            };
-            let cell = String::from_utf8_lossy(cell);
-            let cell = cell.trim();
-            if cell.is_empty() {
-                return Err(ImportError::EmptyCell {
-                    file,
-                    line,
-                    column: column.clone(),
-                });
-            }
-            match cell.parse::<f64>() {
-                Ok(x) if x.is_finite() => v[k] = x,
-                Ok(_) => {
-                    return Err(ImportError::NonFinite {
-                        file,
-                        line,
-                        column: column.clone(),
-                        text: shown(cell),
-                    });
-                }
-                Err(_) => {
-                    return Err(ImportError::NotANumber {
-                        file,
-                        line,
-                        column: column.clone(),
-                        text: shown(cell),
-                    });
-                }
-            }
-        }
-        let (x, y) = (v[0] * x_scale, v[1] * y_scale);
-        for (k, what, value) in [(0, "strain", x), (1, "stress", y)] {
-            if !value.is_finite() {
-                let cell = String::from_utf8_lossy(rec.get(idx[k]).unwrap_or_default());
-                return Err(ImportError::OutOfRange {
-                    file,
-                    line,
-                    column: col_names[k].clone(),
-                    text: shown(cell.trim()),
-                    what,
-                    value,
-                });
-            }
-        }
+        let (x, y) = row_point(file, line, &rec, idx, col_names, scales)?;
         first_data_line.get_or_insert(line);
         strain.push(x);
         stress.push(y);
     }
     let Some(first_data_line) = first_data_line else {
-        return Err(ImportError::EmptyData { file, header_line });
+        return Err(ImportError::EmptyData {
+            file: file.to_path_buf(),
+            header_line,
+        });
     };
     Ok(Curve {
         strain,
@@ -595,6 +601,82 @@ pub fn read_curve(
         header_line,
         first_data_line,
     })
+}
+
+/// The strain and stress (MPa) of the data record `rec` on line `line`:
+/// its cells in fields `idx` times `scales`, each checked to be finite.
+fn row_point(
+    file: &Path,
+    line: usize,
+    rec: &csv::ByteRecord,
+    idx: &[usize; 2],
+    col_names: &[String; 2],
+    scales: (f64, f64),
+) -> Result<(f64, f64), ImportError> {
+    let mut v = [0.0; 2];
+    for k in 0..2 {
+        v[k] = cell_value(file, line, rec, idx[k], &col_names[k])?;
+    }
+    let (x, y) = (v[0] * scales.0, v[1] * scales.1);
+    for (k, what, value) in [(0, "strain", x), (1, "stress", y)] {
+        if !value.is_finite() {
+            let cell = String::from_utf8_lossy(rec.get(idx[k]).unwrap_or_default());
+            return Err(ImportError::OutOfRange {
+                file: file.to_path_buf(),
+                line,
+                column: col_names[k].clone(),
+                text: shown(cell.trim()),
+                what,
+                value,
+            });
+        }
+    }
+    Ok((x, y))
+}
+
+/// The finite number in field `field` (0-based) of the record `rec` on line
+/// `line`, the column `column`; an error if it is missing, empty or not one.
+fn cell_value(
+    file: &Path,
+    line: usize,
+    rec: &csv::ByteRecord,
+    field: usize,
+    column: &str,
+) -> Result<f64, ImportError> {
+    let file = file.to_path_buf();
+    let Some(cell) = rec.get(field) else {
+        return Err(ImportError::ShortRow {
+            file,
+            line,
+            column: column.to_string(),
+            field: field + 1,
+            fields: rec.len(),
+        });
+    };
+    let cell = String::from_utf8_lossy(cell);
+    let cell = cell.trim();
+    if cell.is_empty() {
+        return Err(ImportError::EmptyCell {
+            file,
+            line,
+            column: column.to_string(),
+        });
+    }
+    match cell.parse::<f64>() {
+        Ok(x) if x.is_finite() => Ok(x),
+        Ok(_) => Err(ImportError::NonFinite {
+            file,
+            line,
+            column: column.to_string(),
+            text: shown(cell),
+        }),
+        Err(_) => Err(ImportError::NotANumber {
+            file,
+            line,
+            column: column.to_string(),
+            text: shown(cell),
+        }),
+    }
 }
 
 #[cfg(test)]

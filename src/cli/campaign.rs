@@ -2,16 +2,18 @@
 //! test of a campaign into the database and prints the per-test table and
 //! the MCS/P+I comparison.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Result;
 use clap::Args;
 
 use super::{default_db, project_dir};
-use crate::analysis::campaign::{CampaignEntry, compare};
-use crate::exec::campaign::run_campaign;
+use crate::analysis::campaign::{CampaignEntry, PairRow, Summary, compare};
+use crate::exec::campaign::{CampaignTest, run_campaign};
+use crate::exec::session::{SessionError, TestRun};
 use crate::procedure::campaign;
+use crate::store::StoredTest;
 
 /// Arguments of `servotest campaign`.
 #[derive(Debug, Args)]
@@ -48,45 +50,56 @@ pub fn campaign(a: CampaignArgs) -> Result<bool> {
     let jobs = a
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let quiet = a.json || !std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let runs = run_tests(&c.name, &tests, jobs, quiet);
+    let (entries, failed, mut json_rows) = collect_results(&tests, &runs);
+    record_campaign(&db, &c.name, &tests, &runs)?;
+    let (pairs, summary) = compare(&entries);
+    if a.json {
+        print_json(&mut json_rows, &pairs, &summary, &c.name)?;
+        return Ok(failed == 0);
+    }
+    print_test_table(&c.name, tests.len(), jobs, &db, &entries);
+    print_comparison_table(&pairs, &summary);
+    Ok(failed == 0)
+}
+
+/// Runs the tests on `jobs` workers (Ctrl-C stops them), showing progress on stderr unless `quiet`.
+fn run_tests(
+    name: &str,
+    tests: &[CampaignTest],
+    jobs: usize,
+    quiet: bool,
+) -> Vec<Result<TestRun, SessionError>> {
     static STOP: AtomicBool = AtomicBool::new(false);
     let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed));
-    let quiet = a.json || !std::io::IsTerminal::is_terminal(&std::io::stderr());
-    let runs = run_campaign(&tests, jobs, &STOP, &|done, total| {
+    let runs = run_campaign(tests, jobs, &STOP, &|done, total| {
         if !quiet {
-            eprint!("\rservotest: campaign {}: {done}/{total} tests", c.name);
+            eprint!("\rservotest: campaign {name}: {done}/{total} tests");
         }
     });
     if !quiet {
         eprintln!();
     }
+    runs
+}
+
+/// Splits the runs into comparison entries, a reported failure count and the per-test JSON rows.
+fn collect_results<'a>(
+    tests: &'a [CampaignTest],
+    runs: &'a [Result<TestRun, SessionError>],
+) -> (Vec<CampaignEntry<'a>>, usize, Vec<serde_json::Value>) {
     let mut entries = Vec::new();
     let mut failed = 0;
     let mut json_rows = Vec::new();
-    for (t, r) in tests.iter().zip(&runs) {
+    for (t, r) in tests.iter().zip(runs) {
         match r {
             Ok(run) => {
                 entries.push(CampaignEntry {
                     label: &t.label,
                     test: &run.stored,
                 });
-                let mut o = serde_json::Map::new();
-                let s = &run.stored;
-                o.insert("row".into(), "test".into());
-                o.insert("index".into(), t.index.into());
-                o.insert("set".into(), t.label.clone().into());
-                o.insert("id".into(), s.id.into());
-                o.insert("specimen".into(), s.specimen.clone().into());
-                o.insert("procedure".into(), s.procedure.clone().into());
-                o.insert("controller".into(), s.controller.clone().into());
-                o.insert("rig".into(), s.rig.clone().into());
-                o.insert("seed".into(), s.seed.into());
-                o.insert("status".into(), s.status.as_str().into());
-                o.insert("reason".into(), s.reason.clone().into());
-                for res in &s.results {
-                    o.entry(res.name.clone())
-                        .or_insert_with(|| serde_json::json!(res.value));
-                }
-                json_rows.push(serde_json::Value::Object(o));
+                json_rows.push(test_json_row(t, &run.stored));
             }
             Err(e) => {
                 failed += 1;
@@ -104,39 +117,81 @@ pub fn campaign(a: CampaignArgs) -> Result<bool> {
             }
         }
     }
-    let mut store = crate::store::Store::open(&db)?;
+    (entries, failed, json_rows)
+}
+
+/// The JSON row of a completed test: its identity, status and results.
+fn test_json_row(t: &CampaignTest, s: &StoredTest) -> serde_json::Value {
+    let mut o = serde_json::Map::new();
+    o.insert("row".into(), "test".into());
+    o.insert("index".into(), t.index.into());
+    o.insert("set".into(), t.label.clone().into());
+    o.insert("id".into(), s.id.into());
+    o.insert("specimen".into(), s.specimen.clone().into());
+    o.insert("procedure".into(), s.procedure.clone().into());
+    o.insert("controller".into(), s.controller.clone().into());
+    o.insert("rig".into(), s.rig.clone().into());
+    o.insert("seed".into(), s.seed.into());
+    o.insert("status".into(), s.status.as_str().into());
+    o.insert("reason".into(), s.reason.clone().into());
+    for res in &s.results {
+        o.entry(res.name.clone())
+            .or_insert_with(|| serde_json::json!(res.value));
+    }
+    serde_json::Value::Object(o)
+}
+
+/// Records the completed tests as a run of campaign `name` in the database.
+fn record_campaign(
+    db: &Path,
+    name: &str,
+    tests: &[CampaignTest],
+    runs: &[Result<TestRun, SessionError>],
+) -> Result<()> {
+    let mut store = crate::store::Store::open(db)?;
     let done: Vec<(usize, String, i64)> = tests
         .iter()
-        .zip(&runs)
+        .zip(runs)
         .filter_map(|(t, r)| {
             r.as_ref()
                 .ok()
                 .map(|run| (t.index, t.label.clone(), run.stored.id))
         })
         .collect();
-    store.record_campaign(&c.name, &done)?;
-    let (pairs, summary) = compare(&entries);
-    if a.json {
-        for p in &pairs {
-            let mut v = serde_json::to_value(p)?;
-            if let Some(o) = v.as_object_mut() {
-                o.insert("row".into(), "pair".into());
-            }
-            json_rows.push(v);
-        }
-        let mut v = serde_json::to_value(&summary)?;
+    store.record_campaign(name, &done)?;
+    Ok(())
+}
+
+/// Appends the pair rows and the summary to the test rows and prints them all as JSON.
+fn print_json(
+    json_rows: &mut Vec<serde_json::Value>,
+    pairs: &[PairRow],
+    summary: &Summary,
+    name: &str,
+) -> Result<()> {
+    for p in pairs {
+        let mut v = serde_json::to_value(p)?;
         if let Some(o) = v.as_object_mut() {
-            o.insert("row".into(), "summary".into());
-            o.insert("campaign".into(), c.name.clone().into());
+            o.insert("row".into(), "pair".into());
         }
         json_rows.push(v);
-        println!("{}", serde_json::to_string_pretty(&json_rows)?);
-        return Ok(failed == 0);
     }
+    let mut v = serde_json::to_value(summary)?;
+    if let Some(o) = v.as_object_mut() {
+        o.insert("row".into(), "summary".into());
+        o.insert("campaign".into(), name.into());
+    }
+    json_rows.push(v);
+    println!("{}", serde_json::to_string_pretty(json_rows)?);
+    Ok(())
+}
+
+/// Prints the campaign header line and the per-test table.
+fn print_test_table(name: &str, n_tests: usize, jobs: usize, db: &Path, entries: &[CampaignEntry]) {
     println!(
         "campaign {}: {} tests, {} jobs, database {}",
-        c.name,
-        tests.len(),
+        name,
+        n_tests,
         jobs,
         db.display()
     );
@@ -154,7 +209,7 @@ pub fn campaign(a: CampaignArgs) -> Result<bool> {
         "k N/mm",
         "E GPa"
     );
-    for e in &entries {
+    for e in entries {
         let t = e.test;
         let g = |n: &str| {
             t.results
@@ -180,6 +235,10 @@ pub fn campaign(a: CampaignArgs) -> Result<bool> {
             fmt(g("modulus_gpa"), 1),
         );
     }
+}
+
+/// Prints the MCS against P+I comparison table, its footnote and the summary line.
+fn print_comparison_table(pairs: &[PairRow], summary: &Summary) {
     println!("\nMCS against P+I (ratio < 1: MCS tracks its reference model better)");
     println!(
         "{:<20} {:<10} {:>10} {:>10} {:>8} {:>8} {:>8} {:>10} {:>8} {:>7} {:>6} {:>8} {:>6}",
@@ -197,7 +256,7 @@ pub fn campaign(a: CampaignArgs) -> Result<bool> {
         "Rp02 P+I",
         "Rp ref"
     );
-    for p in &pairs {
+    for p in pairs {
         println!(
             "{:<20} {:<10} {:>10} {:>10} {:>8} {:>8} {:>8} {:>10} {:>8} {:>7} {:>6} {:>8} {:>6}",
             p.label,
@@ -233,7 +292,6 @@ pub fn campaign(a: CampaignArgs) -> Result<bool> {
         summary.mcs_lower_ise,
         fmt(summary.geometric_mean_ratio, 4)
     );
-    Ok(failed == 0)
 }
 
 /// Arguments of `servotest campaign-plot`.

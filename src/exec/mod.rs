@@ -223,11 +223,8 @@ pub fn run_test<R: Rig, S: SampleSink>(
         paced_from: opts.realtime.then(Instant::now),
     };
     let mut k: u64 = 0;
-    loop {
-        match ex.tick(k, stop) {
-            Flow::Next => k += 1,
-            Flow::Stop => break,
-        }
+    while let Flow::Next = ex.tick(k, stop) {
+        k += 1;
     }
     ex.finish()
 }

@@ -257,6 +257,36 @@ fn build_rig(
     })
 }
 
+/// What the recorder kept, as results (`rows_recorded`, and `rows_dropped`,
+/// `rows_skipped`, `decimation_factor_max` when it had to); a recorder that
+/// failed aborts the outcome. Returns true when every tick was stored.
+fn recorder_results(
+    finished: Result<crate::store::RecorderStats, StoreError>,
+    outcome: &mut crate::record::TestOutcome,
+) -> bool {
+    match finished {
+        Ok(st) => {
+            let r = |name: &str, value: u64| ResultValue::new(name, value as f64, "1");
+            outcome.results.push(r("rows_recorded", st.rows_written));
+            if st.rows_dropped > 0 {
+                outcome.results.push(r("rows_dropped", st.rows_dropped));
+            }
+            if st.rows_skipped > 0 {
+                outcome.results.push(r("rows_skipped", st.rows_skipped));
+                outcome
+                    .results
+                    .push(r("decimation_factor_max", st.max_factor));
+            }
+            st.rows_written == outcome.ticks && st.rows_dropped == 0
+        }
+        Err(e) => {
+            outcome.status = Status::Aborted;
+            outcome.reason = format!("recorder failed: {e}; {}", outcome.reason);
+            false
+        }
+    }
+}
+
 /// Runs one test into the database and returns its stored record.
 pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, SessionError> {
     let (spec, spec_path) = specimen::load_with_sets(
@@ -352,31 +382,7 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
     let live = sink.live.take();
     // The complete list is stored below; the live writer only has to be done first.
     sink.events.finish();
-    let per_tick = match sink.rec.finish() {
-        Ok(st) => {
-            let r = |name: &str, value: u64| ResultValue {
-                name: name.into(),
-                value: value as f64,
-                unit: "1".into(),
-            };
-            outcome.results.push(r("rows_recorded", st.rows_written));
-            if st.rows_dropped > 0 {
-                outcome.results.push(r("rows_dropped", st.rows_dropped));
-            }
-            if st.rows_skipped > 0 {
-                outcome.results.push(r("rows_skipped", st.rows_skipped));
-                outcome
-                    .results
-                    .push(r("decimation_factor_max", st.max_factor));
-            }
-            st.rows_written == outcome.ticks && st.rows_dropped == 0
-        }
-        Err(e) => {
-            outcome.status = Status::Aborted;
-            outcome.reason = format!("recorder failed: {e}; {}", outcome.reason);
-            false
-        }
-    };
+    let per_tick = recorder_results(sink.rec.finish(), &mut outcome);
     // Analysis reads the stored record (samples only when every tick was kept).
     store.insert_cycles(id, &report.cycles)?;
     store.insert_events(id, &report.events)?;

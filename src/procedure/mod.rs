@@ -173,6 +173,30 @@ pub struct Procedure {
     pub analysis: AnalysisSettings,
 }
 
+/// The file and text a procedure is validated against, for its errors.
+struct Check<'a> {
+    /// The file the procedure came from.
+    file: &'a Path,
+    /// The file's text (for the line of a field).
+    text: &'a str,
+}
+
+impl Check<'_> {
+    /// An error at `field` with `msg`.
+    fn err(&self, field: &str, msg: String) -> DefinitionError {
+        DefinitionError::field(self.file, self.text, field, msg)
+    }
+
+    /// Checks that `v` is a positive finite number.
+    fn pos(&self, field: &str, v: f64) -> Result<(), DefinitionError> {
+        if v > 0.0 && v.is_finite() {
+            Ok(())
+        } else {
+            Err(self.err(field, format!("must be a positive number, got {v}")))
+        }
+    }
+}
+
 /// A procedure with its origin, after overrides.
 #[derive(Debug, Clone)]
 pub struct LoadedProcedure {
@@ -209,140 +233,172 @@ impl Procedure {
     }
 
     fn validate(&self, file: &Path, text: &str) -> Result<(), DefinitionError> {
-        let err = |field: &str, msg: String| DefinitionError::field(file, text, field, msg);
-        let pos = |field: &str, v: f64| -> Result<(), DefinitionError> {
-            if v > 0.0 && v.is_finite() {
-                Ok(())
-            } else {
-                Err(err(field, format!("must be a positive number, got {v}")))
-            }
-        };
-        pos("interval_s", self.interval_s)?;
+        let c = Check { file, text };
+        self.validate_timing(&c)?;
+        self.validate_waveform(&c)?;
+        self.validate_amplitude_per_specimen(&c)?;
+        self.validate_mean(&c)?;
+        self.validate_mcs(&c)?;
+        self.validate_pi(&c)?;
+        self.validate_rig(&c)?;
+        self.validate_analysis(&c)?;
+        segments::validate_modes(self.setup.as_ref(), &self.position, file, text)?;
+        self.limits.validate(file, text)?;
+        self.end.validate(file, text)?;
+        Ok(())
+    }
+
+    /// Checks `interval_s` (positive, 1e-5 to 1 s) and `duration_s`.
+    fn validate_timing(&self, c: &Check) -> Result<(), DefinitionError> {
+        c.pos("interval_s", self.interval_s)?;
         // Servohydraulic loops close at 1-10 kHz (the thesis at 50 Hz):
         // below 10 us no controller's converters keep up, and the run's
         // tick count would be astronomical.
         if self.interval_s < 1e-5 {
-            return Err(err(
+            return Err(c.err(
                 "interval_s",
                 format!("must be at least 1e-5 s (100 kHz), got {}", self.interval_s),
             ));
         }
         if self.interval_s > 1.0 {
-            return Err(err(
+            return Err(c.err(
                 "interval_s",
                 format!("must be at most 1 s, got {}", self.interval_s),
             ));
         }
         if let Some(d) = self.duration_s {
-            pos("duration_s", d)?;
+            c.pos("duration_s", d)?;
         }
+        Ok(())
+    }
+
+    /// Checks the keys the chosen `waveform` needs (segments, `[ramp]` or cyclic).
+    fn validate_waveform(&self, c: &Check) -> Result<(), DefinitionError> {
         match self.waveform {
-            Waveform::Segments => segments::validate_segments(&self.segment, file, text)?,
-            Waveform::Ramp => {
-                let Some(r) = &self.ramp else {
-                    return Err(err(
-                        "ramp",
-                        "waveform = \"ramp\" needs a [ramp] table with stress_rate_mpa_per_s"
-                            .into(),
-                    ));
-                };
-                pos("ramp.stress_rate_mpa_per_s", r.stress_rate_mpa_per_s)?;
-                if r.stop_strain.is_none() && r.stop_force_kn.is_none() {
-                    return Err(err("ramp", "needs stop_strain or stop_force_kn".into()));
-                }
-                if let Some(v) = r.stop_strain {
-                    pos("ramp.stop_strain", v)?;
-                }
-                if let Some(v) = r.stop_force_kn {
-                    pos("ramp.stop_force_kn", v)?;
-                }
-            }
-            _ => {
-                pos("frequency_hz", self.frequency_hz.unwrap_or(f64::NAN)).map_err(|e| {
-                    DefinitionError {
-                        message: format!("{} (cyclic waveforms need it)", e.message),
-                        ..e
-                    }
-                })?;
-                pos("cycles", self.cycles.unwrap_or(f64::NAN)).map_err(|e| DefinitionError {
-                    message: format!("{} (cyclic waveforms need it)", e.message),
-                    ..e
-                })?;
-                let given = [
-                    self.amplitude_v.is_some(),
-                    self.amplitude_kn.is_some(),
-                    self.amplitude_mpa.is_some(),
-                ]
-                .iter()
-                .filter(|b| **b)
-                .count();
-                if given > 1 {
-                    return Err(err(
-                        "amplitude_v",
-                        "give only one of amplitude_v, amplitude_kn, amplitude_mpa".into(),
-                    ));
-                }
-                if given == 0 && self.amplitude_per_specimen_kn.is_empty() {
-                    return Err(err(
-                        "amplitude_v",
-                        "cyclic waveforms need amplitude_v, amplitude_kn, amplitude_mpa or [amplitude_per_specimen_kn]".into(),
-                    ));
-                }
-                for (f, v) in [
-                    ("amplitude_v", self.amplitude_v),
-                    ("amplitude_kn", self.amplitude_kn),
-                    ("amplitude_mpa", self.amplitude_mpa),
-                ] {
-                    if let Some(v) = v {
-                        pos(f, v)?;
-                    }
-                }
+            Waveform::Segments => segments::validate_segments(&self.segment, c.file, c.text),
+            Waveform::Ramp => self.validate_ramp(c),
+            _ => self.validate_cyclic(c),
+        }
+    }
+
+    /// Checks the `[ramp]` table of waveform `ramp`.
+    fn validate_ramp(&self, c: &Check) -> Result<(), DefinitionError> {
+        let Some(r) = &self.ramp else {
+            return Err(c.err(
+                "ramp",
+                "waveform = \"ramp\" needs a [ramp] table with stress_rate_mpa_per_s".into(),
+            ));
+        };
+        c.pos("ramp.stress_rate_mpa_per_s", r.stress_rate_mpa_per_s)?;
+        if r.stop_strain.is_none() && r.stop_force_kn.is_none() {
+            return Err(c.err("ramp", "needs stop_strain or stop_force_kn".into()));
+        }
+        if let Some(v) = r.stop_strain {
+            c.pos("ramp.stop_strain", v)?;
+        }
+        if let Some(v) = r.stop_force_kn {
+            c.pos("ramp.stop_force_kn", v)?;
+        }
+        Ok(())
+    }
+
+    /// Checks the frequency, cycles and amplitude keys of the cyclic waveforms.
+    fn validate_cyclic(&self, c: &Check) -> Result<(), DefinitionError> {
+        c.pos("frequency_hz", self.frequency_hz.unwrap_or(f64::NAN))
+            .map_err(|e| DefinitionError {
+                message: format!("{} (cyclic waveforms need it)", e.message),
+                ..e
+            })?;
+        c.pos("cycles", self.cycles.unwrap_or(f64::NAN))
+            .map_err(|e| DefinitionError {
+                message: format!("{} (cyclic waveforms need it)", e.message),
+                ..e
+            })?;
+        let given = [
+            self.amplitude_v.is_some(),
+            self.amplitude_kn.is_some(),
+            self.amplitude_mpa.is_some(),
+        ]
+        .iter()
+        .filter(|b| **b)
+        .count();
+        if given > 1 {
+            return Err(c.err(
+                "amplitude_v",
+                "give only one of amplitude_v, amplitude_kn, amplitude_mpa".into(),
+            ));
+        }
+        if given == 0 && self.amplitude_per_specimen_kn.is_empty() {
+            return Err(c.err(
+                "amplitude_v",
+                "cyclic waveforms need amplitude_v, amplitude_kn, amplitude_mpa or [amplitude_per_specimen_kn]".into(),
+            ));
+        }
+        for (f, v) in [
+            ("amplitude_v", self.amplitude_v),
+            ("amplitude_kn", self.amplitude_kn),
+            ("amplitude_mpa", self.amplitude_mpa),
+        ] {
+            if let Some(v) = v {
+                c.pos(f, v)?;
             }
         }
+        Ok(())
+    }
+
+    /// Checks that every `[amplitude_per_specimen_kn]` entry is a positive load.
+    fn validate_amplitude_per_specimen(&self, c: &Check) -> Result<(), DefinitionError> {
         // A per-specimen amplitude is a load like the others: positive.
         for (name, v) in &self.amplitude_per_specimen_kn {
             let f = format!("amplitude_per_specimen_kn.{name}");
             if !(*v > 0.0 && v.is_finite()) {
-                let mut e = err(&f, format!("must be a positive number of kN, got {v}"));
+                let mut e = c.err(&f, format!("must be a positive number of kN, got {v}"));
                 // `line_of_key` looks for `[amplitude_per_specimen_kn]` then `name =`;
                 // a quoted name (`"al-d10" = 4.5`) is found the same way.
                 e.line = e
                     .line
-                    .or_else(|| crate::error::line_of_key(text, "amplitude_per_specimen_kn"));
+                    .or_else(|| crate::error::line_of_key(c.text, "amplitude_per_specimen_kn"));
                 return Err(e);
             }
         }
+        Ok(())
+    }
+
+    /// Checks `mean_kn` and `r_ratio` (finite, below 1, not both).
+    fn validate_mean(&self, c: &Check) -> Result<(), DefinitionError> {
         if let Some(m) = self.mean_kn
             && !m.is_finite()
         {
-            return Err(err(
-                "mean_kn",
-                format!("must be a finite number of kN, got {m}"),
-            ));
+            return Err(c.err("mean_kn", format!("must be a finite number of kN, got {m}")));
         }
         if self.mean_kn.is_some() && self.r_ratio.is_some() {
-            return Err(err("r_ratio", "give mean_kn or r_ratio, not both".into()));
+            return Err(c.err("r_ratio", "give mean_kn or r_ratio, not both".into()));
         }
         if let Some(r) = self.r_ratio
             && !(r < 1.0 && r.is_finite())
         {
-            return Err(err("r_ratio", format!("must be below 1, got {r}")));
+            return Err(c.err("r_ratio", format!("must be below 1, got {r}")));
         }
+        Ok(())
+    }
+
+    /// Checks the `[mcs]` keys, ending with the derivation of the law at `interval_s`.
+    fn validate_mcs(&self, c: &Check) -> Result<(), DefinitionError> {
         let m = &self.mcs;
         if !(m.order == 1 || m.order == 2) {
-            return Err(err("mcs.order", format!("must be 1 or 2, got {}", m.order)));
+            return Err(c.err("mcs.order", format!("must be 1 or 2, got {}", m.order)));
         }
-        pos("mcs.ts_s", m.ts_s)?;
-        pos("mcs.alpha", m.alpha)?;
+        c.pos("mcs.ts_s", m.ts_s)?;
+        c.pos("mcs.alpha", m.alpha)?;
         if !(m.beta >= 0.0 && m.beta.is_finite()) {
-            return Err(err("mcs.beta", format!("must be >= 0, got {}", m.beta)));
+            return Err(c.err("mcs.beta", format!("must be >= 0, got {}", m.beta)));
         }
-        pos("mcs.adaptation_scale_per_v", m.adaptation_scale_per_v)?;
-        pos("mcs.norm_rho_v", m.norm_rho_v)?;
-        pos("mcs.norm_ref_v", m.norm_ref_v)?;
-        pos("mcs.norm_release_s", m.norm_release_s)?;
+        c.pos("mcs.adaptation_scale_per_v", m.adaptation_scale_per_v)?;
+        c.pos("mcs.norm_rho_v", m.norm_rho_v)?;
+        c.pos("mcs.norm_ref_v", m.norm_ref_v)?;
+        c.pos("mcs.norm_release_s", m.norm_release_s)?;
         if !(m.k0.is_empty() || m.k0.len() == usize::from(m.order)) {
-            return Err(err(
+            return Err(c.err(
                 "mcs.k0",
                 format!(
                     "must list {} gain(s), one per state of the order-{} law, or be empty (zero), got {}",
@@ -353,40 +409,47 @@ impl Procedure {
             ));
         }
         if let Some(v) = m.k0.iter().find(|v| !v.is_finite()) {
-            return Err(err("mcs.k0", format!("must be finite numbers, got {v}")));
+            return Err(c.err("mcs.k0", format!("must be finite numbers, got {v}")));
         }
         if !m.kr0.is_finite() {
-            return Err(err(
-                "mcs.kr0",
-                format!("must be a finite number, got {}", m.kr0),
-            ));
+            return Err(c.err("mcs.kr0", format!("must be a finite number, got {}", m.kr0)));
         }
         // EMCS (3.4): N is a gain that may be 0 (off), xi divides |y_e|.
         if !(m.emcs_n_v >= 0.0 && m.emcs_n_v.is_finite()) {
-            return Err(err(
+            return Err(c.err(
                 "mcs.emcs_n_v",
                 format!("must be >= 0 V, got {}", m.emcs_n_v),
             ));
         }
-        pos("mcs.emcs_xi", m.emcs_xi)?;
-        pos("mcs.command_limit_v", m.command_limit_v)?;
+        c.pos("mcs.emcs_xi", m.emcs_xi)?;
+        c.pos("mcs.command_limit_v", m.command_limit_v)?;
         if m.derive(self.interval_s).is_err() {
-            return Err(err(
+            return Err(c.err(
                 "mcs.q",
                 format!("must list {} positive diagonal entries", m.order),
             ));
         }
-        pos("pi.kp", self.pi.kp)?;
+        Ok(())
+    }
+
+    /// Checks the `[pi]` keys.
+    fn validate_pi(&self, c: &Check) -> Result<(), DefinitionError> {
+        c.pos("pi.kp", self.pi.kp)?;
         if !(self.pi.ki >= 0.0 && self.pi.ki.is_finite()) {
-            return Err(err("pi.ki", format!("must be >= 0, got {}", self.pi.ki)));
+            return Err(c.err("pi.ki", format!("must be >= 0, got {}", self.pi.ki)));
         }
-        pos("pi.command_limit_v", self.pi.command_limit_v)?;
-        pos("rig.supply_pressure_mpa", self.rig.supply_pressure_mpa)?;
-        pos("rig.max_substep_s", self.rig.max_substep_s)?;
+        c.pos("pi.command_limit_v", self.pi.command_limit_v)?;
+        Ok(())
+    }
+
+    /// Checks the `[rig]` overrides of the `esh` model's parameters.
+    fn validate_rig(&self, c: &Check) -> Result<(), DefinitionError> {
+        c.pos("rig.supply_pressure_mpa", self.rig.supply_pressure_mpa)?;
+        c.pos("rig.max_substep_s", self.rig.max_substep_s)?;
         // The model takes ceil(interval_s / max_substep_s) substeps a tick:
         // below 1 us a 1-s interval would need more than a million.
         if self.rig.max_substep_s < 1e-6 {
-            return Err(err(
+            return Err(c.err(
                 "rig.max_substep_s",
                 format!("must be at least 1e-6 s, got {}", self.rig.max_substep_s),
             ));
@@ -406,7 +469,7 @@ impl Procedure {
             ("rig.valve_bandwidth_rad_s", r.valve_bandwidth_rad_s),
             ("rig.stroke_limit_mm", r.stroke_limit_mm),
         ] {
-            pos(f, v)?;
+            c.pos(f, v)?;
         }
         for (f, v) in [
             ("rig.damping_n_s_per_m", r.damping_n_s_per_m),
@@ -416,16 +479,18 @@ impl Procedure {
             ("rig.strain_noise_v", r.strain_noise_v),
         ] {
             if !(v >= 0.0 && v.is_finite()) {
-                return Err(err(f, format!("must be a number >= 0, got {v}")));
+                return Err(c.err(f, format!("must be a number >= 0, got {v}")));
             }
         }
-        pos("analysis.offset_pct", self.analysis.offset_pct)?;
+        Ok(())
+    }
+
+    /// Checks the `[analysis]` keys.
+    fn validate_analysis(&self, c: &Check) -> Result<(), DefinitionError> {
+        c.pos("analysis.offset_pct", self.analysis.offset_pct)?;
         if let Some(e) = self.analysis.modulus_gpa {
-            pos("analysis.modulus_gpa", e)?;
+            c.pos("analysis.modulus_gpa", e)?;
         }
-        segments::validate_modes(self.setup.as_ref(), &self.position, file, text)?;
-        self.limits.validate(file, text)?;
-        self.end.validate(file, text)?;
         Ok(())
     }
 

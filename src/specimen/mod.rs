@@ -106,6 +106,18 @@ impl Specimen {
     }
 
     fn validate(&self, file: &Path, text: &str) -> Result<(), DefinitionError> {
+        self.validate_sources(file, text)?;
+        self.validate_positive(file, text)?;
+        self.validate_stiffness(file, text)?;
+        self.validate_stresses_below_modulus(file, text)?;
+        self.validate_exponents(file, text)?;
+        self.validate_ordering(file, text)?;
+        self.validate_elongation(file, text)?;
+        Ok(())
+    }
+
+    /// Checks that every `[sources]` key names a value of the specimen.
+    fn validate_sources(&self, file: &Path, text: &str) -> Result<(), DefinitionError> {
         // `[sources]` notes where each value comes from: a key that names no
         // value is a typo (`diamter_mm`) that would leave a value unsourced.
         for key in self.sources.keys() {
@@ -121,6 +133,11 @@ impl Specimen {
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// Checks that the dimensions, modulus and strengths are positive numbers.
+    fn validate_positive(&self, file: &Path, text: &str) -> Result<(), DefinitionError> {
         let positive = [
             ("diameter_mm", self.diameter_mm),
             ("length_mm", self.length_mm),
@@ -145,6 +162,11 @@ impl Specimen {
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// Checks the modulus cap and that the area, E A and stiffness are finite and positive.
+    fn validate_stiffness(&self, file: &Path, text: &str) -> Result<(), DefinitionError> {
         // Diamond, the stiffest solid known, has E of about 1200 GPa: a
         // larger value is a typo (often MPa written for GPa).
         if self.modulus_gpa > 1500.0 {
@@ -182,6 +204,15 @@ impl Specimen {
                 format!("gives a stiffness k = E A / L = {k} N/mm: it must be finite and positive"),
             ));
         }
+        Ok(())
+    }
+
+    /// Checks that no stress (limit, proof, saturation, fatigue) reaches the modulus.
+    fn validate_stresses_below_modulus(
+        &self,
+        file: &Path,
+        text: &str,
+    ) -> Result<(), DefinitionError> {
         // No stress of a solid reaches its modulus: that would be an elastic
         // strain of 100 %. (It also keeps the hardening law's C = gamma
         // (sat - sigma_p) finite.)
@@ -206,6 +237,11 @@ impl Specimen {
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// Checks the fatigue strength exponent and the damage exponent.
+    fn validate_exponents(&self, file: &Path, text: &str) -> Result<(), DefinitionError> {
         if !(self.fatigue_strength_exponent < 0.0 && self.fatigue_strength_exponent > -1.0) {
             return Err(DefinitionError::field(
                 file,
@@ -222,6 +258,11 @@ impl Specimen {
                 "must be >= 0",
             ));
         }
+        Ok(())
+    }
+
+    /// Checks gauge <= length and proportional limit < proof stress < saturation.
+    fn validate_ordering(&self, file: &Path, text: &str) -> Result<(), DefinitionError> {
         if self.gauge_length_mm > self.length_mm {
             return Err(DefinitionError::field(
                 file,
@@ -259,6 +300,11 @@ impl Specimen {
                 "is too close to proof_stress_mpa for the hardening law: give a saturation clearly above the proof stress",
             ));
         }
+        Ok(())
+    }
+
+    /// Checks that the elongation at break lies beyond the strain at the proof stress.
+    fn validate_elongation(&self, file: &Path, text: &str) -> Result<(), DefinitionError> {
         let e_mpa = self.modulus_mpa();
         let eps_p = self.proof_stress_mpa / e_mpa + material::PROOF_OFFSET_STRAIN;
         if eps_p * 100.0 >= self.elongation_at_break_pct {
