@@ -25,8 +25,8 @@ use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
 use std::time::{Duration, Instant};
 
 use super::protocol::{
-    self, COMMAND_LEN, CommandPacket, ControlMode, Packet, RECV_BUF_LEN, SamplePacket, SeqCheck,
-    SeqVerdict, counts_to_volts, flags, status, volts_to_counts,
+    self, COMMAND_LEN, CommandPacket, Packet, RECV_BUF_LEN, SamplePacket, SeqCheck, SeqVerdict,
+    WireMode, counts_to_volts, flags, status, volts_to_counts,
 };
 use super::{Reading, Rig, RigError};
 use crate::record::ResultValue;
@@ -555,7 +555,7 @@ impl Rig for UdpRig {
         let cmd = CommandPacket {
             seq,
             dac_counts: counts,
-            mode: ControlMode::Load,
+            mode: WireMode::Load,
             flags: 0,
         };
         if let Err(e) = self.send_command(cmd) {
@@ -577,7 +577,7 @@ impl Rig for UdpRig {
             let _ = self.send_command(CommandPacket {
                 seq,
                 dac_counts: 0,
-                mode: ControlMode::Load,
+                mode: WireMode::Load,
                 flags: 0,
             });
         }

@@ -67,10 +67,12 @@ pub mod flags {
     pub const STOP: u8 = 1 << 2;
 }
 
-/// The loop the host closes with the command (the control-mode byte).
+/// The control-mode byte of a command packet: the loop the host closes.
+/// The wire code, distinct from the executive's `procedure::ControlMode`
+/// (it has `None` for session packets and calls position `Stroke`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(u8)]
-pub enum ControlMode {
+pub enum WireMode {
     /// No loop: session packets (`HELLO`, `START`, `STOP`).
     None = 0,
     /// Load control (what servotest runs).
@@ -81,14 +83,14 @@ pub enum ControlMode {
     Strain = 3,
 }
 
-impl ControlMode {
+impl WireMode {
     /// The mode for a byte, or `None` if the byte is not a defined mode.
-    pub fn from_u8(b: u8) -> Option<ControlMode> {
+    pub fn from_u8(b: u8) -> Option<WireMode> {
         match b {
-            0 => Some(ControlMode::None),
-            1 => Some(ControlMode::Load),
-            2 => Some(ControlMode::Stroke),
-            3 => Some(ControlMode::Strain),
+            0 => Some(WireMode::None),
+            1 => Some(WireMode::Load),
+            2 => Some(WireMode::Stroke),
+            3 => Some(WireMode::Strain),
             _ => None,
         }
     }
@@ -124,7 +126,7 @@ pub struct CommandPacket {
     /// Valve DAC counts (12 bit, ±10 V).
     pub dac_counts: i16,
     /// The loop the host closes.
-    pub mode: ControlMode,
+    pub mode: WireMode,
     /// Flag bits, see [`flags`].
     pub flags: u8,
 }
@@ -244,7 +246,7 @@ impl CommandPacket {
         CommandPacket {
             seq,
             dac_counts: 0,
-            mode: ControlMode::None,
+            mode: WireMode::None,
             flags,
         }
     }
@@ -285,7 +287,7 @@ pub fn decode(bytes: &[u8]) -> Result<Packet, DecodeError> {
     if kind == KIND_SAMPLE {
         return Ok(Packet::Sample(SamplePacket::parse(bytes)));
     }
-    let mode = ControlMode::from_u8(bytes[14]).ok_or(DecodeError::Mode(bytes[14]))?;
+    let mode = WireMode::from_u8(bytes[14]).ok_or(DecodeError::Mode(bytes[14]))?;
     Ok(Packet::Command(CommandPacket {
         seq: u32_at(bytes, 8),
         dac_counts: i16_at(bytes, 12),

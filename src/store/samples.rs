@@ -3,12 +3,35 @@
 
 use super::*;
 
-pub(super) const SAMPLE_SELECT: &str = "SELECT tick, t_s, demand_v, model_v, load_v, load_kn, stroke_mm, \
-     strain, command_v, gain_k1, gain_k2, gain_kr FROM samples WHERE test_id = ?1 ORDER BY tick";
+/// The sample columns of the `samples` table, in [`CSV_HEADER`] order,
+/// comma-separated (the one list the SQL below is built from).
+fn sample_columns() -> String {
+    CSV_HEADER.join(", ")
+}
 
-pub(super) const SAMPLE_INSERT: &str = "INSERT INTO samples (test_id, tick, t_s, demand_v, model_v, load_v, \
-     load_kn, stroke_mm, strain, command_v, gain_k1, gain_k2, gain_kr) \
-     VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13)";
+/// `SELECT` of a test's samples in tick order, built once.
+pub(super) fn sample_select_sql() -> &'static str {
+    static SQL: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    SQL.get_or_init(|| {
+        format!(
+            "SELECT {} FROM samples WHERE test_id = ?1 ORDER BY tick",
+            sample_columns()
+        )
+    })
+}
+
+/// The single-row `INSERT` (test_id plus [`CSV_HEADER`]), built once.
+pub(super) fn sample_insert_sql() -> &'static str {
+    static SQL: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    SQL.get_or_init(|| {
+        let params: Vec<String> = (1..=SAMPLE_COLUMNS).map(|i| format!("?{i}")).collect();
+        format!(
+            "INSERT INTO samples (test_id, {}) VALUES ({})",
+            sample_columns(),
+            params.join(", ")
+        )
+    })
+}
 
 /// Rows per multi-row sample `INSERT`: 64 rows are 832 bound parameters,
 /// far below SQLite's limit of 32 766, and the statement text stays small
@@ -24,9 +47,9 @@ pub(super) const SAMPLE_COLUMNS: usize = 13;
 pub(super) fn sample_insert_batch_sql() -> &'static str {
     static SQL: std::sync::OnceLock<String> = std::sync::OnceLock::new();
     SQL.get_or_init(|| {
-        let mut sql = String::from(
-            "INSERT INTO samples (test_id, tick, t_s, demand_v, model_v, load_v, load_kn, \
-             stroke_mm, strain, command_v, gain_k1, gain_k2, gain_kr) VALUES ",
+        let mut sql = format!(
+            "INSERT INTO samples (test_id, {}) VALUES ",
+            sample_columns()
         );
         for row in 0..INSERT_BATCH_ROWS {
             if row > 0 {
@@ -92,7 +115,7 @@ pub(super) fn insert_sample_rows(
     }
     let rest = batches.remainder();
     if !rest.is_empty() {
-        let mut insert = tx.prepare_cached(SAMPLE_INSERT)?;
+        let mut insert = tx.prepare_cached(sample_insert_sql())?;
         for s in rest {
             bind_sample(&mut insert, 0, id, s)?;
             insert.raw_execute()?;
@@ -160,7 +183,7 @@ impl Store {
         self.require_test(id)?;
         let mut stmt = self
             .conn
-            .prepare_cached(SAMPLE_SELECT)
+            .prepare_cached(sample_select_sql())
             .ctx(self, "read samples")?;
         let mut rows = stmt.query([id]).ctx(self, "read samples")?;
         while let Some(row) = rows.next().ctx(self, "read samples")? {

@@ -43,8 +43,8 @@ use servotest::error::DefinitionError;
 use servotest::procedure::Procedure;
 use servotest::procedure::campaign::Campaign;
 use servotest::rig::protocol::{
-    self, COMMAND_LEN, CommandPacket, ControlMode, DecodeError, MAGIC, Packet, SAMPLE_LEN,
-    SamplePacket, SeqCheck, SeqVerdict, VERSION,
+    self, COMMAND_LEN, CommandPacket, DecodeError, MAGIC, Packet, SAMPLE_LEN, SamplePacket,
+    SeqCheck, SeqVerdict, VERSION, WireMode,
 };
 use servotest::specimen::{self, Specimen};
 
@@ -800,7 +800,7 @@ fn command_packet() -> impl Strategy<Value = CommandPacket> {
         CommandPacket {
             seq,
             dac_counts: dac,
-            mode: ControlMode::from_u8(mode).unwrap(),
+            mode: WireMode::from_u8(mode).unwrap(),
             flags,
         }
     })

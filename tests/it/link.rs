@@ -21,8 +21,8 @@ use servotest::rig::Rig;
 use servotest::rig::emulator::{Emulator, EmulatorConfig, EmulatorHandle};
 use servotest::rig::link::{LatencyHistogram, UdpRig};
 use servotest::rig::protocol::{
-    self, COMMAND_LEN, CommandPacket, ControlMode, DecodeError, Packet, SAMPLE_LEN, SamplePacket,
-    SeqCheck, SeqVerdict, flags, status,
+    self, COMMAND_LEN, CommandPacket, DecodeError, Packet, SAMPLE_LEN, SamplePacket, SeqCheck,
+    SeqVerdict, WireMode, flags, status,
 };
 use servotest::specimen;
 use servotest::store::Store;
@@ -478,7 +478,7 @@ fn command() -> CommandPacket {
     CommandPacket {
         seq: 7,
         dac_counts: -1234,
-        mode: ControlMode::Load,
+        mode: WireMode::Load,
         flags: flags::STOP,
     }
 }
