@@ -36,23 +36,9 @@ fn export_line(dir: &std::path::Path, i: usize, run: &(&str, &str, &str, &[&str]
     let (proc, spec, ctrl, sets) = run;
     let db = dir.join(format!("{i}.sqlite"));
     let csv = dir.join(format!("{i}.csv"));
-    let mut c = bin();
-    c.args([
-        "run",
-        proc,
-        "--specimen",
-        spec,
-        "--controller",
-        ctrl,
-        "--seed",
-        "1",
-        "--db",
-    ])
-    .arg(&db);
-    for s in *sets {
-        c.args(["--set", s]);
-    }
-    let o = c.output().unwrap();
+    let o = common::run_command(&db, proc, spec, ctrl, &["--seed", "1"], sets)
+        .output()
+        .unwrap();
     assert!(
         o.status.code().is_some_and(|c| c == 0 || c == 3),
         "{}",

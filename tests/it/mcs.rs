@@ -20,24 +20,11 @@ fn run(
     rig: &str,
     sets: &[&str],
 ) -> serde_json::Value {
-    let mut c = bin();
-    c.args([
-        "run",
-        proc,
-        "--specimen",
-        spec,
-        "--controller",
-        ctrl,
-        "--rig",
-        rig,
-        "--json",
-        "--db",
-    ])
-    .arg(db);
-    for s in sets {
-        c.args(["--set", s]);
-    }
-    json(&c.output().unwrap())
+    json(
+        &common::run_command(db, proc, spec, ctrl, &["--rig", rig, "--json"], sets)
+            .output()
+            .unwrap(),
+    )
 }
 
 fn result(t: &serde_json::Value, name: &str) -> f64 {

@@ -9,28 +9,15 @@ use std::path::Path;
 use std::process::{Command, Output};
 use std::time::Duration;
 
-use common::{bin, json, spawn_realtime, wait_until_above};
+use common::{json, spawn_realtime, wait_until_above};
 use servotest::record::Sample;
 use servotest::store::Store;
 
 /// `servotest run PROCEDURE --specimen S --controller C --json --db DB --set ...`.
 fn run(db: &Path, procedure: &str, specimen: &str, controller: &str, sets: &[&str]) -> Output {
-    let mut c = bin();
-    c.args([
-        "run",
-        procedure,
-        "--specimen",
-        specimen,
-        "--controller",
-        controller,
-        "--json",
-        "--db",
-    ])
-    .arg(db);
-    for s in sets {
-        c.args(["--set", s]);
-    }
-    c.output().unwrap()
+    common::run_command(db, procedure, specimen, controller, &["--json"], sets)
+        .output()
+        .unwrap()
 }
 
 fn samples(db: &Path, id: i64) -> Vec<Sample> {

@@ -13,6 +13,34 @@ pub fn bin() -> Command {
     c
 }
 
+/// `servotest run PROCEDURE --specimen S --controller C ARGS... --db DB
+/// --set SET...`, ready to run: the one way every test module starts a run.
+pub fn run_command(
+    db: &Path,
+    procedure: &str,
+    specimen: &str,
+    controller: &str,
+    args: &[&str],
+    sets: &[&str],
+) -> Command {
+    let mut c = bin();
+    c.args([
+        "run",
+        procedure,
+        "--specimen",
+        specimen,
+        "--controller",
+        controller,
+    ])
+    .args(args)
+    .arg("--db")
+    .arg(db);
+    for s in sets {
+        c.args(["--set", s]);
+    }
+    c
+}
+
 /// The JSON a command printed on stdout (panics with stdout and stderr if it is not JSON).
 pub fn json(o: &Output) -> serde_json::Value {
     serde_json::from_slice(&o.stdout).unwrap_or_else(|e| {
@@ -58,22 +86,8 @@ pub fn spawn_realtime(
     controller: &str,
     sets: &[&str],
 ) -> Child {
-    let mut c = bin();
-    c.args([
-        "run",
-        procedure,
-        "--specimen",
-        specimen,
-        "--controller",
-        controller,
-        "--realtime",
-        "--db",
-    ])
-    .arg(db);
-    for s in sets {
-        c.args(["--set", s]);
-    }
-    c.stdout(Stdio::null())
+    run_command(db, procedure, specimen, controller, &["--realtime"], sets)
+        .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
         .unwrap()
