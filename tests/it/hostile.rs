@@ -23,11 +23,10 @@
 
 use crate::common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Output;
-use std::time::{Duration, Instant};
 
-use common::{bin, run_short, spawn_realtime, sql1};
+use common::{bin, run_short, sql1};
 use servotest::procedure::Procedure;
 use servotest::specimen::Specimen;
 
@@ -504,71 +503,6 @@ fn newer_schema_is_refused_by_the_commands() {
         );
     }
     assert_eq!(std::fs::read(db).unwrap(), before, "left alone");
-}
-
-/// The "must be shown" kill: SIGKILL 6 s into a `--realtime` run; the next
-/// start marks the test `interrupted`, `results` lists it so, and `export`
-/// writes its samples, contiguous from tick 0.
-#[test]
-fn sigkill_6s_into_a_realtime_run_then_interrupted_and_exported() {
-    let dir = tempfile::tempdir().unwrap();
-    let db = dir.path().join("k.sqlite").to_string_lossy().into_owned();
-    // 100 cycles at 0.4 Hz: 250 s if left alone.
-    let mut child = spawn_realtime(Path::new(&db), "elastic", "al-d10", "mcs", &["cycles=100"]);
-    let t0 = Instant::now();
-    std::thread::sleep(Duration::from_secs(6));
-    assert!(child.try_wait().unwrap().is_none(), "the run ended early");
-    child.kill().unwrap(); // SIGKILL on Unix
-    child.wait().unwrap();
-    let killed_after = t0.elapsed().as_secs_f64();
-
-    // The next start: any read-write open, here a short run of another test.
-    let o = run_short(&db);
-    assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stderr(&o).contains("marked interrupted"), "{}", stderr(&o));
-
-    // `results` lists it as interrupted (human and JSON).
-    let o = run(&["results", "--db", &db]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let out = String::from_utf8_lossy(&o.stdout);
-    let row = out
-        .lines()
-        .find(|l| l.trim_start().starts_with("1 "))
-        .unwrap_or_else(|| panic!("no test 1 in:\n{out}"));
-    assert!(row.contains("interrupted"), "{row}");
-    let o = run(&["results", "--db", &db, "--json", "--status", "interrupted"]);
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    let list = v.as_array().unwrap();
-    assert_eq!(list.len(), 1, "{v}");
-    assert_eq!(list[0]["id"], 1, "{v}");
-
-    // Its samples: the recorder commits at least every 0.5 s, and the run
-    // is paced at 50 Hz (interval 0.02 s), so 6 s give at most 301 ticks and,
-    // allowing 2 s for start-up on a loaded machine, at least 150.
-    let ticks: u64 = sql1(&db, "SELECT ticks FROM tests WHERE id = 1")
-        .parse()
-        .unwrap();
-    let max = (killed_after / 0.02).ceil() as u64 + 1;
-    assert!(
-        (150..=max).contains(&ticks),
-        "{ticks} ticks after {killed_after:.2} s"
-    );
-    let csv: PathBuf = dir.path().join("killed.csv");
-    let o = run(&["export", "1", "--csv", csv.to_str().unwrap(), "--db", &db]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    assert!(
-        stderr(&o).contains(&format!("wrote {ticks} samples")),
-        "{}",
-        stderr(&o)
-    );
-    let text = std::fs::read_to_string(&csv).unwrap();
-    let mut lines = text.lines();
-    assert!(lines.next().unwrap().starts_with("tick,"), "header row");
-    let exported: Vec<u64> = lines
-        .map(|l| l.split(',').next().unwrap().parse().unwrap())
-        .collect();
-    assert_eq!(exported, (0..ticks).collect::<Vec<_>>(), "ticks 0..{ticks}");
-    assert_eq!(sql1(&db, "PRAGMA integrity_check"), "ok");
 }
 
 /// Found by `tests/fuzz.rs`: values that pass "positive and finite" but are

@@ -59,4 +59,41 @@ fn sigkill_keeps_committed_samples_and_the_database_intact() {
         committed.to_string()
     );
     assert_eq!(sql(&db, "PRAGMA integrity_check"), "ok");
+
+    // `results` lists it as interrupted (human and JSON) ...
+    let out = |args: &[&str]| {
+        common::bin()
+            .args(args)
+            .arg("--db")
+            .arg(&db)
+            .output()
+            .unwrap()
+    };
+    let o = out(&["results"]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    let row = text
+        .lines()
+        .find(|l| l.trim_start().starts_with("1 "))
+        .unwrap_or_else(|| panic!("no test 1 in:\n{text}"));
+    assert!(row.contains("interrupted"), "{row}");
+    let v: serde_json::Value =
+        serde_json::from_slice(&out(&["results", "--json", "--status", "interrupted"]).stdout)
+            .unwrap();
+    assert_eq!(v.as_array().map(Vec::len), Some(1), "{v}");
+    assert_eq!(v[0]["id"], 1, "{v}");
+    // ... and `export` writes every committed sample, ticks 0.. in order.
+    let csv = dir.path().join("killed.csv");
+    let o = out(&["export", "1", "--csv", csv.to_str().unwrap()]);
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains(&format!("wrote {committed} samples")),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert!(lines.next().unwrap().starts_with("tick,"), "header row");
+    let exported: Vec<u64> = lines
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(exported, (0..committed).collect::<Vec<_>>());
 }
