@@ -29,7 +29,7 @@
 //!   (default 50 %) below its reference, the largest of cycles 1-10. The
 //!   stable-cycle amplitude is the load amplitude at half the cycles run.
 
-use super::tensile::{TensileOptions, analyze_tensile};
+use super::tensile::{TensileOptions, analyze_tensile, fit_line};
 use crate::procedure::{Procedure, Waveform};
 use crate::record::{CycleRow, ResultValue, Sample};
 use crate::rig::{CONVERTER_RANGE_V, EXTENSOMETER_MM_PER_V};
@@ -40,26 +40,14 @@ pub const ELASTIC_WINDOW_FRACTION: f64 = 0.8;
 /// Fewest points for a stiffness fit.
 pub const MIN_STIFFNESS_POINTS: usize = 20;
 
-/// Fit of y on x: (slope, standard error of the slope, points).
+/// Fit of y on x over every point ([`fit_line`]): (slope, standard error
+/// of the slope, points); `None` below [`MIN_STIFFNESS_POINTS`] points.
 fn regress(x: &[f64], y: &[f64]) -> Option<(f64, f64, usize)> {
-    let n = x.len();
-    if n < MIN_STIFFNESS_POINTS {
+    if x.len() < MIN_STIFFNESS_POINTS {
         return None;
     }
-    let mx = x.iter().sum::<f64>() / n as f64;
-    let my = y.iter().sum::<f64>() / n as f64;
-    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
-    for (a, b) in x.iter().zip(y) {
-        sxx += (a - mx) * (a - mx);
-        sxy += (a - mx) * (b - my);
-        syy += (b - my) * (b - my);
-    }
-    if sxx <= 0.0 {
-        return None;
-    }
-    let slope = sxy / sxx;
-    let sse = (syy - slope * sxy).max(0.0);
-    Some((slope, (sse / (n as f64 - 2.0) / sxx).sqrt(), n))
+    let f = fit_line(x, y, f64::NEG_INFINITY, f64::INFINITY).ok()?;
+    Some((f.slope_mpa, f.slope_se, f.points))
 }
 
 /// Stiffness by inverse regression: `ext_mm` on `load_n`, inverted. Returns

@@ -102,6 +102,8 @@ pub struct ModulusFit {
     pub r_squared: f64,
     /// Relative standard error of the slope, percent (Annex G's Sm(rel)).
     pub sm_rel_pct: f64,
+    /// Standard error of the slope, in the slope's units.
+    pub slope_se: f64,
     /// Points in the window.
     pub points: usize,
     /// Window lower bound R1, MPa.
@@ -110,7 +112,9 @@ pub struct ModulusFit {
     pub r2_mpa: f64,
 }
 
-/// Least-squares fit of `y` on `x` over the points whose `y` lies in [lo, hi].
+/// Least-squares fit of `y` on `x` over the points whose `y` lies in [lo, hi]
+/// (the one line fit of the analysis: the modulus here, the stiffness in
+/// `analysis::record`).
 pub fn fit_line(x: &[f64], y: &[f64], lo: f64, hi: f64) -> Result<ModulusFit, AnalysisError> {
     let (mut n, mut sx, mut sy) = (0usize, 0.0, 0.0);
     for (&xi, &yi) in x.iter().zip(y) {
@@ -153,6 +157,7 @@ pub fn fit_line(x: &[f64], y: &[f64], lo: f64, hi: f64) -> Result<ModulusFit, An
         intercept_mpa: intercept,
         r_squared,
         sm_rel_pct: 100.0 * s_slope / slope.abs(),
+        slope_se: s_slope,
         points: n,
         r1_mpa: lo,
         r2_mpa: hi,
