@@ -1,7 +1,15 @@
 //! The executive: runs one test. It owns the loop (read -> demand ->
-//! control -> limits -> record -> apply), decides how the test ends, makes
-//! the rig safe on every end and returns the outcome. Outputs receive
-//! samples through [`SampleSink`], which must not block on a real-time rig.
+//! control -> record -> limits -> fracture -> apply), decides how the test
+//! ends, makes the rig safe on every end and returns the outcome. Outputs
+//! receive samples through [`SampleSink`], which must not block on a
+//! real-time rig.
+//!
+//! [`run_test`] only orchestrates; each stage is a type of its own:
+//! `protect` (specimen protect while the grips close), `modes` (the control
+//! loops and bumpless switching), `cycles` (per-cycle rows), `monitor` (the
+//! limits), `fracture` (fracture and the stiffness-drop end), `action`
+//! (limit, fracture and Ctrl-C actions) and `events` (the event log).
+//! `session` turns a request into a stored record; `campaign` runs many.
 
 mod action;
 pub mod campaign;
