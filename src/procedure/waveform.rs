@@ -13,7 +13,7 @@ pub enum WaveShape {
     /// Periodic demand `mean + amp * w(f t)`.
     Cyclic {
         /// Square, sine or triangle.
-        kind: Waveform,
+        kind: CyclicWave,
         /// Amplitude, V.
         amp_v: f64,
         /// Mean, V.
@@ -170,21 +170,45 @@ impl SegmentProgram {
     }
 }
 
+/// The periodic shapes a cyclic demand can have (a `Waveform` that is
+/// neither a ramp nor a segment program).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CyclicWave {
+    /// Square wave between mean ± amplitude.
+    Square,
+    /// Sine, starting at the mean going up.
+    Sine,
+    /// Triangle.
+    Triangle,
+}
+
+impl CyclicWave {
+    /// The periodic shape of `w`, if it is one.
+    pub fn of(w: Waveform) -> Option<CyclicWave> {
+        match w {
+            Waveform::Square => Some(CyclicWave::Square),
+            Waveform::Sine => Some(CyclicWave::Sine),
+            Waveform::Triangle => Some(CyclicWave::Triangle),
+            Waveform::Ramp | Waveform::Segments => None,
+        }
+    }
+}
+
 /// Unit-periodic waveform value at phase `ph` in cycles: square is +1 in the
 /// first half-cycle and -1 in the second; sine and triangle start at 0 rising.
 #[inline]
-pub fn unit_wave(kind: Waveform, ph: f64) -> f64 {
+pub fn unit_wave(kind: CyclicWave, ph: f64) -> f64 {
     let f = ph - ph.floor();
     match kind {
-        Waveform::Square => {
+        CyclicWave::Square => {
             if f < 0.5 {
                 1.0
             } else {
                 -1.0
             }
         }
-        Waveform::Sine => (std::f64::consts::TAU * f).sin(),
-        Waveform::Triangle => {
+        CyclicWave::Sine => (std::f64::consts::TAU * f).sin(),
+        CyclicWave::Triangle => {
             if f < 0.25 {
                 4.0 * f
             } else if f < 0.75 {
@@ -193,7 +217,6 @@ pub fn unit_wave(kind: Waveform, ph: f64) -> f64 {
                 4.0 * f - 4.0
             }
         }
-        Waveform::Ramp | Waveform::Segments => 0.0,
     }
 }
 
@@ -234,10 +257,10 @@ impl Demand {
                     unload: r.unload,
                 }
             }
-            kind => {
+            w => {
                 let amp = proc.amplitude_kn(specimen)?;
                 WaveShape::Cyclic {
-                    kind,
+                    kind: CyclicWave::of(w).ok_or("not a periodic waveform")?,
                     amp_v: amp / LOAD_KN_PER_V,
                     mean_v: proc.mean_kn(amp) / LOAD_KN_PER_V,
                     freq_hz: proc.frequency_hz.unwrap_or(1.0),
@@ -350,16 +373,16 @@ mod tests {
 
     #[test]
     fn unit_waves() {
-        assert_eq!(unit_wave(Waveform::Square, 0.0), 1.0);
-        assert_eq!(unit_wave(Waveform::Square, 0.49), 1.0);
-        assert_eq!(unit_wave(Waveform::Square, 0.5), -1.0);
-        assert_eq!(unit_wave(Waveform::Square, 1.2), 1.0);
-        assert!((unit_wave(Waveform::Sine, 0.25) - 1.0).abs() < 1e-15);
-        assert!(unit_wave(Waveform::Sine, 0.0).abs() < 1e-15);
-        assert!((unit_wave(Waveform::Triangle, 0.25) - 1.0).abs() < 1e-15);
-        assert!((unit_wave(Waveform::Triangle, 0.5)).abs() < 1e-15);
-        assert!((unit_wave(Waveform::Triangle, 0.75) + 1.0).abs() < 1e-15);
-        assert!((unit_wave(Waveform::Triangle, 0.125) - 0.5).abs() < 1e-15);
+        assert_eq!(unit_wave(CyclicWave::Square, 0.0), 1.0);
+        assert_eq!(unit_wave(CyclicWave::Square, 0.49), 1.0);
+        assert_eq!(unit_wave(CyclicWave::Square, 0.5), -1.0);
+        assert_eq!(unit_wave(CyclicWave::Square, 1.2), 1.0);
+        assert!((unit_wave(CyclicWave::Sine, 0.25) - 1.0).abs() < 1e-15);
+        assert!(unit_wave(CyclicWave::Sine, 0.0).abs() < 1e-15);
+        assert!((unit_wave(CyclicWave::Triangle, 0.25) - 1.0).abs() < 1e-15);
+        assert!((unit_wave(CyclicWave::Triangle, 0.5)).abs() < 1e-15);
+        assert!((unit_wave(CyclicWave::Triangle, 0.75) + 1.0).abs() < 1e-15);
+        assert!((unit_wave(CyclicWave::Triangle, 0.125) - 0.5).abs() < 1e-15);
     }
 
     #[test]
