@@ -101,13 +101,20 @@ fn elastic_on_nominal_beats_pi_at_every_amplitude() {
     assert!(hi / lo < 1.5, "ISE/A^2 from {lo} to {hi} over 0.2-8 V");
 }
 
+/// The stored samples of the test `t` (a `run --json` answer) in `db`.
+fn stored_samples(db: &Path, t: &serde_json::Value) -> Vec<servotest::record::Sample> {
+    let id = t["id"].as_i64().unwrap();
+    servotest::store::Store::open_readonly(db)
+        .unwrap()
+        .samples(id)
+        .unwrap()
+}
+
 /// Longest run of ticks with the command at +/-10 V that ends after `t0_s`,
-/// in seconds, read from the stored samples.
-fn longest_saturation_s(db: &Path, id: i64, t0_s: f64) -> f64 {
-    let store = servotest::store::Store::open_readonly(db).unwrap();
+/// in seconds.
+fn longest_saturation_s(samples: &[servotest::record::Sample], t0_s: f64) -> f64 {
     let (mut start, mut longest) = (None, 0.0f64);
-    let samples = store.samples(id).unwrap();
-    for s in &samples {
+    for s in samples {
         if s.command_v.abs() >= 10.0 - 1e-9 {
             let t = *start.get_or_insert(s.t_s);
             if s.t_s >= t0_s {
@@ -129,29 +136,18 @@ fn longest_saturation_s(db: &Path, id: i64, t0_s: f64) -> f64 {
 fn anti_windup_cannot_latch_and_the_literal_rule_still_does() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("w.sqlite");
-    let base = ["amplitude_v=9", "cycles=16"];
-    let shipped = run(&db, "elastic", "al-d10", "mcs", "nominal", &base);
+    // A 9 V square on `nominal` with `extra` overrides: its record and samples.
+    let square_9v = |extra: &[&str]| {
+        let mut sets = vec!["amplitude_v=9", "cycles=16"];
+        sets.extend_from_slice(extra);
+        let t = run(&db, "elastic", "al-d10", "mcs", "nominal", &sets);
+        let samples = stored_samples(&db, &t);
+        (t, samples)
+    };
+    let (shipped, samples) = square_9v(&[]);
     assert_eq!(shipped["status"], "completed", "{}", shipped["reason"]);
-    let id = shipped["id"].as_i64().unwrap();
-    assert!(longest_saturation_s(&db, id, 2.5) <= 0.5);
-    let thesis_law = run(
-        &db,
-        "elastic",
-        "al-d10",
-        "mcs",
-        "nominal",
-        &[
-            base[0],
-            base[1],
-            "mcs.adaptation=thesis",
-            "limits.load_kn=200",
-        ],
-    );
-    let id = thesis_law["id"].as_i64().unwrap();
-    let first = servotest::store::Store::open_readonly(&db)
-        .unwrap()
-        .samples(id)
-        .unwrap();
+    assert!(longest_saturation_s(&samples, 2.5) <= 0.5);
+    let (_, first) = square_9v(&["mcs.adaptation=thesis", "limits.load_kn=200"]);
     assert!(
         first.iter().any(|s| s.command_v.abs() >= 10.0 - 1e-9),
         "never saturated"
@@ -164,25 +160,11 @@ fn anti_windup_cannot_latch_and_the_literal_rule_still_does() {
             .any(|s| s.gain_kr != first[1].gain_kr),
         "gains stuck"
     );
-    let literal = run(
-        &db,
-        "elastic",
-        "al-d10",
-        "mcs",
-        "nominal",
-        &[
-            base[0],
-            base[1],
-            "mcs.adaptation=thesis",
-            "mcs.anti_windup=lock",
-            "limits.load_kn=200",
-        ],
-    );
-    let id = literal["id"].as_i64().unwrap();
-    let samples = servotest::store::Store::open_readonly(&db)
-        .unwrap()
-        .samples(id)
-        .unwrap();
+    let (_, samples) = square_9v(&[
+        "mcs.adaptation=thesis",
+        "mcs.anti_windup=lock",
+        "limits.load_kn=200",
+    ]);
     // Saturated from the first adaptation step (tick 1) to the end, gains frozen.
     assert!(
         samples[1..]
