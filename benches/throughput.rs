@@ -10,7 +10,7 @@ use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use servotest::analysis::record::analyze_record;
+use servotest::analysis::analyze_record;
 use servotest::control::{AnyController, Controller, Mcs, McsSettings, Pi};
 use servotest::exec::{NullSink, RunOptions, run_test};
 use servotest::procedure::{self, Demand};
@@ -118,12 +118,12 @@ fn bench(c: &mut Criterion) {
             || tempfile::tempdir().unwrap(),
             |dir| {
                 let (camp, _) =
-                    servotest::procedure::campaign::load("campaign-ch7", Path::new("procedures"))
+                    servotest::procedure::load_campaign("campaign-ch7", Path::new("procedures"))
                         .unwrap();
                 let db = dir.path().join("c.sqlite");
                 Store::open(&db).unwrap();
-                let tests = servotest::exec::campaign::expand(&camp, &db, Path::new("."));
-                let runs = servotest::exec::campaign::run_campaign(&tests, 2, &stop, &|_, _| {});
+                let tests = servotest::exec::expand_campaign(&camp, &db, Path::new("."));
+                let runs = servotest::exec::run_campaign(&tests, 2, &stop, &|_, _| {});
                 assert!(runs.iter().all(|r| r.is_ok()));
                 runs.len()
             },

@@ -16,13 +16,12 @@
 //! * [`store`]: the SQLite test record and the background recorder.
 //! * [`plot`]: PNG and SVG figures (plotters).
 //! * [`live`]: the live view while a test runs (Rerun stream and recording, progress bar).
-//! * [`cli`]: the thin command-line layer.
+//! The command line is the binary (`src/main.rs`, `src/cli/`), a user of this library like any other.
 #![warn(missing_docs)]
 // `!(x > 0.0)` is used on purpose: it also rejects NaN, which `x <= 0.0` lets through.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod analysis;
-pub mod cli;
 pub mod control;
 pub mod error;
 pub mod exec;

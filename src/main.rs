@@ -1,4 +1,8 @@
-//! The `servotest` binary: a thin layer over the library's `cli` module.
+//! The `servotest` binary: the command line over the `servotest` library.
+//! It parses, calls the library, prints, and maps outcomes to exit codes;
+//! nothing here computes a result.
+mod cli;
+
 fn main() {
-    std::process::exit(servotest::cli::main_with_args(std::env::args_os()));
+    std::process::exit(cli::main_with_args(std::env::args_os()));
 }

@@ -7,6 +7,7 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
+use crate::control::ControllerKind;
 use crate::store::StoredTest;
 
 /// One finished campaign test, as the comparison sees it.
@@ -65,7 +66,7 @@ pub struct PairRow {
 
 /// The campaign's summary.
 #[derive(Debug, Clone, Serialize)]
-pub struct Summary {
+pub struct CampaignSummary {
     /// Pairs compared.
     pub pairs: usize,
     /// Geometric mean of the MCS/P+I ISE ratios over the pairs.
@@ -89,7 +90,7 @@ fn spec_value(t: &StoredTest, key: &str) -> f64 {
 }
 
 /// Pairs the entries by (label, specimen) and summarises.
-pub fn compare(entries: &[CampaignEntry<'_>]) -> (Vec<PairRow>, Summary) {
+pub fn compare_campaign(entries: &[CampaignEntry<'_>]) -> (Vec<PairRow>, CampaignSummary) {
     let mut by_key: BTreeMap<(usize, String, String), [Option<&StoredTest>; 2]> = BTreeMap::new();
     let mut order: BTreeMap<(String, String), usize> = BTreeMap::new();
     for e in entries {
@@ -100,10 +101,10 @@ pub fn compare(entries: &[CampaignEntry<'_>]) -> (Vec<PairRow>, Summary) {
         let slot = by_key
             .entry((pos, e.label.to_string(), e.test.specimen.clone()))
             .or_default();
-        match e.test.controller.as_str() {
-            "mcs" => slot[0] = Some(e.test),
-            "pi" => slot[1] = Some(e.test),
-            _ => {}
+        match ControllerKind::parse(&e.test.controller) {
+            Some(ControllerKind::Mcs) => slot[0] = Some(e.test),
+            Some(ControllerKind::Pi) => slot[1] = Some(e.test),
+            None => {}
         }
     }
     let mut rows = Vec::new();
@@ -147,7 +148,7 @@ pub fn compare(entries: &[CampaignEntry<'_>]) -> (Vec<PairRow>, Summary) {
     } else {
         (logs.iter().sum::<f64>() / logs.len() as f64).exp()
     };
-    let summary = Summary {
+    let summary = CampaignSummary {
         pairs: rows.len(),
         geometric_mean_ratio: gm,
         mcs_lower_ise: rows.iter().filter(|r| r.ise_mcs_v2s < r.ise_pi_v2s).count(),

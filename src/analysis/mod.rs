@@ -3,11 +3,17 @@
 //! stiffness, modulus, tensile and fatigue results of a recorded test
 //! (`record`), and foreign CSV curves (`import`).
 
-pub mod campaign;
-pub mod import;
-pub mod record;
-pub mod tensile;
-pub mod tracking;
+mod campaign;
+mod import;
+mod record;
+mod tensile;
+mod tracking;
 
+pub use campaign::{CampaignEntry, CampaignSummary, PairRow, compare_campaign};
+pub use import::{
+    Curve, CurveColumns, ForceUnit, ImportError, LengthUnit, MPA_PER_KSI, StressUnit, read_curve,
+};
+pub use record::analyze_record;
 pub use tensile::{AnalysisError, ModulusFit, TensileOptions, TensileResults, analyze_tensile};
+pub(crate) use tracking::ReversalCounter;
 pub use tracking::TrackingStats;

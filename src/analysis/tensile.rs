@@ -166,7 +166,9 @@ pub fn fit_line(x: &[f64], y: &[f64], lo: f64, hi: f64) -> Result<ModulusFit, An
 
 /// First crossing of the curve below the line `sigma = e (eps - offset) + b`,
 /// interpolated linearly between the bracketing samples; the stress there.
-pub fn offset_crossing(
+/// The analysis uses [`offset_crossing_at`]; this whole-curve form is for tests.
+#[cfg(test)]
+fn offset_crossing(
     strain: &[f64],
     stress: &[f64],
     e_mpa: f64,

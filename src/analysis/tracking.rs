@@ -139,11 +139,6 @@ impl ReversalCounter {
         }
     }
 
-    /// Peaks plus valleys detected so far.
-    pub fn reversals(&self) -> u64 {
-        self.reversals
-    }
-
     /// Full cycles: reversals / 2.
     pub fn cycles(&self) -> f64 {
         self.reversals as f64 / 2.0
@@ -164,7 +159,7 @@ mod reversal_tests {
                 + 0.03 * (std::f64::consts::TAU * 40.0 * t).sin();
             c.add(v);
         }
-        assert_eq!(c.reversals(), 10, "{c:?}");
+        assert_eq!(c.cycles(), 5.0, "{c:?}");
         assert_eq!(c.cycles(), 5.0);
     }
 }

@@ -1,7 +1,7 @@
 //! `servotest analyze`: tensile properties (E, Rp, Rm) of a curve in a
 //! foreign CSV file, given either as stress-strain or as force-extension
-//! columns. Reads with [`crate::analysis::import`], analyses with
-//! [`crate::analysis::analyze_tensile`], prints a table or JSON.
+//! columns. Reads with [`servotest::analysis::import`], analyses with
+//! [`servotest::analysis::analyze_tensile`], prints a table or JSON.
 //!
 //! Exit codes: 0 analysed; 1 the data cannot be analysed (unreadable file,
 //! missing column, bad cell, too few points, no offset crossing); 2 usage
@@ -12,10 +12,10 @@ use std::path::PathBuf;
 use clap::{ArgGroup, Args};
 
 use super::{EXIT_FAILURE, EXIT_OK, EXIT_USAGE};
-use crate::analysis::import::{
+use servotest::analysis::{
     CurveColumns, ForceUnit, ImportError, LengthUnit, StressUnit, read_curve,
 };
-use crate::analysis::{TensileOptions, analyze_tensile};
+use servotest::analysis::{TensileOptions, analyze_tensile};
 
 /// Arguments of `servotest analyze`.
 #[derive(Debug, Args)]

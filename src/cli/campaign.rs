@@ -9,11 +9,10 @@ use anyhow::Result;
 use clap::Args;
 
 use super::{default_db, project_dir};
-use crate::analysis::campaign::{CampaignEntry, PairRow, Summary, compare};
-use crate::exec::campaign::{CampaignTest, run_campaign};
-use crate::exec::session::{SessionError, TestRun};
-use crate::procedure::campaign;
-use crate::store::StoredTest;
+use servotest::analysis::{CampaignEntry, CampaignSummary, PairRow, compare_campaign};
+use servotest::control::ControllerKind;
+use servotest::exec::{CampaignTest, SessionError, TestRun, run_campaign};
+use servotest::store::StoredTest;
 
 /// Arguments of `servotest campaign`.
 #[derive(Debug, Args)]
@@ -42,11 +41,11 @@ fn fmt(v: f64, prec: usize) -> String {
 /// Runs `servotest campaign`.
 pub fn campaign(a: CampaignArgs) -> Result<bool> {
     let home = project_dir();
-    let (c, _path) = campaign::load(&a.file, &home.join("procedures"))?;
+    let (c, _path) = servotest::procedure::load_campaign(&a.file, &home.join("procedures"))?;
     let db = a.db.unwrap_or_else(default_db);
-    let tests = crate::exec::campaign::expand(&c, &db, &home);
+    let tests = servotest::exec::expand_campaign(&c, &db, &home);
     // Create and migrate the database once, before the workers race to.
-    crate::store::Store::open(&db)?;
+    servotest::store::Store::open(&db)?;
     let jobs = a
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
@@ -54,7 +53,7 @@ pub fn campaign(a: CampaignArgs) -> Result<bool> {
     let runs = run_tests(&c.name, &tests, jobs, quiet);
     let (entries, failed, mut json_rows) = collect_results(&tests, &runs);
     record_campaign(&db, &c.name, &tests, &runs)?;
-    let (pairs, summary) = compare(&entries);
+    let (pairs, summary) = compare_campaign(&entries);
     if a.json {
         print_json(&mut json_rows, &pairs, &summary, &c.name)?;
         return Ok(failed == 0);
@@ -148,7 +147,7 @@ fn record_campaign(
     tests: &[CampaignTest],
     runs: &[Result<TestRun, SessionError>],
 ) -> Result<()> {
-    let mut store = crate::store::Store::open(db)?;
+    let mut store = servotest::store::Store::open(db)?;
     let done: Vec<(usize, String, i64)> = tests
         .iter()
         .zip(runs)
@@ -166,7 +165,7 @@ fn record_campaign(
 fn print_json(
     json_rows: &mut Vec<serde_json::Value>,
     pairs: &[PairRow],
-    summary: &Summary,
+    summary: &CampaignSummary,
     name: &str,
 ) -> Result<()> {
     for p in pairs {
@@ -238,7 +237,7 @@ fn print_test_table(name: &str, n_tests: usize, jobs: usize, db: &Path, entries:
 }
 
 /// Prints the MCS against P+I comparison table, its footnote and the summary line.
-fn print_comparison_table(pairs: &[PairRow], summary: &Summary) {
+fn print_comparison_table(pairs: &[PairRow], summary: &CampaignSummary) {
     println!("\nMCS against P+I (ratio < 1: MCS tracks its reference model better)");
     println!(
         "{:<20} {:<10} {:>10} {:>10} {:>8} {:>8} {:>8} {:>10} {:>8} {:>7} {:>6} {:>8} {:>6}",
@@ -311,11 +310,11 @@ pub struct CampaignPlotArgs {
 /// against P+I, one figure per set (as the thesis's figs. 7.19, 7.20, 7.29
 /// and 7.30).
 pub fn campaign_plot(a: CampaignPlotArgs) -> Result<()> {
-    use crate::plot::{Panel, Series, grid_figure};
+    use servotest::plot::{Panel, Series, grid_figure};
     let home = project_dir();
-    let (c, _) = campaign::load(&a.file, &home.join("procedures"))?;
+    let (c, _) = servotest::procedure::load_campaign(&a.file, &home.join("procedures"))?;
     let db = a.db.unwrap_or_else(default_db);
-    let store = crate::store::Store::open_readonly(&db)?;
+    let store = servotest::store::Store::open_readonly(&db)?;
     let tests = store.latest_campaign(&c.name)?;
     if tests.is_empty() {
         anyhow::bail!(
@@ -345,7 +344,8 @@ pub fn campaign_plot(a: CampaignPlotArgs) -> Result<()> {
                 (s.t_s, acc)
             })
             .collect();
-        let name = if t.controller == "mcs" { "MCS" } else { "P+I" };
+        let name =
+            ControllerKind::parse(&t.controller).map_or(t.controller.as_str(), |k| k.label());
         let series = Series::line(
             format!("{name} ({}, seed {})", t.status.as_str(), t.seed),
             points,

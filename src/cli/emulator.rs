@@ -1,5 +1,5 @@
 //! `servotest rig-emulator`: runs the front-end emulator
-//! ([`crate::rig::emulator`]) on a UDP port until Ctrl-C (or until
+//! ([`servotest::rig::emulator`]) on a UDP port until Ctrl-C (or until
 //! `--die-after-s` kills it), then prints its statistics.
 
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -7,8 +7,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use clap::Args;
 
 use super::{EXIT_FAILURE, EXIT_OK, EXIT_USAGE, project_dir};
-use crate::rig::emulator::{Emulator, EmulatorConfig};
-use crate::specimen;
+use servotest::rig::{Emulator, EmulatorConfig};
+use servotest::specimen;
 
 /// Arguments of `servotest rig-emulator`.
 #[derive(Debug, Args)]
@@ -59,7 +59,7 @@ pub fn rig_emulator(a: EmulatorArgs) -> i32 {
         Err(e) => {
             eprintln!("servotest: {e}");
             return match e {
-                crate::rig::emulator::EmulatorError::Config(_) => EXIT_USAGE,
+                servotest::rig::EmulatorError::Config(_) => EXIT_USAGE,
                 _ => EXIT_FAILURE,
             };
         }

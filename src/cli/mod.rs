@@ -152,7 +152,9 @@ where
         Ok(()) => EXIT_OK,
         Err(e) => {
             eprintln!("servotest: {e:#}");
-            if e.downcast_ref::<crate::error::DefinitionError>().is_some() {
+            if e.downcast_ref::<servotest::error::DefinitionError>()
+                .is_some()
+            {
                 EXIT_USAGE
             } else {
                 EXIT_FAILURE

@@ -7,8 +7,8 @@ use anyhow::{Context, Result};
 use clap::Args;
 
 use super::default_db;
-use crate::plot::test_figures::test_figures;
-use crate::store::Store;
+use servotest::plot::test_figures;
+use servotest::store::Store;
 
 /// Arguments of `plot` and `report`.
 #[derive(Debug, Args)]
@@ -23,7 +23,7 @@ pub struct FigureArgs {
     pub db: Option<PathBuf>,
 }
 
-fn load(a: &FigureArgs) -> Result<(crate::store::StoredTest, Vec<crate::record::Sample>)> {
+fn load(a: &FigureArgs) -> Result<(servotest::store::StoredTest, Vec<servotest::record::Sample>)> {
     let db = a.db.clone().unwrap_or_else(default_db);
     let store = Store::open_readonly(&db).with_context(|| format!("opening {}", db.display()))?;
     let t = store

@@ -7,8 +7,9 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 
 use super::{default_db, project_dir};
-use crate::record::Event;
-use crate::store::{Store, StoredTest, TestFilter};
+use servotest::control::ControllerKind;
+use servotest::record::Event;
+use servotest::store::{Store, StoredTest, TestFilter};
 
 /// Arguments of `servotest results`.
 #[derive(Debug, Args)]
@@ -35,7 +36,7 @@ pub struct ResultsArgs {
 
 /// `specimens`: name, material, diameter and stiffness k = E A / L (table 7.1).
 pub fn specimens(json: bool) -> Result<()> {
-    let list = crate::specimen::list(&project_dir().join("specimens"))?;
+    let list = servotest::specimen::list(&project_dir().join("specimens"))?;
     if json {
         let v: Vec<_> = list
             .iter()
@@ -72,7 +73,7 @@ pub fn specimens(json: bool) -> Result<()> {
 
 /// `procedures`: name, waveform, interval and description.
 pub fn procedures(json: bool) -> Result<()> {
-    let list = crate::procedure::list(&project_dir().join("procedures"))?;
+    let list = servotest::procedure::list(&project_dir().join("procedures"))?;
     if json {
         let v: Vec<_> = list.iter().map(|p| &p.procedure).collect();
         println!("{}", serde_json::to_string_pretty(&v)?);
@@ -202,7 +203,7 @@ pub fn print_events(events: &[Event]) {
 /// the anti-windup and where the gains started. Records written before the
 /// law and anti-windup were selectable ran the thesis law with the lock.
 fn mcs_settings_line(c: &serde_json::Value) -> Option<String> {
-    if c["kind"] != "mcs" {
+    if c["kind"] != ControllerKind::Mcs.as_str() {
         return None;
     }
     let num = |k: &str| c[k].as_f64().map_or("?".into(), |v| v.to_string());

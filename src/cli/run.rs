@@ -8,9 +8,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use clap::Args;
 
 use super::{EXIT_EARLY, EXIT_FAILURE, EXIT_OK, EXIT_USAGE, default_db, project_dir};
-use crate::exec::session::{ControllerKind, RigChoice, SessionError, TestRequest, run_request};
-use crate::live::{DEFAULT_URL, LiveConfig, check_url};
-use crate::record::Status;
+use servotest::control::ControllerKind;
+use servotest::exec::{SessionError, TestRequest, run_request};
+use servotest::live::{DEFAULT_URL, LiveConfig, check_url};
+use servotest::record::Status;
+use servotest::rig::RigChoice;
 
 /// Arguments of `servotest run`.
 #[derive(Debug, Args)]

@@ -490,11 +490,6 @@ impl Mcs {
         &self.settings
     }
 
-    /// The derived values (A_m, B_m, P, C_e, sigma).
-    pub fn derived(&self) -> &McsDerived {
-        &self.derived
-    }
-
     /// Reference-model output x_m(k) of the last step, in load volts.
     pub fn model_output_v(&self) -> f64 {
         self.xm_v
@@ -581,6 +576,47 @@ impl Controller for Mcs {
 
     fn model_output_v(&self) -> Option<f64> {
         Some(Mcs::model_output_v(self))
+    }
+
+    fn kind(&self) -> super::ControllerKind {
+        super::ControllerKind::Mcs
+    }
+
+    /// K1 and K_r adapt; K2 too at order 2 (thesis eqs. 4.14-4.15).
+    fn adaptive_gains(&self) -> &'static [super::GainSlot] {
+        use super::GainSlot;
+        const K1: GainSlot = GainSlot {
+            index: 0,
+            name: "k1",
+            unit: "1",
+        };
+        const K2: GainSlot = GainSlot {
+            index: 1,
+            name: "k2",
+            unit: "s",
+        };
+        const KR: GainSlot = GainSlot {
+            index: 2,
+            name: "kr",
+            unit: "1",
+        };
+        if self.settings.order == 2 {
+            &[K1, K2, KR]
+        } else {
+            &[K1, KR]
+        }
+    }
+
+    /// The settings with the derived values (C_e, sigma, ...) merged in.
+    fn settings_json(&self) -> serde_json::Value {
+        let mut v = serde_json::to_value(&self.settings).unwrap_or_default();
+        let dv = serde_json::to_value(&self.derived).unwrap_or_default();
+        if let (Some(o), Some(dm)) = (v.as_object_mut(), dv.as_object()) {
+            for (k, x) in dm {
+                o.insert(k.clone(), x.clone());
+            }
+        }
+        v
     }
 }
 

@@ -7,8 +7,8 @@
 
 /// The Lyapunov solution and the ZOH, kept here under their old path.
 pub use crate::linalg as lyapunov;
-pub mod mcs;
-pub mod pi;
+mod mcs;
+mod pi;
 
 pub use mcs::{
     AdaptationLaw, AntiWindup, DEFAULT_ADAPTATION_SCALE_PER_V, GainStart, Mcs, McsDerived,
@@ -33,6 +33,30 @@ pub trait Controller {
     fn model_output_v(&self) -> Option<f64> {
         None
     }
+    /// Which controller this is.
+    fn kind(&self) -> ControllerKind;
+    /// The gains of [`Controller::gains`] that adapt during a run, as
+    /// `(index, name, unit)`: the record keeps their initial and final
+    /// values as `initial_gain_{name}` and `final_gain_{name}`. Empty for a
+    /// fixed-gain controller.
+    fn adaptive_gains(&self) -> &'static [GainSlot] {
+        &[]
+    }
+    /// The settings actually used, with any values derived from them, for
+    /// the record's `controller_json`.
+    fn settings_json(&self) -> serde_json::Value;
+}
+
+/// One adapting gain of a controller: its index in [`Controller::gains`],
+/// its name in results (`k1`, `k2`, `kr`) and its unit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct GainSlot {
+    /// Index in `[K1, K2, K_r]`.
+    pub index: usize,
+    /// Name used in `initial_gain_{name}` and `final_gain_{name}`.
+    pub name: &'static str,
+    /// Unit of the gain.
+    pub unit: &'static str,
 }
 
 /// The controllers servotest ships, as an enum so the loop dispatches
@@ -75,14 +99,22 @@ impl Controller for AnyController {
             AnyController::Pi(c) => Controller::model_output_v(c),
         }
     }
-}
-
-impl AnyController {
-    /// `"mcs"` or `"pi"`.
-    pub fn kind(&self) -> &'static str {
+    fn kind(&self) -> ControllerKind {
         match self {
-            AnyController::Mcs(_) => "mcs",
-            AnyController::Pi(_) => "pi",
+            AnyController::Mcs(c) => c.kind(),
+            AnyController::Pi(c) => c.kind(),
+        }
+    }
+    fn adaptive_gains(&self) -> &'static [GainSlot] {
+        match self {
+            AnyController::Mcs(c) => c.adaptive_gains(),
+            AnyController::Pi(c) => c.adaptive_gains(),
+        }
+    }
+    fn settings_json(&self) -> serde_json::Value {
+        match self {
+            AnyController::Mcs(c) => c.settings_json(),
+            AnyController::Pi(c) => c.settings_json(),
         }
     }
 }
@@ -100,11 +132,35 @@ pub enum ControllerKind {
 }
 
 impl ControllerKind {
-    /// `"mcs"` or `"pi"`.
+    /// Every controller servotest ships, in the order campaigns run them.
+    pub const ALL: [ControllerKind; 2] = [ControllerKind::Mcs, ControllerKind::Pi];
+
+    /// The name written in definitions, records and on the command line.
     pub fn as_str(self) -> &'static str {
         match self {
             ControllerKind::Mcs => "mcs",
             ControllerKind::Pi => "pi",
+        }
+    }
+
+    /// The name a figure or a table shows.
+    pub fn label(self) -> &'static str {
+        match self {
+            ControllerKind::Mcs => "MCS",
+            ControllerKind::Pi => "P+I",
+        }
+    }
+
+    /// The controller a record names (`tests.controller`), if servotest knows it.
+    pub fn parse(name: &str) -> Option<ControllerKind> {
+        Self::ALL.into_iter().find(|k| k.as_str() == name)
+    }
+
+    /// True if its gains change during a run (figures then draw them).
+    pub fn adapts(self) -> bool {
+        match self {
+            ControllerKind::Mcs => true,
+            ControllerKind::Pi => false,
         }
     }
 }

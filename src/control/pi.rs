@@ -88,4 +88,10 @@ impl Controller for Pi {
     fn transfer(&mut self, _y_v: f64, u_last_v: f64) {
         self.preset(u_last_v)
     }
+    fn kind(&self) -> super::ControllerKind {
+        super::ControllerKind::Pi
+    }
+    fn settings_json(&self) -> serde_json::Value {
+        serde_json::to_value(self.settings).unwrap_or_default()
+    }
 }

@@ -9,7 +9,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::path::Path;
 
 use super::session::{SessionError, TestRequest, TestRun, run_request};
-use crate::procedure::campaign::Campaign;
+use crate::procedure::Campaign;
 
 /// Runs `tests` with `jobs` workers; `progress(done, total)` is called after each test.
 pub fn run_campaign(
@@ -63,7 +63,7 @@ pub struct CampaignTest {
 
 /// Expands `campaign`'s runs into tests, in file order: run, then
 /// specimen, then controller.
-pub fn expand(campaign: &Campaign, db: &Path, project_dir: &Path) -> Vec<CampaignTest> {
+pub fn expand_campaign(campaign: &Campaign, db: &Path, project_dir: &Path) -> Vec<CampaignTest> {
     let mut out = Vec::new();
     for r in &campaign.run {
         for s in &r.specimens {

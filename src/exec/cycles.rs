@@ -1,7 +1,7 @@
 //! Cycle bookkeeping of cyclic tests: per-cycle peak, valley, ISE and
 //! stiffness rows, and the cycle count by peak-valley reversals.
 
-use crate::analysis::tracking::ReversalCounter;
+use crate::analysis::ReversalCounter;
 use crate::record::CycleRow;
 
 /// Per-cycle peak/valley tracking for cyclic tests; closes one [`CycleRow`] per cycle.

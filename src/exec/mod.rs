@@ -12,22 +12,22 @@
 //! `session` turns a request into a stored record; `campaign` runs many.
 
 mod action;
-pub mod campaign;
+mod campaign;
 mod cycles;
 mod events;
 mod fracture;
-pub mod modes;
+mod modes;
 mod monitor;
 mod protect;
-pub mod session;
+mod session;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use crate::analysis::TrackingStats;
-use crate::control::AnyController;
-use crate::procedure::limits::Trip;
-use crate::procedure::{ControlMode, Demand, LimitAction, Procedure, WaveShape};
+use crate::control::{AnyController, Controller};
+use crate::procedure::Trip;
+use crate::procedure::{ControlMode, Demand, FractureAction, LimitAction, Procedure, WaveShape};
 use crate::record::{CycleRow, Event, EventKind, ResultValue, Sample, Status, TestOutcome};
 use crate::rig::{EXTENSOMETER_MM_PER_V, LOAD_KN_PER_V, Reading, Rig, STROKE_MM_PER_V};
 use crate::specimen::Specimen;
@@ -39,8 +39,10 @@ use modes::ModeLoops;
 use monitor::LimitMonitor;
 use protect::Protect;
 
+pub use campaign::{CampaignTest, expand_campaign, run_campaign};
 pub use events::MAX_EVENTS;
 pub use protect::PROTECT_RELIEF_V_PER_KN;
+pub use session::{SessionError, TestRequest, TestRun, controller_json, run_request};
 
 pub use crate::record::{NullSink, SampleSink};
 
@@ -508,7 +510,7 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
             if let Some(msg) = self.fracture.check(e, input) {
                 self.keep(sample, recorded);
                 self.status = Status::Fractured;
-                let hold = e.on_fracture == LimitAction::PositionHold;
+                let hold = e.on_fracture == FractureAction::PositionHold;
                 self.reason = if hold {
                     format!(
                         "{msg}; switched to position control and held {} s, then hydraulics off",
@@ -670,13 +672,9 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
                 ));
             }
         }
-        let [k1, k2, kr] = self.loops.gains();
-        if let AnyController::Mcs(_) = self.loops.main() {
-            results.push(r("final_gain_k1", k1, "1"));
-            if self.proc.mcs.order == 2 {
-                results.push(r("final_gain_k2", k2, "s"));
-            }
-            results.push(r("final_gain_kr", kr, "1"));
+        let gains = self.loops.gains();
+        for s in self.loops.main().adaptive_gains() {
+            results.push(r(&format!("final_gain_{}", s.name), gains[s.index], s.unit));
         }
         self.limits.results(&mut results);
         if self.log.dropped() > 0 {

@@ -3,7 +3,7 @@
 
 use super::action::severity;
 use super::events::EventLog;
-use crate::procedure::limits::{LIMIT_NAMES, Limits, Trip};
+use crate::procedure::{LIMIT_NAMES, Limits, Trip};
 use crate::record::{EventKind, ResultValue, Sample};
 
 /// Per limit: first trip time, trips counted (onsets), tripped last tick.

@@ -8,7 +8,7 @@ use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use super::{RunOptions, SampleSink, run_test};
-use crate::control::{AnyController, GainStart, Mcs, Pi};
+use crate::control::{AnyController, Controller, GainSlot, GainStart, Mcs, Pi};
 use crate::error::DefinitionError;
 use crate::live::{LiveConfig, LivePlan, LiveSink};
 use crate::procedure::{self, Demand};
@@ -17,8 +17,8 @@ use crate::rig::{AnyRig, EshParams, EshRig, NominalRig, Rig, UdpRig};
 use crate::specimen;
 use crate::store::{CHUNK_ROWS, EventWriter, Recorder, Store, StoreError, StoredTest};
 
-pub use crate::control::ControllerKind;
-pub use crate::rig::RigChoice;
+use crate::control::ControllerKind;
+use crate::rig::RigChoice;
 
 /// Everything that defines one run.
 #[derive(Debug, Clone)]
@@ -114,23 +114,12 @@ fn host_name() -> String {
         .unwrap_or_else(|_| "unknown".into())
 }
 
-/// The controller settings actually used, with the derived MCS values.
+/// The controller settings actually used (with derived values), its kind
+/// and the control interval, as the record's `controller_json`.
 pub fn controller_json(c: &AnyController, interval_s: f64) -> serde_json::Value {
-    let mut v = match c {
-        AnyController::Mcs(m) => {
-            let mut v = serde_json::to_value(m.settings()).unwrap_or_default();
-            let dv = serde_json::to_value(m.derived()).unwrap_or_default();
-            if let (Some(o), Some(dm)) = (v.as_object_mut(), dv.as_object()) {
-                for (k, x) in dm {
-                    o.insert(k.clone(), x.clone());
-                }
-            }
-            v
-        }
-        AnyController::Pi(p) => serde_json::to_value(p.settings()).unwrap_or_default(),
-    };
+    let mut v = c.settings_json();
     if let Some(o) = v.as_object_mut() {
-        o.insert("kind".into(), c.kind().into());
+        o.insert("kind".into(), c.kind().as_str().into());
         o.insert("interval_s".into(), interval_s.into());
     }
     v
@@ -145,13 +134,14 @@ struct WarmStart {
 }
 
 impl WarmStart {
-    /// `initial_gain_*` results, and `initial_gains_from_test` for a warm start.
-    fn results(&self, order: u8) -> Vec<ResultValue> {
-        let mut v = vec![ResultValue::new("initial_gain_k1", self.k[0], "1")];
-        if order == 2 {
-            v.push(ResultValue::new("initial_gain_k2", self.k[1], "s"));
-        }
-        v.push(ResultValue::new("initial_gain_kr", self.kr, "1"));
+    /// `initial_gain_*` results of the controller's adapting gains, and
+    /// `initial_gains_from_test` for a warm start.
+    fn results(&self, slots: &[GainSlot]) -> Vec<ResultValue> {
+        let g = [self.k[0], self.k[1], self.kr];
+        let mut v: Vec<ResultValue> = slots
+            .iter()
+            .map(|s| ResultValue::new(&format!("initial_gain_{}", s.name), g[s.index], s.unit))
+            .collect();
         if let Some(id) = self.from_test {
             v.push(ResultValue::new("initial_gains_from_test", id as f64, "1"));
         }
@@ -319,7 +309,7 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
     let header = TestHeader {
         specimen: spec.name.clone(),
         procedure: proc.name.clone(),
-        controller: controller.kind().into(),
+        controller: controller.kind().as_str().into(),
         rig: req.rig.as_str(),
         seed: req.seed,
         procedure_json: serde_json::to_value(proc)
@@ -328,7 +318,7 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
             .map_err(|e| SessionError::Other(e.to_string()))?,
         controller_json: {
             let mut v = controller_json(&controller, d);
-            if let (Some(o), AnyController::Mcs(_)) = (v.as_object_mut(), &controller) {
+            if let (Some(o), false) = (v.as_object_mut(), controller.adaptive_gains().is_empty()) {
                 o.insert("start_from_test".into(), warm.from_test.into());
             }
             v
@@ -338,13 +328,13 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
     // Opened before the record so that a bad `--rrd` path leaves no record behind.
     let live = match &req.live {
         Some(cfg) => {
-            let plan = LivePlan::new(
-                proc,
-                &demand,
-                &spec,
-                matches!(controller, AnyController::Mcs(_)),
+            let plan = LivePlan::new(proc, &demand, &spec, controller.kind().adapts());
+            let name = format!(
+                "{} on {} ({})",
+                proc.name,
+                spec.name,
+                controller.kind().as_str()
             );
-            let name = format!("{} on {} ({})", proc.name, spec.name, controller.kind());
             Some(LiveSink::start(cfg, plan, &name).map_err(SessionError::Other)?)
         }
         None => None,
@@ -376,9 +366,9 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
         },
     );
     let mut outcome = report.outcome;
-    if let AnyController::Mcs(m) = &controller {
-        outcome.results.extend(warm.results(m.settings().order));
-    }
+    outcome
+        .results
+        .extend(warm.results(controller.adaptive_gains()));
     let live = sink.live.take();
     // The complete list is stored below; the live writer only has to be done first.
     sink.events.finish();
@@ -391,14 +381,12 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
     } else {
         Vec::new()
     };
-    outcome
-        .results
-        .extend(crate::analysis::record::analyze_record(
-            &samples,
-            &report.cycles,
-            &spec,
-            proc,
-        ));
+    outcome.results.extend(crate::analysis::analyze_record(
+        &samples,
+        &report.cycles,
+        &spec,
+        proc,
+    ));
     store.finish_test(id, &outcome)?;
     let stored = store
         .get_test(id)?

@@ -7,7 +7,9 @@
 //! time we read DejaVu Sans (Debian package `fonts-dejavu-core`), or the
 //! file named by `$SERVOTEST_FONT`.
 
-pub mod test_figures;
+mod test_figures;
+
+pub use test_figures::test_figures;
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;

@@ -6,6 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use super::{Panel, PlotError, Series, grid_figure};
+use crate::control::ControllerKind;
 use crate::record::{ResultValue, Sample};
 use crate::store::StoredTest;
 
@@ -76,7 +77,8 @@ pub fn test_figures(
             vec![Series::line("u", pts(&|x| x.command_v))],
         ),
     ];
-    if t.controller == "mcs" {
+    let kind = ControllerKind::parse(&t.controller);
+    if let Some(kind) = kind.filter(|k| k.adapts()) {
         let mut g = vec![
             Series::line("K", pts(&|x| x.gain_k1)),
             Series::line("K_r", pts(&|x| x.gain_kr)),
@@ -84,7 +86,7 @@ pub fn test_figures(
         if s.iter().any(|x| x.gain_k2 != 0.0) {
             g.push(Series::line("K2", pts(&|x| x.gain_k2)));
         }
-        panels.push(panel("MCS gains", "gain (1)", g));
+        panels.push(panel(&format!("{} gains", kind.label()), "gain (1)", g));
     }
     panels.push(panel(
         "tracking error",

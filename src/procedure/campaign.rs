@@ -40,7 +40,7 @@ pub struct CampaignRun {
 }
 
 fn both() -> Vec<ControllerKind> {
-    vec![ControllerKind::Mcs, ControllerKind::Pi]
+    ControllerKind::ALL.to_vec()
 }
 fn one() -> u64 {
     1

@@ -52,6 +52,22 @@ impl LimitAction {
     }
 }
 
+/// What the machine does on a detected fracture: the two [`LimitAction`]s
+/// that are safe on a broken specimen (holding load, or ramping it to
+/// zero, would drive the actuator into its stops chasing a load it can no
+/// longer reach; merely indicating would do the same).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FractureAction {
+    /// Switch (bumplessly) to position control, hold the stroke for
+    /// [`EndCriteria::fracture_hold_s`], then hydraulics off.
+    PositionHold,
+    /// Valve to zero, hydraulics off, end the test at once (`stop` is the
+    /// name earlier versions of servotest used for it).
+    #[serde(alias = "stop")]
+    HydraulicsOff,
+}
+
 /// One limit: the largest allowed absolute value and, optionally, its own
 /// action. In TOML either a number (`load_kn = 47.5`, using
 /// [`Limits::action`]) or a table (`stroke_mm = { max = 48, action = "position-hold" }`).
@@ -201,7 +217,9 @@ impl Limits {
     }
 
     /// The first limit that `s` exceeds, if any, taking the tracking error
-    /// as `model_v - load_v` (load control).
+    /// as `model_v - load_v` (load control). The executive calls
+    /// `check_all` with the error of the active mode; this form is for tests.
+    #[cfg(test)]
     pub fn check(&self, s: &Sample) -> Option<Trip> {
         let e_kn = (s.model_v - s.load_v) * crate::rig::LOAD_KN_PER_V;
         self.check_all(s, e_kn).into_iter().flatten().next()
@@ -268,7 +286,7 @@ pub struct EndCriteria {
     /// What the machine does on a detected fracture: `position-hold`
     /// (default: a load loop chasing a broken specimen drives the actuator
     /// into its stops) or `hydraulics-off`.
-    pub on_fracture: LimitAction,
+    pub on_fracture: FractureAction,
     /// How long the position hold after a fracture is kept and recorded
     /// before the hydraulics go off, s. Default 1.
     pub fracture_hold_s: f64,
@@ -285,7 +303,7 @@ impl Default for EndCriteria {
             fracture_confirm_s: 0.05,
             fracture_min_peak_kn: 1.0,
             fracture_drop_fraction: 0.8,
-            on_fracture: LimitAction::PositionHold,
+            on_fracture: FractureAction::PositionHold,
             fracture_hold_s: 1.0,
             stiffness_drop_fraction: None,
         }
@@ -318,20 +336,6 @@ impl EndCriteria {
                 format!(
                     "must be above 0 and at most 1 (1 disables the one-tick criterion), got {}",
                     self.fracture_drop_fraction
-                ),
-            ));
-        }
-        if !matches!(
-            self.on_fracture,
-            LimitAction::PositionHold | LimitAction::HydraulicsOff
-        ) {
-            return Err(DefinitionError::field(
-                file,
-                text,
-                "end.on_fracture",
-                format!(
-                    "must be \"position-hold\" or \"hydraulics-off\", got \"{}\" (holding load on a broken specimen drives the actuator into its stops)",
-                    self.on_fracture.as_str()
                 ),
             ));
         }

@@ -2,17 +2,19 @@
 //! waveforms (`waveform`), limits and end criteria (`limits`), and
 //! campaigns of many tests (`campaign`).
 
-pub mod campaign;
-pub mod limits;
-pub mod segments;
-pub mod waveform;
+mod campaign;
+mod limits;
+mod segments;
+mod waveform;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-pub use limits::{EndCriteria, LimitAction, LimitSpec, Limits};
+pub use campaign::{Campaign, CampaignRun, load as load_campaign};
+pub use limits::{EndCriteria, FractureAction, LimitAction, LimitSpec, Limits};
+pub(crate) use limits::{LIMIT_NAMES, Trip};
 pub use segments::{ControlMode, PositionLoop, Segment, Setup};
 pub use waveform::{Demand, WaveShape};
 

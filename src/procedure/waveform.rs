@@ -361,7 +361,9 @@ impl Demand {
         }
     }
 
-    /// True while a ramp is still loading.
+    /// True while a ramp is still loading (for tests; the executive follows
+    /// the phase through `finished`).
+    #[cfg(test)]
     pub fn loading(&self) -> bool {
         matches!(self.shape, WaveShape::Ramp { .. }) && self.phase == RampPhase::Loading
     }

@@ -8,14 +8,15 @@
 //! u(k); [`Rig::apply`] holds u(k) for one control interval, which brings the
 //! rig to tick k+1.
 
-pub mod emulator;
-pub mod esh;
-pub mod link;
-pub mod nominal;
+mod emulator;
+mod esh;
+mod link;
+mod nominal;
 pub mod protocol;
 
+pub use emulator::{Emulator, EmulatorConfig, EmulatorError, EmulatorHandle, EmulatorStats};
 pub use esh::{EshParams, EshRig};
-pub use link::UdpRig;
+pub use link::{LatencyHistogram, UdpRig};
 pub use nominal::NominalRig;
 
 use std::str::FromStr;

@@ -1,7 +1,7 @@
 //! Specimens: the TOML definition in `specimens/`, its geometry and
 //! stiffness, and the constitutive law it implies (`material`).
 
-pub mod material;
+mod material;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

@@ -333,11 +333,6 @@ impl Recorder {
         self.chunk.factor
     }
 
-    /// Rows dropped so far (see [`RecorderStats::rows_dropped`]).
-    pub fn rows_dropped(&self) -> u64 {
-        self.dropped
-    }
-
     /// Sends what is left, waits for the writer to commit everything and
     /// returns the statistics, or the writer's error.
     pub fn finish(mut self) -> Result<RecorderStats> {

@@ -8,7 +8,7 @@ use std::process::{Command, Output};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
-use servotest::analysis::import::{
+use servotest::analysis::{
     CurveColumns, ForceUnit, LengthUnit, MPA_PER_KSI, StressUnit, read_curve,
 };
 use servotest::analysis::{TensileOptions, TensileResults, analyze_tensile};

@@ -35,13 +35,13 @@ use proptest::prelude::*;
 use proptest::sample::Index;
 use proptest::test_runner::{Config, FileFailurePersistence, TestCaseError, TestRunner};
 
-use servotest::analysis::import::{
+use servotest::analysis::{
     CurveColumns, ForceUnit, ImportError, LengthUnit, StressUnit, read_curve,
 };
 use servotest::analysis::{TensileOptions, analyze_tensile};
 use servotest::error::DefinitionError;
+use servotest::procedure::Campaign;
 use servotest::procedure::Procedure;
-use servotest::procedure::campaign::Campaign;
 use servotest::rig::protocol::{
     self, COMMAND_LEN, CommandPacket, DecodeError, MAGIC, Packet, SAMPLE_LEN, SamplePacket,
     SeqCheck, SeqVerdict, VERSION, WireMode,

@@ -13,16 +13,15 @@ use std::time::{Duration, Instant};
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use servotest::exec::session::{
-    ControllerKind, RigChoice, SessionError, TestRequest, TestRun, run_request,
-};
+use servotest::control::ControllerKind;
+use servotest::exec::{SessionError, TestRequest, TestRun, run_request};
 use servotest::record::{Sample, Status};
-use servotest::rig::Rig;
-use servotest::rig::emulator::{Emulator, EmulatorConfig, EmulatorHandle};
-use servotest::rig::link::{LatencyHistogram, UdpRig};
 use servotest::rig::protocol::{
     self, COMMAND_LEN, CommandPacket, DecodeError, Packet, SAMPLE_LEN, SamplePacket, SeqCheck,
     SeqVerdict, WireMode, flags, status,
+};
+use servotest::rig::{
+    Emulator, EmulatorConfig, EmulatorHandle, LatencyHistogram, Rig, RigChoice, UdpRig,
 };
 use servotest::specimen;
 use servotest::store::Store;
