@@ -16,6 +16,12 @@
 //! * [`store`]: the SQLite test record and the background recorder.
 //! * [`plot`]: PNG and SVG figures (plotters).
 //! * [`live`]: the live view while a test runs (Rerun stream and recording, progress bar).
+//!
+//! Each module is a façade: its files are private and it re-exports what a
+//! user of the library needs, so `cargo build` reports anything unused as
+//! dead code. The one public submodule is [`rig::protocol`], the wire format
+//! a front end implements (its constants would collide at `rig` level).
+//!
 //! The command line is the binary (`src/main.rs`, `src/cli/`), a user of this library like any other.
 #![warn(missing_docs)]
 // `!(x > 0.0)` is used on purpose: it also rejects NaN, which `x <= 0.0` lets through.
