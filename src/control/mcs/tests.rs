@@ -1,0 +1,197 @@
+//! Unit tests of MCS: the thesis example, the adaptive law and EMCS.
+
+mod basics {
+    use super::super::*;
+
+    #[test]
+    fn ce_order1_is_ts_over_8() {
+        let d = McsSettings::default().derive(0.02).unwrap();
+        assert!((d.ce[0] - 0.04375).abs() < 1e-12, "{:?}", d.ce);
+        assert!((d.sigma - (0.001 - 0.01 * 0.02)).abs() < 1e-15);
+        assert!((d.am[0] + 4.0 / 0.35).abs() < 1e-12);
+    }
+
+    #[test]
+    fn ce_order2_matches_thesis_2_7() {
+        let s = McsSettings {
+            order: 2,
+            ts_s: 0.25,
+            ..Default::default()
+        };
+        let d = s.derive(0.01).unwrap();
+        assert!((d.ce[0] - 0.01953).abs() < 5e-6, "{:?}", d.ce);
+        assert!((d.ce[1] - 0.01624).abs() < 5e-6, "{:?}", d.ce);
+    }
+
+    #[test]
+    fn bad_order_and_q_are_errors() {
+        assert_eq!(
+            McsSettings {
+                order: 3,
+                ..Default::default()
+            }
+            .derive(0.02),
+            Err(McsError::Order(3))
+        );
+        let s = McsSettings {
+            q: vec![1.0, 2.0],
+            ..Default::default()
+        };
+        assert_eq!(s.derive(0.02), Err(McsError::Q(1)));
+    }
+
+    #[test]
+    fn reference_model_first_step_is_zero_then_euler() {
+        let mut m = ReferenceModel::new(1, 0.35, 0.02);
+        assert_eq!(m.step(1.0)[0], 0.0);
+        let x1 = m.step(1.0)[0];
+        assert!((x1 - 4.0 * 0.02 / 0.35).abs() < 1e-15);
+    }
+
+    #[test]
+    fn gains_lock_at_the_command_limit() {
+        let s = McsSettings {
+            alpha: 1e3,
+            beta: 1e2,
+            command_limit_v: 1.0,
+            ..Default::default()
+        };
+        let mut c = Mcs::new(s, 0.02).unwrap();
+        let mut saw_lock = false;
+        for _ in 0..50 {
+            let u = c.step(5.0, 0.0);
+            assert!(u.abs() <= 1.0);
+            saw_lock |= c.locked();
+        }
+        assert!(saw_lock);
+    }
+}
+
+mod law_tests {
+    use super::super::*;
+
+    /// A first-order plant with G_p's DC gain 1.45: y(k+1) = 0.8 y + 0.29 u.
+    fn gains_trace(settings: &McsSettings, amplitude_v: f64) -> Vec<[f64; 3]> {
+        let mut c = Mcs::new(settings.clone(), 0.02).unwrap();
+        let mut y = 0.0;
+        (0..500)
+            .map(|k| {
+                let r = if (k / 125) % 2 == 0 {
+                    amplitude_v
+                } else {
+                    -amplitude_v
+                };
+                let u = c.step(r, y);
+                y = 0.8 * y + 0.29 * u;
+                c.gains()
+            })
+            .collect()
+    }
+
+    /// With the floor rho negligible, the normalised law's gains do not
+    /// depend on the amplitude: y_e x n is invariant under scaling.
+    #[test]
+    fn normalised_gains_do_not_depend_on_amplitude() {
+        let s = McsSettings {
+            adaptation: AdaptationLaw::Normalised,
+            norm_rho_v: 1e-9,
+            ..Default::default()
+        };
+        let (a, b) = (gains_trace(&s, 0.5), gains_trace(&s, 8.0));
+        for (ga, gb) in a.iter().zip(&b) {
+            for i in 0..3 {
+                assert!(
+                    (ga[i] - gb[i]).abs() <= 1e-9 * (1.0 + ga[i].abs()),
+                    "{ga:?} {gb:?}"
+                );
+            }
+        }
+        // The thesis law's gains do depend on it (16^2 faster at 8 V).
+        let t = McsSettings::default();
+        assert!((gains_trace(&t, 0.5)[10][2] - gains_trace(&t, 8.0)[10][2]).abs() > 0.1);
+    }
+
+    /// The normaliser is 1 where the envelope y^2 + r^2 equals a^2: the
+    /// first update of a step of amplitude a from y = 0 is the thesis law's.
+    #[test]
+    fn normalised_first_update_equals_the_thesis_law_at_the_reference_level() {
+        let n = McsSettings {
+            adaptation: AdaptationLaw::Normalised,
+            norm_ref_v: 1.5,
+            ..Default::default()
+        };
+        let (mut a, mut b) = (
+            Mcs::new(n, 0.02).unwrap(),
+            Mcs::new(McsSettings::default(), 0.02).unwrap(),
+        );
+        for _ in 0..2 {
+            a.step(1.5, 0.0);
+            b.step(1.5, 0.0);
+        }
+        assert!(
+            (a.gains()[2] / b.gains()[2] - 1.0).abs() < 1e-12,
+            "{:?} {:?}",
+            a.gains(),
+            b.gains()
+        );
+    }
+
+    /// Conditional anti-windup: a first update that alone jumps past the
+    /// limit is taken (the gains do not stay at zero); once at the limit,
+    /// an update pushing further out is skipped and one bringing the
+    /// command back is taken.
+    #[test]
+    fn conditional_anti_windup_takes_inward_updates_only() {
+        let s = McsSettings {
+            alpha: 1.0,
+            beta: 0.1,
+            command_limit_v: 1.0,
+            ..Default::default()
+        };
+        let mut c = Mcs::new(s, 0.02).unwrap();
+        c.step(5.0, 0.0);
+        assert_eq!(c.step(5.0, 0.0), 1.0, "saturated");
+        let g = c.gains();
+        assert!(g[2] > 0.0, "first update taken: {g:?}");
+        // Still below the demand: the law pushes outward, the update is skipped.
+        c.step(5.0, 0.0);
+        assert_eq!(c.gains(), g);
+        assert!(c.locked());
+        // Far above the model: y_e < 0 pulls the command in, the update is taken.
+        c.step(5.0, 50.0);
+        assert!(c.gains()[2] < g[2], "{:?}", c.gains());
+    }
+}
+
+mod emcs_tests {
+    use super::super::*;
+
+    /// The EMCS term N y_e/(|y_e| + xi) adds to the command, with the sign of
+    /// y_e, and is absent by default.
+    #[test]
+    fn emcs_term_adds_a_switching_component() {
+        let base = McsSettings {
+            alpha: 0.0,
+            beta: 0.0,
+            ..Default::default()
+        };
+        let mut plain = Mcs::new(base.clone(), 0.02).unwrap();
+        let mut emcs = Mcs::new(
+            McsSettings {
+                emcs_n_v: 0.5,
+                emcs_xi: 1e-3,
+                ..base
+            },
+            0.02,
+        )
+        .unwrap();
+        for _ in 0..3 {
+            plain.step(1.0, 0.0);
+            emcs.step(1.0, 0.0);
+        }
+        // Zero adaptive weights: plain MCS gives 0; EMCS gives ~N (y_e > 0 >> xi).
+        assert_eq!(plain.step(1.0, 0.0), 0.0);
+        let u = emcs.step(1.0, 0.0);
+        assert!((u - 0.5).abs() < 1e-3, "{u}");
+    }
+}
