@@ -11,6 +11,8 @@
 //! * [`procedure`]: procedure definitions, waveforms, limits and end criteria.
 //! * [`exec`]: the executive that runs one test and produces its record.
 //! * [`analysis`]: results computed from a record (tracking error, ...).
+//! * [`identify`]: the swept-sine identification of the machine and its output-error fit.
+//! * [`tune`]: P+I gains designed from an identified model (thesis 6.11.1).
 //! * [`record`]: the test-record types every output shares, and the sink they go to.
 //! * [`linalg`]: the Lyapunov equation and the ZOH, shared by controllers and rig models.
 //! * [`store`]: the SQLite test record and the background recorder.
@@ -26,6 +28,7 @@ pub mod cli;
 pub mod control;
 pub mod error;
 pub mod exec;
+pub mod identify;
 pub mod linalg;
 pub mod live;
 pub mod plot;
@@ -34,3 +37,4 @@ pub mod record;
 pub mod rig;
 pub mod specimen;
 pub mod store;
+pub mod tune;

@@ -44,9 +44,13 @@ pub fn campaign(a: CampaignArgs) -> Result<bool> {
     let home = project_dir();
     let (c, _path) = campaign::load(&a.file, &home.join("procedures"))?;
     let db = a.db.unwrap_or_else(default_db);
-    let tests = crate::exec::campaign::expand(&c, &db, &home);
+    let mut tests = crate::exec::campaign::expand(&c, &db, &home);
     // Create and migrate the database once, before the workers race to.
     crate::store::Store::open(&db)?;
+    // Runs with `tuning = "identify"`: identify and tune each specimen first.
+    for note in crate::tune::prepare_campaign(&mut tests, &db, &home, &AtomicBool::new(false))? {
+        eprintln!("servotest: campaign {}: {note}", c.name);
+    }
     let jobs = a
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));

@@ -5,6 +5,7 @@
 mod analyze;
 mod campaign;
 mod emulator;
+mod identify;
 mod plot;
 mod query;
 mod run;
@@ -76,6 +77,10 @@ enum Command {
     Campaign(campaign::CampaignArgs),
     /// Draw cumulative ISE over time per specimen for a campaign's newest run.
     CampaignPlot(campaign::CampaignPlotArgs),
+    /// Identify the machine with a specimen: swept sine under proportional load control, output-error fit of b0/(s^2+a1 s+a0).
+    Identify(identify::IdentifyArgs),
+    /// Design P+I gains from an identification (thesis 6.11.1 root placement) and store them as a tuning.
+    Tune(identify::TuneArgs),
     /// Run the front-end emulator: the esh model in real time behind the UDP link protocol.
     RigEmulator(emulator::EmulatorArgs),
     /// Draw a test's figures (PNG and SVG).
@@ -131,6 +136,8 @@ where
     let db = |d: Option<PathBuf>| d.unwrap_or_else(default_db);
     let res = match cli.command {
         Command::Run(a) => return run::run(a),
+        Command::Identify(a) => return identify::identify(a),
+        Command::Tune(a) => return identify::tune(a),
         Command::CampaignPlot(a) => campaign::campaign_plot(a),
         Command::Plot(a) => plot::plot(a),
         Command::Report(a) => plot::report(a),

@@ -11,6 +11,7 @@ use super::{EXIT_EARLY, EXIT_FAILURE, EXIT_OK, EXIT_USAGE, default_db, project_d
 use crate::exec::session::{ControllerKind, RigChoice, SessionError, TestRequest, run_request};
 use crate::live::{DEFAULT_URL, LiveConfig, check_url};
 use crate::record::Status;
+use crate::store::TuningRef;
 
 /// Arguments of `servotest run`.
 #[derive(Debug, Args)]
@@ -44,6 +45,10 @@ pub struct RunArgs {
     /// Save a Rerun recording of the test to PATH (open it with `rerun PATH`).
     #[arg(long, value_name = "PATH")]
     pub rrd: Option<PathBuf>,
+    /// P+I gains from a stored tuning: its id, or `latest` (the specimen's
+    /// newest; see `servotest tune`). Needs --controller pi.
+    #[arg(long, value_name = "ID|latest")]
+    pub tuning: Option<TuningRef>,
     /// Stream the test to a running Rerun viewer (default rerun+http://127.0.0.1:9876/proxy).
     #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = DEFAULT_URL, value_parser = check_url)]
     pub live: Option<String>,
@@ -51,6 +56,10 @@ pub struct RunArgs {
 
 /// Runs `servotest run`; returns the exit code.
 pub fn run(a: RunArgs) -> i32 {
+    if a.tuning.is_some() && a.controller != ControllerKind::Pi {
+        eprintln!("servotest: --tuning holds P+I gains: use it with --controller pi");
+        return EXIT_USAGE;
+    }
     let db = a.db.clone().unwrap_or_else(default_db);
     // The progress bar only on a terminal and never under --json.
     let live = LiveConfig {
@@ -70,6 +79,7 @@ pub fn run(a: RunArgs) -> i32 {
         db: db.clone(),
         project_dir: project_dir(),
         live: (live != LiveConfig::default()).then_some(live),
+        tuning: a.tuning,
     };
     // Ctrl-C / SIGTERM end the test through the executive, which makes the
     // rig safe; the record is then finished as `interrupted`.

@@ -9,7 +9,9 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::path::Path;
 
 use super::session::{SessionError, TestRequest, TestRun, run_request};
-use crate::procedure::campaign::Campaign;
+use crate::control::ControllerKind;
+use crate::procedure::campaign::{Campaign, CampaignTuning};
+use crate::store::TuningRef;
 
 /// Runs `tests` with `jobs` workers; `progress(done, total)` is called after each test.
 pub fn run_campaign(
@@ -59,6 +61,9 @@ pub struct CampaignTest {
     pub label: String,
     /// The request.
     pub request: TestRequest,
+    /// A P+I test whose specimen is identified and tuned before the
+    /// campaign runs (`tuning = "identify"`, `tune::prepare_campaign`).
+    pub identify_first: bool,
 }
 
 /// Expands `campaign`'s runs into tests, in file order: run, then
@@ -68,7 +73,9 @@ pub fn expand(campaign: &Campaign, db: &Path, project_dir: &Path) -> Vec<Campaig
     for r in &campaign.run {
         for s in &r.specimens {
             for c in &r.controllers {
+                let pi = *c == ControllerKind::Pi;
                 out.push(CampaignTest {
+                    identify_first: pi && r.tuning == Some(CampaignTuning::Identify),
                     index: out.len(),
                     label: r.label.clone().unwrap_or_else(|| r.procedure.clone()),
                     request: TestRequest {
@@ -83,6 +90,8 @@ pub fn expand(campaign: &Campaign, db: &Path, project_dir: &Path) -> Vec<Campaig
                         db: db.to_path_buf(),
                         project_dir: project_dir.to_path_buf(),
                         live: None,
+                        tuning: (pi && r.tuning == Some(CampaignTuning::Latest))
+                            .then_some(TuningRef::Latest),
                     },
                 });
             }

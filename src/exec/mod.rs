@@ -362,6 +362,10 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
         if in_program && self.action.is_none() && self.demand.finished() {
             self.reason = match self.demand.shape {
                 WaveShape::Segments => format!("all {} segments done", self.proc.segment.len()),
+                WaveShape::Sweep { sweep, .. } => format!(
+                    "sweep {}-{} Hz over {} s done",
+                    sweep.start_hz, sweep.end_hz, sweep.sweep_s
+                ),
                 _ => "ramp, stop criterion and unload done".into(),
             };
             return Flow::Stop;

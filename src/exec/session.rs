@@ -15,7 +15,9 @@ use crate::procedure::{self, Demand};
 use crate::record::{ResultValue, Sample, Status, TestHeader};
 use crate::rig::{AnyRig, EshParams, EshRig, NominalRig, Rig, UdpRig};
 use crate::specimen;
-use crate::store::{CHUNK_ROWS, EventWriter, Recorder, Store, StoreError, StoredTest};
+use crate::store::{
+    CHUNK_ROWS, EventWriter, Recorder, Store, StoreError, StoredTest, TuningRef, TuningRow,
+};
 
 pub use crate::control::ControllerKind;
 pub use crate::rig::RigChoice;
@@ -45,6 +47,8 @@ pub struct TestRequest {
     pub project_dir: PathBuf,
     /// Live view (Rerun file and/or viewer, progress bar); `None`: none.
     pub live: Option<LiveConfig>,
+    /// P+I gains from a stored tuning (`servotest tune`); `None`: the procedure's `[pi]`.
+    pub tuning: Option<TuningRef>,
 }
 
 /// Why a run could not produce a record.
@@ -287,6 +291,52 @@ fn recorder_results(
     }
 }
 
+/// The tuning `req` names (P+I only), read from its database; its gains
+/// become `pi.kp` and `pi.ki` overrides after the request's own.
+fn tuning_of(
+    req: &TestRequest,
+    spec: &specimen::Specimen,
+    warnings: &mut Vec<String>,
+) -> Result<(Option<TuningRow>, Vec<String>), SessionError> {
+    let Some(r) = req.tuning else {
+        return Ok((None, req.sets.clone()));
+    };
+    if req.controller != ControllerKind::Pi {
+        return Err(SessionError::Other(
+            "a tuning holds P+I gains: use it with --controller pi".into(),
+        ));
+    }
+    let missing = || {
+        let what = match r {
+            TuningRef::Id(id) => format!("no tuning {id}"),
+            TuningRef::Latest => format!("no tuning of specimen `{}`", spec.name),
+        };
+        DefinitionError::other(
+            &req.db,
+            format!(
+                "{what} in this database (`servotest identify --specimen {0}` then `servotest tune --specimen {0}` make one)",
+                spec.name
+            ),
+        )
+    };
+    if !req.db.exists() {
+        return Err(missing().into());
+    }
+    let t = Store::open_readonly(&req.db)?
+        .resolve_tuning(r, &spec.name)?
+        .ok_or_else(missing)?;
+    if t.specimen != spec.name {
+        warnings.push(format!(
+            "tuning {} was designed for specimen `{}`, not `{}`",
+            t.id, t.specimen, spec.name
+        ));
+    }
+    let mut sets = req.sets.clone();
+    sets.push(format!("pi.kp={:?}", t.kp));
+    sets.push(format!("pi.ki={:?}", t.ki));
+    Ok((Some(t), sets))
+}
+
 /// Runs one test into the database and returns its stored record.
 pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, SessionError> {
     let (spec, spec_path) = specimen::load_with_sets(
@@ -294,15 +344,12 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
         &req.project_dir.join("specimens"),
         &req.specimen_sets,
     )?;
-    let loaded = procedure::load(
-        &req.procedure,
-        &req.project_dir.join("procedures"),
-        &req.sets,
-    )?;
+    let mut warnings: Vec<String> = Vec::new();
+    let (tuning, sets) = tuning_of(req, &spec, &mut warnings)?;
+    let loaded = procedure::load(&req.procedure, &req.project_dir.join("procedures"), &sets)?;
     let proc = &loaded.procedure;
     let d = proc.interval_s;
     let demand = Demand::new(proc, &spec).map_err(|m| DefinitionError::other(&loaded.path, m))?;
-    let mut warnings: Vec<String> = Vec::new();
     let (mut controller, warm) = build_controller(req, proc, &spec, &loaded.path, &mut warnings)?;
     let mut rig = build_rig(req, proc, &spec, &spec_path, &loaded.path)?;
     warnings.extend(
@@ -330,6 +377,9 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
             let mut v = controller_json(&controller, d);
             if let (Some(o), AnyController::Mcs(_)) = (v.as_object_mut(), &controller) {
                 o.insert("start_from_test".into(), warm.from_test.into());
+            }
+            if let (Some(o), Some(t)) = (v.as_object_mut(), &tuning) {
+                o.insert("tuning_id".into(), t.id.into());
             }
             v
         },
@@ -378,6 +428,11 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
     let mut outcome = report.outcome;
     if let AnyController::Mcs(m) = &controller {
         outcome.results.extend(warm.results(m.settings().order));
+    }
+    if let Some(t) = &tuning {
+        outcome
+            .results
+            .push(ResultValue::new("pi_tuning_id", t.id as f64, "1"));
     }
     let live = sink.live.take();
     // The complete list is stored below; the live writer only has to be done first.

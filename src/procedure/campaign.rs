@@ -37,6 +37,21 @@ pub struct CampaignRun {
     /// Rig for this entry (default: the campaign's).
     #[serde(default)]
     pub rig: Option<RigChoice>,
+    /// Where the P+I tests take their gains: the procedure's `[pi]`
+    /// (default), `"identify"` (identify the specimen first and tune from
+    /// it, `servotest::tune`) or `"latest"` (the specimen's newest tuning).
+    #[serde(default)]
+    pub tuning: Option<CampaignTuning>,
+}
+
+/// A campaign run's source of tuned P+I gains.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CampaignTuning {
+    /// Identify each specimen on the run's rig with the run's seed, tune, use it.
+    Identify,
+    /// The specimen's newest tuning in the database.
+    Latest,
 }
 
 fn both() -> Vec<ControllerKind> {

@@ -5,6 +5,7 @@
 pub mod campaign;
 pub mod limits;
 pub mod segments;
+pub mod sweep;
 pub mod waveform;
 
 use std::collections::BTreeMap;
@@ -14,6 +15,7 @@ use serde::{Deserialize, Serialize};
 
 pub use limits::{EndCriteria, LimitAction, LimitSpec, Limits};
 pub use segments::{ControlMode, PositionLoop, Segment, Setup};
+pub use sweep::{SweepLaw, SweepSettings};
 pub use waveform::{Demand, WaveShape};
 
 use crate::control::{McsSettings, PiSettings};
@@ -35,6 +37,8 @@ pub enum Waveform {
     Ramp,
     /// A program of `[[segment]]`s, each in its own control mode.
     Segments,
+    /// A swept sine (`[sweep]`), as in an identification test (6.9).
+    Sweep,
 }
 
 /// The monotonic ramp of a tensile (stress-strain) procedure.
@@ -141,6 +145,9 @@ pub struct Procedure {
     /// Ramp settings (waveform `ramp`).
     #[serde(default)]
     pub ramp: Option<RampSettings>,
+    /// The swept sine of waveform `sweep`.
+    #[serde(default)]
+    pub sweep: Option<SweepSettings>,
     /// The program of waveform `segments`, in order.
     #[serde(default)]
     pub segment: Vec<Segment>,
@@ -277,6 +284,7 @@ impl Procedure {
         match self.waveform {
             Waveform::Segments => segments::validate_segments(&self.segment, c.file, c.text),
             Waveform::Ramp => self.validate_ramp(c),
+            Waveform::Sweep => sweep::validate(self, c),
             _ => self.validate_cyclic(c),
         }
     }
@@ -314,6 +322,11 @@ impl Procedure {
                 message: format!("{} (cyclic waveforms need it)", e.message),
                 ..e
             })?;
+        self.validate_amplitude(c)
+    }
+
+    /// Checks that exactly one amplitude key (or a per-specimen table) is given and positive.
+    fn validate_amplitude(&self, c: &Check) -> Result<(), DefinitionError> {
         let given = [
             self.amplitude_v.is_some(),
             self.amplitude_kn.is_some(),

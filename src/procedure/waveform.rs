@@ -34,6 +34,15 @@ pub enum WaveShape {
     },
     /// A program of segments ([`SegmentProgram`]).
     Segments,
+    /// A swept sine `mean + amp * sin(2 pi phase(t))` (identification, 6.9).
+    Sweep {
+        /// Amplitude, V.
+        amp_v: f64,
+        /// Mean, V.
+        mean_v: f64,
+        /// Band, length and law.
+        sweep: super::SweepSettings,
+    },
 }
 
 /// One segment, converted to the volts of its channel.
@@ -189,7 +198,7 @@ impl CyclicWave {
             Waveform::Square => Some(CyclicWave::Square),
             Waveform::Sine => Some(CyclicWave::Sine),
             Waveform::Triangle => Some(CyclicWave::Triangle),
-            Waveform::Ramp | Waveform::Segments => None,
+            Waveform::Ramp | Waveform::Segments | Waveform::Sweep => None,
         }
     }
 }
@@ -246,6 +255,14 @@ impl Demand {
     pub fn new(proc: &Procedure, specimen: &Specimen) -> Result<Demand, String> {
         let shape = match proc.waveform {
             Waveform::Segments => WaveShape::Segments,
+            Waveform::Sweep => {
+                let amp = proc.amplitude_kn(specimen)?;
+                WaveShape::Sweep {
+                    amp_v: amp / LOAD_KN_PER_V,
+                    mean_v: proc.mean_kn(amp) / LOAD_KN_PER_V,
+                    sweep: proc.sweep.ok_or("sweep waveform without [sweep]")?,
+                }
+            }
             Waveform::Ramp => {
                 let r = proc.ramp.as_ref().ok_or("ramp waveform without [ramp]")?;
                 WaveShape::Ramp {
@@ -268,7 +285,9 @@ impl Demand {
             }
         };
         let peak_v = match shape {
-            WaveShape::Cyclic { amp_v, mean_v, .. } => amp_v + mean_v.abs(),
+            WaveShape::Cyclic { amp_v, mean_v, .. } | WaveShape::Sweep { amp_v, mean_v, .. } => {
+                amp_v + mean_v.abs()
+            }
             WaveShape::Ramp { stop_load_v, .. } => stop_load_v.unwrap_or(0.0),
             WaveShape::Segments => 0.0,
         };
@@ -311,6 +330,20 @@ impl Demand {
                 mean_v,
                 freq_hz,
             } => mean_v + amp_v * unit_wave(kind, freq_hz * t_s),
+            WaveShape::Sweep {
+                amp_v,
+                mean_v,
+                sweep,
+            } => {
+                // Done at the end of the sweep: the executive stops before
+                // applying this tick's command.
+                if t_s >= sweep.sweep_s - 1e-9 {
+                    self.phase = RampPhase::Done;
+                    mean_v
+                } else {
+                    mean_v + amp_v * sweep.unit_value(t_s)
+                }
+            }
             WaveShape::Ramp {
                 rate_v_per_s,
                 stop_strain,
@@ -352,8 +385,8 @@ impl Demand {
         }
     }
 
-    /// True once a ramp or a segment program has finished (cyclic demands
-    /// end by tick count).
+    /// True once a ramp, a sweep or a segment program has finished (cyclic
+    /// demands end by tick count).
     pub fn finished(&self) -> bool {
         match &self.program {
             Some(p) => p.done(),

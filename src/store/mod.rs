@@ -33,6 +33,7 @@
 
 mod error;
 mod events;
+mod identification;
 mod query;
 mod recorder;
 mod samples;
@@ -42,6 +43,7 @@ mod warm_start;
 
 pub use error::{Result, StoreError};
 pub use events::{EVENT_QUEUE, EventWriter};
+pub use identification::{IdentificationRow, TuningRef, TuningRow};
 pub use query::QueryTable;
 pub use recorder::{CHUNK_ROWS, FLUSH_INTERVAL, QUEUE_CHUNKS, Recorder, RecorderStats};
 pub use samples::INSERT_BATCH_ROWS;

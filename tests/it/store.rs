@@ -92,13 +92,15 @@ fn migrations_create_tables_and_set_user_version() {
             "cycles",
             "decimation",
             "events",
+            "identifications",
             "results",
             "samples",
-            "tests"
+            "tests",
+            "tunings"
         ]
     );
-    // 0001_init to 0005_decimation.
-    assert_eq!(SCHEMA_VERSION, 5);
+    // 0001_init to 0006_identification.
+    assert_eq!(SCHEMA_VERSION, 6);
     assert_eq!(scalar(&store, "PRAGMA user_version"), SCHEMA_VERSION);
     let mode: String = rusqlite::Connection::open(&path)
         .and_then(|c| c.pragma_query_value(None, "journal_mode", |r| r.get(0)))

@@ -1,0 +1,139 @@
+//! The swept-sine demand of an identification test (`waveform = "sweep"`,
+//! `[sweep]`): the thesis identified the ESH machine from "a swept
+//! sinusoid input signal" under proportional load control (6.9). It owns
+//! the sweep's settings, their validation and the phase of the sweep.
+//!
+//! The thesis gives neither the band nor the sweep law for the ESH machine
+//! (for the actuator rig, 5.5.1: 1 to 12 Hz). A logarithmic (exponential)
+//! sweep is the default: it spends equal time per octave, so the low band
+//! around the slow pole (3.7 Hz for al-d10) is excited as long as the high
+//! band near the fast one (13.8 Hz).
+
+use std::f64::consts::TAU;
+
+use serde::{Deserialize, Serialize};
+
+use super::{Check, Procedure};
+use crate::error::DefinitionError;
+
+/// How the frequency moves from `start_hz` to `end_hz`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SweepLaw {
+    /// f(t) = f0 (f1/f0)^(t/T): equal time per octave (default).
+    #[default]
+    Log,
+    /// f(t) = f0 + (f1 - f0) t/T.
+    Linear,
+}
+
+/// The `[sweep]` table of `waveform = "sweep"`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSettings {
+    /// Frequency at t = 0, Hz.
+    pub start_hz: f64,
+    /// Frequency at the end of the sweep, Hz (below the Nyquist frequency 1/(2 D)).
+    pub end_hz: f64,
+    /// Length of the sweep, s; the test ends when it is done.
+    pub sweep_s: f64,
+    /// Sweep law. Default `log`.
+    #[serde(default)]
+    pub law: SweepLaw,
+}
+
+impl SweepSettings {
+    /// Phase of the sweep at `t_s`, in cycles (the integral of f(t)).
+    #[inline]
+    pub fn phase_cycles(&self, t_s: f64) -> f64 {
+        let (f0, f1, tt) = (self.start_hz, self.end_hz, self.sweep_s);
+        match self.law {
+            SweepLaw::Linear => f0 * t_s + 0.5 * (f1 - f0) / tt * t_s * t_s,
+            SweepLaw::Log => {
+                let l = (f1 / f0).ln();
+                if l.abs() < 1e-12 {
+                    f0 * t_s
+                } else {
+                    f0 * tt / l * ((t_s / tt * l).exp() - 1.0)
+                }
+            }
+        }
+    }
+
+    /// The sweep's unit value sin(2 pi phase(t)) at `t_s`.
+    #[inline]
+    pub fn unit_value(&self, t_s: f64) -> f64 {
+        (TAU * self.phase_cycles(t_s)).sin()
+    }
+}
+
+/// Checks `waveform = "sweep"`: the `[sweep]` table (positive band below
+/// Nyquist, rising, positive length) and one amplitude key.
+pub(super) fn validate(proc: &Procedure, c: &Check) -> Result<(), DefinitionError> {
+    let Some(s) = &proc.sweep else {
+        return Err(c.err(
+            "sweep",
+            "waveform = \"sweep\" needs a [sweep] table with start_hz, end_hz and sweep_s".into(),
+        ));
+    };
+    c.pos("sweep.start_hz", s.start_hz)?;
+    c.pos("sweep.end_hz", s.end_hz)?;
+    c.pos("sweep.sweep_s", s.sweep_s)?;
+    if s.end_hz <= s.start_hz {
+        return Err(c.err(
+            "sweep.end_hz",
+            format!(
+                "must be above sweep.start_hz = {}, got {}",
+                s.start_hz, s.end_hz
+            ),
+        ));
+    }
+    let nyquist_hz = 0.5 / proc.interval_s;
+    if s.end_hz >= nyquist_hz {
+        return Err(c.err(
+            "sweep.end_hz",
+            format!(
+                "must be below the Nyquist frequency 1/(2 interval_s) = {nyquist_hz} Hz, got {}",
+                s.end_hz
+            ),
+        ));
+    }
+    if s.sweep_s < 10.0 * proc.interval_s {
+        return Err(c.err(
+            "sweep.sweep_s",
+            format!(
+                "must last at least 10 control intervals ({} s), got {}",
+                10.0 * proc.interval_s,
+                s.sweep_s
+            ),
+        ));
+    }
+    proc.validate_amplitude(c)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn log_sweep_frequency_is_the_phase_derivative() {
+        let s = SweepSettings {
+            start_hz: 0.2,
+            end_hz: 12.0,
+            sweep_s: 30.0,
+            law: SweepLaw::Log,
+        };
+        let h = 1e-6;
+        let f = |t: f64| (s.phase_cycles(t + h) - s.phase_cycles(t - h)) / (2.0 * h);
+        assert!((f(h) - 0.2).abs() < 1e-4);
+        assert!((f(15.0) - (0.2f64 * 12.0).sqrt()).abs() < 1e-4);
+        assert!((f(30.0 - h) - 12.0).abs() < 1e-3);
+        let lin = SweepSettings {
+            law: SweepLaw::Linear,
+            ..s
+        };
+        let fl = |t: f64| (lin.phase_cycles(t + h) - lin.phase_cycles(t - h)) / (2.0 * h);
+        assert!((fl(15.0) - 6.1).abs() < 1e-4);
+        assert_eq!(s.unit_value(0.0), 0.0);
+    }
+}
