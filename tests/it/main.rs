@@ -4,6 +4,7 @@
 //! command line end to end (`cli`, `campaign`, `figures`, `analyze`,
 //! `analysis_sim`, `golden`), the record (`store`, `recorder`, `kill`),
 //! safety (`safety`), the hardware link (`link`), the live view (`live`),
+//! identification and tuning (`identify`),
 //! and hostile input (`hostile`, `fuzz`). `common` holds the command
 //! helper and the counting allocator.
 
@@ -19,6 +20,7 @@ mod figures;
 mod fuzz;
 mod golden;
 mod hostile;
+mod identify;
 mod independent;
 mod kill;
 mod link;
