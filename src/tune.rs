@@ -352,7 +352,12 @@ pub fn prepare_campaign(
                     },
                     stop,
                 )?;
-                let (row, _) = tune(db, &ident.row.specimen, Some(ident.row.id), &Default::default())?;
+                let (row, _) = tune(
+                    db,
+                    &ident.row.specimen,
+                    Some(ident.row.id),
+                    &Default::default(),
+                )?;
                 notes.push(format!(
                     "{} on {} (seed {}): identification {} (fit {:.1} %), tuning {}: k_p = {:.4}, k_i = {:.4}",
                     ident.row.specimen, key.1, key.2, ident.row.id, ident.row.fit_pct, row.id, row.kp, row.ki
@@ -382,7 +387,11 @@ mod tests {
         assert!((p.kp - 2.0).abs() / 2.0 < 0.1, "{p:?}");
         assert!((p.ki - 24.0).abs() / 24.0 < 0.1, "{p:?}");
         // The placed roots are the closed loop's.
-        let real: Vec<_> = p.closed_loop_poles.iter().filter(|c| c.im.abs() < 1e-6).collect();
+        let real: Vec<_> = p
+            .closed_loop_poles
+            .iter()
+            .filter(|c| c.im.abs() < 1e-6)
+            .collect();
         assert_eq!(real.len(), 1);
         assert!((real[0].re + 11.0).abs() < 1e-6);
         let pair = p.closed_loop_poles.iter().find(|c| c.im > 1e-6).unwrap();

@@ -276,7 +276,13 @@ impl Default for SecondOrder {
 
 /// Central-difference Jacobian of the simulated output with respect to
 /// (b0, a1, a0), N x 3.
-fn jacobian(m: &SecondOrder, u: &[f64], d_s: f64, plus: &mut [f64], minus: &mut [f64]) -> DMatrix<f64> {
+fn jacobian(
+    m: &SecondOrder,
+    u: &[f64],
+    d_s: f64,
+    plus: &mut [f64],
+    minus: &mut [f64],
+) -> DMatrix<f64> {
     let p = m.params();
     let mut j = DMatrix::zeros(u.len(), 3);
     for c in 0..3 {
@@ -432,7 +438,11 @@ mod tests {
         let u = chirp(1500, 0.02);
         let y = gp.simulate(&u, 0.02);
         let f = fit_output_error(&u, &y, 0.02).unwrap();
-        for (got, want) in [(f.model.b0, 2900.0), (f.model.a1, 110.0), (f.model.a0, 2000.0)] {
+        for (got, want) in [
+            (f.model.b0, 2900.0),
+            (f.model.a1, 110.0),
+            (f.model.a0, 2000.0),
+        ] {
             assert!((got / want - 1.0).abs() < 1e-6, "{:?}", f.model);
         }
         assert!(f.fit_pct > 99.99);

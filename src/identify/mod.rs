@@ -93,14 +93,22 @@ pub struct Identification {
 fn test_settings(t: &StoredTest) -> (f64, f64, f64) {
     let p = &t.procedure_json;
     let f = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
-    (f(&p["pi"]["kp"]), f(&p["interval_s"]), f(&p["pi"]["command_limit_v"]))
+    (
+        f(&p["pi"]["kp"]),
+        f(&p["interval_s"]),
+        f(&p["pi"]["command_limit_v"]),
+    )
 }
 
 /// Refuses a test the fit cannot use: it must have completed, be recorded
 /// at every tick, and never have saturated the command or the load channel.
 fn check_linear(t: &StoredTest, samples: &[Sample], limit_v: f64) -> Result<(), String> {
     if t.status != Status::Completed {
-        return Err(format!("the test ended `{}`: {}", t.status.as_str(), t.reason));
+        return Err(format!(
+            "the test ended `{}`: {}",
+            t.status.as_str(),
+            t.reason
+        ));
     }
     if samples.len() as u64 != t.ticks || !t.decimation.is_empty() {
         return Err(format!(

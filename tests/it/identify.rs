@@ -84,17 +84,25 @@ fn nominal_identifies_gp_and_tune_gives_the_thesis_gains() {
     );
     // 30 s at 20 ms, plus the tick at which the sweep ends.
     assert_eq!(
-        q(format!("SELECT count(*) FROM samples WHERE test_id = {test_id}")),
+        q(format!(
+            "SELECT count(*) FROM samples WHERE test_id = {test_id}"
+        )),
         1501.0
     );
     let o = tune(&db, "al-d10", &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let t = json(&o);
     assert_eq!(t["identification"].as_i64(), Some(id));
-    assert!(rel(f(&t["kp"]), 2.0) < 0.1 && rel(f(&t["ki"]), 24.0) < 0.1, "{t}");
+    assert!(
+        rel(f(&t["kp"]), 2.0) < 0.1 && rel(f(&t["ki"]), 24.0) < 0.1,
+        "{t}"
+    );
     let cl = t["closed_loop_poles"].as_array().unwrap();
     assert_eq!(cl.len(), 3);
-    assert!(cl.iter().any(|p| (f(&p["re"]) + 11.0).abs() < 1e-6 && f(&p["im"]) == 0.0));
+    assert!(
+        cl.iter()
+            .any(|p| (f(&p["re"]) + 11.0).abs() < 1e-6 && f(&p["im"]) == 0.0)
+    );
     assert_eq!(q("SELECT count(*) FROM tunings".into()), 1.0);
 
     // A P+I run with the tuning names it and runs its gains.
@@ -123,9 +131,16 @@ fn nominal_identifies_gp_and_tune_gives_the_thesis_gains() {
         tid as f64
     );
     // Only with P+I, and only a tuning that exists.
-    let o = run_command(&db, "elastic", "al-d10", "mcs", &["--tuning", "latest"], &[])
-        .output()
-        .unwrap();
+    let o = run_command(
+        &db,
+        "elastic",
+        "al-d10",
+        "mcs",
+        &["--tuning", "latest"],
+        &[],
+    )
+    .output()
+    .unwrap();
     assert_eq!(o.status.code(), Some(2));
     let o = run(&["--tuning", "99"]);
     assert_eq!(o.status.code(), Some(2));
@@ -203,7 +218,14 @@ fn over_the_link_the_emulator_gives_the_in_process_model() {
     let local = identify_ok(&db, "al-d10", &args);
     assert_eq!(link["rig"], rig.as_str());
     assert_eq!(link["simulated"], false);
-    for k in ["model", "poles", "dc_gain", "fit_pct", "whiteness", "std_errors"] {
+    for k in [
+        "model",
+        "poles",
+        "dc_gain",
+        "fit_pct",
+        "whiteness",
+        "std_errors",
+    ] {
         assert_eq!(link[k], local[k], "{k}");
     }
 }
@@ -228,15 +250,26 @@ fn a_saturated_or_tripped_identification_gives_no_model() {
     );
     assert_eq!(sat.status.code(), Some(3));
     let err = String::from_utf8_lossy(&sat.stderr);
-    assert!(err.contains("valve command saturated") && err.contains("no model"), "{err}");
+    assert!(
+        err.contains("valve command saturated") && err.contains("no model"),
+        "{err}"
+    );
     let trip = identify(
         &db,
         "al-d10",
-        &["--rig", "nominal", "--set", "limits.load_kn={ max = 1.0, action = \"ramp-to-zero\" }"],
+        &[
+            "--rig",
+            "nominal",
+            "--set",
+            "limits.load_kn={ max = 1.0, action = \"ramp-to-zero\" }",
+        ],
     );
     assert_eq!(trip.status.code(), Some(3));
     let err = String::from_utf8_lossy(&trip.stderr);
-    assert!(err.contains("ended `limit`") && err.contains("load_kn"), "{err}");
+    assert!(
+        err.contains("ended `limit`") && err.contains("load_kn"),
+        "{err}"
+    );
     // Both tests are on record, neither has a model.
     assert_eq!(scalar(&db, "SELECT count(*) FROM tests"), 2.0);
     assert_eq!(scalar(&db, "SELECT count(*) FROM identifications"), 0.0);
