@@ -171,7 +171,7 @@ pub fn design(m: &SecondOrder, t: &DesignTargets, interval_s: f64) -> Result<PiD
         ));
     }
     let (sigma, zeta) = (t.dominant_root_rad_s, t.damping);
-    if !(sigma > 0.0 && sigma.is_finite()) || !(zeta > 0.0 && zeta.is_finite()) {
+    if !(sigma > 0.0 && sigma.is_finite() && zeta > 0.0 && zeta.is_finite()) {
         return refuse(format!(
             "the targets must be positive: dominant root {sigma} rad/s, damping {zeta}"
         ));
