@@ -747,9 +747,9 @@ fn query_readonly_answers_reads_and_refuses_writes() {
         scalar(&ro, "SELECT count(*) FROM sqlite_master"),
         scalar(&ro, "PRAGMA user_version"),
     );
-    // The tables of migrations 1-5 in sqlite_master (and the autoindex of
-    // `results`).
-    assert_eq!(before, (10, 1, 8, SCHEMA_VERSION));
+    // The tables of migrations 1-6 in sqlite_master (and the autoindexes
+    // of `results` and `identifications`, and the index of `tunings`).
+    assert_eq!(before, (10, 1, 12, SCHEMA_VERSION));
     assert_eq!(after, before);
     assert!(!dir.path().join("x.db").exists(), "ATTACH never ran");
     assert!(!Path::new("copy.db").exists(), "VACUUM INTO never ran");
