@@ -117,6 +117,21 @@ fn check_linear(t: &StoredTest, samples: &[Sample], limit_v: f64) -> Result<(), 
             t.ticks
         ));
     }
+    // Over the link, a command the front end got late was not applied (its
+    // DAC held the previous one): the recorded command is then not what the
+    // valve saw, and the fit would be wrong.
+    let count = |name: &str| {
+        t.results
+            .iter()
+            .find(|r| r.name == name)
+            .map_or(0.0, |r| r.value)
+    };
+    let (late, missed) = (count("link_late_commands"), count("link_missed_samples"));
+    if late > 0.0 || missed > 0.0 {
+        return Err(format!(
+            "the front end reported {late} late commands and {missed} missed samples: the recorded command is not what the valve got; repeat it on a less loaded host"
+        ));
+    }
     let sat = |pick: fn(&Sample) -> f64, at: f64| {
         let hits: Vec<&Sample> = samples.iter().filter(|s| pick(s).abs() >= at).collect();
         hits.first().map(|s| (s.t_s, hits.len()))

@@ -212,7 +212,20 @@ fn over_the_link_the_emulator_gives_the_in_process_model() {
     let rig = format!("udp://{}", emu.local_addr());
     let mut args = vec!["--seed", "9", "--rig", &rig];
     args.extend_from_slice(&short);
-    let link = identify_ok(&db, "al-d10", &args);
+    // A real-time link on a loaded host may miss a command deadline; the
+    // identification then refuses (the valve did not get the recorded
+    // command) and is repeated, at most three times.
+    let mut link = None;
+    for _ in 0..3 {
+        let o = identify(&db, "al-d10", &args);
+        if o.status.success() {
+            link = Some(json(&o));
+            break;
+        }
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains("late commands"), "{err}");
+    }
+    let link = link.expect("three identifications over the link missed deadlines");
     let mut args = vec!["--seed", "9"];
     args.extend_from_slice(&short);
     let local = identify_ok(&db, "al-d10", &args);
