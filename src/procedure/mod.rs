@@ -5,6 +5,7 @@
 mod campaign;
 mod limits;
 mod segments;
+mod sweep;
 mod waveform;
 
 use std::collections::BTreeMap;
@@ -12,10 +13,11 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-pub use campaign::{Campaign, CampaignRun, load as load_campaign};
+pub use campaign::{Campaign, CampaignRun, CampaignTuning, load as load_campaign};
 pub use limits::{EndCriteria, FractureAction, LimitAction, LimitSpec, Limits};
 pub(crate) use limits::{LIMIT_NAMES, Trip};
 pub use segments::{ControlMode, PositionLoop, Segment, Setup};
+pub use sweep::{SweepLaw, SweepSettings};
 pub use waveform::{Demand, WaveShape};
 
 use crate::control::{McsSettings, PiSettings};
@@ -37,6 +39,8 @@ pub enum Waveform {
     Ramp,
     /// A program of `[[segment]]`s, each in its own control mode.
     Segments,
+    /// A swept sine (`[sweep]`), as in an identification test (6.9).
+    Sweep,
 }
 
 /// The monotonic ramp of a tensile (stress-strain) procedure.
@@ -143,6 +147,9 @@ pub struct Procedure {
     /// Ramp settings (waveform `ramp`).
     #[serde(default)]
     pub ramp: Option<RampSettings>,
+    /// The swept sine of waveform `sweep`.
+    #[serde(default)]
+    pub sweep: Option<SweepSettings>,
     /// The program of waveform `segments`, in order.
     #[serde(default)]
     pub segment: Vec<Segment>,
@@ -279,6 +286,7 @@ impl Procedure {
         match self.waveform {
             Waveform::Segments => segments::validate_segments(&self.segment, c.file, c.text),
             Waveform::Ramp => self.validate_ramp(c),
+            Waveform::Sweep => sweep::validate(self, c),
             _ => self.validate_cyclic(c),
         }
     }
@@ -316,6 +324,11 @@ impl Procedure {
                 message: format!("{} (cyclic waveforms need it)", e.message),
                 ..e
             })?;
+        self.validate_amplitude(c)
+    }
+
+    /// Checks that exactly one amplitude key (or a per-specimen table) is given and positive.
+    fn validate_amplitude(&self, c: &Check) -> Result<(), DefinitionError> {
         let given = [
             self.amplitude_v.is_some(),
             self.amplitude_kn.is_some(),

@@ -92,13 +92,15 @@ fn migrations_create_tables_and_set_user_version() {
             "cycles",
             "decimation",
             "events",
+            "identifications",
             "results",
             "samples",
-            "tests"
+            "tests",
+            "tunings"
         ]
     );
-    // 0001_init to 0005_decimation.
-    assert_eq!(SCHEMA_VERSION, 5);
+    // 0001_init to 0006_identification.
+    assert_eq!(SCHEMA_VERSION, 6);
     assert_eq!(scalar(&store, "PRAGMA user_version"), SCHEMA_VERSION);
     let mode: String = rusqlite::Connection::open(&path)
         .and_then(|c| c.pragma_query_value(None, "journal_mode", |r| r.get(0)))
@@ -745,9 +747,9 @@ fn query_readonly_answers_reads_and_refuses_writes() {
         scalar(&ro, "SELECT count(*) FROM sqlite_master"),
         scalar(&ro, "PRAGMA user_version"),
     );
-    // The tables of migrations 1-5 in sqlite_master (and the autoindex of
-    // `results`).
-    assert_eq!(before, (10, 1, 8, SCHEMA_VERSION));
+    // The tables of migrations 1-6 in sqlite_master (and the autoindexes
+    // of `results` and `identifications`, and the index of `tunings`).
+    assert_eq!(before, (10, 1, 12, SCHEMA_VERSION));
     assert_eq!(after, before);
     assert!(!dir.path().join("x.db").exists(), "ATTACH never ran");
     assert!(!Path::new("copy.db").exists(), "VACUUM INTO never ran");
