@@ -29,6 +29,9 @@ pub struct CampaignArgs {
     /// Tests run in parallel (default: the available cores).
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// Who runs the campaign (default: SERVOTEST_OPERATOR, else the login name).
+    #[arg(long)]
+    pub operator: Option<String>,
 }
 
 fn fmt(v: f64, prec: usize) -> String {
@@ -44,7 +47,12 @@ pub fn campaign(a: CampaignArgs) -> Result<bool> {
     let home = project_dir();
     let (c, _path) = campaign::load(&a.file, &home.join("procedures"))?;
     let db = a.db.unwrap_or_else(default_db);
-    let tests = crate::exec::campaign::expand(&c, &db, &home);
+    let mut tests = crate::exec::campaign::expand(&c, &db, &home);
+    if let Some(op) = &a.operator {
+        for t in &mut tests {
+            t.request.operator = op.clone();
+        }
+    }
     // Create and migrate the database once, before the workers race to.
     crate::store::Store::open(&db)?;
     let jobs = a

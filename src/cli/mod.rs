@@ -3,11 +3,13 @@
 //! record written, 2 usage or definition error, 1 anything else).
 
 mod analyze;
+mod calibration;
 mod campaign;
 mod emulator;
 mod plot;
 mod query;
 mod run;
+mod verify;
 
 use std::path::PathBuf;
 
@@ -82,6 +84,12 @@ enum Command {
     Plot(plot::FigureArgs),
     /// Write a self-contained HTML report of a test.
     Report(plot::FigureArgs),
+    /// Recompute the seals of recorded tests and say which are intact.
+    Verify(verify::VerifyArgs),
+    /// Record a correction of an ended test's result (a new row; the record is never edited).
+    Correct(verify::CorrectArgs),
+    /// Keep the verification records (ISO 7500-1, ISO 9513) of the frame's transducers.
+    Calibration(calibration::CalibrationArgs),
     /// Run a read-only SQL query on the database.
     Sql {
         /// The query (SELECT, WITH, EXPLAIN, read-only PRAGMA).
@@ -139,6 +147,13 @@ where
             Ok(false) => Err(anyhow::anyhow!("some campaign tests could not run")),
             Err(e) => Err(e),
         },
+        Command::Verify(a) => match verify::verify(a) {
+            Ok(true) => Ok(()),
+            Ok(false) => return EXIT_FAILURE,
+            Err(e) => Err(e),
+        },
+        Command::Correct(a) => verify::correct(a),
+        Command::Calibration(a) => calibration::calibration(a),
         Command::Analyze(a) => return analyze::analyze(a),
         Command::RigEmulator(a) => return emulator::rig_emulator(a),
         Command::Specimens { json } => query::specimens(json),

@@ -98,7 +98,7 @@ fn open_existing(db: &Path) -> Result<Store> {
             db.display()
         );
     }
-    Store::open_readonly(db).with_context(|| format!("opening {}", db.display()))
+    Store::open_for_reading(db).with_context(|| format!("opening {}", db.display()))
 }
 
 /// `results`: tests in creation order.
@@ -170,6 +170,15 @@ pub fn test_json(t: &StoredTest) -> serde_json::Value {
         "specimen_definition": t.specimen_json,
         "rig_definition": t.rig_json,
         "decimation": t.decimation,
+        "samples": t.samples,
+        "operator": t.operator,
+        "procedure_sha256": t.procedure_sha256,
+        "specimen_sha256": t.specimen_sha256,
+        "overrides": t.overrides,
+        "warnings": t.warnings,
+        "calibrations": t.calibrations,
+        "seal": t.seal,
+        "corrections": t.corrections,
     })
 }
 
@@ -252,7 +261,10 @@ pub fn print_human(t: &StoredTest) {
         t.id, t.procedure, t.specimen, t.controller, t.rig, t.seed
     );
     println!("status: {} ({})", t.status.as_str(), t.reason);
-    println!("ran {} ticks, {:.3} s", t.ticks, t.duration_s);
+    if t.status != crate::record::Status::Running {
+        println!("ran {} ticks, {:.3} s", t.ticks, t.duration_s);
+    }
+    print_provenance(t);
     if let Some(line) = mcs_settings_line(&t.controller_json) {
         println!("{line}");
     }
@@ -268,6 +280,56 @@ pub fn print_human(t: &StoredTest) {
                 d.first_tick, d.last_tick, d.factor, d.rows_kept, d.rows_skipped
             );
         }
+    }
+}
+
+/// The samples kept, who ran it, the calibrations in force, the seal and
+/// corrections, in a few lines.
+fn print_provenance(t: &StoredTest) {
+    let sp = &t.samples;
+    match (sp.first_tick, sp.last_tick) {
+        (Some(a), Some(b)) => println!(
+            "samples kept: {} (ticks {a}..={b}, t = {:.3}..{:.3} s)",
+            sp.kept,
+            sp.t_first_s.unwrap_or(f64::NAN),
+            sp.t_last_s.unwrap_or(f64::NAN)
+        ),
+        _ => println!("samples kept: 0"),
+    }
+    println!(
+        "operator: {}  host: {}  servotest {} ({})",
+        t.operator, t.host, t.software_version, t.git_revision
+    );
+    for c in &t.calibrations {
+        match &c.calibration {
+            Some(k) => println!(
+                "calibration {}: class {}, verified {}, due {} ({}){}",
+                c.channel,
+                k.class,
+                k.verified,
+                k.due,
+                c.state,
+                if k.certificate.is_empty() {
+                    String::new()
+                } else {
+                    format!(", certificate {}", k.certificate)
+                }
+            ),
+            None => println!("calibration {}: missing", c.channel),
+        }
+    }
+    for w in &t.warnings {
+        println!("warning: {w}");
+    }
+    match &t.seal {
+        Some(s) => println!("sealed: {s}"),
+        None => println!("sealed: not yet"),
+    }
+    for c in &t.corrections {
+        println!(
+            "correction {} by {} on {}: {} {} -> {} ({})",
+            c.id, c.operator, c.created, c.target, c.old_value, c.new_value, c.reason
+        );
     }
 }
 
@@ -308,7 +370,12 @@ pub fn export(id: i64, db: &Path, csv: &Path) -> Result<()> {
 /// `sql`: read-only query, as an aligned table or CSV.
 pub fn sql(query: &str, db: &Path, as_csv: bool) -> Result<()> {
     let store =
-        Store::open_readonly(db).with_context(|| format!("opening {} read-only", db.display()))?;
+        Store::open_for_reading(db).with_context(|| format!("opening {} read-only", db.display()))?;
+    for id in store.judged_dead() {
+        eprintln!(
+            "servotest: note: test {id} is stored `running` but the process recording it is gone: it is interrupted (the database is read-only here, so the stored status is not updated)"
+        );
+    }
     let t = store.query_readonly(query)?;
     if as_csv {
         let mut w = csv::Writer::from_writer(std::io::stdout());

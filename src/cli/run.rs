@@ -8,7 +8,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use clap::Args;
 
 use super::{EXIT_EARLY, EXIT_FAILURE, EXIT_OK, EXIT_USAGE, default_db, project_dir};
-use crate::exec::session::{ControllerKind, RigChoice, SessionError, TestRequest, run_request};
+use crate::exec::session::{
+    ControllerKind, RigChoice, SessionError, TestRequest, default_operator, run_request,
+};
 use crate::live::{DEFAULT_URL, LiveConfig, check_url};
 use crate::record::Status;
 
@@ -47,6 +49,9 @@ pub struct RunArgs {
     /// Stream the test to a running Rerun viewer (default rerun+http://127.0.0.1:9876/proxy).
     #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = DEFAULT_URL, value_parser = check_url)]
     pub live: Option<String>,
+    /// Who runs the test, recorded with it (default: SERVOTEST_OPERATOR, else the login name).
+    #[arg(long)]
+    pub operator: Option<String>,
 }
 
 /// Runs `servotest run`; returns the exit code.
@@ -70,6 +75,7 @@ pub fn run(a: RunArgs) -> i32 {
         db: db.clone(),
         project_dir: project_dir(),
         live: (live != LiveConfig::default()).then_some(live),
+        operator: a.operator.unwrap_or_else(default_operator),
     };
     // Ctrl-C / SIGTERM end the test through the executive, which makes the
     // rig safe; the record is then finished as `interrupted`.

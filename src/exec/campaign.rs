@@ -83,6 +83,7 @@ pub fn expand(campaign: &Campaign, db: &Path, project_dir: &Path) -> Vec<Campaig
                         db: db.to_path_buf(),
                         project_dir: project_dir.to_path_buf(),
                         live: None,
+                        operator: super::session::default_operator(),
                     },
                 });
             }

@@ -15,7 +15,9 @@ use crate::procedure::{self, Demand};
 use crate::record::{ResultValue, Sample, Status, TestHeader};
 use crate::rig::{AnyRig, EshParams, EshRig, NominalRig, Rig, UdpRig};
 use crate::specimen;
-use crate::store::{CHUNK_ROWS, EventWriter, Recorder, Store, StoreError, StoredTest};
+use crate::store::{
+    CHUNK_ROWS, EventWriter, InForce, Provenance, Recorder, Store, StoreError, StoredTest,
+};
 
 pub use crate::control::ControllerKind;
 pub use crate::rig::RigChoice;
@@ -45,6 +47,28 @@ pub struct TestRequest {
     pub project_dir: PathBuf,
     /// Live view (Rerun file and/or viewer, progress bar); `None`: none.
     pub live: Option<LiveConfig>,
+    /// Who runs it (recorded with the test).
+    pub operator: String,
+}
+
+/// The operator recorded when none is given: `SERVOTEST_OPERATOR`, else
+/// the login name (`USER`, `LOGNAME`), else `unknown`.
+pub fn default_operator() -> String {
+    ["SERVOTEST_OPERATOR", "USER", "LOGNAME"]
+        .iter()
+        .filter_map(|v| std::env::var(v).ok())
+        .map(|v| v.trim().to_string())
+        .find(|v| !v.is_empty())
+        .unwrap_or_else(|| "unknown".into())
+}
+
+/// The calibrations in force today on `db` (none when it does not exist).
+fn calibrations_in_force(db: &std::path::Path) -> Result<Vec<InForce>, SessionError> {
+    let day = crate::store::today();
+    if !db.exists() {
+        return Ok(crate::store::in_force(&[], day));
+    }
+    Ok(Store::open_for_reading(db)?.calibrations_in_force(day)?)
 }
 
 /// Why a run could not produce a record.
@@ -287,6 +311,38 @@ fn recorder_results(
     }
 }
 
+/// Stores the cycles and events, analyses the stored samples (only when
+/// every tick was kept) and finishes (and seals) the record.
+fn store_outcome(
+    store: &mut Store,
+    id: i64,
+    cycles: &[crate::record::CycleRow],
+    events: &[crate::record::Event],
+    outcome: &mut crate::record::TestOutcome,
+    per_tick: bool,
+    spec: &specimen::Specimen,
+    proc: &procedure::Procedure,
+) -> Result<(), StoreError> {
+    store.insert_cycles(id, cycles)?;
+    store.insert_events(id, events)?;
+    let samples = if per_tick {
+        store.samples(id)?
+    } else {
+        Vec::new()
+    };
+    let mut out = outcome.clone();
+    out.results
+        .extend(crate::analysis::record::analyze_record(
+            &samples,
+            cycles,
+            spec,
+            proc,
+        ));
+    store.finish_test(id, &out)?;
+    *outcome = out;
+    Ok(())
+}
+
 /// Runs one test into the database and returns its stored record.
 pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, SessionError> {
     let (spec, spec_path) = specimen::load_with_sets(
@@ -349,14 +405,39 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
         }
         None => None,
     };
+    let calibrations = calibrations_in_force(&req.db)?;
+    if let Some(why) = crate::store::calibration_unmet(
+        &calibrations,
+        proc.require_calibration,
+        proc.calibration_class,
+    ) {
+        let field = if proc.calibration_class.is_some() {
+            "calibration_class"
+        } else {
+            "require_calibration"
+        };
+        return Err(DefinitionError::other(
+            &loaded.path,
+            format!("{field}: the test cannot start: {why} in {} (servotest calibration list)", req.db.display()),
+        )
+        .into());
+    }
+    let cal_warnings = crate::store::calibration_warnings(&calibrations);
+    warnings.extend(cal_warnings.iter().cloned());
+    let provenance = Provenance {
+        host: host_name(),
+        software_version: env!("CARGO_PKG_VERSION").into(),
+        git_revision: env!("SERVOTEST_GIT_REV").into(),
+        operator: req.operator.clone(),
+        procedure_text: std::fs::read_to_string(&loaded.path).unwrap_or_default(),
+        specimen_text: std::fs::read_to_string(&spec_path).unwrap_or_default(),
+        overrides: req.sets.iter().chain(&req.specimen_sets).cloned().collect(),
+        warnings: warnings.clone(),
+        calibrations,
+    };
     let mut store = Store::open(&req.db)?;
     let interrupted_on_open = store.interrupted_on_open();
-    let id = store.create_test(
-        &header,
-        &host_name(),
-        env!("CARGO_PKG_VERSION"),
-        env!("SERVOTEST_GIT_REV"),
-    )?;
+    let id = store.create_test_with(&header, &provenance)?;
     let rec = Recorder::start(&req.db, id, CHUNK_ROWS)?;
     if let Some(live) = &live {
         live.begin(id, &header);
@@ -383,23 +464,34 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
     // The complete list is stored below; the live writer only has to be done first.
     sink.events.finish();
     let per_tick = recorder_results(sink.rec.finish(), &mut outcome);
-    // Analysis reads the stored record (samples only when every tick was kept).
-    store.insert_cycles(id, &report.cycles)?;
-    store.insert_events(id, &report.events)?;
-    let samples = if per_tick {
-        store.samples(id)?
-    } else {
-        Vec::new()
-    };
-    outcome
-        .results
-        .extend(crate::analysis::record::analyze_record(
-            &samples,
-            &report.cycles,
-            &spec,
-            proc,
-        ));
-    store.finish_test(id, &outcome)?;
+    if let Err(e) = store_outcome(
+        &mut store,
+        id,
+        &report.cycles,
+        &report.events,
+        &mut outcome,
+        per_tick,
+        &spec,
+        proc,
+    ) {
+        // The database refused the end of the record (full, locked): end it
+        // `aborted` with the reason and no results, keeping every sample
+        // committed; if even that fails the test reads `interrupted` once
+        // this process is gone (its run lock is released).
+        outcome.status = Status::Aborted;
+        outcome.reason = format!("the record could not be completed: {e}; {}", outcome.reason);
+        outcome.results.clear();
+        match store.finish_test(id, &outcome) {
+            Ok(()) => {}
+            // Finished, but the seal could not be written: the next
+            // writable open (or reader) seals it.
+            Err(StoreError::Sealed { .. }) => warnings.push(format!(
+                "the record of test {id} is finished but not sealed yet ({e}); the next servotest command on {} seals it",
+                req.db.display()
+            )),
+            Err(_) => return Err(e.into()),
+        }
+    }
     let stored = store
         .get_test(id)?
         .ok_or_else(|| SessionError::Other(format!("test {id} vanished from the database")))?;

@@ -171,6 +171,14 @@ pub struct Procedure {
     /// Analysis settings (offset, supplied modulus).
     #[serde(default)]
     pub analysis: AnalysisSettings,
+    /// Refuse to start unless the load cell and the extensometer each have
+    /// a calibration in force that is not overdue (`servotest calibration`).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub require_calibration: bool,
+    /// The class the load cell (ISO 7500-1) and extensometer (ISO 9513)
+    /// must have at least, e.g. 1 for ISO 6892-1; implies `require_calibration`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration_class: Option<f64>,
 }
 
 /// The file and text a procedure is validated against, for its errors.
@@ -242,6 +250,9 @@ impl Procedure {
         self.validate_pi(&c)?;
         self.validate_rig(&c)?;
         self.validate_analysis(&c)?;
+        if let Some(class) = self.calibration_class {
+            c.pos("calibration_class", class)?;
+        }
         segments::validate_modes(self.setup.as_ref(), &self.position, file, text)?;
         self.limits.validate(file, text)?;
         self.end.validate(file, text)?;

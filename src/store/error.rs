@@ -120,6 +120,141 @@ pub enum StoreError {
     /// The recorder's writer thread panicked.
     #[error("the sample recorder's writer thread panicked")]
     RecorderPanicked,
+    /// Another connection held the write lock longer than the busy timeout.
+    #[error(
+        "database {} is locked: another process held its write lock for more than {:.1} s while this one tried to {op} (SERVOTEST_BUSY_TIMEOUT_MS sets the wait)",
+        path.display(), timeout.as_secs_f64()
+    )]
+    Locked {
+        /// The database path.
+        path: PathBuf,
+        /// What the store was doing.
+        op: &'static str,
+        /// The wait that ran out.
+        timeout: Duration,
+    },
+    /// The file is not a SQLite database at all.
+    #[error("{} is not a SQLite database ({source})", path.display())]
+    NotADatabase {
+        /// The file.
+        path: PathBuf,
+        /// SQLite's error.
+        source: rusqlite::Error,
+    },
+    /// The file is a damaged (truncated or corrupt) SQLite database.
+    #[error("database {} is damaged (truncated or corrupt): {source}", path.display())]
+    Damaged {
+        /// The file.
+        path: PathBuf,
+        /// SQLite's error.
+        source: rusqlite::Error,
+    },
+    /// A SQLite file that another application made.
+    #[error("{} is not a servotest database: {detail}", path.display())]
+    Foreign {
+        /// The file.
+        path: PathBuf,
+        /// What gave it away.
+        detail: String,
+    },
+    /// The database (or its folder) cannot be written.
+    #[error(
+        "database {} is read-only ({why}): it cannot record; results, show, export, sql and verify can read it",
+        path.display()
+    )]
+    ReadOnly {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        why: String,
+    },
+    /// The disk, or the database's size limit, is full.
+    #[error(
+        "database {} is full (the disk, or its size limit): {op} failed; everything committed before is kept",
+        path.display()
+    )]
+    Full {
+        /// The file.
+        path: PathBuf,
+        /// What the store was doing.
+        op: &'static str,
+    },
+    /// An older schema on a database this process cannot upgrade.
+    #[error(
+        "database {} has schema version {found} (this servotest reads {}) and cannot be upgraded here: {why}",
+        path.display(), SCHEMA_VERSION
+    )]
+    NeedsUpgrade {
+        /// The file.
+        path: PathBuf,
+        /// Its `user_version`.
+        found: i64,
+        /// Why the upgrade failed.
+        why: String,
+    },
+    /// The run lock file could not be made or taken.
+    #[error("run lock {}: {source}", path.display())]
+    Lock {
+        /// The lock file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// A test that has ended cannot be finished again or edited.
+    #[error(
+        "test {id} has ended ({status}) and its record is sealed: it cannot be changed; record a correction (servotest correct)"
+    )]
+    Sealed {
+        /// The test id.
+        id: i64,
+        /// Its status.
+        status: String,
+    },
+    /// A calibration record is not valid.
+    #[error("calibration add: {0}")]
+    BadCalibration(String),
+    /// A correction is not valid.
+    #[error("correct: {0}")]
+    BadCorrection(String),
+}
+
+impl StoreError {
+    /// A SQLite error at `op` on `path`, as the most telling variant: a
+    /// lock held past the busy timeout, a full disk, a file that is not a
+    /// database or is damaged, a read-only file; else [`StoreError::Sql`].
+    pub fn classify(path: &Path, op: &'static str, source: rusqlite::Error) -> StoreError {
+        use rusqlite::ErrorCode as C;
+        let path = path.to_path_buf();
+        match source.sqlite_error_code() {
+            Some(C::DatabaseBusy) | Some(C::DatabaseLocked) => StoreError::Locked {
+                path,
+                op,
+                timeout: busy_timeout(),
+            },
+            Some(C::DiskFull) => StoreError::Full { path, op },
+            Some(C::NotADatabase) => StoreError::NotADatabase { path, source },
+            Some(C::DatabaseCorrupt) => StoreError::Damaged { path, source },
+            Some(C::ReadOnly) => StoreError::ReadOnly {
+                path,
+                why: source.to_string(),
+            },
+            _ => StoreError::Sql { path, op, source },
+        }
+    }
+
+    /// [`StoreError::classify`] for errors while opening (plain ones stay
+    /// [`StoreError::Open`]).
+    pub fn classify_open(path: &Path, source: rusqlite::Error) -> StoreError {
+        match StoreError::classify(path, "open", source) {
+            StoreError::Sql { path, source, .. } => StoreError::Open { path, source },
+            e => e,
+        }
+    }
+
+    /// Whether the disk or the size limit was full.
+    pub fn is_full(&self) -> bool {
+        matches!(self, StoreError::Full { .. })
+    }
 }
 
 /// Result with [`StoreError`].

@@ -13,16 +13,24 @@
 //!   the file, and a killed process (SIGKILL) loses nothing that was
 //!   committed (`tests/it/kill.rs`). FULL would add an fsync to every
 //!   recorder commit for no gain in consistency;
-//! * marks tests left `running` by a process that died as `interrupted`
-//!   when the database is next opened read-write;
+//! * refuses files that are not servotest databases, and writing to
+//!   read-only ones (`open`);
+//! * judges whether a `running` test's writer is alive by the OS lock it
+//!   holds (`liveness`): a writable open marks dead ones `interrupted`, and
+//!   every reader ([`Store::open_for_reading`]) sees them so;
+//! * seals each ended test (`seal`) and verifies seals; triggers freeze the
+//!   rows of ended tests; corrections are new rows (`provenance`);
+//! * keeps the frame's calibration records and those in force per test
+//!   (`calibration`);
 //! * stores and reads back [`TestHeader`]s, [`TestOutcome`]s and
 //!   [`Sample`]s, exports samples as CSV, and runs user SQL that is checked
 //!   to be read-only ([`Store::query_readonly`]);
 //! * records samples from the control loop on a background thread without
 //!   allocating per sample ([`Recorder`]).
 //!
-//! Files: `schema` (migrations), `error`, this file (the `tests` table and
-//! connections), `samples` (insert, read back, CSV export), `tables`
+//! Files: `schema` (migrations), `error`, `open` (opening and recovery),
+//! `liveness`, `provenance` (creating, finishing and correcting tests),
+//! `seal`, `calibration`, this file (reading the `tests` table), `samples` (insert, read back, CSV export), `tables`
 //! (cycles, events, campaigns, decimation), `query` (the read-only SQL
 //! gateway), `recorder` and `events` (the background writers), `warm_start`.
 //!
@@ -31,16 +39,29 @@
 //! negative; [`Store`] converts them back. SQLite stores NaN as NULL; the
 //! store reads NULL reals back as NaN.
 
+mod calibration;
 mod error;
 mod events;
+mod liveness;
+mod open;
+mod provenance;
 mod query;
 mod recorder;
 mod samples;
 mod schema;
+mod seal;
 mod tables;
 mod warm_start;
 
+pub use calibration::{
+    CHANNELS, Calibration, InForce, NewCalibration, REQUIRED_CHANNELS, in_force, parse_date, today,
+    unmet as calibration_unmet, warnings as calibration_warnings,
+};
 pub use error::{Result, StoreError};
+pub use liveness::{RunLock, lock_dir, writer_alive};
+pub use open::read_only_reason;
+pub use provenance::{Correction, Provenance, SampleSpan};
+pub use seal::{PARTS, SEAL_ALGORITHM, TRIGGERS, Verdict, VerifyReport, sha256_hex};
 pub use events::{EVENT_QUEUE, EventWriter};
 pub use query::QueryTable;
 pub use recorder::{CHUNK_ROWS, FLUSH_INTERVAL, QUEUE_CHUNKS, Recorder, RecorderStats};
@@ -49,6 +70,7 @@ pub use schema::SCHEMA_VERSION;
 use schema::*;
 pub use warm_start::FinalGains;
 
+use std::cell::RefCell;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, SystemTime};
@@ -73,11 +95,31 @@ use crate::record::{CycleRow, Event, ResultValue, Sample, Status, TestHeader, Te
 /// page size (SQLite only applies it to an empty file).
 pub const PAGE_SIZE: i64 = 16_384;
 
-/// How long a connection waits for another connection's write lock.
-const BUSY_TIMEOUT: Duration = Duration::from_secs(5);
+/// How long a connection waits for another connection's write lock, unless
+/// `SERVOTEST_BUSY_TIMEOUT_MS` says otherwise ([`busy_timeout`]). Writers
+/// hold the lock for one recorder chunk (tens of milliseconds) or one
+/// short end-of-test transaction, so 10 s is generous on a busy machine.
+pub const DEFAULT_BUSY_TIMEOUT: Duration = Duration::from_secs(10);
 
-/// The reason stored for tests found `running` when the database is opened.
-pub const INTERRUPTED_REASON: &str = "found unfinished when the database was next opened";
+/// The wait for another connection's write lock: `SERVOTEST_BUSY_TIMEOUT_MS`
+/// (milliseconds) when set to a number, else [`DEFAULT_BUSY_TIMEOUT`].
+pub fn busy_timeout() -> Duration {
+    std::env::var("SERVOTEST_BUSY_TIMEOUT_MS")
+        .ok()
+        .and_then(|v| v.trim().parse::<u64>().ok())
+        .map_or(DEFAULT_BUSY_TIMEOUT, Duration::from_millis)
+}
+
+/// `PRAGMA application_id` of a servotest database (`'SRVT'`).
+pub const APPLICATION_ID: i64 = 0x5352_5654;
+
+/// The reason stored for tests found `running` whose writer is gone.
+pub const INTERRUPTED_REASON: &str =
+    "the process recording it ended before the test did (found by its released lock)";
+
+/// The reason shown (not stored) for such a test on a database this
+/// process cannot write.
+pub const JUDGED_DEAD_REASON: &str = "the process recording it ended before the test did (found by its released lock; the database is read-only here, so this is not stored)";
 
 /// Header row of [`Store::export_csv`]; also the order of the sample columns.
 pub const CSV_HEADER: [&str; 12] = [
@@ -131,6 +173,8 @@ pub struct TestSummary {
     pub reason: String,
     /// Ticks executed (0 while running).
     pub ticks: u64,
+    /// Who ran it.
+    pub operator: String,
 }
 
 /// A test as stored: every column of `tests` plus its results.
@@ -180,6 +224,28 @@ pub struct StoredTest {
     /// What the recorder decimated, in tick order; empty: every sample
     /// offered was stored.
     pub decimation: Vec<DecimationRange>,
+    /// Who ran it (`--operator`, `SERVOTEST_OPERATOR` or the login name).
+    pub operator: String,
+    /// The procedure file's exact text and its SHA-256.
+    pub procedure_text: String,
+    /// SHA-256 of `procedure_text`, hex.
+    pub procedure_sha256: String,
+    /// The specimen file's exact text.
+    pub specimen_text: String,
+    /// SHA-256 of `specimen_text`, hex.
+    pub specimen_sha256: String,
+    /// The `--set` overrides, in order.
+    pub overrides: Vec<String>,
+    /// What the run warned about (calibration overdue or missing, ...).
+    pub warnings: Vec<String>,
+    /// The samples actually kept, and the ticks and time they cover.
+    pub samples: SampleSpan,
+    /// The calibrations in force when it ran.
+    pub calibrations: Vec<InForce>,
+    /// Its seal (hex), once sealed.
+    pub seal: Option<String>,
+    /// Corrections recorded after it ended, oldest first.
+    pub corrections: Vec<Correction>,
 }
 
 /// One tick range that the [`Recorder`] decimated (a row of `decimation`).
@@ -204,6 +270,11 @@ pub struct Store {
     conn: Connection,
     path: PathBuf,
     interrupted: usize,
+    /// The run locks of the tests this store created and has not finished.
+    locks: RefCell<Vec<RunLock>>,
+    /// Tests stored `running` whose writer is gone, found by a reader that
+    /// could not mark them (a read-only database): read as interrupted.
+    judged_dead: Vec<i64>,
 }
 
 /// Attaches the database path and an operation name to SQLite errors.
@@ -213,11 +284,7 @@ trait Ctx<T> {
 
 impl<T> Ctx<T> for rusqlite::Result<T> {
     fn ctx(self, store: &Store, op: &'static str) -> Result<T> {
-        self.map_err(|source| StoreError::Sql {
-            path: store.path.clone(),
-            op,
-            source,
-        })
+        self.map_err(|source| StoreError::classify(&store.path, op, source))
     }
 }
 
@@ -243,12 +310,14 @@ impl Store {
         f: impl FnOnce(&rusqlite::Transaction<'_>, &dyn Fn(rusqlite::Error) -> StoreError) -> Result<T>,
     ) -> Result<T> {
         let path = self.path.clone();
-        let sql_err = move |source| StoreError::Sql {
-            path: path.clone(),
-            op,
-            source,
-        };
-        let tx = self.conn.transaction().map_err(&sql_err)?;
+        let sql_err = move |source| StoreError::classify(&path, op, source);
+        // Immediate: take the write lock (waiting up to the busy timeout)
+        // before reading, so a concurrent commit cannot make SQLite refuse
+        // the upgrade from read to write (SQLITE_BUSY_SNAPSHOT).
+        let tx = self
+            .conn
+            .transaction_with_behavior(TransactionBehavior::Immediate)
+            .map_err(&sql_err)?;
         let out = f(&tx, &sql_err)?;
         tx.commit().map_err(&sql_err)?;
         Ok(out)
@@ -256,191 +325,14 @@ impl Store {
 }
 
 const SUMMARY_COLUMNS: &str =
-    "id, created, specimen, procedure, controller, rig, seed, status, reason, ticks";
+    "id, created, specimen, procedure, controller, rig, seed, status, reason, ticks, operator";
 
 const TEST_COLUMNS: &str = "id, created, host, software_version, git_revision, specimen, \
      procedure, controller, rig, seed, procedure_json, specimen_json, controller_json, \
-     rig_json, status, reason, ticks, duration_s, finished";
+     rig_json, status, reason, ticks, duration_s, finished, operator, procedure_text, \
+     procedure_sha256, specimen_text, specimen_sha256, overrides_json, warnings_json";
 
 impl Store {
-    /// Opens (creating it and its parent directories if needed) the database
-    /// at `path` for reading and writing, applies pending migrations, and
-    /// marks tests left `running` as `interrupted`
-    /// (see [`Store::interrupted_on_open`]).
-    ///
-    /// Marking assumes no other process is running a test on this database
-    /// right now; if one is, its test shows `interrupted` until it calls
-    /// [`Store::finish_test`], which overwrites the status.
-    pub fn open(path: &Path) -> Result<Store> {
-        Store::open_rw(path, true)
-    }
-
-    /// Opens an existing database read-only (`SQLITE_OPEN_READ_ONLY`, plus
-    /// `PRAGMA query_only`), as used by the `sql` command. Does not migrate
-    /// and does not mark interrupted tests.
-    pub fn open_readonly(path: &Path) -> Result<Store> {
-        if !path.exists() {
-            return Err(StoreError::NotFound { path: path.into() });
-        }
-        let open_err = |source| StoreError::Open {
-            path: path.into(),
-            source,
-        };
-        let flags = OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX;
-        let conn = Connection::open_with_flags(path, flags).map_err(open_err)?;
-        conn.busy_timeout(BUSY_TIMEOUT).map_err(open_err)?;
-        conn.pragma_update(None, "query_only", true)
-            .map_err(open_err)?;
-        check_version(&conn, path)?;
-        Ok(Store {
-            conn,
-            path: path.into(),
-            interrupted: 0,
-        })
-    }
-
-    /// Read-write open; `recover` marks `running` tests `interrupted`. The
-    /// recorder opens with `recover = false`: its own test is running.
-    fn open_rw(path: &Path, recover: bool) -> Result<Store> {
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|source| StoreError::CreateDir {
-                path: dir.into(),
-                source,
-            })?;
-        }
-        let open_err = |source| StoreError::Open {
-            path: path.into(),
-            source,
-        };
-        let mut conn = Connection::open(path).map_err(open_err)?;
-        conn.busy_timeout(BUSY_TIMEOUT).map_err(open_err)?;
-        // Refuse a newer database before touching it (even its journal mode).
-        check_version(&conn, path)?;
-        // Only takes effect on a new, empty file (see `PAGE_SIZE`).
-        conn.pragma_update(None, "page_size", PAGE_SIZE)
-            .map_err(open_err)?;
-        conn.pragma_update_and_check(None, "journal_mode", "WAL", |r| r.get::<_, String>(0))
-            .map_err(open_err)?;
-        conn.pragma_update(None, "synchronous", "NORMAL")
-            .map_err(open_err)?;
-        conn.pragma_update(None, "foreign_keys", true)
-            .map_err(open_err)?;
-        migrate(&mut conn, path)?;
-        let mut store = Store {
-            conn,
-            path: path.into(),
-            interrupted: 0,
-        };
-        if recover {
-            store.interrupted = store.mark_interrupted()?;
-        }
-        Ok(store)
-    }
-
-    fn mark_interrupted(&self) -> Result<usize> {
-        self.conn
-            .execute(
-                "UPDATE tests SET status = 'interrupted', reason = ?1, \
-                 ticks = COALESCE((SELECT max(tick) + 1 FROM samples WHERE test_id = tests.id), 0), \
-                 duration_s = COALESCE((SELECT max(t_s) FROM samples WHERE test_id = tests.id), 0) \
-                 WHERE status = 'running'",
-                [INTERRUPTED_REASON],
-            )
-            .ctx(self, "mark unfinished tests interrupted")
-    }
-
-    /// How many `running` tests [`Store::open`] marked `interrupted`
-    /// (always 0 for [`Store::open_readonly`]).
-    pub fn interrupted_on_open(&self) -> usize {
-        self.interrupted
-    }
-
-    /// The database path this store was opened with.
-    pub fn path(&self) -> &Path {
-        &self.path
-    }
-
-    /// Inserts a new test with status `running` and returns its id.
-    pub fn create_test(
-        &self,
-        header: &TestHeader,
-        host: &str,
-        software_version: &str,
-        git_revision: &str,
-    ) -> Result<i64> {
-        let json = |v: &serde_json::Value| v.to_string();
-        self.conn
-            .execute(
-                "INSERT INTO tests (created, host, software_version, git_revision, specimen, \
-                 procedure, controller, rig, seed, procedure_json, specimen_json, \
-                 controller_json, rig_json, status, reason, ticks, duration_s, finished) \
-                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, 'running', '', 0, 0, NULL)",
-                rusqlite::params![
-                    utc_iso8601(SystemTime::now()),
-                    host,
-                    software_version,
-                    git_revision,
-                    header.specimen,
-                    header.procedure,
-                    header.controller,
-                    header.rig,
-                    header.seed as i64, // two's complement, see module doc
-                    json(&header.procedure_json),
-                    json(&header.specimen_json),
-                    json(&header.controller_json),
-                    json(&header.rig_json),
-                ],
-            )
-            .ctx(self, "create test")?;
-        Ok(self.conn.last_insert_rowid())
-    }
-
-    /// Records how test `id` ended: status, reason, ticks, duration, the
-    /// finish time, and its results (replacing any stored before), in one
-    /// transaction.
-    pub fn finish_test(&self, id: i64, outcome: &TestOutcome) -> Result<()> {
-        let ticks = to_i64(outcome.ticks, "ticks")?;
-        let tx = self.conn.unchecked_transaction().ctx(self, "begin")?;
-        let n = tx
-            .execute(
-                "UPDATE tests SET status = ?2, reason = ?3, ticks = ?4, duration_s = ?5, \
-                 finished = ?6 WHERE id = ?1",
-                rusqlite::params![
-                    id,
-                    outcome.status.as_str(),
-                    outcome.reason,
-                    ticks,
-                    outcome.duration_s,
-                    utc_iso8601(SystemTime::now()),
-                ],
-            )
-            .ctx(self, "finish test")?;
-        if n == 0 {
-            return Err(StoreError::NoSuchTest(id));
-        }
-        tx.execute("DELETE FROM results WHERE test_id = ?1", [id])
-            .ctx(self, "replace results")?;
-        {
-            let mut insert = tx
-                .prepare_cached(
-                    "INSERT INTO results (test_id, name, value, unit) VALUES (?1, ?2, ?3, ?4)",
-                )
-                .ctx(self, "insert results")?;
-            for (i, r) in outcome.results.iter().enumerate() {
-                if outcome.results[..i].iter().any(|p| p.name == r.name) {
-                    return Err(StoreError::DuplicateResult {
-                        id,
-                        name: r.name.clone(),
-                    });
-                }
-                insert
-                    .execute(rusqlite::params![id, r.name, r.value, r.unit])
-                    .ctx(self, "insert results")?;
-            }
-        }
-        tx.commit().ctx(self, "commit finished test")
-    }
-
     /// The tests matching `filter`, oldest first.
     pub fn list_tests(&self, filter: &TestFilter) -> Result<Vec<TestSummary>> {
         if let Some(s) = &filter.status
@@ -454,7 +346,6 @@ impl Store {
             ("specimen", &filter.specimen),
             ("procedure", &filter.procedure),
             ("controller", &filter.controller),
-            ("status", &filter.status),
         ] {
             if let Some(v) = value {
                 args.push(v);
@@ -469,6 +360,19 @@ impl Store {
         let mut out = Vec::new();
         while let Some(row) = rows.next().ctx(self, "list tests")? {
             out.push(summary_from_row(row).ctx(self, "list tests")?);
+        }
+        drop(rows);
+        for t in &mut out {
+            if self.judged_dead.contains(&t.id) {
+                let span = self.sample_span(t.id)?;
+                t.status = Status::Interrupted;
+                t.reason = JUDGED_DEAD_REASON.into();
+                t.ticks = span.last_tick.map_or(0, |k| k + 1);
+            }
+        }
+        // A status filter applies to the status as read.
+        if let Some(s) = &filter.status {
+            out.retain(|t| t.status.as_str() == s);
         }
         Ok(out)
     }
@@ -499,7 +403,18 @@ impl Store {
             .and_then(|rows| rows.collect::<rusqlite::Result<Vec<_>>>())
             .ctx(self, "get results")?;
         let decimation = self.decimation(id)?;
-        raw.into_stored(results, decimation).map(Some)
+        let mut t = raw.into_stored(results, decimation)?;
+        t.samples = self.sample_span(id)?;
+        t.calibrations = self.test_calibrations(id)?;
+        t.seal = self.seal_of(id)?;
+        t.corrections = self.corrections(id)?;
+        if self.judged_dead.contains(&id) {
+            t.status = Status::Interrupted;
+            t.reason = JUDGED_DEAD_REASON.into();
+            t.ticks = t.samples.last_tick.map_or(0, |k| k + 1);
+            t.duration_s = t.samples.t_last_s.unwrap_or(0.0);
+        }
+        Ok(Some(t))
     }
 
     fn require_test(&self, id: i64) -> Result<()> {
@@ -530,6 +445,10 @@ struct RawTest {
     ticks: u64,
     duration_s: f64,
     finished: Option<String>,
+    operator: String,
+    /// procedure_text, procedure_sha256, specimen_text, specimen_sha256,
+    /// overrides_json, warnings_json.
+    provenance: [String; 6],
 }
 
 impl RawTest {
@@ -551,6 +470,15 @@ impl RawTest {
             ticks: r.get(16)?,
             duration_s: real(r, 17)?,
             finished: r.get(18)?,
+            operator: r.get(19)?,
+            provenance: [
+                r.get(20)?,
+                r.get(21)?,
+                r.get(22)?,
+                r.get(23)?,
+                r.get(24)?,
+                r.get(25)?,
+            ],
         })
     }
 
@@ -562,6 +490,11 @@ impl RawTest {
         let id = self.id;
         let [procedure, specimen, controller, rig] = self.json;
         let parse = |column: &'static str, text: String| {
+            serde_json::from_str(&text).map_err(|source| StoreError::Json { id, column, source })
+        };
+        let [procedure_text, procedure_sha256, specimen_text, specimen_sha256, overrides, warnings] =
+            self.provenance;
+        let list = |column: &'static str, text: String| -> Result<Vec<String>> {
             serde_json::from_str(&text).map_err(|source| StoreError::Json { id, column, source })
         };
         Ok(StoredTest {
@@ -586,6 +519,17 @@ impl RawTest {
             finished: self.finished,
             results,
             decimation,
+            operator: self.operator,
+            procedure_text,
+            procedure_sha256,
+            specimen_text,
+            specimen_sha256,
+            overrides: list("overrides_json", overrides)?,
+            warnings: list("warnings_json", warnings)?,
+            samples: SampleSpan::default(),
+            calibrations: Vec::new(),
+            seal: None,
+            corrections: Vec::new(),
         })
     }
 }
@@ -618,6 +562,7 @@ fn summary_from_row(r: &Row<'_>) -> rusqlite::Result<TestSummary> {
         status: r.get(7)?,
         reason: r.get(8)?,
         ticks: r.get(9)?,
+        operator: r.get(10)?,
     })
 }
 

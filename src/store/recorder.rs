@@ -33,6 +33,10 @@ pub const CHUNK_ROWS: usize = 16_384;
 /// once per test. Only the pages that get used are touched.
 pub const QUEUE_CHUNKS: usize = 8;
 
+/// How often the writer tries a chunk that found the database locked past
+/// the busy timeout before it gives up (and the test is aborted).
+pub const LOCKED_RETRIES: u32 = 3;
+
 /// [`Recorder::tick_flush`] sends a partial chunk this long after the last send.
 pub const FLUSH_INTERVAL: Duration = Duration::from_millis(500);
 
@@ -232,7 +236,16 @@ impl Recorder {
                         (Some(o), Some(d)) if o.factor == d.factor => Some(o.first_tick),
                         _ => None,
                     };
-                    store.insert_chunk(test_id, &chunk.rows, dec.as_ref(), merge)?;
+                    // Another writer holding the lock past the busy
+                    // timeout: retry (the loop does not wait meanwhile;
+                    // the queue fills and decimation takes over).
+                    let mut tries = 1;
+                    loop {
+                        match store.insert_chunk(test_id, &chunk.rows, dec.as_ref(), merge) {
+                            Err(StoreError::Locked { .. }) if tries < LOCKED_RETRIES => tries += 1,
+                            r => break r?,
+                        }
+                    }
                     stats.rows += chunk.rows.len() as u64;
                     stats.commits += 1;
                     if let Some(d) = &dec {

@@ -10,6 +10,7 @@ pub(super) const MIGRATIONS: &[&str] = &[
     include_str!("../../db/0003_campaigns.sql"),
     include_str!("../../db/0004_events.sql"),
     include_str!("../../db/0005_decimation.sql"),
+    include_str!("../../db/0006_integrity.sql"),
 ];
 
 /// The schema version this build creates and understands (`PRAGMA user_version`).
