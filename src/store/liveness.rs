@@ -115,3 +115,44 @@ pub fn remove_stale(db: &Path, id: i64) {
     }
     // The folder stays: removing it could race a writer about to lock in it.
 }
+
+/// Held while a process sets a connection up and migrates (see
+/// [`open_lock`]).
+#[derive(Debug)]
+pub struct OpenLock(#[allow(dead_code)] File);
+
+/// Serialises the set-up of read-write connections (page size, WAL,
+/// migrations) between processes with an exclusive lock on
+/// `<db>.running/open.lock`: several processes starting on a new file at
+/// once must not see it half made. Waits up to `timeout`.
+pub fn open_lock(db: &Path, timeout: std::time::Duration) -> Result<OpenLock> {
+    let path = lock_dir(db).join("open.lock");
+    let io = |source| StoreError::Lock {
+        path: path.clone(),
+        source,
+    };
+    std::fs::create_dir_all(lock_dir(db)).map_err(io)?;
+    let file = OpenOptions::new()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(&path)
+        .map_err(io)?;
+    let t0 = std::time::Instant::now();
+    loop {
+        match file.try_lock() {
+            Ok(()) => return Ok(OpenLock(file)),
+            Err(TryLockError::WouldBlock) if t0.elapsed() < timeout => {
+                std::thread::sleep(std::time::Duration::from_millis(5));
+            }
+            Err(TryLockError::WouldBlock) => {
+                return Err(io(std::io::Error::other(format!(
+                    "another process is opening the database and held its set-up lock for more than {:.1} s",
+                    timeout.as_secs_f64()
+                ))));
+            }
+            Err(TryLockError::Error(e)) => return Err(io(e)),
+        }
+    }
+}

@@ -129,7 +129,12 @@ impl Store {
         let ro = Store::open_readonly(path)?;
         let version = check_version(&ro.conn, path)?;
         let current = version == SCHEMA_VERSION;
-        let dead = ro.dead_running()?;
+        // A new, empty file (version 0) has no tables yet.
+        let dead = if version > 0 {
+            ro.dead_running()?
+        } else {
+            Vec::new()
+        };
         let unsealed = if current {
             ro.unsealed_ended()?
         } else {
@@ -177,6 +182,7 @@ impl Store {
                 source,
             })?;
         }
+        let setup = liveness::open_lock(path, busy_timeout())?;
         let open_err = |source| StoreError::classify_open(path, source);
         let mut conn = Connection::open(path).map_err(open_err)?;
         conn.busy_timeout(busy_timeout()).map_err(open_err)?;
@@ -207,6 +213,7 @@ impl Store {
                 .map_err(open_err)?;
         }
         migrate(&mut conn, path)?;
+        drop(setup);
         let mut store = Store::from_conn(conn, path);
         if recover {
             store.interrupted = store.recover()?;
