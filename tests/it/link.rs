@@ -60,6 +60,7 @@ fn request(db: &Path, rig: RigChoice, seed: u64, duration_s: f64) -> TestRequest
         db: db.to_path_buf(),
         project_dir: project(),
         live: None,
+        operator: "link-test".into(),
     }
 }
 

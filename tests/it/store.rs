@@ -88,12 +88,16 @@ fn migrations_create_tables_and_set_user_version() {
     assert_eq!(
         names,
         [
+            "calibrations",
             "campaign_tests",
+            "corrections",
             "cycles",
             "decimation",
             "events",
             "results",
             "samples",
+            "seals",
+            "test_calibrations",
             "tests"
         ]
     );
@@ -241,24 +245,24 @@ fn create_finish_get_round_trip() {
     assert!(t.results[2].value.is_nan());
     assert_eq!(t.results[2].unit, "1 (no fracture seen)");
 
-    // Finishing again replaces the results.
-    store
+    // Finishing again is refused: the record is sealed and frozen.
+    let err = store
         .finish_test(id, &outcome(Status::Completed, &[("peak_kn", 49.5, "kN")]))
-        .unwrap();
+        .expect_err("finished twice");
+    assert!(matches!(err, StoreError::Sealed { .. }), "{err:?}");
     let t = store.get_test(id).unwrap().unwrap();
-    assert_eq!(t.status, Status::Completed);
-    assert_eq!(t.results.len(), 1);
-    assert_eq!(
-        (t.results[0].name.as_str(), t.results[0].value),
-        ("peak_kn", 49.5)
-    );
+    assert_eq!((t.status, t.results.len()), (Status::Fractured, 3));
+    assert!(t.seal.is_some(), "sealed when it ended");
 
     // A duplicate result name fails and changes nothing (one transaction).
+    let id2 = store
+        .create_test(&h, "bench-3", "0.1.0", "abc1234")
+        .unwrap();
     let dup = outcome(Status::Limit, &[("a", 1.0, "1"), ("a", 2.0, "1")]);
-    let err = store.finish_test(id, &dup).expect_err("duplicate result");
+    let err = store.finish_test(id2, &dup).expect_err("duplicate result");
     assert!(matches!(err, StoreError::DuplicateResult { .. }), "{err:?}");
-    let t = store.get_test(id).unwrap().unwrap();
-    assert_eq!((t.status, t.results.len()), (Status::Completed, 1));
+    let t = store.get_test(id2).unwrap().unwrap();
+    assert_eq!((t.status, t.results.len()), (Status::Running, 0));
 
     assert!(store.get_test(id + 100).unwrap().is_none());
     let err = store
@@ -410,7 +414,7 @@ fn running_test_is_marked_interrupted_on_reopen_with_samples_kept() {
     assert_eq!(t.reason, INTERRUPTED_REASON);
     assert_eq!(
         t.reason,
-        "found unfinished when the database was next opened"
+        "the process recording it ended before the test did (found by its released lock)"
     );
     assert_eq!(t.ticks, 250, "last recorded tick + 1");
     assert_eq!(t.duration_s, sample(249).t_s);
@@ -745,9 +749,9 @@ fn query_readonly_answers_reads_and_refuses_writes() {
         scalar(&ro, "SELECT count(*) FROM sqlite_master"),
         scalar(&ro, "PRAGMA user_version"),
     );
-    // The tables of migrations 1-5 in sqlite_master (and the autoindex of
-    // `results`).
-    assert_eq!(before, (10, 1, 8, SCHEMA_VERSION));
+    // The tables of migrations 1-6 in sqlite_master (11 tables, the
+    // autoindexes of `results` and `seals`, and the 21 triggers of 0006).
+    assert_eq!(before, (10, 1, 34, SCHEMA_VERSION));
     assert_eq!(after, before);
     assert!(!dir.path().join("x.db").exists(), "ATTACH never ran");
     assert!(!Path::new("copy.db").exists(), "VACUUM INTO never ran");
