@@ -77,7 +77,11 @@ pub fn calibration(a: CalibrationArgs) -> Result<()> {
                 operator: operator.unwrap_or_else(default_operator),
             };
             if let Err(m) = c.check() {
-                return Err(crate::error::DefinitionError::other(&db, format!("calibration add: {m}")).into());
+                return Err(crate::error::DefinitionError::other(
+                    &db,
+                    format!("calibration add: {m}"),
+                )
+                .into());
             }
             let mut store = Store::open(&db)?;
             let id = store.add_calibration(&c)?;

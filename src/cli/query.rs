@@ -369,8 +369,8 @@ pub fn export(id: i64, db: &Path, csv: &Path) -> Result<()> {
 
 /// `sql`: read-only query, as an aligned table or CSV.
 pub fn sql(query: &str, db: &Path, as_csv: bool) -> Result<()> {
-    let store =
-        Store::open_for_reading(db).with_context(|| format!("opening {} read-only", db.display()))?;
+    let store = Store::open_for_reading(db)
+        .with_context(|| format!("opening {} read-only", db.display()))?;
     for id in store.judged_dead() {
         eprintln!(
             "servotest: note: test {id} is stored `running` but the process recording it is gone: it is interrupted (the database is read-only here, so the stored status is not updated)"

@@ -86,15 +86,15 @@ pub fn verify(a: VerifyArgs) -> Result<bool> {
     for b in &report.chain_breaks {
         println!("seal chain: {b}");
     }
-    let intact = report
-        .tests
-        .iter()
-        .filter(|v| v.state == "intact")
-        .count();
+    let intact = report.tests.iter().filter(|v| v.state == "intact").count();
     println!(
         "{intact} of {} tests intact{}",
         report.tests.len(),
-        if report.ok() { "" } else { "; the record was altered" }
+        if report.ok() {
+            ""
+        } else {
+            "; the record was altered"
+        }
     );
     Ok(report.ok())
 }

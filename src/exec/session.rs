@@ -316,28 +316,26 @@ fn recorder_results(
 fn store_outcome(
     store: &mut Store,
     id: i64,
-    cycles: &[crate::record::CycleRow],
-    events: &[crate::record::Event],
+    report: &super::RunReport,
     outcome: &mut crate::record::TestOutcome,
     per_tick: bool,
     spec: &specimen::Specimen,
     proc: &procedure::Procedure,
 ) -> Result<(), StoreError> {
-    store.insert_cycles(id, cycles)?;
-    store.insert_events(id, events)?;
+    store.insert_cycles(id, &report.cycles)?;
+    store.insert_events(id, &report.events)?;
     let samples = if per_tick {
         store.samples(id)?
     } else {
         Vec::new()
     };
     let mut out = outcome.clone();
-    out.results
-        .extend(crate::analysis::record::analyze_record(
-            &samples,
-            cycles,
-            spec,
-            proc,
-        ));
+    out.results.extend(crate::analysis::record::analyze_record(
+        &samples,
+        &report.cycles,
+        spec,
+        proc,
+    ));
     store.finish_test(id, &out)?;
     *outcome = out;
     Ok(())
@@ -418,7 +416,10 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
         };
         return Err(DefinitionError::other(
             &loaded.path,
-            format!("{field}: the test cannot start: {why} in {} (servotest calibration list)", req.db.display()),
+            format!(
+                "{field}: the test cannot start: {why} in {} (servotest calibration list)",
+                req.db.display()
+            ),
         )
         .into());
     }
@@ -456,7 +457,7 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
             realtime: req.realtime,
         },
     );
-    let mut outcome = report.outcome;
+    let mut outcome = report.outcome.clone();
     if let AnyController::Mcs(m) = &controller {
         outcome.results.extend(warm.results(m.settings().order));
     }
@@ -464,16 +465,7 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
     // The complete list is stored below; the live writer only has to be done first.
     sink.events.finish();
     let per_tick = recorder_results(sink.rec.finish(), &mut outcome);
-    if let Err(e) = store_outcome(
-        &mut store,
-        id,
-        &report.cycles,
-        &report.events,
-        &mut outcome,
-        per_tick,
-        &spec,
-        proc,
-    ) {
+    if let Err(e) = store_outcome(&mut store, id, &report, &mut outcome, per_tick, &spec, proc) {
         // The database refused the end of the record (full, locked): end it
         // `aborted` with the reason and no results, keeping every sample
         // committed; if even that fails the test reads `interrupted` once

@@ -177,7 +177,9 @@ impl Store {
     pub fn calibrations(&self) -> Result<Vec<Calibration>> {
         self.rows_of(
             "list calibrations",
-            &format!("SELECT {CAL_COLUMNS} FROM calibrations WHERE ?1 ORDER BY channel, verified, id"),
+            &format!(
+                "SELECT {CAL_COLUMNS} FROM calibrations WHERE ?1 ORDER BY channel, verified, id"
+            ),
             1,
             calibration_from_row,
         )
@@ -349,7 +351,10 @@ mod tests {
         assert_eq!(f[0].calibration.as_ref().map(|c| c.id), Some(2));
         assert_eq!(f[0].state, "ok");
         assert_eq!(f[1].state, "overdue");
-        assert_eq!((f[2].state.as_str(), f[2].calibration.is_none()), ("missing", true));
+        assert_eq!(
+            (f[2].state.as_str(), f[2].calibration.is_none()),
+            ("missing", true)
+        );
         // Due on the day itself is still in force.
         let due_today = in_force(&[cal(5, "load", "2025-06-01", "2026-06-01")], day);
         assert_eq!(due_today[0].state, "ok");

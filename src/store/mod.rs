@@ -58,16 +58,16 @@ pub use calibration::{
     unmet as calibration_unmet, warnings as calibration_warnings,
 };
 pub use error::{Result, StoreError};
+pub use events::{EVENT_QUEUE, EventWriter};
 pub use liveness::{RunLock, lock_dir, writer_alive};
 pub use open::read_only_reason;
 pub use provenance::{Correction, Provenance, SampleSpan};
-pub use seal::{PARTS, SEAL_ALGORITHM, TRIGGERS, Verdict, VerifyReport, sha256_hex};
-pub use events::{EVENT_QUEUE, EventWriter};
 pub use query::QueryTable;
 pub use recorder::{CHUNK_ROWS, FLUSH_INTERVAL, QUEUE_CHUNKS, Recorder, RecorderStats};
 pub use samples::INSERT_BATCH_ROWS;
 pub use schema::SCHEMA_VERSION;
 use schema::*;
+pub use seal::{PARTS, SEAL_ALGORITHM, TRIGGERS, Verdict, VerifyReport, sha256_hex};
 pub use warm_start::FinalGains;
 
 use std::cell::RefCell;
@@ -492,8 +492,14 @@ impl RawTest {
         let parse = |column: &'static str, text: String| {
             serde_json::from_str(&text).map_err(|source| StoreError::Json { id, column, source })
         };
-        let [procedure_text, procedure_sha256, specimen_text, specimen_sha256, overrides, warnings] =
-            self.provenance;
+        let [
+            procedure_text,
+            procedure_sha256,
+            specimen_text,
+            specimen_sha256,
+            overrides,
+            warnings,
+        ] = self.provenance;
         let list = |column: &'static str, text: String| -> Result<Vec<String>> {
             serde_json::from_str(&text).map_err(|source| StoreError::Json { id, column, source })
         };

@@ -52,7 +52,12 @@ fn check_servotest(conn: &Connection, path: &Path) -> Result<i64> {
             })
             .map_err(classify)?;
         if !tables.is_empty() {
-            let mut list = tables.iter().take(5).cloned().collect::<Vec<_>>().join(", ");
+            let mut list = tables
+                .iter()
+                .take(5)
+                .cloned()
+                .collect::<Vec<_>>()
+                .join(", ");
             if tables.len() > 5 {
                 list.push_str(", ...");
             }
@@ -188,7 +193,10 @@ impl Store {
         conn.busy_timeout(busy_timeout()).map_err(open_err)?;
         // Refuse a foreign or newer database before touching it (even its journal mode).
         check_servotest(&conn, path)?;
-        if conn.is_readonly(rusqlite::DatabaseName::Main).unwrap_or(false) {
+        if conn
+            .is_readonly(rusqlite::DatabaseName::Main)
+            .unwrap_or(false)
+        {
             return Err(StoreError::ReadOnly {
                 path: path.into(),
                 why: "SQLite could only open it read-only".into(),

@@ -76,7 +76,10 @@ fn part_queries() -> [Vec<String>; 5] {
             CSV_HEADER.join(", ")
         )],
         vec!["SELECT name, value, unit FROM results WHERE test_id = ?1 ORDER BY rowid".into()],
-        vec!["SELECT seq, tick, t_s, kind, detail FROM events WHERE test_id = ?1 ORDER BY seq".into()],
+        vec![
+            "SELECT seq, tick, t_s, kind, detail FROM events WHERE test_id = ?1 ORDER BY seq"
+                .into(),
+        ],
         vec![
             "SELECT cycle, t_end_s, peak_kn, valley_kn, demand_peak_kn, demand_valley_kn, \
              peak_error_kn, valley_error_kn, ise_v2s, stiffness_n_per_mm FROM cycles \
@@ -248,9 +251,11 @@ impl Store {
             return Ok(false);
         }
         let prev: String = tx
-            .query_row("SELECT seal FROM seals ORDER BY seq DESC LIMIT 1", [], |r| {
-                r.get(0)
-            })
+            .query_row(
+                "SELECT seal FROM seals ORDER BY seq DESC LIMIT 1",
+                [],
+                |r| r.get(0),
+            )
             .optional()
             .ctx(self, "seal: chain")?
             .unwrap_or_default();
@@ -371,7 +376,11 @@ impl Store {
         };
         let Some(seal) = seal else {
             return Ok(if status == Status::Running {
-                mk("running", vec![], "still running: sealed when it ends".into())
+                mk(
+                    "running",
+                    vec![],
+                    "still running: sealed when it ends".into(),
+                )
             } else {
                 mk(
                     "not sealed",

@@ -78,8 +78,14 @@ fn four_processes_on_one_database_all_finish_with_complete_records() {
     let mut pending: Vec<Option<Child>> = writers.into_iter().map(Some).collect();
     let t0 = Instant::now();
     while done.iter().any(Option::is_none) {
-        assert!(t0.elapsed() < Duration::from_secs(300), "writers never ended");
-        for q in [&["results", "--json"][..], &["sql", "SELECT count(*) FROM samples"][..]] {
+        assert!(
+            t0.elapsed() < Duration::from_secs(300),
+            "writers never ended"
+        );
+        for q in [
+            &["results", "--json"][..],
+            &["sql", "SELECT count(*) FROM samples"][..],
+        ] {
             let o = bin().args(q).arg("--db").arg(&db).output().unwrap();
             ok(&o, q[0]);
             queries += 1;
@@ -111,7 +117,13 @@ fn four_processes_on_one_database_all_finish_with_complete_records() {
         ),
         "6"
     );
-    let v = json(&bin().args(["verify", "--all", "--json", "--db"]).arg(&db).output().unwrap());
+    let v = json(
+        &bin()
+            .args(["verify", "--all", "--json", "--db"])
+            .arg(&db)
+            .output()
+            .unwrap(),
+    );
     assert_eq!(v["ok"], true, "{v}");
     // Same-seed exports equal those of a run alone.
     let alone = dir.path().join("alone.sqlite");
@@ -166,7 +178,10 @@ fn kill_at_random(db: &Path, mut child: Child, rng: &mut ChaCha8Rng, before: f64
         if child.try_wait().unwrap().is_some() {
             break;
         }
-        assert!(t0.elapsed() < Duration::from_secs(60), "no samples committed");
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "no samples committed"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
     std::thread::sleep(Duration::from_millis(rng.gen_range(0..1200)));
@@ -179,10 +194,19 @@ fn kill_at_random(db: &Path, mut child: Child, rng: &mut ChaCha8Rng, before: f64
 /// The checks after each kill.
 fn after_kill(db: &Path, seen: u64, round: usize) {
     assert_eq!(sql(db, "PRAGMA integrity_check"), "ok", "round {round}");
-    let v = json(&bin().args(["results", "--json", "--db"]).arg(db).output().unwrap());
+    let v = json(
+        &bin()
+            .args(["results", "--json", "--db"])
+            .arg(db)
+            .output()
+            .unwrap(),
+    );
     for t in v.as_array().unwrap() {
         let st = t["status"].as_str().unwrap();
-        assert!(st == "interrupted" || st == "completed", "round {round}: {t}");
+        assert!(
+            st == "interrupted" || st == "completed",
+            "round {round}: {t}"
+        );
     }
     // Samples contiguous from tick 0 in every test.
     assert_eq!(
@@ -195,9 +219,20 @@ fn after_kill(db: &Path, seen: u64, round: usize) {
         "round {round}"
     );
     let now = scalar(db, "SELECT count(*) FROM samples") as u64;
-    assert!(now >= seen, "round {round}: {seen} committed before the kill, {now} after");
-    let o = bin().args(["verify", "--all", "--db"]).arg(db).output().unwrap();
-    assert!(o.status.success(), "round {round}: {}", String::from_utf8_lossy(&o.stdout));
+    assert!(
+        now >= seen,
+        "round {round}: {seen} committed before the kill, {now} after"
+    );
+    let o = bin()
+        .args(["verify", "--all", "--db"])
+        .arg(db)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "round {round}: {}",
+        String::from_utf8_lossy(&o.stdout)
+    );
 }
 
 #[test]
@@ -219,16 +254,23 @@ fn crash_soak_twenty_kills_leave_a_sound_record() {
                 &["--rig", "nominal", "--realtime"],
                 &["record.per_cycle_above_ticks=100000000"],
             )
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+            1 => campaign(&db)
                 .stdout(Stdio::null())
                 .stderr(Stdio::null())
                 .spawn()
                 .unwrap(),
-            1 => campaign(&db).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap(),
             // A paced run over the link, against the emulator in this process.
             _ => {
-                let spec = servotest::specimen::load("al-d10", &Path::new(env!("CARGO_MANIFEST_DIR")).join("specimens"))
-                    .unwrap()
-                    .0;
+                let spec = servotest::specimen::load(
+                    "al-d10",
+                    &Path::new(env!("CARGO_MANIFEST_DIR")).join("specimens"),
+                )
+                .unwrap()
+                .0;
                 let emu = servotest::rig::emulator::Emulator::bind(
                     "127.0.0.1:0",
                     servotest::rig::emulator::EmulatorConfig::new(spec),
@@ -237,11 +279,18 @@ fn crash_soak_twenty_kills_leave_a_sound_record() {
                 .spawn()
                 .unwrap();
                 let rig = emu.rig_url();
-                let child = run_command(&db, "elastic", "al-d10", "pi", &["--rig", &rig], &["cycles=100"])
-                    .stdout(Stdio::null())
-                    .stderr(Stdio::null())
-                    .spawn()
-                    .unwrap();
+                let child = run_command(
+                    &db,
+                    "elastic",
+                    "al-d10",
+                    "pi",
+                    &["--rig", &rig],
+                    &["cycles=100"],
+                )
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .spawn()
+                .unwrap();
                 let seen = kill_at_random(&db, child, &mut rng, before);
                 drop(emu);
                 after_kill(&db, seen, round);
@@ -251,5 +300,10 @@ fn crash_soak_twenty_kills_leave_a_sound_record() {
         let seen = kill_at_random(&db, child, &mut rng, before);
         after_kill(&db, seen, round);
     }
-    assert!(scalar(&db, "SELECT count(*) FROM tests WHERE status = 'interrupted'") >= 10.0);
+    assert!(
+        scalar(
+            &db,
+            "SELECT count(*) FROM tests WHERE status = 'interrupted'"
+        ) >= 10.0
+    );
 }

@@ -50,19 +50,25 @@ fn sealed_rows_are_refused_and_tampering_behind_the_triggers_is_named() {
             "UPDATE samples SET load_kn = 0 WHERE test_id = 1 AND tick = 10",
             "samples cannot be changed",
         ),
-        ("DELETE FROM results WHERE test_id = 1", "results cannot be deleted"),
-        ("DELETE FROM samples WHERE test_id = 1", "samples cannot be deleted"),
-        ("UPDATE tests SET status = 'completed' WHERE id = 1", "record a correction"),
+        (
+            "DELETE FROM results WHERE test_id = 1",
+            "results cannot be deleted",
+        ),
+        (
+            "DELETE FROM samples WHERE test_id = 1",
+            "samples cannot be deleted",
+        ),
+        (
+            "UPDATE tests SET status = 'completed' WHERE id = 1",
+            "record a correction",
+        ),
         ("DELETE FROM tests WHERE id = 1", "cannot be deleted"),
         ("DELETE FROM seals", "seals cannot be deleted"),
     ] {
         let err = c.execute(sql, []).expect_err(sql).to_string();
         assert!(err.contains(what), "{sql}: {err}");
     }
-    assert_eq!(
-        json(&cmd(&db, &["verify", "--all", "--json"]))["ok"],
-        true
-    );
+    assert_eq!(json(&cmd(&db, &["verify", "--all", "--json"]))["ok"], true);
 
     // Behind the triggers' back: drop them and change one sample.
     c.execute_batch(
@@ -86,7 +92,11 @@ fn sealed_rows_are_refused_and_tampering_behind_the_triggers_is_named() {
     .unwrap();
     let v = json(&cmd(&db, &["verify", "2", "--json"]));
     assert_eq!(v["ok"], false);
-    assert_eq!(v["tests"][0]["altered"], serde_json::json!(["definitions", "results"]), "{v}");
+    assert_eq!(
+        v["tests"][0]["altered"],
+        serde_json::json!(["definitions", "results"]),
+        "{v}"
+    );
 
     // A removed seal breaks the chain.
     c.execute_batch("DROP TRIGGER seals_append_only_delete; DELETE FROM seals WHERE test_id = 1;")
@@ -103,24 +113,44 @@ fn a_correction_is_a_new_row_and_the_original_stays() {
     let dir = tempfile::tempdir().unwrap();
     let db = tmp_db(&dir, "c.sqlite");
     assert!(run_short(&db).status.success());
-    let before = sql(&db, "SELECT value FROM results WHERE test_id = 1 AND name = 'rms_error_kn'");
+    let before = sql(
+        &db,
+        "SELECT value FROM results WHERE test_id = 1 AND name = 'rms_error_kn'",
+    );
     let o = bin()
         .args(["correct", "1", "--result", "rms_error_kn", "--value", "0.5"])
-        .args(["--reason", "transcription check", "--operator", "qa-lead", "--db"])
+        .args([
+            "--reason",
+            "transcription check",
+            "--operator",
+            "qa-lead",
+            "--db",
+        ])
         .arg(&db)
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(
-        sql(&db, "SELECT value FROM results WHERE test_id = 1 AND name = 'rms_error_kn'"),
+        sql(
+            &db,
+            "SELECT value FROM results WHERE test_id = 1 AND name = 'rms_error_kn'"
+        ),
         before,
         "the stored result is not edited"
     );
     let v = json(&cmd(&db, &["show", "1", "--json"]));
     let c = &v["corrections"][0];
     assert_eq!(
-        (c["target"].as_str(), c["operator"].as_str(), c["reason"].as_str()),
-        (Some("result rms_error_kn"), Some("qa-lead"), Some("transcription check")),
+        (
+            c["target"].as_str(),
+            c["operator"].as_str(),
+            c["reason"].as_str()
+        ),
+        (
+            Some("result rms_error_kn"),
+            Some("qa-lead"),
+            Some("transcription check")
+        ),
         "{v}"
     );
     assert!(c["new_value"].as_str().unwrap().starts_with("0.5 "), "{c}");
@@ -147,16 +177,27 @@ fn a_correction_is_a_new_row_and_the_original_stays() {
         )
         .unwrap();
     let v = json(&cmd(&db, &["verify", "1", "--json"]));
-    assert_eq!(v["tests"][0]["altered"], serde_json::json!(["corrections"]), "{v}");
+    assert_eq!(
+        v["tests"][0]["altered"],
+        serde_json::json!(["corrections"]),
+        "{v}"
+    );
 }
 
 #[test]
 fn the_record_keeps_operator_definitions_and_their_hashes() {
     let dir = tempfile::tempdir().unwrap();
     let db = tmp_db(&dir, "p.sqlite");
-    let o = run_command(&db, "elastic", "al-d10", "pi", &["--operator", "j.doe", "--json"], &["cycles=1"])
-        .output()
-        .unwrap();
+    let o = run_command(
+        &db,
+        "elastic",
+        "al-d10",
+        "pi",
+        &["--operator", "j.doe", "--json"],
+        &["cycles=1"],
+    )
+    .output()
+    .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     let v = json(&o);
     assert_eq!(v["operator"], "j.doe");
@@ -187,7 +228,14 @@ fn the_record_keeps_operator_definitions_and_their_hashes() {
 fn calibrate(db: &Path, channel: &str, class: &str, verified: &str, due: &str) -> Output {
     bin()
         .args(["calibration", "add", "--channel", channel, "--class", class])
-        .args(["--verified", verified, "--due", due, "--certificate", "LAB-42"])
+        .args([
+            "--verified",
+            verified,
+            "--due",
+            due,
+            "--certificate",
+            "LAB-42",
+        ])
         .arg("--db")
         .arg(db)
         .output()
@@ -201,9 +249,17 @@ fn calibration_in_force_is_recorded_and_overdue_warns() {
     let today = chrono::Utc::now().date_naive();
     let ago = |days: i64| (today - chrono::Duration::days(days)).to_string();
     let ahead = |days: i64| (today + chrono::Duration::days(days)).to_string();
-    assert!(calibrate(&db, "load", "1", &ago(30), &ahead(335)).status.success());
+    assert!(
+        calibrate(&db, "load", "1", &ago(30), &ahead(335))
+            .status
+            .success()
+    );
     // The extensometer's verification ran out yesterday.
-    assert!(calibrate(&db, "strain", "0.5", &ago(366), &ago(1)).status.success());
+    assert!(
+        calibrate(&db, "strain", "0.5", &ago(366), &ago(1))
+            .status
+            .success()
+    );
     let o = run_command(&db, "elastic", "al-d10", "pi", &["--json"], &["cycles=1"])
         .output()
         .unwrap();
@@ -229,11 +285,18 @@ fn calibration_in_force_is_recorded_and_overdue_warns() {
     assert_eq!(cal("strain")["state"], "overdue");
     assert_eq!(cal("stroke")["state"], "missing");
     assert!(
-        v["warnings"][0].as_str().unwrap().contains("strain channel is overdue"),
+        v["warnings"][0]
+            .as_str()
+            .unwrap()
+            .contains("strain channel is overdue"),
         "{v}"
     );
     // A later verification changes no record already made.
-    assert!(calibrate(&db, "strain", "0.5", &today.to_string(), &ahead(365)).status.success());
+    assert!(
+        calibrate(&db, "strain", "0.5", &today.to_string(), &ahead(365))
+            .status
+            .success()
+    );
     let v2 = json(&cmd(&db, &["show", "1", "--json"]));
     assert_eq!(v2["calibrations"], v["calibrations"]);
     let list = json(&cmd(&db, &["calibration", "list", "--json"]));
@@ -267,7 +330,10 @@ fn require_calibration_refuses_to_start_and_writes_no_record() {
     let err = stderr(&o);
     assert!(err.contains("require_calibration"), "{err}");
     assert!(err.contains("no load calibration is on record"), "{err}");
-    assert!(!db.exists() || sql(&db, "SELECT count(*) FROM tests") == "0", "no record");
+    assert!(
+        !db.exists() || sql(&db, "SELECT count(*) FROM tests") == "0",
+        "no record"
+    );
     // With both in force but a class 2 load cell, class 1 is still refused.
     let today = chrono::Utc::now().date_naive();
     let from = (today - chrono::Duration::days(10)).to_string();
@@ -276,10 +342,18 @@ fn require_calibration_refuses_to_start_and_writes_no_record() {
     assert!(calibrate(&db, "strain", "1", &from, &to).status.success());
     let o = run(&["cycles=1", "calibration_class=1"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains("class 2 but class 1 or better"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("class 2 but class 1 or better"),
+        "{}",
+        stderr(&o)
+    );
     assert_eq!(sql(&db, "SELECT count(*) FROM tests"), "0");
     // Class 2 accepted, and require_calibration passes.
-    let o = run(&["cycles=1", "calibration_class=2", "require_calibration=true"]);
+    let o = run(&[
+        "cycles=1",
+        "calibration_class=2",
+        "require_calibration=true",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(sql(&db, "SELECT count(*) FROM tests"), "1");
 }
@@ -290,10 +364,17 @@ fn a_full_database_aborts_the_test_and_keeps_its_samples() {
     let db = tmp_db(&dir, "full.sqlite");
     // 200 pages of 16 KiB: the first recorder chunk (16 384 rows) fits,
     // the second does not.
-    let o = run_command(&db, "elastic", "al-d10", "pi", &["--rig", "nominal", "--json"], &["cycles=400"])
-        .env("SERVOTEST_MAX_PAGE_COUNT", "200")
-        .output()
-        .unwrap();
+    let o = run_command(
+        &db,
+        "elastic",
+        "al-d10",
+        "pi",
+        &["--rig", "nominal", "--json"],
+        &["cycles=400"],
+    )
+    .env("SERVOTEST_MAX_PAGE_COUNT", "200")
+    .output()
+    .unwrap();
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
     let v = json(&o);
     assert_eq!(v["status"], "aborted", "{v}");
@@ -302,7 +383,11 @@ fn a_full_database_aborts_the_test_and_keeps_its_samples() {
     let kept = v["samples"]["kept"].as_u64().unwrap();
     assert!(kept >= 16_384, "{v}");
     assert_eq!(v["samples"]["first_tick"], 0);
-    assert_eq!(v["samples"]["last_tick"], kept - 1, "contiguous from tick 0");
+    assert_eq!(
+        v["samples"]["last_tick"],
+        kept - 1,
+        "contiguous from tick 0"
+    );
     assert_eq!(sql(&db, "PRAGMA integrity_check"), "ok");
     assert!(cmd(&db, &["verify", "--all"]).status.success());
 }
@@ -381,7 +466,14 @@ fn read_only_and_locked_databases_get_one_line_with_the_path() {
     c.execute_batch("BEGIN IMMEDIATE").unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_servotest"))
         .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(["run", "elastic", "--specimen", "al-d10", "--controller", "pi"])
+        .args([
+            "run",
+            "elastic",
+            "--specimen",
+            "al-d10",
+            "--controller",
+            "pi",
+        ])
         .args(["--set", "cycles=1", "--db"])
         .arg(&db)
         .env("SERVOTEST_BUSY_TIMEOUT_MS", "300")
@@ -390,7 +482,11 @@ fn read_only_and_locked_databases_get_one_line_with_the_path() {
         .unwrap();
     c.execute_batch("ROLLBACK").unwrap();
     refused(&o, &db, "is locked");
-    assert_eq!(sql(&db, "SELECT count(*) FROM tests"), "1", "no half record");
+    assert_eq!(
+        sql(&db, "SELECT count(*) FROM tests"),
+        "1",
+        "no half record"
+    );
 }
 
 #[test]
@@ -420,9 +516,16 @@ fn a_dead_run_on_a_read_only_database_reads_interrupted_without_a_write() {
     std::fs::set_permissions(&db, std::fs::Permissions::from_mode(0o444)).unwrap();
     let v = json(&cmd(&db, &["results", "--json"]));
     assert_eq!(v[0]["status"], "interrupted", "{v}");
-    assert!(v[0]["reason"].as_str().unwrap().contains("read-only"), "{v}");
+    assert!(
+        v[0]["reason"].as_str().unwrap().contains("read-only"),
+        "{v}"
+    );
     let o = cmd(&db, &["sql", "SELECT status FROM tests"]);
-    assert!(stderr(&o).contains("test 1 is stored `running`"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("test 1 is stored `running`"),
+        "{}",
+        stderr(&o)
+    );
     std::fs::set_permissions(&db, std::fs::Permissions::from_mode(0o644)).unwrap();
     assert_eq!(sql(&db, "SELECT status FROM tests"), "interrupted");
 }

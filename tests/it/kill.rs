@@ -67,7 +67,10 @@ fn sigkill_is_read_as_interrupted_by_every_reader_at_once() {
         "{t_last} s for {committed} samples at 20 ms"
     );
     assert_eq!(v["duration_s"].as_f64(), Some(t_last), "{v}");
-    assert!(v["seal"].is_string(), "an interrupted record is sealed: {v}");
+    assert!(
+        v["seal"].is_string(),
+        "an interrupted record is sealed: {v}"
+    );
     // `sql` reads the stored status.
     assert_eq!(
         sql(&db, "SELECT status, ticks FROM tests WHERE id = 1"),
@@ -99,9 +102,5 @@ fn sigkill_is_read_as_interrupted_by_every_reader_at_once() {
     assert_eq!(exported, (0..committed).collect::<Vec<_>>());
     // The seal holds.
     let o = out(&["verify", "--all"]);
-    assert!(
-        o.status.success(),
-        "{}",
-        String::from_utf8_lossy(&o.stdout)
-    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
 }
