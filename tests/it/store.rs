@@ -101,8 +101,8 @@ fn migrations_create_tables_and_set_user_version() {
             "tests"
         ]
     );
-    // 0001_init to 0005_decimation.
-    assert_eq!(SCHEMA_VERSION, 5);
+    // 0001_init to 0006_integrity.
+    assert_eq!(SCHEMA_VERSION, 6);
     assert_eq!(scalar(&store, "PRAGMA user_version"), SCHEMA_VERSION);
     let mode: String = rusqlite::Connection::open(&path)
         .and_then(|c| c.pragma_query_value(None, "journal_mode", |r| r.get(0)))
