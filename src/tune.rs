@@ -349,6 +349,7 @@ pub fn prepare_campaign(
                         sets: Vec::new(),
                         db: db.to_path_buf(),
                         project_dir: project_dir.to_path_buf(),
+                        operator: r.operator.clone(),
                     },
                     stop,
                 )?;

@@ -28,6 +28,9 @@ pub struct CampaignArgs {
     /// Tests run in parallel (default: the available cores).
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// Who runs the campaign (default: SERVOTEST_OPERATOR, else the login name).
+    #[arg(long)]
+    pub operator: Option<String>,
 }
 
 fn fmt(v: f64, prec: usize) -> String {
@@ -44,6 +47,11 @@ pub fn campaign(a: CampaignArgs) -> Result<bool> {
     let (c, _path) = servotest::procedure::load_campaign(&a.file, &home.join("procedures"))?;
     let db = a.db.unwrap_or_else(default_db);
     let mut tests = servotest::exec::expand_campaign(&c, &db, &home);
+    if let Some(op) = &a.operator {
+        for t in &mut tests {
+            t.request.operator = op.clone();
+        }
+    }
     // Create and migrate the database once, before the workers race to.
     servotest::store::Store::open(&db)?;
     // Runs with `tuning = "identify"`: identify and tune each specimen first.

@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use clap::Args;
 
 use super::{EXIT_EARLY, EXIT_FAILURE, EXIT_OK, EXIT_USAGE, default_db, project_dir};
-use servotest::exec::SessionError;
+use servotest::exec::{SessionError, default_operator};
 use servotest::identify::{self, IdentifyError, IdentifyRequest};
 use servotest::rig::RigChoice;
 use servotest::store::IdentificationRow;
@@ -34,6 +34,9 @@ pub struct IdentifyArgs {
     /// Database file (default db/servotest.sqlite).
     #[arg(long)]
     pub db: Option<PathBuf>,
+    /// Who runs the identification (default `SERVOTEST_OPERATOR`, else the login name).
+    #[arg(long)]
+    pub operator: Option<String>,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -166,6 +169,7 @@ pub fn identify(a: IdentifyArgs) -> i32 {
         sets: a.sets,
         db: a.db.unwrap_or_else(default_db),
         project_dir: project_dir(),
+        operator: a.operator.unwrap_or_else(default_operator),
     };
     static STOP: AtomicBool = AtomicBool::new(false);
     let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed));

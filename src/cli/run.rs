@@ -9,7 +9,7 @@ use clap::Args;
 
 use super::{EXIT_EARLY, EXIT_FAILURE, EXIT_OK, EXIT_USAGE, default_db, project_dir};
 use servotest::control::ControllerKind;
-use servotest::exec::{SessionError, TestRequest, run_request};
+use servotest::exec::{SessionError, TestRequest, default_operator, run_request};
 use servotest::live::{DEFAULT_URL, LiveConfig, check_url};
 use servotest::record::Status;
 use servotest::rig::RigChoice;
@@ -54,6 +54,9 @@ pub struct RunArgs {
     /// Stream the test to a running Rerun viewer (default rerun+http://127.0.0.1:9876/proxy).
     #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = DEFAULT_URL, value_parser = check_url)]
     pub live: Option<String>,
+    /// Who runs the test, recorded with it (default: SERVOTEST_OPERATOR, else the login name).
+    #[arg(long)]
+    pub operator: Option<String>,
 }
 
 /// Runs `servotest run`; returns the exit code.
@@ -82,6 +85,7 @@ pub fn run(a: RunArgs) -> i32 {
         project_dir: project_dir(),
         live: (live != LiveConfig::default()).then_some(live),
         tuning: a.tuning,
+        operator: a.operator.unwrap_or_else(default_operator),
     };
     // Ctrl-C / SIGTERM end the test through the executive, which makes the
     // rig safe; the record is then finished as `interrupted`.

@@ -92,6 +92,7 @@ pub fn expand_campaign(campaign: &Campaign, db: &Path, project_dir: &Path) -> Ve
                         live: None,
                         tuning: (pi && r.tuning == Some(CampaignTuning::Latest))
                             .then_some(TuningRef::Latest),
+                        operator: super::session::default_operator(),
                     },
                 });
             }

@@ -42,7 +42,9 @@ use protect::Protect;
 pub use campaign::{CampaignTest, expand_campaign, run_campaign};
 pub use events::MAX_EVENTS;
 pub use protect::PROTECT_RELIEF_V_PER_KN;
-pub use session::{SessionError, TestRequest, TestRun, controller_json, run_request};
+pub use session::{
+    SessionError, TestRequest, TestRun, controller_json, default_operator, run_request,
+};
 
 pub use crate::record::{NullSink, SampleSink};
 

@@ -57,6 +57,8 @@ pub struct IdentifyRequest {
     pub db: PathBuf,
     /// Directory holding `procedures/` and `specimens/`.
     pub project_dir: PathBuf,
+    /// Who runs it (recorded with the identification test).
+    pub operator: String,
 }
 
 /// Why an identification produced no model.
@@ -180,6 +182,7 @@ pub fn identify(req: &IdentifyRequest, stop: &AtomicBool) -> Result<Identificati
         project_dir: req.project_dir.clone(),
         live: None,
         tuning: None,
+        operator: req.operator.clone(),
     };
     let run = run_request(&test, stop)?;
     let t = &run.stored;
