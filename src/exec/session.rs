@@ -350,6 +350,66 @@ fn tuning_of(
     Ok((Some(t), sets))
 }
 
+/// Refuses to start a test whose procedure requires a calibration (or a
+/// class) that `calibrations`, the ones in force on `db`, do not meet.
+fn check_calibration(
+    calibrations: &[InForce],
+    proc: &procedure::Procedure,
+    proc_path: &std::path::Path,
+    db: &std::path::Path,
+) -> Result<(), SessionError> {
+    let Some(why) = crate::store::calibration_unmet(
+        calibrations,
+        proc.require_calibration,
+        proc.calibration_class,
+    ) else {
+        return Ok(());
+    };
+    let field = if proc.calibration_class.is_some() {
+        "calibration_class"
+    } else {
+        "require_calibration"
+    };
+    Err(DefinitionError::other(
+        proc_path,
+        format!(
+            "{field}: the test cannot start: {why} in {} (servotest calibration list)",
+            db.display()
+        ),
+    )
+    .into())
+}
+
+/// The database refused the end of the record (full, locked): ends it
+/// `aborted` with the reason `e` and no results, keeping every sample
+/// committed. If even that fails the test reads `interrupted` once this
+/// process is gone (its run lock is released).
+fn end_aborted(
+    store: &mut Store,
+    id: i64,
+    outcome: &mut crate::record::TestOutcome,
+    e: StoreError,
+    db: &std::path::Path,
+    warnings: &mut Vec<String>,
+) -> Result<(), SessionError> {
+    outcome.status = Status::Aborted;
+    outcome.reason = format!("the record could not be completed: {e}; {}", outcome.reason);
+    outcome.results.clear();
+    match store.finish_test(id, outcome) {
+        Ok(()) => Ok(()),
+        // Finished, but the seal could not be written: the next
+        // writable open (or reader) seals it.
+        Err(StoreError::Sealed { .. }) => {
+            warnings.push(format!(
+                "the record of test {id} is finished but not sealed yet ({e}); the next servotest command on {} seals it",
+                db.display()
+            ));
+            Ok(())
+        }
+        Err(_) => Err(e.into()),
+    }
+}
+
 /// Stores the cycles and events, analyses the stored samples (only when
 /// every tick was kept) and finishes (and seals) the record.
 fn store_outcome(
@@ -443,25 +503,7 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
         None => None,
     };
     let calibrations = calibrations_in_force(&req.db)?;
-    if let Some(why) = crate::store::calibration_unmet(
-        &calibrations,
-        proc.require_calibration,
-        proc.calibration_class,
-    ) {
-        let field = if proc.calibration_class.is_some() {
-            "calibration_class"
-        } else {
-            "require_calibration"
-        };
-        return Err(DefinitionError::other(
-            &loaded.path,
-            format!(
-                "{field}: the test cannot start: {why} in {} (servotest calibration list)",
-                req.db.display()
-            ),
-        )
-        .into());
-    }
+    check_calibration(&calibrations, proc, &loaded.path, &req.db)?;
     let cal_warnings = crate::store::calibration_warnings(&calibrations);
     warnings.extend(cal_warnings.iter().cloned());
     let provenance = Provenance {
@@ -510,23 +552,7 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
     sink.events.finish();
     let per_tick = recorder_results(sink.rec.finish(), &mut outcome);
     if let Err(e) = store_outcome(&mut store, id, &report, &mut outcome, per_tick, &spec, proc) {
-        // The database refused the end of the record (full, locked): end it
-        // `aborted` with the reason and no results, keeping every sample
-        // committed; if even that fails the test reads `interrupted` once
-        // this process is gone (its run lock is released).
-        outcome.status = Status::Aborted;
-        outcome.reason = format!("the record could not be completed: {e}; {}", outcome.reason);
-        outcome.results.clear();
-        match store.finish_test(id, &outcome) {
-            Ok(()) => {}
-            // Finished, but the seal could not be written: the next
-            // writable open (or reader) seals it.
-            Err(StoreError::Sealed { .. }) => warnings.push(format!(
-                "the record of test {id} is finished but not sealed yet ({e}); the next servotest command on {} seals it",
-                req.db.display()
-            )),
-            Err(_) => return Err(e.into()),
-        }
+        end_aborted(&mut store, id, &mut outcome, e, &req.db, &mut warnings)?;
     }
     let stored = store
         .get_test(id)?
