@@ -287,6 +287,10 @@ pub fn tune(
         }),
     };
     row.id = store.insert_tuning(&row)?;
+    // The stored row, with the `created` time the store gave it.
+    if let Some(stored) = store.tuning(row.id)? {
+        row = stored;
+    }
     Ok((row, pi))
 }
 
