@@ -36,6 +36,7 @@ pub mod exec;
 pub mod identify;
 pub mod linalg;
 pub mod live;
+pub mod output;
 pub mod plot;
 pub mod procedure;
 pub mod record;

@@ -279,6 +279,13 @@ pub trait SampleSink {
     /// segment starts). Must not block; may drop (the run's report keeps
     /// every event and the session stores them all at the end).
     fn event(&mut self, _e: &Event) {}
+    /// True once the sink can no longer store anything (the recorder's
+    /// writer stopped on an error). Checked once per tick: must be cheap
+    /// (an atomic load), never block and never allocate. The executive
+    /// then stops the test under control and ends it `aborted`.
+    fn failed(&self) -> bool {
+        false
+    }
 }
 
 /// A sink that keeps everything in memory (tests, analysis).

@@ -325,7 +325,7 @@ pub struct CampaignPlotArgs {
 pub fn campaign_plot(a: CampaignPlotArgs) -> Result<()> {
     use servotest::plot::{Panel, Series, grid_figure};
     let home = project_dir();
-    let (c, _) = servotest::procedure::load_campaign(&a.file, &home.join("procedures"))?;
+    let (c, cpath) = servotest::procedure::load_campaign(&a.file, &home.join("procedures"))?;
     let db = a.db.unwrap_or_else(default_db);
     let store = servotest::store::Store::open_readonly(&db)?;
     let tests = store.latest_campaign(&c.name)?;
@@ -379,6 +379,12 @@ pub fn campaign_plot(a: CampaignPlotArgs) -> Result<()> {
                 log_y_floor: Some(1e-4),
                 series: vec![series],
             }),
+        }
+    }
+    for (label, _) in &sets {
+        for e in ["png", "svg"] {
+            let f = a.out.join(format!("{}-{}-ise.{e}", c.name, label));
+            servotest::output::refuse_clash("--out", &f, Some(&db), &[cpath.as_ref()])?;
         }
     }
     for (label, panels) in &sets {

@@ -187,7 +187,9 @@ pub fn identify(a: IdentifyArgs) -> i32 {
         Err(e) => {
             eprintln!("servotest: {e}");
             match e {
-                IdentifyError::Session(SessionError::Definition(_)) => EXIT_USAGE,
+                IdentifyError::Session(SessionError::Definition(_) | SessionError::Output(_)) => {
+                    EXIT_USAGE
+                }
                 IdentifyError::Refused { .. } => EXIT_EARLY,
                 _ => EXIT_FAILURE,
             }

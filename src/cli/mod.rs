@@ -176,6 +176,7 @@ where
             eprintln!("servotest: {e:#}");
             if e.downcast_ref::<servotest::error::DefinitionError>()
                 .is_some()
+                || e.downcast_ref::<servotest::output::OutputClash>().is_some()
             {
                 EXIT_USAGE
             } else {

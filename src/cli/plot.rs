@@ -1,13 +1,14 @@
 //! `servotest plot ID --out DIR` and `servotest report ID --out DIR`.
 
 use std::fmt::Write as _;
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::Args;
 
 use super::default_db;
-use servotest::plot::test_figures;
+use servotest::plot::{test_figure_paths, test_figures};
 use servotest::store::Store;
 
 /// Arguments of `plot` and `report`.
@@ -23,8 +24,19 @@ pub struct FigureArgs {
     pub db: Option<PathBuf>,
 }
 
+/// The report's HTML file for test `id` in `dir`.
+fn report_path(dir: &Path, id: i64) -> PathBuf {
+    dir.join(format!("test-{id}-report.html"))
+}
+
 fn load(a: &FigureArgs) -> Result<(servotest::store::StoredTest, Vec<servotest::record::Sample>)> {
     let db = a.db.clone().unwrap_or_else(default_db);
+    // Nothing written may be the database: every file plot or report may write.
+    let mut outs = test_figure_paths(&a.out, a.id);
+    outs.push(report_path(&a.out, a.id));
+    for f in &outs {
+        servotest::output::refuse_clash("--out", f, Some(&db), &[])?;
+    }
     let store = Store::open_readonly(&db).with_context(|| format!("opening {}", db.display()))?;
     let t = store
         .get_test(a.id)?
@@ -131,8 +143,9 @@ pub fn report(a: FigureArgs) -> Result<()> {
         );
     }
     h.push_str("</body></html>\n");
-    let path = a.out.join(format!("test-{}-report.html", t.id));
-    std::fs::write(&path, h).with_context(|| format!("writing {}", path.display()))?;
+    let path = report_path(&a.out, t.id);
+    servotest::output::write_atomic(&path, |f| f.write_all(h.as_bytes()))
+        .with_context(|| format!("writing {}", path.display()))?;
     println!("{}", path.display());
     Ok(())
 }

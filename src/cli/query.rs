@@ -355,12 +355,16 @@ pub fn show(id: i64, db: &Path, json: bool) -> Result<()> {
 
 /// `export`.
 pub fn export(id: i64, db: &Path, csv: &Path) -> Result<()> {
+    servotest::output::refuse_clash("--csv", csv, Some(db), &[])?;
     let store = open_existing(db)?;
     if store.get_test(id)?.is_none() {
         bail!("no test with id {id} in {}", db.display());
     }
-    let f = std::fs::File::create(csv).with_context(|| format!("creating {}", csv.display()))?;
-    let n = store.export_csv(id, std::io::BufWriter::new(f))?;
+    let mut out = servotest::output::AtomicFile::create(csv)
+        .with_context(|| format!("creating a temporary file beside {}", csv.display()))?;
+    let n = store.export_csv(id, std::io::BufWriter::new(out.file()))?;
+    out.commit()
+        .with_context(|| format!("writing {}", csv.display()))?;
     eprintln!(
         "servotest: wrote {n} samples of test {id} to {}",
         csv.display()

@@ -128,7 +128,7 @@ pub fn run(a: RunArgs) -> i32 {
         Err(e) => {
             eprintln!("servotest: {e}");
             match e {
-                SessionError::Definition(_) => EXIT_USAGE,
+                SessionError::Definition(_) | SessionError::Output(_) => EXIT_USAGE,
                 _ => EXIT_FAILURE,
             }
         }

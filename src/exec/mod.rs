@@ -298,6 +298,9 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
         if self.action.is_none() && stop.load(Ordering::Relaxed) {
             self.interrupt(k, &m);
         }
+        if self.action.is_none() && self.sink.failed() {
+            self.recorder_failed(k, &m);
+        }
         let (mode, r, relief_v) = self.demand_of_phase(k, kp, in_setup, &m);
         let from = self.loops.mode();
         if self.loops.switch(mode, &reading) {
@@ -397,6 +400,26 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
             .note(k, m.t_s, EventKind::Interrupt, self.reason.clone());
         self.start_action(
             Cause::Interrupt,
+            LimitAction::RampToZero,
+            k,
+            m,
+            self.proc.limits.hold_s,
+        );
+    }
+
+    /// The recorder cannot store any more: a controlled unload to zero load
+    /// (the limit-action path), then `aborted`. The session puts the
+    /// recorder's error (which names the database) in front of the reason.
+    fn recorder_failed(&mut self, k: u64, m: &Measured) {
+        self.status = Status::Aborted;
+        self.reason = format!(
+            "the recorder could not write to the database at t = {:.3} s; controlled unload to zero load at {} kN/s, hydraulics off",
+            m.t_s, self.proc.limits.unload_rate_kn_per_s
+        );
+        self.log
+            .note(k, m.t_s, EventKind::Action, self.reason.clone());
+        self.start_action(
+            Cause::Limit,
             LimitAction::RampToZero,
             k,
             m,

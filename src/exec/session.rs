@@ -83,6 +83,9 @@ pub enum SessionError {
     /// The database failed.
     #[error(transparent)]
     Store(#[from] StoreError),
+    /// An output would overwrite the database or an input (exit code 2).
+    #[error(transparent)]
+    Output(#[from] crate::output::OutputClash),
     /// Anything else.
     #[error("{0}")]
     Other(String),
@@ -131,6 +134,10 @@ impl SampleSink for RecorderSink {
     }
     fn event(&mut self, e: &crate::record::Event) {
         self.events.send(e);
+    }
+    #[inline]
+    fn failed(&self) -> bool {
+        self.rec.failed()
     }
 }
 
@@ -491,6 +498,14 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
     // Opened before the record so that a bad `--rrd` path leaves no record behind.
     let live = match &req.live {
         Some(cfg) => {
+            if let Some(rrd) = &cfg.rrd {
+                crate::output::refuse_clash(
+                    "--rrd",
+                    rrd,
+                    Some(&req.db),
+                    &[&loaded.path, &spec_path],
+                )?;
+            }
             let plan = LivePlan::new(proc, &demand, &spec, controller.kind().adapts());
             let name = format!(
                 "{} on {} ({})",

@@ -41,6 +41,7 @@ use std::sync::mpsc::{SyncSender, TrySendError};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+use crate::output::AtomicFile;
 use crate::procedure::{Demand, Procedure, WaveShape};
 use crate::record::SampleSink;
 use crate::record::{CycleRow, Sample, TestHeader};
@@ -194,6 +195,8 @@ pub struct LiveSink {
     tx: Option<SyncSender<Sample>>,
     worker: Option<JoinHandle<stream::WorkerReport>>,
     rec: Option<::rerun::RecordingStream>,
+    /// The temporary `.rrd` file and its destination, renamed at the end.
+    rrd: Option<(AtomicFile, PathBuf)>,
     plan: LivePlan,
     next_tick: u64,
     last: Option<Sample>,
@@ -212,8 +215,19 @@ impl LiveSink {
     /// stderr and the test goes on without it.
     pub fn start(cfg: &LiveConfig, plan: LivePlan, name: &str) -> Result<LiveSink, String> {
         let mut warnings = Vec::new();
+        // The recording goes to a temporary file beside `--rrd`, renamed
+        // over it once closed (`output::AtomicFile`).
+        let rrd = match &cfg.rrd {
+            Some(p) => Some((
+                AtomicFile::create(p).map_err(|e| format!("--rrd {}: {e}", p.display()))?,
+                p.clone(),
+            )),
+            None => None,
+        };
+        let mut to_open = cfg.clone();
+        to_open.rrd = rrd.as_ref().map(|(f, _)| f.path().to_path_buf());
         let (tx, worker, rec) = if cfg.wants_rerun() {
-            let opened = stream::open(cfg, name, &plan, &mut warnings)?;
+            let opened = stream::open(&to_open, name, &plan, &mut warnings)?;
             match opened {
                 Some(rec) => {
                     let (tx, rx) = std::sync::mpsc::sync_channel(CHANNEL_CAPACITY);
@@ -241,6 +255,7 @@ impl LiveSink {
             tx,
             worker,
             rec,
+            rrd,
             plan,
             next_tick: 0,
             last: None,
@@ -308,6 +323,15 @@ impl LiveSink {
                     eprintln!("servotest: warning: {w}");
                     warnings.push(w);
                 }
+            }
+        }
+        if let Some((file, dest)) = self.rrd.take() {
+            // Renamed even after a timed-out close: what was written is kept
+            // (the warning above says it may be incomplete).
+            if let Err(e) = file.commit() {
+                let w = format!("--rrd {}: {e}", dest.display());
+                eprintln!("servotest: warning: {w}");
+                warnings.push(w);
             }
         }
         LiveSummary {
@@ -379,6 +403,7 @@ mod tests {
             tx: Some(tx),
             worker: None,
             rec: None,
+            rrd: None,
             plan,
             next_tick: 0,
             last: None,

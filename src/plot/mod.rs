@@ -9,11 +9,12 @@
 
 mod test_figures;
 
-pub use test_figures::test_figures;
+pub use test_figures::{test_figure_paths, test_figures};
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
+use crate::output::AtomicFile;
 use plotters::prelude::*;
 
 /// Where we look for a font, after `$SERVOTEST_FONT`.
@@ -238,8 +239,18 @@ pub fn grid_figure(
     let size = (1400, 80 + 420 * rows);
     let png = dir.join(format!("{name}.png"));
     let svg = dir.join(format!("{name}.svg"));
+    // Each file is drawn into a temporary file beside it and renamed over
+    // it when complete (`output::AtomicFile`).
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |e: std::io::Error| PlotError::Draw {
+            path,
+            message: e.to_string(),
+        }
+    };
+    let png_tmp = AtomicFile::create(&png).map_err(io(&png))?;
     draw_grid(
-        BitMapBackend::new(&png, size).into_drawing_area(),
+        BitMapBackend::new(png_tmp.path(), size).into_drawing_area(),
         title,
         panels,
     )
@@ -247,8 +258,9 @@ pub fn grid_figure(
         path: png.clone(),
         message,
     })?;
+    let svg_tmp = AtomicFile::create(&svg).map_err(io(&svg))?;
     draw_grid(
-        SVGBackend::new(&svg, size).into_drawing_area(),
+        SVGBackend::new(svg_tmp.path(), size).into_drawing_area(),
         title,
         panels,
     )
@@ -256,5 +268,7 @@ pub fn grid_figure(
         path: svg.clone(),
         message,
     })?;
+    png_tmp.commit().map_err(io(&png))?;
+    svg_tmp.commit().map_err(io(&svg))?;
     Ok(vec![png, svg])
 }

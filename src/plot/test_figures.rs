@@ -34,6 +34,14 @@ fn thin(samples: &[Sample], n: usize) -> impl Iterator<Item = &Sample> {
     samples.iter().step_by(step)
 }
 
+/// Every file [`test_figures`] may write for test `id` into `dir`.
+pub fn test_figure_paths(dir: &Path, id: i64) -> Vec<PathBuf> {
+    ["signals", "stress-strain"]
+        .iter()
+        .flat_map(|n| ["png", "svg"].map(|e| dir.join(format!("test-{id}-{n}.{e}"))))
+        .collect()
+}
+
 /// Writes `test-ID-signals.{png,svg}` and, when the test has an Rp0.2,
 /// `test-ID-stress-strain.{png,svg}` into `dir`; returns the files.
 pub fn test_figures(

@@ -117,6 +117,15 @@ pub enum StoreError {
     /// The recorder's writer thread could not be started.
     #[error("cannot start the sample recorder thread: {0}")]
     Spawn(std::io::Error),
+    /// The database file was deleted (or replaced) while a test was recorded.
+    #[error(
+        "database {} was deleted or replaced during the run: nothing more could be stored (what was committed before is gone with the file unless another link to it exists)",
+        path.display()
+    )]
+    Deleted {
+        /// The database path.
+        path: PathBuf,
+    },
     /// The recorder's writer thread panicked.
     #[error("the sample recorder's writer thread panicked")]
     RecorderPanicked,

@@ -2,7 +2,7 @@
 
 use std::path::Path;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -181,6 +181,8 @@ pub struct Recorder {
     /// Chunks sent, and chunks the writer has committed (its counter).
     sent: u64,
     committed: Arc<AtomicU64>,
+    /// Set by the writer thread when it stops on an error ([`Recorder::failed`]).
+    failed: Arc<AtomicBool>,
     dropped: u64,
     last_send: Instant,
 }
@@ -203,7 +205,7 @@ impl Recorder {
         chunk_rows: usize,
         queue_chunks: usize,
     ) -> Result<Recorder> {
-        let mut store = Store::open_rw(path, false)?;
+        let store = Store::open_rw(path, false)?;
         store.require_test(test_id)?;
         store.tune_for_bulk_insert()?;
         let chunk_rows = chunk_rows.max(1);
@@ -217,58 +219,23 @@ impl Recorder {
             let _ = empty_tx.try_send(Vec::with_capacity(chunk_rows));
         }
         let committed = Arc::new(AtomicU64::new(0));
-        let done = Arc::clone(&committed);
-        let writer = std::thread::Builder::new()
-            .name(format!("recorder-{test_id}"))
-            .spawn(move || {
-                let mut stats = WriterStats {
-                    rows: 0,
-                    skipped: 0,
-                    max_factor: 1,
-                    commits: 0,
-                };
-                // The decimation range the previous chunk wrote, if any
-                // (its first tick is the key to merge into).
-                let mut open: Option<DecimationRange> = None;
-                for chunk in full_rx {
-                    let dec = chunk.decimation();
-                    let merge = match (&open, &dec) {
-                        (Some(o), Some(d)) if o.factor == d.factor => Some(o.first_tick),
-                        _ => None,
-                    };
-                    // Another writer holding the lock past the busy
-                    // timeout: retry (the loop does not wait meanwhile;
-                    // the queue fills and decimation takes over).
-                    let mut tries = 1;
-                    loop {
-                        match store.insert_chunk(test_id, &chunk.rows, dec.as_ref(), merge) {
-                            Err(StoreError::Locked { .. }) if tries < LOCKED_RETRIES => tries += 1,
-                            r => break r?,
-                        }
+        let failed = Arc::new(AtomicBool::new(false));
+        let writer = {
+            let (done, failed) = (Arc::clone(&committed), Arc::clone(&failed));
+            let file = FileIdentity::of(path);
+            let path = path.to_path_buf();
+            std::thread::Builder::new()
+                .name(format!("recorder-{test_id}"))
+                .spawn(move || {
+                    let r = write_chunks(store, test_id, full_rx, empty_tx, &done, &file, &path);
+                    if r.is_err() {
+                        // Seen by the control loop at its next tick.
+                        failed.store(true, Ordering::Release);
                     }
-                    stats.rows += chunk.rows.len() as u64;
-                    stats.commits += 1;
-                    if let Some(d) = &dec {
-                        stats.skipped += d.rows_skipped;
-                        stats.max_factor = stats.max_factor.max(d.factor);
-                    }
-                    open = match (merge, dec) {
-                        (Some(first), Some(d)) => Some(DecimationRange {
-                            first_tick: first,
-                            ..d
-                        }),
-                        (None, d) => d,
-                        (Some(_), None) => None,
-                    };
-                    let mut rows = chunk.rows;
-                    rows.clear();
-                    // Full only if the loop had to allocate extra chunks.
-                    let _ = empty_tx.try_send(rows);
-                    done.fetch_add(1, Ordering::Release);
-                }
-                Ok(stats)
-            })
-            .map_err(StoreError::Spawn)?;
+                    r
+                })
+        }
+        .map_err(StoreError::Spawn)?;
         Ok(Recorder {
             chunk: Chunk::new(Vec::with_capacity(chunk_rows), 1),
             chunk_rows,
@@ -278,9 +245,18 @@ impl Recorder {
             writer: Some(writer),
             sent: 0,
             committed,
+            failed,
             dropped: 0,
             last_send: Instant::now(),
         })
+    }
+
+    /// True once the writer has stopped on an error (database full, locked
+    /// past the retries, deleted): nothing more will be stored. One atomic
+    /// load, for the control loop to check every tick.
+    #[inline]
+    pub fn failed(&self) -> bool {
+        self.full_tx.is_none() || self.failed.load(Ordering::Acquire)
     }
 
     /// Records `s` (or skips it, by decimation). Never blocks and never
@@ -440,6 +416,98 @@ impl Recorder {
         self.full_tx = None;
         self.writer.take()?.join().ok()
     }
+}
+
+/// Which file a path names (device and inode on Unix), to notice a database
+/// deleted or replaced during the run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct FileIdentity(Option<(u64, u64)>);
+
+impl FileIdentity {
+    fn of(path: &Path) -> FileIdentity {
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::MetadataExt;
+            FileIdentity(std::fs::metadata(path).ok().map(|m| (m.dev(), m.ino())))
+        }
+        #[cfg(not(unix))]
+        {
+            FileIdentity(std::fs::metadata(path).ok().map(|_| (0, 0)))
+        }
+    }
+}
+
+/// The writer thread: commits each chunk it receives (one transaction per
+/// chunk, retrying a lock [`LOCKED_RETRIES`] times) and, after each commit
+/// and at least every [`FLUSH_INTERVAL`], checks that the database file is
+/// still the one it opened.
+fn write_chunks(
+    mut store: Store,
+    test_id: i64,
+    full_rx: Receiver<Chunk>,
+    empty_tx: SyncSender<Vec<Sample>>,
+    done: &AtomicU64,
+    file: &FileIdentity,
+    path: &Path,
+) -> Result<WriterStats> {
+    let mut stats = WriterStats {
+        rows: 0,
+        skipped: 0,
+        max_factor: 1,
+        commits: 0,
+    };
+    // The decimation range the previous chunk wrote, if any (its first
+    // tick is the key to merge into).
+    let mut open: Option<DecimationRange> = None;
+    loop {
+        let chunk = match full_rx.recv_timeout(FLUSH_INTERVAL) {
+            Ok(c) => Some(c),
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => None,
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
+        };
+        if FileIdentity::of(path) != *file {
+            return Err(StoreError::Deleted {
+                path: path.to_path_buf(),
+            });
+        }
+        let Some(chunk) = chunk else { continue };
+        let dec = chunk.decimation();
+        let merge = match (&open, &dec) {
+            (Some(o), Some(d)) if o.factor == d.factor => Some(o.first_tick),
+            _ => None,
+        };
+        // Another writer holding the lock past the busy timeout: retry
+        // (the loop does not wait meanwhile; the queue fills and decimation
+        // takes over). Past the retries the error ends the writer and the
+        // control loop stops the test.
+        let mut tries = 1;
+        loop {
+            match store.insert_chunk(test_id, &chunk.rows, dec.as_ref(), merge) {
+                Err(StoreError::Locked { .. }) if tries < LOCKED_RETRIES => tries += 1,
+                r => break r?,
+            }
+        }
+        stats.rows += chunk.rows.len() as u64;
+        stats.commits += 1;
+        if let Some(d) = &dec {
+            stats.skipped += d.rows_skipped;
+            stats.max_factor = stats.max_factor.max(d.factor);
+        }
+        open = match (merge, dec) {
+            (Some(first), Some(d)) => Some(DecimationRange {
+                first_tick: first,
+                ..d
+            }),
+            (None, d) => d,
+            (Some(_), None) => None,
+        };
+        let mut rows = chunk.rows;
+        rows.clear();
+        // Full only if the loop had to allocate extra chunks.
+        let _ = empty_tx.try_send(rows);
+        done.fetch_add(1, Ordering::Release);
+    }
+    Ok(stats)
 }
 
 impl Drop for Recorder {

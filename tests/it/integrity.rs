@@ -359,20 +359,22 @@ fn require_calibration_refuses_to_start_and_writes_no_record() {
 }
 
 #[test]
-fn a_full_database_aborts_the_test_and_keeps_its_samples() {
+fn a_full_database_stops_the_test_early_and_keeps_its_samples() {
     let dir = tempfile::tempdir().unwrap();
     let db = tmp_db(&dir, "full.sqlite");
-    // 200 pages of 16 KiB: the first recorder chunk (16 384 rows) fits,
-    // the second does not.
+    // 24 pages of 16 KiB: the schema and the test's row fit, and a few of
+    // the recorder's half-second commits (500 rows each at 1 ms); then the
+    // database is full. Planned: 400 cycles at 0.4 Hz, 1 000 000 ticks in
+    // real time, so only a stop by the executive ends the run early.
     let o = run_command(
         &db,
         "elastic",
         "al-d10",
         "pi",
-        &["--rig", "nominal", "--json"],
-        &["cycles=400"],
+        &["--rig", "nominal", "--realtime", "--json"],
+        &["cycles=400", "interval_s=0.001"],
     )
-    .env("SERVOTEST_MAX_PAGE_COUNT", "200")
+    .env("SERVOTEST_MAX_PAGE_COUNT", "24")
     .output()
     .unwrap();
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
@@ -380,8 +382,17 @@ fn a_full_database_aborts_the_test_and_keeps_its_samples() {
     assert_eq!(v["status"], "aborted", "{v}");
     let reason = v["reason"].as_str().unwrap();
     assert!(reason.contains("is full"), "{reason}");
+    assert!(
+        reason.contains(&db.display().to_string()),
+        "names the database: {reason}"
+    );
+    assert!(reason.contains("controlled unload"), "{reason}");
+    let ticks = v["ticks"].as_u64().unwrap();
+    assert!(ticks < 1_000_000 / 10, "stopped early: {ticks} ticks");
+    let events = v["events"].to_string();
+    assert!(events.contains("hydraulics off"), "{events}");
     let kept = v["samples"]["kept"].as_u64().unwrap();
-    assert!(kept >= 16_384, "{v}");
+    assert!(kept > 0 && kept < ticks, "{v}");
     assert_eq!(v["samples"]["first_tick"], 0);
     assert_eq!(
         v["samples"]["last_tick"],

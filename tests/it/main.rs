@@ -28,6 +28,7 @@ mod kill;
 mod link;
 mod live;
 mod mcs;
+mod outputs;
 mod recorder;
 mod safety;
 mod store;
