@@ -6,7 +6,7 @@
 use crate::common;
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Output, Stdio};
 
 use common::{bin, json, run_command, run_short, sql1 as sql};
 use rusqlite::Connection;
@@ -464,18 +464,7 @@ fn read_only_and_locked_databases_get_one_line_with_the_path() {
     // Locked past the busy timeout by another connection's write transaction.
     let c = raw(&db);
     c.execute_batch("BEGIN IMMEDIATE").unwrap();
-    let o = Command::new(env!("CARGO_BIN_EXE_servotest"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args([
-            "run",
-            "elastic",
-            "--specimen",
-            "al-d10",
-            "--controller",
-            "pi",
-        ])
-        .args(["--set", "cycles=1", "--db"])
-        .arg(&db)
+    let o = run_command(&db, "elastic", "al-d10", "pi", &[], &["cycles=1"])
         .env("SERVOTEST_BUSY_TIMEOUT_MS", "300")
         .stdout(Stdio::null())
         .output()
@@ -496,17 +485,7 @@ fn a_dead_run_on_a_read_only_database_reads_interrupted_without_a_write() {
     let db = tmp_db(&dir, "dead.sqlite");
     {
         // A test created and left running by a "process" that is gone.
-        let h = servotest::record::TestHeader {
-            specimen: "s".into(),
-            procedure: "p".into(),
-            controller: "pi".into(),
-            rig: "esh".into(),
-            seed: 1,
-            procedure_json: serde_json::json!({}),
-            specimen_json: serde_json::json!({}),
-            controller_json: serde_json::json!({}),
-            rig_json: serde_json::json!({}),
-        };
+        let h = crate::common::bare_header("s", "p");
         let store = servotest::store::Store::open(&db).unwrap();
         store.create_test(&h, "h", "v", "r").unwrap();
         // While the store (the writer) lives, readers see it running.

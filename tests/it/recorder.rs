@@ -16,17 +16,7 @@ use servotest::rig::NominalRig;
 use servotest::store::{CHUNK_ROWS, DecimationRange, QUEUE_CHUNKS, Recorder, Store};
 
 fn header() -> TestHeader {
-    TestHeader {
-        specimen: "al-d10".into(),
-        procedure: "elastic".into(),
-        controller: "pi".into(),
-        rig: "nominal".into(),
-        seed: 1,
-        procedure_json: serde_json::json!({}),
-        specimen_json: serde_json::json!({}),
-        controller_json: serde_json::json!({}),
-        rig_json: serde_json::json!({}),
-    }
+    crate::common::bare_header("al-d10", "elastic")
 }
 
 fn sample(k: u64) -> Sample {

@@ -6,6 +6,22 @@ use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
+/// A test header with empty definitions (P+I, seed 1), for tests that put
+/// records in a store directly.
+pub fn bare_header(specimen: &str, procedure: &str) -> servotest::record::TestHeader {
+    servotest::record::TestHeader {
+        specimen: specimen.into(),
+        procedure: procedure.into(),
+        controller: "pi".into(),
+        rig: "nominal".into(),
+        seed: 1,
+        procedure_json: serde_json::json!({}),
+        specimen_json: serde_json::json!({}),
+        controller_json: serde_json::json!({}),
+        rig_json: serde_json::json!({}),
+    }
+}
+
 /// The `servotest` binary, run from the project directory.
 pub fn bin() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_servotest"));
