@@ -50,14 +50,7 @@ impl RunLock {
             path: path.clone(),
             source,
         };
-        std::fs::create_dir_all(lock_dir(db)).map_err(io)?;
-        let mut file = OpenOptions::new()
-            .read(true)
-            .write(true)
-            .create(true)
-            .truncate(false)
-            .open(&path)
-            .map_err(io)?;
+        let mut file = open_lock_file(db, &path).map_err(io)?;
         match file.try_lock() {
             Ok(()) => {}
             Err(TryLockError::WouldBlock) => {
@@ -131,14 +124,7 @@ pub fn open_lock(db: &Path, timeout: std::time::Duration) -> Result<OpenLock> {
         path: path.clone(),
         source,
     };
-    std::fs::create_dir_all(lock_dir(db)).map_err(io)?;
-    let file = OpenOptions::new()
-        .read(true)
-        .write(true)
-        .create(true)
-        .truncate(false)
-        .open(&path)
-        .map_err(io)?;
+    let file = open_lock_file(db, &path).map_err(io)?;
     let t0 = std::time::Instant::now();
     loop {
         match file.try_lock() {
@@ -155,4 +141,16 @@ pub fn open_lock(db: &Path, timeout: std::time::Duration) -> Result<OpenLock> {
             Err(TryLockError::Error(e)) => return Err(io(e)),
         }
     }
+}
+
+/// Opens (creating it and the lock folder if need be) the lock file `path`
+/// of database `db`, without truncating what a holder wrote in it.
+fn open_lock_file(db: &Path, path: &Path) -> std::io::Result<File> {
+    std::fs::create_dir_all(lock_dir(db))?;
+    OpenOptions::new()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(path)
 }

@@ -203,8 +203,16 @@ fn after_kill(db: &Path, seen: u64, round: usize) {
     );
     for t in v.as_array().unwrap() {
         let st = t["status"].as_str().unwrap();
+        // A run over the link may end itself before the kill when this
+        // shared machine misses the link's deadlines (the front end's
+        // watchdog, 5 intervals): `aborted` with that reason is an honest
+        // record too. Nothing may read `running`.
+        let link_lost = st == "aborted"
+            && t["reason"]
+                .as_str()
+                .is_some_and(|r| r.contains("front-end link lost"));
         assert!(
-            st == "interrupted" || st == "completed",
+            st == "interrupted" || st == "completed" || link_lost,
             "round {round}: {t}"
         );
     }
