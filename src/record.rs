@@ -127,11 +127,13 @@ pub enum EventKind {
     Fracture,
     /// The operator interrupted the test (Ctrl-C).
     Interrupt,
+    /// The amplitude control converged, froze or gave up.
+    Amplitude,
 }
 
 impl EventKind {
     /// Every kind, in declaration order.
-    pub const ALL: [EventKind; 7] = [
+    pub const ALL: [EventKind; 8] = [
         EventKind::Setup,
         EventKind::Segment,
         EventKind::Mode,
@@ -139,6 +141,7 @@ impl EventKind {
         EventKind::Action,
         EventKind::Fracture,
         EventKind::Interrupt,
+        EventKind::Amplitude,
     ];
 
     /// The word stored in the database and printed.
@@ -151,6 +154,7 @@ impl EventKind {
             EventKind::Action => "action",
             EventKind::Fracture => "fracture",
             EventKind::Interrupt => "interrupt",
+            EventKind::Amplitude => "amplitude",
         }
     }
 

@@ -12,6 +12,7 @@
 //! `session` turns a request into a stored record; `campaign` runs many.
 
 mod action;
+mod amplitude;
 mod campaign;
 mod cycles;
 mod events;
@@ -25,13 +26,14 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use crate::analysis::TrackingStats;
-use crate::control::{AnyController, Controller};
+use crate::control::{AnyController, Controller, ControllerKind};
 use crate::procedure::Trip;
 use crate::procedure::{ControlMode, Demand, FractureAction, LimitAction, Procedure, WaveShape};
 use crate::record::{CycleRow, Event, EventKind, ResultValue, Sample, Status, TestOutcome};
 use crate::rig::{EXTENSOMETER_MM_PER_V, LOAD_KN_PER_V, Reading, Rig, STROKE_MM_PER_V};
 use crate::specimen::Specimen;
 use action::{Action, ActionTiming, Cause};
+use amplitude::AmplitudeLoop;
 use cycles::CycleBook;
 use events::EventLog;
 use fracture::{FractureDetector, FractureInput};
@@ -157,6 +159,8 @@ struct Executive<'a, 'c, R: Rig, S: SampleSink> {
     limits: LimitMonitor,
     fracture: FractureDetector,
     cycles: CycleBook,
+    /// Peak-valley compensation (`[amplitude_control]`), if on.
+    amplitude: Option<AmplitudeLoop>,
     tracking: TrackingStats,
     action: Option<Action>,
     status: Status,
@@ -210,10 +214,12 @@ pub fn run_test<R: Rig, S: SampleSink>(
         String::new()
     };
     let clock_every_tick = opts.realtime || rig.real_time();
+    let amplitude = amplitude_loop(proc, &demand, controller.kind());
     let mut ex = Executive {
         loops: ModeLoops::new(controller, proc, specimen, start_mode),
         cycles: CycleBook::new(plan.planned_cycles, plan.freq_hz, plan.d, plan.gate_kn),
         tracking: TrackingStats::new(plan.d),
+        amplitude,
         rig,
         sink,
         proc,
@@ -239,6 +245,31 @@ pub fn run_test<R: Rig, S: SampleSink>(
         k += 1;
     }
     ex.finish()
+}
+
+/// The outer amplitude loop of `proc`, if `[amplitude_control]` is on and
+/// the demand is a cyclic load demand; its valve limit is `kind`'s.
+fn amplitude_loop(
+    proc: &Procedure,
+    demand: &Demand,
+    kind: ControllerKind,
+) -> Option<AmplitudeLoop> {
+    let WaveShape::Cyclic { amp_v, mean_v, .. } = demand.shape else {
+        return None;
+    };
+    let limit_v = match kind {
+        ControllerKind::Pi => proc.pi.command_limit_v,
+        ControllerKind::Mcs => proc.mcs.command_limit_v,
+    };
+    (proc.amplitude_control.enabled && demand.mode() == ControlMode::Load).then(|| {
+        AmplitudeLoop::new(
+            proc.amplitude_control,
+            amp_v * LOAD_KN_PER_V,
+            mean_v * LOAD_KN_PER_V,
+            limit_v,
+            proc.limits.load_kn.map(|l| l.max),
+        )
+    })
 }
 
 impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
@@ -321,6 +352,9 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
         };
         let sample = self.sample(k, r, u, &m);
         let in_program = !in_setup && self.action.is_none();
+        if let Some(a) = self.amplitude.as_mut().filter(|_| in_program) {
+            a.observe(u);
+        }
         if in_program && mode != ControlMode::Position {
             self.tracking.add(self.loops.error_v());
         }
@@ -338,6 +372,10 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
                 m.spec_ext_mm,
                 self.loops.error_v(),
             );
+        if cycle_closed && let Some(a) = &mut self.amplitude {
+            let reference = self.cycles.tracker.reference_n_per_mm;
+            a.on_cycle(&self.cycles.last, reference, k, m.t_s, &mut self.log);
+        }
         let mut recorded = !self.plan.per_cycle || !in_program || kp == 0 || cycle_closed;
         if recorded {
             self.sink.push(&sample);
@@ -435,9 +473,12 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
                 format!("grips closed; load {:.3} kN; program starts", m.load_kn),
             );
         }
-        let r = self
+        let mut r = self
             .demand
             .value(kp as f64 * self.plan.d, &m.reading, m.strain);
+        if let Some(a) = &self.amplitude {
+            r = a.command_kn(r * LOAD_KN_PER_V) / LOAD_KN_PER_V;
+        }
         if let Some(p) = &self.demand.program {
             let cur = p.current().map(|(i, _)| i);
             if cur != self.last_segment {
@@ -681,6 +722,9 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
         let gains = self.loops.gains();
         for s in self.loops.main().adaptive_gains() {
             results.push(r(&format!("final_gain_{}", s.name), gains[s.index], s.unit));
+        }
+        if let Some(a) = &self.amplitude {
+            a.results(&mut results);
         }
         self.limits.results(&mut results);
         if self.log.dropped() > 0 {

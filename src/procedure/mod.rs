@@ -2,6 +2,7 @@
 //! waveforms (`waveform`), limits and end criteria (`limits`), and
 //! campaigns of many tests (`campaign`).
 
+mod amplitude;
 mod campaign;
 mod limits;
 mod segments;
@@ -13,6 +14,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+pub use amplitude::AmplitudeControl;
 pub use campaign::{Campaign, CampaignRun, CampaignTuning, load as load_campaign};
 pub use limits::{EndCriteria, FractureAction, LimitAction, LimitSpec, Limits};
 pub(crate) use limits::{LIMIT_NAMES, Trip};
@@ -174,6 +176,9 @@ pub struct Procedure {
     /// Recording policy.
     #[serde(default)]
     pub record: RecordSettings,
+    /// Peak-valley compensation of cyclic load demands (`exec::amplitude`).
+    #[serde(default, skip_serializing_if = "AmplitudeControl::is_default")]
+    pub amplitude_control: AmplitudeControl,
     /// Overrides of the `esh` model's parameters (supply pressure, noise...).
     #[serde(default)]
     pub rig: EshParams,
@@ -265,6 +270,16 @@ impl Procedure {
         segments::validate_modes(self.setup.as_ref(), &self.position, file, text)?;
         self.limits.validate(file, text)?;
         self.end.validate(file, text)?;
+        self.amplitude_control.validate(file, text)?;
+        if self.amplitude_control.enabled && waveform::CyclicWave::of(self.waveform).is_none() {
+            return Err(c.err(
+                "amplitude_control.enabled",
+                format!(
+                    "needs a cyclic waveform (sine, square or triangle), got {:?}",
+                    self.waveform
+                ),
+            ));
+        }
         Ok(())
     }
 

@@ -1,0 +1,335 @@
+//! Amplitude control: the outer loop of peak-valley compensation (MTS's
+//! PVC, Instron's amplitude control) over a cyclic load demand.
+//!
+//! The inner loop (P+I or MCS) attenuates and offsets a cyclic demand: at
+//! 20 Hz P+I reaches about 36 % of a 4 kN amplitude on al-d10. This loop
+//! measures each cycle's peak P and valley V, takes their amplitude
+//! A = (P - V)/2 and mean M = (P + V)/2, and moves the commanded amplitude
+//! and mean so that P and V reach their targets:
+//! - amplitude, a relaxed Newton step on the measured ratio g = A_m/A_c:
+//!   A_c <- A_c + gain (A_t/g - A_c), at most half the target per update;
+//! - mean, an integral step assuming a static gain of one (both inner loops
+//!   track a constant without error in the steady state):
+//!   M_c <- M_c + gain (M_t - M_m).
+//!
+//! The demand's shape is kept: r_c = M_c + (A_c/A_t)(r - M_t), so a sine
+//! changes amplitude where it crosses its mean (at the cycle boundary).
+//! A cycle in which the command changed is a transient and is not used to
+//! update; a cycle within half the band (`tolerance_fraction`) leaves the
+//! command alone. The commanded amplitude rises by at most 15 % of itself
+//! per update: MCS adapts faster the larger its error, so its gain (and the
+//! measured ratio) rises under a large command. The settings and their reasons are in
+//! [`crate::procedure::AmplitudeControl`].
+//!
+//! It gives up (an `amplitude` event; the command returns to the
+//! uncompensated demand, so the test runs as without the loop) when
+//! the valve command saturates short of the target, or when the needed
+//! amplitude exceeds `max_command_ratio` times the target or the command's
+//! peak would pass 95 % of the load limit (five updates in a row at the
+//! largest command); once converged, it freezes (holds the command) when
+//! the cycle stiffness drops (a crack: the correction must not chase it).
+//! Stopped, it still brings the command down if a peak passes its band. Nothing
+//! here allocates on a tick; only the rare events format text.
+
+use crate::procedure::AmplitudeControl;
+use crate::record::{CycleRow, EventKind, ResultValue};
+
+use super::events::EventLog;
+
+/// The state of the outer loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum State {
+    /// Moving the command towards the targets.
+    Adjusting,
+    /// Stopped: the targets cannot be reached (saturation, a bound).
+    GaveUp,
+    /// Stopped: the specimen's stiffness dropped.
+    Frozen,
+}
+
+/// The outer loop of one cyclic run, in kN.
+#[derive(Debug, Clone)]
+pub(super) struct AmplitudeLoop {
+    s: AmplitudeControl,
+    target_amp_kn: f64,
+    target_mean_kn: f64,
+    cmd_amp_kn: f64,
+    cmd_mean_kn: f64,
+    /// The valve command limit of the inner loop, V.
+    command_limit_v: f64,
+    /// Bound on the commanded peak |M_c| + A_c, kN.
+    max_peak_kn: f64,
+    state: State,
+    /// The command changed at the start of the open cycle.
+    transient: bool,
+    in_band: u32,
+    converged_at: Option<u64>,
+    max_abs_u_v: f64,
+    max_peak_overshoot_kn: f64,
+    last: Option<CycleRow>,
+    /// Updates in a row that needed more than the largest command.
+    over_max: u32,
+}
+
+/// Updates in a row at the largest command, still short, before giving up.
+const GIVE_UP_UPDATES: u32 = 5;
+
+/// Largest rise of the commanded amplitude per update, fraction of itself.
+const GROWTH: f64 = 0.15;
+
+impl AmplitudeLoop {
+    /// For targets `amp_kn` about `mean_kn`; `command_limit_v` is the inner
+    /// loop's valve limit, `load_limit_kn` the load limit (if any).
+    pub(super) fn new(
+        s: AmplitudeControl,
+        amp_kn: f64,
+        mean_kn: f64,
+        command_limit_v: f64,
+        load_limit_kn: Option<f64>,
+    ) -> AmplitudeLoop {
+        AmplitudeLoop {
+            s,
+            target_amp_kn: amp_kn,
+            target_mean_kn: mean_kn,
+            cmd_amp_kn: s.start_fraction * amp_kn,
+            cmd_mean_kn: mean_kn,
+            command_limit_v,
+            max_peak_kn: load_limit_kn.map_or(f64::INFINITY, |l| 0.95 * l),
+            state: State::Adjusting,
+            transient: true,
+            in_band: 0,
+            converged_at: None,
+            max_abs_u_v: 0.0,
+            max_peak_overshoot_kn: f64::NEG_INFINITY,
+            last: None,
+            over_max: 0,
+        }
+    }
+
+    /// The commanded demand for the target demand `r_kn`, kN.
+    #[inline]
+    pub(super) fn command_kn(&self, r_kn: f64) -> f64 {
+        self.cmd_mean_kn + self.cmd_amp_kn / self.target_amp_kn * (r_kn - self.target_mean_kn)
+    }
+
+    /// Every program tick: the valve command `u_v`.
+    #[inline]
+    pub(super) fn observe(&mut self, u_v: f64) {
+        self.max_abs_u_v = self.max_abs_u_v.max(u_v.abs());
+    }
+
+    fn target_peak_kn(&self) -> f64 {
+        self.target_mean_kn + self.target_amp_kn
+    }
+
+    fn target_valley_kn(&self) -> f64 {
+        self.target_mean_kn - self.target_amp_kn
+    }
+
+    /// A cycle `row` closed at tick `k`, `t_s`; `reference_n_per_mm` is the
+    /// stiffness reference of the stiffness-drop end (0 while unknown).
+    pub(super) fn on_cycle(
+        &mut self,
+        row: &CycleRow,
+        reference_n_per_mm: f64,
+        k: u64,
+        t_s: f64,
+        log: &mut EventLog,
+    ) {
+        let saturated = self.max_abs_u_v >= 0.999 * self.command_limit_v;
+        self.max_abs_u_v = 0.0;
+        self.last = Some(*row);
+        if row.cycle > 1 {
+            self.max_peak_overshoot_kn = self
+                .max_peak_overshoot_kn
+                .max(row.peak_kn - self.target_peak_kn());
+        }
+        let transient = std::mem::replace(&mut self.transient, false);
+        if self.state != State::Adjusting {
+            self.guard(row, transient);
+            return;
+        }
+        let drop = self.s.freeze_stiffness_drop_fraction;
+        if self.converged_at.is_some()
+            && reference_n_per_mm > 0.0
+            && row.stiffness_n_per_mm < (1.0 - drop) * reference_n_per_mm
+        {
+            self.state = State::Frozen;
+            let msg = format!(
+                "amplitude control frozen at cycle {}: stiffness {:.0} N/mm is more than {:.0} % below the reference {:.0} N/mm; command held at amplitude {:.3} kN, mean {:.3} kN",
+                row.cycle,
+                row.stiffness_n_per_mm,
+                drop * 100.0,
+                reference_n_per_mm,
+                self.cmd_amp_kn,
+                self.cmd_mean_kn
+            );
+            log.note(k, t_s, EventKind::Amplitude, msg);
+            return;
+        }
+        let tol_kn = self.s.tolerance_fraction * self.target_amp_kn;
+        let err_kn = (row.peak_kn - self.target_peak_kn())
+            .abs()
+            .max((row.valley_kn - self.target_valley_kn()).abs());
+        if err_kn <= tol_kn {
+            self.in_band += 1;
+            if self.in_band >= self.s.settled_cycles && self.converged_at.is_none() {
+                self.converged_at = Some(row.cycle);
+                let msg = format!(
+                    "amplitude control converged at cycle {}: peak {:.3} kN, valley {:.3} kN (targets {:.3}, {:.3} kN, band ±{:.3} kN) with commanded amplitude {:.3} kN, mean {:.3} kN",
+                    row.cycle,
+                    row.peak_kn,
+                    row.valley_kn,
+                    self.target_peak_kn(),
+                    self.target_valley_kn(),
+                    tol_kn,
+                    self.cmd_amp_kn,
+                    self.cmd_mean_kn
+                );
+                log.note(k, t_s, EventKind::Amplitude, msg);
+            }
+        } else {
+            self.in_band = 0;
+        }
+        if transient || row.cycle < 2 || err_kn <= 0.5 * tol_kn {
+            return;
+        }
+        let amp_m = 0.5 * (row.peak_kn - row.valley_kn);
+        if saturated && amp_m < self.target_amp_kn - tol_kn {
+            let why = format!(
+                "the valve command reached its limit ±{} V",
+                self.command_limit_v
+            );
+            self.give_up(row, &why, k, t_s, log);
+            return;
+        }
+        self.update(row, amp_m, k, t_s, log);
+    }
+
+    /// One update of the command from the settled cycle `row`.
+    fn update(&mut self, row: &CycleRow, amp_m: f64, k: u64, t_s: f64, log: &mut EventLog) {
+        let (at, g) = (self.target_amp_kn, self.s.gain);
+        let ratio = amp_m / self.cmd_amp_kn;
+        let needed = if ratio > 1e-3 { at / ratio } else { f64::INFINITY };
+        let max_amp = self.s.max_command_ratio * at;
+        if needed > max_amp && self.cmd_amp_kn >= max_amp * (1.0 - 1e-9) {
+            self.over_max += 1;
+        } else {
+            self.over_max = 0;
+        }
+        if self.over_max >= GIVE_UP_UPDATES {
+            let why = format!(
+                "it needs a commanded amplitude of {:.3} kN, more than max_command_ratio = {} times the target, over {GIVE_UP_UPDATES} updates",
+                needed, self.s.max_command_ratio
+            );
+            self.give_up(row, &why, k, t_s, log);
+            return;
+        }
+        // Up by at most GROWTH of the present command per update (the
+        // inner loop's gain may still be rising: MCS adapts faster the
+        // larger its error), down by the full Newton step once the peak
+        // passes its target band (no lingering overshoot).
+        let over = row.peak_kn > self.target_peak_kn() + self.s.tolerance_fraction * at;
+        let step = if over {
+            needed - self.cmd_amp_kn
+        } else {
+            (g * (needed - self.cmd_amp_kn)).min(GROWTH * self.cmd_amp_kn)
+        };
+        let mean_m = 0.5 * (row.peak_kn + row.valley_kn);
+        let amp = (self.cmd_amp_kn + step).clamp(1e-3 * at, max_amp);
+        let mean = self.cmd_mean_kn + g * (self.target_mean_kn - mean_m);
+        if mean.abs() + amp > self.max_peak_kn {
+            let why = format!(
+                "the commanded peak {:.3} kN would pass 95 % of the load limit ({:.3} kN)",
+                mean.abs() + amp,
+                self.max_peak_kn
+            );
+            self.give_up(row, &why, k, t_s, log);
+            return;
+        }
+        self.cmd_amp_kn = amp;
+        self.cmd_mean_kn = mean;
+        self.transient = true;
+    }
+
+    /// Stopped (given up or frozen): the command is held, except that it
+    /// comes down when a settled peak passes its target band (an adaptive
+    /// inner loop's gain may still rise under a held command).
+    fn guard(&mut self, row: &CycleRow, transient: bool) {
+        let at = self.target_amp_kn;
+        let over = row.peak_kn - self.target_peak_kn() > self.s.tolerance_fraction * at;
+        let amp_m = 0.5 * (row.peak_kn - row.valley_kn);
+        if over && !transient && amp_m > 0.0 {
+            self.cmd_amp_kn = (self.cmd_amp_kn * at / amp_m).min(self.cmd_amp_kn);
+            self.transient = true;
+        }
+    }
+
+    /// Gives up: the command returns to the uncompensated demand (the
+    /// targets themselves), which the inner loop alone would have run.
+    fn give_up(&mut self, row: &CycleRow, why: &str, k: u64, t_s: f64, log: &mut EventLog) {
+        self.state = State::GaveUp;
+        self.cmd_amp_kn = self.target_amp_kn;
+        self.cmd_mean_kn = self.target_mean_kn;
+        self.transient = true;
+        let msg = format!(
+            "amplitude control cannot reach the target at cycle {}: {why}; measured peak {:.3} kN, valley {:.3} kN (targets {:.3}, {:.3} kN); the command returns to the uncompensated demand (amplitude {:.3} kN, mean {:.3} kN)",
+            row.cycle,
+            row.peak_kn,
+            row.valley_kn,
+            self.target_peak_kn(),
+            self.target_valley_kn(),
+            self.cmd_amp_kn,
+            self.cmd_mean_kn
+        );
+        log.note(k, t_s, EventKind::Amplitude, msg);
+    }
+
+    /// The results of the run (`amplitude_control_*`); the stable cycle is
+    /// the last one closed. Errors are in percent of the target amplitude.
+    pub(super) fn results(&self, out: &mut Vec<ResultValue>) {
+        let r = ResultValue::new;
+        let (at, mt) = (self.target_amp_kn, self.target_mean_kn);
+        out.push(r("amplitude_control_target_peak_kn", mt + at, "kN"));
+        out.push(r("amplitude_control_target_valley_kn", mt - at, "kN"));
+        out.push(r(
+            "amplitude_control_command_amplitude_kn",
+            self.cmd_amp_kn,
+            "kN",
+        ));
+        out.push(r("amplitude_control_command_mean_kn", self.cmd_mean_kn, "kN"));
+        let reached = self.converged_at.is_some();
+        out.push(r("amplitude_control_converged", f64::from(u8::from(reached)), "1"));
+        if let Some(c) = self.converged_at {
+            out.push(r("amplitude_control_cycles_to_converge", c as f64, "1"));
+        }
+        out.push(r(
+            "amplitude_control_gave_up",
+            f64::from(u8::from(self.state == State::GaveUp)),
+            "1",
+        ));
+        out.push(r(
+            "amplitude_control_frozen",
+            f64::from(u8::from(self.state == State::Frozen)),
+            "1",
+        ));
+        if let Some(row) = self.last {
+            let (a, m) = (
+                0.5 * (row.peak_kn - row.valley_kn),
+                0.5 * (row.peak_kn + row.valley_kn),
+            );
+            let pct = |e: f64| e / at * 100.0;
+            out.push(r("amplitude_control_stable_amplitude_kn", a, "kN"));
+            out.push(r("amplitude_control_stable_mean_kn", m, "kN"));
+            out.push(r("amplitude_control_stable_amplitude_error_pct", pct(a - at), "%"));
+            out.push(r("amplitude_control_stable_mean_error_pct", pct(m - mt), "%"));
+        }
+        if self.max_peak_overshoot_kn.is_finite() {
+            out.push(r(
+                "amplitude_control_max_peak_overshoot_pct",
+                self.max_peak_overshoot_kn / (mt + at).abs() * 100.0,
+                "%",
+            ));
+        }
+    }
+}
