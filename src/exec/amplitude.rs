@@ -210,7 +210,11 @@ impl AmplitudeLoop {
     fn update(&mut self, row: &CycleRow, amp_m: f64, k: u64, t_s: f64, log: &mut EventLog) {
         let (at, g) = (self.target_amp_kn, self.s.gain);
         let ratio = amp_m / self.cmd_amp_kn;
-        let needed = if ratio > 1e-3 { at / ratio } else { f64::INFINITY };
+        let needed = if ratio > 1e-3 {
+            at / ratio
+        } else {
+            f64::INFINITY
+        };
         let max_amp = self.s.max_command_ratio * at;
         if needed > max_amp && self.cmd_amp_kn >= max_amp * (1.0 - 1e-9) {
             self.over_max += 1;
@@ -297,9 +301,17 @@ impl AmplitudeLoop {
             self.cmd_amp_kn,
             "kN",
         ));
-        out.push(r("amplitude_control_command_mean_kn", self.cmd_mean_kn, "kN"));
+        out.push(r(
+            "amplitude_control_command_mean_kn",
+            self.cmd_mean_kn,
+            "kN",
+        ));
         let reached = self.converged_at.is_some();
-        out.push(r("amplitude_control_converged", f64::from(u8::from(reached)), "1"));
+        out.push(r(
+            "amplitude_control_converged",
+            f64::from(u8::from(reached)),
+            "1",
+        ));
         if let Some(c) = self.converged_at {
             out.push(r("amplitude_control_cycles_to_converge", c as f64, "1"));
         }
@@ -321,8 +333,16 @@ impl AmplitudeLoop {
             let pct = |e: f64| e / at * 100.0;
             out.push(r("amplitude_control_stable_amplitude_kn", a, "kN"));
             out.push(r("amplitude_control_stable_mean_kn", m, "kN"));
-            out.push(r("amplitude_control_stable_amplitude_error_pct", pct(a - at), "%"));
-            out.push(r("amplitude_control_stable_mean_error_pct", pct(m - mt), "%"));
+            out.push(r(
+                "amplitude_control_stable_amplitude_error_pct",
+                pct(a - at),
+                "%",
+            ));
+            out.push(r(
+                "amplitude_control_stable_mean_error_pct",
+                pct(m - mt),
+                "%",
+            ));
         }
         if self.max_peak_overshoot_kn.is_finite() {
             out.push(r(

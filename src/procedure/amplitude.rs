@@ -92,7 +92,14 @@ impl AmplitudeControl {
                 ))
             }
         };
-        within("start_fraction", self.start_fraction, 0.0, true, 1.0, "(0, 1]")?;
+        within(
+            "start_fraction",
+            self.start_fraction,
+            0.0,
+            true,
+            1.0,
+            "(0, 1]",
+        )?;
         within("gain", self.gain, 0.0, true, 1.0, "(0, 1]")?;
         within(
             "tolerance_fraction",

@@ -4,7 +4,8 @@
 //! command line end to end (`cli`, `campaign`, `figures`, `analyze`,
 //! `analysis_sim`, `golden`), the record (`store`, `recorder`, `kill`),
 //! safety (`safety`), the hardware link (`link`), the live view (`live`),
-//! identification and tuning (`identify`),
+//! identification and tuning (`identify`), fatigue's amplitude control
+//! (`fatigue`),
 //! and hostile input (`hostile`, `fuzz`). `common` holds the command
 //! helper and the counting allocator.
 
@@ -17,6 +18,7 @@ mod cli;
 mod concurrency;
 mod core;
 mod executive;
+mod fatigue;
 mod figures;
 mod fuzz;
 mod golden;
