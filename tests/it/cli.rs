@@ -12,20 +12,12 @@ fn run_ok(args: &[&str]) -> Output {
     bin().args(args).output().unwrap()
 }
 
-/// `servotest run PROCEDURE --specimen S --controller C --db DB EXTRA...`
+/// `servotest run PROCEDURE --specimen S --controller C EXTRA... --db DB`,
+/// through the shared command helper.
 fn run_test(db: &str, procedure: &str, specimen: &str, controller: &str, extra: &[&str]) -> Output {
-    let mut args = vec![
-        "run",
-        procedure,
-        "--specimen",
-        specimen,
-        "--controller",
-        controller,
-        "--db",
-        db,
-    ];
-    args.extend_from_slice(extra);
-    run_ok(&args)
+    common::run_command(Path::new(db), procedure, specimen, controller, extra, &[])
+        .output()
+        .unwrap()
 }
 
 fn tmpdb(dir: &tempfile::TempDir) -> String {
