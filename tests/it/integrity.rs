@@ -372,7 +372,12 @@ fn a_full_database_stops_the_test_early_and_keeps_its_samples() {
         "al-d10",
         "pi",
         &["--rig", "nominal", "--realtime", "--json"],
-        &["cycles=400", "interval_s=0.001"],
+        &[
+            "cycles=400",
+            "interval_s=0.001",
+            // Every tick recorded (the plan is above the per-cycle threshold).
+            "record.per_cycle_above_ticks=100000000",
+        ],
     )
     .env("SERVOTEST_MAX_PAGE_COUNT", "24")
     .output()
