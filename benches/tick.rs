@@ -83,6 +83,7 @@ fn bench(c: &mut Criterion) {
                     AnyController::Mcs(Mcs::new(m.settings().clone(), dt).unwrap())
                 }
                 AnyController::Pi(_) => AnyController::Pi(Pi::new(PiSettings::default(), dt)),
+                other => other,
             };
             let mut rig = EshRig::new(EshParams::default(), &spec, dt, 1).unwrap();
             let period = (1.25 / dt) as u64;

@@ -103,7 +103,8 @@ pub fn compare_campaign(entries: &[CampaignEntry<'_>]) -> (Vec<PairRow>, Campaig
             .or_default();
         match ControllerKind::parse(&e.test.controller) {
             Some(ControllerKind::Mcs) => slot[0] = Some(e.test),
-            Some(ControllerKind::Pi) => slot[1] = Some(e.test),
+            // The fixed-gain side of the pair: P+I on the ESH, P+DFB on the actuator rig.
+            Some(ControllerKind::Pi | ControllerKind::Pdfb) => slot[1] = Some(e.test),
             None => {}
         }
     }

@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use clap::Args;
 
 use super::{EXIT_FAILURE, EXIT_OK, EXIT_USAGE, project_dir};
-use servotest::rig::{Emulator, EmulatorConfig};
+use servotest::rig::{ActuatorSettings, Emulator, EmulatorConfig};
 use servotest::specimen;
 
 /// Arguments of `servotest rig-emulator`.
@@ -16,9 +16,14 @@ pub struct EmulatorArgs {
     /// Address to listen on, HOST:PORT (e.g. 127.0.0.1:9000; port 0 picks one).
     #[arg(long)]
     pub listen: String,
-    /// Specimen name (in specimens/) or path to a .toml file.
+    /// Specimen name (in specimens/) or path to a .toml file (the esh model;
+    /// not needed with --rig actuator).
     #[arg(long)]
-    pub specimen: String,
+    pub specimen: Option<String>,
+    /// The model behind the link: esh (default) or actuator (the ch. 5
+    /// positioning rig, condition [A], quantised, LVDT noise 0.002 V).
+    #[arg(long, default_value = "esh", value_parser = ["esh", "actuator"])]
+    pub rig: String,
     /// Seed of the sensor noise (use the same as `run --seed` to compare).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -41,14 +46,23 @@ pub struct EmulatorArgs {
 
 /// Runs `servotest rig-emulator`; returns the exit code.
 pub fn rig_emulator(a: EmulatorArgs) -> i32 {
-    let spec = match specimen::load(&a.specimen, &project_dir().join("specimens")) {
-        Ok((s, _)) => s,
-        Err(e) => {
-            eprintln!("servotest: {e}");
+    let actuator = a.rig == "actuator";
+    let spec = match (&a.specimen, actuator) {
+        (Some(name), _) => match specimen::load(name, &project_dir().join("specimens")) {
+            Ok((s, _)) => s,
+            Err(e) => {
+                eprintln!("servotest: {e}");
+                return EXIT_USAGE;
+            }
+        },
+        (None, true) => specimen::Specimen::no_specimen(),
+        (None, false) => {
+            eprintln!("servotest: rig-emulator: --specimen is required for the esh model");
             return EXIT_USAGE;
         }
     };
     let mut cfg = EmulatorConfig::new(spec);
+    cfg.actuator = actuator.then(ActuatorSettings::default);
     cfg.seed = a.seed;
     cfg.interval_s = a.interval_s;
     cfg.drop_rate = a.drop_rate;

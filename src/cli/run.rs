@@ -20,13 +20,15 @@ use servotest::store::TuningRef;
 pub struct RunArgs {
     /// Procedure name (in procedures/) or path to a .toml file.
     pub procedure: String,
-    /// Specimen name (in specimens/) or path to a .toml file.
+    /// Specimen name (in specimens/) or path to a .toml file. Optional on
+    /// the actuator rig (no specimen) and a udp front end.
     #[arg(long)]
-    pub specimen: String,
+    pub specimen: Option<String>,
     /// Controller.
     #[arg(long, value_enum)]
     pub controller: ControllerKind,
-    /// Rig: esh (the physical model) or nominal (the identified plant).
+    /// Rig: esh (the physical model), nominal (the identified plant),
+    /// actuator (the ch. 5 positioning rig) or udp://HOST:PORT.
     #[arg(long, default_value = "esh")]
     pub rig: RigChoice,
     /// Seed of the sensor noise.
@@ -74,7 +76,7 @@ pub fn run(a: RunArgs) -> i32 {
     };
     let req = TestRequest {
         procedure: a.procedure,
-        specimen: a.specimen,
+        specimen: a.specimen.unwrap_or_default(),
         controller: a.controller,
         rig: a.rig,
         seed: a.seed,

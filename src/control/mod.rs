@@ -1,5 +1,6 @@
-//! Controllers: Minimal Control Synthesis (orders 1 and 2) and the thesis's
-//! discrete P+I, behind one sample-by-sample interface.
+//! Controllers: Minimal Control Synthesis (orders 1 and 2), the thesis's
+//! discrete P+I and the actuator rig's P+DFB, behind one sample-by-sample
+//! interface.
 //!
 //! Convention (shared with `rig`): at tick k the rig reports y(k), the
 //! controller computes u(k) from the demand r(k) and y(k), and u(k) is held
@@ -8,12 +9,14 @@
 /// The Lyapunov solution and the ZOH, kept here under their old path.
 pub use crate::linalg as lyapunov;
 mod mcs;
+mod pdfb;
 mod pi;
 
 pub use mcs::{
     AdaptationLaw, AntiWindup, DEFAULT_ADAPTATION_SCALE_PER_V, GainStart, Mcs, McsDerived,
-    McsSettings, ReferenceModel,
+    McsSettings, OutputWeight, ReferenceModel, VelocityEstimate,
 };
+pub use pdfb::{Pdfb, PdfbSettings};
 pub use pi::{Pi, PiSettings};
 
 /// A sample-by-sample load controller.
@@ -69,6 +72,8 @@ pub enum AnyController {
     Mcs(Mcs),
     /// Proportional plus integral.
     Pi(Pi),
+    /// Proportional plus derivative feedback (the actuator rig, 5.16).
+    Pdfb(Pdfb),
 }
 
 impl Controller for AnyController {
@@ -77,6 +82,7 @@ impl Controller for AnyController {
         match self {
             AnyController::Mcs(c) => c.step(r_v, y_v),
             AnyController::Pi(c) => c.step(r_v, y_v),
+            AnyController::Pdfb(c) => c.step(r_v, y_v),
         }
     }
     #[inline]
@@ -84,12 +90,14 @@ impl Controller for AnyController {
         match self {
             AnyController::Mcs(c) => c.gains(),
             AnyController::Pi(c) => c.gains(),
+            AnyController::Pdfb(c) => c.gains(),
         }
     }
     fn transfer(&mut self, y_v: f64, u_last_v: f64) {
         match self {
             AnyController::Mcs(c) => Controller::transfer(c, y_v, u_last_v),
             AnyController::Pi(c) => Controller::transfer(c, y_v, u_last_v),
+            AnyController::Pdfb(c) => Controller::transfer(c, y_v, u_last_v),
         }
     }
     #[inline]
@@ -97,24 +105,28 @@ impl Controller for AnyController {
         match self {
             AnyController::Mcs(c) => Controller::model_output_v(c),
             AnyController::Pi(c) => Controller::model_output_v(c),
+            AnyController::Pdfb(c) => Controller::model_output_v(c),
         }
     }
     fn kind(&self) -> ControllerKind {
         match self {
             AnyController::Mcs(c) => c.kind(),
             AnyController::Pi(c) => c.kind(),
+            AnyController::Pdfb(c) => c.kind(),
         }
     }
     fn adaptive_gains(&self) -> &'static [GainSlot] {
         match self {
             AnyController::Mcs(c) => c.adaptive_gains(),
             AnyController::Pi(c) => c.adaptive_gains(),
+            AnyController::Pdfb(c) => c.adaptive_gains(),
         }
     }
     fn settings_json(&self) -> serde_json::Value {
         match self {
             AnyController::Mcs(c) => c.settings_json(),
             AnyController::Pi(c) => c.settings_json(),
+            AnyController::Pdfb(c) => c.settings_json(),
         }
     }
 }
@@ -129,17 +141,24 @@ pub enum ControllerKind {
     Mcs,
     /// Proportional plus integral.
     Pi,
+    /// Proportional plus derivative feedback (the actuator rig, 5.16).
+    Pdfb,
 }
 
 impl ControllerKind {
     /// Every controller servotest ships, in the order campaigns run them.
-    pub const ALL: [ControllerKind; 2] = [ControllerKind::Mcs, ControllerKind::Pi];
+    pub const ALL: [ControllerKind; 3] = [
+        ControllerKind::Mcs,
+        ControllerKind::Pi,
+        ControllerKind::Pdfb,
+    ];
 
     /// The name written in definitions, records and on the command line.
     pub fn as_str(self) -> &'static str {
         match self {
             ControllerKind::Mcs => "mcs",
             ControllerKind::Pi => "pi",
+            ControllerKind::Pdfb => "pdfb",
         }
     }
 
@@ -148,6 +167,7 @@ impl ControllerKind {
         match self {
             ControllerKind::Mcs => "MCS",
             ControllerKind::Pi => "P+I",
+            ControllerKind::Pdfb => "P+DFB",
         }
     }
 
@@ -160,7 +180,7 @@ impl ControllerKind {
     pub fn adapts(self) -> bool {
         match self {
             ControllerKind::Mcs => true,
-            ControllerKind::Pi => false,
+            ControllerKind::Pi | ControllerKind::Pdfb => false,
         }
     }
 }

@@ -70,8 +70,15 @@ pub struct CampaignTest {
 /// specimen, then controller.
 pub fn expand_campaign(campaign: &Campaign, db: &Path, project_dir: &Path) -> Vec<CampaignTest> {
     let mut out = Vec::new();
+    // A run without specimens (the actuator rig) is one test per controller.
+    let none = [String::new()];
     for r in &campaign.run {
-        for s in &r.specimens {
+        let specimens: &[String] = if r.specimens.is_empty() {
+            &none
+        } else {
+            &r.specimens
+        };
+        for s in specimens {
             for c in &r.controllers {
                 let pi = *c == ControllerKind::Pi;
                 out.push(CampaignTest {

@@ -260,6 +260,7 @@ fn amplitude_loop(
     let limit_v = match kind {
         ControllerKind::Pi => proc.pi.command_limit_v,
         ControllerKind::Mcs => proc.mcs.command_limit_v,
+        ControllerKind::Pdfb => proc.pdfb.command_limit_v,
     };
     (proc.amplitude_control.enabled && demand.mode() == ControlMode::Load).then(|| {
         AmplitudeLoop::new(

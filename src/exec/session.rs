@@ -8,12 +8,14 @@ use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use super::{RunOptions, SampleSink, run_test};
-use crate::control::{AnyController, Controller, GainSlot, GainStart, Mcs, Pi};
+use crate::control::{AnyController, Controller, GainSlot, GainStart, Mcs, Pdfb, Pi};
 use crate::error::DefinitionError;
 use crate::live::{LiveConfig, LivePlan, LiveSink};
 use crate::procedure::{self, Demand};
 use crate::record::{ResultValue, Sample, Status, TestHeader};
-use crate::rig::{AnyRig, EshParams, EshRig, NominalRig, Rig, UdpRig};
+use crate::rig::{
+    ActuatorRig, ActuatorSensors, AnyRig, EshParams, EshRig, NominalRig, Rig, UdpRig,
+};
 use crate::specimen;
 use crate::store::{
     CHUNK_ROWS, EventWriter, InForce, Provenance, Recorder, Store, StoreError, StoredTest,
@@ -237,6 +239,7 @@ fn build_controller(
             )
         }
         ControllerKind::Pi => AnyController::Pi(Pi::new(proc.pi, d)),
+        ControllerKind::Pdfb => AnyController::Pdfb(Pdfb::new(proc.pdfb, d)),
     };
     Ok((controller, warm))
 }
@@ -261,6 +264,18 @@ fn build_rig(
         RigChoice::Esh => AnyRig::Esh(Box::new(
             EshRig::new(proc.rig.clone(), spec, d, req.seed)
                 .map_err(|m| DefinitionError::other(spec_path, m))?,
+        )),
+        RigChoice::Actuator => AnyRig::Actuator(Box::new(
+            ActuatorRig::new(
+                proc.actuator.clone(),
+                ActuatorSensors {
+                    position_noise_v: proc.rig.position_noise_v,
+                    quantise: proc.rig.quantise,
+                },
+                d,
+                req.seed,
+            )
+            .map_err(|m| DefinitionError::other(proc_path, m))?,
         )),
         RigChoice::Udp(ref addr) => {
             AnyRig::Link(Box::new(UdpRig::connect(addr, d).map_err(|e| {
@@ -442,11 +457,24 @@ fn store_outcome(
 
 /// Runs one test into the database and returns its stored record.
 pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, SessionError> {
-    let (spec, spec_path) = specimen::load_with_sets(
-        &req.specimen,
-        &req.project_dir.join("specimens"),
-        &req.specimen_sets,
-    )?;
+    let (spec, spec_path) = if req.specimen.is_empty() {
+        if matches!(req.rig, RigChoice::Esh | RigChoice::Nominal) {
+            return Err(SessionError::Other(format!(
+                "--specimen is required on rig `{}` (the actuator rig and a udp front end need none)",
+                req.rig.as_str()
+            )));
+        }
+        (
+            specimen::Specimen::no_specimen(),
+            std::path::PathBuf::from("(no specimen)"),
+        )
+    } else {
+        specimen::load_with_sets(
+            &req.specimen,
+            &req.project_dir.join("specimens"),
+            &req.specimen_sets,
+        )?
+    };
     let mut warnings: Vec<String> = Vec::new();
     let (tuning, sets) = tuning_of(req, &spec, &mut warnings)?;
     let loaded = procedure::load(&req.procedure, &req.project_dir.join("procedures"), &sets)?;

@@ -19,7 +19,9 @@ pub struct CampaignRun {
     pub label: Option<String>,
     /// Procedure name or path.
     pub procedure: String,
-    /// Specimen names or paths.
+    /// Specimen names or paths; may be empty on the actuator rig (one test
+    /// per controller, without a specimen).
+    #[serde(default)]
     pub specimens: Vec<String>,
     /// Controllers; default both, `["mcs", "pi"]`.
     #[serde(default = "both")]
@@ -55,7 +57,7 @@ pub enum CampaignTuning {
 }
 
 fn both() -> Vec<ControllerKind> {
-    ControllerKind::ALL.to_vec()
+    vec![ControllerKind::Mcs, ControllerKind::Pi]
 }
 fn one() -> u64 {
     1
@@ -98,12 +100,13 @@ impl Campaign {
             ));
         }
         for r in &c.run {
-            if r.specimens.is_empty() || r.controllers.is_empty() {
+            let rig = r.rig.as_ref().unwrap_or(&c.rig);
+            if (r.specimens.is_empty() && *rig != RigChoice::Actuator) || r.controllers.is_empty() {
                 return Err(DefinitionError::field(
                     file,
                     text,
                     "specimens",
-                    "every [[run]] needs specimens and controllers",
+                    "every [[run]] needs specimens (except on rig actuator) and controllers",
                 ));
             }
         }

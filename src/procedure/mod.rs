@@ -22,9 +22,9 @@ pub use segments::{ControlMode, PositionLoop, Segment, Setup};
 pub use sweep::{SweepLaw, SweepSettings};
 pub use waveform::{Demand, WaveShape};
 
-use crate::control::{McsSettings, PiSettings};
+use crate::control::{McsSettings, PdfbSettings, PiSettings};
 use crate::error::DefinitionError;
-use crate::rig::{EshParams, LOAD_KN_PER_V};
+use crate::rig::{ActuatorSettings, EshParams, LOAD_KN_PER_V};
 use crate::specimen::Specimen;
 
 /// What the demand does.
@@ -167,6 +167,9 @@ pub struct Procedure {
     /// P+I defaults.
     #[serde(default)]
     pub pi: PiSettings,
+    /// P+DFB defaults (the actuator rig's fixed-gain controller, 5.16).
+    #[serde(default, skip_serializing_if = "PdfbSettings::is_default")]
+    pub pdfb: PdfbSettings,
     /// Limits with actions.
     #[serde(default)]
     pub limits: Limits,
@@ -179,9 +182,14 @@ pub struct Procedure {
     /// Peak-valley compensation of cyclic load demands (`exec::amplitude`).
     #[serde(default, skip_serializing_if = "AmplitudeControl::is_default")]
     pub amplitude_control: AmplitudeControl,
-    /// Overrides of the `esh` model's parameters (supply pressure, noise...).
+    /// Overrides of the `esh` model's parameters (supply pressure, noise...);
+    /// `quantise` and `position_noise_v` also set the `actuator` rig's sensors.
     #[serde(default)]
     pub rig: EshParams,
+    /// The `actuator` rig's condition, switches, pressure drop and
+    /// nonlinearity (`rig::ActuatorSettings`); other rigs ignore it.
+    #[serde(default, skip_serializing_if = "ActuatorSettings::is_default")]
+    pub actuator: ActuatorSettings,
     /// Analysis settings (offset, supplied modulus).
     #[serde(default)]
     pub analysis: AnalysisSettings,
@@ -262,7 +270,16 @@ impl Procedure {
         self.validate_mean(&c)?;
         self.validate_mcs(&c)?;
         self.validate_pi(&c)?;
+        self.validate_pdfb(&c)?;
         self.validate_rig(&c)?;
+        if let Err(m) = self.actuator.validate() {
+            let field = m
+                .split_whitespace()
+                .next()
+                .unwrap_or("actuator")
+                .to_string();
+            return Err(c.err(&field, m));
+        }
         self.validate_analysis(&c)?;
         if let Some(class) = self.calibration_class {
             c.pos("calibration_class", class)?;
@@ -464,6 +481,13 @@ impl Procedure {
         }
         c.pos("mcs.emcs_xi", m.emcs_xi)?;
         c.pos("mcs.command_limit_v", m.command_limit_v)?;
+        c.pos("mcs.velocity_filter_hz", m.velocity_filter_hz)?;
+        if m.output_weight == crate::control::OutputWeight::Rig && m.order != 2 {
+            return Err(c.err(
+                "mcs.output_weight",
+                "\"rig\" ([16/t_s^2, 4/t_s], thesis 5.20) needs mcs.order = 2; use \"lyapunov\" at order 1".into(),
+            ));
+        }
         if m.derive(self.interval_s).is_err() {
             return Err(c.err(
                 "mcs.q",
@@ -481,6 +505,15 @@ impl Procedure {
         }
         c.pos("pi.command_limit_v", self.pi.command_limit_v)?;
         Ok(())
+    }
+
+    /// Checks the `[pdfb]` keys.
+    fn validate_pdfb(&self, c: &Check) -> Result<(), DefinitionError> {
+        c.pos("pdfb.kp", self.pdfb.kp)?;
+        if !(self.pdfb.kd >= 0.0 && self.pdfb.kd.is_finite()) {
+            return Err(c.err("pdfb.kd", format!("must be >= 0 s, got {}", self.pdfb.kd)));
+        }
+        c.pos("pdfb.command_limit_v", self.pdfb.command_limit_v)
     }
 
     /// Checks the `[rig]` overrides of the `esh` model's parameters.
@@ -518,6 +551,7 @@ impl Procedure {
             ("rig.load_noise_v", r.load_noise_v),
             ("rig.stroke_noise_v", r.stroke_noise_v),
             ("rig.strain_noise_v", r.strain_noise_v),
+            ("rig.position_noise_v", r.position_noise_v),
         ] {
             if !(v >= 0.0 && v.is_finite()) {
                 return Err(c.err(f, format!("must be a number >= 0, got {v}")));

@@ -1,5 +1,5 @@
 //! The front-end emulator behind `servotest rig-emulator`: the `esh` model
-//! run in real time behind the link protocol (`docs/rig-protocol.md`), with
+//! (or, with [`EmulatorConfig::actuator`], the `actuator` rig) run in real time behind the link protocol (`docs/rig-protocol.md`), with
 //! a front end's command watchdog and injectable link faults. It owns the
 //! front end's half of the protocol: the sample clock, the sessions, the
 //! watchdog and the fault injection.
@@ -39,7 +39,9 @@ use super::protocol::{
     self, CommandPacket, DecodeError, Packet, RECV_BUF_LEN, SAMPLE_LEN, SamplePacket,
     counts_to_volts, flags, status, volts_to_counts,
 };
-use super::{EshParams, EshRig, Reading, Rig};
+use super::{
+    ActuatorRig, ActuatorSensors, ActuatorSettings, AnyRig, EshParams, EshRig, Reading, Rig,
+};
 use crate::specimen::Specimen;
 
 /// Intervals in a row without a valid command after which the watchdog
@@ -58,6 +60,10 @@ pub struct EmulatorConfig {
     /// The model's parameters (default: [`EshParams::default`], what a
     /// procedure without a `[rig]` table uses in-process).
     pub params: EshParams,
+    /// Run the `actuator` rig with these settings instead of `esh` (its
+    /// sensors from `params.quantise` and `params.position_noise_v`; the
+    /// specimen is then unused).
+    pub actuator: Option<ActuatorSettings>,
     /// Noise seed of the model (each session restarts from it).
     pub seed: u64,
     /// Sample interval D, s.
@@ -84,6 +90,7 @@ impl EmulatorConfig {
         EmulatorConfig {
             specimen,
             params: EshParams::default(),
+            actuator: None,
             seed: 1,
             interval_s: 0.02,
             drop_rate: 0.0,
@@ -117,7 +124,29 @@ impl EmulatorConfig {
         if !(self.session_timeout_s > 0.0) {
             return Err("session timeout must be > 0 s".into());
         }
-        EshRig::new(self.params.clone(), &self.specimen, d, self.seed).map(|_| ())
+        self.model().map(|_| ())
+    }
+
+    /// A fresh model as configured (each session starts one).
+    fn model(&self) -> Result<AnyRig, String> {
+        let d = self.interval_s;
+        Ok(match &self.actuator {
+            Some(a) => AnyRig::Actuator(Box::new(ActuatorRig::new(
+                a.clone(),
+                ActuatorSensors {
+                    position_noise_v: self.params.position_noise_v,
+                    quantise: self.params.quantise,
+                },
+                d,
+                self.seed,
+            )?)),
+            None => AnyRig::Esh(Box::new(EshRig::new(
+                self.params.clone(),
+                &self.specimen,
+                d,
+                self.seed,
+            )?)),
+        })
     }
 }
 
@@ -217,7 +246,7 @@ struct Session {
     /// The sample awaiting its command.
     k: u32,
     deadline: Instant,
-    model: EshRig,
+    model: AnyRig,
     got: Option<i16>,
     /// The last sample whose command came on time.
     answered: Option<u32>,
@@ -607,8 +636,7 @@ impl Clock<'_> {
         die_at: &mut Option<Instant>,
     ) {
         let cfg = self.cfg;
-        let Ok(model) = EshRig::new(cfg.params.clone(), &cfg.specimen, cfg.interval_s, cfg.seed)
-        else {
+        let Ok(model) = cfg.model() else {
             // Checked in `bind`: cannot fail here.
             return;
         };

@@ -98,6 +98,10 @@ pub struct EshParams {
     pub stroke_noise_v: f64,
     /// Extensometer noise standard deviation, V. Default 0.002.
     pub strain_noise_v: f64,
+    /// The `actuator` rig's LVDT noise standard deviation, V. Default
+    /// 0.002, as the stroke LVDT here (the seed gives none). The `esh`
+    /// model does not use it.
+    pub position_noise_v: f64,
     /// Apply 12-bit ADC/DAC quantisation. Default true.
     pub quantise: bool,
     /// Largest integration substep, s. Default 2.5e-4 (see module doc).
@@ -120,6 +124,7 @@ impl Default for EshParams {
             load_noise_v: 0.003,
             stroke_noise_v: 0.002,
             strain_noise_v: 0.002,
+            position_noise_v: 0.002,
             quantise: true,
             max_substep_s: 2.5e-4,
         }

@@ -2,18 +2,24 @@
 //! OpenHTF plug. `nominal` is the identified linear plant (eq. 6.22),
 //! `esh` the nonlinear physical model; `link` is a hardware front end over
 //! UDP ([`protocol`], with [`emulator`] as a stand-in) behind the same
-//! [`Rig`] trait.
+//! [`Rig`] trait. `actuator` is the seed's second machine, the
+//! electrohydraulic positioning rig (thesis ch. 5, identified plants).
 //!
 //! Convention: at tick k, [`Rig::read`] reports y(k); the controller computes
 //! u(k); [`Rig::apply`] holds u(k) for one control interval, which brings the
 //! rig to tick k+1.
 
+mod actuator;
 mod emulator;
 mod esh;
 mod link;
 mod nominal;
 pub mod protocol;
 
+pub use actuator::{
+    AMPLIFIER_LIMIT_V, ActuatorRig, ActuatorSensors, ActuatorSettings, Condition, Plant3,
+    PressureDrop, plant_at_pressure,
+};
 pub use emulator::{Emulator, EmulatorConfig, EmulatorError, EmulatorHandle, EmulatorStats};
 pub use esh::{EshParams, EshRig};
 pub use link::{LatencyHistogram, UdpRig};
@@ -100,6 +106,8 @@ pub enum AnyRig {
     Esh(Box<EshRig>),
     /// A front end over the UDP link (hardware or `rig-emulator`).
     Link(Box<UdpRig>),
+    /// The electrohydraulic positioning rig (identified plants, ch. 5).
+    Actuator(Box<ActuatorRig>),
 }
 
 /// Calls the same method on whichever rig `self` holds (static dispatch).
@@ -109,6 +117,7 @@ macro_rules! each_rig {
             AnyRig::Nominal($r) => $e,
             AnyRig::Esh($r) => $e,
             AnyRig::Link($r) => $e,
+            AnyRig::Actuator($r) => $e,
         }
     };
 }
@@ -151,6 +160,8 @@ pub enum RigChoice {
     Nominal,
     /// A front end over the UDP link at `HOST:PORT` (`udp://HOST:PORT`).
     Udp(String),
+    /// The electrohydraulic positioning rig of thesis ch. 5 (no specimen).
+    Actuator,
 }
 
 impl RigChoice {
@@ -160,6 +171,7 @@ impl RigChoice {
             RigChoice::Esh => "esh".into(),
             RigChoice::Nominal => "nominal".into(),
             RigChoice::Udp(addr) => format!("udp://{addr}"),
+            RigChoice::Actuator => "actuator".into(),
         }
     }
 }
@@ -170,6 +182,7 @@ impl FromStr for RigChoice {
         match s {
             "esh" => Ok(RigChoice::Esh),
             "nominal" => Ok(RigChoice::Nominal),
+            "actuator" => Ok(RigChoice::Actuator),
             _ => match s.strip_prefix("udp://") {
                 Some(a)
                     if a.rsplit_once(':')
@@ -178,7 +191,7 @@ impl FromStr for RigChoice {
                     Ok(RigChoice::Udp(a.to_string()))
                 }
                 _ => Err(format!(
-                    "unknown rig `{s}`: use esh, nominal or udp://HOST:PORT"
+                    "unknown rig `{s}`: use esh, nominal, actuator or udp://HOST:PORT"
                 )),
             },
         }

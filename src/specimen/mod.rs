@@ -68,6 +68,31 @@ const SOURCED_FIELDS: [&str; 13] = [
 ];
 
 impl Specimen {
+    /// The stand-in of a run without a specimen (the `actuator` rig, whose
+    /// load is an inertial arm, or a front end that owns its machine),
+    /// named `none`. The executive needs a specimen for its bookkeeping
+    /// (strain scale, analysis); this one is the aluminium 10 mm bar's
+    /// geometry and law (table 7.1), and its specimen results (stiffness,
+    /// modulus) mean nothing: read the tracking results only.
+    pub fn no_specimen() -> Specimen {
+        Specimen {
+            name: "none".into(),
+            material: "none (no specimen in the machine)".into(),
+            diameter_mm: 10.0,
+            length_mm: 120.0,
+            gauge_length_mm: 22.0,
+            modulus_gpa: 72.0,
+            proportional_limit_mpa: 130.0,
+            proof_stress_mpa: 150.0,
+            hardening_saturation_mpa: 210.0,
+            elongation_at_break_pct: 12.0,
+            fatigue_strength_coefficient_mpa: 927.0,
+            fatigue_strength_exponent: -0.113,
+            damage_exponent: 9.0,
+            sources: BTreeMap::new(),
+        }
+    }
+
     /// Cross-section A = pi D^2 / 4, mm^2 (eq. 6.2).
     pub fn area_mm2(&self) -> f64 {
         std::f64::consts::PI * self.diameter_mm * self.diameter_mm / 4.0

@@ -139,6 +139,26 @@ pub const CSV_HEADER: [&str; 12] = [
     "gain_kr",
 ];
 
+/// Header row of [`Store::export_csv`] for a test on the `actuator` rig:
+/// [`CSV_HEADER`] with `load_v` named `position_v`, because that rig has no
+/// load cell and its LVDT position is the channel its loop closes on
+/// (`rig::ActuatorRig`). Its `load_kn` column is the executive's fixed
+/// 5 kN/V times the position and has no physical meaning.
+pub const ACTUATOR_CSV_HEADER: [&str; 12] = [
+    "tick",
+    "t_s",
+    "demand_v",
+    "model_v",
+    "position_v",
+    "load_kn",
+    "stroke_mm",
+    "strain",
+    "command_v",
+    "gain_k1",
+    "gain_k2",
+    "gain_kr",
+];
+
 /// Selects tests in [`Store::list_tests`]; `None` fields match everything.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct TestFilter {

@@ -282,12 +282,18 @@ impl Store {
             .ctx(self, "set foreign_keys")
     }
 
-    /// Writes the samples of test `id` as CSV (header [`CSV_HEADER`], floats
+    /// Writes the samples of test `id` as CSV (header [`CSV_HEADER`], or
+    /// [`super::ACTUATOR_CSV_HEADER`] for a test on the actuator rig; floats
     /// in Rust's shortest round-trip `Display`, so equal samples give
     /// byte-identical files) and returns the number of data rows.
     pub fn export_csv(&self, id: i64, writer: impl std::io::Write) -> Result<u64> {
         let mut w = csv::Writer::from_writer(writer);
-        w.write_record(CSV_HEADER)?;
+        let actuator = self.get_test(id)?.is_some_and(|t| t.rig == "actuator");
+        w.write_record(if actuator {
+            super::ACTUATOR_CSV_HEADER
+        } else {
+            CSV_HEADER
+        })?;
         let mut fields: [String; 12] = Default::default();
         let mut n = 0u64;
         self.try_for_each_sample(id, |s| {

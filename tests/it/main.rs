@@ -5,12 +5,14 @@
 //! `analysis_sim`, `golden`), the record (`store`, `recorder`, `kill`),
 //! safety (`safety`), the hardware link (`link`), the live view (`live`),
 //! identification and tuning (`identify`), fatigue's amplitude control
-//! (`fatigue`),
+//! (`fatigue`), the actuator rig and its controllers against the digest's
+//! equations (`actuator`),
 //! and hostile input (`hostile`, `fuzz`). `common` holds the command
 //! helper and the counting allocator.
 
 mod common;
 
+mod actuator;
 mod analysis_sim;
 mod analyze;
 mod campaign;

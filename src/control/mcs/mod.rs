@@ -63,6 +63,36 @@ pub enum GainStart {
     Last,
 }
 
+/// Which output weighting C_e the order-2 law uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum OutputWeight {
+    /// C_e = B_e^T P from the Lyapunov equation with `q` (2.19-2.20): at
+    /// t_s = 0.25 s, Q = diag(10, 1) it is [0.0195, 0.0162] (4.129).
+    #[default]
+    Lyapunov,
+    /// The actuator rig's C_e = [16/t_s^2, 4/t_s] (5.20, paper (5)), i.e.
+    /// [256, 16] at t_s = 0.25 s. Order 2 only.
+    Rig,
+}
+
+/// How the order-2 law measures the velocity state x_2.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum VelocityEstimate {
+    /// The backward difference (y(k) - y(k-1))/D: the digest's reading of
+    /// the rig (only an LVDT is described). On a 12-bit signal one count
+    /// per tick is a rate of 1/(204.8 D) V/s (0.98 V/s at D = 5 ms).
+    #[default]
+    Difference,
+    /// The backward difference through a first-order low-pass of corner
+    /// `velocity_filter_hz`: v(k) = a v(k-1) + (1 - a)(y(k) - y(k-1))/D,
+    /// a = exp(-2 pi f_c D) (the exact discretisation of a first-order lag
+    /// driven by the differenced signal). Beyond the thesis, which never
+    /// says how x_2 was obtained.
+    Filtered,
+}
+
 /// MCS settings. Defaults are the chapter-7 values (tables 7.3-7.4), with
 /// the adaptation scale of [`DEFAULT_ADAPTATION_SCALE_PER_V`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -98,6 +128,15 @@ pub struct McsSettings {
     /// Diagonal of the Lyapunov weight Q. Empty means the default:
     /// `[1]` for order 1 (6.31), `[10, 1]` for order 2 (2.7).
     pub q: Vec<f64>,
+    /// Order 2: the output weighting C_e, `lyapunov` (default) or `rig`
+    /// ([16/t_s^2, 4/t_s], 5.20).
+    pub output_weight: OutputWeight,
+    /// Order 2: the velocity state x_2, `difference` (default) or `filtered`.
+    pub velocity: VelocityEstimate,
+    /// Corner of the `filtered` velocity estimate, Hz. Default 10: about
+    /// four times the bandwidth of a t_s = 0.25 s reference model (16
+    /// rad/s), with half the Nyquist frequency of the 20 ms ESH loop.
+    pub velocity_filter_hz: f64,
     /// Command limit in volts.
     pub command_limit_v: f64,
     /// What the gains do at the command limit: `conditional` or `lock`.
@@ -128,6 +167,9 @@ impl Default for McsSettings {
             norm_ref_v: DEFAULT_NORM_REF_V,
             norm_release_s: DEFAULT_NORM_RELEASE_S,
             q: Vec::new(),
+            output_weight: OutputWeight::Lyapunov,
+            velocity: VelocityEstimate::Difference,
+            velocity_filter_hz: 10.0,
             command_limit_v: 10.0,
             anti_windup: AntiWindup::Conditional,
             emcs_n_v: 0.0,
@@ -178,6 +220,9 @@ pub enum McsError {
         "mcs.k0 must list {0} finite gain(s) (one per state) or be empty, and mcs.kr0 must be finite"
     )]
     InitialGains(usize),
+    /// `output_weight = "rig"` at order 1.
+    #[error("mcs.output_weight = \"rig\" ([16/t_s^2, 4/t_s], 5.20) needs mcs.order = 2")]
+    OutputWeight,
     /// Lyapunov equation did not solve.
     #[error("the Lyapunov equation for this reference model has no unique solution")]
     Lyapunov,
@@ -216,7 +261,12 @@ impl McsSettings {
         };
         let qm = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(q.clone()));
         let p = solve_continuous_lyapunov(&am, &qm).ok_or(McsError::Lyapunov)?;
-        let ce: Vec<f64> = p.row(n - 1).iter().copied().collect();
+        let ce: Vec<f64> = match (self.output_weight, n) {
+            (OutputWeight::Lyapunov, _) => p.row(n - 1).iter().copied().collect(),
+            // (5.20): y_e = (16/t_s^2) x_e1 + (4/t_s) x_e2.
+            (OutputWeight::Rig, 2) => vec![w * w, w],
+            (OutputWeight::Rig, _) => return Err(McsError::OutputWeight),
+        };
         let row_major = |m: &DMatrix<f64>| m.transpose().as_slice().to_vec();
         Ok(McsDerived {
             am: row_major(&am),
@@ -387,6 +437,10 @@ pub struct Mcs {
     norm_release: f64,
     env_v2: f64,
     y_prev_v: f64,
+    /// Velocity estimate of the last tick, V/s (scaled), and the filter's
+    /// pole a (0 for the plain difference).
+    v_prev: f64,
+    v_pole: f64,
     xm_v: f64,
     locked: bool,
     /// Bumpless-transfer offset added to the command, V, and its decay per tick.
@@ -418,7 +472,15 @@ impl Mcs {
         let rho2 = settings.norm_rho_v * settings.norm_rho_v;
         let a2 = settings.norm_ref_v * settings.norm_ref_v;
         let norm_release = (-interval_s / settings.norm_release_s).exp();
+        let v_pole = match settings.velocity {
+            VelocityEstimate::Difference => 0.0,
+            VelocityEstimate::Filtered => {
+                (-2.0 * std::f64::consts::PI * settings.velocity_filter_hz * interval_s).exp()
+            }
+        };
         Ok(Mcs {
+            v_prev: 0.0,
+            v_pole,
             kr: settings.kr0,
             settings,
             derived,
@@ -462,6 +524,7 @@ impl Mcs {
         self.env_v2 = 0.0;
         self.n_prev = self.normaliser(y_v, y_v);
         self.y_prev_v = y_v;
+        self.v_prev = 0.0;
         self.locked = false;
         let u_rest = (self.k[0] * s * y_v + self.kr * s * y_v) / s;
         self.offset_v = if (u_last_v - u_rest).is_finite() {
@@ -509,7 +572,11 @@ impl Controller for Mcs {
         let x = if self.settings.order == 1 {
             [s * y_v, 0.0]
         } else {
-            [s * y_v, s * (y_v - self.y_prev_v) / self.interval_s]
+            let diff = s * (y_v - self.y_prev_v) / self.interval_s;
+            // With a = 0 (the plain difference) this is exactly diff.
+            let v = self.v_pole * self.v_prev + (1.0 - self.v_pole) * diff;
+            self.v_prev = v;
+            [s * y_v, v]
         };
         let r = s * r_v;
         let xm = self.model.step(r);

@@ -195,3 +195,55 @@ mod emcs_tests {
         assert!((u - 0.5).abs() < 1e-3, "{u}");
     }
 }
+
+mod velocity_tests {
+    use super::super::*;
+
+    fn order2(velocity: VelocityEstimate) -> Mcs {
+        let s = McsSettings {
+            order: 2,
+            ts_s: 0.25,
+            adaptation_scale_per_v: 1.0,
+            velocity,
+            velocity_filter_hz: 20.0,
+            ..Default::default()
+        };
+        Mcs::new(s, 0.005).unwrap()
+    }
+
+    #[test]
+    fn filtered_estimate_converges_on_a_ramp_and_lags_a_step() {
+        let mut m = order2(VelocityEstimate::Filtered);
+        for k in 0..400 {
+            m.step(0.0, 3.0 * k as f64 * 0.005);
+        }
+        assert!((m.v_prev - 3.0).abs() < 1e-9, "{}", m.v_prev);
+        // One count-sized step of y: the raw difference is 0.01/D = 2 V/s;
+        // the filter passes (1 - a) of it, a = exp(-2 pi 20 D).
+        let mut f = order2(VelocityEstimate::Filtered);
+        let mut d = order2(VelocityEstimate::Difference);
+        f.step(0.0, 0.01);
+        d.step(0.0, 0.01);
+        let a = (-2.0 * std::f64::consts::PI * 20.0 * 0.005).exp();
+        assert!((d.v_prev - 2.0).abs() < 1e-12);
+        assert!((f.v_prev - (1.0 - a) * 2.0).abs() < 1e-12);
+        f.step(0.0, 0.01);
+        assert!((f.v_prev - a * (1.0 - a) * 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn rig_output_weight_needs_order_2() {
+        let s = McsSettings {
+            output_weight: OutputWeight::Rig,
+            ..Default::default()
+        };
+        assert_eq!(s.derive(0.02).unwrap_err(), McsError::OutputWeight);
+        let s2 = McsSettings {
+            order: 2,
+            ts_s: 0.25,
+            output_weight: OutputWeight::Rig,
+            ..Default::default()
+        };
+        assert_eq!(s2.derive(0.005).unwrap().ce, vec![256.0, 16.0]);
+    }
+}

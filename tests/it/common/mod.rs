@@ -31,6 +31,7 @@ pub fn bin() -> Command {
 
 /// `servotest run PROCEDURE --specimen S --controller C ARGS... --db DB
 /// --set SET...`, ready to run: the one way every test module starts a run.
+/// An empty `specimen` leaves `--specimen` out (the actuator rig).
 pub fn run_command(
     db: &Path,
     procedure: &str,
@@ -40,17 +41,14 @@ pub fn run_command(
     sets: &[&str],
 ) -> Command {
     let mut c = bin();
-    c.args([
-        "run",
-        procedure,
-        "--specimen",
-        specimen,
-        "--controller",
-        controller,
-    ])
-    .args(args)
-    .arg("--db")
-    .arg(db);
+    c.args(["run", procedure]);
+    if !specimen.is_empty() {
+        c.args(["--specimen", specimen]);
+    }
+    c.args(["--controller", controller])
+        .args(args)
+        .arg("--db")
+        .arg(db);
     for s in sets {
         c.args(["--set", s]);
     }
