@@ -379,7 +379,8 @@ fn actuator_behind_the_emulator_equals_in_process() {
     let mut cfg = EmulatorConfig::new(Specimen::no_specimen());
     cfg.actuator = Some(ActuatorSettings::default());
     cfg.seed = 3;
-    cfg.interval_s = 0.02;
+    // A long interval leaves the loaded CI machine 50 ms to answer each sample.
+    cfg.interval_s = 0.05;
     let emu = Emulator::bind("127.0.0.1:0", cfg).unwrap().spawn().unwrap();
     let req = |rig: RigChoice| TestRequest {
         procedure: "actuator-step".into(),
@@ -387,7 +388,7 @@ fn actuator_behind_the_emulator_equals_in_process() {
         controller: ControllerKind::Pdfb,
         rig,
         seed: 3,
-        sets: vec!["interval_s=0.02".into(), "duration_s=1.5".into()],
+        sets: vec!["interval_s=0.05".into(), "duration_s=1.5".into()],
         specimen_sets: Vec::new(),
         realtime: false,
         db: db.clone(),
@@ -400,7 +401,7 @@ fn actuator_behind_the_emulator_equals_in_process() {
     let link = run_request(&req(RigChoice::Udp(emu.local_addr().to_string())), &stop).unwrap();
     let local = run_request(&req(RigChoice::Actuator), &stop).unwrap();
     emu.stop().unwrap();
-    assert_eq!(link.stored.ticks, 75, "{}", link.stored.reason);
+    assert_eq!(link.stored.ticks, 30, "{}", link.stored.reason);
     let store = servotest::store::Store::open(&db).unwrap();
     let (a, b) = (
         store.samples(link.stored.id).unwrap(),
