@@ -414,3 +414,34 @@ fn actuator_behind_the_emulator_equals_in_process() {
     }
     assert!(a.iter().any(|s| s.load_v > 0.5), "the arm moved");
 }
+
+/// The rig's tick (read, controller, apply) allocates nothing, through a
+/// pressure ramp and with noise and quantisation on.
+#[test]
+fn actuator_tick_does_not_allocate() {
+    let settings = ActuatorSettings {
+        pressure_drop: Some(servotest::rig::PressureDrop {
+            start_s: 0.1,
+            ramp_s: 0.5,
+            to_mpa: 1.4,
+        }),
+        ..ActuatorSettings::default()
+    };
+    let sensors = ActuatorSensors {
+        position_noise_v: 0.002,
+        quantise: true,
+    };
+    let mut rig = ActuatorRig::new(settings, sensors, D, 1).unwrap();
+    let mut c = Mcs::new(rig_mcs_settings(0.001, 0.0001), D).unwrap();
+    let before = crate::common::allocations_on_this_thread();
+    for k in 0..400 {
+        let y = rig.read().unwrap().load_v;
+        let u = c.step(square(k, 0.5), y);
+        rig.apply(u).unwrap();
+    }
+    assert_eq!(
+        crate::common::allocations_on_this_thread() - before,
+        0,
+        "allocations in 400 ticks"
+    );
+}
