@@ -25,8 +25,13 @@ pub enum Status {
     Limit,
     /// Ctrl-C, or found unfinished when the database was next opened.
     Interrupted,
-    /// A rig fault (for example a lost front-end link).
+    /// A rig fault (for example a lost front-end link), or a failed
+    /// specimen check (a wrong specimen or rig, caught in the first cycles).
     Aborted,
+    /// Ran to its end, but its own checks fail (`analysis::suspect_reasons`:
+    /// voided main results, a stop criterion overrun, a stiffness far from
+    /// the specimen's, non-finite results); the reason lists them.
+    Suspect,
 }
 
 impl Status {
@@ -39,6 +44,7 @@ impl Status {
             Status::Limit => "limit",
             Status::Interrupted => "interrupted",
             Status::Aborted => "aborted",
+            Status::Suspect => "suspect",
         }
     }
 
@@ -51,6 +57,7 @@ impl Status {
             "limit" => Status::Limit,
             "interrupted" => Status::Interrupted,
             "aborted" => Status::Aborted,
+            "suspect" => Status::Suspect,
             _ => return None,
         })
     }
@@ -129,11 +136,13 @@ pub enum EventKind {
     Interrupt,
     /// The amplitude control converged, froze or gave up.
     Amplitude,
+    /// A check of the test's own validity (the specimen check) failed.
+    Check,
 }
 
 impl EventKind {
     /// Every kind, in declaration order.
-    pub const ALL: [EventKind; 8] = [
+    pub const ALL: [EventKind; 9] = [
         EventKind::Setup,
         EventKind::Segment,
         EventKind::Mode,
@@ -142,6 +151,7 @@ impl EventKind {
         EventKind::Fracture,
         EventKind::Interrupt,
         EventKind::Amplitude,
+        EventKind::Check,
     ];
 
     /// The word stored in the database and printed.
@@ -155,6 +165,7 @@ impl EventKind {
             EventKind::Fracture => "fracture",
             EventKind::Interrupt => "interrupt",
             EventKind::Amplitude => "amplitude",
+            EventKind::Check => "check",
         }
     }
 

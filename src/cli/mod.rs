@@ -1,6 +1,6 @@
 //! The command line: parses arguments with clap, calls the library, prints,
-//! and maps outcomes to exit codes (0 completed, 3 ended early with its
-//! record written, 2 usage or definition error, 1 anything else).
+//! and maps outcomes to exit codes (0 completed, 4 suspect, 3 ended early
+//! with its record written, 2 usage or definition error, 1 anything else).
 
 mod analyze;
 mod calibration;
@@ -24,6 +24,8 @@ pub const EXIT_FAILURE: i32 = 1;
 pub const EXIT_USAGE: i32 = 2;
 /// Exit code: the test ended early (fractured, limit, interrupted, aborted) but its record was written.
 pub const EXIT_EARLY: i32 = 3;
+/// Exit code: the test ran to its end but its own checks fail (`suspect`).
+pub const EXIT_SUSPECT: i32 = 4;
 
 /// servotest: a test executive for servohydraulic materials-testing machines.
 #[derive(Debug, Parser)]

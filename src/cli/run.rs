@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use clap::Args;
 
-use super::{EXIT_EARLY, EXIT_FAILURE, EXIT_OK, EXIT_USAGE, default_db, project_dir};
+use super::{EXIT_EARLY, EXIT_FAILURE, EXIT_OK, EXIT_SUSPECT, EXIT_USAGE, default_db, project_dir};
 use servotest::control::ControllerKind;
 use servotest::exec::{SessionError, TestRequest, default_operator, run_request};
 use servotest::live::{DEFAULT_URL, LiveConfig, check_url};
@@ -119,10 +119,10 @@ pub fn run(a: RunArgs) -> i32 {
                 super::query::print_human(&run.stored);
                 super::query::print_events(&run.events);
             }
-            if run.stored.status == Status::Completed {
-                EXIT_OK
-            } else {
-                EXIT_EARLY
+            match run.stored.status {
+                Status::Completed => EXIT_OK,
+                Status::Suspect => EXIT_SUSPECT,
+                _ => EXIT_EARLY,
             }
         }
         Err(e) => {

@@ -11,6 +11,7 @@ pub(super) enum Cause {
     Limit,
     Fracture,
     Interrupt,
+    Check,
 }
 
 impl Cause {
@@ -20,6 +21,7 @@ impl Cause {
             Cause::Limit => "limit action",
             Cause::Fracture => "position hold after fracture",
             Cause::Interrupt => "controlled unload",
+            Cause::Check => "unload after the failed specimen check",
         }
     }
 }

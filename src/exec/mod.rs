@@ -14,6 +14,7 @@
 mod action;
 mod amplitude;
 mod campaign;
+mod check;
 mod cycles;
 mod events;
 mod fracture;
@@ -34,6 +35,7 @@ use crate::rig::{EXTENSOMETER_MM_PER_V, LOAD_KN_PER_V, Reading, Rig, STROKE_MM_P
 use crate::specimen::Specimen;
 use action::{Action, ActionTiming, Cause};
 use amplitude::AmplitudeLoop;
+use check::{CheckFailure, StiffnessCheck};
 use cycles::CycleBook;
 use events::EventLog;
 use fracture::{FractureDetector, FractureInput};
@@ -162,6 +164,8 @@ struct Executive<'a, 'c, R: Rig, S: SampleSink> {
     /// Peak-valley compensation (`[amplitude_control]`), if on.
     amplitude: Option<AmplitudeLoop>,
     tracking: TrackingStats,
+    /// The specimen check of the first cycles (`check`).
+    check: StiffnessCheck,
     action: Option<Action>,
     status: Status,
     reason: String,
@@ -215,7 +219,14 @@ pub fn run_test<R: Rig, S: SampleSink>(
     };
     let clock_every_tick = opts.realtime || rig.real_time();
     let amplitude = amplitude_loop(proc, &demand, controller.kind());
+    let check = StiffnessCheck::new(
+        specimen,
+        demand.peak_v * LOAD_KN_PER_V,
+        plan.cyclic,
+        proc.end.stiffness_check_pct,
+    );
     let mut ex = Executive {
+        check,
         loops: ModeLoops::new(controller, proc, specimen, start_mode),
         cycles: CycleBook::new(plan.planned_cycles, plan.freq_hz, plan.d, plan.gate_kn),
         tracking: TrackingStats::new(plan.d),
@@ -357,6 +368,7 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
         }
         if in_program && mode != ControlMode::Position {
             self.tracking.add(self.loops.error_v());
+            self.check.add(r, m.load_kn, m.strain);
         }
         self.peak_load_kn = self.peak_load_kn.max(m.load_kn.abs());
         self.fracture.track_demand(r);
@@ -593,7 +605,47 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
             self.reason = msg;
             return true;
         }
+        if in_program && self.action.is_none() {
+            let failed = if cycle_closed {
+                self.check
+                    .on_cycle(self.cycles.last.cycle)
+                    .map(|f| (f, format!("at cycle {}", self.cycles.last.cycle)))
+            } else {
+                self.check
+                    .on_ramp_tick(m.load_kn, m.strain)
+                    .map(|f| (f, format!("at {:.2} kN", m.load_kn)))
+            };
+            if let Some((f, when)) = failed {
+                self.specimen_check_failed(f, &when, k, m, sample, recorded);
+            }
+        }
         false
+    }
+
+    /// The specimen check failed: the test ends `aborted` with the reason,
+    /// the load ramped to zero under the fixed-gain loop.
+    fn specimen_check_failed(
+        &mut self,
+        f: CheckFailure,
+        when: &str,
+        k: u64,
+        m: &Measured,
+        sample: &Sample,
+        recorded: &mut bool,
+    ) {
+        self.keep(sample, recorded);
+        let l = &self.proc.limits;
+        self.status = Status::Aborted;
+        self.reason = format!(
+            "{}; load ramped to zero at {} kN/s and held {} s, then hydraulics off",
+            f.describe(&self.specimen.name, when),
+            l.unload_rate_kn_per_s,
+            l.hold_s
+        );
+        self.log
+            .note(k, m.t_s, EventKind::Check, self.reason.clone());
+        let hold_s = l.hold_s;
+        self.start_action(Cause::Check, LimitAction::RampToZero, k, m, hold_s);
     }
 
     /// Pushes the tick's sample if per-cycle recording skipped it.
@@ -725,6 +777,9 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
         }
         if let Some(a) = &self.amplitude {
             a.results(&mut results);
+        }
+        if let Some(k) = self.check.measured_n_per_mm {
+            results.push(r("specimen_check_stiffness_n_per_mm", k, "N/mm"));
         }
         self.limits.results(&mut results);
         if self.log.dropped() > 0 {

@@ -411,7 +411,9 @@ fn end_aborted(
 }
 
 /// Stores the cycles and events, analyses the stored samples (only when
-/// every tick was kept) and finishes (and seals) the record.
+/// every tick was kept), turns a completed test whose own checks fail
+/// `suspect` (`analysis::suspect_reasons`) and finishes (and seals) the record.
+#[allow(clippy::too_many_arguments)]
 fn store_outcome(
     store: &mut Store,
     id: i64,
@@ -420,6 +422,7 @@ fn store_outcome(
     per_tick: bool,
     spec: &specimen::Specimen,
     proc: &procedure::Procedure,
+    verdict: &crate::analysis::VerdictInput,
 ) -> Result<(), StoreError> {
     store.insert_cycles(id, &report.cycles)?;
     store.insert_events(id, &report.events)?;
@@ -435,6 +438,13 @@ fn store_outcome(
         spec,
         proc,
     ));
+    if out.status == Status::Completed {
+        let why = crate::analysis::suspect_reasons(&out.results, verdict);
+        if !why.is_empty() {
+            out.status = Status::Suspect;
+            out.reason = format!("suspect: {} (ended: {})", why.join("; "), out.reason);
+        }
+    }
     store.finish_test(id, &out)?;
     *outcome = out;
     Ok(())
@@ -453,6 +463,8 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
     let proc = &loaded.procedure;
     let d = proc.interval_s;
     let demand = Demand::new(proc, &spec).map_err(|m| DefinitionError::other(&loaded.path, m))?;
+    let verdict =
+        crate::analysis::VerdictInput::new(proc, &spec, demand.peak_v * crate::rig::LOAD_KN_PER_V);
     let (mut controller, warm) = build_controller(req, proc, &spec, &loaded.path, &mut warnings)?;
     let mut rig = build_rig(req, proc, &spec, &spec_path, &loaded.path)?;
     warnings.extend(
@@ -551,7 +563,17 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
     // The complete list is stored below; the live writer only has to be done first.
     sink.events.finish();
     let per_tick = recorder_results(sink.rec.finish(), &mut outcome);
-    if let Err(e) = store_outcome(&mut store, id, &report, &mut outcome, per_tick, &spec, proc) {
+    let stored_ok = store_outcome(
+        &mut store,
+        id,
+        &report,
+        &mut outcome,
+        per_tick,
+        &spec,
+        proc,
+        &verdict,
+    );
+    if let Err(e) = stored_ok {
         end_aborted(&mut store, id, &mut outcome, e, &req.db, &mut warnings)?;
     }
     let stored = store

@@ -294,6 +294,13 @@ pub struct EndCriteria {
     /// fraction of its reference (the largest of the first 10 cycles).
     /// Default none; the fatigue procedure sets 0.5.
     pub stiffness_drop_fraction: Option<f64>,
+    /// The specimen check: the test ends (`aborted`, load ramped to zero)
+    /// when the stiffness measured in its first cycles (or the first half
+    /// of a ramp's elastic range) is further than this from the specimen's
+    /// expected stiffness, and a completed test whose stored stiffness is
+    /// far from it is `suspect`, percent. Default 15; 0 turns both off. The choice is
+    /// explained in `exec::check`.
+    pub stiffness_check_pct: f64,
 }
 
 impl Default for EndCriteria {
@@ -306,6 +313,7 @@ impl Default for EndCriteria {
             on_fracture: FractureAction::PositionHold,
             fracture_hold_s: 1.0,
             stiffness_drop_fraction: None,
+            stiffness_check_pct: 15.0,
         }
     }
 }
@@ -327,6 +335,17 @@ impl EndCriteria {
         in01("end.fracture_load_fraction", self.fracture_load_fraction)?;
         if let Some(v) = self.stiffness_drop_fraction {
             in01("end.stiffness_drop_fraction", v)?;
+        }
+        if !(0.0..=100.0).contains(&self.stiffness_check_pct) {
+            return Err(DefinitionError::field(
+                file,
+                text,
+                "end.stiffness_check_pct",
+                format!(
+                    "must be between 0 (no specimen check) and 100 %, got {}",
+                    self.stiffness_check_pct
+                ),
+            ));
         }
         if !(self.fracture_drop_fraction > 0.0 && self.fracture_drop_fraction <= 1.0) {
             return Err(DefinitionError::field(

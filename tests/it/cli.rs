@@ -50,16 +50,21 @@ fn every_procedure_on_every_specimen_with_both_controllers() {
                 let code = o.status.code().unwrap();
                 let v = json(&o);
                 let status = v["status"].as_str().unwrap().to_string();
+                // A ramp cut at 3 s has no trustworthy modulus: `suspect`
+                // (exit 4) is then the right verdict, and only then.
+                let capped_ramp = p.starts_with("stress-strain") && !p.ends_with("cyclic");
                 assert!(
-                    ["completed", "fractured", "limit"].contains(&status.as_str()),
+                    ["completed", "fractured", "limit"].contains(&status.as_str())
+                        || (capped_ramp && status == "suspect"),
                     "{p} {s} {c}: {status} {}",
                     v["reason"]
                 );
-                assert_eq!(
-                    code,
-                    if status == "completed" { 0 } else { 3 },
-                    "{p} {s} {c}"
-                );
+                let expected = match status.as_str() {
+                    "completed" => 0,
+                    "suspect" => 4,
+                    _ => 3,
+                };
+                assert_eq!(code, expected, "{p} {s} {c}");
                 assert_eq!(v["procedure"], p);
                 assert_eq!(v["specimen"], s);
                 assert_eq!(v["controller"]["kind"], c);

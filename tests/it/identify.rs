@@ -258,6 +258,9 @@ fn a_saturated_or_tripped_identification_gives_no_model() {
             "pi.kp=5",
             "--set",
             "limits.load_kn=40",
+            // 3 V is beyond the sweep the shipped tracking limit is sized for.
+            "--set",
+            "limits.tracking_error_kn=100",
         ],
     );
     assert_eq!(sat.status.code(), Some(3));

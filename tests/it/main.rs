@@ -33,3 +33,4 @@ mod mcs;
 mod recorder;
 mod safety;
 mod store;
+mod verdict;

@@ -85,7 +85,13 @@ fn elastic_on_nominal_beats_pi_at_every_amplitude() {
     let db = dir.path().join("a.sqlite");
     let mut per_a2 = Vec::new();
     for a in ["0.2", "0.5", "1", "2", "5", "8"] {
-        let sets = [format!("amplitude_v={a}"), "cycles=16".to_string()];
+        // Up to 8 V (40 kN), beyond the 4.5 kN the shipped tracking limit
+        // (15 kN) is sized for.
+        let sets = [
+            format!("amplitude_v={a}"),
+            "cycles=16".to_string(),
+            "limits.tracking_error_kn=100".to_string(),
+        ];
         let sets: Vec<&str> = sets.iter().map(String::as_str).collect();
         let m = run(&db, "elastic", "al-d10", "mcs", "nominal", &sets);
         let p = run(&db, "elastic", "al-d10", "pi", "nominal", &sets);
@@ -138,7 +144,8 @@ fn anti_windup_cannot_latch_and_the_literal_rule_still_does() {
     let db = dir.path().join("w.sqlite");
     // A 9 V square on `nominal` with `extra` overrides: its record and samples.
     let square_9v = |extra: &[&str]| {
-        let mut sets = vec!["amplitude_v=9", "cycles=16"];
+        // 45 kN, beyond the 4.5 kN the shipped tracking limit is sized for.
+        let mut sets = vec!["amplitude_v=9", "cycles=16", "limits.tracking_error_kn=100"];
         sets.extend_from_slice(extra);
         let t = run(&db, "elastic", "al-d10", "mcs", "nominal", &sets);
         let samples = stored_samples(&db, &t);

@@ -1,0 +1,244 @@
+//! The verdict's own checks: why a test that ran to its end criterion
+//! still cannot be trusted. A completed test with any reason here is
+//! stored `suspect`, the reasons in its `reason` (exit code 4 of `run`).
+//!
+//! Each check, and its threshold where no standard gives one:
+//! * **Non-finite results.** Any stored result that is NaN or infinite.
+//! * **Voided main results of a ramp** (a tensile test's purpose is its
+//!   modulus and proof strength, ISO 6892-1 clauses 13 and Annex G): the
+//!   tensile analysis failed; no modulus; no Rp0.2 although the strain went
+//!   past twice the offset; the Annex G fit's R² below [`MIN_R_SQUARED`];
+//!   the Annex G modulus and the modulus from the inverse stiffness fit
+//!   further apart than the stiffness band. ISO 6892-1 Annex G only flags
+//!   R² ≤ 0.9995 (`flag_modulus_r_squared`, kept as a flag): on our 12-bit
+//!   extensometer every sound test has R² ≈ 0.97-0.98, so that flag cannot
+//!   void a result; 0.9 can (the unstable MCS ramp of issue 21 had R²
+//!   0.066; with `mcs.adaptation_scale_per_v = 204.8`, 0.54).
+//! * **A stop criterion overrun**: a ramp's measured strain (or load) past
+//!   its `ramp.stop_strain` (`ramp.stop_force_kn`) by more than
+//!   [`STOP_OVERRUN_FRACTION`]. A sound ramp at 10 MPa/s stops within one
+//!   tick of its criterion, plus the creep of the unload's first ticks
+//!   (al-d10, MCS: 1.054 % for a 1 % stop).
+//! * **A stiffness far from the specimen's**: the stored
+//!   `stiffness_n_per_mm` against the definition's expected stiffness,
+//!   outside `end.stiffness_check_pct` (as the specimen check of the first
+//!   cycles, `exec::check`, and for the same tests: ramps, and cyclic
+//!   tests whose demand peak stays within the proportional limit).
+
+use crate::procedure::{Procedure, Waveform};
+use crate::record::ResultValue;
+use crate::specimen::Specimen;
+
+/// Below this R² the Annex G modulus fit voids the modulus.
+pub const MIN_R_SQUARED: f64 = 0.9;
+/// A stop criterion overrun by more than this fraction of the criterion.
+pub const STOP_OVERRUN_FRACTION: f64 = 0.2;
+
+/// What the verdict needs to know of the test besides its results.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VerdictInput {
+    /// A ramp or segment program (a tensile test).
+    pub ramp: bool,
+    /// The ramp's stop strain (m/m), if any.
+    pub stop_strain: Option<f64>,
+    /// The ramp's stop force, kN, if any.
+    pub stop_force_kn: Option<f64>,
+    /// Offset of the proof strength, as strain (0.002 for Rp0.2).
+    pub offset: f64,
+    /// The stiffness band, percent; 0: no stiffness check.
+    pub stiffness_band_pct: f64,
+    /// Whether the stored stiffness measures the bar (ramps, and cyclic
+    /// tests within the proportional limit).
+    pub stiffness_measures_bar: bool,
+}
+
+impl VerdictInput {
+    /// The verdict input of `proc` on `spec` with a demand whose peak is
+    /// `demand_peak_kn`.
+    pub fn new(proc: &Procedure, spec: &Specimen, demand_peak_kn: f64) -> VerdictInput {
+        let ramp = matches!(proc.waveform, Waveform::Ramp | Waveform::Segments);
+        let is_ramp = matches!(proc.waveform, Waveform::Ramp);
+        let prop_limit_kn = spec.proportional_limit_mpa * spec.area_mm2() / 1e3;
+        VerdictInput {
+            ramp,
+            stop_strain: proc
+                .ramp
+                .as_ref()
+                .filter(|_| is_ramp)
+                .and_then(|r| r.stop_strain),
+            stop_force_kn: proc
+                .ramp
+                .as_ref()
+                .filter(|_| is_ramp)
+                .and_then(|r| r.stop_force_kn),
+            offset: proc.analysis.offset_pct / 100.0,
+            stiffness_band_pct: proc.end.stiffness_check_pct,
+            stiffness_measures_bar: ramp || demand_peak_kn.abs() <= prop_limit_kn,
+        }
+    }
+}
+
+/// Why the test with `results` cannot be trusted; empty when it can.
+pub fn suspect_reasons(results: &[ResultValue], v: &VerdictInput) -> Vec<String> {
+    let get = |name: &str| results.iter().find(|r| r.name == name).map(|r| r.value);
+    let mut why = Vec::new();
+    for r in results.iter().filter(|r| !r.value.is_finite()) {
+        why.push(format!("result {} is not finite ({})", r.name, r.value));
+    }
+    if v.ramp {
+        ramp_reasons(&get, v, &mut why);
+    }
+    let band = v.stiffness_band_pct;
+    if band > 0.0
+        && v.stiffness_measures_bar
+        && let (Some(k), Some(k_ref)) = (
+            get("stiffness_n_per_mm"),
+            get("stiffness_reference_n_per_mm"),
+        )
+        && k_ref > 0.0
+        && (k / k_ref - 1.0).abs() * 100.0 > band
+    {
+        why.push(format!(
+            "measured stiffness {k:.0} N/mm is {:+.1} % from the specimen's expected {k_ref:.0} N/mm (band ±{band} %)",
+            100.0 * (k / k_ref - 1.0)
+        ));
+    }
+    why
+}
+
+/// The checks of a ramp's main results and stop criteria.
+fn ramp_reasons(get: &dyn Fn(&str) -> Option<f64>, v: &VerdictInput, why: &mut Vec<String>) {
+    let max_strain = get("max_abs_strain");
+    if get("flag_tensile_analysis_failed").is_some() {
+        why.push("the tensile analysis failed (no modulus, no proof strength)".into());
+    } else if get("modulus_gpa").is_none() {
+        why.push("no modulus could be fitted".into());
+    }
+    if get("rp02_mpa").is_none()
+        && let Some(e) = max_strain
+        && e > 2.0 * v.offset
+    {
+        why.push(format!(
+            "no proof strength although the strain reached {:.2} %",
+            100.0 * e
+        ));
+    }
+    if let Some(r2) = get("r_squared")
+        && r2 < MIN_R_SQUARED
+    {
+        why.push(format!(
+            "the modulus fit has R² = {r2:.3} < {MIN_R_SQUARED}: the elastic range is not a line (an unstable loop?)"
+        ));
+    }
+    let band = v.stiffness_band_pct;
+    if band > 0.0
+        && let (Some(e), Some(e_k)) = (get("modulus_gpa"), get("modulus_from_stiffness_gpa"))
+        && e_k > 0.0
+        && (e / e_k - 1.0).abs() * 100.0 > band
+    {
+        why.push(format!(
+            "the modulus {e:.1} GPa (Annex G) and the modulus from the stiffness fit {e_k:.1} GPa differ by more than {band} %"
+        ));
+    }
+    let over = 1.0 + STOP_OVERRUN_FRACTION;
+    if let (Some(stop), Some(e)) = (v.stop_strain, max_strain)
+        && e > over * stop
+    {
+        why.push(format!(
+            "the strain reached {:.2} %, past the {:.2} % stop by more than {:.0} %",
+            100.0 * e,
+            100.0 * stop,
+            100.0 * STOP_OVERRUN_FRACTION
+        ));
+    }
+    if let (Some(stop), Some(f)) = (v.stop_force_kn, get("peak_load_kn"))
+        && f > over * stop
+    {
+        why.push(format!(
+            "the load reached {f:.2} kN, past the {stop} kN stop by more than {:.0} %",
+            100.0 * STOP_OVERRUN_FRACTION
+        ));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn input() -> VerdictInput {
+        VerdictInput {
+            ramp: true,
+            stop_strain: Some(0.01),
+            stop_force_kn: Some(45.0),
+            offset: 0.002,
+            stiffness_band_pct: 15.0,
+            stiffness_measures_bar: true,
+        }
+    }
+
+    fn sound() -> Vec<ResultValue> {
+        [
+            ("max_abs_strain", 0.0105),
+            ("peak_load_kn", 14.5),
+            ("modulus_gpa", 71.6),
+            ("modulus_from_stiffness_gpa", 72.0),
+            ("r_squared", 0.975),
+            ("rp02_mpa", 149.7),
+            ("stiffness_n_per_mm", 47_108.0),
+            ("stiffness_reference_n_per_mm", 47_124.0),
+            ("flag_modulus_r_squared", 1.0),
+        ]
+        .iter()
+        .map(|(n, v)| ResultValue::new(n, *v, ""))
+        .collect()
+    }
+
+    fn with(mut r: Vec<ResultValue>, name: &str, value: Option<f64>) -> Vec<ResultValue> {
+        r.retain(|x| x.name != name);
+        if let Some(v) = value {
+            r.push(ResultValue::new(name, v, ""));
+        }
+        r
+    }
+
+    #[test]
+    fn a_sound_ramp_is_not_suspect() {
+        assert!(suspect_reasons(&sound(), &input()).is_empty());
+    }
+
+    #[test]
+    fn each_check_gives_its_reason() {
+        let cases: [(&str, Option<f64>, &str); 7] = [
+            ("max_abs_strain", Some(0.037), "past the 1.00 % stop"),
+            ("peak_load_kn", Some(60.0), "past the 45 kN stop"),
+            ("rp02_mpa", None, "no proof strength"),
+            ("r_squared", Some(0.066), "R² = 0.066"),
+            ("modulus_gpa", Some(0.99), "differ by more than 15 %"),
+            ("stiffness_n_per_mm", Some(66_000.0), "+40.1 %"),
+            ("ise_v2s", Some(f64::NAN), "ise_v2s is not finite"),
+        ];
+        for (name, value, text) in cases {
+            let why = suspect_reasons(&with(sound(), name, value), &input());
+            assert!(
+                why.iter().any(|w| w.contains(text)),
+                "{name}: {why:?} lacks {text}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_plastic_cyclic_test_is_not_judged_by_its_stiffness() {
+        let v = VerdictInput {
+            ramp: false,
+            stiffness_measures_bar: false,
+            ..input()
+        };
+        let r = with(sound(), "stiffness_n_per_mm", Some(9_230.0));
+        assert!(suspect_reasons(&r, &v).is_empty());
+        let v = VerdictInput {
+            stiffness_measures_bar: true,
+            ..v
+        };
+        assert_eq!(suspect_reasons(&r, &v).len(), 1);
+    }
+}

@@ -1,0 +1,140 @@
+//! A verdict that can be trusted: the shipped tracking-error limits stop a
+//! loop that has stopped following, a completed test whose own checks fail
+//! is `suspect` (exit 4) with its reasons, and a wrong specimen is caught
+//! by the specimen check within 3 cycles, before the bar is loaded further.
+
+use crate::common;
+
+use std::path::Path;
+use std::sync::atomic::AtomicBool;
+
+use servotest::control::{AnyController, Pi};
+use servotest::exec::{RunOptions, RunReport, run_test};
+use servotest::procedure::{self, Demand};
+use servotest::record::{EventKind, Sample, Status};
+use servotest::rig::EshRig;
+use servotest::specimen;
+
+/// The MCS adaptation scale that made MCS saturate and latch (the first,
+/// wrong default: README, "MCS settings"): an unstable ramp on al-d10.
+const UNSTABLE: &str = "mcs.adaptation_scale_per_v=204.8";
+
+fn run(db: &Path, sets: &[&str]) -> (Option<i32>, serde_json::Value) {
+    let o = common::run_command(db, "stress-strain", "al-d10", "mcs", &["--json"], sets)
+        .output()
+        .unwrap();
+    (o.status.code(), common::json(&o))
+}
+
+#[test]
+fn the_shipped_tensile_ramp_completes_and_is_not_suspect() {
+    let dir = tempfile::tempdir().unwrap();
+    let (code, t) = run(&dir.path().join("t.sqlite"), &[]);
+    assert_eq!(t["status"], "completed", "{}", t["reason"]);
+    assert_eq!(code, Some(0));
+}
+
+#[test]
+fn an_unstable_ramp_trips_the_shipped_tracking_limit() {
+    let dir = tempfile::tempdir().unwrap();
+    let (code, t) = run(&dir.path().join("t.sqlite"), &[UNSTABLE]);
+    assert_eq!(t["status"], "limit", "{}", t["reason"]);
+    let reason = t["reason"].as_str().unwrap();
+    assert!(
+        reason.contains("limit tracking_error_kn tripped"),
+        "{reason}"
+    );
+    assert_eq!(code, Some(3));
+}
+
+#[test]
+fn an_unstable_ramp_without_a_tracking_limit_ends_suspect_with_its_reasons() {
+    let dir = tempfile::tempdir().unwrap();
+    let (code, t) = run(
+        &dir.path().join("t.sqlite"),
+        &[UNSTABLE, "limits.tracking_error_kn=1000"],
+    );
+    assert_eq!(t["status"], "suspect", "{}", t["reason"]);
+    assert_eq!(code, Some(4));
+    let reason = t["reason"].as_str().unwrap();
+    assert!(reason.starts_with("suspect: "), "{reason}");
+    assert!(reason.contains("the modulus fit has R²"), "{reason}");
+    assert!(reason.contains("(ended: ramp, stop criterion"), "{reason}");
+    // `results --status suspect` finds it.
+    let o = common::bin()
+        .args(["results", "--status", "suspect", "--json", "--db"])
+        .arg(dir.path().join("t.sqlite"))
+        .output()
+        .unwrap();
+    assert_eq!(common::json(&o).as_array().map(Vec::len), Some(1));
+}
+
+/// `procedure` on a bar of `held` while the record and the demand are for
+/// `declared`: the esh model of `held` with the definition of `declared`.
+fn on_wrong_bar(procedure: &str, declared: &str, held: &str) -> (RunReport, Vec<Sample>) {
+    let dir = Path::new("specimens");
+    let declared = specimen::load(declared, dir).unwrap().0;
+    let held = specimen::load(held, dir).unwrap().0;
+    let p = procedure::load(procedure, Path::new("procedures"), &[])
+        .unwrap()
+        .procedure;
+    let demand = Demand::new(&p, &declared).unwrap();
+    let mut rig = EshRig::new(p.rig.clone(), &held, p.interval_s, 1).unwrap();
+    let mut ctrl = AnyController::Pi(Pi::new(p.pi, p.interval_s));
+    let mut out = Vec::new();
+    let report = run_test(
+        &mut rig,
+        &mut ctrl,
+        &p,
+        demand,
+        &declared,
+        &mut out,
+        &AtomicBool::new(false),
+        &RunOptions::default(),
+    );
+    (report, out)
+}
+
+#[test]
+fn a_wrong_specimen_is_caught_within_three_cycles() {
+    let (r, _) = on_wrong_bar("elastic", "en24t-d7", "al-d10");
+    assert_eq!(r.outcome.status, Status::Aborted, "{}", r.outcome.reason);
+    assert!(
+        r.outcome.reason.contains("specimen check failed at cycle")
+            && r.outcome.reason.contains("en24t-d7"),
+        "{}",
+        r.outcome.reason
+    );
+    assert!(r.cycles.len() <= 3, "{} cycles ran", r.cycles.len());
+    let check = r.events.iter().find(|e| e.kind == EventKind::Check);
+    assert!(check.is_some(), "{:?}", r.events);
+    // The right bar passes the same check.
+    let (ok, _) = on_wrong_bar("elastic", "en24t-d7", "en24t-d7");
+    assert_eq!(
+        ok.outcome.status,
+        Status::Completed,
+        "{}",
+        ok.outcome.reason
+    );
+    let k = ok
+        .outcome
+        .results
+        .iter()
+        .find(|r| r.name == "specimen_check_stiffness_n_per_mm")
+        .map(|r| r.value);
+    assert!(k.is_some(), "the check was made");
+}
+
+#[test]
+fn a_wrong_specimen_is_caught_early_in_a_ramp() {
+    // A softer bar than declared: the ramp stops at half the elastic window.
+    let (r, samples) = on_wrong_bar("stress-strain", "en24t-d7", "al-d10");
+    assert_eq!(r.outcome.status, Status::Aborted, "{}", r.outcome.reason);
+    assert!(r.outcome.reason.contains("specimen check failed at "));
+    let spec = specimen::load("en24t-d7", Path::new("specimens"))
+        .unwrap()
+        .0;
+    let window_kn = 0.8 * spec.proportional_limit_mpa * spec.area_mm2() / 1e3;
+    let peak = samples.iter().map(|s| s.load_kn).fold(0.0, f64::max);
+    assert!(peak < 0.75 * window_kn, "loaded to {peak} kN");
+}
