@@ -344,19 +344,19 @@ pub fn campaign_plot(a: CampaignPlotArgs) -> Result<()> {
             continue;
         };
         let samples = store.samples(*id)?;
-        if samples.len() < 2 || samples.len() as u64 != t.ticks {
-            eprintln!("servotest: test {id} recorded per cycle or not at all: skipped");
+        let (events, cycles) = (store.events(*id)?, store.cycles(*id)?);
+        // The same cumulative ISE as `plot` draws, ending at the stored `ise_v2s`.
+        let points = servotest::plot::FigureRecord {
+            test: &t,
+            samples: &samples,
+            events: &events,
+            cycles: &cycles,
+        }
+        .ise_curve();
+        if points.len() < 2 {
+            eprintln!("servotest: test {id} has too few samples or cycles to draw: skipped");
             continue;
         }
-        let dt = samples[1].t_s - samples[0].t_s;
-        let mut acc = 0.0;
-        let points: Vec<(f64, f64)> = samples
-            .iter()
-            .map(|s| {
-                acc += (s.model_v - s.load_v).powi(2) * dt;
-                (s.t_s, acc)
-            })
-            .collect();
         let name =
             ControllerKind::parse(&t.controller).map_or(t.controller.as_str(), |k| k.label());
         let series = Series::line(
@@ -377,6 +377,7 @@ pub fn campaign_plot(a: CampaignPlotArgs) -> Result<()> {
                 x_label: "time (s)".into(),
                 y_label: "cumulative ISE (V^2 s)".into(),
                 log_y_floor: Some(1e-4),
+                bounds: None,
                 series: vec![series],
             }),
         }

@@ -7,7 +7,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 
 use super::default_db;
-use servotest::plot::test_figures;
+use servotest::plot::{FigureRecord, test_figures};
 use servotest::store::Store;
 
 /// Arguments of `plot` and `report`.
@@ -23,7 +23,26 @@ pub struct FigureArgs {
     pub db: Option<PathBuf>,
 }
 
-fn load(a: &FigureArgs) -> Result<(servotest::store::StoredTest, Vec<servotest::record::Sample>)> {
+/// A stored test with its samples, events and cycles.
+struct Loaded {
+    t: servotest::store::StoredTest,
+    samples: Vec<servotest::record::Sample>,
+    events: Vec<servotest::record::Event>,
+    cycles: Vec<servotest::record::CycleRow>,
+}
+
+impl Loaded {
+    fn record(&self) -> FigureRecord<'_> {
+        FigureRecord {
+            test: &self.t,
+            samples: &self.samples,
+            events: &self.events,
+            cycles: &self.cycles,
+        }
+    }
+}
+
+fn load(a: &FigureArgs) -> Result<Loaded> {
     let db = a.db.clone().unwrap_or_else(default_db);
     let store = Store::open_readonly(&db).with_context(|| format!("opening {}", db.display()))?;
     let t = store
@@ -37,13 +56,20 @@ fn load(a: &FigureArgs) -> Result<(servotest::store::StoredTest, Vec<servotest::
             samples.len()
         );
     }
-    Ok((t, samples))
+    let events = store.events(a.id)?;
+    let cycles = store.cycles(a.id)?;
+    Ok(Loaded {
+        t,
+        samples,
+        events,
+        cycles,
+    })
 }
 
 /// `plot`: PNG and SVG figures of one test.
 pub fn plot(a: FigureArgs) -> Result<()> {
-    let (t, samples) = load(&a)?;
-    for f in test_figures(&a.out, &t, &samples)? {
+    let l = load(&a)?;
+    for f in test_figures(&a.out, &l.record())? {
         println!("{}", f.display());
     }
     Ok(())
@@ -57,8 +83,9 @@ fn esc(s: &str) -> String {
 
 /// `report`: one self-contained HTML file (figures inlined as SVG).
 pub fn report(a: FigureArgs) -> Result<()> {
-    let (t, samples) = load(&a)?;
-    let files = test_figures(&a.out, &t, &samples)?;
+    let l = load(&a)?;
+    let files = test_figures(&a.out, &l.record())?;
+    let t = &l.t;
     let mut h = String::new();
     let title = format!(
         "servotest test {}: {} on {} with {}",

@@ -7,8 +7,10 @@
 //! time we read DejaVu Sans (Debian package `fonts-dejavu-core`), or the
 //! file named by `$SERVOTEST_FONT`.
 
+mod summary;
 mod test_figures;
 
+pub use summary::FigureRecord;
 pub use test_figures::test_figures;
 
 use std::path::{Path, PathBuf};
@@ -99,6 +101,9 @@ pub struct Panel {
     pub y_label: String,
     /// Logarithmic y axis clamped at this floor, or linear when `None`.
     pub log_y_floor: Option<f64>,
+    /// Axes `[x_min, x_max, y_min, y_max]` (linear y only); `None`: from
+    /// the data. Lines are clipped to them.
+    pub bounds: Option<[f64; 4]>,
     /// Curves.
     pub series: Vec<Series>,
 }
@@ -143,13 +148,25 @@ where
                 .iter()
                 .flat_map(|s| s.points.iter().map(|p| p.1))
         };
-        let (x_min, x_max) = (
+        let (mut x_min, mut x_max) = (
             xs().fold(f64::MAX, f64::min).min(0.0),
             xs().fold(f64::MIN, f64::max).max(1e-9),
         );
         let (y_lo, y_hi) = (ys().fold(f64::MAX, f64::min), ys().fold(f64::MIN, f64::max));
         let pad = 0.08 * (y_hi - y_lo).abs().max(1e-9);
-        let (y_min, y_max) = (y_lo - pad, y_hi + pad);
+        let (mut y_min, mut y_max) = (y_lo - pad, y_hi + pad);
+        if let (Some(b), None) = (panel.bounds, log_y_floor) {
+            [x_min, x_max, y_min, y_max] = b;
+        }
+        // Each line as the runs of it inside the axes.
+        let runs: Vec<Vec<Vec<(f64, f64)>>> = panel
+            .series
+            .iter()
+            .map(|s| match (panel.bounds, log_y_floor) {
+                (Some(_), None) => clip_polyline(&s.points, [x_min, x_max, y_min, y_max]),
+                _ => vec![s.points.clone()],
+            })
+            .collect();
         let mut builder = ChartBuilder::on(&area);
         builder
             .caption(&panel.title, ("sans-serif", 20))
@@ -175,6 +192,11 @@ where
                             .draw_series(
                                 s.points
                                     .iter()
+                                    .filter(|p| {
+                                        (x_min..=x_max).contains(&p.0)
+                                            && (log_y_floor.is_some()
+                                                || (y_min..=y_max).contains(&p.1))
+                                    })
                                     .map($map)
                                     .map(|p| Circle::new(p, 7, c.filled())),
                             )
@@ -182,16 +204,24 @@ where
                             .label(&s.label)
                             .legend(move |(x, y)| Circle::new((x + 10, y), 5, c.filled()));
                     } else {
+                        let empty = Vec::new();
+                        let mut parts = runs[i].iter();
+                        let first = parts.next().unwrap_or(&empty);
                         chart
-                            .draw_series(LineSeries::new(
-                                s.points.iter().map($map),
-                                c.stroke_width(2),
-                            ))
+                            .draw_series(LineSeries::new(first.iter().map($map), c.stroke_width(2)))
                             .map_err(|e| e.to_string())?
                             .label(&s.label)
                             .legend(move |(x, y)| {
                                 PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
                             });
+                        for part in parts {
+                            chart
+                                .draw_series(LineSeries::new(
+                                    part.iter().map($map),
+                                    c.stroke_width(2),
+                                ))
+                                .map_err(|e| e.to_string())?;
+                        }
                     }
                 }
                 chart
@@ -220,6 +250,67 @@ where
         }
     }
     root.present().map_err(|e| e.to_string())
+}
+
+/// The parts of the polyline `points` inside the box `[x0, x1, y0, y1]`
+/// (Liang-Barsky clipping of each segment): one run per stretch inside.
+pub(crate) fn clip_polyline(points: &[(f64, f64)], b: [f64; 4]) -> Vec<Vec<(f64, f64)>> {
+    let [x0, x1, y0, y1] = b;
+    let inside = |p: (f64, f64)| (x0..=x1).contains(&p.0) && (y0..=y1).contains(&p.1);
+    let mut runs: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut cur: Vec<(f64, f64)> = Vec::new();
+    if let [p] = points
+        && inside(*p)
+    {
+        return vec![vec![*p]];
+    }
+    for w in points.windows(2) {
+        let (a, c) = (w[0], w[1]);
+        let (dx, dy) = (c.0 - a.0, c.1 - a.1);
+        let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
+        let mut visible = true;
+        for (p, q) in [
+            (-dx, a.0 - x0),
+            (dx, x1 - a.0),
+            (-dy, a.1 - y0),
+            (dy, y1 - a.1),
+        ] {
+            if p == 0.0 {
+                if q < 0.0 {
+                    visible = false;
+                }
+            } else {
+                let r = q / p;
+                if p < 0.0 {
+                    t0 = t0.max(r);
+                } else {
+                    t1 = t1.min(r);
+                }
+            }
+        }
+        if !visible || t0 > t1 {
+            if !cur.is_empty() {
+                runs.push(std::mem::take(&mut cur));
+            }
+            continue;
+        }
+        let at = |t: f64| (a.0 + t * dx, a.1 + t * dy);
+        let (s, e) = (at(t0), at(t1));
+        if cur.last() != Some(&s) {
+            if !cur.is_empty() {
+                runs.push(std::mem::take(&mut cur));
+            }
+            cur.push(s);
+        }
+        cur.push(e);
+        if t1 < 1.0 {
+            runs.push(std::mem::take(&mut cur));
+        }
+    }
+    if !cur.is_empty() {
+        runs.push(cur);
+    }
+    runs
 }
 
 /// Draws `panels` as a grid into `DIR/NAME.png` and `DIR/NAME.svg`; returns both paths.
@@ -257,4 +348,27 @@ pub fn grid_figure(
         message,
     })?;
     Ok(vec![png, svg])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::clip_polyline;
+
+    #[test]
+    fn lines_are_clipped_to_the_axes() {
+        let b = [0.0, 1.0, 0.0, 1.0];
+        // A line from inside to far outside ends on the box edge.
+        let r = clip_polyline(&[(0.0, 0.0), (10.0, 5.0)], b);
+        assert_eq!(r, vec![vec![(0.0, 0.0), (1.0, 0.5)]]);
+        // Out and back in: two runs, every point inside.
+        let r = clip_polyline(&[(0.5, 0.5), (0.5, 3.0), (0.8, 0.5)], b);
+        assert_eq!(r.len(), 2);
+        assert!(
+            r.iter()
+                .flatten()
+                .all(|p| (0.0..=1.0).contains(&p.0) && (0.0..=1.0).contains(&p.1))
+        );
+        // Wholly outside: nothing.
+        assert!(clip_polyline(&[(2.0, 2.0), (3.0, 3.0)], b).is_empty());
+    }
 }

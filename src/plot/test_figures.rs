@@ -1,14 +1,16 @@
 //! The figures of one recorded test: signals (load with x_m and demand,
-//! command, MCS gains, tracking error and ISE) and, for ramps, the
-//! stress-strain curve with the fitted modulus line, the offset line and
-//! Rp0.2 marked.
+//! command, MCS gains, tracking error and ISE), for cyclic tests the
+//! per-cycle peak, valley and stiffness against the cycle number, and, for
+//! ramps, the stress-strain curve with the fitted modulus line, the offset
+//! line and Rp0.2 marked (lines clipped to the curve's axes). Every summary
+//! a figure states is the stored result or computed as it was
+//! ([`FigureRecord`]).
 
 use std::path::{Path, PathBuf};
 
-use super::{Panel, PlotError, Series, grid_figure};
+use super::{FigureRecord, Panel, PlotError, Series, grid_figure};
 use crate::control::ControllerKind;
-use crate::record::{ResultValue, Sample};
-use crate::store::StoredTest;
+use crate::record::{CycleRow, ResultValue, Sample};
 
 fn result(results: &[ResultValue], name: &str) -> Option<f64> {
     results
@@ -24,6 +26,7 @@ fn panel(title: &str, y_label: &str, series: Vec<Series>) -> Panel {
         x_label: "time (s)".into(),
         y_label: y_label.into(),
         log_y_floor: None,
+        bounds: None,
         series,
     }
 }
@@ -34,36 +37,28 @@ fn thin(samples: &[Sample], n: usize) -> impl Iterator<Item = &Sample> {
     samples.iter().step_by(step)
 }
 
-/// Writes `test-ID-signals.{png,svg}` and, when the test has an Rp0.2,
+/// Writes `test-ID-signals.{png,svg}`, for cyclic tests
+/// `test-ID-cycles.{png,svg}` and, when the test has an Rp0.2,
 /// `test-ID-stress-strain.{png,svg}` into `dir`; returns the files.
-pub fn test_figures(
-    dir: &Path,
-    t: &StoredTest,
-    samples: &[Sample],
-) -> Result<Vec<PathBuf>, PlotError> {
+pub fn test_figures(dir: &Path, rec: &FigureRecord) -> Result<Vec<PathBuf>, PlotError> {
+    let (t, samples) = (rec.test, rec.samples);
     let s: Vec<&Sample> = thin(samples, 20_000).collect();
     let pts = |f: &dyn Fn(&Sample) -> f64| s.iter().map(|x| (x.t_s, f(x))).collect::<Vec<_>>();
-    let mut ise = 0.0;
-    let dt = if samples.len() > 1 {
-        samples[1].t_s - samples[0].t_s
-    } else {
-        0.0
-    };
-    let ise_pts: Vec<(f64, f64)> = samples
+    let ise_all = rec.ise_curve();
+    let ise_pts: Vec<(f64, f64)> = ise_all
         .iter()
-        .map(|x| {
-            ise += (x.model_v - x.load_v).powi(2) * dt;
-            (x.t_s, ise)
-        })
-        .collect::<Vec<_>>();
-    let ise_pts: Vec<(f64, f64)> = ise_pts
-        .iter()
-        .step_by(samples.len().div_ceil(20_000).max(1))
+        .step_by(ise_all.len().div_ceil(20_000).max(1))
+        .chain(ise_all.last())
         .copied()
         .collect();
+    let per_cycle_note = if rec.per_tick() {
+        ""
+    } else {
+        " (one sample per cycle: see the cycles figure)"
+    };
     let mut panels = vec![
         panel(
-            "load",
+            &format!("load{per_cycle_note}"),
             "load (kN)",
             vec![
                 Series::line("demand r", pts(&|x| x.demand_v * 5.0)),
@@ -96,8 +91,13 @@ pub fn test_figures(
             pts(&|x| (x.model_v - x.load_v) * 5.0),
         )],
     ));
+    let ise_title = match result(&t.results, "ise_v2s") {
+        Some(v) if rec.per_tick() => format!("ISE = {v:.4} V^2 s (as recorded)"),
+        Some(v) => format!("ISE by cycle; recorded total {v:.4} V^2 s"),
+        None => "ISE".into(),
+    };
     panels.push(panel(
-        "ISE",
+        &ise_title,
         "cumulative ISE (V^2 s)",
         vec![Series::line("ISE of x_m - y", ise_pts)],
     ));
@@ -112,6 +112,9 @@ pub fn test_figures(
         t.status.as_str()
     );
     let mut files = grid_figure(dir, &format!("test-{}-signals", t.id), &title, &panels)?;
+    if !rec.cycles.is_empty() {
+        files.extend(cycle_figure(dir, rec, &title)?);
+    }
 
     if let Some(rp) = result(&t.results, "rp02_mpa") {
         let area = t
@@ -131,6 +134,9 @@ pub fn test_figures(
             0.0
         };
         let top = result(&t.results, "rm_mpa").unwrap_or(rp) * 1.05;
+        // The axes are the measured curve's; the lines are clipped to them.
+        let x_hi = curve.iter().map(|p| p.0).fold(0.0, f64::max).max(1e-6) * 1.05;
+        let x_lo = curve.iter().map(|p| p.0).fold(0.0, f64::min);
         // Fitted modulus line from zero stress, and the same line offset by 0.2 %.
         let line = |off: f64| -> Vec<(f64, f64)> {
             let eps0 = (0.0 - b) / e + off;
@@ -143,6 +149,7 @@ pub fn test_figures(
             x_label: "strain (%)".into(),
             y_label: "stress (MPa)".into(),
             log_y_floor: None,
+            bounds: Some([x_lo, x_hi, 0.0_f64.min(-0.02 * top), top]),
             series: vec![
                 Series::line("measured", curve),
                 Series::line("modulus line", line(0.0)),
@@ -162,4 +169,62 @@ pub fn test_figures(
         )?);
     }
     Ok(files)
+}
+
+/// `test-ID-cycles`: per-cycle peak and valley (measured and commanded),
+/// stiffness and ISE against the cycle number, from the `cycles` table.
+fn cycle_figure(dir: &Path, rec: &FigureRecord, title: &str) -> Result<Vec<PathBuf>, PlotError> {
+    let t = rec.test;
+    let by_cycle = |f: &dyn Fn(&CycleRow) -> f64| -> Vec<(f64, f64)> {
+        let step = rec.cycles.len().div_ceil(20_000).max(1);
+        rec.cycles
+            .iter()
+            .step_by(step)
+            .chain(rec.cycles.last())
+            .map(|c| (c.cycle as f64, f(c)))
+            .filter(|p| p.1.is_finite())
+            .collect()
+    };
+    let cycle_panel = |title: String, y: &str, series: Vec<Series>| Panel {
+        title,
+        x_label: "cycle".into(),
+        y_label: y.into(),
+        log_y_floor: None,
+        bounds: None,
+        series,
+    };
+    let k_title = match rec.cycle_stiffness_reference_n_per_mm() {
+        Some(k) => format!("stiffness per cycle (reference {k:.0} N/mm)"),
+        None => "stiffness per cycle".into(),
+    };
+    let life = ["cycles_to_failure", "cycles_to_failure_stiffness"]
+        .iter()
+        .find_map(|n| result(&t.results, n).map(|v| format!(", cycles to failure {v:.0}")))
+        .unwrap_or_default();
+    let panels = [
+        cycle_panel(
+            format!("peak and valley per cycle{life}"),
+            "load (kN)",
+            vec![
+                Series::line("peak", by_cycle(&|c| c.peak_kn)),
+                Series::line("valley", by_cycle(&|c| c.valley_kn)),
+                Series::line("commanded peak", by_cycle(&|c| c.demand_peak_kn)),
+                Series::line("commanded valley", by_cycle(&|c| c.demand_valley_kn)),
+            ],
+        ),
+        cycle_panel(
+            k_title,
+            "stiffness (N/mm)",
+            vec![Series::line(
+                "(peak - valley) / extension range",
+                by_cycle(&|c| c.stiffness_n_per_mm),
+            )],
+        ),
+        cycle_panel(
+            "ISE per cycle".into(),
+            "ISE (V^2 s)",
+            vec![Series::line("ISE of x_m - y", by_cycle(&|c| c.ise_v2s))],
+        ),
+    ];
+    grid_figure(dir, &format!("test-{}-cycles", t.id), title, &panels)
 }
