@@ -91,6 +91,16 @@ impl Action {
         }
     }
 
+    /// A `hold` tripped by the limit of the held channel holds at that
+    /// limit, `max_v` in the channel's volts, when it tripped beyond it (an
+    /// overshoot past the threshold in the tick it tripped): the hold then
+    /// unloads to the limit and never holds above it.
+    pub(super) fn hold_within(&mut self, max_v: f64) {
+        if self.kind == LimitAction::Hold && self.r_v.abs() > max_v {
+            self.r_v = max_v * self.r_v.signum();
+        }
+    }
+
     /// Demand at tick `k`, in the channel volts of `self.mode`.
     pub(super) fn demand(&mut self, k: u64) -> f64 {
         if self.kind == LimitAction::RampToZero && self.hold_end.is_none() {

@@ -685,6 +685,10 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
                 self.keep(sample, recorded);
                 self.status = Status::Limit;
                 self.reason = describe(&match kind {
+                    LimitAction::Hold if self.holds_at_limit(&t) => format!(
+                        "held in load control at the limit {} kN for {} s, then hydraulics off",
+                        t.threshold, l.hold_s
+                    ),
                     LimitAction::Hold => format!(
                         "held in {} control for {} s, then hydraulics off",
                         self.loops.mode().as_str(),
@@ -701,11 +705,25 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
                 });
                 self.log
                     .note(k, m.t_s, EventKind::Action, self.reason.clone());
+                let at_limit = self.holds_at_limit(&t);
                 self.start_action(Cause::Limit, kind, k, m, l.hold_s);
+                if let (true, Some(a)) = (at_limit, &mut self.action) {
+                    a.hold_within(t.threshold / LOAD_KN_PER_V);
+                }
                 false
             }
             _ => false,
         }
+    }
+
+    /// Whether a `hold` for the trip `t` holds at the limit: a load limit
+    /// tripped in load control (the hold then holds the load at the limit,
+    /// not at the overshoot it tripped on). A hold of another channel, or in
+    /// another mode, holds the active channel where it tripped.
+    fn holds_at_limit(&self, t: &Trip) -> bool {
+        t.action == LimitAction::Hold
+            && t.limit == "load_kn"
+            && self.loops.mode() == ControlMode::Load
     }
 
     /// After the last tick: the action's end event, the remaining events,

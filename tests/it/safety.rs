@@ -70,33 +70,42 @@ fn indicate_notes_every_trip_and_carries_on() {
     assert!(ev.iter().all(|e| e.1 != "action"));
 }
 
+/// A `hold` on a 3 kN load limit holds at 3 kN, not at the load it
+/// tripped on (the loop is past the threshold by then): it never holds
+/// above its own limit.
 #[test]
-fn hold_keeps_the_load_where_it_tripped() {
+fn hold_at_a_3_kn_limit_never_holds_above_it() {
     let (v, s) = trip_with("hold");
     assert_eq!(v["status"], "limit");
     let reason = v["reason"].as_str().unwrap();
     assert!(
-        reason.contains("limit load_kn tripped") && reason.contains("held in load control"),
+        reason.contains("limit load_kn tripped")
+            && reason.contains("held in load control at the limit 3 kN"),
         "{reason}"
     );
     let ev = events(&v);
     let trip = first_tick(&ev, "limit", "load_kn") as usize;
+    assert!(s[trip].load_kn > 3.0, "tripped at {} kN", s[trip].load_kn);
     // Kept for hold_s = 1 s (50 ticks) after the trip, then hydraulics off.
     assert!(
         (s.len() as i64 - (trip as i64 + 50)).abs() <= 1,
         "{} samples, trip at {trip}",
         s.len()
     );
-    let held = s[trip].load_kn;
+    for x in &s[trip + 1..] {
+        assert!(
+            (x.demand_v * 5.0 - 3.0).abs() < 1e-9,
+            "demand {} kN, not the 3 kN limit",
+            x.demand_v * 5.0
+        );
+    }
+    // Settled (after 0.5 s): at the limit, and above it by at most two
+    // converter counts (50 kN / 2048 each) of noise.
     for x in &s[trip + 25..] {
         assert!(
-            (x.load_kn - held).abs() < 0.5,
-            "load {} drifted from {held}",
+            x.load_kn <= 3.0 + 2.0 * 50.0 / 2048.0 && x.load_kn > 2.5,
+            "load {} kN held against a 3 kN limit",
             x.load_kn
-        );
-        assert!(
-            (x.demand_v * 5.0 - held).abs() < 1e-9,
-            "demand frozen at the tripping load"
         );
     }
 }
