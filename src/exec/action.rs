@@ -11,6 +11,7 @@ pub(super) enum Cause {
     Limit,
     Fracture,
     Interrupt,
+    Check,
 }
 
 impl Cause {
@@ -20,6 +21,7 @@ impl Cause {
             Cause::Limit => "limit action",
             Cause::Fracture => "position hold after fracture",
             Cause::Interrupt => "controlled unload",
+            Cause::Check => "unload after the failed specimen check",
         }
     }
 }
@@ -86,6 +88,16 @@ impl Action {
             hold_end: (kind != LimitAction::RampToZero).then_some(k + hold_ticks),
             hold_ticks,
             hard_end: k + ramp_ticks + hold_ticks + 1,
+        }
+    }
+
+    /// A `hold` tripped by the limit of the held channel holds at that
+    /// limit, `max_v` in the channel's volts, when it tripped beyond it (an
+    /// overshoot past the threshold in the tick it tripped): the hold then
+    /// unloads to the limit and never holds above it.
+    pub(super) fn hold_within(&mut self, max_v: f64) {
+        if self.kind == LimitAction::Hold && self.r_v.abs() > max_v {
+            self.r_v = max_v * self.r_v.signum();
         }
     }
 

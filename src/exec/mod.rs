@@ -14,6 +14,7 @@
 mod action;
 mod amplitude;
 mod campaign;
+mod check;
 mod cycles;
 mod events;
 mod fracture;
@@ -34,6 +35,7 @@ use crate::rig::{EXTENSOMETER_MM_PER_V, LOAD_KN_PER_V, Reading, Rig, STROKE_MM_P
 use crate::specimen::Specimen;
 use action::{Action, ActionTiming, Cause};
 use amplitude::AmplitudeLoop;
+use check::{CheckFailure, StiffnessCheck};
 use cycles::CycleBook;
 use events::EventLog;
 use fracture::{FractureDetector, FractureInput};
@@ -162,6 +164,8 @@ struct Executive<'a, 'c, R: Rig, S: SampleSink> {
     /// Peak-valley compensation (`[amplitude_control]`), if on.
     amplitude: Option<AmplitudeLoop>,
     tracking: TrackingStats,
+    /// The specimen check of the first cycles (`check`).
+    check: StiffnessCheck,
     action: Option<Action>,
     status: Status,
     reason: String,
@@ -215,7 +219,14 @@ pub fn run_test<R: Rig, S: SampleSink>(
     };
     let clock_every_tick = opts.realtime || rig.real_time();
     let amplitude = amplitude_loop(proc, &demand, controller.kind());
+    let check = StiffnessCheck::new(
+        specimen,
+        demand.peak_v * LOAD_KN_PER_V,
+        plan.cyclic,
+        proc.end.stiffness_check_pct,
+    );
     let mut ex = Executive {
+        check,
         loops: ModeLoops::new(controller, proc, specimen, start_mode),
         cycles: CycleBook::new(plan.planned_cycles, plan.freq_hz, plan.d, plan.gate_kn),
         tracking: TrackingStats::new(plan.d),
@@ -361,6 +372,7 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
         }
         if in_program && mode != ControlMode::Position {
             self.tracking.add(self.loops.error_v());
+            self.check.add(r, m.load_kn, m.strain);
         }
         self.peak_load_kn = self.peak_load_kn.max(m.load_kn.abs());
         self.fracture.track_demand(r);
@@ -617,7 +629,47 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
             self.reason = msg;
             return true;
         }
+        if in_program && self.action.is_none() {
+            let failed = if cycle_closed {
+                self.check
+                    .on_cycle(self.cycles.last.cycle)
+                    .map(|f| (f, format!("at cycle {}", self.cycles.last.cycle)))
+            } else {
+                self.check
+                    .on_ramp_tick(m.load_kn, m.strain)
+                    .map(|f| (f, format!("at {:.2} kN", m.load_kn)))
+            };
+            if let Some((f, when)) = failed {
+                self.specimen_check_failed(f, &when, k, m, sample, recorded);
+            }
+        }
         false
+    }
+
+    /// The specimen check failed: the test ends `aborted` with the reason,
+    /// the load ramped to zero under the fixed-gain loop.
+    fn specimen_check_failed(
+        &mut self,
+        f: CheckFailure,
+        when: &str,
+        k: u64,
+        m: &Measured,
+        sample: &Sample,
+        recorded: &mut bool,
+    ) {
+        self.keep(sample, recorded);
+        let l = &self.proc.limits;
+        self.status = Status::Aborted;
+        self.reason = format!(
+            "{}; load ramped to zero at {} kN/s and held {} s, then hydraulics off",
+            f.describe(&self.specimen.name, when),
+            l.unload_rate_kn_per_s,
+            l.hold_s
+        );
+        self.log
+            .note(k, m.t_s, EventKind::Check, self.reason.clone());
+        let hold_s = l.hold_s;
+        self.start_action(Cause::Check, LimitAction::RampToZero, k, m, hold_s);
     }
 
     /// Pushes the tick's sample if per-cycle recording skipped it.
@@ -657,6 +709,10 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
                 self.keep(sample, recorded);
                 self.status = Status::Limit;
                 self.reason = describe(&match kind {
+                    LimitAction::Hold if self.holds_at_limit(&t) => format!(
+                        "held in load control at the limit {} kN for {} s, then hydraulics off",
+                        t.threshold, l.hold_s
+                    ),
                     LimitAction::Hold => format!(
                         "held in {} control for {} s, then hydraulics off",
                         self.loops.mode().as_str(),
@@ -673,11 +729,25 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
                 });
                 self.log
                     .note(k, m.t_s, EventKind::Action, self.reason.clone());
+                let at_limit = self.holds_at_limit(&t);
                 self.start_action(Cause::Limit, kind, k, m, l.hold_s);
+                if let (true, Some(a)) = (at_limit, &mut self.action) {
+                    a.hold_within(t.threshold / LOAD_KN_PER_V);
+                }
                 false
             }
             _ => false,
         }
+    }
+
+    /// Whether a `hold` for the trip `t` holds at the limit: a load limit
+    /// tripped in load control (the hold then holds the load at the limit,
+    /// not at the overshoot it tripped on). A hold of another channel, or in
+    /// another mode, holds the active channel where it tripped.
+    fn holds_at_limit(&self, t: &Trip) -> bool {
+        t.action == LimitAction::Hold
+            && t.limit == "load_kn"
+            && self.loops.mode() == ControlMode::Load
     }
 
     /// After the last tick: the action's end event, the remaining events,
@@ -749,6 +819,9 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
         }
         if let Some(a) = &self.amplitude {
             a.results(&mut results);
+        }
+        if let Some(k) = self.check.measured_n_per_mm {
+            results.push(r("specimen_check_stiffness_n_per_mm", k, "N/mm"));
         }
         self.limits.results(&mut results);
         if self.log.dropped() > 0 {

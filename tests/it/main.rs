@@ -36,3 +36,4 @@ mod outputs;
 mod recorder;
 mod safety;
 mod store;
+mod verdict;
