@@ -179,25 +179,25 @@ fn analyze_inner(a: &AnalyzeArgs) -> Result<(), (i32, String)> {
             "flags": t.flags,
         });
         let text = serde_json::to_string_pretty(&v).map_err(|e| (EXIT_FAILURE, e.to_string()))?;
-        println!("{text}");
+        outln!("{text}");
         return Ok(());
     }
-    println!(
+    outln!(
         "{file}: {} points (header on line {}, data from line {})",
         curve.strain.len(),
         curve.header_line,
         curve.first_data_line
     );
-    println!("  {:<28} {:>14} unit", "name", "value");
+    outln!("  {:<28} {:>14} unit", "name", "value");
     for r in results.iter().filter(|r| r.unit != "flag") {
-        println!("  {:<28} {:>14.6} {}", r.name, r.value, r.unit);
+        outln!("  {:<28} {:>14.6} {}", r.name, r.value, r.unit);
     }
     if t.flags.is_empty() {
-        println!("flags: none");
+        outln!("flags: none");
     } else {
-        println!("flags:");
+        outln!("flags:");
         for f in &t.flags {
-            println!("  {f}");
+            outln!("  {f}");
         }
     }
     Ok(())

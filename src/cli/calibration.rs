@@ -85,7 +85,7 @@ pub fn calibration(a: CalibrationArgs) -> Result<()> {
             }
             let mut store = Store::open(&db)?;
             let id = store.add_calibration(&c)?;
-            println!(
+            outln!(
                 "calibration {id}: {} class {}, verified {}, due {} recorded in {}",
                 c.channel,
                 c.class,
@@ -104,7 +104,7 @@ pub fn calibration(a: CalibrationArgs) -> Result<()> {
             let all = store.calibrations()?;
             let now = store.calibrations_in_force(servotest::store::today())?;
             if json {
-                println!(
+                outln!(
                     "{}",
                     serde_json::to_string_pretty(&serde_json::json!({
                         "calibrations": all, "in_force": now
@@ -112,24 +112,39 @@ pub fn calibration(a: CalibrationArgs) -> Result<()> {
                 );
                 return Ok(());
             }
-            println!(
+            outln!(
                 "{:>4}  {:<7} {:>5}  {:<10}  {:<10}  {:<12} certificate",
-                "id", "channel", "class", "verified", "due", "operator"
+                "id",
+                "channel",
+                "class",
+                "verified",
+                "due",
+                "operator"
             );
             for c in &all {
-                println!(
+                outln!(
                     "{:>4}  {:<7} {:>5}  {:<10}  {:<10}  {:<12} {}",
-                    c.id, c.channel, c.class, c.verified, c.due, c.operator, c.certificate
+                    c.id,
+                    c.channel,
+                    c.class,
+                    c.verified,
+                    c.due,
+                    c.operator,
+                    c.certificate
                 );
             }
-            println!("in force today:");
+            outln!("in force today:");
             for f in &now {
                 match &f.calibration {
-                    Some(c) => println!(
+                    Some(c) => outln!(
                         "  {:<7} {} (id {}, class {}, due {})",
-                        f.channel, f.state, c.id, c.class, c.due
+                        f.channel,
+                        f.state,
+                        c.id,
+                        c.class,
+                        c.due
                     ),
-                    None => println!("  {:<7} missing", f.channel),
+                    None => outln!("  {:<7} missing", f.channel),
                 }
             }
             Ok(())

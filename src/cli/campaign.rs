@@ -194,20 +194,20 @@ fn print_json(
         o.insert("campaign".into(), name.into());
     }
     json_rows.push(v);
-    println!("{}", serde_json::to_string_pretty(json_rows)?);
+    outln!("{}", serde_json::to_string_pretty(json_rows)?);
     Ok(())
 }
 
 /// Prints the campaign header line and the per-test table.
 fn print_test_table(name: &str, n_tests: usize, jobs: usize, db: &Path, entries: &[CampaignEntry]) {
-    println!(
+    outln!(
         "campaign {}: {} tests, {} jobs, database {}",
         name,
         n_tests,
         jobs,
         db.display()
     );
-    println!(
+    outln!(
         "{:>3} {:>5}  {:<20} {:<10} {:<4} {:<11} {:>10} {:>8} {:>8} {:>10} {:>7}",
         "#",
         "id",
@@ -229,7 +229,7 @@ fn print_test_table(name: &str, n_tests: usize, jobs: usize, db: &Path, entries:
                 .find(|r| r.name == n)
                 .map_or(f64::NAN, |r| r.value)
         };
-        println!(
+        outln!(
             "{:>3} {:>5}  {:<20} {:<10} {:<4} {:<11} {:>10} {:>8} {:>8} {:>10} {:>7}",
             entries
                 .iter()
@@ -251,8 +251,8 @@ fn print_test_table(name: &str, n_tests: usize, jobs: usize, db: &Path, entries:
 
 /// Prints the MCS against P+I comparison table, its footnote and the summary line.
 fn print_comparison_table(pairs: &[PairRow], summary: &CampaignSummary) {
-    println!("\nMCS against P+I (ratio < 1: MCS tracks its reference model better)");
-    println!(
+    outln!("\nMCS against P+I (ratio < 1: MCS tracks its reference model better)");
+    outln!(
         "{:<20} {:<10} {:>10} {:>10} {:>8} {:>8} {:>8} {:>10} {:>8} {:>7} {:>6} {:>8} {:>6}",
         "set",
         "specimen",
@@ -269,7 +269,7 @@ fn print_comparison_table(pairs: &[PairRow], summary: &CampaignSummary) {
         "Rp ref"
     );
     for p in pairs {
-        println!(
+        outln!(
             "{:<20} {:<10} {:>10} {:>10} {:>8} {:>8} {:>8} {:>10} {:>8} {:>7} {:>6} {:>8} {:>6}",
             p.label,
             p.specimen,
@@ -294,11 +294,11 @@ fn print_comparison_table(pairs: &[PairRow], summary: &CampaignSummary) {
         .iter()
         .any(|p| p.status_mcs != "completed" || p.status_pi != "completed")
     {
-        println!(
+        outln!(
             "* a test of the pair did not complete (see its status): its ISE covers only the time it ran"
         );
     }
-    println!(
+    outln!(
         "\n{} pairs; MCS has the lower ISE in {}; geometric-mean ISE ratio MCS/P+I = {}",
         summary.pairs,
         summary.mcs_lower_ise,
@@ -398,7 +398,7 @@ pub fn campaign_plot(a: CampaignPlotArgs) -> Result<()> {
             panels,
         )?;
         for f in files {
-            println!("{}", f.display());
+            outln!("{}", f.display());
         }
     }
     Ok(())

@@ -93,7 +93,7 @@ pub fn rig_emulator(a: EmulatorArgs) -> i32 {
         Ok(st) => {
             if a.json {
                 match serde_json::to_string_pretty(&st) {
-                    Ok(s) => println!("{s}"),
+                    Ok(s) => outln!("{s}"),
                     Err(e) => eprintln!("servotest: {e}"),
                 }
             } else {

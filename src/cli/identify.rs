@@ -68,7 +68,7 @@ pub struct TuneArgs {
 fn print_json(v: &serde_json::Value) -> i32 {
     match serde_json::to_string_pretty(v) {
         Ok(s) => {
-            println!("{s}");
+            outln!("{s}");
             EXIT_OK
         }
         Err(e) => {
@@ -105,7 +105,7 @@ fn print_identification(r: &IdentificationRow) {
         ""
     };
     let sw = &rep["test"]["sweep"];
-    println!(
+    outln!(
         "identification {} of {} on {} (seed {}{sim}), from test {}: {} V swept sine {}-{} Hz ({}) over {} s under k_p = {}",
         r.id,
         r.specimen,
@@ -120,26 +120,28 @@ fn print_identification(r: &IdentificationRow) {
         rep["test"]["kp"]
     );
     let se = &rep["std_errors"];
-    println!(
+    outln!(
         "model: G(s) = {:.2} / (s^2 + {:.3} s + {:.2})   [thesis eq. 6.22: 2900 / (s^2 + 110 s + 2000)]",
-        r.b0, r.a1, r.a0
+        r.b0,
+        r.a1,
+        r.a0
     );
-    println!(
+    outln!(
         "  standard errors: b0 ±{:.3}, a1 ±{:.4}, a0 ±{:.3}",
         f(&se["b0"]),
         f(&se["a1"]),
         f(&se["a0"])
     );
-    println!("poles: {} rad/s", poles_line(&rep["poles"]));
-    println!("DC gain: {:.4} load V per command V", r.dc_gain);
-    println!(
+    outln!("poles: {} rad/s", poles_line(&rep["poles"]));
+    outln!("DC gain: {:.4} load V per command V", r.dc_gain);
+    outln!(
         "fit: {:.2} % (NRMSE), RMS output error {:.5} V over {} samples",
         r.fit_pct,
         f(&rep["rms_error_v"]),
         rep["samples"]
     );
     let w = &rep["whiteness"];
-    println!(
+    outln!(
         "residual: autocorrelation up to {:.3} over lags 1-{} ({} outside the 99 % band ±{:.4}: {}); cross-correlation with the command up to {:.3} ({} lags outside)",
         f(&w["max_abs_autocorr"]),
         w["lags"],
@@ -154,7 +156,7 @@ fn print_identification(r: &IdentificationRow) {
         w["crosscorr_outside"],
     );
     if rep["stable"].as_bool() != Some(true) {
-        println!("warning: the model is unstable; `servotest tune` will refuse it");
+        outln!("warning: the model is unstable; `servotest tune` will refuse it");
     }
 }
 
@@ -209,27 +211,33 @@ pub fn tune(a: TuneArgs) -> i32 {
             if a.json {
                 return print_json(&tune::tuning_json(&row));
             }
-            println!(
+            outln!(
                 "tuning {} of {} from identification {} ({}):",
-                row.id, row.specimen, row.identification_id, row.rig
+                row.id,
+                row.specimen,
+                row.identification_id,
+                row.rig
             );
-            println!("  {}", row.rule);
-            println!(
+            outln!("  {}", row.rule);
+            outln!(
                 "  k_p = {:.4}, k_i = {:.4} (zero at -{:.3} rad/s)   [thesis on G_p: k_p = 2, k_i = 24]",
-                pi.kp, pi.ki, pi.zero_rad_s
+                pi.kp,
+                pi.ki,
+                pi.zero_rad_s
             );
-            println!(
+            outln!(
                 "  closed-loop poles: {} rad/s",
                 poles_line(&row.report["closed_loop_poles"])
             );
-            println!(
+            outln!(
                 "  as run at D = {} s: {} rad/s",
                 pi.interval_s,
                 poles_line(&row.report["discrete_poles_s"])
             );
-            println!(
+            outln!(
                 "  use it: servotest run elastic --specimen {} --controller pi --tuning {}",
-                row.specimen, row.id
+                row.specimen,
+                row.id
             );
             EXIT_OK
         }

@@ -2,6 +2,9 @@
 //! and maps outcomes to exit codes (0 completed, 3 ended early with its
 //! record written, 2 usage or definition error, 1 anything else).
 
+#[macro_use]
+mod out;
+
 mod analyze;
 mod calibration;
 mod campaign;
@@ -129,6 +132,17 @@ pub fn default_db() -> PathBuf {
 
 /// Parses `args` and runs the command; returns the exit code.
 pub fn main_with_args<I, T>(args: I) -> i32
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let code = dispatch(args);
+    out::finish(code)
+}
+
+/// Parses `args` and runs the command; the exit code before stdout's own
+/// write errors are accounted for ([`out::finish`]).
+fn dispatch<I, T>(args: I) -> i32
 where
     I: IntoIterator<Item = T>,
     T: Into<std::ffi::OsString> + Clone,

@@ -56,7 +56,7 @@ fn load(a: &FigureArgs) -> Result<(servotest::store::StoredTest, Vec<servotest::
 pub fn plot(a: FigureArgs) -> Result<()> {
     let (t, samples) = load(&a)?;
     for f in test_figures(&a.out, &t, &samples)? {
-        println!("{}", f.display());
+        outln!("{}", f.display());
     }
     Ok(())
 }
@@ -146,7 +146,7 @@ pub fn report(a: FigureArgs) -> Result<()> {
     let path = report_path(&a.out, t.id);
     servotest::output::write_atomic(&path, |f| f.write_all(h.as_bytes()))
         .with_context(|| format!("writing {}", path.display()))?;
-    println!("{}", path.display());
+    outln!("{}", path.display());
     Ok(())
 }
 

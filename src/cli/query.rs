@@ -49,15 +49,21 @@ pub fn specimens(json: bool) -> Result<()> {
                 })
             })
             .collect();
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        outln!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
-    println!(
+    outln!(
         "{:<12} {:<22} {:>6} {:>7} {:>6} {:>9} {:>14}",
-        "name", "material", "D mm", "L mm", "E GPa", "Rp0.2 MPa", "k N/mm"
+        "name",
+        "material",
+        "D mm",
+        "L mm",
+        "E GPa",
+        "Rp0.2 MPa",
+        "k N/mm"
     );
     for s in &list {
-        println!(
+        outln!(
             "{:<12} {:<22} {:>6} {:>7} {:>6} {:>9} {:>14.0}",
             s.name,
             s.material,
@@ -76,12 +82,12 @@ pub fn procedures(json: bool) -> Result<()> {
     let list = servotest::procedure::list(&project_dir().join("procedures"))?;
     if json {
         let v: Vec<_> = list.iter().map(|p| &p.procedure).collect();
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        outln!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
     for p in &list {
         let p = &p.procedure;
-        println!(
+        outln!(
             "{:<22} {:<9} D = {:<6} s  {}",
             p.name,
             format!("{:?}", p.waveform).to_lowercase(),
@@ -114,15 +120,21 @@ pub fn results(a: ResultsArgs) -> Result<()> {
     };
     let list = store.list_tests(&filter)?;
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&list)?);
+        outln!("{}", serde_json::to_string_pretty(&list)?);
         return Ok(());
     }
-    println!(
+    outln!(
         "{:>5}  {:<20}  {:<11}  {:<18}  {:<4}  {:<8}  {:<11}  reason",
-        "id", "created", "specimen", "procedure", "ctrl", "rig", "status"
+        "id",
+        "created",
+        "specimen",
+        "procedure",
+        "ctrl",
+        "rig",
+        "status"
     );
     for t in list {
-        println!(
+        outln!(
             "{:>5}  {:<20}  {:<11}  {:<18}  {:<4}  {:<8}  {:<11}  {}",
             t.id,
             t.created,
@@ -197,11 +209,14 @@ pub fn print_events(events: &[Event]) {
     if events.is_empty() {
         return;
     }
-    println!("events:");
+    outln!("events:");
     for e in events {
-        println!(
+        outln!(
             "  t = {:>10.3} s  tick {:>9}  {:<9} {}",
-            e.t_s, e.tick, e.kind, e.detail
+            e.t_s,
+            e.tick,
+            e.kind,
+            e.detail
         );
     }
 }
@@ -257,28 +272,37 @@ fn mcs_settings_line(c: &serde_json::Value) -> Option<String> {
 
 /// A short human summary of one test.
 pub fn print_human(t: &StoredTest) {
-    println!(
+    outln!(
         "test {}: {} on {} with {} ({} rig, seed {})",
-        t.id, t.procedure, t.specimen, t.controller, t.rig, t.seed
+        t.id,
+        t.procedure,
+        t.specimen,
+        t.controller,
+        t.rig,
+        t.seed
     );
-    println!("status: {} ({})", t.status.as_str(), t.reason);
+    outln!("status: {} ({})", t.status.as_str(), t.reason);
     if t.status != servotest::record::Status::Running {
-        println!("ran {} ticks, {:.3} s", t.ticks, t.duration_s);
+        outln!("ran {} ticks, {:.3} s", t.ticks, t.duration_s);
     }
     print_provenance(t);
     if let Some(line) = mcs_settings_line(&t.controller_json) {
-        println!("{line}");
+        outln!("{line}");
     }
     for r in &t.results {
-        println!("  {:<36} {:>14.6} {}", r.name, r.value, r.unit);
+        outln!("  {:<36} {:>14.6} {}", r.name, r.value, r.unit);
     }
     if !t.decimation.is_empty() {
         let skipped: u64 = t.decimation.iter().map(|d| d.rows_skipped).sum();
-        println!("decimated: {skipped} samples skipped (the recorder fell behind):");
+        outln!("decimated: {skipped} samples skipped (the recorder fell behind):");
         for d in &t.decimation {
-            println!(
+            outln!(
                 "  ticks {}..={}: every {}th kept, {} kept, {} skipped",
-                d.first_tick, d.last_tick, d.factor, d.rows_kept, d.rows_skipped
+                d.first_tick,
+                d.last_tick,
+                d.factor,
+                d.rows_kept,
+                d.rows_skipped
             );
         }
     }
@@ -289,21 +313,24 @@ pub fn print_human(t: &StoredTest) {
 fn print_provenance(t: &StoredTest) {
     let sp = &t.samples;
     match (sp.first_tick, sp.last_tick) {
-        (Some(a), Some(b)) => println!(
+        (Some(a), Some(b)) => outln!(
             "samples kept: {} (ticks {a}..={b}, t = {:.3}..{:.3} s)",
             sp.kept,
             sp.t_first_s.unwrap_or(f64::NAN),
             sp.t_last_s.unwrap_or(f64::NAN)
         ),
-        _ => println!("samples kept: 0"),
+        _ => outln!("samples kept: 0"),
     }
-    println!(
+    outln!(
         "operator: {}  host: {}  servotest {} ({})",
-        t.operator, t.host, t.software_version, t.git_revision
+        t.operator,
+        t.host,
+        t.software_version,
+        t.git_revision
     );
     for c in &t.calibrations {
         match &c.calibration {
-            Some(k) => println!(
+            Some(k) => outln!(
                 "calibration {}: class {}, verified {}, due {} ({}){}",
                 c.channel,
                 k.class,
@@ -316,20 +343,26 @@ fn print_provenance(t: &StoredTest) {
                     format!(", certificate {}", k.certificate)
                 }
             ),
-            None => println!("calibration {}: missing", c.channel),
+            None => outln!("calibration {}: missing", c.channel),
         }
     }
     for w in &t.warnings {
-        println!("warning: {w}");
+        outln!("warning: {w}");
     }
     match &t.seal {
-        Some(s) => println!("sealed: {s}"),
-        None => println!("sealed: not yet"),
+        Some(s) => outln!("sealed: {s}"),
+        None => outln!("sealed: not yet"),
     }
     for c in &t.corrections {
-        println!(
+        outln!(
             "correction {} by {} on {}: {} {} -> {} ({})",
-            c.id, c.operator, c.created, c.target, c.old_value, c.new_value, c.reason
+            c.id,
+            c.operator,
+            c.created,
+            c.target,
+            c.old_value,
+            c.new_value,
+            c.reason
         );
     }
 }
@@ -342,7 +375,7 @@ pub fn show(id: i64, db: &Path, json: bool) -> Result<()> {
         .with_context(|| format!("no test with id {id} in {}", db.display()))?;
     let events = store.events(id)?;
     if json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&test_json_with_events(&t, &events))?
         );
@@ -391,22 +424,27 @@ pub fn sql(query: &str, db: &Path, as_csv: bool) -> Result<()> {
         w.flush()?;
         return Ok(());
     }
-    let mut widths: Vec<usize> = t.columns.iter().map(|c| c.len()).collect();
+    let mut widths: Vec<usize> = t.columns.iter().map(|c| c.chars().count()).collect();
     for r in &t.rows {
         for (i, v) in r.iter().enumerate() {
-            widths[i] = widths[i].max(v.len());
+            widths[i] = widths[i].max(v.chars().count());
         }
     }
     let line = |cells: &[String]| {
         cells
             .iter()
             .enumerate()
-            .map(|(i, c)| format!("{:<w$}", c, w = widths[i]))
+            .map(|(i, c)| {
+                // Padded by hand: `{:<w$}` panics for widths over 65 535
+                // (a `group_concat` cell).
+                let pad = widths[i].saturating_sub(c.chars().count());
+                format!("{c}{}", " ".repeat(pad))
+            })
             .collect::<Vec<_>>()
             .join("  ")
     };
-    println!("{}", line(&t.columns));
-    println!(
+    outln!("{}", line(&t.columns));
+    outln!(
         "{}",
         widths
             .iter()
@@ -415,7 +453,7 @@ pub fn sql(query: &str, db: &Path, as_csv: bool) -> Result<()> {
             .join("  ")
     );
     for r in &t.rows {
-        println!("{}", line(r));
+        outln!("{}", line(r));
     }
     Ok(())
 }

@@ -109,7 +109,7 @@ pub fn run(a: RunArgs) -> i32 {
                     &run.stored,
                     &run.events,
                 )) {
-                    Ok(s) => println!("{s}"),
+                    Ok(s) => outln!("{s}"),
                     Err(e) => {
                         eprintln!("servotest: {e}");
                         return EXIT_FAILURE;

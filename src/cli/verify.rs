@@ -63,7 +63,7 @@ pub fn verify(a: VerifyArgs) -> Result<bool> {
     let ids = (!a.all).then_some(a.ids.as_slice());
     let report = store.verify(ids)?;
     if a.json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&serde_json::json!({
                 "ok": report.ok(),
@@ -75,19 +75,19 @@ pub fn verify(a: VerifyArgs) -> Result<bool> {
         return Ok(report.ok());
     }
     for v in &report.tests {
-        println!("test {}: {}: {}", v.id, v.state, v.detail);
+        outln!("test {}: {}: {}", v.id, v.state, v.detail);
     }
     if !report.missing_triggers.is_empty() {
-        println!(
+        outln!(
             "protection triggers missing (someone dropped them): {}",
             report.missing_triggers.join(", ")
         );
     }
     for b in &report.chain_breaks {
-        println!("seal chain: {b}");
+        outln!("seal chain: {b}");
     }
     let intact = report.tests.iter().filter(|v| v.state == "intact").count();
-    println!(
+    outln!(
         "{intact} of {} tests intact{}",
         report.tests.len(),
         if report.ok() {
@@ -108,9 +108,12 @@ pub fn correct(a: CorrectArgs) -> Result<()> {
     let mut store = Store::open(&db)?;
     let operator = a.operator.unwrap_or_else(default_operator);
     let n = store.add_correction(a.id, &a.result, a.value, &a.reason, &operator)?;
-    println!(
+    outln!(
         "correction {n} of test {}: result {} is {} ({}), by {operator}; the original stays in the record",
-        a.id, a.result, a.value, a.reason
+        a.id,
+        a.result,
+        a.value,
+        a.reason
     );
     Ok(())
 }

@@ -33,4 +33,5 @@ mod mcs;
 mod outputs;
 mod recorder;
 mod safety;
+mod stdout;
 mod store;

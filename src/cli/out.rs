@@ -1,0 +1,66 @@
+//! Standard output that never panics. `println!` panics when stdout is a
+//! closed pipe (`servotest sql ... | head -1`) or a full device
+//! (`results > /dev/full`); every line the CLI prints goes through
+//! [`outln!`] instead. The first write error is kept and every
+//! later write skipped; `main_with_args` calls [`finish`] last, which
+//! flushes and turns a kept error into the exit code: a closed pipe is the
+//! reader's choice and exits quietly with the command's own code (as
+//! ripgrep does), any other write error is one line on stderr and exit 1.
+
+use std::fmt;
+use std::io::{ErrorKind, Write};
+use std::sync::Mutex;
+
+/// The first write error on stdout, if any.
+static FAILED: Mutex<Option<std::io::Error>> = Mutex::new(None);
+
+fn failed() -> bool {
+    FAILED.lock().map(|f| f.is_some()).unwrap_or(true)
+}
+
+fn keep(e: std::io::Error) {
+    if let Ok(mut f) = FAILED.lock() {
+        f.get_or_insert(e);
+    }
+}
+
+/// Writes `args` to stdout unless an earlier write failed.
+pub fn write(args: fmt::Arguments) {
+    if failed() {
+        return;
+    }
+    if let Err(e) = std::io::stdout().lock().write_fmt(args) {
+        keep(e);
+    }
+}
+
+/// Flushes stdout and maps the first write error to the exit code:
+/// `code` if none or a closed pipe, 1 (with one line on stderr) otherwise.
+pub fn finish(code: i32) -> i32 {
+    if !failed() {
+        if let Err(e) = std::io::stdout().lock().flush() {
+            keep(e);
+        }
+    }
+    let Ok(mut f) = FAILED.lock() else {
+        return super::EXIT_FAILURE;
+    };
+    match f.take() {
+        None => code,
+        Some(e) if e.kind() == ErrorKind::BrokenPipe => code,
+        Some(e) => {
+            eprintln!("servotest: cannot write to standard output: {e}");
+            super::EXIT_FAILURE
+        }
+    }
+}
+
+/// `println!` without the panic: see the module documentation.
+macro_rules! outln {
+    () => {
+        $crate::cli::out::write(format_args!("\n"))
+    };
+    ($($arg:tt)*) => {
+        $crate::cli::out::write(format_args!("{}\n", format_args!($($arg)*)))
+    };
+}
