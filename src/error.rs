@@ -22,7 +22,8 @@ impl DefinitionError {
     pub fn from_toml(file: &Path, text: &str, e: &toml::de::Error) -> DefinitionError {
         let line = e.span().map(|s| line_of_offset(text, s.start));
         let mut msg = e.message().trim().to_string();
-        if msg.is_empty() {
+        let control_character = msg.is_empty();
+        if control_character {
             // toml gives no message for a stray control character (a bare
             // CR, a NUL): say what is there and what TOML allows.
             let c = e
@@ -38,11 +39,28 @@ impl DefinitionError {
             };
         }
         // The field: toml quotes it in backticks for unknown or missing
-        // fields; otherwise it is the key assigned on the offending line.
-        let field = msg.split('`').nth(1).map(str::to_string).or_else(|| {
+        // fields (elsewhere backticks quote a value: "invalid type: integer
+        // `1`"); otherwise it is the key assigned on the offending line. A
+        // stray control character belongs to no field.
+        let named = [
+            "unknown field",
+            "missing field",
+            "duplicate field",
+            "duplicate key",
+        ]
+        .iter()
+        .any(|p| msg.starts_with(p));
+        let from_message = named
+            .then(|| msg.split('`').nth(1).map(str::to_string))
+            .flatten();
+        let field = from_message.or_else(|| {
+            if control_character {
+                return None;
+            }
             let l = line?;
             let (k, _) = text.lines().nth(l - 1)?.split_once('=')?;
-            Some(k.trim().trim_matches('"').to_string())
+            let k = k.trim().trim_matches('"');
+            (!k.is_empty() && !k.starts_with('#')).then(|| k.to_string())
         });
         DefinitionError {
             file: file.to_path_buf(),
@@ -228,6 +246,25 @@ pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), DefinitionErr
         Ok(mut t) => t
             .remove("v")
             .unwrap_or(toml::Value::String(raw.to_string())),
+        // A bare word (`hold`, `ramp-to-zero`) is a string; anything that
+        // starts like a number, array, table or quoted string and does not
+        // parse is an error in that value (`[1e400]`, `"unclosed`).
+        Err(e)
+            if raw
+                .trim()
+                .starts_with(|c: char| c.is_ascii_digit() || "+-.[{\"'".contains(c)) =>
+        {
+            return Err(DefinitionError {
+                file: file.into(),
+                line: None,
+                field: Some(key.trim().into()),
+                message: format!(
+                    "`{}` is not a valid TOML value: {}",
+                    raw.trim(),
+                    e.message().trim()
+                ),
+            });
+        }
         Err(_) => toml::Value::String(raw.trim().to_string()),
     };
     let parts: Vec<&str> = key.split('.').collect();

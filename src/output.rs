@@ -156,3 +156,44 @@ where
     f.commit()?;
     Ok(v)
 }
+
+/// `name` (a campaign's, a procedure's: data from a definition file) as a
+/// file name that stays in its folder: every character but ASCII letters,
+/// digits, `-`, `_` and `.` becomes `_`, and leading dots are dropped, so
+/// `../../ESCAPED` is `_.._ESCAPED` and `/etc/x` is `_etc_x`. Never empty.
+pub fn safe_file_stem(name: &str) -> String {
+    let s: String = name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "-_.".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    let s = s.trim_start_matches('.');
+    if s.is_empty() {
+        "_".to_string()
+    } else {
+        s.to_string()
+    }
+}
+
+#[cfg(test)]
+mod stem_tests {
+    use super::safe_file_stem;
+
+    #[test]
+    fn names_stay_in_their_folder() {
+        assert_eq!(safe_file_stem("../../ESCAPED"), "_.._ESCAPED");
+        assert_eq!(safe_file_stem("/etc/passwd"), "_etc_passwd");
+        assert_eq!(safe_file_stem("campaign-ch7"), "campaign-ch7");
+        assert_eq!(safe_file_stem(".."), "_");
+        assert_eq!(safe_file_stem("a\u{1b}[2Jb"), "a__2Jb");
+        for n in ["../../x", "/abs", "..", "a/b/../../c"] {
+            let p = std::path::Path::new("figs").join(format!("{}.png", safe_file_stem(n)));
+            assert_eq!(p.parent(), Some(std::path::Path::new("figs")), "{n}");
+        }
+    }
+}

@@ -5,6 +5,7 @@
 
 mod campaign;
 mod import;
+mod order;
 mod record;
 mod tensile;
 mod tracking;
@@ -13,6 +14,7 @@ pub use campaign::{CampaignEntry, CampaignSummary, PairRow, compare_campaign};
 pub use import::{
     Curve, CurveColumns, ForceUnit, ImportError, LengthUnit, MPA_PER_KSI, StressUnit, read_curve,
 };
+pub use order::check_loading_order;
 pub use record::analyze_record;
 pub use tensile::{AnalysisError, ModulusFit, TensileOptions, TensileResults, analyze_tensile};
 pub(crate) use tracking::ReversalCounter;

@@ -135,6 +135,8 @@ fn analyze_inner(a: &AnalyzeArgs) -> Result<(), (i32, String)> {
         (code, e.to_string())
     })?;
     let file = a.file.display();
+    servotest::analysis::check_loading_order(&curve.strain)
+        .map_err(|e| (EXIT_USAGE, format!("{file}: {e}")))?;
     let opts = TensileOptions {
         modulus_mpa: a.modulus_gpa.map(|e| e * 1e3),
         offset: a.offset_pct / 100.0,

@@ -83,9 +83,8 @@ fn run_tests(
     jobs: usize,
     quiet: bool,
 ) -> Vec<Result<TestRun, SessionError>> {
-    static STOP: AtomicBool = AtomicBool::new(false);
-    let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed));
-    let runs = run_campaign(tests, jobs, &STOP, &|done, total| {
+    let stop = super::stop_on_signals();
+    let runs = run_campaign(tests, jobs, stop, &|done, total| {
         if !quiet {
             eprint!("\rservotest: campaign {name}: {done}/{total} tests");
         }

@@ -87,9 +87,8 @@ pub fn rig_emulator(a: EmulatorArgs) -> i32 {
             .map(|s| format!(", dies {s} s after the first START"))
             .unwrap_or_default()
     );
-    static STOP: AtomicBool = AtomicBool::new(false);
-    let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed));
-    match emu.run(&STOP) {
+    let stop = super::stop_on_signals();
+    match emu.run(stop) {
         Ok(st) => {
             if a.json {
                 match serde_json::to_string_pretty(&st) {

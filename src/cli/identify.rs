@@ -173,9 +173,8 @@ pub fn identify(a: IdentifyArgs) -> i32 {
         project_dir: project_dir(),
         operator: a.operator.unwrap_or_else(default_operator),
     };
-    static STOP: AtomicBool = AtomicBool::new(false);
-    let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed));
-    match identify::identify(&req, &STOP) {
+    let stop = super::stop_on_signals();
+    match identify::identify(&req, stop) {
         Ok(id) => {
             for w in &id.warnings {
                 eprintln!("servotest: warning: {w}");

@@ -130,6 +130,21 @@ pub fn default_db() -> PathBuf {
     project_dir().join("db").join("servotest.sqlite")
 }
 
+/// The stop flag of this process, raised by SIGINT, SIGTERM and SIGHUP
+/// (`servotest::exec::install_signal_handlers`, installed on first use).
+/// Without handlers (they could not be installed) a signal ends the process
+/// as it would any program, and a warning says so.
+fn stop_on_signals() -> &'static std::sync::atomic::AtomicBool {
+    static STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+    static INSTALLED: std::sync::Once = std::sync::Once::new();
+    INSTALLED.call_once(|| {
+        if let Err(e) = servotest::exec::install_signal_handlers(&STOP) {
+            eprintln!("servotest: warning: cannot catch SIGINT/SIGTERM/SIGHUP ({e}); a signal kills the process without a controlled unload");
+        }
+    });
+    &STOP
+}
+
 /// Parses `args` and runs the command; returns the exit code.
 pub fn main_with_args<I, T>(args: I) -> i32
 where

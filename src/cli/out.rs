@@ -6,6 +6,7 @@
 //! flushes and turns a kept error into the exit code: a closed pipe is the
 //! reader's choice and exits quietly with the command's own code (as
 //! ripgrep does), any other write error is one line on stderr and exit 1.
+//! Control characters are printed escaped ([`escape_controls`]).
 
 use std::fmt;
 use std::io::{ErrorKind, Write};
@@ -29,9 +30,32 @@ pub fn write(args: fmt::Arguments) {
     if failed() {
         return;
     }
-    if let Err(e) = std::io::stdout().lock().write_fmt(args) {
+    let text = args.to_string();
+    let shown = escape_controls(&text);
+    if let Err(e) = std::io::stdout().lock().write_all(shown.as_bytes()) {
         keep(e);
     }
+}
+
+/// `text` with every control character but newline and tab written as
+/// `\u{..}`: names and values from definitions and records are data, and
+/// an ESC sequence in a procedure's name must not clear the screen.
+fn escape_controls(text: &str) -> std::borrow::Cow<'_, str> {
+    if !text
+        .chars()
+        .any(|c| c.is_control() && c != '\n' && c != '\t')
+    {
+        return std::borrow::Cow::Borrowed(text);
+    }
+    let mut out = String::with_capacity(text.len() + 8);
+    for c in text.chars() {
+        if c.is_control() && c != '\n' && c != '\t' {
+            out.push_str(&c.escape_unicode().to_string());
+        } else {
+            out.push(c);
+        }
+    }
+    std::borrow::Cow::Owned(out)
 }
 
 /// Flushes stdout and maps the first write error to the exit code:

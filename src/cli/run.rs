@@ -89,9 +89,8 @@ pub fn run(a: RunArgs) -> i32 {
     };
     // Ctrl-C / SIGTERM end the test through the executive, which makes the
     // rig safe; the record is then finished as `interrupted`.
-    static STOP: AtomicBool = AtomicBool::new(false);
-    let _ = ctrlc::set_handler(|| STOP.store(true, Ordering::Relaxed));
-    match run_request(&req, &STOP) {
+    let stop = super::stop_on_signals();
+    match run_request(&req, stop) {
         Ok(run) => {
             // Warnings go to stderr with or without --json: stdout stays JSON.
             for w in &run.warnings {

@@ -17,6 +17,7 @@ mod campaign;
 mod cycles;
 mod events;
 mod fracture;
+mod interrupt;
 mod modes;
 mod monitor;
 mod protect;
@@ -43,6 +44,7 @@ use protect::Protect;
 
 pub use campaign::{CampaignTest, expand_campaign, run_campaign};
 pub use events::MAX_EVENTS;
+pub use interrupt::{install_signal_handlers, last_signal_name, note_signal, signals_received};
 pub use protect::PROTECT_RELIEF_V_PER_KN;
 pub use session::{
     SessionError, TestRequest, TestRun, controller_json, default_operator, run_request,
@@ -163,6 +165,9 @@ struct Executive<'a, 'c, R: Rig, S: SampleSink> {
     amplitude: Option<AmplitudeLoop>,
     tracking: TrackingStats,
     action: Option<Action>,
+    /// Signals counted ([`interrupt::signals_received`]) when the stop flag
+    /// was first seen; a later signal means stop now.
+    signals_at_stop: Option<u32>,
     status: Status,
     reason: String,
     peak_load_kn: f64,
@@ -231,6 +236,7 @@ pub fn run_test<R: Rig, S: SampleSink>(
         limits: LimitMonitor::default(),
         fracture: FractureDetector::default(),
         action: None,
+        signals_at_stop: None,
         status: Status::Completed,
         reason,
         peak_load_kn: 0.0,
@@ -326,8 +332,22 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
             strain,
             spec_ext_mm: strain * self.specimen.length_mm,
         };
-        if self.action.is_none() && stop.load(Ordering::Relaxed) {
-            self.interrupt(k, &m);
+        if stop.load(Ordering::Relaxed) {
+            let n = interrupt::signals_received();
+            match self.signals_at_stop {
+                None => {
+                    self.signals_at_stop = Some(n);
+                    if self.action.is_none() {
+                        self.interrupt(k, &m);
+                    }
+                }
+                Some(first) if n > first => {
+                    if let Some(flow) = self.stop_now(k, &m) {
+                        return flow;
+                    }
+                }
+                Some(_) => {}
+            }
         }
         if self.action.is_none() && self.sink.failed() {
             self.recorder_failed(k, &m);
@@ -427,12 +447,15 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
         Flow::Stop
     }
 
-    /// Ctrl-C: a controlled unload to zero load, then `interrupted`.
+    /// The first stop (SIGINT, SIGTERM, SIGHUP or a stop request): a
+    /// controlled unload to zero load, then `interrupted`.
     fn interrupt(&mut self, k: u64, m: &Measured) {
         self.status = Status::Interrupted;
         self.reason = format!(
-            "interrupted by the operator (Ctrl-C) at t = {:.3} s; controlled unload to zero load at {} kN/s, hydraulics off",
-            m.t_s, self.proc.limits.unload_rate_kn_per_s
+            "interrupted by {} at t = {:.3} s; controlled unload to zero load at {} kN/s, hydraulics off",
+            interrupt::last_signal_name(),
+            m.t_s,
+            self.proc.limits.unload_rate_kn_per_s
         );
         self.log
             .note(k, m.t_s, EventKind::Interrupt, self.reason.clone());
@@ -443,6 +466,60 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
             m,
             self.proc.limits.hold_s,
         );
+    }
+
+    /// A second signal while the test is already ending: stop now. The
+    /// valve goes to zero; then the procedure's most severe limit action
+    /// decides: `position-hold` holds the stroke for `limits.hold_s`,
+    /// anything else ends at once with the hydraulics off. Returns the
+    /// flow when the loop ends at once.
+    fn stop_now(&mut self, k: u64, m: &Measured) -> Option<Flow> {
+        let worst = self
+            .proc
+            .limits
+            .actions()
+            .max_by_key(|a| action::severity(*a))
+            .unwrap_or(LimitAction::HydraulicsOff);
+        let hold = worst == LimitAction::PositionHold
+            && self
+                .action
+                .is_none_or(|a| a.kind != LimitAction::PositionHold);
+        let then = if hold {
+            format!(
+                "position hold for {} s, then hydraulics off",
+                self.proc.limits.hold_s
+            )
+        } else {
+            "hydraulics off".to_string()
+        };
+        let note = format!(
+            "stop now: second signal ({}) at t = {:.3} s; valve to zero, {then}",
+            interrupt::last_signal_name(),
+            m.t_s
+        );
+        self.signals_at_stop = Some(interrupt::signals_received());
+        if self.status == Status::Completed {
+            self.status = Status::Interrupted;
+        }
+        self.reason = if self.reason.is_empty() {
+            note.clone()
+        } else {
+            format!("{}; {note}", self.reason)
+        };
+        self.log.note(k, m.t_s, EventKind::Interrupt, note);
+        if hold {
+            self.start_action(
+                Cause::Interrupt,
+                LimitAction::PositionHold,
+                k,
+                m,
+                self.proc.limits.hold_s,
+            );
+            None
+        } else {
+            self.action = None;
+            Some(Flow::Stop)
+        }
     }
 
     /// The recorder cannot store any more: a controlled unload to zero load

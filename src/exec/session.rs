@@ -113,6 +113,9 @@ pub struct TestRun {
 /// [`crate::live`]).
 struct RecorderSink {
     rec: Recorder,
+    /// Wait for the writer rather than decimate (a simulated rig not paced
+    /// to the wall clock: nothing is lost, and a seed gives one record).
+    lossless: bool,
     events: EventWriter,
     live: Option<LiveSink>,
 }
@@ -120,7 +123,11 @@ struct RecorderSink {
 impl SampleSink for RecorderSink {
     #[inline]
     fn push(&mut self, s: &Sample) {
-        self.rec.push(*s);
+        if self.lossless {
+            self.rec.push_blocking(*s);
+        } else {
+            self.rec.push(*s);
+        }
         if let Some(live) = &mut self.live {
             live.push(s);
         }
@@ -540,7 +547,12 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
         live.begin(id, &header);
     }
     let events = EventWriter::start(&req.db, id)?;
-    let mut sink = RecorderSink { rec, events, live };
+    let mut sink = RecorderSink {
+        rec,
+        lossless: !req.realtime && !req.rig.has_own_clock(),
+        events,
+        live,
+    };
     let report = run_test(
         &mut rig,
         &mut controller,

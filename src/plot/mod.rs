@@ -237,6 +237,8 @@ pub fn grid_figure(
     })?;
     let rows = panels.len().div_ceil(2).max(1) as u32;
     let size = (1400, 80 + 420 * rows);
+    // `name` comes from definitions (a campaign's name): kept in `dir`.
+    let name = crate::output::safe_file_stem(name);
     let png = dir.join(format!("{name}.png"));
     let svg = dir.join(format!("{name}.svg"));
     // Each file is drawn into a temporary file beside it and renamed over

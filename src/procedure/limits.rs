@@ -183,7 +183,24 @@ pub struct Trip {
     pub action: LimitAction,
 }
 
+/// The load cell's range, kN: ±10 V at [`crate::rig::LOAD_KN_PER_V`]
+/// (thesis 6.7). A load limit above it could never trip.
+pub const LOAD_CELL_RANGE_KN: f64 = 10.0 * crate::rig::LOAD_KN_PER_V;
+
+/// The slowest unload `limits.unload_rate_kn_per_s` accepts, kN/s: 47.5 kN
+/// (the default load limit, 95 % of the cell) is unloaded within 95 s, so
+/// a controlled unload always ends in a time an operator waits for.
+pub const MIN_UNLOAD_RATE_KN_PER_S: f64 = 0.5;
+
 impl Limits {
+    /// The action of every limit that is set (its own or [`Limits::action`]).
+    pub fn actions(&self) -> impl Iterator<Item = LimitAction> + '_ {
+        self.specs()
+            .into_iter()
+            .flatten()
+            .map(|s| s.action.unwrap_or(self.action))
+    }
+
     fn specs(&self) -> [Option<LimitSpec>; 4] {
         [
             self.load_kn,
@@ -238,6 +255,20 @@ impl Limits {
                 ));
             }
         }
+        // A load limit above the load cell's range could never trip: the
+        // channel saturates at ±10 V = ±50 kN (6.7).
+        if let Some(LimitSpec { max, .. }) = self.load_kn
+            && max > LOAD_CELL_RANGE_KN
+        {
+            return Err(DefinitionError::field(
+                file,
+                text,
+                "limits.load_kn",
+                format!(
+                    "must be at most the load cell's range, {LOAD_CELL_RANGE_KN} kN (±10 V at 5 kN/V), got {max}"
+                ),
+            ));
+        }
         if !(0.0..=3600.0).contains(&self.hold_s) {
             return Err(DefinitionError::field(
                 file,
@@ -246,13 +277,15 @@ impl Limits {
                 format!("must be between 0 and 3600 s, got {}", self.hold_s),
             ));
         }
-        if !(self.unload_rate_kn_per_s > 0.0 && self.unload_rate_kn_per_s.is_finite()) {
+        if !(self.unload_rate_kn_per_s >= MIN_UNLOAD_RATE_KN_PER_S
+            && self.unload_rate_kn_per_s.is_finite())
+        {
             return Err(DefinitionError::field(
                 file,
                 text,
                 "limits.unload_rate_kn_per_s",
                 format!(
-                    "must be a positive number, got {}",
+                    "must be a finite number of at least {MIN_UNLOAD_RATE_KN_PER_S} kN/s (a controlled unload must end), got {}",
                     self.unload_rate_kn_per_s
                 ),
             ));

@@ -217,7 +217,38 @@ impl Check<'_> {
             Err(self.err(field, format!("must be a positive number, got {v}")))
         }
     }
+
+    /// Checks that `v` is at most `max` (`why` says where the bound comes from).
+    fn at_most(&self, field: &str, v: f64, max: f64, why: &str) -> Result<(), DefinitionError> {
+        if v <= max {
+            Ok(())
+        } else {
+            Err(self.err(field, format!("must be at most {max} ({why}), got {v}")))
+        }
+    }
 }
+
+/// The key of the first of `sets` after which `text` no longer
+/// deserialises as a `T` (the error path only: it parses once per set).
+fn first_bad_set<T: serde::de::DeserializeOwned>(text: &str, sets: &[String]) -> Option<String> {
+    let mut value: toml::Table = toml::from_str(text).ok()?;
+    for s in sets {
+        apply_set(&mut value, s).ok()?;
+        if toml::Value::Table(value.clone()).try_into::<T>().is_err() {
+            return s.split_once('=').map(|(k, _)| k.trim().to_string());
+        }
+    }
+    None
+}
+
+/// The largest `cycles` a cyclic procedure may plan: 10^9 (a gigacycle
+/// test, the longest fatigue tests run).
+pub const MAX_CYCLES: f64 = 1e9;
+
+/// The highest supply pressure the `esh` model accepts, MPa: 70 MPa
+/// (700 bar) is the top rating of industrial servohydraulics; the thesis
+/// machine ran at 13.8 MPa (6.7).
+pub const MAX_SUPPLY_PRESSURE_MPA: f64 = 70.0;
 
 /// A procedure with its origin, after overrides.
 #[derive(Debug, Clone)]
@@ -246,6 +277,11 @@ impl Procedure {
             value.try_into().map_err(|e: toml::de::Error| {
                 let mut d = DefinitionError::from_toml(file, "", &e);
                 d.line = None;
+                // Without a field in the message ("invalid type: integer
+                // `1`"), the first override that breaks the file is it.
+                if d.field.is_none() {
+                    d.field = first_bad_set::<Procedure>(text, sets);
+                }
                 d.message = format!("{} (after --set {})", d.message, sets.join(" --set "));
                 d
             })?
@@ -258,6 +294,7 @@ impl Procedure {
         let c = Check { file, text };
         self.validate_timing(&c)?;
         self.validate_waveform(&c)?;
+        self.validate_cycle_bounds(&c)?;
         self.validate_amplitude_per_specimen(&c)?;
         self.validate_mean(&c)?;
         self.validate_mcs(&c)?;
@@ -279,6 +316,30 @@ impl Procedure {
                     self.waveform
                 ),
             ));
+        }
+        Ok(())
+    }
+
+    /// Checks `frequency_hz` and `cycles` against the loop, whatever the
+    /// waveform (a value that is given is never nonsense, used or not).
+    fn validate_cycle_bounds(&self, c: &Check) -> Result<(), DefinitionError> {
+        // Peak and valley detection needs two samples a half cycle: at
+        // least 4 ticks a cycle (the Nyquist rate is 2).
+        if let Some(f) = self.frequency_hz {
+            c.at_most(
+                "frequency_hz",
+                f,
+                0.25 / self.interval_s,
+                "a quarter of the loop rate 1/interval_s: 4 ticks a cycle at least",
+            )?;
+        }
+        if let Some(n) = self.cycles {
+            c.at_most(
+                "cycles",
+                n,
+                MAX_CYCLES,
+                "a gigacycle test, the longest fatigue tests run",
+            )?;
         }
         Ok(())
     }
@@ -350,6 +411,7 @@ impl Procedure {
                 message: format!("{} (cyclic waveforms need it)", e.message),
                 ..e
             })?;
+
         self.validate_amplitude(c)
     }
 
@@ -430,6 +492,19 @@ impl Procedure {
             return Err(c.err("mcs.order", format!("must be 1 or 2, got {}", m.order)));
         }
         c.pos("mcs.ts_s", m.ts_s)?;
+        // The reference model (5.3) settles in ts_s: faster than two loop
+        // ticks, its discrete pole leaves the unit circle's useful range and
+        // the error model is meaningless (ts_s = 1e-300 gave ISE = inf).
+        if m.ts_s < 2.0 * self.interval_s {
+            return Err(c.err(
+                "mcs.ts_s",
+                format!(
+                    "must be at least two loop intervals, 2 x interval_s = {} s, got {}",
+                    2.0 * self.interval_s,
+                    m.ts_s
+                ),
+            ));
+        }
         c.pos("mcs.alpha", m.alpha)?;
         if !(m.beta >= 0.0 && m.beta.is_finite()) {
             return Err(c.err("mcs.beta", format!("must be >= 0, got {}", m.beta)));
@@ -486,6 +561,20 @@ impl Procedure {
     /// Checks the `[rig]` overrides of the `esh` model's parameters.
     fn validate_rig(&self, c: &Check) -> Result<(), DefinitionError> {
         c.pos("rig.supply_pressure_mpa", self.rig.supply_pressure_mpa)?;
+        for (f, v) in [
+            ("rig.supply_pressure_mpa", self.rig.supply_pressure_mpa),
+            (
+                "rig.rated_supply_pressure_mpa",
+                self.rig.rated_supply_pressure_mpa,
+            ),
+        ] {
+            c.at_most(
+                f,
+                v,
+                MAX_SUPPLY_PRESSURE_MPA,
+                "700 bar, the top rating of industrial hydraulics",
+            )?;
+        }
         c.pos("rig.max_substep_s", self.rig.max_substep_s)?;
         // The model takes ceil(interval_s / max_substep_s) substeps a tick:
         // below 1 us a 1-s interval would need more than a million.

@@ -110,9 +110,11 @@ impl EmulatorConfig {
             return Err(format!("delay must be in [0, 10] s, got {}", self.delay_s));
         }
         if let Some(s) = self.die_after_s
-            && !(s >= 0.0 && s.is_finite())
+            && !(0.0..=MAX_DIE_AFTER_S).contains(&s)
         {
-            return Err(format!("die-after must be >= 0 s, got {s}"));
+            return Err(format!(
+                "die-after must be in [0, {MAX_DIE_AFTER_S}] s (about 11.6 days), got {s}"
+            ));
         }
         if !(self.session_timeout_s > 0.0) {
             return Err("session timeout must be > 0 s".into());
@@ -120,6 +122,10 @@ impl EmulatorConfig {
         EshRig::new(self.params.clone(), &self.specimen, d, self.seed).map(|_| ())
     }
 }
+
+/// The longest `die_after_s` accepted, s (about 11.6 days: longer than
+/// any test, and far inside what a clock instant can hold).
+pub const MAX_DIE_AFTER_S: f64 = 1e6;
 
 /// What the emulator has seen and done (all sessions).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
@@ -632,7 +638,9 @@ impl Clock<'_> {
             pending: VecDeque::with_capacity(cap),
         };
         if die_at.is_none() {
-            *die_at = cfg.die_after_s.map(|d| t0 + Duration::from_secs_f64(d));
+            *die_at = cfg
+                .die_after_s
+                .and_then(|d| t0.checked_add(Duration::try_from_secs_f64(d).ok()?));
         }
         self.st.sessions += 1;
         self.st.peer = Some(peer);

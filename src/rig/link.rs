@@ -14,7 +14,7 @@
 //! * Lost link: [`LOST_LINK_INTERVALS`] intervals with no sample, or that many
 //!   consecutive missing samples, or the front end's watchdog bit, end the
 //!   test with a [`RigError`] whose text starts "front-end link lost".
-//!   [`Rig::make_safe`] then sends a zero command and `STOP`.
+//!   [`Rig::make_safe`] then sends a zero command and `STOP`, in every case.
 //! * Datagrams from any address but the front end's are counted and ignored,
 //!   and so are datagrams that do not decode.
 //! * No allocation per tick: fixed packet buffers and a latency histogram
@@ -449,6 +449,24 @@ impl UdpRig {
                 self.front_end, s.seq
             )));
         }
+        // A 12-bit converter cannot produce a value outside [-2048, 2047]
+        // (protocol::COUNTS_MIN..=COUNTS_MAX): such a value is a broken
+        // front end, never a load (32767 counts would read 800 kN).
+        for (channel, c) in [
+            ("load", s.load_counts),
+            ("stroke", s.stroke_counts),
+            ("strain", s.strain_counts),
+        ] {
+            if !(protocol::COUNTS_MIN..=protocol::COUNTS_MAX).contains(&c) {
+                return Err(RigError::Fault(format!(
+                    "front-end fault: {channel} converter value {c} counts is outside the 12-bit range [{}, {}] (front end {}, sample {})",
+                    protocol::COUNTS_MIN,
+                    protocol::COUNTS_MAX,
+                    self.front_end,
+                    s.seq
+                )));
+            }
+        }
         self.answer = Some((s.seq, at));
         self.last_reading = Reading {
             load_v: counts_to_volts(s.load_counts),
@@ -567,23 +585,32 @@ impl Rig for UdpRig {
         Ok(())
     }
 
-    /// Sends a zero command for the sample not yet answered (if any), then
-    /// `STOP` (valve zero, end of the stream). Idempotent.
+    /// Sends a zero command, then `STOP` (valve zero, end of the stream),
+    /// in every case: for the sample not yet answered if there is one,
+    /// else for the last sample received (a watchdog, interlock,
+    /// hydraulics-off or timestamp fault ends the run before its sample is
+    /// answered; the zero then repeats that sample's sequence number, and
+    /// the front end counts it as a duplicate, which is harmless before
+    /// `STOP`). `link_last_command_counts` records the last command that
+    /// was actually sent: 0 only if the zero went out. Idempotent.
     fn make_safe(&mut self) {
         if !self.started {
             return;
         }
-        if let Some((seq, _)) = self.answer.take() {
-            let _ = self.send_command(CommandPacket {
-                seq,
-                dac_counts: 0,
-                mode: WireMode::Load,
-                flags: 0,
-            });
+        let seq = match self.answer.take() {
+            Some((seq, _)) => seq,
+            None => self.last_rx.map_or(0, |(seq, _)| seq),
+        };
+        let zero = CommandPacket {
+            seq,
+            dac_counts: 0,
+            mode: WireMode::Load,
+            flags: 0,
+        };
+        if self.send_command(zero).is_ok() {
+            self.last_command_counts = 0;
         }
-        let seq = self.last_rx.map_or(0, |(seq, _)| seq);
         let _ = self.send_command(CommandPacket::session(seq, flags::STOP));
-        self.last_command_counts = 0;
         self.stopped = true;
     }
 

@@ -154,6 +154,14 @@ pub enum RigChoice {
 }
 
 impl RigChoice {
+    /// True when a clock outside servotest paces the run (the UDP front
+    /// end's hardware clock): only then may the recorder drop samples when
+    /// the database falls behind. A simulated rig waits for the recorder
+    /// instead, so the same seed always gives the same record.
+    pub fn has_own_clock(&self) -> bool {
+        matches!(self, RigChoice::Udp(_))
+    }
+
     /// The name stored in the record.
     pub fn as_str(&self) -> String {
         match self {

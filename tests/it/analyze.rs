@@ -119,6 +119,9 @@ fn matcal_6061_rp02_and_rm_match_the_reference_on_every_curve() {
             "{}",
             r.curve
         );
+        // Every real curve is in loading order (the check `analyze` makes).
+        servotest::analysis::check_loading_order(&curve.strain)
+            .unwrap_or_else(|e| panic!("{}: {e}", r.curve));
         let t = analyze_tensile(&curve.strain, &curve.stress_mpa, &opts)
             .unwrap_or_else(|e| panic!("{}: {e}", r.curve));
         let rp = t.rp_mpa.unwrap_or(f64::NAN);
@@ -716,4 +719,51 @@ fn bad_argument_combinations_are_usage_errors() {
             "analyze {args:?}: {e}"
         );
     }
+}
+
+/// Rows out of loading order (issue 22 item 10): shuffled rows gave a wrong
+/// Rp0.2 with exit 0, descending rows "only 0 points". Both are refused
+/// with exit 2 and the reason; the same rows in order still analyse.
+#[test]
+fn rows_out_of_loading_order_are_refused_with_the_reason() {
+    let refs = matcal_reference();
+    let src = manifest().join(MATCAL).join(&refs[0].curve);
+    let text = std::fs::read_to_string(&src).unwrap();
+    let mut lines: Vec<&str> = text.lines().collect();
+    let head: Vec<&str> = lines.drain(..2).collect();
+    let n = lines.len();
+    let step = (1..n)
+        .find(|s| n % s != 0 && s * 10 > n && gcd(*s, n) == 1)
+        .unwrap();
+    let shuffled: Vec<&str> = (0..n).map(|i| lines[i * step % n]).collect();
+    let mut reversed = lines.clone();
+    reversed.reverse();
+    let dir = tempfile::tempdir().unwrap();
+    for (name, rows, says) in [
+        ("shuffled", &shuffled, "shuffled"),
+        ("reversed", &reversed, "reversed"),
+    ] {
+        let p = dir.path().join(format!("{name}.csv"));
+        std::fs::write(&p, format!("{}\n{}\n", head.join("\n"), rows.join("\n"))).unwrap();
+        let o = analyze_cmd(&[
+            p.to_str().unwrap(),
+            "--strain",
+            "engineering_strain",
+            "--stress",
+            "engineering_stress",
+            "--stress-unit",
+            "ksi",
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{name}: {}", stderr(&o));
+        let e = stderr(&o);
+        assert!(
+            e.contains("not in loading order") && e.contains(says),
+            "{name}: {e}"
+        );
+        assert!(e.contains(&format!("{name}.csv")), "names the file: {e}");
+    }
+}
+
+fn gcd(a: usize, b: usize) -> usize {
+    if b == 0 { a } else { gcd(b, a % b) }
 }

@@ -352,6 +352,19 @@ fn check_procedure(p: &Procedure) -> Result<(), TestCaseError> {
     prop_assert!(p.mcs.alpha > 0.0 && p.mcs.alpha.is_finite(), "{p:?}");
     prop_assert!(p.mcs.beta >= 0.0 && p.mcs.beta.is_finite(), "{p:?}");
     prop_assert!(p.mcs.ts_s > 0.0 && p.mcs.ts_s.is_finite(), "{p:?}");
+    // The physical bounds of issue 22 item 9.
+    prop_assert!(p.mcs.ts_s >= 2.0 * p.interval_s, "{p:?}");
+    if let Some(f) = p.frequency_hz {
+        prop_assert!(f <= 0.25 / p.interval_s, "frequency {f}: {p:?}");
+    }
+    if let Some(c) = p.cycles {
+        prop_assert!(c <= 1e9, "cycles {c}");
+    }
+    if let Some(l) = p.limits.load_kn {
+        prop_assert!(l.max <= 50.0, "load limit {}", l.max);
+    }
+    prop_assert!(p.limits.unload_rate_kn_per_s >= 0.5);
+    prop_assert!(p.rig.supply_pressure_mpa <= 70.0);
     let _ = p.mcs.derive(p.interval_s);
     let spec = specimen::load("al-d10", &manifest().join("specimens"))
         .unwrap()
@@ -530,6 +543,50 @@ fn procedure_mutated_shipped_files() {
                 match Procedure::from_toml(&text, path, s) {
                     Ok(p) => check_procedure(&p)?,
                     Err(e) => check_def_error(&e, path, &text)?,
+                }
+            }
+            Ok(())
+        },
+    );
+}
+
+/// `--set KEY=VALUE` at the validation boundary: the bounded keys, with
+/// hostile values and values just inside and outside each bound. Accepted
+/// procedures keep every promise of [`check_procedure`]; refused ones get
+/// a proper error.
+#[test]
+fn procedure_set_values_at_the_validation_boundary() {
+    let files = shipped("procedures", true, false);
+    let keys = [
+        ("frequency_hz", 250.0),
+        ("cycles", 1e9),
+        ("mcs.ts_s", 0.002),
+        ("limits.load_kn", 50.0),
+        ("limits.unload_rate_kn_per_s", 0.5),
+        ("rig.supply_pressure_mpa", 70.0),
+        ("interval_s", 1e-5),
+        ("amplitude_kn", 4.0),
+        ("limits.hold_s", 3600.0),
+    ];
+    let near = (any::<Index>(), -1e-6f64..1e-6).prop_map(move |(i, e)| {
+        let (k, b) = keys[i.index(keys.len())];
+        format!("{k}={}", toml_float(b * (1.0 + e)))
+    });
+    let hostile = (any::<Index>(), hostile_value())
+        .prop_map(move |(i, v)| format!("{}={v}", keys[i.index(keys.len())].0));
+    fuzz(
+        "procedure_set_values_at_the_validation_boundary",
+        (
+            any::<Index>(),
+            prop::collection::vec(prop_oneof![near, hostile], 1..4),
+        ),
+        |(i, sets)| {
+            let (path, text) = &files[i.index(files.len())];
+            match Procedure::from_toml(text, path, &sets) {
+                Ok(p) => check_procedure(&p)?,
+                Err(e) => {
+                    prop_assert!(!e.to_string().is_empty());
+                    prop_assert!(e.field.is_some() || e.line.is_some(), "{sets:?}: {e}");
                 }
             }
             Ok(())

@@ -569,3 +569,87 @@ fn set_overrides_that_fail_validation_name_the_override() {
         "{e}"
     );
 }
+
+/// Settings outside physics are refused at validation, with the field
+/// named (issue 22 item 9): before any record is written.
+#[test]
+fn settings_outside_physics_are_refused_with_the_field_named() {
+    let good = shipped("procedures/fatigue.toml");
+    let file = Path::new("procedures/fatigue.toml");
+    // fatigue.toml runs at interval_s = 0.001: 250 Hz is its fastest cycle.
+    let cases: &[(&str, &str, &str)] = &[
+        ("frequency_hz=1e300", "frequency_hz", "4 ticks a cycle"),
+        ("frequency_hz=1000", "frequency_hz", "4 ticks a cycle"),
+        ("frequency_hz=500", "frequency_hz", "4 ticks a cycle"),
+        ("mcs.ts_s=1e-300", "mcs.ts_s", "two loop intervals"),
+        ("cycles=1e15", "cycles", "at most 1000000000"),
+        (
+            "limits.load_kn=1e300",
+            "limits.load_kn",
+            "load cell's range, 50 kN",
+        ),
+        (
+            "limits.load_kn=60",
+            "limits.load_kn",
+            "load cell's range, 50 kN",
+        ),
+        (
+            "rig.supply_pressure_mpa=1e308",
+            "rig.supply_pressure_mpa",
+            "700 bar",
+        ),
+        (
+            "limits.unload_rate_kn_per_s=1e-6",
+            "limits.unload_rate_kn_per_s",
+            "at least 0.5 kN/s",
+        ),
+    ];
+    for (set, field, says) in cases {
+        let e = Procedure::from_toml(&good, file, &[set.to_string()]).unwrap_err();
+        assert_eq!(e.field.as_deref(), Some(*field), "{set}: {e}");
+        assert!(e.to_string().contains(says), "{set}: {e}");
+    }
+    // Inside the bounds, the same keys are accepted.
+    for set in [
+        "frequency_hz=250",
+        "mcs.ts_s=0.002",
+        "cycles=1e9",
+        "limits.load_kn=50",
+    ] {
+        Procedure::from_toml(&good, file, &[set.to_string()])
+            .unwrap_or_else(|e| panic!("{set}: {e}"));
+    }
+    // The emulator refuses a death time no clock can hold (it panicked on
+    // START and then hung, holding its port).
+    let spec = servotest::specimen::load("al-d10", &manifest().join("specimens"))
+        .unwrap()
+        .0;
+    let mut cfg = servotest::rig::EmulatorConfig::new(spec);
+    cfg.die_after_s = Some(1e300);
+    let e = servotest::rig::Emulator::bind("127.0.0.1:0", cfg)
+        .err()
+        .expect("refused");
+    assert!(e.to_string().contains("die-after"), "{e}");
+}
+
+/// Messages name the right field (issue 22, "Fields named wrongly"): the
+/// override's key, never a value quoted in toml's message or a comment.
+#[test]
+fn overrides_and_control_characters_name_the_right_field() {
+    let good = shipped("procedures/elastic.toml");
+    let file = Path::new("procedures/elastic.toml");
+    for (set, field, says) in [
+        ("mcs=1", "mcs", "invalid type"),
+        ("cycles=true", "cycles", "invalid type"),
+        ("mcs.q=[1e400]", "mcs.q", "not a valid TOML value"),
+    ] {
+        let e = Procedure::from_toml(&good, file, &[set.to_string()]).unwrap_err();
+        assert_eq!(e.field.as_deref(), Some(field), "{set}: {e}");
+        assert!(e.to_string().contains(says), "{set}: {e}");
+    }
+    // A NUL byte after a comment line: the error has its line, and no field.
+    let text = good.replacen("\n", "\n# a comment\n\0", 1);
+    let e = Procedure::from_toml(&text, file, &[]).unwrap_err();
+    assert_eq!(e.field, None, "{e}");
+    assert!(e.line.is_some() && e.to_string().contains("U+0000"), "{e}");
+}

@@ -617,3 +617,121 @@ fn latency_histogram_quantiles() {
     h.record(Duration::from_micros(1500));
     assert!((h.quantile_us(0.5).unwrap() - 1500.0).abs() <= 5.0);
 }
+
+/// How the fake front end of [`every_shutdown_sends_zero_before_stop`]
+/// breaks at sample 50.
+#[derive(Debug, Clone, Copy)]
+enum Fault {
+    ImpossibleLoad,
+    Watchdog,
+    Interlock,
+    HydraulicsOff,
+    Timestamp,
+    None,
+}
+
+/// A scripted front end on loopback that logs every packet the host sends:
+/// it answers HELLO, streams one sample per command (timestamps exact, so
+/// no wall-clock pacing is needed), breaks at sample 50 as `fault` says,
+/// and returns the log when STOP arrives.
+fn logging_front_end(fault: Fault) -> (SocketAddr, std::thread::JoinHandle<Vec<CommandPacket>>) {
+    let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
+    sock.set_read_timeout(Some(Duration::from_secs(10)))
+        .unwrap();
+    let addr = sock.local_addr().unwrap();
+    let h = std::thread::spawn(move || {
+        let mut log = Vec::new();
+        let mut buf = [0u8; 128];
+        let mut out = [0u8; SAMPLE_LEN];
+        let mut send = |sock: &UdpSocket, to: SocketAddr, s: SamplePacket| {
+            s.encode(&mut out);
+            sock.send_to(&out, to).unwrap();
+        };
+        let sample = |seq: u32, streaming: bool| SamplePacket {
+            seq,
+            interval_us: 20_000,
+            timestamp_us: seq as u64 * 20_000,
+            status: status::HYDRAULICS_ON | if streaming { status::STREAMING } else { 0 },
+            ..SamplePacket::default()
+        };
+        while let Ok((n, from)) = sock.recv_from(&mut buf) {
+            let Ok(Packet::Command(c)) = protocol::decode(&buf[..n]) else {
+                continue;
+            };
+            log.push(c);
+            if c.has(flags::HELLO) {
+                send(&sock, from, sample(0, false));
+            } else if c.has(flags::STOP) {
+                break;
+            } else {
+                let seq = if c.has(flags::START) { 0 } else { c.seq + 1 };
+                let mut s = sample(seq, true);
+                if seq == 50 {
+                    match fault {
+                        Fault::ImpossibleLoad => s.load_counts = i16::MAX,
+                        Fault::Watchdog => s.status |= status::WATCHDOG_TRIPPED,
+                        Fault::Interlock => s.status |= status::INTERLOCK,
+                        Fault::HydraulicsOff => s.status &= !status::HYDRAULICS_ON,
+                        Fault::Timestamp => s.timestamp_us += 10 * 20_000,
+                        Fault::None => {}
+                    }
+                }
+                send(&sock, from, s);
+            }
+        }
+        log
+    });
+    (addr, h)
+}
+
+/// (issue 22 items 5 and 6) In every shutdown path the host sends a zero
+/// command and then STOP, and the record's `link_last_command_counts` is
+/// what was really sent; an impossible converter value is a front-end
+/// fault, not a load.
+#[test]
+fn every_shutdown_sends_zero_before_stop() {
+    for (fault, says) in [
+        (
+            Fault::ImpossibleLoad,
+            "front-end fault: load converter value 32767 counts",
+        ),
+        (Fault::Watchdog, "watchdog"),
+        (Fault::Interlock, "interlock"),
+        (Fault::HydraulicsOff, "hydraulics off"),
+        (Fault::Timestamp, "timestamps advanced"),
+        (Fault::None, ""),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let db = dir.path().join("t.sqlite");
+        let (addr, front_end) = logging_front_end(fault);
+        let mut req = request(&db, RigChoice::Udp(addr.to_string()), 1, 2.0);
+        req.controller = ControllerKind::Pi;
+        let r = run(&req);
+        let log = front_end.join().unwrap();
+        let s = &r.stored;
+        if matches!(fault, Fault::None) {
+            assert_eq!(s.status, Status::Completed, "{}", s.reason);
+        } else {
+            assert_eq!(s.status, Status::Aborted, "{fault:?}: {}", s.reason);
+            assert!(s.reason.contains(says), "{fault:?}: {}", s.reason);
+        }
+        let n = log.len();
+        assert!(n >= 3, "{fault:?}: {log:?}");
+        assert!(
+            log[n - 1].has(flags::STOP),
+            "{fault:?}: last {:?}",
+            log[n - 1]
+        );
+        let zero = log[n - 2];
+        assert!(
+            zero.flags == 0 && zero.dac_counts == 0,
+            "{fault:?}: before STOP {zero:?}"
+        );
+        // The loop had been commanding the valve (the square loads the bar).
+        assert!(
+            log.iter().any(|c| c.flags == 0 && c.dac_counts.abs() > 10),
+            "{fault:?}"
+        );
+        assert_eq!(result(&r, "link_last_command_counts"), 0.0, "{fault:?}");
+    }
+}

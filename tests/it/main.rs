@@ -33,5 +33,6 @@ mod mcs;
 mod outputs;
 mod recorder;
 mod safety;
+mod signals;
 mod stdout;
 mod store;

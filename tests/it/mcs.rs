@@ -130,8 +130,8 @@ fn longest_saturation_s(samples: &[servotest::record::Sample], t0_s: f64) -> f64
 /// 9 V square on `nominal` from zero gains: with the shipped anti-windup
 /// the command never sits at the limit for more than 0.5 s after the first
 /// cycle (2.5 s), also with the thesis law, whose first update alone jumps
-/// past the limit. The paper's literal lock (selected, load limit raised so
-/// that the latch is what is seen) keeps the command at the limit to the end.
+/// past the limit. The paper's literal lock (selected, load limit only
+/// indicating, so that the latch is what is seen) keeps the command at the limit to the end.
 #[test]
 fn anti_windup_cannot_latch_and_the_literal_rule_still_does() {
     let dir = tempfile::tempdir().unwrap();
@@ -147,7 +147,10 @@ fn anti_windup_cannot_latch_and_the_literal_rule_still_does() {
     let (shipped, samples) = square_9v(&[]);
     assert_eq!(shipped["status"], "completed", "{}", shipped["reason"]);
     assert!(longest_saturation_s(&samples, 2.5) <= 0.5);
-    let (_, first) = square_9v(&["mcs.adaptation=thesis", "limits.load_kn=200"]);
+    let (_, first) = square_9v(&[
+        "mcs.adaptation=thesis",
+        "limits.load_kn={ max = 47.5, action = \"indicate\" }",
+    ]);
     assert!(
         first.iter().any(|s| s.command_v.abs() >= 10.0 - 1e-9),
         "never saturated"
@@ -163,7 +166,7 @@ fn anti_windup_cannot_latch_and_the_literal_rule_still_does() {
     let (_, samples) = square_9v(&[
         "mcs.adaptation=thesis",
         "mcs.anti_windup=lock",
-        "limits.load_kn=200",
+        "limits.load_kn={ max = 47.5, action = \"indicate\" }",
     ]);
     // Saturated from the first adaptation step (tick 1) to the end, gains frozen.
     assert!(

@@ -222,3 +222,87 @@ fn a_database_deleted_during_the_run_ends_it_aborted() {
     assert!(reason.contains(&db.display().to_string()), "{reason}");
     assert!(v["ticks"].as_u64().unwrap() < 1_000_000, "{v}");
 }
+
+/// Names are data, never paths (issue 22 item 12): a figure named after a
+/// hostile campaign name stays in its folder.
+#[test]
+fn a_hostile_name_never_writes_outside_its_folder() {
+    let root = tempfile::tempdir().unwrap();
+    let dir = root.path().join("figs/a/b");
+    let panel = servotest::plot::Panel {
+        title: "t".into(),
+        x_label: "x".into(),
+        y_label: "y".into(),
+        log_y_floor: None,
+        series: vec![servotest::plot::Series::line(
+            "s",
+            vec![(0.0, 0.0), (1.0, 1.0)],
+        )],
+    };
+    let abs = format!("{}/ESCAPED-ABS", root.path().display());
+    for name in ["../../ESCAPED", abs.as_str(), "..", "a\u{1b}[2J"] {
+        let files = servotest::plot::grid_figure(&dir, name, "t", std::slice::from_ref(&panel))
+            .unwrap_or_else(|e| panic!("{name:?}: {e}"));
+        for f in &files {
+            assert_eq!(
+                f.parent(),
+                Some(dir.as_path()),
+                "{name:?} wrote {}",
+                f.display()
+            );
+            assert!(f.is_file());
+        }
+    }
+    assert!(!root.path().join("figs/ESCAPED.png").exists());
+    assert!(!root.path().join("ESCAPED-ABS.png").exists());
+}
+
+/// `report` replaces a symlink planted at its output name instead of
+/// writing through it, and a procedure name with an ESC sequence is
+/// printed escaped by `results` (issue 22 item 12).
+#[test]
+fn outputs_do_not_follow_symlinks_and_names_print_escaped() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("s.sqlite");
+    assert!(run_short(&db).status.success());
+    let out = dir.path().join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    let victim = dir.path().join("victim.txt");
+    std::fs::write(&victim, "keep me").unwrap();
+    #[cfg(unix)]
+    std::os::unix::fs::symlink(&victim, out.join("test-1-report.html")).unwrap();
+    let o = bin()
+        .args(["report", "1", "--out"])
+        .arg(&out)
+        .arg("--db")
+        .arg(&db)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(std::fs::read_to_string(&victim).unwrap(), "keep me");
+    let report = out.join("test-1-report.html");
+    assert!(!report.symlink_metadata().unwrap().file_type().is_symlink());
+    // A procedure whose name clears the screen.
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("procedures/elastic.toml"),
+    )
+    .unwrap()
+    .replacen("name = \"elastic\"", "name = \"evil\\u001b[2J\"", 1);
+    let evil = dir.path().join("evil.toml");
+    std::fs::write(&evil, text).unwrap();
+    let o = run_command(
+        &db,
+        evil.to_str().unwrap(),
+        "al-d10",
+        "pi",
+        &[],
+        &["cycles=1"],
+    )
+    .output()
+    .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = bin().args(["results", "--db"]).arg(&db).output().unwrap();
+    let shown = String::from_utf8_lossy(&o.stdout);
+    assert!(!shown.contains('\u{1b}'), "{shown}");
+    assert!(shown.contains("evil\\u{1b}[2J"), "{shown}");
+}

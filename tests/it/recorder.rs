@@ -1,9 +1,11 @@
-//! The recorder never makes the loop wait: a stalled writer (another
-//! connection holding the database's write lock, as a slow disk or a busy
-//! reader-writer would) leads to decimation that the record describes; a
-//! short test is never decimated. No timing assertion: "the loop did not
-//! wait" is shown by the loop finishing while the writer could not commit
-//! a single row.
+//! The recorder's `push` never makes the loop wait: a stalled writer
+//! (another connection holding the database's write lock, as a slow disk or
+//! a busy reader-writer would) leads to decimation that the record
+//! describes; a short test is never decimated. No timing assertion: "the
+//! loop did not wait" is shown by the loop finishing while the writer could
+//! not commit a single row. A simulated run not paced to the wall clock
+//! waits for the writer instead (`push_blocking`), so it never drops a
+//! sample and one seed gives one record (issue 22 item 4).
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -356,4 +358,61 @@ fn undecimated_run_shows_an_empty_decimation_list() {
         v["ticks"].as_u64().map(|t| t as f64)
     );
     assert!(v["results"].get("rows_skipped").is_none());
+}
+
+/// (issue 22 item 4) Three same-seed simulated runs of 2 000 000 ticks with
+/// every tick recorded keep every sample, have their stiffness and modulus,
+/// and export byte-identical CSVs (before, they kept 1.10 M to 1.20 M
+/// samples, a different number each time).
+#[test]
+fn same_seed_simulated_runs_keep_every_sample_and_export_identically() {
+    use sha2::{Digest, Sha256};
+    let dir = tempfile::tempdir().unwrap();
+    let mut digests = Vec::new();
+    for i in 0..3 {
+        let db = dir.path().join(format!("d{i}.sqlite"));
+        let o = crate::common::run_command(
+            &db,
+            "elastic",
+            "al-d10",
+            "pi",
+            &["--rig", "nominal", "--json"],
+            &[
+                "interval_s=0.001",
+                "cycles=800",
+                "record.per_cycle_above_ticks=100000000",
+            ],
+        )
+        .output()
+        .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v = crate::common::json(&o);
+        assert_eq!(v["ticks"], 2_000_000, "{}", v["reason"]);
+        assert_eq!(v["samples"]["kept"], 2_000_000, "{}", v["samples"]);
+        assert_eq!(v["decimation"].as_array().map(|a| a.len()), Some(0));
+        let names: Vec<&str> = v["results"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter_map(|r| r["name"].as_str())
+            .collect();
+        for want in ["stiffness_n_per_mm", "modulus_gpa"] {
+            assert!(names.contains(&want), "{want} missing: {names:?}");
+        }
+        let csv = dir.path().join(format!("d{i}.csv"));
+        let e = crate::common::bin()
+            .args(["export", "1", "--csv"])
+            .arg(&csv)
+            .arg("--db")
+            .arg(&db)
+            .output()
+            .unwrap();
+        assert!(e.status.success(), "{}", String::from_utf8_lossy(&e.stderr));
+        let bytes = std::fs::read(&csv).unwrap();
+        digests.push(Sha256::digest(&bytes).to_vec());
+        std::fs::remove_file(&csv).unwrap();
+        std::fs::remove_file(&db).unwrap();
+    }
+    assert_eq!(digests[0], digests[1]);
+    assert_eq!(digests[1], digests[2]);
 }
