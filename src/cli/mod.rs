@@ -2,6 +2,9 @@
 //! and maps outcomes to exit codes (0 completed, 4 suspect, 3 ended early
 //! with its record written, 2 usage or definition error, 1 anything else).
 
+#[macro_use]
+mod out;
+
 mod analyze;
 mod calibration;
 mod campaign;
@@ -129,8 +132,34 @@ pub fn default_db() -> PathBuf {
     project_dir().join("db").join("servotest.sqlite")
 }
 
+/// The stop flag of this process, raised by SIGINT, SIGTERM and SIGHUP
+/// (`servotest::exec::install_signal_handlers`, installed on first use).
+/// Without handlers (they could not be installed) a signal ends the process
+/// as it would any program, and a warning says so.
+fn stop_on_signals() -> &'static std::sync::atomic::AtomicBool {
+    static STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+    static INSTALLED: std::sync::Once = std::sync::Once::new();
+    INSTALLED.call_once(|| {
+        if let Err(e) = servotest::exec::install_signal_handlers(&STOP) {
+            eprintln!("servotest: warning: cannot catch SIGINT/SIGTERM/SIGHUP ({e}); a signal kills the process without a controlled unload");
+        }
+    });
+    &STOP
+}
+
 /// Parses `args` and runs the command; returns the exit code.
 pub fn main_with_args<I, T>(args: I) -> i32
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let code = dispatch(args);
+    out::finish(code)
+}
+
+/// Parses `args` and runs the command; the exit code before stdout's own
+/// write errors are accounted for ([`out::finish`]).
+fn dispatch<I, T>(args: I) -> i32
 where
     I: IntoIterator<Item = T>,
     T: Into<std::ffi::OsString> + Clone,

@@ -82,7 +82,7 @@ fn load(a: &FigureArgs) -> Result<Loaded> {
 pub fn plot(a: FigureArgs) -> Result<()> {
     let l = load(&a)?;
     for f in test_figures(&a.out, &l.record())? {
-        println!("{}", f.display());
+        outln!("{}", f.display());
     }
     Ok(())
 }
@@ -173,7 +173,7 @@ pub fn report(a: FigureArgs) -> Result<()> {
     let path = report_path(&a.out, t.id);
     servotest::output::write_atomic(&path, |f| f.write_all(h.as_bytes()))
         .with_context(|| format!("writing {}", path.display()))?;
-    println!("{}", path.display());
+    outln!("{}", path.display());
     Ok(())
 }
 

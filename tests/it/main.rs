@@ -35,5 +35,7 @@ mod mcs;
 mod outputs;
 mod recorder;
 mod safety;
+mod signals;
+mod stdout;
 mod store;
 mod verdict;
