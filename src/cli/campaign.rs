@@ -31,6 +31,9 @@ pub struct CampaignArgs {
     /// Who runs the campaign (default: SERVOTEST_OPERATOR, else the login name).
     #[arg(long)]
     pub operator: Option<String>,
+    /// The frame the campaign runs on (default: SERVOTEST_FRAME, else the host name).
+    #[arg(long)]
+    pub frame: Option<String>,
 }
 
 fn fmt(v: f64, prec: usize) -> String {
@@ -51,6 +54,9 @@ pub fn campaign(a: CampaignArgs) -> Result<bool> {
         for t in &mut tests {
             t.request.operator = op.clone();
         }
+    }
+    for t in &mut tests {
+        t.request.frame.clone_from(&a.frame);
     }
     // Create and migrate the database once, before the workers race to.
     servotest::store::Store::open(&db)?;

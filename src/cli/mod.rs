@@ -10,6 +10,7 @@ mod identify;
 mod plot;
 mod query;
 mod run;
+mod sync;
 mod verify;
 
 use std::path::PathBuf;
@@ -57,9 +58,12 @@ enum Command {
     Show {
         /// Test id.
         id: i64,
-        /// Database file.
+        /// Database file, or the central store (postgresql://...).
         #[arg(long)]
         db: Option<PathBuf>,
+        /// The frame of the test (central store only; needed when the id is on several frames).
+        #[arg(long)]
+        frame: Option<String>,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -71,9 +75,12 @@ enum Command {
         /// Output CSV file.
         #[arg(long)]
         csv: PathBuf,
-        /// Database file.
+        /// Database file, or the central store (postgresql://...).
         #[arg(long)]
         db: Option<PathBuf>,
+        /// The frame of the test (central store only; needed when the id is on several frames).
+        #[arg(long)]
+        frame: Option<String>,
     },
     /// Run every test of a campaign and compare MCS with P+I.
     Campaign(campaign::CampaignArgs),
@@ -95,11 +102,13 @@ enum Command {
     Correct(verify::CorrectArgs),
     /// Keep the verification records (ISO 7500-1, ISO 9513) of the frame's transducers.
     Calibration(calibration::CalibrationArgs),
+    /// Copy the ended tests of this frame to the lab's central PostgreSQL store.
+    Sync(sync::SyncArgs),
     /// Run a read-only SQL query on the database.
     Sql {
         /// The query (SELECT, WITH, EXPLAIN, read-only PRAGMA).
         query: String,
-        /// Database file.
+        /// Database file, or the central store (postgresql://..., one statement in a read-only transaction).
         #[arg(long)]
         db: Option<PathBuf>,
         /// Print CSV instead of a table.
@@ -166,8 +175,23 @@ where
         Command::Specimens { json } => query::specimens(json),
         Command::Procedures { json } => query::procedures(json),
         Command::Results(a) => query::results(a),
-        Command::Show { id, db: d, json } => query::show(id, &db(d), json),
-        Command::Export { id, csv, db: d } => query::export(id, &db(d), &csv),
+        Command::Sync(a) => match sync::sync(a) {
+            Ok(true) => Ok(()),
+            Ok(false) => return EXIT_FAILURE,
+            Err(e) => Err(e),
+        },
+        Command::Show {
+            id,
+            db: d,
+            frame,
+            json,
+        } => query::show(id, &db(d), frame.as_deref(), json),
+        Command::Export {
+            id,
+            csv,
+            db: d,
+            frame,
+        } => query::export(id, &db(d), frame.as_deref(), &csv),
         Command::Sql { query, db: d, csv } => query::sql(&query, &db(d), csv),
     };
     match res {

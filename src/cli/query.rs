@@ -9,7 +9,7 @@ use clap::Args;
 use super::{default_db, project_dir};
 use servotest::control::ControllerKind;
 use servotest::record::Event;
-use servotest::store::{Store, StoredTest, TestFilter};
+use servotest::store::{Central, QueryTable, Store, StoredTest, TestFilter, is_central_url};
 
 /// Arguments of `servotest results`.
 #[derive(Debug, Args)]
@@ -26,12 +26,20 @@ pub struct ResultsArgs {
     /// Only this status.
     #[arg(long)]
     status: Option<String>,
-    /// Database file.
+    /// Only this frame (central store only).
+    #[arg(long)]
+    frame: Option<String>,
+    /// Database file, or the central store (postgresql://...).
     #[arg(long)]
     db: Option<PathBuf>,
     /// Print JSON.
     #[arg(long)]
     json: bool,
+}
+
+/// The central store's URL when `db` names one (`postgresql://...`).
+fn central_url(db: &Path) -> Option<&str> {
+    db.to_str().filter(|s| is_central_url(s))
 }
 
 /// `specimens`: name, material, diameter and stiffness k = E A / L (table 7.1).
@@ -105,14 +113,16 @@ fn open_existing(db: &Path) -> Result<Store> {
 /// `results`: tests in creation order.
 pub fn results(a: ResultsArgs) -> Result<()> {
     let db = a.db.unwrap_or_else(default_db);
-    let store = open_existing(&db)?;
     let filter = TestFilter {
         specimen: a.specimen,
         procedure: a.procedure,
         controller: a.controller,
         status: a.status,
     };
-    let list = store.list_tests(&filter)?;
+    let list = match central_url(&db) {
+        Some(url) => Central::open(url)?.list_tests(&filter, a.frame.as_deref())?,
+        None => open_existing(&db)?.list_tests(&filter)?,
+    };
     if a.json {
         println!("{}", serde_json::to_string_pretty(&list)?);
         return Ok(());
@@ -173,6 +183,8 @@ pub fn test_json(t: &StoredTest) -> serde_json::Value {
         "decimation": t.decimation,
         "samples": t.samples,
         "operator": t.operator,
+        "frame": t.frame,
+        "uuid": t.uuid,
         "procedure_sha256": t.procedure_sha256,
         "specimen_sha256": t.specimen_sha256,
         "overrides": t.overrides,
@@ -334,13 +346,20 @@ fn print_provenance(t: &StoredTest) {
     }
 }
 
-/// `show`.
-pub fn show(id: i64, db: &Path, json: bool) -> Result<()> {
-    let store = open_existing(db)?;
-    let t = store
-        .get_test(id)?
-        .with_context(|| format!("no test with id {id} in {}", db.display()))?;
-    let events = store.events(id)?;
+/// `show` (`frame`: which frame's test `id`, on the central store).
+pub fn show(id: i64, db: &Path, frame: Option<&str>, json: bool) -> Result<()> {
+    let (t, events) = if let Some(url) = central_url(db) {
+        let mut c = Central::open(url)?;
+        let uuid = c.find(id, frame)?;
+        (c.get_test(uuid)?, c.events(uuid)?)
+    } else {
+        let store = open_existing(db)?;
+        let t = store
+            .get_test(id)?
+            .with_context(|| format!("no test with id {id} in {}", db.display()))?;
+        let events = store.events(id)?;
+        (t, events)
+    };
     if json {
         println!(
             "{}",
@@ -353,8 +372,20 @@ pub fn show(id: i64, db: &Path, json: bool) -> Result<()> {
     Ok(())
 }
 
-/// `export`.
-pub fn export(id: i64, db: &Path, csv: &Path) -> Result<()> {
+/// `export` (`frame`: which frame's test `id`, on the central store).
+pub fn export(id: i64, db: &Path, frame: Option<&str>, csv: &Path) -> Result<()> {
+    if let Some(url) = central_url(db) {
+        let mut c = Central::open(url)?;
+        let uuid = c.find(id, frame)?;
+        let f =
+            std::fs::File::create(csv).with_context(|| format!("creating {}", csv.display()))?;
+        let n = c.export_csv(uuid, std::io::BufWriter::new(f))?;
+        eprintln!(
+            "servotest: wrote {n} samples of test {id} ({uuid}) to {}",
+            csv.display()
+        );
+        return Ok(());
+    }
     let store = open_existing(db)?;
     if store.get_test(id)?.is_none() {
         bail!("no test with id {id} in {}", db.display());
@@ -368,8 +399,8 @@ pub fn export(id: i64, db: &Path, csv: &Path) -> Result<()> {
     Ok(())
 }
 
-/// `sql`: read-only query, as an aligned table or CSV.
-pub fn sql(query: &str, db: &Path, as_csv: bool) -> Result<()> {
+/// A read-only query on a local database file.
+fn local_sql(query: &str, db: &Path) -> Result<QueryTable> {
     let store = Store::open_for_reading(db)
         .with_context(|| format!("opening {} read-only", db.display()))?;
     for id in store.judged_dead() {
@@ -377,7 +408,15 @@ pub fn sql(query: &str, db: &Path, as_csv: bool) -> Result<()> {
             "servotest: note: test {id} is stored `running` but the process recording it is gone: it is interrupted (the database is read-only here, so the stored status is not updated)"
         );
     }
-    let t = store.query_readonly(query)?;
+    Ok(store.query_readonly(query)?)
+}
+
+/// `sql`: read-only query, as an aligned table or CSV.
+pub fn sql(query: &str, db: &Path, as_csv: bool) -> Result<()> {
+    let t = match central_url(db) {
+        Some(url) => Central::open(url)?.query_readonly(query)?,
+        None => local_sql(query, db)?,
+    };
     if as_csv {
         let mut w = csv::Writer::from_writer(std::io::stdout());
         w.write_record(&t.columns)?;

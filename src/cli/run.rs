@@ -57,6 +57,15 @@ pub struct RunArgs {
     /// Who runs the test, recorded with it (default: SERVOTEST_OPERATOR, else the login name).
     #[arg(long)]
     pub operator: Option<String>,
+    /// After the test, copy this frame's ended tests to the central store
+    /// at URL (postgresql://...; default: SERVOTEST_SYNC_TO). If the server
+    /// is unreachable the test is unaffected: one warning, and the next sync
+    /// catches up.
+    #[arg(long, value_name = "URL")]
+    pub sync_to: Option<String>,
+    /// The frame this test runs on (default: SERVOTEST_FRAME, else the host name).
+    #[arg(long)]
+    pub frame: Option<String>,
 }
 
 /// Runs `servotest run`; returns the exit code.
@@ -86,6 +95,7 @@ pub fn run(a: RunArgs) -> i32 {
         live: (live != LiveConfig::default()).then_some(live),
         tuning: a.tuning,
         operator: a.operator.unwrap_or_else(default_operator),
+        frame: a.frame.clone(),
     };
     // Ctrl-C / SIGTERM end the test through the executive, which makes the
     // rig safe; the record is then finished as `interrupted`.
@@ -119,6 +129,7 @@ pub fn run(a: RunArgs) -> i32 {
                 super::query::print_human(&run.stored);
                 super::query::print_events(&run.events);
             }
+            super::sync::after_run(&db, a.sync_to.as_deref(), a.frame.as_deref());
             if run.stored.status == Status::Completed {
                 EXIT_OK
             } else {

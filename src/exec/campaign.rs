@@ -93,6 +93,7 @@ pub fn expand_campaign(campaign: &Campaign, db: &Path, project_dir: &Path) -> Ve
                         tuning: (pi && r.tuning == Some(CampaignTuning::Latest))
                             .then_some(TuningRef::Latest),
                         operator: super::session::default_operator(),
+                        frame: None,
                     },
                 });
             }

@@ -52,6 +52,8 @@ pub struct TestRequest {
     pub tuning: Option<TuningRef>,
     /// Who runs it (recorded with the test).
     pub operator: String,
+    /// The frame it runs on; `None`: `store::default_frame` (`SERVOTEST_FRAME`, else the host name).
+    pub frame: Option<String>,
 }
 
 /// The operator recorded when none is given: `SERVOTEST_OPERATOR`, else
@@ -516,6 +518,7 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
         overrides: req.sets.iter().chain(&req.specimen_sets).cloned().collect(),
         warnings: warnings.clone(),
         calibrations,
+        frame: req.frame.clone().unwrap_or_default(),
     };
     let mut store = Store::open(&req.db)?;
     let interrupted_on_open = store.interrupted_on_open();

@@ -183,6 +183,7 @@ pub fn identify(req: &IdentifyRequest, stop: &AtomicBool) -> Result<Identificati
         live: None,
         tuning: None,
         operator: req.operator.clone(),
+        frame: None,
     };
     let run = run_request(&test, stop)?;
     let t = &run.stored;

@@ -25,6 +25,8 @@
 //! * stores and reads back [`TestHeader`]s, [`TestOutcome`]s and
 //!   [`Sample`]s, exports samples as CSV, and runs user SQL that is checked
 //!   to be read-only ([`Store::query_readonly`]);
+//! * copies ended tests to the lab's central PostgreSQL store and reads
+//!   them back there (`central`: `servotest sync`, `--db postgresql://...`);
 //! * records samples from the control loop on a background thread without
 //!   allocating per sample ([`Recorder`]).
 //!
@@ -40,6 +42,7 @@
 //! store reads NULL reals back as NaN.
 
 mod calibration;
+mod central;
 mod error;
 mod events;
 mod identification;
@@ -58,12 +61,16 @@ pub use calibration::{
     CHANNELS, Calibration, InForce, NewCalibration, REQUIRED_CHANNELS, in_force, parse_date, today,
     unmet as calibration_unmet, warnings as calibration_warnings,
 };
+pub use central::{
+    CENTRAL_SCHEMA_VERSION, Central, CentralError, SyncReport, is_central_url, redact_url,
+    sync as sync_to_central,
+};
 pub use error::{Result, StoreError};
 pub use events::{EVENT_QUEUE, EventWriter};
 pub use identification::{IdentificationRow, TuningRef, TuningRow};
 pub use liveness::{RunLock, lock_dir, writer_alive};
 pub use open::read_only_reason;
-pub use provenance::{Correction, Provenance, SampleSpan};
+pub use provenance::{Correction, Provenance, SampleSpan, default_frame};
 pub use query::QueryTable;
 pub use recorder::{CHUNK_ROWS, FLUSH_INTERVAL, QUEUE_CHUNKS, Recorder, RecorderStats};
 pub use samples::INSERT_BATCH_ROWS;
@@ -177,6 +184,10 @@ pub struct TestSummary {
     pub ticks: u64,
     /// Who ran it.
     pub operator: String,
+    /// The frame it ran on ('' for tests recorded before frames).
+    pub frame: String,
+    /// Its globally unique id (UUID, lower-case hyphenated).
+    pub uuid: String,
 }
 
 /// A test as stored: every column of `tests` plus its results.
@@ -248,6 +259,10 @@ pub struct StoredTest {
     pub seal: Option<String>,
     /// Corrections recorded after it ended, oldest first.
     pub corrections: Vec<Correction>,
+    /// The frame it ran on ('' for tests recorded before frames).
+    pub frame: String,
+    /// Its globally unique id (UUID, lower-case hyphenated).
+    pub uuid: String,
 }
 
 /// One tick range that the [`Recorder`] decimated (a row of `decimation`).
@@ -326,8 +341,8 @@ impl Store {
     }
 }
 
-const SUMMARY_COLUMNS: &str =
-    "id, created, specimen, procedure, controller, rig, seed, status, reason, ticks, operator";
+const SUMMARY_COLUMNS: &str = "id, created, specimen, procedure, controller, rig, seed, status, \
+     reason, ticks, operator, coalesce(uuid, ''), coalesce(frame, '')";
 
 const TEST_COLUMNS: &str = "id, created, host, software_version, git_revision, specimen, \
      procedure, controller, rig, seed, procedure_json, specimen_json, controller_json, \
@@ -342,7 +357,9 @@ impl Store {
         {
             return Err(StoreError::UnknownStatus(s.clone()));
         }
-        let mut sql = format!("SELECT {SUMMARY_COLUMNS} FROM tests WHERE 1");
+        let mut sql = format!(
+            "SELECT {SUMMARY_COLUMNS} FROM tests LEFT JOIN test_identity ON test_id = id WHERE 1"
+        );
         let mut args: Vec<&str> = Vec::new();
         for (column, value) in [
             ("specimen", &filter.specimen),
@@ -410,6 +427,7 @@ impl Store {
         t.calibrations = self.test_calibrations(id)?;
         t.seal = self.seal_of(id)?;
         t.corrections = self.corrections(id)?;
+        (t.uuid, t.frame) = self.identity(id)?;
         if self.judged_dead.contains(&id) {
             t.status = Status::Interrupted;
             t.reason = JUDGED_DEAD_REASON.into();
@@ -417,6 +435,20 @@ impl Store {
             t.duration_s = t.samples.t_last_s.unwrap_or(0.0);
         }
         Ok(Some(t))
+    }
+
+    /// The uuid and frame of test `id` (empty strings if it has none).
+    pub fn identity(&self, id: i64) -> Result<(String, String)> {
+        let row = self
+            .conn
+            .query_row(
+                "SELECT uuid, frame FROM test_identity WHERE test_id = ?1",
+                [id],
+                |r| Ok((r.get(0)?, r.get(1)?)),
+            )
+            .optional()
+            .ctx(self, "get test identity")?;
+        Ok(row.unwrap_or_default())
     }
 
     fn require_test(&self, id: i64) -> Result<()> {
@@ -538,6 +570,8 @@ impl RawTest {
             calibrations: Vec::new(),
             seal: None,
             corrections: Vec::new(),
+            frame: String::new(),
+            uuid: String::new(),
         })
     }
 }
@@ -571,6 +605,8 @@ fn summary_from_row(r: &Row<'_>) -> rusqlite::Result<TestSummary> {
         reason: r.get(8)?,
         ticks: r.get(9)?,
         operator: r.get(10)?,
+        uuid: r.get(11)?,
+        frame: r.get(12)?,
     })
 }
 

@@ -26,6 +26,24 @@ pub struct Provenance {
     pub warnings: Vec<String>,
     /// The calibrations in force.
     pub calibrations: Vec<InForce>,
+    /// The frame it runs on; empty: [`default_frame`].
+    pub frame: String,
+}
+
+/// The frame id recorded when none is given: `SERVOTEST_FRAME`, else the
+/// host name (`/proc/sys/kernel/hostname`, `HOSTNAME`), else `frame`.
+/// Each frame's controller PC has its own host name, so the default keeps
+/// frames apart even before anyone configures them.
+pub fn default_frame() -> String {
+    let host_file = || std::fs::read_to_string("/proc/sys/kernel/hostname").ok();
+    std::env::var("SERVOTEST_FRAME")
+        .ok()
+        .into_iter()
+        .chain(host_file())
+        .chain(std::env::var("HOSTNAME").ok())
+        .map(|v| v.trim().to_string())
+        .find(|v| !v.is_empty())
+        .unwrap_or_else(|| "frame".into())
 }
 
 /// The samples a test actually kept and what they cover.
@@ -128,6 +146,16 @@ impl Store {
         )
         .ctx(self, "create test")?;
         let id = tx.last_insert_rowid();
+        let frame = if p.frame.trim().is_empty() {
+            default_frame()
+        } else {
+            p.frame.trim().to_string()
+        };
+        tx.execute(
+            "INSERT INTO test_identity (test_id, uuid, frame) VALUES (?1, ?2, ?3)",
+            rusqlite::params![id, uuid::Uuid::new_v4().to_string(), frame],
+        )
+        .ctx(self, "create test identity")?;
         store_in_force(&tx, id, &p.calibrations).ctx(self, "store calibrations in force")?;
         let lock = RunLock::acquire(&self.path, id, &p.host)?;
         tx.commit().ctx(self, "create test")?;

@@ -141,6 +141,24 @@ pub(super) fn sample_from_row(r: &Row<'_>) -> rusqlite::Result<Sample> {
     })
 }
 
+/// Writes `s` as one CSV row under [`CSV_HEADER`] (`fields`: reused
+/// buffers): the one format of every export, local or central.
+pub(super) fn write_csv_sample<W: std::io::Write>(
+    w: &mut csv::Writer<W>,
+    fields: &mut [String; 12],
+    s: &Sample,
+) -> Result<()> {
+    for f in fields.iter_mut() {
+        f.clear();
+    }
+    let _ = write!(fields[0], "{}", s.tick);
+    for (field, v) in fields[1..].iter_mut().zip(sample_reals(s)) {
+        let _ = write!(field, "{v}");
+    }
+    w.write_record(&fields[..])?;
+    Ok(())
+}
+
 /// The real-valued columns of a sample, in [`CSV_HEADER`] order.
 pub(super) fn sample_reals(s: &Sample) -> [f64; 11] {
     [
@@ -291,14 +309,7 @@ impl Store {
         let mut fields: [String; 12] = Default::default();
         let mut n = 0u64;
         self.try_for_each_sample(id, |s| {
-            for f in &mut fields {
-                f.clear();
-            }
-            let _ = write!(fields[0], "{}", s.tick);
-            for (field, v) in fields[1..].iter_mut().zip(sample_reals(s)) {
-                let _ = write!(field, "{v}");
-            }
-            w.write_record(&fields)?;
+            write_csv_sample(&mut w, &mut fields, s)?;
             n += 1;
             Ok(())
         })?;

@@ -61,6 +61,7 @@ fn request(db: &Path, rig: RigChoice, seed: u64, duration_s: f64) -> TestRequest
         live: None,
         tuning: None,
         operator: "link-test".into(),
+        frame: None,
     }
 }
 

@@ -6,6 +6,7 @@
 //! safety (`safety`), the hardware link (`link`), the live view (`live`),
 //! identification and tuning (`identify`), fatigue's amplitude control
 //! (`fatigue`),
+//! the central PostgreSQL store (`central`, against a real server),
 //! and hostile input (`hostile`, `fuzz`). `common` holds the command
 //! helper and the counting allocator.
 
@@ -14,6 +15,7 @@ mod common;
 mod analysis_sim;
 mod analyze;
 mod campaign;
+mod central;
 mod cli;
 mod concurrency;
 mod core;

@@ -1,0 +1,519 @@
+//! `sync`: copies the ended tests of a frame's SQLite record to the central
+//! store, one PostgreSQL transaction per test.
+//!
+//! Why it never loses or duplicates: a test is keyed centrally by its UUID
+//! (`test_identity`, migration 0008). Tests already there are skipped; a
+//! missing one is written, its `tests` row first with `ON CONFLICT DO
+//! NOTHING` (a concurrent sync of the same file sends it once), then all
+//! its rows, then committed. A sync killed at any point leaves an open
+//! transaction that the server rolls back when the connection drops, so a
+//! reader sees a test whole or not at all, and the next sync sends it.
+
+use postgres::binary_copy::BinaryCopyInWriter;
+use postgres::types::{ToSql, Type};
+use postgres::{Client, Transaction};
+use rusqlite::types::ValueRef;
+use serde::Serialize;
+
+use super::CentralError;
+use super::connect::{connect, migrate, redact_url};
+use crate::store::{Store, StoreError, TEST_COLUMNS};
+
+/// How a test went in one [`sync`].
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct SyncReport {
+    /// The server, its password redacted.
+    pub server: String,
+    /// Tests written to the central store by this sync.
+    pub sent: u64,
+    /// Tests already there.
+    pub skipped: u64,
+    /// Tests that could not be written (see `errors`); the next sync retries them.
+    pub failed: u64,
+    /// Samples written.
+    pub samples_sent: u64,
+    /// Corrections and tunings written for tests already central.
+    pub late_rows_sent: u64,
+    /// Ended tests of the local record.
+    pub local_ended: u64,
+    /// Tests still running locally (sent by a later sync).
+    pub local_running: u64,
+    /// One line per failed test (the server named by its redacted URL).
+    pub errors: Vec<String>,
+}
+
+/// The SQL type of a copied column.
+#[derive(Debug, Clone, Copy)]
+enum Kind {
+    Int,
+    Real,
+    Text,
+}
+
+/// One local table copied per test: the SQLite query (parameter 1: the
+/// local test id) and the central table with its columns after
+/// `test_uuid`, in the query's order.
+struct Table {
+    central: &'static str,
+    columns: &'static [(&'static str, Kind)],
+    local_sql: &'static str,
+    /// Written again for tests already central (rows added after a test
+    /// ended): `INSERT ... ON CONFLICT DO NOTHING`.
+    late: bool,
+}
+
+use Kind::{Int, Real, Text};
+
+const TABLES: &[Table] = &[
+    Table {
+        central: "results",
+        columns: &[
+            ("seq", Int),
+            ("name", Text),
+            ("value", Real),
+            ("unit", Text),
+        ],
+        local_sql: "SELECT row_number() OVER (ORDER BY rowid) - 1, name, value, unit \
+                    FROM results WHERE test_id = ?1 ORDER BY rowid",
+        late: false,
+    },
+    Table {
+        central: "events",
+        columns: &[
+            ("seq", Int),
+            ("tick", Int),
+            ("t_s", Real),
+            ("kind", Text),
+            ("detail", Text),
+        ],
+        local_sql: "SELECT seq, tick, t_s, kind, detail FROM events WHERE test_id = ?1 ORDER BY seq",
+        late: false,
+    },
+    Table {
+        central: "cycles",
+        columns: &[
+            ("cycle", Int),
+            ("t_end_s", Real),
+            ("peak_kn", Real),
+            ("valley_kn", Real),
+            ("demand_peak_kn", Real),
+            ("demand_valley_kn", Real),
+            ("peak_error_kn", Real),
+            ("valley_error_kn", Real),
+            ("ise_v2s", Real),
+            ("stiffness_n_per_mm", Real),
+        ],
+        local_sql: "SELECT cycle, t_end_s, peak_kn, valley_kn, demand_peak_kn, demand_valley_kn, \
+                    peak_error_kn, valley_error_kn, ise_v2s, stiffness_n_per_mm \
+                    FROM cycles WHERE test_id = ?1 ORDER BY cycle",
+        late: false,
+    },
+    Table {
+        central: "decimation",
+        columns: &[
+            ("first_tick", Int),
+            ("last_tick", Int),
+            ("factor", Int),
+            ("rows_kept", Int),
+            ("rows_skipped", Int),
+        ],
+        local_sql: "SELECT first_tick, last_tick, factor, rows_kept, rows_skipped \
+                    FROM decimation WHERE test_id = ?1 ORDER BY first_tick",
+        late: false,
+    },
+    Table {
+        central: "campaign_tests",
+        columns: &[
+            ("run_id", Int),
+            ("campaign", Text),
+            ("created", Text),
+            ("idx", Int),
+            ("label", Text),
+        ],
+        local_sql: "SELECT run_id, campaign, created, idx, label FROM campaign_tests \
+                    WHERE test_id = ?1 ORDER BY run_id, idx",
+        // A campaign's rows are written after its tests end.
+        late: true,
+    },
+    Table {
+        central: "test_calibrations",
+        columns: &[
+            ("channel", Text),
+            ("calibration_id", Int),
+            ("class", Real),
+            ("verified", Text),
+            ("due", Text),
+            ("certificate", Text),
+            ("state", Text),
+        ],
+        local_sql: "SELECT channel, calibration_id, class, verified, due, certificate, state \
+                    FROM test_calibrations WHERE test_id = ?1 ORDER BY channel",
+        late: false,
+    },
+    Table {
+        central: "seals",
+        columns: &[
+            ("seq", Int),
+            ("created", Text),
+            ("algorithm", Text),
+            ("definitions_sha256", Text),
+            ("samples_sha256", Text),
+            ("results_sha256", Text),
+            ("events_sha256", Text),
+            ("cycles_sha256", Text),
+            ("prev_seal", Text),
+            ("seal", Text),
+        ],
+        local_sql: "SELECT seq, created, algorithm, definitions_sha256, samples_sha256, \
+                    results_sha256, events_sha256, cycles_sha256, prev_seal, seal \
+                    FROM seals WHERE test_id = ?1",
+        late: true,
+    },
+    Table {
+        central: "corrections",
+        columns: &[
+            ("local_id", Int),
+            ("created", Text),
+            ("operator", Text),
+            ("target", Text),
+            ("old_value", Text),
+            ("new_value", Text),
+            ("reason", Text),
+            ("prev_hash", Text),
+            ("hash", Text),
+        ],
+        local_sql: "SELECT id, created, operator, target, old_value, new_value, reason, \
+                    prev_hash, hash FROM corrections WHERE test_id = ?1 ORDER BY id",
+        late: true,
+    },
+    Table {
+        central: "identifications",
+        columns: &[
+            ("local_id", Int),
+            ("created", Text),
+            ("specimen", Text),
+            ("rig", Text),
+            ("seed", Int),
+            ("b0", Real),
+            ("a1", Real),
+            ("a0", Real),
+            ("dc_gain", Real),
+            ("fit_pct", Real),
+            ("report_json", Text),
+        ],
+        local_sql: "SELECT id, created, specimen, rig, seed, b0, a1, a0, dc_gain, fit_pct, \
+                    report_json FROM identifications WHERE test_id = ?1",
+        late: true,
+    },
+    // After identifications: a tuning names its identification's test.
+    Table {
+        central: "tunings",
+        columns: &[
+            ("local_id", Int),
+            ("created", Text),
+            ("specimen", Text),
+            ("rig", Text),
+            ("rule", Text),
+            ("kp", Real),
+            ("ki", Real),
+            ("report_json", Text),
+        ],
+        local_sql: "SELECT t.id, t.created, t.specimen, t.rig, t.rule, t.kp, t.ki, t.report_json \
+                    FROM tunings t JOIN identifications i ON i.id = t.identification_id \
+                    WHERE i.test_id = ?1 ORDER BY t.id",
+        late: true,
+    },
+];
+
+/// The kinds of [`TEST_COLUMNS`], in order.
+const TEST_KINDS: [Kind; 26] = [
+    Int, Text, Text, Text, Text, Text, Text, Text, Text, Int, Text, Text, Text, Text, Text, Text,
+    Int, Real, Text, Text, Text, Text, Text, Text, Text, Text,
+];
+
+type Param = Box<dyn ToSql + Sync>;
+
+/// Maps a client error of statement `op` (the server is named once, by the caller).
+fn stmt_err(op: &'static str) -> impl Fn(postgres::Error) -> CentralError {
+    move |source| CentralError::Statement { op, source }
+}
+
+/// A SQLite value as the parameter of a `kind` column (NULL stays NULL).
+fn param(v: ValueRef<'_>, kind: Kind) -> rusqlite::Result<Param> {
+    let bad = || {
+        rusqlite::Error::FromSqlConversionFailure(
+            0,
+            v.data_type(),
+            format!("unexpected {:?} for a {kind:?} column", v.data_type()).into(),
+        )
+    };
+    Ok(match (kind, v) {
+        (_, ValueRef::Null) => match kind {
+            Int => Box::new(None::<i64>),
+            Real => Box::new(None::<f64>),
+            Text => Box::new(None::<String>),
+        },
+        (Int, ValueRef::Integer(i)) => Box::new(i),
+        (Real, ValueRef::Real(f)) => Box::new(f),
+        (Real, ValueRef::Integer(i)) => Box::new(i as f64),
+        (Text, ValueRef::Text(t)) => Box::new(String::from_utf8_lossy(t).into_owned()),
+        _ => return Err(bad()),
+    })
+}
+
+/// The rows of `sql` (parameter: `id`) as parameters of `kinds`.
+fn local_rows(
+    store: &Store,
+    sql: &str,
+    id: i64,
+    kinds: &[Kind],
+) -> Result<Vec<Vec<Param>>, StoreError> {
+    let ctx = |source| StoreError::classify(&store.path, "read for sync", source);
+    let mut stmt = store.conn.prepare_cached(sql).map_err(ctx)?;
+    let mut rows = stmt.query([id]).map_err(ctx)?;
+    let mut out = Vec::new();
+    while let Some(r) = rows.next().map_err(ctx)? {
+        let mut row = Vec::with_capacity(kinds.len());
+        for (i, k) in kinds.iter().enumerate() {
+            row.push(param(r.get_ref(i).map_err(ctx)?, *k).map_err(ctx)?);
+        }
+        out.push(row);
+    }
+    Ok(out)
+}
+
+/// One ended local test: id, uuid, frame.
+struct LocalTest {
+    id: i64,
+    uuid: uuid::Uuid,
+    frame: String,
+}
+
+/// Pushes every ended test of `store` that the central store at `url`
+/// lacks. Tests recorded before frames (frame '') go under `frame`.
+/// A failure to connect or migrate is an error; a test that fails is
+/// counted in `failed` with its message and retried by the next sync.
+pub fn sync(store: &Store, url: &str, frame: &str) -> Result<SyncReport, CentralError> {
+    let mut client = connect(url)?;
+    migrate(&mut client, url)?;
+    let mut report = SyncReport {
+        server: redact_url(url),
+        ..SyncReport::default()
+    };
+    let (tests, running) = local_tests(store)?;
+    report.local_ended = tests.len() as u64;
+    report.local_running = running;
+    let uuids: Vec<uuid::Uuid> = tests.iter().map(|t| t.uuid).collect();
+    let central: std::collections::HashSet<uuid::Uuid> = client
+        .query("SELECT uuid FROM tests WHERE uuid = ANY($1)", &[&uuids])
+        .map_err(|e| CentralError::sql(url, "list central tests", e))?
+        .iter()
+        .map(|r| r.get(0))
+        .collect();
+    let mut present = Vec::new();
+    for t in &tests {
+        if central.contains(&t.uuid) {
+            report.skipped += 1;
+            present.push(t);
+            continue;
+        }
+        let frame = if t.frame.is_empty() { frame } else { &t.frame };
+        match push_test(store, &mut client, t, frame) {
+            Ok(Some(samples)) => {
+                report.sent += 1;
+                report.samples_sent += samples;
+            }
+            Ok(None) => {
+                report.skipped += 1;
+                present.push(t);
+            }
+            Err(e) => {
+                report.failed += 1;
+                report
+                    .errors
+                    .push(format!("test {} ({}): {e}", t.id, t.uuid));
+                if client.is_closed() {
+                    report.errors.push(format!(
+                        "the connection to {} closed; the remaining tests wait for the next sync",
+                        redact_url(url)
+                    ));
+                    let done = report.sent + report.skipped + report.failed;
+                    report.failed += report.local_ended - done;
+                    return Ok(report);
+                }
+            }
+        }
+    }
+    match push_late(store, &mut client, &present) {
+        Ok(n) => report.late_rows_sent = n,
+        Err(e) => report.errors.push(format!("late rows: {e}")),
+    }
+    Ok(report)
+}
+
+/// The ended local tests, oldest first, and the count still running.
+fn local_tests(store: &Store) -> Result<(Vec<LocalTest>, u64), CentralError> {
+    let ctx = |source| StoreError::classify(&store.path, "list tests for sync", source);
+    let mut stmt = store
+        .conn
+        .prepare(
+            "SELECT t.id, i.uuid, i.frame, t.status FROM tests t \
+             JOIN test_identity i ON i.test_id = t.id ORDER BY t.id",
+        )
+        .map_err(ctx)?;
+    let mut rows = stmt.query([]).map_err(ctx)?;
+    let (mut out, mut running) = (Vec::new(), 0);
+    while let Some(r) = rows.next().map_err(ctx)? {
+        let id: i64 = r.get(0).map_err(ctx)?;
+        let status: String = r.get(3).map_err(ctx)?;
+        if status == "running" || store.judged_dead.contains(&id) {
+            running += 1;
+            continue;
+        }
+        let text: String = r.get(1).map_err(ctx)?;
+        let uuid = uuid::Uuid::parse_str(&text)
+            .map_err(|e| CentralError::Lookup(format!("test {id}: bad uuid {text:?}: {e}")))?;
+        out.push(LocalTest {
+            id,
+            uuid,
+            frame: r.get(2).map_err(ctx)?,
+        });
+    }
+    Ok((out, running))
+}
+
+/// Writes test `t` and all its rows in one transaction. `Ok(None)`: it was
+/// already there (another sync sent it meanwhile). Returns the samples sent.
+fn push_test(
+    store: &Store,
+    client: &mut Client,
+    t: &LocalTest,
+    frame: &str,
+) -> Result<Option<u64>, CentralError> {
+    let mut head = local_rows(
+        store,
+        &format!("SELECT {TEST_COLUMNS} FROM tests WHERE id = ?1"),
+        t.id,
+        &TEST_KINDS,
+    )?;
+    let Some(mut head) = head.pop() else {
+        return Err(CentralError::Lookup(format!("test {} vanished", t.id)));
+    };
+    let mut tx = client.transaction().map_err(stmt_err("begin"))?;
+    let columns = TEST_COLUMNS.replacen("id,", "local_id,", 1);
+    let placeholders: Vec<String> = (1..=TEST_KINDS.len() + 2)
+        .map(|i| format!("${i}"))
+        .collect();
+    let sql = format!(
+        "INSERT INTO tests (uuid, frame, {columns}) VALUES ({}) ON CONFLICT (uuid) DO NOTHING",
+        placeholders.join(", ")
+    );
+    head.insert(0, Box::new(frame.to_string()));
+    head.insert(0, Box::new(t.uuid));
+    let refs: Vec<&(dyn ToSql + Sync)> = head.iter().map(|b| b.as_ref()).collect();
+    if tx
+        .execute(sql.as_str(), &refs)
+        .map_err(stmt_err("insert test"))?
+        == 0
+    {
+        return Ok(None);
+    }
+    let samples = copy_samples(store, &mut tx, t)?;
+    for table in TABLES {
+        copy_table(store, &mut tx, t, table)?;
+    }
+    tx.commit().map_err(stmt_err("commit test"))?;
+    Ok(Some(samples))
+}
+
+/// The samples of `t` by binary COPY, straight from the SQLite cursor
+/// (no per-row allocation).
+fn copy_samples(
+    store: &Store,
+    tx: &mut Transaction<'_>,
+    t: &LocalTest,
+) -> Result<u64, CentralError> {
+    let mut types = vec![Type::UUID, Type::INT8];
+    types.extend([Type::FLOAT8; 11]);
+    let sink = tx
+        .copy_in(&format!(
+            "COPY samples (test_uuid, {}) FROM STDIN BINARY",
+            crate::store::CSV_HEADER.join(", ")
+        ))
+        .map_err(stmt_err("copy samples"))?;
+    let mut w = BinaryCopyInWriter::new(sink, &types);
+    let ctx = |source| StoreError::classify(&store.path, "read samples for sync", source);
+    let mut stmt = store
+        .conn
+        .prepare_cached(crate::store::samples::sample_select_sql())
+        .map_err(ctx)?;
+    let mut rows = stmt.query([t.id]).map_err(ctx)?;
+    let mut n = 0u64;
+    while let Some(r) = rows.next().map_err(ctx)? {
+        let s = crate::store::samples::sample_from_row(r).map_err(ctx)?;
+        let tick = s.tick as i64;
+        let v = crate::store::samples::sample_reals(&s);
+        let row: [&(dyn ToSql + Sync); 13] = [
+            &t.uuid, &tick, &v[0], &v[1], &v[2], &v[3], &v[4], &v[5], &v[6], &v[7], &v[8], &v[9],
+            &v[10],
+        ];
+        w.write(&row).map_err(stmt_err("copy samples"))?;
+        n += 1;
+    }
+    w.finish().map_err(stmt_err("finish copy of samples"))?;
+    Ok(n)
+}
+
+/// The rows of `table` for `t`, inserted in `tx` (`late`: skipping rows already there).
+fn copy_table(
+    store: &Store,
+    tx: &mut Transaction<'_>,
+    t: &LocalTest,
+    table: &Table,
+) -> Result<u64, CentralError> {
+    let kinds: Vec<Kind> = table.columns.iter().map(|c| c.1).collect();
+    let rows = local_rows(store, table.local_sql, t.id, &kinds)?;
+    if rows.is_empty() {
+        return Ok(0);
+    }
+    let names: Vec<&str> = table.columns.iter().map(|c| c.0).collect();
+    let placeholders: Vec<String> = (1..=names.len() + 1).map(|i| format!("${i}")).collect();
+    let sql = format!(
+        "INSERT INTO {} (test_uuid, {}) VALUES ({}){}",
+        table.central,
+        names.join(", "),
+        placeholders.join(", "),
+        if table.late {
+            " ON CONFLICT DO NOTHING"
+        } else {
+            ""
+        }
+    );
+    let stmt = tx.prepare(&sql).map_err(stmt_err("prepare insert"))?;
+    let mut n = 0;
+    for row in &rows {
+        let mut refs: Vec<&(dyn ToSql + Sync)> = Vec::with_capacity(row.len() + 1);
+        refs.push(&t.uuid);
+        refs.extend(row.iter().map(|b| b.as_ref()));
+        n += tx.execute(&stmt, &refs).map_err(stmt_err("insert rows"))?;
+    }
+    Ok(n)
+}
+
+/// Rows added locally after a test ended (campaign rows, corrections,
+/// tunings, ...) for tests already central, in one transaction.
+fn push_late(
+    store: &Store,
+    client: &mut Client,
+    present: &[&LocalTest],
+) -> Result<u64, CentralError> {
+    let mut tx = client.transaction().map_err(stmt_err("begin"))?;
+    let mut n = 0;
+    for t in present {
+        for table in TABLES.iter().filter(|t| t.late) {
+            n += copy_table(store, &mut tx, t, table)?;
+        }
+    }
+    tx.commit().map_err(stmt_err("commit late rows"))?;
+    Ok(n)
+}

@@ -1,0 +1,638 @@
+//! The lab's central PostgreSQL store (issue 19), against a real server:
+//! two frames into one store, idempotent and resumable sync (SIGKILL at
+//! random points), a server that is down, secrets that never show, a
+//! newer central schema refused, read-only `sql`.
+//!
+//! The server is `SERVOTEST_TEST_PG_URL` (a superuser's URL; `.ci/run`
+//! starts a private cluster with `scripts/pg-test-cluster` and exports
+//! it). Each test makes its own database on it. Without the variable the
+//! tests print a notice and pass, except under `CI=true`, where they fail.
+
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+
+use rand::{Rng, SeedableRng};
+
+use crate::common;
+
+/// The server's URL, or `None` (with a notice) outside CI.
+fn server() -> Option<String> {
+    match std::env::var("SERVOTEST_TEST_PG_URL") {
+        Ok(u) if !u.trim().is_empty() => Some(u.trim().to_string()),
+        _ => {
+            assert!(
+                std::env::var("CI").as_deref() != Ok("true"),
+                "CI=true but SERVOTEST_TEST_PG_URL is not set: .ci/run must start PostgreSQL"
+            );
+            eprintln!(
+                "note: SERVOTEST_TEST_PG_URL is not set: skipping this PostgreSQL test \
+                 (see README, `scripts/pg-test-cluster`)"
+            );
+            None
+        }
+    }
+}
+
+/// `base` with its database replaced by `db`.
+fn with_db(base: &str, db: &str) -> String {
+    let (head, query) = base
+        .split_once('?')
+        .map_or((base, None), |(h, q)| (h, Some(q)));
+    let scheme_end = head.find("://").expect("URL") + 3;
+    let head = match head[scheme_end..].find('/') {
+        Some(i) => &head[..scheme_end + i],
+        None => head,
+    };
+    match query {
+        Some(q) => format!("{head}/{db}?{q}"),
+        None => format!("{head}/{db}"),
+    }
+}
+
+/// A fresh, empty database `st19_NAME` on the server; its URL.
+fn fresh_db(base: &str, name: &str) -> String {
+    let db = format!("st19_{name}");
+    let mut c = postgres::Client::connect(base, postgres::NoTls).expect("connect to test server");
+    c.batch_execute(&format!("DROP DATABASE IF EXISTS {db} WITH (FORCE)"))
+        .unwrap();
+    c.batch_execute(&format!("CREATE DATABASE {db}")).unwrap();
+    with_db(base, &db)
+}
+
+fn client(url: &str) -> postgres::Client {
+    postgres::Client::connect(url, postgres::NoTls).unwrap()
+}
+
+fn sync(db: &Path, url: &str, extra: &[&str]) -> Output {
+    common::bin()
+        .args(["sync", "--json", "--to", url, "--db"])
+        .arg(db)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+fn sync_json(db: &Path, url: &str) -> serde_json::Value {
+    let o = sync(db, url, &[]);
+    assert!(
+        o.status.success(),
+        "sync: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    common::json(&o)
+}
+
+/// A short run on `db` for `frame`.
+fn run(db: &Path, frame: &str, procedure: &str, controller: &str, sets: &[&str]) -> Output {
+    let o = common::run_command(
+        db,
+        procedure,
+        "al-d10",
+        controller,
+        &["--frame", frame, "--json"],
+        sets,
+    )
+    .output()
+    .unwrap();
+    assert!(
+        matches!(o.status.code(), Some(0 | 3)),
+        "run: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}
+
+/// Tables copied, with the local and central column naming the test.
+const TABLES: [&str; 12] = [
+    "tests",
+    "samples",
+    "results",
+    "events",
+    "cycles",
+    "decimation",
+    "campaign_tests",
+    "test_calibrations",
+    "seals",
+    "corrections",
+    "identifications",
+    "tunings",
+];
+
+fn local_count(db: &Path, table: &str) -> i64 {
+    common::sql1(db, &format!("SELECT count(*) FROM {table}"))
+        .parse()
+        .unwrap()
+}
+
+fn central_count(url: &str, table: &str) -> i64 {
+    client(url)
+        .query_one(&format!("SELECT count(*) FROM {table}"), &[])
+        .unwrap()
+        .get(0)
+}
+
+/// Frame A: two runs and a two-test campaign; frame B: two runs.
+fn two_frames(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf) {
+    let a = dir.join("frame-a.sqlite");
+    let b = dir.join("frame-b.sqlite");
+    run(&a, "frame-a", "elastic", "pi", &["cycles=1"]);
+    run(
+        &a,
+        "frame-a",
+        "elastic",
+        "mcs",
+        &["cycles=1", "waveform=sine"],
+    );
+    let camp = dir.join("c19.toml");
+    std::fs::write(
+        &camp,
+        "name = \"c19\"\ndescription = \"two short runs\"\nsource = \"test\"\nrig = \"nominal\"\n\
+         [[run]]\nlabel = \"one\"\nprocedure = \"elastic\"\nspecimens = [\"al-d10\"]\n\
+         sets = [\"cycles=1\"]\nseed = 3\n",
+    )
+    .unwrap();
+    let o = common::bin()
+        .args(["campaign"])
+        .arg(&camp)
+        .args(["--frame", "frame-a", "--jobs", "1", "--json", "--db"])
+        .arg(&a)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "campaign: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    run(
+        &b,
+        "frame-b",
+        "elastic",
+        "pi",
+        &["cycles=1", "waveform=sine"],
+    );
+    run(&b, "frame-b", "elastic", "pi", &["cycles=1"]);
+    (a, b)
+}
+
+#[test]
+fn two_frames_sync_to_one_store_idempotently_and_export_identically() {
+    let Some(base) = server() else { return };
+    let url = fresh_db(&base, "two_frames");
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = two_frames(dir.path());
+    assert!(
+        local_count(&a, "campaign_tests") >= 2,
+        "the campaign recorded its tests"
+    );
+
+    let ra = sync_json(&a, &url);
+    let rb = sync_json(&b, &url);
+    assert_eq!(ra["sent"], local_count(&a, "tests"));
+    assert_eq!(rb["sent"], 2);
+    assert_eq!(
+        (ra["failed"].as_u64(), rb["failed"].as_u64()),
+        (Some(0), Some(0))
+    );
+    for table in TABLES {
+        assert_eq!(
+            central_count(&url, table),
+            local_count(&a, table) + local_count(&b, table),
+            "rows of {table}"
+        );
+    }
+    assert!(central_count(&url, "samples") > 0);
+
+    // Idempotent: nothing more the second time.
+    for db in [&a, &b] {
+        let again = sync_json(db, &url);
+        assert_eq!(again["sent"], 0);
+        assert_eq!(again["skipped"], local_count(db, "tests"));
+        assert_eq!(again["late_rows_sent"], 0);
+    }
+    assert_eq!(
+        central_count(&url, "tests"),
+        local_count(&a, "tests") + local_count(&b, "tests")
+    );
+
+    // results across frames, with their frame ids; --frame filters.
+    let o = common::bin()
+        .args(["results", "--json", "--db", &url])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let list = common::json(&o);
+    let frames: Vec<&str> = list
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t["frame"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        frames.iter().filter(|f| **f == "frame-a").count() as i64,
+        local_count(&a, "tests")
+    );
+    assert_eq!(frames.iter().filter(|f| **f == "frame-b").count(), 2);
+    let o = common::bin()
+        .args(["results", "--json", "--frame", "frame-b", "--db", &url])
+        .output()
+        .unwrap();
+    assert_eq!(common::json(&o).as_array().unwrap().len(), 2);
+
+    // export from the central store is byte-identical to the frame's.
+    for (db, frame) in [(&a, "frame-a"), (&b, "frame-b")] {
+        let local = dir.path().join(format!("{frame}-local.csv"));
+        let central = dir.path().join(format!("{frame}-central.csv"));
+        let o = common::bin()
+            .args(["export", "2", "--csv"])
+            .arg(&local)
+            .arg("--db")
+            .arg(db)
+            .output()
+            .unwrap();
+        assert!(o.status.success());
+        let o = common::bin()
+            .args(["export", "2", "--frame", frame, "--db", &url, "--csv"])
+            .arg(&central)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let (l, c) = (
+            std::fs::read(&local).unwrap(),
+            std::fs::read(&central).unwrap(),
+        );
+        assert!(l.len() > 1000);
+        assert!(
+            l == c,
+            "central export of {frame} test 2 differs from the frame's"
+        );
+    }
+    // Test 1 exists on both frames: without --frame the id is ambiguous.
+    let o = common::bin()
+        .args(["show", "1", "--db", &url])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--frame"));
+
+    // show from the central store matches the frame's show, but for nothing.
+    let local = common::json(
+        &common::bin()
+            .args(["show", "1", "--json", "--db"])
+            .arg(&b)
+            .output()
+            .unwrap(),
+    );
+    let o = common::bin()
+        .args(["show", "1", "--json", "--frame", "frame-b", "--db", &url])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(common::json(&o), local);
+}
+
+#[test]
+fn sync_killed_at_ten_random_points_leaves_exactly_one_copy() {
+    let Some(base) = server() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("frame.sqlite");
+    for (i, sets) in [["cycles=3"], ["cycles=2"], ["cycles=3"], ["cycles=2"]]
+        .iter()
+        .enumerate()
+    {
+        let c = if i % 2 == 0 { "pi" } else { "mcs" };
+        run(&db, "frame-k", "elastic", c, sets);
+    }
+    let n_tests = local_count(&db, "tests");
+    // The span of one whole sync, measured on a scratch database, sets the
+    // range of the kill points (the assertions below do not depend on it).
+    let scratch = fresh_db(&base, "kill_scratch");
+    let t0 = std::time::Instant::now();
+    sync_json(&db, &scratch);
+    let span_ms = (t0.elapsed().as_millis() as u64).max(20);
+
+    let url = fresh_db(&base, "kill");
+    let uuids: Vec<(String, i64)> = (1..=n_tests)
+        .map(|id| {
+            let u = common::sql1(
+                &db,
+                &format!("SELECT uuid FROM test_identity WHERE test_id = {id}"),
+            );
+            let n: i64 = common::sql1(
+                &db,
+                &format!("SELECT count(*) FROM samples WHERE test_id = {id}"),
+            )
+            .parse()
+            .unwrap();
+            (u, n)
+        })
+        .collect();
+    // No test is ever seen with part of its samples.
+    let whole = |url: &str| {
+        let mut c = client(url);
+        for (u, n) in &uuids {
+            let u = uuid::Uuid::parse_str(u).unwrap();
+            let row = c
+                .query_one(
+                    "SELECT (SELECT count(*) FROM tests WHERE uuid = $1), \
+                     (SELECT count(*) FROM samples WHERE test_uuid = $1)",
+                    &[&u],
+                )
+                .unwrap();
+            let (t, s): (i64, i64) = (row.get(0), row.get(1));
+            assert!(
+                t == 0 && s == 0 || t == 1 && s == *n,
+                "test {u}: {t} rows, {s} of {n} samples"
+            );
+        }
+    };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(19);
+    for _ in 0..10 {
+        let mut child = common::bin()
+            .args(["sync", "--json", "--to", &url, "--db"])
+            .arg(&db)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let wait_ms = rng.gen_range(0..span_ms * 3 / 2);
+        std::thread::sleep(std::time::Duration::from_millis(wait_ms));
+        let _ = Command::new("kill")
+            .args(["-KILL", &child.id().to_string()])
+            .status();
+        let _ = child.wait();
+        whole(&url);
+        // The rerun completes.
+        let r = sync_json(&db, &url);
+        assert_eq!(r["failed"], 0);
+        assert_eq!(central_count(&url, "tests"), n_tests);
+        whole(&url);
+        // Start the next round from an empty store again, half of the time,
+        // so kills land in the first tests too.
+        if rng.gen_bool(0.5) {
+            client(&url).batch_execute("DELETE FROM tests").unwrap();
+        }
+    }
+    sync_json(&db, &url);
+    for table in TABLES {
+        assert_eq!(
+            central_count(&url, table),
+            local_count(&db, table),
+            "rows of {table}"
+        );
+    }
+}
+
+/// A port on 127.0.0.1 where nothing listens.
+fn dead_port() -> u16 {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    l.local_addr().unwrap().port()
+}
+
+#[test]
+fn server_down_run_completes_locally_and_next_sync_catches_up() {
+    let Some(base) = server() else { return };
+    let url = fresh_db(&base, "down");
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("frame.sqlite");
+    let down = format!(
+        "postgresql://servotest:downsecret19@127.0.0.1:{}/lab",
+        dead_port()
+    );
+    let o = common::run_command(
+        &db,
+        "elastic",
+        "al-d10",
+        "pi",
+        &["--frame", "frame-d", "--sync-to", &down],
+        &["cycles=1"],
+    )
+    .output()
+    .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert_eq!(
+        err.matches("warning: the test is recorded locally").count(),
+        1,
+        "{err}"
+    );
+    assert!(
+        !err.contains("downsecret19")
+            && !String::from_utf8_lossy(&o.stdout).contains("downsecret19")
+    );
+    assert_eq!(local_count(&db, "tests"), 1);
+    let r = sync_json(&db, &url);
+    assert_eq!(
+        (r["sent"].as_u64(), r["failed"].as_u64()),
+        (Some(1), Some(0))
+    );
+    // And with the server up, run --sync-to sends the new test itself.
+    let o = common::run_command(
+        &db,
+        "elastic",
+        "al-d10",
+        "pi",
+        &["--frame", "frame-d", "--sync-to", &url],
+        &["cycles=1"],
+    )
+    .output()
+    .unwrap();
+    assert_eq!(o.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("1 sent"));
+    assert_eq!(central_count(&url, "tests"), 2);
+}
+
+#[test]
+fn the_password_appears_in_no_record_log_or_json() {
+    let Some(base) = server() else { return };
+    let url = fresh_db(&base, "secret");
+    let password = url
+        .split("://")
+        .nth(1)
+        .and_then(|r| r.split('@').next())
+        .and_then(|u| u.split(':').nth(1))
+        .expect("the test server's URL carries a password")
+        .to_string();
+    assert!(password.len() >= 8);
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("frame.sqlite");
+    let mut outputs = vec![
+        common::run_command(
+            &db,
+            "elastic",
+            "al-d10",
+            "pi",
+            &["--frame", "frame-s", "--json", "--sync-to", &url],
+            &["cycles=1"],
+        )
+        .output()
+        .unwrap(),
+    ];
+    outputs.push(sync(&db, &url, &[]));
+    outputs.push(
+        common::bin()
+            .args(["sync", "--to", &url, "--db"])
+            .arg(&db)
+            .output()
+            .unwrap(),
+    );
+    outputs.push(
+        common::bin()
+            .args(["results", "--json", "--db", &url])
+            .output()
+            .unwrap(),
+    );
+    outputs.push(
+        common::bin()
+            .args(["show", "1", "--json", "--db", &url])
+            .output()
+            .unwrap(),
+    );
+    outputs.push(
+        common::bin()
+            .args(["sql", "SELECT * FROM tests", "--db", &url])
+            .output()
+            .unwrap(),
+    );
+    // Failures name the server too: a missing database, a bad statement.
+    outputs.push(sync(&db, &with_db(&url, "st19_no_such_db"), &[]));
+    outputs.push(
+        common::bin()
+            .args(["sql", "SELEKT 1", "--db", &url])
+            .output()
+            .unwrap(),
+    );
+    outputs.push(
+        common::bin()
+            .args(["show", "99", "--db", &url])
+            .output()
+            .unwrap(),
+    );
+    for (i, o) in outputs.iter().enumerate() {
+        for text in [&o.stdout, &o.stderr] {
+            assert!(
+                !String::from_utf8_lossy(text).contains(&password),
+                "output {i} shows the password: {}",
+                String::from_utf8_lossy(text)
+            );
+        }
+    }
+    assert!(String::from_utf8_lossy(&outputs[6].stderr).contains(":***@"));
+    // The local record (file, WAL) and the central rows.
+    for entry in std::fs::read_dir(dir.path()).unwrap() {
+        let bytes = std::fs::read(entry.unwrap().path()).unwrap_or_default();
+        assert!(
+            !bytes
+                .windows(password.len())
+                .any(|w| w == password.as_bytes())
+        );
+    }
+    let dump: String = client(&url)
+        .query_one("SELECT string_agg(t::text, ' ') FROM tests t", &[])
+        .unwrap()
+        .get(0);
+    assert!(!dump.contains(&password));
+}
+
+#[test]
+fn a_newer_central_schema_is_refused_and_sql_is_read_only() {
+    let Some(base) = server() else { return };
+    let url = fresh_db(&base, "newer");
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("frame.sqlite");
+    run(&db, "frame-n", "elastic", "pi", &["cycles=1"]);
+    assert_eq!(sync_json(&db, &url)["sent"], 1);
+
+    for q in [
+        "DELETE FROM tests",
+        "SELECT 1; DELETE FROM tests",
+        "DROP TABLE samples",
+    ] {
+        let o = common::bin()
+            .args(["sql", q, "--db", &url])
+            .output()
+            .unwrap();
+        assert!(!o.status.success(), "{q} was allowed");
+    }
+    assert_eq!(central_count(&url, "tests"), 1);
+    let o = common::bin()
+        .args([
+            "sql",
+            "SELECT frame, count(*) FROM tests GROUP BY frame",
+            "--csv",
+            "--db",
+            &url,
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(
+        String::from_utf8_lossy(&o.stdout),
+        "frame,count\nframe-n,1\n"
+    );
+
+    let newer = servotest::store::CENTRAL_SCHEMA_VERSION + 1;
+    client(&url)
+        .execute(
+            "INSERT INTO servotest_migrations (version) VALUES ($1)",
+            &[&newer],
+        )
+        .unwrap();
+    let o = sync(&db, &url, &[]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains(&format!("schema version {newer}")) && err.contains("upgrade servotest"),
+        "{err}"
+    );
+    let o = common::bin()
+        .args(["results", "--db", &url])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+}
+
+/// Frame identity (no server needed): `--frame` over `SERVOTEST_FRAME`,
+/// a distinct UUID per test, shown by `results --json` and `show --json`,
+/// and frozen once written.
+#[test]
+fn every_test_carries_its_frame_and_a_unique_uuid() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("f.sqlite");
+    run(&db, "frame-x", "elastic", "pi", &["cycles=1"]);
+    let o = common::run_command(&db, "elastic", "al-d10", "pi", &[], &["cycles=1"])
+        .env("SERVOTEST_FRAME", "frame-env")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0));
+    let o = common::bin()
+        .args(["results", "--json", "--db"])
+        .arg(&db)
+        .output()
+        .unwrap();
+    let list = common::json(&o);
+    let list = list.as_array().unwrap();
+    assert_eq!(list[0]["frame"], "frame-x");
+    assert_eq!(list[1]["frame"], "frame-env");
+    let uuids: Vec<uuid::Uuid> = list
+        .iter()
+        .map(|t| uuid::Uuid::parse_str(t["uuid"].as_str().unwrap()).unwrap())
+        .collect();
+    assert_ne!(uuids[0], uuids[1]);
+    assert_eq!(uuids[0].get_version_num(), 4);
+    let show = common::json(
+        &common::bin()
+            .args(["show", "1", "--json", "--db"])
+            .arg(&db)
+            .output()
+            .unwrap(),
+    );
+    assert_eq!(show["uuid"], list[0]["uuid"]);
+    assert_eq!(show["frame"], "frame-x");
+    let conn = rusqlite::Connection::open(&db).unwrap();
+    let e = conn
+        .execute(
+            "UPDATE test_identity SET frame = 'other' WHERE test_id = 1",
+            [],
+        )
+        .unwrap_err();
+    assert!(e.to_string().contains("cannot be changed"), "{e}");
+}
