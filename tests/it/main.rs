@@ -7,6 +7,7 @@
 //! identification and tuning (`identify`), fatigue's amplitude control
 //! (`fatigue`), the actuator rig and its controllers against the digest's
 //! equations (`actuator`),
+//! the central PostgreSQL store (`central`, against a real server),
 //! and hostile input (`hostile`, `fuzz`). `common` holds the command
 //! helper and the counting allocator.
 
@@ -16,6 +17,7 @@ mod actuator;
 mod analysis_sim;
 mod analyze;
 mod campaign;
+mod central;
 mod cli;
 mod concurrency;
 mod core;
