@@ -1,5 +1,5 @@
 //! Throughput of whole pieces: the ch7 campaign (16 tests), a fatigue run on
-//! `esh` at 1 kHz (P+I and MCS), the nominal MCS loop alone, and the
+//! `esh` at 1 kHz (P+I and MCS; MCS also with the old RK4 integrator), the nominal MCS loop alone, and the
 //! analysis of a 10^6-sample record. Recorder ingest into SQLite is in
 //! `benches/recorder.rs`.
 //!
@@ -15,7 +15,7 @@ use servotest::control::{AnyController, Controller, Mcs, McsSettings, Pi};
 use servotest::exec::{NullSink, RunOptions, run_test};
 use servotest::procedure::{self, Demand};
 use servotest::record::Sample;
-use servotest::rig::{EshParams, EshRig, NominalRig, Rig};
+use servotest::rig::{EshParams, EshRig, Integrator, NominalRig, Rig};
 use servotest::store::Store;
 
 fn bench(c: &mut Criterion) {
@@ -53,15 +53,24 @@ fn bench(c: &mut Criterion) {
         })
     });
     // The fatigue procedure on esh at 1 kHz, 10 Hz: 10 000 cycles = 10^6 ticks
-    // through the executive (per-cycle rows, no recording).
+    // through the executive (per-cycle rows, no recording). The default
+    // (exponential) integrator, and MCS with the old RK4 side by side.
     let fatigue = procedure::load("fatigue", Path::new("procedures"), &["cycles=10000".into()])
         .unwrap()
         .procedure;
     g.throughput(Throughput::Elements(1_000_000));
-    for kind in ["pi", "mcs"] {
-        g.bench_function(format!("esh-fatigue-1kHz-1e6-ticks-{kind}"), |b| {
+    for (kind, integrator, suffix) in [
+        ("pi", Integrator::Exponential, ""),
+        ("mcs", Integrator::Exponential, ""),
+        ("mcs", Integrator::Rk4, "-rk4"),
+    ] {
+        g.bench_function(format!("esh-fatigue-1kHz-1e6-ticks-{kind}{suffix}"), |b| {
             b.iter(|| {
-                let mut rig = EshRig::new(EshParams::default(), &spec, 0.001, 1).unwrap();
+                let params = EshParams {
+                    integrator,
+                    ..Default::default()
+                };
+                let mut rig = EshRig::new(params, &spec, 0.001, 1).unwrap();
                 let mut ctrl = if kind == "pi" {
                     AnyController::Pi(Pi::new(fatigue.pi, 0.001))
                 } else {

@@ -1,12 +1,14 @@
 //! One control tick: the controller alone, the controller with `nominal`,
-//! and the controller with `esh` (50 Hz and 1 kHz control rates).
+//! and the controller with `esh` (50 Hz and 1 kHz control rates), with the
+//! default exponential integrator and, side by side, the old RK4 one
+//! (`esh-rk4-...`).
 
 use std::hint::black_box;
 use std::path::Path;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use servotest::control::{AnyController, Controller, Mcs, McsSettings, Pi, PiSettings};
-use servotest::rig::{EshParams, EshRig, NominalRig, Rig};
+use servotest::rig::{EshParams, EshRig, Integrator, NominalRig, Rig};
 
 fn controllers() -> Vec<(&'static str, AnyController)> {
     vec![
@@ -76,7 +78,12 @@ fn bench(c: &mut Criterion) {
             })
         });
     }
-    for (dt, label) in [(0.02, "50Hz"), (0.001, "1kHz")] {
+    for (integrator, tag, dt, label) in [
+        (Integrator::Exponential, "esh", 0.02, "50Hz"),
+        (Integrator::Exponential, "esh", 0.001, "1kHz"),
+        (Integrator::Rk4, "esh-rk4", 0.02, "50Hz"),
+        (Integrator::Rk4, "esh-rk4", 0.001, "1kHz"),
+    ] {
         for (name, ctrl) in controllers() {
             let mut ctrl = match ctrl {
                 AnyController::Mcs(m) => {
@@ -84,10 +91,14 @@ fn bench(c: &mut Criterion) {
                 }
                 AnyController::Pi(_) => AnyController::Pi(Pi::new(PiSettings::default(), dt)),
             };
-            let mut rig = EshRig::new(EshParams::default(), &spec, dt, 1).unwrap();
+            let params = EshParams {
+                integrator,
+                ..Default::default()
+            };
+            let mut rig = EshRig::new(params, &spec, dt, 1).unwrap();
             let period = (1.25 / dt) as u64;
             let mut k = 0u64;
-            g.bench_function(format!("esh-{label}/{name}"), |b| {
+            g.bench_function(format!("{tag}-{label}/{name}"), |b| {
                 b.iter(|| {
                     k += 1;
                     let r = if (k / period).is_multiple_of(2) {

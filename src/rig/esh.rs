@@ -31,29 +31,74 @@
 //! sqrt((K_h + k)/M) ~ 2400 rad/s for the aluminium 10 mm bar: the
 //! unmodelled dynamics of the reduced-order theory.
 //!
-//! Integration: classical fourth-order Runge-Kutta with `n` equal substeps per
-//! control interval, `n = ceil(D / max_substep_s)`. The resonance is about
-//! 2400 rad/s with al-d10 and 3070 rad/s with en24t-d10 (K_h = 98 kN/mm,
-//! M = 25 kg). With the default `max_substep_s` = 2.5e-4 s, w h is 0.6-0.77,
-//! well inside RK4's stability limit of 2.8. Halving the substep moves the
-//! load trace by at most 0.0024 % of full scale at 2e-4 s and 0.015 % at
-//! 4e-4 s (steel 10 mm, elastic-plastic P+I test: the worst case of
-//! `cargo run --release --example convergence`). The convergence test asks
-//! for 0.1 %. A 1 kHz loop then takes 4 substeps per tick, a 50 Hz loop 80.
-//! The material state is committed once per substep (return mapping from the
-//! committed state at every stage).
+//! Integration, two integrators (`integrator` in [`EshParams`]):
+//!
+//! * `exponential` (default): the exact exponential step of the linear part
+//!   plus the nonlinear remainder as an input ramped over the step
+//!   (exponential time differencing of order 2, Cox & Matthews, J. Comput.
+//!   Phys. 176 (2002), eq. 22, "ETD2RK"). The linear part is the model
+//!   linearised at zero load with the specimen's current elastic stiffness
+//!   (its damaged modulus, or its tangent while it flows plastically; zero
+//!   once broken): valve lag, the flow `K_q0 xv` with
+//!   `K_q0 = K_q sqrt(P_s / P_s,nom)`, leakage, piston, mass, damping and
+//!   the spring. Its discretisation (`rig::exponential`, Van Loan 1978) is
+//!   exact at any step, so the 2400-3070 rad/s resonance sets no stability
+//!   limit. What is left, the valve's square-root flow correction
+//!   `Q - K_q0 xv` and the specimen's departure from the linear spring
+//!   `k x - F(x)`, is evaluated at the start of the step and at a predicted
+//!   end, and enters as a first-order-hold input (a splitting: the linear
+//!   flow is exact, the square-root correction second-order). The matrices
+//!   are rebuilt when the stiffness the linearisation uses moves more than
+//!   [`RELINEARISE_FRACTION`] of the undamaged stiffness, so the remainder
+//!   stays small. Substeps: `ceil(D / exponential_max_substep_s)`, default
+//!   1e-3 s: one per tick of a 1 kHz loop, 20 per tick of a 50 Hz loop.
+//! * `rk4`: classical fourth-order Runge-Kutta with `n` equal substeps per
+//!   control interval, `n = ceil(D / max_substep_s)` (the only integrator
+//!   before issue 16, kept as the fine-step reference and for the bench). The
+//!   resonance is about 2400 rad/s with al-d10 and 3070 rad/s with
+//!   en24t-d10 (K_h = 98 kN/mm, M = 25 kg). With the default
+//!   `max_substep_s` = 2.5e-4 s, w h is 0.6-0.77, well inside RK4's
+//!   stability limit of 2.8; a 1 kHz loop takes 4 substeps per tick, a
+//!   50 Hz loop 80.
+//!
+//! Accuracy: `cargo run --release --example convergence` compares both
+//! against RK4 at 1/8 of its default substep; the convergence test asks for
+//! less than 0.1 % of full scale (docs/performance.md has the figures).
+//! The material state is committed once per substep (return mapping from
+//! the committed state at every stage).
 
-use nalgebra::{Complex, DMatrix};
+use nalgebra::{Complex, DMatrix, SMatrix, SVector};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
+use super::exponential::{self, LinearStep};
 use super::{
     CONVERTER_RANGE_V, EXTENSOMETER_MM_PER_V, LOAD_KN_PER_V, Reading, Rig, RigError,
     STROKE_MM_PER_V, quantise_12bit,
 };
 use crate::specimen::{MaterialLaw, MaterialState, Specimen};
+
+/// The exponential integrator rebuilds its linear part when the specimen
+/// stiffness it uses is off by more than this fraction of the undamaged
+/// elastic stiffness. Chosen, not sourced: 5 % keeps the explicitly treated
+/// remainder `(k_lin - k) x` small next to the linear spring (w h of the
+/// remainder below 0.3 at 1 ms even for en24t-d10), while a fatigue test
+/// rebuilds only ~10 times over its life and a tensile test a few times
+/// at yield.
+pub const RELINEARISE_FRACTION: f64 = 0.05;
+
+/// How `esh` integrates its equations over a control interval (module doc).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Integrator {
+    /// Exact step of the linear part, ETD2 for the remainder (default).
+    #[default]
+    Exponential,
+    /// Classical Runge-Kutta, fourth order.
+    Rk4,
+}
 
 /// Fast root of G_p's denominator s^2 + 110 s + 2000, rad/s (eq. 6.22).
 pub const GP_FAST_ROOT_RAD_S: f64 = 87.016;
@@ -100,8 +145,12 @@ pub struct EshParams {
     pub strain_noise_v: f64,
     /// Apply 12-bit ADC/DAC quantisation. Default true.
     pub quantise: bool,
-    /// Largest integration substep, s. Default 2.5e-4 (see module doc).
+    /// Integrator: `exponential` (default) or `rk4` (see module doc).
+    pub integrator: Integrator,
+    /// Largest RK4 substep, s. Default 2.5e-4 (see module doc).
     pub max_substep_s: f64,
+    /// Largest exponential-integrator substep, s. Default 1e-3 (module doc).
+    pub exponential_max_substep_s: f64,
 }
 
 impl Default for EshParams {
@@ -121,7 +170,9 @@ impl Default for EshParams {
             stroke_noise_v: 0.002,
             strain_noise_v: 0.002,
             quantise: true,
+            integrator: Integrator::Exponential,
             max_substep_s: 2.5e-4,
+            exponential_max_substep_s: 1e-3,
         }
     }
 }
@@ -184,6 +235,10 @@ pub struct EshRig {
     grip_m: f64,
     rng: ChaCha8Rng,
     t_s: f64,
+    /// Exponential integrator: the discretised linear part, and the
+    /// specimen stiffness (N/m) it was built with.
+    lin: Option<LinearStep>,
+    k_lin: f64,
 }
 
 impl EshRig {
@@ -196,9 +251,19 @@ impl EshRig {
     ) -> Result<EshRig, String> {
         let law = specimen.law().map_err(|e| e.to_string())?;
         let cal = params.calibrate();
-        let substeps = (interval_s / params.max_substep_s).ceil().max(1.0) as usize;
+        let max_h = match params.integrator {
+            Integrator::Exponential => params.exponential_max_substep_s,
+            Integrator::Rk4 => params.max_substep_s,
+        };
+        if !(max_h > 0.0 && max_h.is_finite()) {
+            return Err(format!(
+                "esh: the {:?} substep must be a positive number of seconds, got {max_h}",
+                params.integrator
+            ));
+        }
+        let substeps = (interval_s / max_h).ceil().max(1.0) as usize;
         let a = params.piston_area_mm2 * 1e-6;
-        Ok(EshRig {
+        let mut rig = EshRig {
             cal,
             law,
             mat: MaterialState::default(),
@@ -219,8 +284,14 @@ impl EshRig {
             grip_m: 0.0,
             rng: ChaCha8Rng::seed_from_u64(seed),
             t_s: 0.0,
+            lin: None,
+            k_lin: 0.0,
             params,
-        })
+        };
+        if rig.params.integrator == Integrator::Exponential {
+            rig.relinearise(rig.elastic_stiffness_n_per_m());
+        }
+        Ok(rig)
     }
 
     /// Specimen force (N) and extension (m) for piston displacement `x`,
@@ -281,6 +352,103 @@ impl EshRig {
             p: s.p + h / 6.0 * (k1.p + 2.0 * k2.p + 2.0 * k3.p + k4.p),
             x: s.x + h / 6.0 * (k1.x + 2.0 * k2.x + 2.0 * k3.x + k4.x),
             v: s.v + h / 6.0 * (k1.v + 2.0 * k2.v + 2.0 * k3.v + k4.v),
+        }
+    }
+
+    /// The specimen's stiffness as the piston sees it, N/m: its damaged
+    /// elastic modulus, in series with the frame when one is set; zero once
+    /// broken.
+    fn elastic_stiffness_n_per_m(&self) -> f64 {
+        if self.mat.fractured {
+            return 0.0;
+        }
+        let k = self.law.e_mpa * (1.0 - self.mat.damage) * self.spec_area_mm2 / self.length_m;
+        self.in_series(k)
+    }
+
+    fn in_series(&self, k_n_per_m: f64) -> f64 {
+        if self.kframe > 0.0 && k_n_per_m > 0.0 {
+            k_n_per_m * self.kframe / (k_n_per_m + self.kframe)
+        } else {
+            k_n_per_m
+        }
+    }
+
+    /// The stiffness of a bar flowing plastically, in its loading direction
+    /// (one-sided difference from the committed state), N/m.
+    fn plastic_stiffness_n_per_m(&self, eps: f64) -> f64 {
+        let n = (self.mat.stress_mpa - self.mat.x_mpa).signum();
+        let de = 1e-7 * n;
+        let (s1, _) = self.law.trial(&self.mat, eps + de);
+        let et = ((s1 - self.mat.stress_mpa) / de).max(0.0);
+        self.in_series(et * self.spec_area_mm2 / self.length_m)
+    }
+
+    /// Valve flow gain at zero load, m^3/s per volt.
+    fn kq0(&self) -> f64 {
+        self.cal.valve_gain_m3_per_s_v * (self.ps / self.ps_nom).sqrt()
+    }
+
+    /// Rebuilds the exponential integrator's linear part with spring `k_n_per_m`.
+    fn relinearise(&mut self, k_n_per_m: f64) {
+        let p = &self.params;
+        let m = p.moving_mass_kg;
+        let wv = p.valve_bandwidth_rad_s;
+        #[rustfmt::skip]
+        let a = SMatrix::<f64, { exponential::N }, { exponential::N }>::from_row_slice(&[
+            -wv, 0.0, 0.0, 0.0,
+            self.c_p * self.kq0(), -self.c_p * self.cal.leakage_m3_per_s_pa, 0.0, -self.c_p * self.area_m2,
+            0.0, 0.0, 0.0, 1.0,
+            0.0, self.area_m2 / m, -k_n_per_m / m, -p.damping_n_s_per_m / m,
+        ]);
+        // Inputs: command u (V), pressure remainder (Pa/s), acceleration remainder (m/s^2).
+        #[rustfmt::skip]
+        let b = SMatrix::<f64, { exponential::N }, { exponential::M }>::from_row_slice(&[
+            wv, 0.0, 0.0,
+            0.0, 1.0, 0.0,
+            0.0, 0.0, 0.0,
+            0.0, 0.0, 1.0,
+        ]);
+        self.lin = Some(LinearStep::new(&a, &b, self.h));
+        self.k_lin = k_n_per_m;
+    }
+
+    /// The exponential integrator's inputs at state `s`: the command, the
+    /// square-root flow's departure from `K_q0 xv` and the specimen's
+    /// departure from the linear spring.
+    #[inline]
+    fn inputs(&self, s: &State, u: f64) -> SVector<f64, { exponential::M }> {
+        let xv = s.xv.clamp(-CONVERTER_RANGE_V, CONVERTER_RANGE_V);
+        let dp = (self.ps - xv.signum() * s.p).max(0.0);
+        let q = self.cal.valve_gain_m3_per_s_v * xv * (dp / self.ps_nom).sqrt();
+        let (f, _) = self.specimen_force(s.x);
+        SVector::<f64, { exponential::M }>::new(
+            u,
+            self.c_p * (q - self.kq0() * s.xv),
+            (self.k_lin * s.x - f) / self.params.moving_mass_kg,
+        )
+    }
+
+    /// One exponential substep (ETD2RK: predictor with the inputs held,
+    /// corrector with them ramped to their value at the prediction).
+    #[inline]
+    fn exponential_step(&self, lin: &LinearStep, s: &State, u: f64) -> State {
+        let v = |s: &State| SVector::<f64, { exponential::N }>::new(s.xv, s.p, s.x, s.v);
+        let w0 = self.inputs(s, u);
+        let pred = lin.hold(&v(s), &w0);
+        let ps = State {
+            xv: pred[0],
+            p: pred[1],
+            x: pred[2],
+            v: pred[3],
+        };
+        let w1 = self.inputs(&ps, u);
+        let out = pred + lin.ramp(&(w1 - w0));
+        State {
+            xv: out[0],
+            p: out[1],
+            x: out[2],
+            v: out[3],
         }
     }
 
@@ -351,7 +519,10 @@ impl Rig for EshRig {
             u_v.clamp(-CONVERTER_RANGE_V, CONVERTER_RANGE_V)
         };
         for _ in 0..self.substeps {
-            let mut s = self.rk4(&self.st, u, self.h);
+            let mut s = match self.lin {
+                Some(ref lin) => self.exponential_step(lin, &self.st, u),
+                None => self.rk4(&self.st, u, self.h),
+            };
             if s.x.abs() > self.xlim {
                 s.x = s.x.clamp(-self.xlim, self.xlim);
                 s.v = 0.0;
@@ -359,7 +530,20 @@ impl Rig for EshRig {
             self.st = s;
             let (_, ds) = self.specimen_force(s.x);
             self.ds = ds;
-            self.law.commit(&mut self.mat, ds / self.length_m);
+            let eps = ds / self.length_m;
+            let eps_p = self.mat.eps_p;
+            self.law.commit(&mut self.mat, eps);
+            if self.lin.is_some() {
+                let k = if self.mat.eps_p != eps_p && !self.mat.fractured {
+                    self.plastic_stiffness_n_per_m(eps)
+                } else {
+                    self.elastic_stiffness_n_per_m()
+                };
+                let k0 = self.in_series(self.law.e_mpa * self.spec_area_mm2 / self.length_m);
+                if (k - self.k_lin).abs() > RELINEARISE_FRACTION * k0 {
+                    self.relinearise(k);
+                }
+            }
         }
         self.t_s += self.interval_s;
         if !(self.st.p.is_finite() && self.st.x.is_finite() && self.st.v.is_finite()) {
@@ -381,6 +565,7 @@ impl Rig for EshRig {
             "kind": "esh",
             "params": self.params,
             "calibration": self.cal,
+            "integrator": self.params.integrator,
             "substeps_per_interval": self.substeps,
             "substep_s": self.h,
             "interval_s": self.interval_s,

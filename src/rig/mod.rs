@@ -10,12 +10,13 @@
 
 mod emulator;
 mod esh;
+mod exponential;
 mod link;
 mod nominal;
 pub mod protocol;
 
 pub use emulator::{Emulator, EmulatorConfig, EmulatorError, EmulatorHandle, EmulatorStats};
-pub use esh::{EshParams, EshRig};
+pub use esh::{EshParams, EshRig, Integrator};
 pub use link::{LatencyHistogram, UdpRig};
 pub use nominal::NominalRig;
 

@@ -10,7 +10,7 @@ use servotest::control::{AnyController, Mcs, McsSettings, Pi, PiSettings};
 use servotest::exec::{RunOptions, run_test};
 use servotest::procedure::{self, Demand};
 use servotest::record::Sample;
-use servotest::rig::{EshParams, EshRig, NominalRig, Rig};
+use servotest::rig::{EshParams, EshRig, Integrator, NominalRig, Rig};
 use servotest::specimen::{self, Specimen};
 
 fn spec(name: &str) -> Specimen {
@@ -224,37 +224,119 @@ fn esh_small_signal_matches_gp() {
     }
 }
 
-/// Convergence (2c): halving the substep changes the load trace by less
-/// than 0.1 % of full scale (10 V) on a P+I square-wave test, from the
-/// default substep (the stiffest specimen: the highest resonance).
+/// A noiseless P+I load trace of `proc_name` on `esh` with `integrator`
+/// at substep `h`.
+fn quiet_trace(
+    s: &Specimen,
+    proc_name: &str,
+    sets: &[&str],
+    integrator: Integrator,
+    h: f64,
+) -> Vec<f64> {
+    let p = EshParams {
+        integrator,
+        max_substep_s: h,
+        exponential_max_substep_s: h,
+        load_noise_v: 0.0,
+        stroke_noise_v: 0.0,
+        strain_noise_v: 0.0,
+        quantise: false,
+        ..Default::default()
+    };
+    let sets_owned: Vec<String> = sets.iter().map(|x| x.to_string()).collect();
+    let interval_s = procedure::load(proc_name, Path::new("procedures"), &sets_owned)
+        .unwrap()
+        .procedure
+        .interval_s;
+    let mut rig = EshRig::new(p, s, interval_s, 1).unwrap();
+    let mut c = AnyController::Pi(Pi::new(PiSettings::default(), interval_s));
+    run(&mut rig, &mut c, proc_name, sets, s)
+        .iter()
+        .map(|x| x.load_v)
+        .collect()
+}
+
+fn worst_difference_v(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+/// Convergence (2c): with the default integrator (exponential) and
+/// substep, the load trace differs from a fine-step reference (RK4 at 1/8
+/// of its default substep) by less than 0.1 % of full scale (10 V): on a
+/// P+I square-wave test with the stiffest specimen (the highest resonance),
+/// 50 Hz loop, and on 10 fatigue cycles at 1 kHz (one substep a tick).
+/// RK4 itself still moves less than that when its substep halves.
 #[test]
 fn esh_substep_convergence() {
+    let d = EshParams::default();
+    assert_eq!(d.integrator, Integrator::Exponential);
+    let fine = d.max_substep_s / 8.0;
+    let cases: [(&str, &str, &[&str]); 2] = [
+        ("en24t-d10", "elastic", &["cycles=2"]),
+        (
+            "al-d10",
+            "fatigue",
+            &["cycles=10", "amplitude_control.enabled=false"],
+        ),
+    ];
+    for (name, proc_name, sets) in cases {
+        let s = spec(name);
+        let reference = quiet_trace(&s, proc_name, sets, Integrator::Rk4, fine);
+        let a = quiet_trace(
+            &s,
+            proc_name,
+            sets,
+            Integrator::Exponential,
+            d.exponential_max_substep_s,
+        );
+        let worst = worst_difference_v(&a, &reference);
+        assert!(
+            worst < 0.001 * 10.0,
+            "{name} {proc_name}: exponential vs fine RK4, worst difference {worst} V"
+        );
+        assert!(a.iter().any(|v| v.abs() > 0.5), "trace never loaded");
+    }
     let s = spec("en24t-d10");
-    let trace = |h: f64| {
-        let p = EshParams {
-            max_substep_s: h,
-            load_noise_v: 0.0,
-            stroke_noise_v: 0.0,
-            strain_noise_v: 0.0,
-            quantise: false,
-            ..Default::default()
-        };
-        let mut rig = EshRig::new(p, &s, 0.02, 1).unwrap();
-        let mut c = AnyController::Pi(Pi::new(PiSettings::default(), 0.02));
-        run(&mut rig, &mut c, "elastic", &["cycles=2"], &s)
-            .iter()
-            .map(|x| x.load_v)
-            .collect::<Vec<_>>()
-    };
-    let h = EshParams::default().max_substep_s;
-    let (a, b) = (trace(h), trace(h / 2.0));
-    let worst = a
-        .iter()
-        .zip(&b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f64::max);
+    let h = d.max_substep_s;
+    let (a, b) = (
+        quiet_trace(&s, "elastic", &["cycles=2"], Integrator::Rk4, h),
+        quiet_trace(&s, "elastic", &["cycles=2"], Integrator::Rk4, h / 2.0),
+    );
+    let worst = worst_difference_v(&a, &b);
+    assert!(
+        worst < 0.001 * 10.0,
+        "RK4 h vs h/2: worst difference {worst} V"
+    );
+}
+
+/// The exponential integrator follows a bar through yield: on the
+/// elastic-plastic P+I test (en24t-d10, the stiffest) it stays within 0.1 %
+/// of full scale of the fine RK4 reference, relinearising as the bar flows.
+#[test]
+fn esh_exponential_integrator_through_yield() {
+    let s = spec("en24t-d10");
+    let d = EshParams::default();
+    let sets: &[&str] = &["cycles=2"];
+    let reference = quiet_trace(
+        &s,
+        "elastic-plastic",
+        sets,
+        Integrator::Rk4,
+        d.max_substep_s / 8.0,
+    );
+    let a = quiet_trace(
+        &s,
+        "elastic-plastic",
+        sets,
+        Integrator::Exponential,
+        d.exponential_max_substep_s,
+    );
+    let worst = worst_difference_v(&a, &reference);
     assert!(worst < 0.001 * 10.0, "worst difference {worst} V");
-    assert!(a.iter().any(|v| v.abs() > 0.5), "trace never loaded");
 }
 
 /// P+I traces on `esh` and `nominal` with the aluminium 10 mm specimen agree
