@@ -20,6 +20,7 @@ mod fracture;
 mod modes;
 mod monitor;
 mod protect;
+mod retain;
 mod session;
 
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -40,6 +41,7 @@ use fracture::{FractureDetector, FractureInput};
 use modes::ModeLoops;
 use monitor::LimitMonitor;
 use protect::Protect;
+use retain::Retention;
 
 pub use campaign::{CampaignTest, expand_campaign, run_campaign};
 pub use events::MAX_EVENTS;
@@ -87,6 +89,8 @@ struct RunPlan {
     planned_cycles: usize,
     /// Peak-valley gate of the cycle count, kN.
     gate_kn: f64,
+    /// The program ends at `end.runout_cycles` (a runout, not a cycle end).
+    runout: bool,
 }
 
 impl RunPlan {
@@ -96,8 +100,10 @@ impl RunPlan {
             WaveShape::Cyclic { freq_hz, amp_v, .. } => (true, freq_hz, amp_v * LOAD_KN_PER_V),
             _ => (false, 0.0, f64::INFINITY),
         };
+        let cycles = proc.cycles.unwrap_or(1.0);
+        let runout = cyclic && proc.end.runout_cycles.is_some_and(|n| n <= cycles);
         let planned_s = if cyclic {
-            proc.cycles.unwrap_or(1.0) / freq_hz
+            proc.end.runout_cycles.unwrap_or(cycles).min(cycles) / freq_hz
         } else {
             f64::INFINITY
         };
@@ -124,6 +130,7 @@ impl RunPlan {
             // overshoot ringing (P+I rings at about 15 % of the range on the
             // square waves) is not counted.
             gate_kn: 0.5 * amp_kn,
+            runout,
         }
     }
 }
@@ -172,6 +179,10 @@ struct Executive<'a, 'c, R: Rig, S: SampleSink> {
     clock_every_tick: bool,
     /// Paced to the wall clock from this instant (`--realtime`).
     paced_from: Option<Instant>,
+    /// Full-rate cycles and the ring written out at an end (`exec::retain`).
+    retain: Retention,
+    /// Complete cycles when a failure ended the program.
+    cycles_to_failure: Option<u64>,
 }
 
 /// Runs one test to its end and returns the outcome. Every end makes the
@@ -206,10 +217,15 @@ pub fn run_test<R: Rig, S: SampleSink>(
     } else {
         demand.mode()
     };
-    let reason = if plan.cyclic && plan.planned_s <= plan.cap_s {
+    let reason = if plan.cyclic && plan.planned_s <= plan.cap_s && plan.runout {
+        format!(
+            "runout: {} cycles without failure (end.runout_cycles)",
+            plan.planned_s * plan.freq_hz
+        )
+    } else if plan.cyclic && plan.planned_s <= plan.cap_s {
         format!("{} cycles done", proc.cycles.unwrap_or(1.0))
     } else if plan.cyclic {
-        format!("duration_s = {} reached", plan.cap_s)
+        format!("duration cap: duration_s = {} reached", plan.cap_s)
     } else {
         String::new()
     };
@@ -239,6 +255,15 @@ pub fn run_test<R: Rig, S: SampleSink>(
         ticks: 0,
         clock_every_tick,
         paced_from: opts.realtime.then(Instant::now),
+        retain: Retention::new(
+            if plan.per_cycle {
+                (proc.record.ring_s / plan.d).ceil() as usize
+            } else {
+                0
+            },
+            proc.record.log_cycles,
+        ),
+        cycles_to_failure: None,
     };
     let mut k: u64 = 0;
     while let Flow::Next = ex.tick(k, stop) {
@@ -362,6 +387,7 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
         self.fracture.track_demand(r);
         self.max_strain = self.max_strain.max(strain.abs());
         self.ticks = k + 1;
+        let open_cycle = self.cycles.last.cycle + 1;
         let cycle_closed = self.plan.cyclic
             && in_program
             && self.cycles.add(
@@ -376,7 +402,11 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
             let reference = self.cycles.tracker.reference_n_per_mm;
             a.on_cycle(&self.cycles.last, reference, k, m.t_s, &mut self.log);
         }
-        let mut recorded = !self.plan.per_cycle || !in_program || kp == 0 || cycle_closed;
+        let mut recorded = !self.plan.per_cycle
+            || !in_program
+            || kp == 0
+            || cycle_closed
+            || self.retain.keeps_cycle(open_cycle);
         if recorded {
             self.sink.push(&sample);
         }
@@ -398,6 +428,7 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
             &mut recorded,
         );
         self.fracture.remember(m.load_kn, r);
+        self.retain.remember(&sample, recorded);
         if end_now {
             return Flow::Stop;
         }
@@ -419,6 +450,7 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
     }
 
     fn abort(&mut self, e: crate::rig::RigError) -> Flow {
+        self.retain.flush(self.sink);
         self.status = Status::Aborted;
         self.reason = format!("rig fault: {e}");
         Flow::Stop
@@ -426,6 +458,7 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
 
     /// Ctrl-C: a controlled unload to zero load, then `interrupted`.
     fn interrupt(&mut self, k: u64, m: &Measured) {
+        self.retain.flush(self.sink);
         self.status = Status::Interrupted;
         self.reason = format!(
             "interrupted by the operator (Ctrl-C) at t = {:.3} s; controlled unload to zero load at {} kN/s, hydraulics off",
@@ -556,6 +589,7 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
             };
             if let Some(msg) = self.fracture.check(e, input) {
                 self.keep(sample, recorded);
+                self.failed();
                 self.status = Status::Fractured;
                 let hold = e.on_fracture == FractureAction::PositionHold;
                 self.reason = if hold {
@@ -589,11 +623,21 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
                 self.cycles.tracker.reference_n_per_mm,
             )
         {
+            self.failed();
             self.status = Status::Fractured;
             self.reason = msg;
             return true;
         }
         false
+    }
+
+    /// A failure ends the program: the ring is written out and the
+    /// complete cycles are kept as `cycles_to_failure`.
+    fn failed(&mut self) {
+        self.retain.flush(self.sink);
+        if self.plan.cyclic {
+            self.cycles_to_failure = Some(self.cycles.last.cycle);
+        }
     }
 
     /// Pushes the tick's sample if per-cycle recording skipped it.
@@ -602,6 +646,7 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
             self.sink.push(sample);
             *recorded = true;
         }
+        self.retain.flush(self.sink);
     }
 
     /// The most severe tripped limit `t` acts (the first action wins; an
@@ -704,6 +749,12 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
             let (c, last) = (&self.cycles, &self.cycles.last);
             results.push(r("cycles_completed", last.cycle as f64, "1"));
             results.push(r("cycles_counted_peak_valley", c.reversals.cycles(), "1"));
+            if let Some(n) = self.cycles_to_failure {
+                results.push(r("cycles_to_failure", n as f64, "1"));
+            }
+            if self.plan.runout && self.status == Status::Completed {
+                results.push(r("runout", 1.0, "1"));
+            }
             if c.tracker.reference_n_per_mm > 0.0 {
                 results.push(r(
                     "cycle_stiffness_reference_n_per_mm",

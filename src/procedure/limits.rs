@@ -294,6 +294,12 @@ pub struct EndCriteria {
     /// fraction of its reference (the largest of the first 10 cycles).
     /// Default none; the fatigue procedure sets 0.5.
     pub stiffness_drop_fraction: Option<f64>,
+    /// Cyclic tests: a test that reaches this many cycles without failing
+    /// ends as a runout (status `completed`, result `runout` = 1; ISO 1099
+    /// calls it a run-out, conventionally 10^7 cycles for steels). Default
+    /// none. When `cycles` is smaller the test ends at `cycles` instead (a
+    /// cycle end, not a runout).
+    pub runout_cycles: Option<f64>,
 }
 
 impl Default for EndCriteria {
@@ -306,6 +312,7 @@ impl Default for EndCriteria {
             on_fracture: FractureAction::PositionHold,
             fracture_hold_s: 1.0,
             stiffness_drop_fraction: None,
+            runout_cycles: None,
         }
     }
 }
@@ -327,6 +334,16 @@ impl EndCriteria {
         in01("end.fracture_load_fraction", self.fracture_load_fraction)?;
         if let Some(v) = self.stiffness_drop_fraction {
             in01("end.stiffness_drop_fraction", v)?;
+        }
+        if let Some(n) = self.runout_cycles
+            && !(n >= 1.0 && n.is_finite())
+        {
+            return Err(DefinitionError::field(
+                file,
+                text,
+                "end.runout_cycles",
+                format!("must be a number of cycles >= 1, got {n}"),
+            ));
         }
         if !(self.fracture_drop_fraction > 0.0 && self.fracture_drop_fraction <= 1.0) {
             return Err(DefinitionError::field(

@@ -74,12 +74,23 @@ pub struct RecordSettings {
     /// Tests longer than this many ticks record one summary row per cycle
     /// (the sample at the cycle's end) instead of every tick. Default 200000.
     pub per_cycle_above_ticks: u64,
+    /// A per-cycle record also keeps every tick of the last this many
+    /// seconds before a failure, a limit, an abort or an interrupt (a ring
+    /// buffer written out then), s. Default 5: 50 cycles at 10 Hz, the
+    /// approach to failure a fractographer asks for (issue 21 asks >= 2 s).
+    pub ring_s: f64,
+    /// A per-cycle record also keeps every tick of cycles 1, 2, 5, 10, 20,
+    /// 50, ... (1-2-5 logarithmic spacing, as fatigue labs keep hysteresis
+    /// loops). Default true.
+    pub log_cycles: bool,
 }
 
 impl Default for RecordSettings {
     fn default() -> Self {
         RecordSettings {
             per_cycle_above_ticks: 200_000,
+            ring_s: 5.0,
+            log_cycles: true,
         }
     }
 }
@@ -303,6 +314,14 @@ impl Procedure {
         }
         if let Some(d) = self.duration_s {
             c.pos("duration_s", d)?;
+        }
+        // The ring is allocated before the loop: at most 10 minutes of ticks.
+        let ring_s = self.record.ring_s;
+        if !(0.0..=600.0).contains(&ring_s) {
+            return Err(c.err(
+                "record.ring_s",
+                format!("must be between 0 and 600 s, got {ring_s}"),
+            ));
         }
         Ok(())
     }

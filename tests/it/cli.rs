@@ -360,7 +360,17 @@ fn fatigue_ends_at_the_stiffness_drop_and_records_per_cycle() {
         "fatigue",
         &path,
         "mcs",
-        &["--json", "--set", "cycles=20000"],
+        // The bare per-cycle record: no 1-2-5 cycles and no ring at full
+        // rate (those are `fatigue::a_failure_keeps_the_last_seconds_...`).
+        &[
+            "--json",
+            "--set",
+            "cycles=20000",
+            "--set",
+            "record.log_cycles=false",
+            "--set",
+            "record.ring_s=0",
+        ],
     );
     assert_eq!(o.status.code(), Some(3));
     let v = json(&o);

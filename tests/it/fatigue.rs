@@ -157,3 +157,124 @@ fn bad_settings_name_the_field_and_range() {
         assert!(err.contains(field) && err.contains(range), "{set}: {err}");
     }
 }
+
+/// The shipped `fatigue` procedure (10^5 cycles planned, so one row per
+/// cycle) on the `esh` model with an al-d10 bar made weak (Basquin
+/// coefficient 160 MPa instead of 927: about 500 cycles at 4 kN, R = 0.1),
+/// through the library into a sample vector. Returns the report and the
+/// recorded samples.
+fn weak_bar_fatigue(sets: &[&str]) -> (servotest::exec::RunReport, Vec<servotest::record::Sample>) {
+    use servotest::control::{AnyController, Mcs};
+    use servotest::exec::{RunOptions, run_test};
+    use servotest::procedure::{self, Demand};
+    use servotest::rig::{EshParams, EshRig};
+    use std::path::Path;
+    let spec = servotest::specimen::load_with_sets(
+        "al-d10",
+        Path::new("specimens"),
+        &["fatigue_strength_coefficient_mpa=160".into()],
+    )
+    .unwrap()
+    .0;
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let p = procedure::load("fatigue", Path::new("procedures"), &sets)
+        .unwrap()
+        .procedure;
+    let mut rig = EshRig::new(EshParams::default(), &spec, p.interval_s, 1).unwrap();
+    let mut c = AnyController::Mcs(Mcs::new(p.mcs.clone(), p.interval_s).unwrap());
+    let d = Demand::new(&p, &spec).unwrap();
+    let mut out = Vec::new();
+    let r = run_test(
+        &mut rig,
+        &mut c,
+        &p,
+        d,
+        &spec,
+        &mut out,
+        &std::sync::atomic::AtomicBool::new(false),
+        &RunOptions::default(),
+    );
+    (r, out)
+}
+
+fn outcome_result(r: &servotest::exec::RunReport, name: &str) -> Option<f64> {
+    r.outcome
+        .results
+        .iter()
+        .find(|v| v.name == name)
+        .map(|v| v.value)
+}
+
+/// Issue 21 item 4: a bar that fails at cycle ~500 of a planned 10^5 keeps
+/// every tick of at least the last 2 s before the failure (the ring
+/// buffer, `record.ring_s` = 5 s), every tick of cycles 1, 2, 5, 10, 20,
+/// 50, 100 and 200 (1-2-5 spacing), and records `cycles_to_failure`.
+#[test]
+fn a_failure_keeps_the_last_seconds_at_full_rate_and_its_cycles_to_failure() {
+    let (r, samples) = weak_bar_fatigue(&[]);
+    assert_eq!(
+        r.outcome.status,
+        servotest::record::Status::Fractured,
+        "{}",
+        r.outcome.reason
+    );
+    let n_f = outcome_result(&r, "cycles_to_failure").expect("cycles_to_failure");
+    assert!((200.0..2000.0).contains(&n_f), "cycles to failure {n_f}");
+    assert_eq!(n_f, outcome_result(&r, "cycles_completed").unwrap());
+    assert!(outcome_result(&r, "runout").is_none());
+    // The failure's tick: the first event of the end.
+    let ticks: std::collections::BTreeSet<u64> = samples.iter().map(|s| s.tick).collect();
+    assert_eq!(ticks.len(), samples.len(), "no tick recorded twice");
+    let end_tick = r
+        .events
+        .iter()
+        .find(|e| e.kind.as_str() == "fracture")
+        .map(|e| e.tick)
+        .unwrap_or(r.outcome.ticks - 1);
+    let d = 0.001;
+    let from = end_tick - (2.0 / d) as u64;
+    let missing = (from..=end_tick).filter(|k| !ticks.contains(k)).count();
+    assert_eq!(
+        missing, 0,
+        "ticks missing in the 2 s before tick {end_tick}"
+    );
+    // Far fewer than every tick: one row per cycle plus the kept cycles.
+    assert!(
+        samples.len() < (r.outcome.ticks / 4) as usize,
+        "{} samples",
+        samples.len()
+    );
+    // Cycle 100 (ticks 9 900 to 9 999: `fatigue` has no grip closing)
+    // is kept whole; cycle 150 only by its summary row.
+    let in_cycle = |c: u64| {
+        let first = (c - 1) * 100;
+        ticks.range(first..first + 100).count()
+    };
+    assert!(in_cycle(100) >= 99, "cycle 100: {} samples", in_cycle(100));
+    assert!(in_cycle(150) <= 2, "cycle 150: {} samples", in_cycle(150));
+}
+
+/// A runout ends `completed` with `runout` = 1 and says so; a cycle end
+/// and a duration cap say theirs, without `runout`.
+#[test]
+fn runout_cycle_end_and_duration_cap_are_told_apart() {
+    let (r, _) = weak_bar_fatigue(&["end.runout_cycles=20"]);
+    assert_eq!(r.outcome.status, servotest::record::Status::Completed);
+    assert!(
+        r.outcome.reason.starts_with("runout: 20 cycles"),
+        "{}",
+        r.outcome.reason
+    );
+    assert_eq!(outcome_result(&r, "runout"), Some(1.0));
+    assert!(outcome_result(&r, "cycles_to_failure").is_none());
+    let (r, _) = weak_bar_fatigue(&["cycles=20"]);
+    assert_eq!(r.outcome.reason, "20 cycles done");
+    assert!(outcome_result(&r, "runout").is_none());
+    let (r, _) = weak_bar_fatigue(&["duration_s=2"]);
+    assert!(
+        r.outcome.reason.starts_with("duration cap:"),
+        "{}",
+        r.outcome.reason
+    );
+    assert!(outcome_result(&r, "runout").is_none());
+}
