@@ -9,6 +9,7 @@ mod emulator;
 mod identify;
 mod plot;
 mod query;
+mod rainflow;
 mod run;
 mod verify;
 
@@ -39,6 +40,8 @@ enum Command {
     Run(run::RunArgs),
     /// Tensile properties (E, Rp0.2, Rm) of a curve in a foreign CSV file.
     Analyze(analyze::AnalyzeArgs),
+    /// Rainflow cycle counting (ASTM E1049-85) of one column of a CSV file.
+    Rainflow(rainflow::RainflowArgs),
     /// List the shipped specimens with their computed stiffness.
     Specimens {
         /// Print JSON.
@@ -163,6 +166,7 @@ where
         Command::Calibration(a) => calibration::calibration(a),
         Command::Analyze(a) => return analyze::analyze(a),
         Command::RigEmulator(a) => return emulator::rig_emulator(a),
+        Command::Rainflow(a) => rainflow::rainflow_command(a),
         Command::Specimens { json } => query::specimens(json),
         Command::Procedures { json } => query::procedures(json),
         Command::Results(a) => query::results(a),

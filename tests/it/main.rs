@@ -5,7 +5,7 @@
 //! `analysis_sim`, `golden`), the record (`store`, `recorder`, `kill`),
 //! safety (`safety`), the hardware link (`link`), the live view (`live`),
 //! identification and tuning (`identify`), fatigue's amplitude control
-//! (`fatigue`),
+//! (`fatigue`), rainflow counting (`rainflow`),
 //! and hostile input (`hostile`, `fuzz`). `common` holds the command
 //! helper and the counting allocator.
 
@@ -30,6 +30,7 @@ mod kill;
 mod link;
 mod live;
 mod mcs;
+mod rainflow;
 mod recorder;
 mod safety;
 mod store;
