@@ -1,12 +1,14 @@
 //! Results computed from a test or from imported data: tracking error
 //! (`tracking`), tensile properties the ISO 6892-1 way (`tensile`),
 //! stiffness, modulus, tensile and fatigue results of a recorded test
-//! (`record`), the verdict's own checks (`verdict`), and foreign CSV
-//! curves (`import`).
+//! (`record`), the verdict's own checks (`verdict`), foreign CSV curves
+//! (`import`) and whether they are in loading order (`order`), and
+//! rainflow cycle counting (`rainflow`, ASTM E1049-85).
 
 mod campaign;
 mod import;
 mod order;
+mod rainflow;
 mod record;
 mod tensile;
 mod tracking;
@@ -17,6 +19,7 @@ pub use import::{
     Curve, CurveColumns, ForceUnit, ImportError, LengthUnit, MPA_PER_KSI, StressUnit, read_curve,
 };
 pub use order::check_loading_order;
+pub use rainflow::{HistoryError, RainflowCycle, bin_cycles, rainflow, read_column, reversals};
 pub use record::{ELASTIC_WINDOW_FRACTION, analyze_record};
 pub use tensile::{AnalysisError, ModulusFit, TensileOptions, TensileResults, analyze_tensile};
 pub(crate) use tracking::ReversalCounter;

@@ -40,6 +40,7 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
     /// The first stop (SIGINT, SIGTERM, SIGHUP or a stop request): a
     /// controlled unload to zero load, then `interrupted`.
     fn interrupt(&mut self, k: u64, m: &Measured) {
+        self.retain.flush(self.sink);
         self.status = Status::Interrupted;
         self.reason = format!(
             "interrupted by {} at t = {:.3} s; controlled unload to zero load at {} kN/s, hydraulics off",

@@ -334,6 +334,12 @@ pub struct EndCriteria {
     /// far from it is `suspect`, percent. Default 15; 0 turns both off. The choice is
     /// explained in `exec::check`.
     pub stiffness_check_pct: f64,
+    /// Cyclic tests: a test that reaches this many cycles without failing
+    /// ends as a runout (status `completed`, result `runout` = 1; ISO 1099
+    /// calls it a run-out, conventionally 10^7 cycles for steels). Default
+    /// none. When `cycles` is smaller the test ends at `cycles` instead (a
+    /// cycle end, not a runout).
+    pub runout_cycles: Option<f64>,
 }
 
 impl Default for EndCriteria {
@@ -347,6 +353,7 @@ impl Default for EndCriteria {
             fracture_hold_s: 1.0,
             stiffness_drop_fraction: None,
             stiffness_check_pct: 15.0,
+            runout_cycles: None,
         }
     }
 }
@@ -378,6 +385,16 @@ impl EndCriteria {
                     "must be between 0 (no specimen check) and 100 %, got {}",
                     self.stiffness_check_pct
                 ),
+            ));
+        }
+        if let Some(n) = self.runout_cycles
+            && !(n >= 1.0 && n.is_finite())
+        {
+            return Err(DefinitionError::field(
+                file,
+                text,
+                "end.runout_cycles",
+                format!("must be a number of cycles >= 1, got {n}"),
             ));
         }
         if !(self.fracture_drop_fraction > 0.0 && self.fracture_drop_fraction <= 1.0) {

@@ -12,6 +12,7 @@
 mod actuator;
 mod emulator;
 mod esh;
+mod exponential;
 mod link;
 mod nominal;
 pub mod protocol;
@@ -21,7 +22,7 @@ pub use actuator::{
     PressureDrop, plant_at_pressure,
 };
 pub use emulator::{Emulator, EmulatorConfig, EmulatorError, EmulatorHandle, EmulatorStats};
-pub use esh::{EshParams, EshRig};
+pub use esh::{EshParams, EshRig, Integrator};
 pub use link::{LatencyHistogram, UdpRig};
 pub use nominal::NominalRig;
 

@@ -5,8 +5,8 @@
 //! `analysis_sim`, `golden`), the record (`store`, `recorder`, `kill`),
 //! safety (`safety`), the hardware link (`link`), the live view (`live`),
 //! identification and tuning (`identify`), fatigue's amplitude control
-//! (`fatigue`), the actuator rig and its controllers against the digest's
-//! equations (`actuator`),
+//! (`fatigue`), rainflow counting (`rainflow`), the actuator rig and its
+//! controllers against the digest's equations (`actuator`),
 //! the central PostgreSQL store (`central`, against a real server),
 //! and hostile input (`hostile`, `fuzz`). `common` holds the command
 //! helper and the counting allocator.
@@ -35,6 +35,7 @@ mod link;
 mod live;
 mod mcs;
 mod outputs;
+mod rainflow;
 mod recorder;
 mod safety;
 mod signals;
