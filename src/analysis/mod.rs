@@ -11,7 +11,9 @@ mod tracking;
 
 pub use campaign::{CampaignEntry, CampaignSummary, PairRow, compare_campaign};
 pub use import::{
-    Curve, CurveColumns, ForceUnit, ImportError, LengthUnit, MPA_PER_KSI, StressUnit, read_curve,
+    ColumnUnit, Curve, CurveColumns, Export, ExportColumns, ForceUnit, ImportError, LengthUnit,
+    MPA_PER_KSI, MetaEntry, StrainUnit, StressUnit, UnitSource, ValueSource, read_curve,
+    read_export,
 };
 pub use record::analyze_record;
 pub use tensile::{AnalysisError, ModulusFit, TensileOptions, TensileResults, analyze_tensile};

@@ -1,6 +1,7 @@
 //! Specimens: the TOML definition in `specimens/`, its geometry and
 //! stiffness, and the constitutive law it implies (`material`).
 
+mod geometry;
 mod material;
 
 use std::collections::BTreeMap;
@@ -8,6 +9,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+pub use geometry::{GeometryKind, Section};
 pub use material::{MaterialLaw, MaterialState};
 
 use crate::error::DefinitionError;

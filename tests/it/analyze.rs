@@ -647,6 +647,8 @@ fn bad_argument_combinations_are_usage_errors() {
             "--diameter-mm",
             "10",
         ],
+        // (--force without --gauge-length-mm is no longer a usage error:
+        // the export's metadata may give it; tests/it/exports.rs.)
         vec![
             f.as_str(),
             "--force",
@@ -655,6 +657,10 @@ fn bad_argument_combinations_are_usage_errors() {
             "x",
             "--diameter-mm",
             "10",
+            "--width-mm",
+            "12",
+            "--thickness-mm",
+            "2",
         ],
         vec![
             f.as_str(),

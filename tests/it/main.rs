@@ -1,7 +1,7 @@
 //! servotest's integration tests, one binary with a module per topic
 //! (ripgrep's layout): the thesis numbers (`core`, `independent`), MCS at
 //! every load (`mcs`), the executive on a scripted rig (`executive`), the
-//! command line end to end (`cli`, `campaign`, `figures`, `analyze`,
+//! command line end to end (`cli`, `campaign`, `figures`, `analyze`, `exports`,
 //! `analysis_sim`, `golden`), the record (`store`, `recorder`, `kill`),
 //! safety (`safety`), the hardware link (`link`), the live view (`live`),
 //! identification and tuning (`identify`), fatigue's amplitude control
@@ -18,6 +18,7 @@ mod cli;
 mod concurrency;
 mod core;
 mod executive;
+mod exports;
 mod fatigue;
 mod figures;
 mod fuzz;

@@ -2,25 +2,64 @@
 //! someone else's CSV file (a test machine's export, a published data set)
 //! into strain and stress in MPa for [`analyze_tensile`](super::analyze_tensile).
 //!
-//! This module owns finding the header line (after an optional preamble),
-//! picking the requested columns, converting units (ksi, Pa; kN, m) and the
-//! force-extension to stress-strain conversion (round bar of diameter D,
-//! extensometer gauge length L), and the errors that name the file, the line,
-//! the column and the offending cell. It does no analysis.
+//! This module owns finding the header line (after an optional metadata
+//! block), the delimiter and decimal mark, picking the requested columns,
+//! the units (from an option, a units row, the header or the default), the
+//! specimen cross-section and gauge length (from options or the metadata,
+//! `metadata`), the force-extension to stress-strain conversion, and the
+//! errors that name the file, the line, the column and the offending cell.
+//! It does no analysis.
+//!
+//! The layout it reads (an Instron Bluehill export; other machines' software
+//! writes the same shape):
+//!
+//! ```text
+//! Specimen properties : Width,12.5,mm,,      <- metadata block (optional)
+//! Specimen properties : Thickness,2,mm,,
+//! ,,,,                                        <- blank row
+//! Time,Extension,Load,Tensile strain,Tensile stress   <- header
+//! (s),(mm),(N),(mm/mm),(MPa)                  <- units row (optional)
+//! 0.0,0.0,0.0,0.0,0.0                         <- data
+//! ```
 //!
 //! Rules:
 //! * Line numbers are 1-based physical lines of the file.
 //! * Header: with `skip_rows = Some(n)` it is line n + 1. Otherwise it is the
-//!   first line that, parsed as one CSV record, holds every requested column
-//!   name (cells trimmed; an exact match wins, else a case-insensitive one).
-//!   Preamble lines may have any number of fields, quotes or braces: each
-//!   line is parsed on its own while searching.
-//! * Data: every record after the header. A record whose cells are all empty
-//!   (a blank line, `,,`) is skipped; otherwise each requested cell must hold
-//!   a finite number. Other columns are not looked at.
+//!   first line that, parsed as one record, holds every requested column
+//!   name (cells trimmed; an exact match wins, else a case-insensitive one),
+//!   trying the delimiters `,`, `;` and tab in turn. Preamble lines may have
+//!   any number of fields, quotes or braces: each line is parsed on its own.
+//! * Decimal comma: in a `;`- or tab-separated file a cell with one comma
+//!   and no point (`12,5`) is read with the comma as the decimal mark. A
+//!   cell with both (`1.234,5`, thousands grouped) is not a number.
+//! * Units row: the first non-blank record after the header is a units row
+//!   when each of the requested cells is empty or names a unit (`(mm/mm)`,
+//!   `[MPa]`, `kN`, or any bracketed text). A column's unit is, in order:
+//!   the option given (which the units row, or a unit at the end of the
+//!   header cell as in `Force (kN)`, must not contradict), else the units
+//!   row, else the header's, else the default (strain 1, MPa, kN, mm).
+//!   [`Export::units`] says which was used. A units-row cell that names no
+//!   unit of the column's quantity is an error unless an option is given.
+//! * Data: every record after the header (and units row). A record whose
+//!   cells are all empty (a blank line, `,,`) is skipped; otherwise each
+//!   requested cell must hold a finite number. Other columns are not looked at.
+//! * Force-extension: S0 and the extensometer gauge length come from the
+//!   options, else from the metadata block; an option wins over the
+//!   metadata, and [`Export::section`] says which was used.
 
-use std::f64::consts::PI;
-use std::path::{Path, PathBuf};
+mod error;
+mod metadata;
+mod reader;
+mod units;
+
+use std::path::Path;
+
+pub use error::ImportError;
+pub use metadata::MetaEntry;
+use reader::{Header, Layout};
+use units::{Quantity, Unit};
+
+use crate::specimen::Section;
 
 /// 1 ksi in MPa.
 pub const MPA_PER_KSI: f64 = 6.894757;
@@ -117,18 +156,6 @@ pub enum CurveColumns {
     },
 }
 
-impl CurveColumns {
-    /// The two column names, x (strain or extension) first.
-    fn names(&self) -> [&str; 2] {
-        match self {
-            CurveColumns::StressStrain { strain, stress, .. } => [strain, stress],
-            CurveColumns::ForceExtension {
-                force, extension, ..
-            } => [extension, force],
-        }
-    }
-}
-
 /// A curve read from a file: engineering strain and stress in MPa.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Curve {
@@ -142,541 +169,580 @@ pub struct Curve {
     pub first_data_line: usize,
 }
 
-/// Why a curve could not be read. Every message names the file, and the
-/// line when there is one.
-#[derive(Debug, thiserror::Error)]
-pub enum ImportError {
-    /// The file could not be read.
-    #[error("{}: cannot read: {source}", file.display())]
-    Io {
-        /// The file.
-        file: PathBuf,
-        /// The cause.
-        source: std::io::Error,
-    },
-    /// No line holds all the requested columns.
-    #[error("{}: no header line with the column{} {} in its {lines} lines{}", file.display(), plural(wanted.len()), quoted(wanted), candidate_hint(candidate))]
-    NoHeader {
-        /// The file.
-        file: PathBuf,
-        /// The requested column names.
-        wanted: Vec<String>,
-        /// Lines searched.
-        lines: usize,
-        /// The first line that looks like a header (several cells, none of
-        /// them a number), with its cells, if there is one.
-        candidate: Option<(usize, Vec<String>)>,
-    },
-    /// `skip_rows` skips the whole file.
-    #[error("{}: skipping {skip} rows leaves no header line (the file has {lines} lines)", file.display())]
-    SkipPastEnd {
-        /// The file.
-        file: PathBuf,
-        /// Rows to skip.
-        skip: usize,
-        /// Lines in the file.
-        lines: usize,
-    },
-    /// The header lacks a requested column.
-    #[error("{}:{line}: no column {} in the header; its columns are {}", file.display(), quoted(missing), quoted(available))]
-    MissingColumn {
-        /// The file.
-        file: PathBuf,
-        /// 1-based line of the header.
-        line: usize,
-        /// The requested columns it lacks.
-        missing: Vec<String>,
-        /// The columns the header has, as written.
-        available: Vec<String>,
-    },
-    /// A header but no data row.
-    #[error("{}: no data rows after the header on line {header_line}", file.display())]
-    EmptyData {
-        /// The file.
-        file: PathBuf,
-        /// 1-based line of the header.
-        header_line: usize,
-    },
-    /// A data row too short to hold a requested column.
-    #[error("{}:{line}: the row has {fields} field{}, too few for column `{column}` (field {field})", file.display(), plural(*fields))]
-    ShortRow {
-        /// The file.
-        file: PathBuf,
-        /// 1-based line.
-        line: usize,
-        /// The column, as written in the header.
-        column: String,
-        /// 1-based field number of the column.
-        field: usize,
-        /// Fields in the row.
-        fields: usize,
-    },
-    /// An empty cell in a requested column.
-    #[error("{}:{line}: column `{column}`: empty cell", file.display())]
-    EmptyCell {
-        /// The file.
-        file: PathBuf,
-        /// 1-based line.
-        line: usize,
-        /// The column, as written in the header.
-        column: String,
-    },
-    /// A cell that is not a number.
-    #[error("{}:{line}: column `{column}`: `{text}` is not a number", file.display())]
-    NotANumber {
-        /// The file.
-        file: PathBuf,
-        /// 1-based line.
-        line: usize,
-        /// The column, as written in the header.
-        column: String,
-        /// The cell (trimmed, shortened if long).
-        text: String,
-    },
-    /// A NaN or infinite cell.
-    #[error("{}:{line}: column `{column}`: `{text}` is not a finite number", file.display())]
-    NonFinite {
-        /// The file.
-        file: PathBuf,
-        /// 1-based line.
-        line: usize,
-        /// The column, as written in the header.
-        column: String,
-        /// The cell (trimmed).
-        text: String,
-    },
-    /// A finite cell that is not finite once converted to strain or MPa
-    /// (a huge value times the unit's scale).
-    #[error("{}:{line}: column `{column}`: `{text}` is out of range: {what} is {value} after the unit conversion", file.display())]
-    OutOfRange {
-        /// The file.
-        file: PathBuf,
-        /// 1-based line.
-        line: usize,
-        /// The column, as written in the header.
-        column: String,
-        /// The cell (trimmed, shortened if long).
-        text: String,
-        /// `strain` or `stress`.
-        what: &'static str,
-        /// The converted value.
-        value: f64,
-    },
-    /// A non-positive (or non-finite) specimen dimension.
-    #[error("{}: the {what} must be a positive number of mm (got {value})", file.display())]
-    BadGeometry {
-        /// The file.
-        file: PathBuf,
-        /// `diameter` or `gauge length`.
-        what: &'static str,
-        /// The value given.
-        value: f64,
-    },
-    /// The CSV reader failed.
-    #[error("{}:{line}: {message}", file.display())]
-    Csv {
-        /// The file.
-        file: PathBuf,
-        /// 1-based line.
-        line: usize,
-        /// What the reader said.
-        message: String,
-    },
+/// Unit of a strain column.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum StrainUnit {
+    /// Dimensionless (mm/mm).
+    #[default]
+    Ratio,
+    /// Percent.
+    Pct,
 }
 
-fn plural(n: usize) -> &'static str {
-    if n == 1 { "" } else { "s" }
-}
-
-fn quoted(names: &[String]) -> String {
-    names
-        .iter()
-        .map(|n| format!("`{n}`"))
-        .collect::<Vec<_>>()
-        .join(", ")
-}
-
-fn candidate_hint(c: &Option<(usize, Vec<String>)>) -> String {
-    match c {
-        Some((line, cells)) => format!(
-            "; line {line} looks like a header with columns {}",
-            quoted(cells)
-        ),
-        None => String::new(),
+impl StressUnit {
+    fn unit(self) -> Unit {
+        let name = match self {
+            StressUnit::Mpa => "MPa",
+            StressUnit::Ksi => "ksi",
+            StressUnit::Pa => "Pa",
+        };
+        Unit {
+            name,
+            factor: self.to_mpa(),
+        }
     }
 }
 
-/// A cell as it goes into a message: at most 40 characters.
-fn shown(cell: &str) -> String {
-    if cell.chars().count() <= 40 {
-        cell.to_string()
-    } else {
-        format!("{}...", cell.chars().take(40).collect::<String>())
+impl ForceUnit {
+    fn unit(self) -> Unit {
+        let name = match self {
+            ForceUnit::N => "N",
+            ForceUnit::Kn => "kN",
+        };
+        Unit {
+            name,
+            factor: self.to_n(),
+        }
     }
 }
 
-/// The cells of one line parsed as a CSV record, trimmed.
-fn cells_of(line: &str) -> Vec<String> {
-    let mut rdr = csv::ReaderBuilder::new()
-        .has_headers(false)
-        .flexible(true)
-        .trim(csv::Trim::All)
-        .buffer_capacity(line.len().max(16))
-        .from_reader(line.as_bytes());
-    let mut rec = csv::ByteRecord::new();
-    match rdr.read_byte_record(&mut rec) {
-        Ok(true) => rec
-            .iter()
-            .map(|c| String::from_utf8_lossy(c).trim().to_string())
-            .collect(),
-        _ => Vec::new(),
+impl LengthUnit {
+    fn unit(self) -> Unit {
+        let name = match self {
+            LengthUnit::Mm => "mm",
+            LengthUnit::M => "m",
+        };
+        Unit {
+            name,
+            factor: self.to_mm(),
+        }
     }
 }
 
-/// Index of `name` in `cells`: an exact match, else the first case-insensitive one.
-fn find_column(cells: &[String], name: &str) -> Option<usize> {
-    let name = name.trim();
-    cells.iter().position(|c| c == name).or_else(|| {
-        let lower = name.to_lowercase();
-        cells.iter().position(|c| c.to_lowercase() == lower)
-    })
+impl StrainUnit {
+    fn unit(self) -> Unit {
+        match self {
+            StrainUnit::Ratio => Unit {
+                name: "1",
+                factor: 1.0,
+            },
+            StrainUnit::Pct => Unit {
+                name: "%",
+                factor: 0.01,
+            },
+        }
+    }
 }
 
-/// Reads the curve `cols` from the CSV file `path`; see the module doc for
-/// how the header is found.
+/// What to read from an export: the columns, the unit options (`None`:
+/// from the file, else the default) and, for force-extension, the
+/// cross-section and gauge length options (`None`: from the metadata).
+#[derive(Debug, Clone, PartialEq)]
+pub enum ExportColumns {
+    /// Engineering strain and engineering stress columns.
+    StressStrain {
+        /// Name of the strain column.
+        strain: String,
+        /// Name of the stress column.
+        stress: String,
+        /// Unit of the strain column, if given.
+        strain_unit: Option<StrainUnit>,
+        /// Unit of the stress column, if given.
+        stress_unit: Option<StressUnit>,
+    },
+    /// Force and extensometer extension.
+    ForceExtension {
+        /// Name of the force column.
+        force: String,
+        /// Name of the extension column.
+        extension: String,
+        /// Unit of the force column, if given.
+        force_unit: Option<ForceUnit>,
+        /// Unit of the extension column, if given.
+        extension_unit: Option<LengthUnit>,
+        /// The original cross-section S0, if given.
+        section: Option<Section>,
+        /// Extensometer gauge length Le, mm, if given.
+        gauge_length_mm: Option<f64>,
+    },
+}
+
+impl From<&CurveColumns> for ExportColumns {
+    fn from(c: &CurveColumns) -> Self {
+        match c.clone() {
+            CurveColumns::StressStrain {
+                strain,
+                stress,
+                stress_unit,
+            } => ExportColumns::StressStrain {
+                strain,
+                stress,
+                strain_unit: Some(StrainUnit::Ratio),
+                stress_unit: Some(stress_unit),
+            },
+            CurveColumns::ForceExtension {
+                force,
+                extension,
+                force_unit,
+                extension_unit,
+                diameter_mm,
+                gauge_length_mm,
+            } => ExportColumns::ForceExtension {
+                force,
+                extension,
+                force_unit: Some(force_unit),
+                extension_unit: Some(extension_unit),
+                section: Some(Section::Round { diameter_mm }),
+                gauge_length_mm: Some(gauge_length_mm),
+            },
+        }
+    }
+}
+
+impl ExportColumns {
+    /// The two column names, x (strain or extension) first.
+    fn names(&self) -> [&str; 2] {
+        match self {
+            ExportColumns::StressStrain { strain, stress, .. } => [strain, stress],
+            ExportColumns::ForceExtension {
+                force, extension, ..
+            } => [extension, force],
+        }
+    }
+
+    /// Per column (x, y): its quantity, the option's unit and the option's flag.
+    fn unit_options(&self) -> [(Quantity, Option<Unit>, &'static str); 2] {
+        match self {
+            ExportColumns::StressStrain {
+                strain_unit,
+                stress_unit,
+                ..
+            } => [
+                (
+                    Quantity::Strain,
+                    strain_unit.map(StrainUnit::unit),
+                    "--strain-unit",
+                ),
+                (
+                    Quantity::Stress,
+                    stress_unit.map(StressUnit::unit),
+                    "--stress-unit",
+                ),
+            ],
+            ExportColumns::ForceExtension {
+                force_unit,
+                extension_unit,
+                ..
+            } => [
+                (
+                    Quantity::Length,
+                    extension_unit.map(LengthUnit::unit),
+                    "--extension-unit",
+                ),
+                (
+                    Quantity::Force,
+                    force_unit.map(ForceUnit::unit),
+                    "--force-unit",
+                ),
+            ],
+        }
+    }
+}
+
+/// Where a column's unit came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum UnitSource {
+    /// The unit option.
+    Option,
+    /// The units row on this line.
+    UnitsRow(usize),
+    /// The header cell (`Force (kN)`) on this line.
+    Header(usize),
+    /// No unit given anywhere: the default.
+    Default,
+}
+
+impl std::fmt::Display for UnitSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            UnitSource::Option => write!(f, "option"),
+            UnitSource::UnitsRow(l) => write!(f, "units row, line {l}"),
+            UnitSource::Header(l) => write!(f, "header, line {l}"),
+            UnitSource::Default => write!(f, "default"),
+        }
+    }
+}
+
+/// The unit used for one column.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ColumnUnit {
+    /// The column, as written in the header.
+    pub column: String,
+    /// `strain`, `stress`, `force` or `length`.
+    pub quantity: &'static str,
+    /// The unit's name (`MPa`, `mm/mm`, `%`, `kN`, ...).
+    pub unit: &'static str,
+    /// Where it came from.
+    pub source: UnitSource,
+}
+
+/// Where a specimen value came from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ValueSource {
+    /// An option.
+    Option,
+    /// The metadata block, these lines.
+    Metadata(Vec<usize>),
+}
+
+impl std::fmt::Display for ValueSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ValueSource::Option => write!(f, "option"),
+            ValueSource::Metadata(lines) => {
+                let l: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+                write!(
+                    f,
+                    "metadata, line{} {}",
+                    if l.len() == 1 { "" } else { "s" },
+                    l.join(", ")
+                )
+            }
+        }
+    }
+}
+
+/// An export read: the curve and how it was read.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Export {
+    /// The curve, in strain and MPa.
+    pub curve: Curve,
+    /// The units of the x and y columns.
+    pub units: [ColumnUnit; 2],
+    /// The delimiter (`,`, `;` or tab).
+    pub delimiter: char,
+    /// True if some data cell had a decimal comma.
+    pub decimal_comma: bool,
+    /// 1-based line of the units row, if there is one.
+    pub units_line: Option<usize>,
+    /// The rows of the metadata block.
+    pub metadata: Vec<MetaEntry>,
+    /// The cross-section the metadata states, if any (also for a
+    /// stress-strain curve, which does not need it).
+    pub metadata_section: Option<Section>,
+    /// Force-extension: the S0 used and its source.
+    pub section: Option<(Section, ValueSource)>,
+    /// Force-extension: the gauge length used, mm, and its source.
+    pub gauge_length_mm: Option<(f64, ValueSource)>,
+    /// What the reader noticed but did not refuse (a metadata row it could
+    /// not read in a file whose curve did not need it).
+    pub warnings: Vec<String>,
+}
+
+/// Reads the curve `cols` from the CSV file `path` with the units and
+/// geometry of `cols` (a units row must agree with them); see the module
+/// doc for how the header is found. [`read_export`] reads units and
+/// geometry from the file.
 pub fn read_curve(
     path: &Path,
     cols: &CurveColumns,
     skip_rows: Option<usize>,
 ) -> Result<Curve, ImportError> {
+    read_export(path, &ExportColumns::from(cols), skip_rows).map(|e| e.curve)
+}
+
+/// Reads the curve `cols` from the export `path`, taking the units, the
+/// cross-section and the gauge length not given in `cols` from the file.
+pub fn read_export(
+    path: &Path,
+    cols: &ExportColumns,
+    skip_rows: Option<usize>,
+) -> Result<Export, ImportError> {
     let file = path.to_path_buf();
-    let scales = curve_scales(&file, cols)?;
+    if let ExportColumns::ForceExtension {
+        section,
+        gauge_length_mm,
+        ..
+    } = cols
+    {
+        check_geometry(&file, section.as_ref(), *gauge_length_mm)?;
+    }
     let bytes = std::fs::read(path).map_err(|source| ImportError::Io {
         file: file.clone(),
         source,
     })?;
     let text = String::from_utf8_lossy(&bytes);
     let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
-    let lines = physical_lines(text);
-    let names = cols.names();
-    let wanted: Vec<String> = names.iter().map(|n| n.trim().to_string()).collect();
+    let lines = reader::physical_lines(text);
+    let wanted: Vec<String> = cols.names().iter().map(|n| n.trim().to_string()).collect();
 
-    // The header: its 0-based index and its cells.
-    let (h, header) = match skip_rows {
-        Some(skip) => skipped_header(&file, &lines, skip)?,
-        None => searched_header(&file, &lines, &wanted)?,
+    let header: Header = match skip_rows {
+        Some(skip) => reader::skipped_header(&file, &lines, skip, &wanted)?,
+        None => reader::searched_header(&file, &lines, &wanted)?,
     };
-    let header_line = h + 1;
-    let (idx, col_names) = header_columns(&file, header_line, &wanted, header)?;
-    read_data(&file, text, &lines, header_line, &idx, &col_names, scales)
-}
+    let header_line = header.index + 1;
+    let (idx, col_names) = reader::header_columns(&file, header_line, &wanted, &header.cells)?;
+    let comma = header.delim != b',';
+    let rows: Vec<(usize, Vec<String>)> = lines[..header.index]
+        .iter()
+        .enumerate()
+        .map(|(i, &(_, l))| (i + 1, reader::cells_of(l, header.delim)))
+        .collect();
+    let md = metadata::read(&file, &rows, |c| reader::number(c, comma).map(|n| n.0));
+    let mut warnings = Vec::new();
+    let (section, gauge, md) = geometry(&file, cols, md, &mut warnings)?;
 
-/// Scale factors from the raw columns (x, y) to strain and MPa; checks the
-/// specimen geometry of a force-extension curve.
-fn curve_scales(file: &Path, cols: &CurveColumns) -> Result<(f64, f64), ImportError> {
-    let file = file.to_path_buf();
-    match cols {
-        CurveColumns::StressStrain { stress_unit, .. } => Ok((1.0, stress_unit.to_mpa())),
-        CurveColumns::ForceExtension {
-            force_unit,
-            extension_unit,
-            diameter_mm,
-            gauge_length_mm,
-            ..
-        } => {
-            for (what, value) in [
-                ("diameter", *diameter_mm),
-                ("gauge length", *gauge_length_mm),
-            ] {
-                if !(value > 0.0 && value.is_finite()) {
-                    return Err(ImportError::BadGeometry { file, what, value });
-                }
-            }
-            let area_mm2 = PI * diameter_mm * diameter_mm / 4.0;
-            let scales = (
-                extension_unit.to_mm() / gauge_length_mm,
-                force_unit.to_n() / area_mm2,
-            );
-            // A tiny diameter or gauge length gives a zero area or an
-            // infinite scale: every stress or strain would be inf or NaN.
-            if !(scales.1.is_finite() && area_mm2 > 0.0) {
-                return Err(ImportError::BadGeometry {
-                    file,
-                    what: "diameter",
-                    value: *diameter_mm,
-                });
-            }
-            if !scales.0.is_finite() {
-                return Err(ImportError::BadGeometry {
-                    file,
-                    what: "gauge length",
-                    value: *gauge_length_mm,
-                });
-            }
-            Ok(scales)
-        }
-    }
-}
-
-/// Physical lines of `text` (line ends stripped) with the byte offset where
-/// each starts.
-fn physical_lines(text: &str) -> Vec<(usize, &str)> {
-    let mut lines: Vec<(usize, &str)> = Vec::new();
-    let mut offset = 0;
-    for l in text.split_inclusive('\n') {
-        lines.push((offset, l.trim_end_matches(['\n', '\r'])));
-        offset += l.len();
-    }
-    lines
-}
-
-/// The header given by `skip_rows = Some(skip)`: line `skip` (0-based) and
-/// its cells.
-fn skipped_header(
-    file: &Path,
-    lines: &[(usize, &str)],
-    skip: usize,
-) -> Result<(usize, Vec<String>), ImportError> {
-    let Some(&(_, l)) = lines.get(skip) else {
-        return Err(ImportError::SkipPastEnd {
-            file: file.to_path_buf(),
-            skip,
-            lines: lines.len(),
-        });
-    };
-    Ok((skip, cells_of(l)))
-}
-
-/// The header found by searching: the first line holding every `wanted`
-/// column, else the first holding some; its 0-based index and its cells.
-fn searched_header(
-    file: &Path,
-    lines: &[(usize, &str)],
-    wanted: &[String],
-) -> Result<(usize, Vec<String>), ImportError> {
-    let lower: Vec<String> = wanted.iter().map(|w| w.to_lowercase()).collect();
-    let mut partial = None;
-    let mut found = None;
-    for (i, &(_, l)) in lines.iter().enumerate() {
-        // Cheap substring filter before parsing the line.
-        let ll = l.to_lowercase();
-        if !lower.iter().any(|w| ll.contains(w.as_str())) {
-            continue;
-        }
-        let cells = cells_of(l);
-        let hits = wanted
-            .iter()
-            .filter(|w| find_column(&cells, w).is_some())
-            .count();
-        if hits == wanted.len() {
-            found = Some((i, cells));
-            break;
-        }
-        if hits > 0 && partial.is_none() {
-            partial = Some((i, cells));
-        }
-    }
-    match (found, partial) {
-        (Some(f), _) | (None, Some(f)) => Ok(f),
-        (None, None) => Err(ImportError::NoHeader {
-            file: file.to_path_buf(),
-            wanted: wanted.to_vec(),
-            lines: lines.len(),
-            candidate: header_candidate(lines),
-        }),
-    }
-}
-
-/// The first line that looks like a header (two or more cells, none empty
-/// or a number): its 1-based line and its cells.
-fn header_candidate(lines: &[(usize, &str)]) -> Option<(usize, Vec<String>)> {
-    lines.iter().enumerate().find_map(|(i, &(_, l))| {
-        let cells = cells_of(l);
-        let looks = cells.len() >= 2
-            && cells
-                .iter()
-                .all(|c| !c.is_empty() && c.parse::<f64>().is_err());
-        looks.then_some((i + 1, cells))
-    })
-}
-
-/// The header fields of the `wanted` columns and their names as written in
-/// the header; an error naming every missing column.
-fn header_columns(
-    file: &Path,
-    header_line: usize,
-    wanted: &[String],
-    header: Vec<String>,
-) -> Result<([usize; 2], [String; 2]), ImportError> {
-    let mut idx = [0usize; 2];
-    let mut missing = Vec::new();
-    for (k, w) in wanted.iter().enumerate() {
-        match find_column(&header, w) {
-            Some(j) => idx[k] = j,
-            None => missing.push(w.clone()),
-        }
-    }
-    if !missing.is_empty() {
-        return Err(ImportError::MissingColumn {
-            file: file.to_path_buf(),
-            line: header_line,
-            missing,
-            available: header,
-        });
-    }
-    let col_names = [header[idx[0]].clone(), header[idx[1]].clone()];
-    Ok((idx, col_names))
-}
-
-/// The 1-based physical line holding byte `byte` of `text`, skipping the
-/// blank lines that start there (the csv crate counts no blank lines, and a
-/// record's position is where the blank lines before it start).
-fn line_at(text: &str, lines: &[(usize, &str)], byte: usize) -> usize {
-    let rest = text.as_bytes().get(byte..).unwrap_or_default();
-    let byte = byte
-        + rest
-            .iter()
-            .take_while(|b| matches!(b, b'\r' | b'\n'))
-            .count();
-    lines.partition_point(|&(o, _)| o <= byte)
-}
-
-/// Reads the data records after the header on line `header_line` into the
-/// curve, scaling columns `idx` (x, y) by `scales`.
-fn read_data(
-    file: &Path,
-    text: &str,
-    lines: &[(usize, &str)],
-    header_line: usize,
-    idx: &[usize; 2],
-    col_names: &[String; 2],
-    scales: (f64, f64),
-) -> Result<Curve, ImportError> {
-    // The data, from the line after the header.
-    let start = lines.get(header_line).map_or(text.len(), |&(o, _)| o);
-    let mut rdr = csv::ReaderBuilder::new()
-        .has_headers(false)
-        .flexible(true)
-        .trim(csv::Trim::All)
-        .from_reader(&text.as_bytes()[start..]);
-    let mut rec = csv::ByteRecord::new();
-    let (mut strain, mut stress) = (Vec::new(), Vec::new());
-    let mut first_data_line = None;
-    loop {
-        let more = rdr
-            .read_byte_record(&mut rec)
-            .map_err(|e| ImportError::Csv {
-                file: file.to_path_buf(),
-                line: e.position().map_or(header_line + 1, |p| {
-                    line_at(text, lines, start + p.byte() as usize)
-                }),
-                message: e.to_string(),
-            })?;
-        if !more {
-            break;
-        }
-        let line = rec.position().map_or(header_line + 1, |p| {
-            line_at(text, lines, start + p.byte() as usize)
-        });
-        if rec
-            .iter()
-            .all(|c| c.iter().all(|b| b.is_ascii_whitespace()))
-        {
-            continue;
-        }
-        let (x, y) = row_point(file, line, &rec, idx, col_names, scales)?;
-        first_data_line.get_or_insert(line);
-        strain.push(x);
-        stress.push(y);
-    }
-    let Some(first_data_line) = first_data_line else {
-        return Err(ImportError::EmptyData {
-            file: file.to_path_buf(),
-            header_line,
-        });
-    };
-    Ok(Curve {
-        strain,
-        stress_mpa: stress,
+    let layout = Layout {
+        file: &file,
+        text,
+        lines: &lines,
         header_line,
-        first_data_line,
+        idx,
+        col_names: col_names.clone(),
+        delim: header.delim,
+    };
+    let options = cols.unit_options();
+    let header_units = [0, 1].map(|k| units::in_header(options[k].0, &col_names[k]));
+    let mut used: Option<([ColumnUnit; 2], Option<usize>)> = None;
+    let raw = reader::read_data(&layout, |row| {
+        let mut out = Vec::with_capacity(2);
+        for k in 0..2 {
+            let (q, opt, flag) = options[k];
+            let row_cell = row
+                .as_ref()
+                .map(|(l, c)| (*l, c[k].as_str()))
+                .filter(|(_, c)| !c.is_empty());
+            let file_unit = match row_cell {
+                Some((line, cell)) => Some((
+                    "units row",
+                    line,
+                    units::parse(q, cell).ok_or_else(|| ImportError::UnknownUnit {
+                        file: file.clone(),
+                        line,
+                        column: col_names[k].clone(),
+                        text: cell.to_string(),
+                        quantity: q.name(),
+                        option: flag,
+                    }),
+                )),
+                None => header_units[k].map(|u| ("header", header_line, Ok(u))),
+            };
+            out.push(resolve_unit(&file, &col_names[k], q, opt, flag, file_unit)?);
+        }
+        let [x, y] = [out[0].clone(), out[1].clone()];
+        let factors = scale_factors(cols, x.1, y.1, section.as_ref(), gauge.as_ref());
+        used = Some(([x.0, y.0], row.map(|r| r.0)));
+        Ok(factors)
+    })?;
+    let (units, units_line) = used.ok_or_else(|| ImportError::EmptyData {
+        file: file.clone(),
+        header_line,
+    })?;
+    Ok(Export {
+        curve: Curve {
+            strain: raw.xy.0,
+            stress_mpa: raw.xy.1,
+            header_line,
+            first_data_line: raw.first_data_line,
+        },
+        units,
+        delimiter: header.delim as char,
+        decimal_comma: raw.decimal_comma,
+        units_line,
+        metadata_section: md.section.as_ref().map(|s| s.0),
+        metadata: md.entries,
+        section,
+        gauge_length_mm: gauge,
+        warnings,
     })
 }
 
-/// The strain and stress (MPa) of the data record `rec` on line `line`:
-/// its cells in fields `idx` times `scales`, each checked to be finite.
-fn row_point(
+/// The unit of one column: the option, checked against the file's unit
+/// (`(place, line, parsed)`), else the file's, else the default.
+fn resolve_unit(
     file: &Path,
-    line: usize,
-    rec: &csv::ByteRecord,
-    idx: &[usize; 2],
-    col_names: &[String; 2],
-    scales: (f64, f64),
-) -> Result<(f64, f64), ImportError> {
-    let mut v = [0.0; 2];
-    for k in 0..2 {
-        v[k] = cell_value(file, line, rec, idx[k], &col_names[k])?;
+    column: &str,
+    q: Quantity,
+    option: Option<Unit>,
+    flag: &'static str,
+    file_unit: Option<(&'static str, usize, Result<Unit, ImportError>)>,
+) -> Result<(ColumnUnit, Unit), ImportError> {
+    let col = |u: Unit, source| {
+        (
+            ColumnUnit {
+                column: column.to_string(),
+                quantity: q.name(),
+                unit: u.name,
+                source,
+            },
+            u,
+        )
+    };
+    match (option, file_unit) {
+        (Some(o), Some((place, line, Ok(f)))) => {
+            if (o.factor - f.factor).abs() > 1e-12 * o.factor.abs() {
+                return Err(ImportError::UnitConflict {
+                    file: file.to_path_buf(),
+                    line,
+                    column: column.to_string(),
+                    place,
+                    file_unit: f.name,
+                    option: format!("{flag} {}", o.name),
+                });
+            }
+            Ok(col(o, UnitSource::Option))
+        }
+        // An unrecognised units-row cell does not stop an explicit option.
+        (Some(o), _) => Ok(col(o, UnitSource::Option)),
+        (None, Some((place, line, parsed))) => {
+            let u = parsed?;
+            let source = if place == "header" {
+                UnitSource::Header(line)
+            } else {
+                UnitSource::UnitsRow(line)
+            };
+            Ok(col(u, source))
+        }
+        (None, None) => {
+            let u = match q {
+                Quantity::Stress => StressUnit::default().unit(),
+                Quantity::Force => ForceUnit::default().unit(),
+                Quantity::Length => LengthUnit::default().unit(),
+                Quantity::Strain | Quantity::Area => StrainUnit::default().unit(),
+            };
+            Ok(col(u, UnitSource::Default))
+        }
     }
-    let (x, y) = (v[0] * scales.0, v[1] * scales.1);
-    for (k, what, value) in [(0, "strain", x), (1, "stress", y)] {
-        if !value.is_finite() {
-            let cell = String::from_utf8_lossy(rec.get(idx[k]).unwrap_or_default());
-            return Err(ImportError::OutOfRange {
+}
+
+/// Factors from the raw x and y cells to strain and MPa.
+fn scale_factors(
+    cols: &ExportColumns,
+    x: Unit,
+    y: Unit,
+    section: Option<&(Section, ValueSource)>,
+    gauge: Option<&(f64, ValueSource)>,
+) -> (f64, f64) {
+    match cols {
+        ExportColumns::StressStrain { .. } => (x.factor, y.factor),
+        ExportColumns::ForceExtension { .. } => {
+            let area = section.map_or(f64::NAN, |s| s.0.area_mm2());
+            let l = gauge.map_or(f64::NAN, |g| g.0);
+            (x.factor / l, y.factor / area)
+        }
+    }
+}
+
+/// Checks the cross-section and gauge length options of a force-extension
+/// curve: positive, finite, and giving finite scales.
+fn check_geometry(
+    file: &Path,
+    section: Option<&Section>,
+    gauge_length_mm: Option<f64>,
+) -> Result<(), ImportError> {
+    let bad = |what: &'static str, value: f64| ImportError::BadGeometry {
+        file: file.to_path_buf(),
+        what,
+        value,
+    };
+    if let Some(s) = section {
+        if let Err((key, _)) = s.check() {
+            let value = s
+                .dimensions()
+                .iter()
+                .find(|(k, _)| *k == key)
+                .map_or(f64::NAN, |d| d.1);
+            return Err(bad(dimension_name(key), value));
+        }
+        // A tiny section gives an infinite stress scale.
+        if !(1.0 / s.area_mm2()).is_finite() {
+            return Err(bad(
+                dimension_name(s.dimensions()[0].0),
+                s.dimensions()[0].1,
+            ));
+        }
+    }
+    if let Some(l) = gauge_length_mm
+        && !(l > 0.0 && l.is_finite() && (1.0 / l).is_finite())
+    {
+        return Err(bad("gauge length", l));
+    }
+    Ok(())
+}
+
+/// `diameter_mm` -> `diameter`, as the messages name dimensions.
+fn dimension_name(key: &str) -> &'static str {
+    match key {
+        "diameter_mm" => "diameter",
+        "width_mm" => "width",
+        "thickness_mm" => "thickness",
+        "outer_diameter_mm" => "outer diameter",
+        "wall_thickness_mm" => "wall thickness",
+        _ => "area",
+    }
+}
+
+type Geometry = (
+    Option<(Section, ValueSource)>,
+    Option<(f64, ValueSource)>,
+    metadata::Metadata,
+);
+
+/// The S0 and gauge length a force-extension curve uses (an option wins
+/// over the metadata); a metadata error is fatal only when the curve needs
+/// the metadata, else it becomes a warning.
+fn geometry(
+    file: &Path,
+    cols: &ExportColumns,
+    md: Result<metadata::Metadata, ImportError>,
+    warnings: &mut Vec<String>,
+) -> Result<Geometry, ImportError> {
+    let ExportColumns::ForceExtension {
+        section,
+        gauge_length_mm,
+        ..
+    } = cols
+    else {
+        let md = md.unwrap_or_else(|e| {
+            warnings.push(e.to_string());
+            metadata::Metadata::default()
+        });
+        return Ok((None, None, md));
+    };
+    let needs_md = section.is_none() || gauge_length_mm.is_none();
+    let md = match md {
+        Ok(m) => m,
+        Err(e) if needs_md => return Err(e),
+        Err(e) => {
+            warnings.push(e.to_string());
+            metadata::Metadata::default()
+        }
+    };
+    let s = match (section, &md.section) {
+        (Some(s), _) => (*s, ValueSource::Option),
+        (None, Some((s, lines))) => (*s, ValueSource::Metadata(lines.clone())),
+        (None, None) => {
+            return Err(ImportError::MissingGeometry {
                 file: file.to_path_buf(),
-                line,
-                column: col_names[k].clone(),
-                text: shown(cell.trim()),
-                what,
-                value,
+                what: "cross-section",
+                options: "--diameter-mm, --width-mm and --thickness-mm, --outer-diameter-mm and --wall-thickness-mm, or --area-mm2",
+                keys: "Diameter; Width and Thickness; Outer diameter and Wall thickness; or Area",
             });
         }
-    }
-    Ok((x, y))
-}
-
-/// The finite number in field `field` (0-based) of the record `rec` on line
-/// `line`, the column `column`; an error if it is missing, empty or not one.
-fn cell_value(
-    file: &Path,
-    line: usize,
-    rec: &csv::ByteRecord,
-    field: usize,
-    column: &str,
-) -> Result<f64, ImportError> {
-    let file = file.to_path_buf();
-    let Some(cell) = rec.get(field) else {
-        return Err(ImportError::ShortRow {
-            file,
-            line,
-            column: column.to_string(),
-            field: field + 1,
-            fields: rec.len(),
-        });
     };
-    let cell = String::from_utf8_lossy(cell);
-    let cell = cell.trim();
-    if cell.is_empty() {
-        return Err(ImportError::EmptyCell {
-            file,
-            line,
-            column: column.to_string(),
-        });
-    }
-    match cell.parse::<f64>() {
-        Ok(x) if x.is_finite() => Ok(x),
-        Ok(_) => Err(ImportError::NonFinite {
-            file,
-            line,
-            column: column.to_string(),
-            text: shown(cell),
-        }),
-        Err(_) => Err(ImportError::NotANumber {
-            file,
-            line,
-            column: column.to_string(),
-            text: shown(cell),
-        }),
-    }
+    let g = match (gauge_length_mm, md.gauge_length_mm) {
+        (Some(g), _) => (*g, ValueSource::Option),
+        (None, Some((g, line))) => (g, ValueSource::Metadata(vec![line])),
+        (None, None) => {
+            return Err(ImportError::MissingGeometry {
+                file: file.to_path_buf(),
+                what: "gauge length",
+                options: "--gauge-length-mm",
+                keys: "Gauge length or Extensometer gauge length",
+            });
+        }
+    };
+    Ok((Some(s), Some(g), md))
 }
 
 #[cfg(test)]

@@ -1,6 +1,7 @@
 //! Unit tests of the CSV import.
 
 use super::*;
+use std::path::PathBuf;
 
 fn write(dir: &tempfile::TempDir, name: &str, text: &str) -> PathBuf {
     let p = dir.path().join(name);
@@ -179,4 +180,158 @@ fn errors_name_what_is_wrong() {
     std::fs::write(&p, [0xff, 0xfe, b'"', b'\n', 0, 1, 2, b',', b'\r']).unwrap();
     assert!(read_curve(&p, &cols, None).is_err());
     assert!(read_curve(&p, &cols, Some(0)).is_err());
+}
+
+#[test]
+fn bluehill_layout_units_row_and_metadata() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = "Results Table 1,,,,\nSpecimen properties : Diameter,10,mm,,\nSpecimen properties : Gauge length,50,mm,,\n,,,,\nTime,Extension,Load,Tensile strain (Strain 1),Tensile stress\n(s),(mm),(kN),(%),(MPa)\n0,0,0,0,0\n1,0.05,7.853981633974483,0.1,100\n";
+    let p = write(&dir, "bh.csv", text);
+    let cols = ExportColumns::StressStrain {
+        strain: "Tensile strain (Strain 1)".into(),
+        stress: "Tensile stress".into(),
+        strain_unit: None,
+        stress_unit: None,
+    };
+    let e = read_export(&p, &cols, None).unwrap();
+    assert_eq!(
+        (e.curve.header_line, e.units_line, e.curve.first_data_line),
+        (5, Some(6), 7)
+    );
+    assert_eq!(e.curve.strain, vec![0.0, 0.001]);
+    assert_eq!(e.units[0].unit, "%");
+    assert_eq!(e.units[1].source, UnitSource::UnitsRow(6));
+    assert_eq!(
+        e.metadata_section,
+        Some(Section::Round { diameter_mm: 10.0 })
+    );
+    // Force-extension: S0 and gauge length from the metadata, kN from the units row.
+    let fe = ExportColumns::ForceExtension {
+        force: "Load".into(),
+        extension: "Extension".into(),
+        force_unit: None,
+        extension_unit: None,
+        section: None,
+        gauge_length_mm: None,
+    };
+    let e = read_export(&p, &fe, None).unwrap();
+    assert!(
+        (e.curve.stress_mpa[1] - 100.0).abs() < 1e-9,
+        "{:?}",
+        e.curve
+    );
+    assert!((e.curve.strain[1] - 0.001).abs() < 1e-15);
+    assert_eq!(
+        e.section.as_ref().unwrap().1,
+        ValueSource::Metadata(vec![2])
+    );
+    // An option that contradicts the units row is refused, naming the line.
+    let ksi = ExportColumns::StressStrain {
+        strain: "Tensile strain (Strain 1)".into(),
+        stress: "Tensile stress".into(),
+        strain_unit: None,
+        stress_unit: Some(StressUnit::Ksi),
+    };
+    let err = read_export(&p, &ksi, None).unwrap_err();
+    assert!(
+        matches!(
+            &err,
+            ImportError::UnitConflict {
+                line: 6,
+                file_unit: "MPa",
+                ..
+            }
+        ),
+        "{err}"
+    );
+    // An option that agrees is fine.
+    let mpa = ExportColumns::StressStrain {
+        strain: "Tensile strain (Strain 1)".into(),
+        stress: "Tensile stress".into(),
+        strain_unit: Some(StrainUnit::Pct),
+        stress_unit: Some(StressUnit::Mpa),
+    };
+    assert_eq!(
+        read_export(&p, &mpa, None).unwrap().units[0].source,
+        UnitSource::Option
+    );
+}
+
+#[test]
+fn semicolons_decimal_commas_and_bad_metadata() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = "Breite;12,5;mm\nWidth;12,5;mm\nThickness;2;mm\n;;\nStrain;Force\n[mm/mm];[N]\n0;0\n0,001;5000,5\n";
+    let p = write(&dir, "eu.csv", text);
+    let fe = ExportColumns::ForceExtension {
+        force: "Force".into(),
+        extension: "Strain".into(),
+        force_unit: None,
+        extension_unit: Some(LengthUnit::Mm),
+        section: None,
+        gauge_length_mm: Some(1.0),
+    };
+    let e = read_export(&p, &fe, None).unwrap();
+    assert_eq!(e.delimiter, ';');
+    assert!(e.decimal_comma);
+    assert!((e.curve.stress_mpa[1] - 5000.5 / 25.0).abs() < 1e-9);
+    assert_eq!(e.metadata.len(), 3);
+    // Width without thickness: an error on the width's line.
+    let p = write(&dir, "w.csv", "Width;12,5;mm\nStrain;Force\n0;0\n");
+    let err = read_export(&p, &fe, None).unwrap_err();
+    assert!(
+        matches!(&err, ImportError::BadMetadata { line: 1, .. }),
+        "{err}"
+    );
+    // A value that is not a number, and a length in an unknown unit.
+    let p = write(&dir, "v.csv", "Diameter,ten,mm\nStrain,Force\n0,0\n");
+    let err = read_export(&p, &fe, None).unwrap_err();
+    assert!(
+        err.to_string()
+            .contains("v.csv:1: metadata `Diameter`: `ten` is not a number"),
+        "{err}"
+    );
+    let p = write(&dir, "u.csv", "Diameter,10,furlong\nStrain,Force\n0,0\n");
+    let err = read_export(&p, &fe, None).unwrap_err();
+    assert!(
+        err.to_string().contains("furlong") && err.to_string().contains("u.csv:1"),
+        "{err}"
+    );
+    // An unknown unit in the units row, with no option.
+    let p = write(
+        &dir,
+        "x.csv",
+        "Diameter,10,mm\nStrain,Force\n(mm/mm),(stone)\n0,0\n",
+    );
+    let err = read_export(&p, &fe, None).unwrap_err();
+    assert!(
+        matches!(
+            &err,
+            ImportError::UnknownUnit {
+                line: 3,
+                quantity: "force",
+                ..
+            }
+        ),
+        "{err}"
+    );
+    // No cross-section anywhere.
+    let p = write(&dir, "n.csv", "Strain,Force\n0,0\n");
+    let err = read_export(&p, &fe, None).unwrap_err();
+    assert!(
+        matches!(
+            &err,
+            ImportError::MissingGeometry {
+                what: "cross-section",
+                ..
+            }
+        ),
+        "{err}"
+    );
+    // A thousands-grouped cell is not a number.
+    let p = write(&dir, "t.csv", "Diameter;10;mm\nStrain;Force\n0;1.234,5\n");
+    let err = read_export(&p, &fe, None).unwrap_err();
+    assert!(
+        matches!(&err, ImportError::NotANumber { line: 3, .. }),
+        "{err}"
+    );
 }
