@@ -34,34 +34,45 @@ pub struct ResultsArgs {
     json: bool,
 }
 
-/// `specimens`: name, material, diameter and stiffness k = E A / L (table 7.1).
+/// `specimens`: name, material, cross-section and stiffness k = E A / L (table 7.1).
 pub fn specimens(json: bool) -> Result<()> {
     let list = servotest::specimen::list(&project_dir().join("specimens"))?;
     if json {
         let v: Vec<_> = list
             .iter()
             .map(|s| {
-                serde_json::json!({
-                    "name": s.name, "material": s.material, "diameter_mm": s.diameter_mm,
-                    "length_mm": s.length_mm, "modulus_gpa": s.modulus_gpa,
-                    "area_mm2": s.area_mm2(), "stiffness_n_per_mm": s.stiffness_n_per_mm(),
-                    "proof_stress_mpa": s.proof_stress_mpa,
-                })
+                // Every field of the definition, and what servotest computes from it.
+                let mut v = serde_json::to_value(s).unwrap_or_default();
+                v["area_mm2"] = serde_json::json!(s.area_mm2());
+                v["stiffness_n_per_mm"] = serde_json::json!(s.stiffness_n_per_mm());
+                v
             })
             .collect();
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
     println!(
-        "{:<12} {:<22} {:>6} {:>7} {:>6} {:>9} {:>14}",
-        "name", "material", "D mm", "L mm", "E GPa", "Rp0.2 MPa", "k N/mm"
+        "{:<12} {:<22} {:>12} {:>9} {:>7} {:>6} {:>9} {:>14}",
+        "name", "material", "section mm", "S0 mm^2", "L mm", "E GPa", "Rp0.2 MPa", "k N/mm"
     );
     for s in &list {
+        let dims: Vec<String> = s
+            .section()
+            .dimensions()
+            .iter()
+            .map(|d| d.1.to_string())
+            .collect();
+        let shape = match s.geometry {
+            servotest::specimen::GeometryKind::Round => "d",
+            servotest::specimen::GeometryKind::Rectangular => "",
+            servotest::specimen::GeometryKind::Tube => "tube ",
+        };
         println!(
-            "{:<12} {:<22} {:>6} {:>7} {:>6} {:>9} {:>14.0}",
+            "{:<12} {:<22} {:>12} {:>9.2} {:>7} {:>6} {:>9} {:>14.0}",
             s.name,
             s.material,
-            s.diameter_mm,
+            format!("{shape}{}", dims.join(" x ")),
+            s.area_mm2(),
             s.length_mm,
             s.modulus_gpa,
             s.proof_stress_mpa,

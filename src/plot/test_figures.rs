@@ -114,11 +114,9 @@ pub fn test_figures(
     let mut files = grid_figure(dir, &format!("test-{}-signals", t.id), &title, &panels)?;
 
     if let Some(rp) = result(&t.results, "rp02_mpa") {
-        let area = t
-            .specimen_json
-            .get("diameter_mm")
-            .and_then(|d| d.as_f64())
-            .map_or(f64::NAN, |d| std::f64::consts::PI * d * d / 4.0);
+        // S0 of the specimen as recorded (round, rectangular or tube).
+        let area = serde_json::from_value::<crate::specimen::Specimen>(t.specimen_json.clone())
+            .map_or(f64::NAN, |s| s.area_mm2());
         let curve: Vec<(f64, f64)> = thin(samples, 20_000)
             .map(|x| (x.strain * 100.0, x.load_kn * 1e3 / area))
             .collect();

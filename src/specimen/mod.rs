@@ -25,8 +25,27 @@ pub struct Specimen {
     pub name: String,
     /// Material, free text (`aluminium alloy`, `EN24T steel`).
     pub material: String,
-    /// Bar diameter D, mm.
+    /// Shape of the cross-section: `round` (the default; `diameter_mm`),
+    /// `rectangular` (`width_mm`, `thickness_mm`) or `tube`
+    /// (`outer_diameter_mm`, `wall_thickness_mm`). The dimensions are the
+    /// measured ones: every stress is force / S0 ([`Specimen::area_mm2`]).
+    #[serde(default)]
+    pub geometry: GeometryKind,
+    /// Bar diameter D, mm (round bars; absent, read as 0, otherwise).
+    #[serde(default)]
     pub diameter_mm: f64,
+    /// Width b of a rectangular specimen, mm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub width_mm: Option<f64>,
+    /// Thickness a of a rectangular specimen, mm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub thickness_mm: Option<f64>,
+    /// Outer diameter D of a tube, mm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub outer_diameter_mm: Option<f64>,
+    /// Wall thickness a of a tube, mm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wall_thickness_mm: Option<f64>,
     /// Bar length L between the grips, mm (stiffness uses it, eq. 7.5).
     pub length_mm: f64,
     /// Extensometer gauge length, mm.
@@ -53,10 +72,15 @@ pub struct Specimen {
 }
 
 /// The keys `[sources]` may hold: the specimen's values.
-const SOURCED_FIELDS: [&str; 13] = [
+const SOURCED_FIELDS: [&str; 18] = [
     "name",
     "material",
     "diameter_mm",
+    "geometry",
+    "width_mm",
+    "thickness_mm",
+    "outer_diameter_mm",
+    "wall_thickness_mm",
     "length_mm",
     "gauge_length_mm",
     "modulus_gpa",
@@ -70,9 +94,29 @@ const SOURCED_FIELDS: [&str; 13] = [
 ];
 
 impl Specimen {
-    /// Cross-section A = pi D^2 / 4, mm^2 (eq. 6.2).
+    /// The cross-section with its dimensions (a dimension the geometry
+    /// needs but the file lacks is NaN; validation refuses such a file).
+    pub fn section(&self) -> Section {
+        let nan = f64::NAN;
+        match self.geometry {
+            GeometryKind::Round => Section::Round {
+                diameter_mm: self.diameter_mm,
+            },
+            GeometryKind::Rectangular => Section::Rectangular {
+                width_mm: self.width_mm.unwrap_or(nan),
+                thickness_mm: self.thickness_mm.unwrap_or(nan),
+            },
+            GeometryKind::Tube => Section::Tube {
+                outer_diameter_mm: self.outer_diameter_mm.unwrap_or(nan),
+                wall_thickness_mm: self.wall_thickness_mm.unwrap_or(nan),
+            },
+        }
+    }
+
+    /// Original cross-section S0, mm^2: A = pi D^2 / 4 for a round bar
+    /// (eq. 6.2), b a for a rectangle, pi a (D - a) for a tube.
     pub fn area_mm2(&self) -> f64 {
-        std::f64::consts::PI * self.diameter_mm * self.diameter_mm / 4.0
+        self.section().area_mm2()
     }
 
     /// Axial stiffness k = E A / L in N/mm (eq. 7.5, table 7.1).
@@ -109,6 +153,7 @@ impl Specimen {
 
     fn validate(&self, file: &Path, text: &str) -> Result<(), DefinitionError> {
         self.validate_sources(file, text)?;
+        self.validate_geometry(file, text)?;
         self.validate_positive(file, text)?;
         self.validate_stiffness(file, text)?;
         self.validate_stresses_below_modulus(file, text)?;
@@ -138,10 +183,56 @@ impl Specimen {
         Ok(())
     }
 
+    /// Checks that the geometry's dimensions are given and positive and
+    /// that no other geometry's dimension is.
+    fn validate_geometry(&self, file: &Path, text: &str) -> Result<(), DefinitionError> {
+        let kind = self.geometry;
+        let given = [
+            (
+                "diameter_mm",
+                (self.diameter_mm != 0.0).then_some(self.diameter_mm),
+            ),
+            ("width_mm", self.width_mm),
+            ("thickness_mm", self.thickness_mm),
+            ("outer_diameter_mm", self.outer_diameter_mm),
+            ("wall_thickness_mm", self.wall_thickness_mm),
+        ];
+        for (key, v) in given {
+            let needed = kind.keys().contains(&key);
+            if needed && v.is_none() && key != "diameter_mm" {
+                return Err(DefinitionError::field(
+                    file,
+                    text,
+                    "geometry",
+                    format!(
+                        "`{}` needs {}; `{key}` is missing",
+                        kind.name(),
+                        kind.keys().join(" and ")
+                    ),
+                ));
+            }
+            if !needed && v.is_some() {
+                return Err(DefinitionError::field(
+                    file,
+                    text,
+                    key,
+                    format!(
+                        "is not a dimension of geometry `{}` (which takes {}); set `geometry` or remove it",
+                        kind.name(),
+                        kind.keys().join(" and ")
+                    ),
+                ));
+            }
+        }
+        if let Err((key, why)) = self.section().check() {
+            return Err(DefinitionError::field(file, text, key, why));
+        }
+        Ok(())
+    }
+
     /// Checks that the dimensions, modulus and strengths are positive numbers.
     fn validate_positive(&self, file: &Path, text: &str) -> Result<(), DefinitionError> {
         let positive = [
-            ("diameter_mm", self.diameter_mm),
             ("length_mm", self.length_mm),
             ("gauge_length_mm", self.gauge_length_mm),
             ("modulus_gpa", self.modulus_gpa),
@@ -191,9 +282,9 @@ impl Specimen {
             return Err(DefinitionError::field(
                 file,
                 text,
-                "diameter_mm",
+                self.geometry.keys()[0],
                 format!(
-                    "gives a cross-section A = pi D^2/4 = {area} mm^2 and E A = {ea} N: both must be finite and positive"
+                    "gives a cross-section S0 = {area} mm^2 and E A = {ea} N: both must be finite and positive"
                 ),
             ));
         }
@@ -363,4 +454,76 @@ pub fn list(dir: &Path) -> Result<Vec<Specimen>, DefinitionError> {
             Specimen::from_toml(&text, &p)
         })
         .collect()
+}
+
+#[cfg(test)]
+mod geometry_tests {
+    use super::*;
+
+    fn al_with(geometry: &str) -> String {
+        let text = std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("specimens/al-d10.toml"),
+        )
+        .unwrap();
+        text.replacen("diameter_mm = 10.0\n", geometry, 1)
+    }
+
+    #[test]
+    fn rectangular_and_tube_specimens_use_their_s0() {
+        let f = Path::new("flat.toml");
+        let flat = al_with("geometry = \"rectangular\"\nwidth_mm = 12.5\nthickness_mm = 2.0\n");
+        let s = Specimen::from_toml(&flat, f).unwrap();
+        assert_eq!(s.area_mm2(), 25.0);
+        assert!((s.stiffness_n_per_mm() - 72_000.0 * 25.0 / 120.0).abs() < 1e-9);
+        let tube =
+            al_with("geometry = \"tube\"\nouter_diameter_mm = 20.0\nwall_thickness_mm = 2.0\n");
+        let s = Specimen::from_toml(&tube, f).unwrap();
+        assert!((s.area_mm2() - std::f64::consts::PI * 2.0 * 18.0).abs() < 1e-9);
+        // Round stays the default.
+        let s = Specimen::from_toml(&al_with("diameter_mm = 10.0\n"), f).unwrap();
+        assert_eq!(s.geometry, GeometryKind::Round);
+    }
+
+    #[test]
+    fn geometry_errors_name_the_field() {
+        let f = Path::new("bad.toml");
+        for (text, field, says) in [
+            (
+                al_with("geometry = \"rectangular\"\nwidth_mm = 12.5\n"),
+                "geometry",
+                "`thickness_mm` is missing",
+            ),
+            (
+                al_with(
+                    "geometry = \"rectangular\"\nwidth_mm = 12.5\nthickness_mm = 2.0\ndiameter_mm = 10.0\n",
+                ),
+                "diameter_mm",
+                "not a dimension of geometry `rectangular`",
+            ),
+            (
+                al_with(
+                    "geometry = \"tube\"\nouter_diameter_mm = 20.0\nwall_thickness_mm = 10.0\n",
+                ),
+                "wall_thickness_mm",
+                "below half the outer diameter",
+            ),
+            (
+                al_with("width_mm = 3.0\ndiameter_mm = 10.0\n"),
+                "width_mm",
+                "geometry `round`",
+            ),
+            (
+                al_with("geometry = \"rectangular\"\nwidth_mm = -1.0\nthickness_mm = 2.0\n"),
+                "width_mm",
+                "positive",
+            ),
+        ] {
+            let e = Specimen::from_toml(&text, f).unwrap_err();
+            assert_eq!(e.field.as_deref(), Some(field), "{e}");
+            assert!(e.to_string().contains(says), "{e}");
+        }
+        let e = Specimen::from_toml(&al_with("geometry = \"hexagon\"\ndiameter_mm = 10.0\n"), f)
+            .unwrap_err();
+        assert!(e.to_string().contains("rectangular"), "{e}");
+    }
 }

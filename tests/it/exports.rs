@@ -290,3 +290,29 @@ fn contradicting_and_unknown_units_and_missing_geometry_are_refused() {
         "{e}"
     );
 }
+
+#[test]
+fn specimens_json_lists_every_field_with_the_geometry() {
+    let o = crate::common::bin()
+        .args(["specimens", "--json"])
+        .output()
+        .unwrap();
+    let v = json(&o);
+    let al = v
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["name"] == "al-d10")
+        .unwrap();
+    assert_eq!(al["geometry"], "round");
+    for key in [
+        "diameter_mm",
+        "gauge_length_mm",
+        "elongation_at_break_pct",
+        "damage_exponent",
+        "sources",
+        "area_mm2",
+    ] {
+        assert!(!al[key].is_null(), "no {key} in {al}");
+    }
+}
