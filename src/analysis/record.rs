@@ -126,16 +126,11 @@ pub fn analyze_record(
     }
 
     if ramp && !samples.is_empty() {
-        let end = samples
-            .iter()
-            .enumerate()
-            .max_by(|a, b| a.1.load_kn.total_cmp(&b.1.load_kn))
-            .map_or(0, |(i, _)| i);
-        let strain: Vec<f64> = samples[..=end].iter().map(|s| s.strain).collect();
-        let stress: Vec<f64> = samples[..=end]
-            .iter()
-            .map(|s| s.load_kn * 1e3 / area)
-            .collect();
+        // The whole record: the analysis fits up to the maximum and looks
+        // past it to tell whether the maximum force was passed (necking or
+        // fracture) or the test stopped and unloaded before it.
+        let strain: Vec<f64> = samples.iter().map(|s| s.strain).collect();
+        let stress: Vec<f64> = samples.iter().map(|s| s.load_kn * 1e3 / area).collect();
         let opts = TensileOptions {
             modulus_mpa: proc.analysis.modulus_gpa.map(|e| e * 1e3),
             offset: proc.analysis.offset_pct / 100.0,

@@ -17,11 +17,16 @@
 //! * Proportional limit: the first departure from linearity by a stated
 //!   tolerance, taken as the same construction with a 0.01 % offset (the
 //!   "technical elastic limit" Rp0.01); the tolerance is an option.
-//! * Rm: the highest stress, and the strain at its first occurrence.
+//! * Rm: the highest stress, and the strain at its first occurrence, but
+//!   only when the test passed its maximum force (`super::iso`); otherwise
+//!   the highest stress is reported as `max_stress_mpa` with
+//!   `flag_rm_not_reached`. Agt, Ag, At, A, Rt0.5 and the n-value come from
+//!   `super::iso` with the E of the offset line.
 //!
 //! Only the loading curve up to Rm is searched, so an unloading branch after
 //! the stop criterion does not disturb the fit or the crossing.
 
+use super::iso::{IsoResults, iso_results};
 use crate::record::ResultValue;
 
 /// Options of [`analyze_tensile`]. Defaults are ISO 6892-1's.
@@ -213,10 +218,12 @@ pub struct TensileResults {
     pub rp_mpa: Option<f64>,
     /// Proportional limit, MPa (see the module doc).
     pub proportional_limit_mpa: Option<f64>,
-    /// Maximum stress Rm, MPa.
+    /// Highest stress, MPa: Rm when `iso.rm_reached`.
     pub rm_mpa: f64,
-    /// Strain at Rm.
+    /// Strain at the highest stress.
     pub strain_at_rm: f64,
+    /// Whether the maximum was passed, and the elongations, Rt0.5 and n.
+    pub iso: IsoResults,
     /// Human-readable warnings (flags).
     pub flags: Vec<String>,
     /// The point count below which the fit was flagged.
@@ -329,6 +336,16 @@ pub fn analyze_tensile(
         ));
     }
     let proportional = crossing(e_used, b_used, opts.proportional_tolerance_strain);
+    let iso = iso_results(strain, stress_mpa, i_rm, rm, e_used);
+    if !iso.rm_reached {
+        flags.push(format!(
+            "the curve never passes its maximum force (highest stress {rm:.3} MPa at strain {:.6}): no Rm, Ag or Agt",
+            strain[i_rm]
+        ));
+    }
+    if iso.plateau {
+        flags.push("the maximum is a plateau: Agt and Ag are taken at its middle".into());
+    }
     Ok(TensileResults {
         fit,
         modulus_used_mpa: e_used,
@@ -338,6 +355,7 @@ pub fn analyze_tensile(
         proportional_limit_mpa: proportional,
         rm_mpa: rm,
         strain_at_rm: strain[i_rm],
+        iso,
         flags,
         min_fit_points: opts.min_fit_points,
     })
@@ -383,8 +401,30 @@ impl TensileResults {
         if let Some(p) = self.proportional_limit_mpa {
             v.push(r("proportional_limit_mpa", p, "MPa"));
         }
-        v.push(r("rm_mpa", self.rm_mpa, "MPa"));
-        v.push(r("strain_at_rm", self.strain_at_rm, "1"));
+        let iso = &self.iso;
+        if iso.rm_reached {
+            v.push(r("rm_mpa", self.rm_mpa, "MPa"));
+            v.push(r("strain_at_rm", self.strain_at_rm, "1"));
+        } else {
+            v.push(r("max_stress_mpa", self.rm_mpa, "MPa"));
+            v.push(r("strain_at_max_stress", self.strain_at_rm, "1"));
+        }
+        for (name, value, unit) in [
+            ("rt05_mpa", iso.rt05_mpa, "MPa"),
+            ("agt_pct", iso.agt_pct, "%"),
+            ("ag_pct", iso.ag_pct, "%"),
+            ("at_pct", iso.at_pct, "%"),
+            ("a_pct", iso.a_pct, "%"),
+        ] {
+            if let Some(x) = value {
+                v.push(r(name, x, unit));
+            }
+        }
+        if let Some((n, from, to)) = iso.n_value {
+            v.push(r("n_value", n, "1"));
+            v.push(r("n_value_from_strain", from, "1"));
+            v.push(r("n_value_to_strain", to, "1"));
+        }
         if let Some(f) = self.fit {
             if f.r_squared <= 0.9995 {
                 v.push(r("flag_modulus_r_squared", 1.0, "flag"));
@@ -398,6 +438,14 @@ impl TensileResults {
         }
         if self.rp_mpa.is_none() {
             v.push(r("flag_no_offset_crossing", 1.0, "flag"));
+        }
+        if !iso.rm_reached {
+            v.push(r("flag_rm_not_reached", 1.0, "flag"));
+        } else if iso.fracture.is_none() {
+            v.push(r("flag_no_fracture", 1.0, "flag"));
+        }
+        if iso.plateau {
+            v.push(r("flag_ag_plateau", 1.0, "flag"));
         }
         v
     }

@@ -83,8 +83,12 @@ fn stress_strain_pi_tests_recover_the_proof_stress() {
             "{name}: Rp0.2 {rp} vs {}",
             spec.proof_stress_mpa
         );
-        let rm = r["rm_mpa"].as_f64().unwrap();
-        assert!(rm > rp, "{name}: Rm {rm} <= Rp0.2 {rp}");
+        // The ramp stops at 1 % strain and unloads: it never passes the
+        // maximum force, so it reports its highest stress and no Rm.
+        let top = r["max_stress_mpa"].as_f64().unwrap();
+        assert!(top > rp, "{name}: highest stress {top} <= Rp0.2 {rp}");
+        assert!(r["rm_mpa"].is_null(), "{name}: Rm reported: {r}");
+        assert_eq!(r["flag_rm_not_reached"].as_f64(), Some(1.0), "{name}");
         let e_iso = r["modulus_gpa"].as_f64().unwrap();
         let e_k = r["modulus_from_stiffness_gpa"].as_f64().unwrap();
         assert!(

@@ -450,7 +450,11 @@ fn force_extension_curve_gives_e_and_rp02_back() {
     ]);
     let v = json(&analyze_cmd(&a));
     check_e_and_rp("cli N/m", num(&v, "modulus_gpa"), num(&v, "rp02_mpa"));
-    assert!((num(&v, "rm_mpa") - 375.0).abs() < 1e-6, "{v}");
+    // The curve ends while the stress still rises: its highest stress is
+    // no Rm (ISO 6892-1 3.10: Fm is the maximum force of the test).
+    assert!((num(&v, "max_stress_mpa") - 375.0).abs() < 1e-6, "{v}");
+    assert!(v["results"]["rm_mpa"].is_null(), "{v}");
+    assert_eq!(num(&v, "flag_rm_not_reached"), 1.0);
 
     // The human table.
     let o = analyze_cmd(&[

@@ -316,3 +316,45 @@ fn specimens_json_lists_every_field_with_the_geometry() {
         assert!(!al[key].is_null(), "no {key} in {al}");
     }
 }
+
+#[test]
+fn iso_elongations_of_the_known_curve() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("round.csv");
+    write_export(
+        &p,
+        &Layout {
+            sep: ',',
+            metadata: vec![("Diameter", 10.0, "mm")],
+            area_mm2: 78.5,
+            gauge_mm: 50.0,
+            strain_pct: false,
+            load_kn: false,
+        },
+    );
+    let v = json(&analyze(&p, &SS));
+    let r = &v["results"];
+    let (_, rm) = truth();
+    // The Voce curve saturates: within 0.1 % of Rm from plastic strain
+    // p_lo to the maximum, a plateau of several percent; Agt is its middle.
+    let band = 0.999 * rm;
+    let p_lo = -EPS_Q * ((SIGMA_Y_MPA + Q_MPA - band) / Q_MPA).ln();
+    let mid = 0.5 * ((band / E_MPA + p_lo) + (rm / E_MPA + EPS_P_AT_RM));
+    assert_eq!(r["flag_ag_plateau"], 1.0, "{r}");
+    let agt = r["agt_pct"].as_f64().unwrap();
+    assert!(
+        (agt - 100.0 * mid).abs() < 0.05,
+        "Agt {agt}, want {}",
+        100.0 * mid
+    );
+    let ag = r["ag_pct"].as_f64().unwrap();
+    assert!((ag - (agt - 100.0 * rm / E_MPA)).abs() < 0.01, "Ag {ag}");
+    // The curve stops at 80 % of Rm without breaking: no A, flagged.
+    assert_eq!(r["flag_no_fracture"], 1.0, "{r}");
+    assert!(r["a_pct"].is_null());
+    // Rt0.5 on the Voce curve: eps = s/E + p = 0.005.
+    let rt = r["rt05_mpa"].as_f64().unwrap();
+    let p05 = 0.005 - rt / E_MPA;
+    assert!((rt - voce(p05)).abs() < 0.5, "Rt0.5 {rt} vs {}", voce(p05));
+    assert!(r["n_value"].as_f64().unwrap() > 0.0);
+}
