@@ -128,7 +128,11 @@ pub fn test_figures(
         } else {
             0.0
         };
-        let top = result(&t.results, "rm_mpa").unwrap_or(rp) * 1.05;
+        // Rm, or the highest stress of a test that stopped before its maximum.
+        let top = result(&t.results, "rm_mpa")
+            .or(result(&t.results, "max_stress_mpa"))
+            .unwrap_or(rp)
+            * 1.05;
         // Fitted modulus line from zero stress, and the same line offset by 0.2 %.
         let line = |off: f64| -> Vec<(f64, f64)> {
             let eps0 = (0.0 - b) / e + off;
