@@ -1,5 +1,6 @@
 //! Results computed from a test or from imported data: tracking error
-//! (`tracking`), tensile properties the ISO 6892-1 way (`tensile`),
+//! (`tracking`), tensile properties the ISO 6892-1 way (`tensile`, and
+//! `iso` for Rm's validity, Agt, Ag, At, A, Rt0.5 and the n-value),
 //! stiffness, modulus, tensile and fatigue results of a recorded test
 //! (`record`), the verdict's own checks (`verdict`), foreign CSV curves
 //! (`import`) and whether they are in loading order (`order`), and
@@ -7,6 +8,7 @@
 
 mod campaign;
 mod import;
+mod iso;
 mod order;
 mod rainflow;
 mod record;
@@ -16,8 +18,11 @@ mod verdict;
 
 pub use campaign::{CampaignEntry, CampaignSummary, PairRow, compare_campaign};
 pub use import::{
-    Curve, CurveColumns, ForceUnit, ImportError, LengthUnit, MPA_PER_KSI, StressUnit, read_curve,
+    ColumnUnit, Curve, CurveColumns, Export, ExportColumns, ForceUnit, ImportError, LengthUnit,
+    MPA_PER_KSI, MetaEntry, StrainUnit, StressUnit, UnitSource, ValueSource, read_curve,
+    read_export,
 };
+pub use iso::IsoResults;
 pub use order::check_loading_order;
 pub use rainflow::{HistoryError, RainflowCycle, bin_cycles, rainflow, read_column, reversals};
 pub use record::{ELASTIC_WINDOW_FRACTION, analyze_record};

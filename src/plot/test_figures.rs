@@ -125,11 +125,9 @@ pub fn test_figures(dir: &Path, rec: &FigureRecord) -> Result<Vec<PathBuf>, Plot
     }
 
     if let Some(rp) = result(&t.results, "rp02_mpa") {
-        let area = t
-            .specimen_json
-            .get("diameter_mm")
-            .and_then(|d| d.as_f64())
-            .map_or(f64::NAN, |d| std::f64::consts::PI * d * d / 4.0);
+        // S0 of the specimen as recorded (round, rectangular or tube).
+        let area = serde_json::from_value::<crate::specimen::Specimen>(t.specimen_json.clone())
+            .map_or(f64::NAN, |s| s.area_mm2());
         let curve: Vec<(f64, f64)> = thin(samples, 20_000)
             .map(|x| (x.strain * 100.0, x.load_kn * 1e3 / area))
             .collect();
@@ -141,7 +139,11 @@ pub fn test_figures(dir: &Path, rec: &FigureRecord) -> Result<Vec<PathBuf>, Plot
         } else {
             0.0
         };
-        let top = result(&t.results, "rm_mpa").unwrap_or(rp) * 1.05;
+        // Rm, or the highest stress of a test that stopped before its maximum.
+        let top = result(&t.results, "rm_mpa")
+            .or(result(&t.results, "max_stress_mpa"))
+            .unwrap_or(rp)
+            * 1.05;
         // The axes are the measured curve's; the lines are clipped to them.
         let x_hi = curve.iter().map(|p| p.0).fold(0.0, f64::max).max(1e-6) * 1.05;
         let x_lo = curve.iter().map(|p| p.0).fold(0.0, f64::min);
