@@ -60,8 +60,21 @@ impl DefinitionError {
             let l = line?;
             let (k, _) = text.lines().nth(l - 1)?.split_once('=')?;
             let k = k.trim().trim_matches('"');
-            (!k.is_empty() && !k.starts_with('#')).then(|| k.to_string())
+            (!k.is_empty() && !k.starts_with('#') && !k.chars().any(char::is_control))
+                .then(|| k.to_string())
         });
+        // A control character on the offending line is what toml choked
+        // on, whatever its message says: name it.
+        if !control_character
+            && let Some(c) = line
+                .and_then(|l| text.lines().nth(l - 1))
+                .and_then(|t| t.chars().find(|c| c.is_control() && *c != '\t'))
+        {
+            msg = format!(
+                "{msg} (the line holds the control character U+{:04X}; TOML allows none but tab)",
+                c as u32
+            );
+        }
         DefinitionError {
             file: file.to_path_buf(),
             line,

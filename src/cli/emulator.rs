@@ -2,8 +2,6 @@
 //! ([`servotest::rig::emulator`]) on a UDP port until Ctrl-C (or until
 //! `--die-after-s` kills it), then prints its statistics.
 
-use std::sync::atomic::{AtomicBool, Ordering};
-
 use clap::Args;
 
 use super::{EXIT_FAILURE, EXIT_OK, EXIT_USAGE, project_dir};

@@ -2,7 +2,6 @@
 //! around [`servotest::identify::identify`] and [`servotest::tune::tune`].
 
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 use clap::Args;
 

@@ -61,7 +61,14 @@ pub fn specimens(json: bool) -> Result<()> {
     }
     outln!(
         "{:<12} {:<22} {:>12} {:>9} {:>7} {:>6} {:>9} {:>14}",
-        "name", "material", "section mm", "S0 mm^2", "L mm", "E GPa", "Rp0.2 MPa", "k N/mm"
+        "name",
+        "material",
+        "section mm",
+        "S0 mm^2",
+        "L mm",
+        "E GPa",
+        "Rp0.2 MPa",
+        "k N/mm"
     );
     for s in &list {
         let dims: Vec<String> = s

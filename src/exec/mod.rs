@@ -19,14 +19,14 @@ mod cycles;
 mod events;
 mod fracture;
 mod interrupt;
-mod stops;
 mod modes;
 mod monitor;
 mod protect;
 mod retain;
 mod session;
+mod stops;
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
 use crate::analysis::TrackingStats;

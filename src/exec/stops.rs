@@ -132,5 +132,4 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
             self.proc.limits.hold_s,
         );
     }
-
 }

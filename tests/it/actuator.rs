@@ -396,6 +396,7 @@ fn actuator_behind_the_emulator_equals_in_process() {
         live: None,
         tuning: None,
         operator: "actuator-test".into(),
+        frame: None,
     };
     let stop = AtomicBool::new(false);
     let link = run_request(&req(RigChoice::Udp(emu.local_addr().to_string())), &stop).unwrap();

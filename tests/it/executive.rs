@@ -230,7 +230,7 @@ fn a_load_collapse_is_a_fracture() {
     );
 }
 
-/// An interruption: Ctrl-C at tick 20 unloads to zero at 10 kN/s under the
+/// An interruption: a stop request (no signal) at tick 20 unloads to zero at 10 kN/s under the
 /// fixed-gain P+I, holds 1 s, and the test is `interrupted`.
 #[test]
 fn ctrl_c_unloads_under_control() {
@@ -244,7 +244,10 @@ fn ctrl_c_unloads_under_control() {
         "{}",
         r.outcome.reason
     );
-    assert_eq!(has_event(&r, "interrupt", "Ctrl-C"), Some(20));
+    assert_eq!(
+        has_event(&r, "interrupt", "interrupted by a stop request"),
+        Some(20)
+    );
     // The unload's demand falls from the measured load by 0.2 kN a tick.
     let d: Vec<f64> = s[21..25].iter().map(|x| x.demand_v).collect();
     for w in d.windows(2) {

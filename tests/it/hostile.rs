@@ -651,5 +651,6 @@ fn overrides_and_control_characters_name_the_right_field() {
     let text = good.replacen("\n", "\n# a comment\n\0", 1);
     let e = Procedure::from_toml(&text, file, &[]).unwrap_err();
     assert_eq!(e.field, None, "{e}");
-    assert!(e.line.is_some() && e.to_string().contains("U+0000"), "{e}");
+    assert_eq!(e.line, Some(3), "{e}");
+    assert!(e.to_string().contains("U+0000"), "{e}");
 }

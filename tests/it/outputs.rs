@@ -234,6 +234,7 @@ fn a_hostile_name_never_writes_outside_its_folder() {
         x_label: "x".into(),
         y_label: "y".into(),
         log_y_floor: None,
+        bounds: None,
         series: vec![servotest::plot::Series::line(
             "s",
             vec![(0.0, 0.0), (1.0, 1.0)],

@@ -390,14 +390,9 @@ fn same_seed_simulated_runs_keep_every_sample_and_export_identically() {
         assert_eq!(v["ticks"], 2_000_000, "{}", v["reason"]);
         assert_eq!(v["samples"]["kept"], 2_000_000, "{}", v["samples"]);
         assert_eq!(v["decimation"].as_array().map(|a| a.len()), Some(0));
-        let names: Vec<&str> = v["results"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .filter_map(|r| r["name"].as_str())
-            .collect();
         for want in ["stiffness_n_per_mm", "modulus_gpa"] {
-            assert!(names.contains(&want), "{want} missing: {names:?}");
+            let r = v["results"][want].as_f64();
+            assert!(r.is_some_and(f64::is_finite), "{want}: {}", v["results"]);
         }
         let csv = dir.path().join(format!("d{i}.csv"));
         let e = crate::common::bin()

@@ -101,11 +101,12 @@ fn a_second_sigint_stops_the_run_within_a_second() {
         "ended {} s after stop now",
         last.t_s - now.t_s
     );
-    let at = s.iter().find(|x| x.tick >= now.tick).unwrap();
+    // The loop ends at the stop-now tick, before its sample: the last
+    // sample is the load at the stop.
     assert!(
-        at.load_kn > 0.5,
+        last.load_kn > 0.5,
         "still loaded when stopped: {} kN",
-        at.load_kn
+        last.load_kn
     );
 }
 

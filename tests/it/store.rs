@@ -99,12 +99,13 @@ fn migrations_create_tables_and_set_user_version() {
             "samples",
             "seals",
             "test_calibrations",
+            "test_identity",
             "tests",
             "tunings"
         ]
     );
-    // 0001_init to 0007_integrity.
-    assert_eq!(SCHEMA_VERSION, 7);
+    // 0001_init to 0008_frames.
+    assert_eq!(SCHEMA_VERSION, 8);
     assert_eq!(scalar(&store, "PRAGMA user_version"), SCHEMA_VERSION);
     let mode: String = rusqlite::Connection::open(&path)
         .and_then(|c| c.pragma_query_value(None, "journal_mode", |r| r.get(0)))
@@ -751,10 +752,11 @@ fn query_readonly_answers_reads_and_refuses_writes() {
         scalar(&ro, "SELECT count(*) FROM sqlite_master"),
         scalar(&ro, "PRAGMA user_version"),
     );
-    // The tables of migrations 1-7 in sqlite_master (13 tables, the
-    // autoindexes of `results`, `identifications` and `seals`, the index
-    // of `tunings`, and the 21 triggers of 0007).
-    assert_eq!(before, (10, 1, 38, SCHEMA_VERSION));
+    // The tables of migrations 1-8 in sqlite_master (14 tables, the
+    // autoindexes of `results`, `identifications`, `seals` and
+    // `test_identity`, the index of `tunings`, the 21 triggers of 0007 and
+    // the 2 of 0008).
+    assert_eq!(before, (10, 1, 42, SCHEMA_VERSION));
     assert_eq!(after, before);
     assert!(!dir.path().join("x.db").exists(), "ATTACH never ran");
     assert!(!Path::new("copy.db").exists(), "VACUUM INTO never ran");
