@@ -61,10 +61,10 @@ fn escape_controls(text: &str) -> std::borrow::Cow<'_, str> {
 /// Flushes stdout and maps the first write error to the exit code:
 /// `code` if none or a closed pipe, 1 (with one line on stderr) otherwise.
 pub fn finish(code: i32) -> i32 {
-    if !failed() {
-        if let Err(e) = std::io::stdout().lock().flush() {
-            keep(e);
-        }
+    if !failed()
+        && let Err(e) = std::io::stdout().lock().flush()
+    {
+        keep(e);
     }
     let Ok(mut f) = FAILED.lock() else {
         return super::EXIT_FAILURE;

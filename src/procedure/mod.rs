@@ -242,7 +242,13 @@ impl Check<'_> {
         if v <= max {
             Ok(())
         } else {
-            Err(self.err(field, format!("must be at most {max} ({why}), got {v}")))
+            // 1e300 as written, not as 301 digits.
+            let got = if v.abs() >= 1e9 {
+                format!("{v:e}")
+            } else {
+                v.to_string()
+            };
+            Err(self.err(field, format!("must be at most {max} ({why}), got {got}")))
         }
     }
 }

@@ -743,7 +743,7 @@ fn rows_out_of_loading_order_are_refused_with_the_reason() {
     let head: Vec<&str> = lines.drain(..2).collect();
     let n = lines.len();
     let step = (1..n)
-        .find(|s| n % s != 0 && s * 10 > n && gcd(*s, n) == 1)
+        .find(|s| !n.is_multiple_of(*s) && s * 10 > n && gcd(*s, n) == 1)
         .unwrap();
     let shuffled: Vec<&str> = (0..n).map(|i| lines[i * step % n]).collect();
     let mut reversed = lines.clone();
