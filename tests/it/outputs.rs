@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Output, Stdio};
 use std::time::{Duration, Instant};
 
-use crate::common::{bin, json, run_command, run_short, wait_until_above};
+use crate::common::{bin, json, on_db, run_command, run_short, wait_until_above};
 
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
@@ -138,13 +138,7 @@ fn outputs_are_written_beside_and_renamed_whole() {
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert_eq!(std::fs::read_to_string(&csv).unwrap(), text);
     // Figures and the report, then no temporary file is left anywhere.
-    let o = bin()
-        .args(["report", "1", "--out"])
-        .arg(&out)
-        .arg("--db")
-        .arg(&db)
-        .output()
-        .unwrap();
+    let o = on_db(&db, &["report", "1", "--out", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let names: Vec<String> = snapshot(&out).into_iter().map(|(n, _)| n).collect();
     assert!(names.iter().any(|n| n == "test-1-signals.png"), "{names:?}");
@@ -272,13 +266,7 @@ fn outputs_do_not_follow_symlinks_and_names_print_escaped() {
     std::fs::write(&victim, "keep me").unwrap();
     #[cfg(unix)]
     std::os::unix::fs::symlink(&victim, out.join("test-1-report.html")).unwrap();
-    let o = bin()
-        .args(["report", "1", "--out"])
-        .arg(&out)
-        .arg("--db")
-        .arg(&db)
-        .output()
-        .unwrap();
+    let o = on_db(&db, &["report", "1", "--out", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(std::fs::read_to_string(&victim).unwrap(), "keep me");
     let report = out.join("test-1-report.html");

@@ -395,13 +395,7 @@ fn same_seed_simulated_runs_keep_every_sample_and_export_identically() {
             assert!(r.is_some_and(f64::is_finite), "{want}: {}", v["results"]);
         }
         let csv = dir.path().join(format!("d{i}.csv"));
-        let e = crate::common::bin()
-            .args(["export", "1", "--csv"])
-            .arg(&csv)
-            .arg("--db")
-            .arg(&db)
-            .output()
-            .unwrap();
+        let e = crate::common::on_db(&db, &["export", "1", "--csv", csv.to_str().unwrap()]);
         assert!(e.status.success(), "{}", String::from_utf8_lossy(&e.stderr));
         let bytes = std::fs::read(&csv).unwrap();
         digests.push(Sha256::digest(&bytes).to_vec());

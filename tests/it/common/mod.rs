@@ -55,6 +55,12 @@ pub fn run_command(
     c
 }
 
+/// `servotest ARGS... --db DB`, run to completion (paths as UTF-8 text:
+/// the tests' temporary paths are).
+pub fn on_db(db: &Path, args: &[&str]) -> Output {
+    bin().args(args).arg("--db").arg(db).output().unwrap()
+}
+
 /// The JSON a command printed on stdout (panics with stdout and stderr if it is not JSON).
 pub fn json(o: &Output) -> serde_json::Value {
     serde_json::from_slice(&o.stdout).unwrap_or_else(|e| {
