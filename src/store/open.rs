@@ -28,6 +28,42 @@ pub fn read_only_reason(path: &Path) -> Option<String> {
     None
 }
 
+/// Refuses a database "path" that is not a file: SQLite's `:memory:` (a
+/// record that vanishes with the process), a URI name (`file:...`, which a
+/// plain open would take as a file of that odd name), and an existing path
+/// that is not a regular file (`/dev/null`, where SQLite would then create
+/// `/dev/null-journal`; a folder).
+fn refuse_non_file(path: &Path) -> Result<()> {
+    let text = path.to_string_lossy();
+    let detail = if text == ":memory:" || text.is_empty() {
+        Some(
+            "`:memory:` or an empty name is no file: the record would vanish with the process"
+                .to_string(),
+        )
+    } else if text.starts_with("file:") {
+        Some("a URI name (`file:...`) is not accepted: give the database file's path".to_string())
+    } else {
+        match std::fs::metadata(path) {
+            Ok(m) if !m.is_file() => Some(format!(
+                "it is not a regular file ({}): a database is a file",
+                if m.is_dir() {
+                    "a folder"
+                } else {
+                    "a device or other special file"
+                }
+            )),
+            _ => None,
+        }
+    };
+    match detail {
+        Some(detail) => Err(StoreError::Foreign {
+            path: path.into(),
+            detail,
+        }),
+        None => Ok(()),
+    }
+}
+
 /// Refuses a file that is not a servotest database: not SQLite at all,
 /// damaged, another application's SQLite file, or made by a newer
 /// servotest. An empty or new file passes.
@@ -109,6 +145,7 @@ impl Store {
     /// `PRAGMA query_only`). Does not migrate and does not mark interrupted
     /// tests: the readers use [`Store::open_for_reading`].
     pub fn open_readonly(path: &Path) -> Result<Store> {
+        refuse_non_file(path)?;
         if !path.exists() {
             return Err(StoreError::NotFound { path: path.into() });
         }
@@ -175,6 +212,7 @@ impl Store {
     /// and seals unsealed ended tests. The recorder opens with `recover =
     /// false`.
     pub(super) fn open_rw(path: &Path, recover: bool) -> Result<Store> {
+        refuse_non_file(path)?;
         if let Some(why) = read_only_reason(path) {
             return Err(StoreError::ReadOnly {
                 path: path.into(),

@@ -654,3 +654,42 @@ fn overrides_and_control_characters_name_the_right_field() {
     assert_eq!(e.line, Some(3), "{e}");
     assert!(e.to_string().contains("U+0000"), "{e}");
 }
+
+/// `--db` values that are no database file (issue 22, messages): SQLite's
+/// `:memory:`, URI names and `/dev/null` are refused with the path named,
+/// and nothing is created beside them.
+#[test]
+fn db_values_that_are_no_file_are_refused() {
+    let journal = Path::new("/dev/null-journal");
+    let journal_before = journal.exists();
+    for db in [":memory:", "file:x.sqlite?mode=memory", "/dev/null"] {
+        for cmd in [
+            &["results"][..],
+            &[
+                "run",
+                "elastic",
+                "--specimen",
+                "al-d10",
+                "--controller",
+                "pi",
+            ][..],
+        ] {
+            let o = bin().args(cmd).args(["--db", db]).output().unwrap();
+            let e = String::from_utf8_lossy(&o.stderr);
+            assert!(!o.status.success(), "{db} {cmd:?} accepted");
+            assert!(!e.contains("panicked"), "{e}");
+            assert!(e.contains(db), "{db}: {e}");
+            // `run` opens to write: the store says what is wrong with it.
+            if cmd[0] == "run" {
+                assert!(
+                    e.contains("no file") || e.contains("URI") || e.contains("not a regular file"),
+                    "{db}: {e}"
+                );
+            }
+        }
+    }
+    if !journal_before {
+        assert!(!journal.exists(), "/dev/null-journal created");
+    }
+    assert!(!manifest().join("file:x.sqlite?mode=memory").exists());
+}
