@@ -326,9 +326,26 @@ fn sync_killed_at_ten_random_points_leaves_exactly_one_copy() {
             (u, n)
         })
         .collect();
-    // No test is ever seen with part of its samples.
+    // No test is ever seen with part of its samples. A kill during the first
+    // sync's migration leaves no schema at all (the migration is one
+    // transaction): then neither the migrations table nor `tests` exists.
     let whole = |url: &str| {
         let mut c = client(url);
+        let schema: (Option<String>, Option<String>) = {
+            let row = c
+                .query_one(
+                    "SELECT to_regclass('servotest_migrations')::text, \
+                     to_regclass('tests')::text",
+                    &[],
+                )
+                .unwrap();
+            (row.get(0), row.get(1))
+        };
+        match schema {
+            (None, None) => return,
+            (Some(_), Some(_)) => {}
+            partial => panic!("a killed migration left part of the schema: {partial:?}"),
+        }
         for (u, n) in &uuids {
             let u = uuid::Uuid::parse_str(u).unwrap();
             let row = c
