@@ -76,7 +76,7 @@ pub struct AnalyzeArgs {
     #[arg(long, value_name = "E", value_parser = positive, allow_negative_numbers = true)]
     pub modulus_gpa: Option<f64>,
     /// Offset of the proof stress, percent strain.
-    #[arg(long, value_name = "PCT", default_value_t = 0.2, value_parser = positive, allow_negative_numbers = true)]
+    #[arg(long, value_name = "PCT", default_value_t = 0.2, value_parser = offset_pct, allow_negative_numbers = true)]
     pub offset_pct: f64,
     /// Lines before the header (default: the header is the first line holding the columns).
     #[arg(long, value_name = "N")]
@@ -107,6 +107,13 @@ fn positive(s: &str) -> Result<f64, String> {
         Ok(_) => Err(format!("must be a positive number (got {s})")),
         Err(e) => Err(format!("{e}")),
     }
+}
+
+/// A proof-strength offset in percent strain, within the analysis's bounds.
+fn offset_pct(s: &str) -> Result<f64, String> {
+    let x = s.trim().parse::<f64>().map_err(|e| e.to_string())?;
+    servotest::procedure::check_offset_pct(x)?;
+    Ok(x)
 }
 
 /// `analyze`: returns the exit code.

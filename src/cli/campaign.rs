@@ -47,7 +47,7 @@ fn fmt(v: f64, prec: usize) -> String {
 /// Runs `servotest campaign`.
 pub fn campaign(a: CampaignArgs) -> Result<bool> {
     let home = project_dir();
-    let (c, _path) = servotest::procedure::load_campaign(&a.file, &home.join("procedures"))?;
+    let (c, path) = servotest::procedure::load_campaign(&a.file, &home.join("procedures"))?;
     let db = a.db.unwrap_or_else(default_db);
     let mut tests = servotest::exec::expand_campaign(&c, &db, &home);
     if let Some(op) = &a.operator {
@@ -58,6 +58,8 @@ pub fn campaign(a: CampaignArgs) -> Result<bool> {
     for t in &mut tests {
         t.request.frame.clone_from(&a.frame);
     }
+    // Every definition loads before the first test runs (exit 2 otherwise).
+    servotest::exec::check_campaign(&path, &tests)?;
     // Create and migrate the database once, before the workers race to.
     servotest::store::Store::open(&db)?;
     // Runs with `tuning = "identify"`: identify and tune each specimen first.

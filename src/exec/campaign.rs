@@ -8,8 +8,9 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use std::path::Path;
 
-use super::session::{SessionError, TestRequest, TestRun, run_request};
+use super::session::{SessionError, TestRequest, TestRun, check_request, run_request};
 use crate::control::ControllerKind;
+use crate::error::DefinitionError;
 use crate::procedure::{Campaign, CampaignTuning};
 use crate::store::TuningRef;
 
@@ -50,6 +51,38 @@ pub fn run_campaign(
                 .unwrap_or_else(|| Err(SessionError::Other("not run (interrupted)".into())))
         })
         .collect()
+}
+
+/// Checks the definitions of every test of the campaign in `file` before
+/// any of them runs (issue 22: a bad specimen in the last run must not
+/// surface after an hour of tests). One error names the campaign file and
+/// lists each distinct problem once, with the tests it hits; nothing is
+/// written.
+pub fn check_campaign(file: &Path, tests: &[CampaignTest]) -> Result<(), DefinitionError> {
+    let mut problems: Vec<(String, Vec<usize>)> = Vec::new();
+    for t in tests {
+        if let Err(e) = check_request(&t.request) {
+            let text = e.to_string();
+            match problems.iter_mut().find(|(p, _)| *p == text) {
+                Some((_, hit)) => hit.push(t.index),
+                None => problems.push((text, vec![t.index])),
+            }
+        }
+    }
+    if problems.is_empty() {
+        return Ok(());
+    }
+    let bad: usize = problems.iter().map(|(_, hit)| hit.len()).sum();
+    let mut message = format!(
+        "{bad} of {} tests have definitions that do not load; no test was run:",
+        tests.len()
+    );
+    for (text, hit) in &problems {
+        let list: Vec<String> = hit.iter().map(|i| i.to_string()).collect();
+        let which = if hit.len() == 1 { "test" } else { "tests" };
+        message.push_str(&format!("\n  {which} {}: {text}", list.join(", ")));
+    }
+    Err(DefinitionError::other(file, message))
 }
 
 /// One expanded test of a campaign.

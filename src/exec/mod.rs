@@ -47,7 +47,7 @@ use monitor::LimitMonitor;
 use protect::Protect;
 use retain::Retention;
 
-pub use campaign::{CampaignTest, expand_campaign, run_campaign};
+pub use campaign::{CampaignTest, check_campaign, expand_campaign, run_campaign};
 pub use events::MAX_EVENTS;
 pub use interrupt::{install_signal_handlers, last_signal_name, note_signal, signals_received};
 pub use protect::PROTECT_RELIEF_V_PER_KN;

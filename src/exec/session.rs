@@ -481,26 +481,47 @@ fn store_outcome(
     Ok(())
 }
 
-/// Runs one test into the database and returns its stored record.
-pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, SessionError> {
-    let (spec, spec_path) = if req.specimen.is_empty() {
+/// The specimen `req` names, with its overrides applied, and its file; the
+/// no-specimen stand-in where the rig needs none.
+fn load_specimen(req: &TestRequest) -> Result<(specimen::Specimen, PathBuf), SessionError> {
+    if req.specimen.is_empty() {
         if matches!(req.rig, RigChoice::Esh | RigChoice::Nominal) {
             return Err(SessionError::Other(format!(
                 "--specimen is required on rig `{}` (the actuator rig and a udp front end need none)",
                 req.rig.as_str()
             )));
         }
-        (
+        return Ok((
             specimen::Specimen::no_specimen(),
-            std::path::PathBuf::from("(no specimen)"),
-        )
-    } else {
-        specimen::load_with_sets(
-            &req.specimen,
-            &req.project_dir.join("specimens"),
-            &req.specimen_sets,
-        )?
-    };
+            PathBuf::from("(no specimen)"),
+        ));
+    }
+    Ok(specimen::load_with_sets(
+        &req.specimen,
+        &req.project_dir.join("specimens"),
+        &req.specimen_sets,
+    )?)
+}
+
+/// Checks the definitions of `req` as [`run_request`] would before it
+/// writes a record: the specimen and the procedure load and validate with
+/// their overrides, and the demand can be built for that specimen. Nothing
+/// is written and no rig is opened. A tuning reference is not resolved here
+/// (a campaign may make the tuning on its way; [`run_request`] resolves it).
+pub fn check_request(req: &TestRequest) -> Result<(), SessionError> {
+    let (spec, _) = load_specimen(req)?;
+    let loaded = procedure::load(
+        &req.procedure,
+        &req.project_dir.join("procedures"),
+        &req.sets,
+    )?;
+    Demand::new(&loaded.procedure, &spec).map_err(|m| DefinitionError::other(&loaded.path, m))?;
+    Ok(())
+}
+
+/// Runs one test into the database and returns its stored record.
+pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, SessionError> {
+    let (spec, spec_path) = load_specimen(req)?;
     let mut warnings: Vec<String> = Vec::new();
     let (tuning, sets) = tuning_of(req, &spec, &mut warnings)?;
     let loaded = procedure::load(&req.procedure, &req.project_dir.join("procedures"), &sets)?;

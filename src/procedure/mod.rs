@@ -105,6 +105,30 @@ pub struct AnalysisSettings {
     pub offset_pct: f64,
 }
 
+/// The smallest proof-strength offset accepted, percent strain (10 µε).
+/// ISO 6892-1 (3.10.3.2 "proof strength, plastic extension") leaves the
+/// offset to the product standard (Rp0.01 to Rp1 are in use); below about
+/// two resolution steps of a class 0.5 extensometer (ISO 9513: 0.25 µm on
+/// 50 mm, 5 µε) the crossing is noise, and the result's name would round
+/// to `rp0_mpa`.
+pub const MIN_OFFSET_PCT: f64 = 0.001;
+/// The largest proof-strength offset accepted, percent strain: beyond it a
+/// metal is past its uniform elongation, and the offset line meets necking,
+/// not yielding.
+pub const MAX_OFFSET_PCT: f64 = 10.0;
+
+/// Checks a proof-strength offset in percent strain against
+/// [`MIN_OFFSET_PCT`]..=[`MAX_OFFSET_PCT`]; the message says what is allowed.
+pub fn check_offset_pct(pct: f64) -> Result<(), String> {
+    if (MIN_OFFSET_PCT..=MAX_OFFSET_PCT).contains(&pct) {
+        Ok(())
+    } else {
+        Err(format!(
+            "must be a proof-strength offset from {MIN_OFFSET_PCT} to {MAX_OFFSET_PCT} % strain (e.g. 0.2 for Rp0.2), got {pct:e}"
+        ))
+    }
+}
+
 impl Default for AnalysisSettings {
     fn default() -> Self {
         AnalysisSettings {
@@ -676,7 +700,7 @@ impl Procedure {
 
     /// Checks the `[analysis]` keys.
     fn validate_analysis(&self, c: &Check) -> Result<(), DefinitionError> {
-        c.pos("analysis.offset_pct", self.analysis.offset_pct)?;
+        check_offset_pct(self.analysis.offset_pct).map_err(|m| c.err("analysis.offset_pct", m))?;
         if let Some(e) = self.analysis.modulus_gpa {
             c.pos("analysis.modulus_gpa", e)?;
         }

@@ -10,7 +10,17 @@
 //! * A missing sample (a gap in the sequence) is a tick of its own: `read`
 //!   repeats the last reading and `apply` sends nothing (there is nothing to
 //!   answer; the front end holds its DAC). The tick count stays locked to the
-//!   front end's clock. Duplicates and old samples are dropped.
+//!   front end's clock. Duplicates and old samples are dropped; a sample
+//!   that arrives after its tick was filled in (reordered) is counted as
+//!   lost, because the loop already used a newer one.
+//! * A jump in the sequence that would by itself end the test (a gap of
+//!   [`LOST_LINK_INTERVALS`] or more while samples keep arriving) is judged
+//!   by the next sample: if that one continues the jump, the samples between
+//!   really vanished; if it continues the old sequence, the jumped sample
+//!   was stray and is dropped (`link_rejected_jumps`).
+//! * Sustained loss: more than [`LOSS_BUDGET`] of the last
+//!   [`LOSS_WINDOW_TICKS`] ticks filled in ends the test, however the loss
+//!   is spread.
 //! * Lost link: [`LOST_LINK_INTERVALS`] intervals with no sample, or that many
 //!   consecutive missing samples, or the front end's watchdog bit, end the
 //!   test with a [`RigError`] whose text starts "front-end link lost".
@@ -38,6 +48,16 @@ use crate::record::ResultValue;
 /// with the watchdog bit time to arrive and name the cause. Silence beyond
 /// that means the front end or the network is gone.
 pub const LOST_LINK_INTERVALS: u32 = 5;
+/// The window of [`LOSS_BUDGET`]: the last this many ticks.
+pub const LOSS_WINDOW_TICKS: u32 = 128;
+/// More than this many filled-in ticks (gaps and reordered samples) in the
+/// last [`LOSS_WINDOW_TICKS`] end the test: about 10 % of the samples. The
+/// protocol and the thesis give no figure; the choice: a loop that holds
+/// its last reading on one tick in ten no longer controls the specimen it
+/// measures (at 1 kHz and a 10 Hz sine that is a stale reading every 36°
+/// of phase), and a healthy wired link loses none (the emulator tests lose
+/// 0 of 10^5), so the budget sits far from both.
+pub const LOSS_BUDGET: u32 = 12;
 /// How long [`UdpRig::connect`] waits for the answer to `HELLO`, and the first
 /// [`Rig::read`] for the first sample after `START`.
 pub const CONNECT_TIMEOUT: Duration = Duration::from_secs(1);
@@ -205,8 +225,16 @@ pub struct LinkCounters {
     /// Intervals whose command the front end did not have in time (its own
     /// count, from the last sample).
     pub late_commands: u64,
-    /// Samples repeated or older than the last one accepted.
+    /// Samples repeated or older than the last one accepted, whose ticks
+    /// had their own sample.
     pub duplicate_packets: u64,
+    /// Samples that arrived after their tick had been filled in (reordered
+    /// behind a newer one): lost for the loop, and already counted in
+    /// `missed_samples`.
+    pub reordered_samples: u64,
+    /// Sequence jumps of [`LOST_LINK_INTERVALS`] or more that the next
+    /// sample did not continue: stray samples, dropped.
+    pub rejected_jumps: u64,
     /// Datagrams from the front end's address that did not decode as a sample.
     pub malformed_packets: u64,
     /// Datagrams from any other address.
@@ -227,6 +255,11 @@ pub struct UdpRig {
     gap_left: u32,
     /// The sample that ended a gap, with its arrival time.
     stash: Option<(SamplePacket, Instant)>,
+    /// A sample that jumped [`LOST_LINK_INTERVALS`] or more ahead, waiting
+    /// for the next sample to confirm or reject the jump.
+    jump: Option<(SamplePacket, Instant)>,
+    /// Bit i: the tick i ticks back was filled in (no sample of its own).
+    filled: u128,
     /// The sample `apply` answers, with its arrival time.
     answer: Option<(u32, Instant)>,
     /// Sequence number and timestamp of the last sample delivered.
@@ -296,6 +329,8 @@ impl UdpRig {
             seq: SeqCheck::expecting(0),
             gap_left: 0,
             stash: None,
+            jump: None,
+            filled: 0,
             answer: None,
             last_rx: None,
             last_reading: Reading::default(),
@@ -418,6 +453,7 @@ impl UdpRig {
     fn deliver(&mut self, s: SamplePacket, at: Instant) -> Result<Reading, RigError> {
         self.last_sample_at = at;
         self.consecutive_missed = 0;
+        self.filled <<= 1;
         self.c.samples_received += 1;
         self.c.late_commands = s.missed_commands as u64;
         if let Some((seq, ts)) = self.last_rx {
@@ -480,14 +516,85 @@ impl UdpRig {
     fn synthesise(&mut self) -> Result<Reading, RigError> {
         self.c.missed_samples += 1;
         self.consecutive_missed += 1;
+        self.filled = (self.filled << 1) | 1;
         if self.consecutive_missed >= LOST_LINK_INTERVALS {
             return Err(self.lost(&format!(
                 "{} consecutive samples missing",
                 self.consecutive_missed
             )));
         }
+        let lost = self.filled.count_ones();
+        if lost > LOSS_BUDGET {
+            return Err(self.lost(&format!(
+                "sustained loss: {lost} of the last {LOSS_WINDOW_TICKS} samples missing or reordered (at most {LOSS_BUDGET} allowed)"
+            )));
+        }
         self.answer = None;
         Ok(self.last_reading)
+    }
+
+    /// Places the streaming sample `s` in the sequence: `Some` with this
+    /// tick's reading (delivered, or filled in for a gap), `None` when `s`
+    /// gives no tick (a duplicate, a reordered sample, a jump awaiting its
+    /// confirmation) and the loop must wait for the next datagram.
+    fn sequence(&mut self, s: SamplePacket, at: Instant) -> Option<Result<Reading, RigError>> {
+        match self.seq.classify(s.seq) {
+            SeqVerdict::Gap { missed } if missed >= LOST_LINK_INTERVALS => {
+                let continues = |j: &SamplePacket| {
+                    let step = s.seq.wrapping_sub(j.seq) as i32;
+                    (1..=LOST_LINK_INTERVALS as i32).contains(&step)
+                };
+                match self.jump.take() {
+                    Some((j, j_at)) if continues(&j) => {
+                        // Confirmed by `s`: the samples between vanished.
+                        let missed = match self.seq.check(j.seq) {
+                            SeqVerdict::Gap { missed } => missed,
+                            _ => 1,
+                        };
+                        self.stash = Some((j, j_at));
+                        self.gap_left = missed - 1;
+                        Some(self.synthesise())
+                    }
+                    earlier => {
+                        if earlier.is_some() {
+                            self.c.rejected_jumps += 1;
+                        }
+                        self.jump = Some((s, at));
+                        None
+                    }
+                }
+            }
+            verdict @ (SeqVerdict::Next | SeqVerdict::Gap { .. }) => {
+                if self.jump.take().is_some() {
+                    // The stream went on below the jump: that one was stray.
+                    self.c.rejected_jumps += 1;
+                }
+                self.seq.check(s.seq);
+                Some(match verdict {
+                    SeqVerdict::Gap { missed } => {
+                        self.stash = Some((s, at));
+                        self.gap_left = missed - 1;
+                        self.synthesise()
+                    }
+                    _ => self.deliver(s, at),
+                })
+            }
+            SeqVerdict::Duplicate | SeqVerdict::OutOfOrder => {
+                // Ticks back from the last one (0: the last tick itself).
+                let age = self
+                    .seq
+                    .expected()
+                    .unwrap_or(0)
+                    .wrapping_sub(1)
+                    .wrapping_sub(s.seq);
+                if age < LOSS_WINDOW_TICKS && (self.filled >> age) & 1 == 1 {
+                    self.c.reordered_samples += 1;
+                } else {
+                    self.c.duplicate_packets += 1;
+                }
+                None
+            }
+        }
     }
 
     fn window(&self) -> Duration {
@@ -527,16 +634,8 @@ impl Rig for UdpRig {
                                         self.front_end, s.interval_us, self.interval_us
                                     )));
                                 }
-                                match self.seq.check(s.seq) {
-                                    SeqVerdict::Next => return self.deliver(s, at),
-                                    SeqVerdict::Gap { missed } => {
-                                        self.stash = Some((s, at));
-                                        self.gap_left = missed - 1;
-                                        return self.synthesise();
-                                    }
-                                    SeqVerdict::Duplicate | SeqVerdict::OutOfOrder => {
-                                        self.c.duplicate_packets += 1
-                                    }
+                                if let Some(tick) = self.sequence(s, at) {
+                                    return tick;
                                 }
                             }
                             // A late answer to HELLO: not part of the stream.
@@ -647,6 +746,8 @@ impl Rig for UdpRig {
             ("link_missed_samples", c.missed_samples),
             ("link_late_commands", c.late_commands),
             ("link_duplicate_packets", c.duplicate_packets),
+            ("link_reordered_samples", c.reordered_samples),
+            ("link_rejected_jumps", c.rejected_jumps),
             ("link_malformed_packets", c.malformed_packets),
             ("link_foreign_packets", c.foreign_packets),
         ] {

@@ -23,7 +23,7 @@ pub use actuator::{
 };
 pub use emulator::{Emulator, EmulatorConfig, EmulatorError, EmulatorHandle, EmulatorStats};
 pub use esh::{EshParams, EshRig, Integrator};
-pub use link::{LatencyHistogram, UdpRig};
+pub use link::{LOSS_BUDGET, LOSS_WINDOW_TICKS, LOST_LINK_INTERVALS, LatencyHistogram, UdpRig};
 pub use nominal::NominalRig;
 
 use std::str::FromStr;

@@ -360,19 +360,26 @@ impl SeqCheck {
     /// Classifies `seq` and, if it is new, accepts it.
     #[inline]
     pub fn check(&mut self, seq: u32) -> SeqVerdict {
-        let Some(exp) = self.expected else {
+        let verdict = self.classify(seq);
+        if matches!(verdict, SeqVerdict::Next | SeqVerdict::Gap { .. }) {
             self.expected = Some(seq.wrapping_add(1));
+        }
+        verdict
+    }
+
+    /// Classifies `seq` without accepting it (what [`SeqCheck::check`]
+    /// would say).
+    #[inline]
+    pub fn classify(&self, seq: u32) -> SeqVerdict {
+        let Some(exp) = self.expected else {
             return SeqVerdict::Next;
         };
         let diff = seq.wrapping_sub(exp) as i32;
-        if diff >= 0 {
-            self.expected = Some(seq.wrapping_add(1));
-            if diff == 0 {
-                SeqVerdict::Next
-            } else {
-                SeqVerdict::Gap {
-                    missed: diff as u32,
-                }
+        if diff == 0 {
+            SeqVerdict::Next
+        } else if diff > 0 {
+            SeqVerdict::Gap {
+                missed: diff as u32,
             }
         } else if diff == -1 {
             SeqVerdict::Duplicate

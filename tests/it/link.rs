@@ -628,6 +628,14 @@ enum Fault {
     Interlock,
     HydraulicsOff,
     Timestamp,
+    /// From sample 40 on, every even sample arrives after the odd one
+    /// behind it (sample k+1 before k).
+    Reorder,
+    /// Sample 50 is preceded by a stray sample numbered 1050 (timestamp to
+    /// match), and the stream goes on at 50.
+    BogusJump,
+    /// Samples 50 to 59 vanish: the stream goes on at 60, 61, ...
+    RealJump,
     None,
 }
 
@@ -667,15 +675,24 @@ fn logging_front_end(fault: Fault) -> (SocketAddr, std::thread::JoinHandle<Vec<C
             } else {
                 let seq = if c.has(flags::START) { 0 } else { c.seq + 1 };
                 let mut s = sample(seq, true);
-                if seq == 50 {
-                    match fault {
+                match fault {
+                    Fault::Reorder if seq >= 40 && seq % 2 == 0 => {
+                        send(&sock, from, sample(seq + 1, true));
+                    }
+                    Fault::BogusJump if seq == 50 => send(&sock, from, sample(1050, true)),
+                    Fault::RealJump if seq == 50 => {
+                        send(&sock, from, sample(60, true));
+                        s = sample(61, true);
+                    }
+                    _ if seq == 50 => match fault {
                         Fault::ImpossibleLoad => s.load_counts = i16::MAX,
                         Fault::Watchdog => s.status |= status::WATCHDOG_TRIPPED,
                         Fault::Interlock => s.status |= status::INTERLOCK,
                         Fault::HydraulicsOff => s.status &= !status::HYDRAULICS_ON,
                         Fault::Timestamp => s.timestamp_us += 10 * 20_000,
-                        Fault::None => {}
-                    }
+                        _ => {}
+                    },
+                    _ => {}
                 }
                 send(&sock, from, s);
             }
@@ -700,6 +717,9 @@ fn every_shutdown_sends_zero_before_stop() {
         (Fault::Interlock, "interlock"),
         (Fault::HydraulicsOff, "hydraulics off"),
         (Fault::Timestamp, "timestamps advanced"),
+        (Fault::Reorder, "sustained loss"),
+        (Fault::RealJump, "5 consecutive samples missing"),
+        (Fault::BogusJump, ""),
         (Fault::None, ""),
     ] {
         let dir = tempfile::tempdir().unwrap();
@@ -710,7 +730,7 @@ fn every_shutdown_sends_zero_before_stop() {
         let r = run(&req);
         let log = front_end.join().unwrap();
         let s = &r.stored;
-        if matches!(fault, Fault::None) {
+        if matches!(fault, Fault::None | Fault::BogusJump) {
             assert_eq!(s.status, Status::Completed, "{}", s.reason);
         } else {
             assert_eq!(s.status, Status::Aborted, "{fault:?}: {}", s.reason);
@@ -735,4 +755,45 @@ fn every_shutdown_sends_zero_before_stop() {
         );
         assert_eq!(result(&r, "link_last_command_counts"), 0.0, "{fault:?}");
     }
+}
+
+/// (issue 22 item 7) A sample that arrives behind a newer one is counted as
+/// lost (its tick was filled in), and steady reordering ends the test as
+/// sustained loss; one stray jump of 1000 is judged by the next sample and
+/// dropped, losing nothing; a real jump (samples 50-59 gone) still ends it.
+#[test]
+fn reordered_samples_are_loss_and_a_stray_jump_is_judged_by_the_next_sample() {
+    let go = |fault: Fault| {
+        let dir = tempfile::tempdir().unwrap();
+        let db = dir.path().join("t.sqlite");
+        let (addr, front_end) = logging_front_end(fault);
+        let mut req = request(&db, RigChoice::Udp(addr.to_string()), 1, 2.0);
+        req.controller = ControllerKind::Pi;
+        let r = run(&req);
+        front_end.join().unwrap();
+        assert_eq!(samples(&db, r.stored.id).len() as u64, r.stored.ticks);
+        r
+    };
+    let r = go(Fault::Reorder);
+    assert_eq!(r.stored.status, Status::Aborted, "{}", r.stored.reason);
+    let missed = result(&r, "link_missed_samples");
+    // Every even sample from 40 on was filled in and then arrived late: one
+    // in two, so the budget of 12 in 128 is spent at the 13th.
+    assert_eq!(missed, (servotest::rig::LOSS_BUDGET + 1) as f64);
+    assert_eq!(result(&r, "link_reordered_samples"), missed - 1.0);
+    assert_eq!(result(&r, "link_duplicate_packets"), 0.0);
+    // 40 whole ticks, 12 pairs (filled, delivered); the 13th fill ends the
+    // test at its tick, which is not recorded.
+    assert_eq!(r.stored.ticks, 40 + 2 * (missed as u64 - 1));
+
+    let r = go(Fault::BogusJump);
+    assert_eq!(r.stored.status, Status::Completed, "{}", r.stored.reason);
+    assert_eq!(result(&r, "link_rejected_jumps"), 1.0);
+    assert_eq!(result(&r, "link_missed_samples"), 0.0);
+    assert_eq!(r.stored.ticks, 100, "2 s at 20 ms: every sample delivered");
+
+    let r = go(Fault::RealJump);
+    assert_eq!(r.stored.status, Status::Aborted);
+    assert_eq!(result(&r, "link_rejected_jumps"), 0.0);
+    assert_eq!(result(&r, "link_missed_samples"), 5.0);
 }

@@ -15,6 +15,16 @@ pub enum ImportError {
         /// The cause.
         source: std::io::Error,
     },
+    /// A physical line too long to be a row of an export.
+    #[error("{}:{line}: the line is longer than {max} bytes: not a row of a CSV export (a line end missing, or a binary file?)", file.display())]
+    LongLine {
+        /// The file.
+        file: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// The limit, bytes.
+        max: usize,
+    },
     /// No line holds all the requested columns.
     #[error("{}: no header line with the column{} {} in its {lines} lines{}", file.display(), plural(wanted.len()), quoted(wanted), candidate_hint(candidate))]
     NoHeader {
@@ -108,7 +118,7 @@ pub enum ImportError {
     },
     /// A finite cell that is not finite once converted to strain or MPa
     /// (a huge value times the unit's scale).
-    #[error("{}:{line}: column `{column}`: `{text}` is out of range: {what} is {value} after the unit conversion", file.display())]
+    #[error("{}:{line}: column `{column}`: `{text}` is out of range: {what} is {value:e} after the unit conversion, outside {allowed}", file.display())]
     OutOfRange {
         /// The file.
         file: PathBuf,
@@ -122,6 +132,8 @@ pub enum ImportError {
         what: &'static str,
         /// The converted value.
         value: f64,
+        /// What is allowed.
+        allowed: String,
     },
     /// A non-positive (or non-finite) specimen dimension.
     #[error("{}: the {what} must be a positive number of mm (got {value})", file.display())]

@@ -467,6 +467,7 @@ pub fn read_export(
     {
         check_geometry(&file, section.as_ref(), *gauge_length_mm)?;
     }
+    reader::check_line_lengths(path)?;
     let bytes = std::fs::read(path).map_err(|source| ImportError::Io {
         file: file.clone(),
         source,

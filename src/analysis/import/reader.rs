@@ -12,14 +12,91 @@ use super::units;
 /// The delimiters tried, in this order, when searching the header.
 pub const DELIMITERS: [u8; 3] = [b',', b';', b'\t'];
 
+/// The largest |strain| read (1000 %): metals break below 100 %
+/// engineering strain and elastomers below about 800 %; beyond it the
+/// column is in the wrong unit or not a strain, and sums of squares of
+/// such values overflow the modulus fit into NaN.
+pub const MAX_ABS_STRAIN: f64 = 10.0;
+/// The largest |stress| read, MPa (100 GPa): above the ideal strength of
+/// any engineering material (about E/10; 21 GPa for steel), so a larger
+/// value is a unit error (Pa read as MPa) or garbage.
+pub const MAX_ABS_STRESS_MPA: f64 = 1e5;
+
+/// The longest physical line read, bytes. A row of an instrument export
+/// is well under 1 KiB (Bluehill's widest, 12 columns, is about 150 bytes);
+/// a longer line is not a CSV row, and splitting it into cells would take
+/// memory many times its size.
+pub const MAX_LINE_BYTES: usize = 1 << 20;
+
+/// Streams `path` once, in fixed chunks, and fails at the first physical
+/// line longer than [`MAX_LINE_BYTES`] (its 1-based number), before the
+/// file is read whole: a 200 MB single line costs one 64 KiB buffer.
+pub fn check_line_lengths(path: &Path) -> Result<(), ImportError> {
+    use std::io::Read;
+    let io = |source| ImportError::Io {
+        file: path.to_path_buf(),
+        source,
+    };
+    let mut f = std::fs::File::open(path).map_err(io)?;
+    let mut buf = [0u8; 1 << 16];
+    let (mut line, mut len, mut after_cr) = (1usize, 0usize, false);
+    loop {
+        let n = f.read(&mut buf).map_err(io)?;
+        if n == 0 {
+            return Ok(());
+        }
+        for &b in &buf[..n] {
+            match b {
+                b'\n' if after_cr => after_cr = false,
+                b'\n' | b'\r' => {
+                    line += 1;
+                    len = 0;
+                    after_cr = b == b'\r';
+                }
+                _ => {
+                    after_cr = false;
+                    len += 1;
+                    if len > MAX_LINE_BYTES {
+                        return Err(ImportError::LongLine {
+                            file: path.to_path_buf(),
+                            line,
+                            max: MAX_LINE_BYTES,
+                        });
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// Physical lines of `text` (line ends stripped) with the byte offset where
-/// each starts.
+/// each starts. A line ends at `\n`, `\r\n` or a lone `\r` (classic Mac
+/// exports), as the csv crate's records do.
 pub fn physical_lines(text: &str) -> Vec<(usize, &str)> {
     let mut lines: Vec<(usize, &str)> = Vec::new();
-    let mut offset = 0;
-    for l in text.split_inclusive('\n') {
-        lines.push((offset, l.trim_end_matches(['\n', '\r'])));
-        offset += l.len();
+    let bytes = text.as_bytes();
+    let (mut start, mut i) = (0, 0);
+    while i < bytes.len() {
+        match bytes[i] {
+            b'\n' => {
+                lines.push((start, &text[start..i]));
+                i += 1;
+                start = i;
+            }
+            b'\r' => {
+                lines.push((start, &text[start..i]));
+                i += if bytes.get(i + 1) == Some(&b'\n') {
+                    2
+                } else {
+                    1
+                };
+                start = i;
+            }
+            _ => i += 1,
+        }
+    }
+    if start < bytes.len() {
+        lines.push((start, &text[start..]));
     }
     lines
 }
@@ -319,8 +396,11 @@ pub fn read_data(
             *slot = x;
         }
         let (x, y) = (v[0] * factors.0, v[1] * factors.1);
-        for (k, what, value) in [(0, "strain", x), (1, "stress", y)] {
-            if !value.is_finite() {
+        for (k, what, value, max) in [
+            (0, "strain", x, MAX_ABS_STRAIN),
+            (1, "stress", y, MAX_ABS_STRESS_MPA),
+        ] {
+            if !(value.abs() <= max) {
                 let cell = String::from_utf8_lossy(rec.get(l.idx[k]).unwrap_or_default());
                 return Err(ImportError::OutOfRange {
                     file: l.file.to_path_buf(),
@@ -329,6 +409,10 @@ pub fn read_data(
                     text: shown(cell.trim()),
                     what,
                     value,
+                    allowed: format!(
+                        "|{what}| <= {max:e}{} (check the column's unit)",
+                        if k == 0 { "" } else { " MPa" }
+                    ),
                 });
             }
         }
