@@ -63,6 +63,26 @@ impl DefinitionError {
             (!k.is_empty() && !k.starts_with('#') && !k.chars().any(char::is_control))
                 .then(|| k.to_string())
         });
+        // A parser "expected ..." on a line that is no TOML at all (a
+        // foreign file, e.g. a symlink planted to /etc/passwd): say what the
+        // line holds, so that toml's "expected `.`, `=`" is not read as a
+        // field named `.`.
+        if !control_character
+            && !named
+            && msg.starts_with("expected")
+            && let Some(t) = line
+                .and_then(|l| text.lines().nth(l - 1))
+                .map(str::trim)
+                .filter(|t| !t.contains('=') && !t.starts_with('['))
+        {
+            let shown: String = t.chars().take(60).collect();
+            let more = if t.chars().count() > 60 { "..." } else { "" };
+            msg = format!(
+                "the line `{}{more}` is neither `key = value` nor a `[table]` header, so this is no TOML definition (the parser {msg}){}",
+                shown.escape_debug(),
+                symlink_note(file)
+            );
+        }
         // A control character on the offending line is what toml choked
         // on, whatever its message says: name it.
         if !control_character
@@ -129,11 +149,19 @@ impl DefinitionError {
 
     /// The file could not be read.
     pub fn io(file: &Path, e: std::io::Error) -> DefinitionError {
+        let message = if e.kind() == std::io::ErrorKind::InvalidData {
+            format!(
+                "cannot read: not UTF-8 text, so not a TOML definition (a binary file?){}",
+                symlink_note(file)
+            )
+        } else {
+            format!("cannot read: {e}{}", symlink_note(file))
+        };
         DefinitionError {
             file: file.to_path_buf(),
             line: None,
             field: None,
-            message: format!("cannot read: {e}"),
+            message,
         }
     }
 
@@ -145,6 +173,15 @@ impl DefinitionError {
             field: None,
             message: message.into(),
         }
+    }
+}
+
+/// `" (a symlink to TARGET)"` when `file` is a symbolic link, else empty:
+/// a definition that is a link to a foreign file says where it leads.
+fn symlink_note(file: &Path) -> String {
+    match std::fs::read_link(file) {
+        Ok(target) => format!(" ({} is a symlink to {})", file.display(), target.display()),
+        Err(_) => String::new(),
     }
 }
 

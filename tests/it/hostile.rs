@@ -693,3 +693,173 @@ fn db_values_that_are_no_file_are_refused() {
     }
     assert!(!manifest().join("file:x.sqlite?mode=memory").exists());
 }
+
+// ------------------------------------------------------- issue 22, messages
+
+/// A definition that is a symlink to a foreign file (issue 22, "a symlink
+/// to a foreign file names `.`"): the message quotes the line that is no
+/// TOML and says where the link leads, instead of toml's "expected `.`,
+/// `=`"; a link to a binary says it is no UTF-8 text. Exit 2 both.
+#[test]
+fn a_symlink_to_a_foreign_file_says_what_it_is() {
+    let dir = tempfile::tempdir().unwrap();
+    let home = dir.path();
+    std::fs::create_dir_all(home.join("specimens")).unwrap();
+    std::fs::create_dir_all(home.join("procedures")).unwrap();
+    let foreign = write(home, "passwd", "root:x:0:0:root:/root:/bin/bash\n");
+    std::fs::write(home.join("blob"), [0xffu8, 0xfe, 0x00, 0x80, 0x81]).unwrap();
+    // The shipped elastic procedure and al-d10 beside the planted links.
+    for rel in ["procedures/elastic.toml", "specimens/al-d10.toml"] {
+        std::fs::write(home.join(rel), shipped(rel)).unwrap();
+    }
+    std::os::unix::fs::symlink(&foreign, home.join("specimens/planted.toml")).unwrap();
+    std::os::unix::fs::symlink(home.join("blob"), home.join("procedures/planted.toml")).unwrap();
+    let db = home.join("t.sqlite").to_string_lossy().into_owned();
+    let go = |procedure: &str, specimen: &str| {
+        bin()
+            .current_dir(home)
+            .env("SERVOTEST_HOME", home)
+            .args(["run", procedure, "--specimen", specimen])
+            .args(["--controller", "pi", "--db", &db])
+            .output()
+            .unwrap()
+    };
+    let o = go("elastic", "planted");
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("planted.toml:1:"), "{e}");
+    assert!(e.contains("root:x:0:0"), "{e}");
+    assert!(e.contains("neither `key = value`"), "{e}");
+    assert!(e.contains("is a symlink to"), "{e}");
+    assert!(!e.contains("field `.`"), "{e}");
+    let o = go("planted", "al-d10");
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("not UTF-8 text"), "{e}");
+    assert!(e.contains("is a symlink to"), "{e}");
+    assert!(!Path::new(&db).exists(), "no record for a bad definition");
+}
+
+/// Campaigns check every specimen and procedure before the first test runs
+/// (issue 22, messages): a bad specimen in the second run and a bad
+/// override in the third give exit 2, each problem said once with the
+/// tests it hits, and no test (not even the good first one) is run.
+#[test]
+fn a_campaign_checks_every_definition_before_the_first_test() {
+    let dir = tempfile::tempdir().unwrap();
+    let campaign = write(
+        dir.path(),
+        "bad-campaign.toml",
+        r#"name = "bad"
+description = "a good run, then two bad ones"
+rig = "esh"
+
+[[run]]
+label = "good"
+procedure = "elastic"
+sets = ["cycles=1"]
+specimens = ["al-d10"]
+controllers = ["pi"]
+seed = 1
+
+[[run]]
+label = "missing-specimen"
+procedure = "elastic"
+specimens = ["no-such-bar"]
+controllers = ["mcs", "pi"]
+seed = 1
+
+[[run]]
+label = "bad-set"
+procedure = "elastic"
+sets = ["cycles=-3"]
+specimens = ["al-d10"]
+controllers = ["pi"]
+seed = 1
+"#,
+    );
+    let db = dir.path().join("c.sqlite");
+    let o = bin()
+        .args(["campaign", &campaign, "--db"])
+        .arg(&db)
+        .output()
+        .unwrap();
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("bad-campaign.toml"), "{e}");
+    assert!(e.contains("3 of 4 tests"), "{e}");
+    assert!(e.contains("no test was run"), "{e}");
+    assert!(e.contains("tests 1, 2:") && e.contains("no-such-bar"), "{e}");
+    assert!(e.contains("test 3:") && e.contains("cycles"), "{e}");
+    assert_eq!(e.matches("no-such-bar").count(), 1, "said once: {e}");
+    assert!(!db.exists(), "nothing ran, nothing was written");
+}
+
+/// `analyze` messages (issue 22): values near 1e300 are refused as out of
+/// range with the line, never "NaN MPa"; a CR-only file reads like any
+/// other; a single 3 MiB line is refused as no CSV row, naming line 1; an
+/// offset of 1e-300 % is refused naming the allowed range instead of
+/// naming a result `rp0_mpa`.
+#[test]
+fn analyze_names_huge_values_cr_files_long_lines_and_tiny_offsets() {
+    let dir = tempfile::tempdir().unwrap();
+    let az = |f: &str, extra: &[&str]| {
+        let mut a = vec!["analyze", f, "--strain", "strain", "--stress", "stress"];
+        a.extend_from_slice(extra);
+        run(&a)
+    };
+    let huge = write(
+        dir.path(),
+        "huge.csv",
+        "strain,stress\n0,0\n0.001,9e299\n0.002,1e300\n",
+    );
+    let o = az(&huge, &[]);
+    let e = stderr(&o);
+    assert!(!o.status.success(), "{e}");
+    assert!(e.contains("huge.csv:3:") && e.contains("out of range"), "{e}");
+    assert!(e.contains("1e5 MPa"), "{e}");
+    assert!(!e.contains("NaN"), "{e}");
+
+    // The same curve with LF and with CR line ends gives the same results.
+    let curve: String = (0..400)
+        .map(|i| {
+            let e = i as f64 * 2.5e-5;
+            format!("{e},{}\n", (70_000.0 * e).min(150.0 + 800.0 * e))
+        })
+        .collect();
+    let lf = write(dir.path(), "lf.csv", &format!("strain,stress\n{curve}"));
+    let cr = write(
+        dir.path(),
+        "cr.csv",
+        &format!("strain,stress\n{curve}").replace('\n', "\r"),
+    );
+    let (a, b) = (az(&lf, &["--json"]), az(&cr, &["--json"]));
+    assert!(b.status.success(), "{}", stderr(&b));
+    let (a, b) = (common::json(&a), common::json(&b));
+    assert_eq!(a["results"], b["results"]);
+    assert_eq!(b["points"], 400);
+
+    let long = dir.path().join("long.csv");
+    let mut text = String::from("strain,stress,");
+    text.push_str(&"1,".repeat(3 << 19));
+    std::fs::write(&long, text).unwrap();
+    let o = az(long.to_str().unwrap(), &[]);
+    let e = stderr(&o);
+    assert!(!o.status.success());
+    assert!(e.contains("long.csv:1:") && e.contains("longer than"), "{e}");
+
+    let o = az(&lf, &["--offset-pct", "1e-300"]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("0.001 to 10 %"), "{e}");
+    assert!(!String::from_utf8_lossy(&o.stdout).contains("rp0_mpa"));
+    // The procedure's own offset is bounded the same way.
+    let good = shipped("procedures/stress-strain.toml");
+    let err = Procedure::from_toml(
+        &good,
+        Path::new("procedures/stress-strain.toml"),
+        &["analysis.offset_pct=1e-300".to_string()],
+    )
+    .unwrap_err();
+    assert_eq!(err.field.as_deref(), Some("analysis.offset_pct"), "{err}");
+}
