@@ -176,6 +176,15 @@ impl DefinitionError {
     }
 }
 
+/// One line on stderr from the library (a warning the caller also gets as
+/// data), never a panic: `eprintln!` panics when stderr is a full device,
+/// and there is then nowhere to report it, so a failed write is dropped.
+pub(crate) fn say(line: std::fmt::Arguments) {
+    use std::io::Write;
+    let mut e = std::io::stderr().lock();
+    let _ = writeln!(e, "{line}").and_then(|()| e.flush());
+}
+
 /// `" (a symlink to TARGET)"` when `file` is a symbolic link, else empty:
 /// a definition that is a link to a foreign file says where it leads.
 fn symlink_note(file: &Path) -> String {

@@ -140,7 +140,7 @@ pub fn analyze_record(
             Ok(t) => out.extend(t.results()),
             Err(e) => {
                 out.push(res("flag_tensile_analysis_failed", 1.0, "flag"));
-                eprintln!("servotest: tensile analysis: {e}");
+                crate::error::say(format_args!("servotest: tensile analysis: {e}"));
             }
         }
     }

@@ -121,7 +121,7 @@ pub fn analyze(a: AnalyzeArgs) -> i32 {
     match analyze_inner(&a) {
         Ok(()) => EXIT_OK,
         Err((code, msg)) => {
-            eprintln!("servotest: {msg}");
+            errln!("servotest: {msg}");
             code
         }
     }

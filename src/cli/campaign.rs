@@ -65,7 +65,7 @@ pub fn campaign(a: CampaignArgs) -> Result<bool> {
     // Runs with `tuning = "identify"`: identify and tune each specimen first.
     for note in servotest::tune::prepare_campaign(&mut tests, &db, &home, &AtomicBool::new(false))?
     {
-        eprintln!("servotest: campaign {}: {note}", c.name);
+        errln!("servotest: campaign {}: {note}", c.name);
     }
     let jobs = a
         .jobs
@@ -94,11 +94,11 @@ fn run_tests(
     let stop = super::stop_on_signals();
     let runs = run_campaign(tests, jobs, stop, &|done, total| {
         if !quiet {
-            eprint!("\rservotest: campaign {name}: {done}/{total} tests");
+            errp!("\rservotest: campaign {name}: {done}/{total} tests");
         }
     });
     if !quiet {
-        eprintln!();
+        errln!();
     }
     runs
 }
@@ -122,7 +122,7 @@ fn collect_results<'a>(
             }
             Err(e) => {
                 failed += 1;
-                eprintln!(
+                errln!(
                     "servotest: test {} ({} {} {}): {e}",
                     t.index,
                     t.label,
@@ -361,7 +361,7 @@ pub fn campaign_plot(a: CampaignPlotArgs) -> Result<()> {
         }
         .ise_curve();
         if points.len() < 2 {
-            eprintln!("servotest: test {id} has too few samples or cycles to draw: skipped");
+            errln!("servotest: test {id} has too few samples or cycles to draw: skipped");
             continue;
         }
         let name =

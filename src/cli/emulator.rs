@@ -49,13 +49,13 @@ pub fn rig_emulator(a: EmulatorArgs) -> i32 {
         (Some(name), _) => match specimen::load(name, &project_dir().join("specimens")) {
             Ok((s, _)) => s,
             Err(e) => {
-                eprintln!("servotest: {e}");
+                errln!("servotest: {e}");
                 return EXIT_USAGE;
             }
         },
         (None, true) => specimen::Specimen::no_specimen(),
         (None, false) => {
-            eprintln!("servotest: rig-emulator: --specimen is required for the esh model");
+            errln!("servotest: rig-emulator: --specimen is required for the esh model");
             return EXIT_USAGE;
         }
     };
@@ -69,7 +69,7 @@ pub fn rig_emulator(a: EmulatorArgs) -> i32 {
     let emu = match Emulator::bind(&a.listen, cfg.clone()) {
         Ok(e) => e,
         Err(e) => {
-            eprintln!("servotest: {e}");
+            errln!("servotest: {e}");
             return match e {
                 servotest::rig::EmulatorError::Config(_) => EXIT_USAGE,
                 _ => EXIT_FAILURE,
@@ -80,7 +80,7 @@ pub fn rig_emulator(a: EmulatorArgs) -> i32 {
         .local_addr()
         .map(|a| a.to_string())
         .unwrap_or_else(|_| a.listen.clone());
-    eprintln!(
+    errln!(
         "servotest rig-emulator: listening on {addr} (connect with --rig udp://{addr}); specimen {}, seed {}, interval {} s{}{}{}",
         cfg.specimen.name,
         cfg.seed,
@@ -105,10 +105,10 @@ pub fn rig_emulator(a: EmulatorArgs) -> i32 {
             if a.json {
                 match serde_json::to_string_pretty(&st) {
                     Ok(s) => outln!("{s}"),
-                    Err(e) => eprintln!("servotest: {e}"),
+                    Err(e) => errln!("servotest: {e}"),
                 }
             } else {
-                eprintln!(
+                errln!(
                     "servotest rig-emulator: {}; {} session(s), {} samples sent ({} dropped), {} commands on time, {} missed, {} late, {} malformed, {} foreign, {} watchdog trip(s), {} overrun(s)",
                     if st.died { "died as asked" } else { "stopped" },
                     st.sessions,
@@ -126,7 +126,7 @@ pub fn rig_emulator(a: EmulatorArgs) -> i32 {
             EXIT_OK
         }
         Err(e) => {
-            eprintln!("servotest: {e}");
+            errln!("servotest: {e}");
             EXIT_FAILURE
         }
     }

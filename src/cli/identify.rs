@@ -71,7 +71,7 @@ fn print_json(v: &serde_json::Value) -> i32 {
             EXIT_OK
         }
         Err(e) => {
-            eprintln!("servotest: {e}");
+            errln!("servotest: {e}");
             EXIT_FAILURE
         }
     }
@@ -176,7 +176,7 @@ pub fn identify(a: IdentifyArgs) -> i32 {
     match identify::identify(&req, stop) {
         Ok(id) => {
             for w in &id.warnings {
-                eprintln!("servotest: warning: {w}");
+                errln!("servotest: warning: {w}");
             }
             if a.json {
                 return print_json(&identify::identification_json(&id.row));
@@ -185,7 +185,7 @@ pub fn identify(a: IdentifyArgs) -> i32 {
             EXIT_OK
         }
         Err(e) => {
-            eprintln!("servotest: {e}");
+            errln!("servotest: {e}");
             match e {
                 IdentifyError::Session(SessionError::Definition(_) | SessionError::Output(_)) => {
                     EXIT_USAGE
@@ -240,7 +240,7 @@ pub fn tune(a: TuneArgs) -> i32 {
             EXIT_OK
         }
         Err(e) => {
-            eprintln!("servotest: {e}");
+            errln!("servotest: {e}");
             match e {
                 TuneError::Refused(_) | TuneError::NotFound(_) => EXIT_USAGE,
                 _ => EXIT_FAILURE,

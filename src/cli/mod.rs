@@ -153,7 +153,7 @@ fn stop_on_signals() -> &'static std::sync::atomic::AtomicBool {
     static INSTALLED: std::sync::Once = std::sync::Once::new();
     INSTALLED.call_once(|| {
         if let Err(e) = servotest::exec::install_signal_handlers(&STOP) {
-            eprintln!("servotest: warning: cannot catch SIGINT/SIGTERM/SIGHUP ({e}); a signal kills the process without a controlled unload");
+            errln!("servotest: warning: cannot catch SIGINT/SIGTERM/SIGHUP ({e}); a signal kills the process without a controlled unload");
         }
     });
     &STOP
@@ -232,7 +232,7 @@ where
     match res {
         Ok(()) => EXIT_OK,
         Err(e) => {
-            eprintln!("servotest: {e:#}");
+            errln!("servotest: {e:#}");
             if e.downcast_ref::<servotest::error::DefinitionError>()
                 .is_some()
                 || e.downcast_ref::<servotest::output::OutputClash>().is_some()

@@ -7,6 +7,11 @@
 //! reader's choice and exits quietly with the command's own code (as
 //! ripgrep does), any other write error is one line on stderr and exit 1.
 //! Control characters are printed escaped ([`escape_controls`]).
+//!
+//! Standard error likewise: `eprintln!` panics when stderr is a full device
+//! (`2>/dev/full`), turning a clear exit 2 into a panic's 101. Messages go
+//! through [`errln!`] and [`errp!`], which drop what cannot be written:
+//! there is nowhere left to report it, and the exit code still tells.
 
 use std::fmt;
 use std::io::{ErrorKind, Write};
@@ -35,6 +40,15 @@ pub fn write(args: fmt::Arguments) {
     if let Err(e) = std::io::stdout().lock().write_all(shown.as_bytes()) {
         keep(e);
     }
+}
+
+/// Writes `args` to stderr, escaped; a write error is dropped (see the
+/// module doc).
+pub fn write_err(args: fmt::Arguments) {
+    let text = args.to_string();
+    let shown = escape_controls(&text);
+    let mut e = std::io::stderr().lock();
+    let _ = e.write_all(shown.as_bytes()).and_then(|()| e.flush());
 }
 
 /// `text` with every control character but newline and tab written as
@@ -73,7 +87,9 @@ pub fn finish(code: i32) -> i32 {
         None => code,
         Some(e) if e.kind() == ErrorKind::BrokenPipe => code,
         Some(e) => {
-            eprintln!("servotest: cannot write to standard output: {e}");
+            write_err(format_args!(
+                "servotest: cannot write to standard output: {e}\n"
+            ));
             super::EXIT_FAILURE
         }
     }
@@ -86,5 +102,23 @@ macro_rules! outln {
     };
     ($($arg:tt)*) => {
         $crate::cli::out::write(format_args!("{}\n", format_args!($($arg)*)))
+    };
+}
+
+/// `eprintln!` that never panics: one line on stderr, dropped if stderr
+/// cannot take it.
+macro_rules! errln {
+    () => {
+        $crate::cli::out::write_err(format_args!("\n"))
+    };
+    ($($arg:tt)*) => {
+        $crate::cli::out::write_err(format_args!("{}\n", format_args!($($arg)*)))
+    };
+}
+
+/// `eprint!` that never panics (a progress line without its newline).
+macro_rules! errp {
+    ($($arg:tt)*) => {
+        $crate::cli::out::write_err(format_args!($($arg)*))
     };
 }

@@ -427,7 +427,7 @@ pub fn export(id: i64, db: &Path, frame: Option<&str>, csv: &Path) -> Result<()>
         let n = c.export_csv(uuid, std::io::BufWriter::new(out.file()))?;
         out.commit()
             .with_context(|| format!("writing {}", csv.display()))?;
-        eprintln!(
+        errln!(
             "servotest: wrote {n} samples of test {id} ({uuid}) to {}",
             csv.display()
         );
@@ -443,7 +443,7 @@ pub fn export(id: i64, db: &Path, frame: Option<&str>, csv: &Path) -> Result<()>
     let n = store.export_csv(id, std::io::BufWriter::new(out.file()))?;
     out.commit()
         .with_context(|| format!("writing {}", csv.display()))?;
-    eprintln!(
+    errln!(
         "servotest: wrote {n} samples of test {id} to {}",
         csv.display()
     );
@@ -455,7 +455,7 @@ fn local_sql(query: &str, db: &Path) -> Result<QueryTable> {
     let store = Store::open_for_reading(db)
         .with_context(|| format!("opening {} read-only", db.display()))?;
     for id in store.judged_dead() {
-        eprintln!(
+        errln!(
             "servotest: note: test {id} is stored `running` but the process recording it is gone: it is interrupted (the database is read-only here, so the stored status is not updated)"
         );
     }

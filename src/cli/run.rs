@@ -72,7 +72,7 @@ pub struct RunArgs {
 /// Runs `servotest run`; returns the exit code.
 pub fn run(a: RunArgs) -> i32 {
     if a.tuning.is_some() && a.controller != ControllerKind::Pi {
-        eprintln!("servotest: --tuning holds P+I gains: use it with --controller pi");
+        errln!("servotest: --tuning holds P+I gains: use it with --controller pi");
         return EXIT_USAGE;
     }
     let db = a.db.clone().unwrap_or_else(default_db);
@@ -105,10 +105,10 @@ pub fn run(a: RunArgs) -> i32 {
         Ok(run) => {
             // Warnings go to stderr with or without --json: stdout stays JSON.
             for w in &run.warnings {
-                eprintln!("servotest: warning: {w}");
+                errln!("servotest: warning: {w}");
             }
             if !a.json && run.interrupted_on_open > 0 {
-                eprintln!(
+                errln!(
                     "servotest: {} unfinished test(s) found in {} and marked interrupted",
                     run.interrupted_on_open,
                     db.display()
@@ -121,7 +121,7 @@ pub fn run(a: RunArgs) -> i32 {
                 )) {
                     Ok(s) => outln!("{s}"),
                     Err(e) => {
-                        eprintln!("servotest: {e}");
+                        errln!("servotest: {e}");
                         return EXIT_FAILURE;
                     }
                 }
@@ -137,7 +137,7 @@ pub fn run(a: RunArgs) -> i32 {
             }
         }
         Err(e) => {
-            eprintln!("servotest: {e}");
+            errln!("servotest: {e}");
             match e {
                 SessionError::Definition(_) | SessionError::Output(_) => EXIT_USAGE,
                 _ => EXIT_FAILURE,

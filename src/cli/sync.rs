@@ -61,7 +61,7 @@ pub fn sync(a: SyncArgs) -> Result<bool> {
             report.local_running
         );
         for e in &report.errors {
-            eprintln!("servotest: sync: {e}");
+            errln!("servotest: sync: {e}");
         }
     }
     Ok(report.failed == 0)
@@ -76,18 +76,20 @@ pub fn after_run(db: &Path, url: Option<&str>, frame: Option<&str>) {
         return;
     };
     match sync_db(db, url, frame) {
-        Ok(r) if r.failed == 0 => eprintln!(
+        Ok(r) if r.failed == 0 => errln!(
             "servotest: synced to {}: {} sent, {} already there",
-            r.server, r.sent, r.skipped
+            r.server,
+            r.sent,
+            r.skipped
         ),
-        Ok(r) => eprintln!(
+        Ok(r) => errln!(
             "servotest: warning: sync to {}: {} of {} tests failed ({}); the next sync retries them",
             r.server,
             r.failed,
             r.local_ended,
             r.errors.first().map_or("", String::as_str)
         ),
-        Err(e) => eprintln!(
+        Err(e) => errln!(
             "servotest: warning: the test is recorded locally, but sync to {} failed: {e:#}; run `servotest sync` later",
             redact_url(url)
         ),

@@ -311,7 +311,7 @@ impl LiveSink {
                 Some(Ok((report, closed))) => {
                     warnings.extend(report.warnings);
                     if let Err(w) = closed {
-                        eprintln!("servotest: warning: {w}");
+                        crate::error::say(format_args!("servotest: warning: {w}"));
                         warnings.push(w);
                     }
                 }
@@ -320,7 +320,7 @@ impl LiveSink {
                         "live view: the viewer stopped taking data; gave up after {} s (a --rrd file written at the same time may be incomplete)",
                         CLOSE_DEADLINE.as_secs()
                     );
-                    eprintln!("servotest: warning: {w}");
+                    crate::error::say(format_args!("servotest: warning: {w}"));
                     warnings.push(w);
                 }
             }
@@ -330,7 +330,7 @@ impl LiveSink {
             // (the warning above says it may be incomplete).
             if let Err(e) = file.commit() {
                 let w = format!("--rrd {}: {e}", dest.display());
-                eprintln!("servotest: warning: {w}");
+                crate::error::say(format_args!("servotest: warning: {w}"));
                 warnings.push(w);
             }
         }

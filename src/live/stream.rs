@@ -208,7 +208,7 @@ pub(super) struct WorkerReport {
 }
 
 fn warn(warnings: &mut Vec<String>, w: String) {
-    eprintln!("servotest: warning: {w}");
+    crate::error::say(format_args!("servotest: warning: {w}"));
     warnings.push(w);
 }
 

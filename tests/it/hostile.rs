@@ -789,7 +789,10 @@ seed = 1
     assert!(e.contains("bad-campaign.toml"), "{e}");
     assert!(e.contains("3 of 4 tests"), "{e}");
     assert!(e.contains("no test was run"), "{e}");
-    assert!(e.contains("tests 1, 2:") && e.contains("no-such-bar"), "{e}");
+    assert!(
+        e.contains("tests 1, 2:") && e.contains("no-such-bar"),
+        "{e}"
+    );
     assert!(e.contains("test 3:") && e.contains("cycles"), "{e}");
     assert_eq!(e.matches("no-such-bar").count(), 1, "said once: {e}");
     assert!(!db.exists(), "nothing ran, nothing was written");
@@ -816,7 +819,10 @@ fn analyze_names_huge_values_cr_files_long_lines_and_tiny_offsets() {
     let o = az(&huge, &[]);
     let e = stderr(&o);
     assert!(!o.status.success(), "{e}");
-    assert!(e.contains("huge.csv:3:") && e.contains("out of range"), "{e}");
+    assert!(
+        e.contains("huge.csv:3:") && e.contains("out of range"),
+        "{e}"
+    );
     assert!(e.contains("1e5 MPa"), "{e}");
     assert!(!e.contains("NaN"), "{e}");
 
@@ -846,7 +852,10 @@ fn analyze_names_huge_values_cr_files_long_lines_and_tiny_offsets() {
     let o = az(long.to_str().unwrap(), &[]);
     let e = stderr(&o);
     assert!(!o.status.success());
-    assert!(e.contains("long.csv:1:") && e.contains("longer than"), "{e}");
+    assert!(
+        e.contains("long.csv:1:") && e.contains("longer than"),
+        "{e}"
+    );
 
     let o = az(&lf, &["--offset-pct", "1e-300"]);
     let e = stderr(&o);

@@ -148,3 +148,53 @@ fn a_cell_over_65535_characters_is_printed_whole() {
         &cell[..40.min(cell.len())]
     );
 }
+
+/// Standard error on a full device (`2>/dev/full`): a failing command keeps
+/// its own exit code (2 for a bad definition, 1 for a missing database
+/// folder, 0 for a run whose warnings cannot be printed) instead of
+/// panicking with 101 in `eprintln!`.
+#[test]
+fn a_full_stderr_keeps_the_exit_code() {
+    if !std::path::Path::new("/dev/full").exists() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("e.sqlite");
+    let full = || {
+        std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap()
+    };
+    let cases: Vec<(std::process::Command, i32)> = vec![
+        (
+            run_command(&db, "elastic", "no-such-bar", "pi", &[], &[]),
+            2,
+        ),
+        (
+            {
+                let mut c = bin();
+                c.args(["results", "--db"])
+                    .arg(dir.path().join("no/such/folder/x.sqlite"));
+                c
+            },
+            1,
+        ),
+        (
+            // D > t_s/10 warns on stderr; the run itself completes.
+            run_command(
+                &db,
+                "elastic",
+                "al-d10",
+                "mcs",
+                &["--rig", "nominal"],
+                &["cycles=1", "mcs.ts_s=0.05", "interval_s=0.01"],
+            ),
+            0,
+        ),
+    ];
+    for (mut c, code) in cases {
+        let o = c.stdout(Stdio::null()).stderr(full()).output().unwrap();
+        assert_eq!(o.status.code(), Some(code), "{c:?}");
+    }
+}

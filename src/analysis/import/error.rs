@@ -118,7 +118,7 @@ pub enum ImportError {
     },
     /// A finite cell that is not finite once converted to strain or MPa
     /// (a huge value times the unit's scale).
-    #[error("{}:{line}: column `{column}`: `{text}` is out of range: {what} is {value:e} after the unit conversion, outside {allowed}", file.display())]
+    #[error("{}:{line}: column `{column}`: `{text}` is out of range: {what} is {value:e} after the unit conversion, outside |{what}| <= {max:e}{} (check the column's unit)", file.display(), if *what == "stress" { " MPa" } else { "" })]
     OutOfRange {
         /// The file.
         file: PathBuf,
@@ -132,8 +132,8 @@ pub enum ImportError {
         what: &'static str,
         /// The converted value.
         value: f64,
-        /// What is allowed.
-        allowed: String,
+        /// The largest magnitude allowed (MPa for stress).
+        max: f64,
     },
     /// A non-positive (or non-finite) specimen dimension.
     #[error("{}: the {what} must be a positive number of mm (got {value})", file.display())]

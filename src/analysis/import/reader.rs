@@ -409,10 +409,7 @@ pub fn read_data(
                     text: shown(cell.trim()),
                     what,
                     value,
-                    allowed: format!(
-                        "|{what}| <= {max:e}{} (check the column's unit)",
-                        if k == 0 { "" } else { " MPa" }
-                    ),
+                    max,
                 });
             }
         }
