@@ -40,11 +40,12 @@ fn bench(c: &mut Criterion) {
         return;
     };
     let mut admin = postgres::Client::connect(&base, postgres::NoTls).unwrap();
+    // Two calls: DROP DATABASE cannot run in the implicit transaction of a
+    // multi-statement batch.
     admin
-        .batch_execute(
-            "DROP DATABASE IF EXISTS st19_bench WITH (FORCE); CREATE DATABASE st19_bench",
-        )
+        .batch_execute("DROP DATABASE IF EXISTS st19_bench WITH (FORCE)")
         .unwrap();
+    admin.batch_execute("CREATE DATABASE st19_bench").unwrap();
     let url = match base.rsplit_once('/') {
         Some((head, _)) => format!("{head}/st19_bench"),
         None => panic!("URL without a database"),

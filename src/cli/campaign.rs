@@ -1,6 +1,7 @@
-//! `servotest campaign FILE [--db PATH] [--json] [--jobs N]`: runs every
-//! test of a campaign into the database and prints the per-test table and
-//! the MCS/P+I comparison.
+//! `servotest campaign FILE [--db PATH] [--json] [--jobs N] [--sync-to URL]`:
+//! runs every test of a campaign into the database (copying each to the
+//! central store as it ends, with `--sync-to`) and prints the per-test
+//! table and the MCS/P+I comparison.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -34,6 +35,12 @@ pub struct CampaignArgs {
     /// The frame the campaign runs on (default: SERVOTEST_FRAME, else the host name).
     #[arg(long)]
     pub frame: Option<String>,
+    /// Copy each test to the central store at URL (postgresql://...;
+    /// default: SERVOTEST_SYNC_TO) as it ends, and the campaign's record at
+    /// the end. If the server is unreachable the campaign is unaffected:
+    /// one warning, and the next sync catches up.
+    #[arg(long, value_name = "URL")]
+    pub sync_to: Option<String>,
 }
 
 fn fmt(v: f64, prec: usize) -> String {
@@ -69,9 +76,14 @@ pub fn campaign(a: CampaignArgs) -> Result<bool> {
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let quiet = a.json || !std::io::IsTerminal::is_terminal(&std::io::stderr());
-    let runs = run_tests(&c.name, &tests, jobs, quiet);
+    let syncer = super::sync::CampaignSync::start(&db, a.sync_to.as_deref(), a.frame.as_deref());
+    let runs = run_tests(&c.name, &tests, jobs, quiet, syncer.as_ref());
     let (entries, failed, mut json_rows) = collect_results(&tests, &runs);
-    record_campaign(&db, &c.name, &tests, &runs)?;
+    let recorded = record_campaign(&db, &c.name, &tests, &runs);
+    if let Some(s) = syncer {
+        s.finish();
+    }
+    recorded?;
     let (pairs, summary) = compare_campaign(&entries);
     if a.json {
         print_json(&mut json_rows, &pairs, &summary, &c.name)?;
@@ -82,15 +94,20 @@ pub fn campaign(a: CampaignArgs) -> Result<bool> {
     Ok(failed == 0)
 }
 
-/// Runs the tests on `jobs` workers (Ctrl-C stops them), showing progress on stderr unless `quiet`.
+/// Runs the tests on `jobs` workers (Ctrl-C stops them), showing progress
+/// on stderr unless `quiet`, and telling `syncer` as each test ends.
 fn run_tests(
     name: &str,
     tests: &[CampaignTest],
     jobs: usize,
     quiet: bool,
+    syncer: Option<&super::sync::CampaignSync>,
 ) -> Vec<Result<TestRun, SessionError>> {
     let stop = super::stop_on_signals();
     let runs = run_campaign(tests, jobs, stop, &|done, total| {
+        if let Some(s) = syncer {
+            s.test_ended();
+        }
         if !quiet {
             eprint!("\rservotest: campaign {name}: {done}/{total} tests");
         }

@@ -69,7 +69,7 @@ enum Command {
         /// Database file, or the central store (postgresql://...).
         #[arg(long)]
         db: Option<PathBuf>,
-        /// The frame of the test (central store only; needed when the id is on several frames).
+        /// The frame of the test (on the central store: needed when the id is on several frames; on a frame's file: checked).
         #[arg(long)]
         frame: Option<String>,
         /// Print JSON.
@@ -86,7 +86,7 @@ enum Command {
         /// Database file, or the central store (postgresql://...).
         #[arg(long)]
         db: Option<PathBuf>,
-        /// The frame of the test (central store only; needed when the id is on several frames).
+        /// The frame of the test (on the central store: needed when the id is on several frames; on a frame's file: checked).
         #[arg(long)]
         frame: Option<String>,
     },

@@ -26,7 +26,7 @@ pub struct ResultsArgs {
     /// Only this status.
     #[arg(long)]
     status: Option<String>,
-    /// Only this frame (central store only).
+    /// Only this frame's tests.
     #[arg(long)]
     frame: Option<String>,
     /// Database file, or the central store (postgresql://...).
@@ -139,7 +139,13 @@ pub fn results(a: ResultsArgs) -> Result<()> {
     };
     let list = match central_url(&db) {
         Some(url) => Central::open(url)?.list_tests(&filter, a.frame.as_deref())?,
-        None => open_existing(&db)?.list_tests(&filter)?,
+        None => {
+            let mut list = open_existing(&db)?.list_tests(&filter)?;
+            if let Some(f) = &a.frame {
+                list.retain(|t| &t.frame == f);
+            }
+            list
+        }
     };
     if a.json {
         outln!("{}", serde_json::to_string_pretty(&list)?);
@@ -391,7 +397,20 @@ fn print_provenance(t: &StoredTest) {
     }
 }
 
-/// `show` (`frame`: which frame's test `id`, on the central store).
+/// On a frame's own file, `--frame F` names the frame test `t` must be of.
+fn check_frame(t: &StoredTest, frame: Option<&str>, db: &Path) -> Result<()> {
+    match frame {
+        Some(f) if t.frame != f => bail!(
+            "test {} of {} is of frame {:?}, not {f:?}",
+            t.id,
+            db.display(),
+            t.frame
+        ),
+        _ => Ok(()),
+    }
+}
+
+/// `show` (`frame`: which frame's test `id`; on a local file, a check).
 pub fn show(id: i64, db: &Path, frame: Option<&str>, json: bool) -> Result<()> {
     let (t, events) = if let Some(url) = central_url(db) {
         let mut c = Central::open(url)?;
@@ -402,6 +421,7 @@ pub fn show(id: i64, db: &Path, frame: Option<&str>, json: bool) -> Result<()> {
         let t = store
             .get_test(id)?
             .with_context(|| format!("no test with id {id} in {}", db.display()))?;
+        check_frame(&t, frame, db)?;
         let events = store.events(id)?;
         (t, events)
     };
@@ -417,7 +437,7 @@ pub fn show(id: i64, db: &Path, frame: Option<&str>, json: bool) -> Result<()> {
     Ok(())
 }
 
-/// `export` (`frame`: which frame's test `id`, on the central store).
+/// `export` (`frame`: which frame's test `id`; on a local file, a check).
 pub fn export(id: i64, db: &Path, frame: Option<&str>, csv: &Path) -> Result<()> {
     if let Some(url) = central_url(db) {
         let mut c = Central::open(url)?;
@@ -435,8 +455,9 @@ pub fn export(id: i64, db: &Path, frame: Option<&str>, csv: &Path) -> Result<()>
     }
     servotest::output::refuse_clash("--csv", csv, Some(db), &[])?;
     let store = open_existing(db)?;
-    if store.get_test(id)?.is_none() {
-        bail!("no test with id {id} in {}", db.display());
+    match store.get_test(id)? {
+        None => bail!("no test with id {id} in {}", db.display()),
+        Some(t) => check_frame(&t, frame, db)?,
     }
     let mut out = servotest::output::AtomicFile::create(csv)
         .with_context(|| format!("creating a temporary file beside {}", csv.display()))?;

@@ -13,6 +13,7 @@ pub(super) const MIGRATIONS: &[&str] = &[
     include_str!("../../db/0006_identification.sql"),
     include_str!("../../db/0007_integrity.sql"),
     include_str!("../../db/0008_frames.sql"),
+    include_str!("../../db/0009_identity_sealed.sql"),
 ];
 
 /// The schema version this build creates and understands (`PRAGMA user_version`).

@@ -8,6 +8,10 @@
 //!   their hashes) and the calibrations in force;
 //! * `samples`, `results`, `events`, and `cycles` (with `decimation`).
 //!
+//! The test's identity (`test_identity`: uuid and frame, migration 0008)
+//! came after `servotest-seal-v1` and is not in its digests; triggers
+//! freeze it (0008, 0009) and `verify` checks that they are there.
+//!
 //! Each digest hashes the rows of one query in a fixed order, every value
 //! as a type tag and its bytes: NULL `0`; INTEGER `1` + 8 bytes LE; REAL
 //! `2` + the 8 bytes LE of its IEEE-754 bits; TEXT `3` + length (u64 LE) +
@@ -34,8 +38,9 @@ pub const TEST_SEALED_COLUMNS: &str = "id, created, host, software_version, git_
      rig_json, status, reason, ticks, duration_s, finished, operator, procedure_text, \
      procedure_sha256, specimen_text, specimen_sha256, overrides_json, warnings_json";
 
-/// The protective triggers of migration 0006, checked by [`Store::verify`].
-pub const TRIGGERS: [&str; 21] = [
+/// The protective triggers (migrations 0007, 0008 and 0009), checked by
+/// [`Store::verify`].
+pub const TRIGGERS: [&str; 24] = [
     "tests_frozen_update",
     "tests_frozen_delete",
     "samples_frozen_update",
@@ -57,6 +62,9 @@ pub const TRIGGERS: [&str; 21] = [
     "seals_append_only_delete",
     "corrections_append_only_update",
     "corrections_append_only_delete",
+    "test_identity_frozen_update",
+    "test_identity_frozen_delete",
+    "test_identity_frozen_insert",
 ];
 
 /// The parts of a record a seal covers, in seal order.

@@ -102,8 +102,8 @@ fn run(db: &Path, frame: &str, procedure: &str, controller: &str, sets: &[&str])
     o
 }
 
-/// Tables copied, with the local and central column naming the test.
-const TABLES: [&str; 12] = [
+/// Tables copied (each local row is one central row).
+const TABLES: [&str; 13] = [
     "tests",
     "samples",
     "results",
@@ -116,6 +116,7 @@ const TABLES: [&str; 12] = [
     "corrections",
     "identifications",
     "tunings",
+    "calibrations",
 ];
 
 fn local_count(db: &Path, table: &str) -> i64 {
@@ -131,18 +132,20 @@ fn central_count(url: &str, table: &str) -> i64 {
         .get(0)
 }
 
-/// Frame A: two runs and a two-test campaign; frame B: two runs.
-fn two_frames(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf) {
-    let a = dir.join("frame-a.sqlite");
-    let b = dir.join("frame-b.sqlite");
-    run(&a, "frame-a", "elastic", "pi", &["cycles=1"]);
-    run(
-        &a,
-        "frame-a",
-        "elastic",
-        "mcs",
-        &["cycles=1", "waveform=sine"],
-    );
+/// Records a verification of `channel` on the frame's database `db`.
+fn calibrate(db: &Path, channel: &str, class: &str) {
+    let o = common::bin()
+        .args(["calibration", "add", "--channel", channel, "--class", class])
+        .args(["--verified", "2026-01-10", "--due", "2099-01-10"])
+        .args(["--certificate", "DKD-K-19 0419", "--db"])
+        .arg(db)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// A campaign of two short runs (one specimen, MCS and P+I).
+fn campaign_file(dir: &Path) -> std::path::PathBuf {
     let camp = dir.join("c19.toml");
     std::fs::write(
         &camp,
@@ -151,6 +154,26 @@ fn two_frames(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf) {
          sets = [\"cycles=1\"]\nseed = 3\n",
     )
     .unwrap();
+    camp
+}
+
+/// Frame A: two runs and a two-test campaign, its load cell and
+/// extensometer verified; frame B: two runs, its load cell verified.
+fn two_frames(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf) {
+    let a = dir.join("frame-a.sqlite");
+    let b = dir.join("frame-b.sqlite");
+    calibrate(&a, "load", "0.5");
+    calibrate(&a, "strain", "1");
+    calibrate(&b, "load", "1");
+    run(&a, "frame-a", "elastic", "pi", &["cycles=1"]);
+    run(
+        &a,
+        "frame-a",
+        "elastic",
+        "mcs",
+        &["cycles=1", "waveform=sine"],
+    );
+    let camp = campaign_file(dir);
     let o = common::bin()
         .args(["campaign"])
         .arg(&camp)
@@ -201,6 +224,50 @@ fn two_frames_sync_to_one_store_idempotently_and_export_identically() {
         );
     }
     assert!(central_count(&url, "samples") > 0);
+    assert_eq!(
+        (
+            ra["calibrations_sent"].as_u64(),
+            rb["calibrations_sent"].as_u64()
+        ),
+        (Some(2), Some(1))
+    );
+    // Each frame's calibrations under its frame, and a test's calibration
+    // in force names its own frame's record.
+    let per_frame: Vec<(String, i64)> = client(&url)
+        .query(
+            "SELECT frame, count(*) FROM calibrations GROUP BY frame ORDER BY frame",
+            &[],
+        )
+        .unwrap()
+        .iter()
+        .map(|r| (r.get(0), r.get(1)))
+        .collect();
+    assert_eq!(per_frame, [("frame-a".into(), 2), ("frame-b".into(), 1)]);
+    let joined: i64 = client(&url)
+        .query_one(
+            "SELECT count(*) FROM test_calibrations tc JOIN tests t ON t.uuid = tc.test_uuid \
+             JOIN calibrations c ON c.frame = t.frame AND c.local_id = tc.calibration_id",
+            &[],
+        )
+        .unwrap()
+        .get(0);
+    let in_force = common::sql1(
+        &a,
+        "SELECT count(*) FROM test_calibrations WHERE calibration_id IS NOT NULL",
+    )
+    .parse::<i64>()
+    .unwrap()
+        + common::sql1(
+            &b,
+            "SELECT count(*) FROM test_calibrations WHERE calibration_id IS NOT NULL",
+        )
+        .parse::<i64>()
+        .unwrap();
+    assert!(
+        in_force >= 6,
+        "the tests recorded their calibrations in force"
+    );
+    assert_eq!(joined, in_force);
 
     // Idempotent: nothing more the second time.
     for db in [&a, &b] {
@@ -208,6 +275,7 @@ fn two_frames_sync_to_one_store_idempotently_and_export_identically() {
         assert_eq!(again["sent"], 0);
         assert_eq!(again["skipped"], local_count(db, "tests"));
         assert_eq!(again["late_rows_sent"], 0);
+        assert_eq!(again["calibrations_sent"], 0);
     }
     assert_eq!(
         central_count(&url, "tests"),
@@ -399,6 +467,80 @@ fn sync_killed_at_ten_random_points_leaves_exactly_one_copy() {
     }
 }
 
+#[test]
+fn campaign_sync_to_sends_each_test_and_a_server_down_leaves_it_unaffected() {
+    let Some(base) = server() else { return };
+    let url = fresh_db(&base, "campaign");
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("frame.sqlite");
+    let camp = campaign_file(dir.path());
+    let campaign = |to: &str| {
+        common::bin()
+            .arg("campaign")
+            .arg(&camp)
+            .args([
+                "--frame",
+                "frame-c",
+                "--jobs",
+                "1",
+                "--json",
+                "--sync-to",
+                to,
+                "--db",
+            ])
+            .arg(&db)
+            .output()
+            .unwrap()
+    };
+    let down = format!(
+        "postgresql://servotest:downsecret19@127.0.0.1:{}/lab",
+        dead_port()
+    );
+    let o = campaign(&down);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert_eq!(err.matches("warning").count(), 1, "{err}");
+    assert!(err.contains("recorded locally"), "{err}");
+    assert!(
+        !err.contains("downsecret19")
+            && !String::from_utf8_lossy(&o.stdout).contains("downsecret19")
+    );
+    let first = local_count(&db, "tests");
+    assert!(first >= 2, "the campaign ran its tests");
+    let rows = common::json(&o);
+    assert_eq!(
+        rows.as_array()
+            .unwrap()
+            .iter()
+            .filter(|r| r["row"] == "test")
+            .count() as i64,
+        first
+    );
+
+    // Server up: the tests go as they end (the first campaign's with them:
+    // the catch-up), and the campaign's rows at the end.
+    let o = campaign(&url);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(!err.contains("warning"), "{err}");
+    let n = local_count(&db, "tests");
+    assert_eq!(n, 2 * first);
+    assert!(
+        err.contains(&format!(
+            "{n} sent as the tests ended, {n} of this database's tests there"
+        )),
+        "{err}"
+    );
+    for table in TABLES {
+        assert_eq!(
+            central_count(&url, table),
+            local_count(&db, table),
+            "rows of {table}"
+        );
+    }
+    assert_eq!(sync_json(&db, &url)["sent"], 0);
+}
+
 /// A port on 127.0.0.1 where nothing listens.
 fn dead_port() -> u16 {
     let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
@@ -534,6 +676,48 @@ fn the_password_appears_in_no_record_log_or_json() {
         }
     }
     assert!(String::from_utf8_lossy(&outputs[6].stderr).contains(":***@"));
+
+    // The password from ~/.pgpass (PGPASSFILE here) or PGPASSWORD, the URL
+    // without one; a wrong one is refused.
+    let bare = url.replacen(&format!(":{password}@"), "@", 1);
+    assert!(!bare.contains(&password));
+    let host_port = bare.split('@').nth(1).unwrap().split('/').next().unwrap();
+    let (host, port) = host_port.split_once(':').unwrap();
+    let pgpass = dir.path().join("pgpass");
+    std::fs::write(
+        &pgpass,
+        format!("# lab\n{host}:{port}:*:servotest:{password}\n"),
+    )
+    .unwrap();
+    let via_file = common::bin()
+        .args(["results", "--json", "--db", &bare])
+        .env("PGPASSFILE", &pgpass)
+        .env_remove("PGPASSWORD")
+        .output()
+        .unwrap();
+    assert!(
+        via_file.status.success(),
+        "{}",
+        String::from_utf8_lossy(&via_file.stderr)
+    );
+    let via_env = common::bin()
+        .args(["results", "--json", "--db", &bare])
+        .env("PGPASSWORD", &password)
+        .env("PGPASSFILE", dir.path().join("none"))
+        .output()
+        .unwrap();
+    assert!(
+        via_env.status.success(),
+        "{}",
+        String::from_utf8_lossy(&via_env.stderr)
+    );
+    let wrong = common::bin()
+        .args(["results", "--json", "--db", &bare])
+        .env("PGPASSWORD", "not-the-password")
+        .output()
+        .unwrap();
+    assert!(!wrong.status.success());
+    std::fs::remove_file(&pgpass).unwrap();
     // The local record (file, WAL) and the central rows.
     for entry in std::fs::read_dir(dir.path()).unwrap() {
         let bytes = std::fs::read(entry.unwrap().path()).unwrap_or_default();
@@ -644,12 +828,67 @@ fn every_test_carries_its_frame_and_a_unique_uuid() {
     );
     assert_eq!(show["uuid"], list[0]["uuid"]);
     assert_eq!(show["frame"], "frame-x");
+    // --frame on the frame's own file: a filter for results, a check for show.
+    let o = common::bin()
+        .args(["results", "--json", "--frame", "frame-env", "--db"])
+        .arg(&db)
+        .output()
+        .unwrap();
+    let only = common::json(&o);
+    assert_eq!(only.as_array().unwrap().len(), 1);
+    assert_eq!(only[0]["uuid"], list[1]["uuid"]);
+    let o = common::bin()
+        .args(["show", "1", "--frame", "frame-env", "--db"])
+        .arg(&db)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("is of frame \"frame-x\", not \"frame-env\""),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    // A sealed test's identity is frozen: no update, no delete, and no
+    // replacement identity after its row was removed behind the triggers.
     let conn = rusqlite::Connection::open(&db).unwrap();
+    for (sql, what) in [
+        (
+            "UPDATE test_identity SET frame = 'other' WHERE test_id = 1",
+            "cannot be changed",
+        ),
+        (
+            "UPDATE test_identity SET uuid = lower(hex(randomblob(16))) WHERE test_id = 1",
+            "cannot be changed",
+        ),
+        (
+            "DELETE FROM test_identity WHERE test_id = 1",
+            "its identity cannot be deleted",
+        ),
+    ] {
+        let e = conn.execute(sql, []).expect_err(sql).to_string();
+        assert!(e.contains(what), "{sql}: {e}");
+    }
+    conn.execute_batch(
+        "DROP TRIGGER test_identity_frozen_delete; DELETE FROM test_identity WHERE test_id = 1;",
+    )
+    .unwrap();
     let e = conn
         .execute(
-            "UPDATE test_identity SET frame = 'other' WHERE test_id = 1",
+            "INSERT INTO test_identity (test_id, uuid, frame) VALUES (1, 'x', 'frame-y')",
             [],
         )
-        .unwrap_err();
-    assert!(e.to_string().contains("cannot be changed"), "{e}");
+        .expect_err("a new identity for an ended test")
+        .to_string();
+    assert!(e.contains("its identity cannot be replaced"), "{e}");
+    // verify names the dropped trigger.
+    let o = common::bin()
+        .args(["verify", "--all", "--json", "--db"])
+        .arg(&db)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(
+        common::json(&o)["missing_triggers"],
+        serde_json::json!(["test_identity_frozen_delete"])
+    );
 }

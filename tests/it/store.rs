@@ -104,8 +104,16 @@ fn migrations_create_tables_and_set_user_version() {
             "tunings"
         ]
     );
-    // 0001_init to 0008_frames.
-    assert_eq!(SCHEMA_VERSION, 8);
+    // One version per migration file db/NNNN_*.sql (the lead renumbers
+    // them at merges, so the count is not written here).
+    let files = std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("db"))
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .is_ok_and(|e| e.file_name().to_string_lossy().ends_with(".sql"))
+        })
+        .count();
+    assert_eq!(SCHEMA_VERSION, files as i64);
     assert_eq!(scalar(&store, "PRAGMA user_version"), SCHEMA_VERSION);
     let mode: String = rusqlite::Connection::open(&path)
         .and_then(|c| c.pragma_query_value(None, "journal_mode", |r| r.get(0)))

@@ -12,7 +12,10 @@ use postgres::{Client, Config};
 use super::CentralError;
 
 /// The central migrations, in order: entry `i` brings the schema to version `i + 1`.
-const MIGRATIONS: &[&str] = &[include_str!("../../../db/postgres/0001_central.sql")];
+const MIGRATIONS: &[&str] = &[
+    include_str!("../../../db/postgres/0001_central.sql"),
+    include_str!("../../../db/postgres/0002_calibrations_fast_samples.sql"),
+];
 
 /// The central schema version this build creates and understands.
 pub const CENTRAL_SCHEMA_VERSION: i32 = MIGRATIONS.len() as i32;

@@ -90,6 +90,9 @@ pub enum CentralError {
         #[source]
         source: postgres::Error,
     },
+    /// Sending the rows of a COPY failed (the connection broke).
+    #[error("copy to the central store: {0}")]
+    Copy(#[source] std::io::Error),
     /// Reading the local record failed.
     #[error(transparent)]
     Local(#[from] super::StoreError),

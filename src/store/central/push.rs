@@ -8,9 +8,14 @@
 //! its rows, then committed. A sync killed at any point leaves an open
 //! transaction that the server rolls back when the connection drops, so a
 //! reader sees a test whole or not at all, and the next sync sends it.
+//!
+//! Speed: every table of a new test, its samples first, goes by binary
+//! `COPY`, streamed from one prepared SQLite statement and encoded into
+//! one reused buffer (see [`copy_in`]: no per-row allocation or string
+//! formatting). The frame's calibration records go first, in a
+//! transaction of their own.
 
-use postgres::binary_copy::BinaryCopyInWriter;
-use postgres::types::{ToSql, Type};
+use postgres::types::ToSql;
 use postgres::{Client, Transaction};
 use rusqlite::types::ValueRef;
 use serde::Serialize;
@@ -34,6 +39,8 @@ pub struct SyncReport {
     pub samples_sent: u64,
     /// Corrections and tunings written for tests already central.
     pub late_rows_sent: u64,
+    /// The frame's calibration records written (the ones the central store lacked).
+    pub calibrations_sent: u64,
     /// Ended tests of the local record.
     pub local_ended: u64,
     /// Tests still running locally (sent by a later sync).
@@ -63,6 +70,28 @@ struct Table {
 }
 
 use Kind::{Int, Real, Text};
+
+/// The samples, copied first (columns as `store::CSV_HEADER`).
+const SAMPLES: Table = Table {
+    central: "samples",
+    columns: &[
+        ("tick", Int),
+        ("t_s", Real),
+        ("demand_v", Real),
+        ("model_v", Real),
+        ("load_v", Real),
+        ("load_kn", Real),
+        ("stroke_mm", Real),
+        ("strain", Real),
+        ("command_v", Real),
+        ("gain_k1", Real),
+        ("gain_k2", Real),
+        ("gain_kr", Real),
+    ],
+    local_sql: "SELECT tick, t_s, demand_v, model_v, load_v, load_kn, stroke_mm, strain, \
+                command_v, gain_k1, gain_k2, gain_kr FROM samples WHERE test_id = ?1 ORDER BY tick",
+    late: false,
+};
 
 const TABLES: &[Table] = &[
     Table {
@@ -301,6 +330,11 @@ pub fn sync(store: &Store, url: &str, frame: &str) -> Result<SyncReport, Central
         ..SyncReport::default()
     };
     let (tests, running) = local_tests(store)?;
+    report.calibrations_sent =
+        push_calibrations(store, &mut client, &tests, frame).map_err(|e| match e {
+            CentralError::Statement { op, source } => CentralError::sql(url, op, source),
+            e => e,
+        })?;
     report.local_ended = tests.len() as u64;
     report.local_running = running;
     let uuids: Vec<uuid::Uuid> = tests.iter().map(|t| t.uuid).collect();
@@ -349,6 +383,54 @@ pub fn sync(store: &Store, url: &str, frame: &str) -> Result<SyncReport, Central
         Err(e) => report.errors.push(format!("late rows: {e}")),
     }
     Ok(report)
+}
+
+/// The frame's calibration records (`calibrations`, append-only) that the
+/// central store lacks, in one transaction; returns the rows written. The
+/// records belong to the frame of the newest test that has one (a frame's
+/// database holds that frame's tests), else to `frame`.
+fn push_calibrations(
+    store: &Store,
+    client: &mut Client,
+    tests: &[LocalTest],
+    frame: &str,
+) -> Result<u64, CentralError> {
+    let owner = tests
+        .iter()
+        .rev()
+        .map(|t| t.frame.as_str())
+        .find(|f| !f.is_empty())
+        .unwrap_or(frame);
+    let kinds = [Int, Text, Real, Text, Text, Text, Text, Text];
+    let rows = local_rows(
+        store,
+        "SELECT id, channel, class, verified, due, certificate, operator, created \
+         FROM calibrations WHERE ?1 ORDER BY id",
+        1,
+        &kinds,
+    )?;
+    if rows.is_empty() {
+        return Ok(0);
+    }
+    let mut tx = client.transaction().map_err(stmt_err("begin"))?;
+    let stmt = tx
+        .prepare(
+            "INSERT INTO calibrations (frame, local_id, channel, class, verified, due, \
+             certificate, operator, created) VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9) \
+             ON CONFLICT DO NOTHING",
+        )
+        .map_err(stmt_err("prepare insert of calibrations"))?;
+    let mut n = 0;
+    for row in &rows {
+        let mut refs: Vec<&(dyn ToSql + Sync)> = Vec::with_capacity(row.len() + 1);
+        refs.push(&owner);
+        refs.extend(row.iter().map(|b| b.as_ref()));
+        n += tx
+            .execute(&stmt, &refs)
+            .map_err(stmt_err("insert calibrations"))?;
+    }
+    tx.commit().map_err(stmt_err("commit calibrations"))?;
+    Ok(n)
 }
 
 /// The ended local tests, oldest first, and the count still running.
@@ -418,54 +500,106 @@ fn push_test(
     {
         return Ok(None);
     }
-    let samples = copy_samples(store, &mut tx, t)?;
+    let samples = copy_in(store, &mut tx, t, &SAMPLES)?;
     for table in TABLES {
-        copy_table(store, &mut tx, t, table)?;
+        copy_in(store, &mut tx, t, table)?;
     }
     tx.commit().map_err(stmt_err("commit test"))?;
     Ok(Some(samples))
 }
 
-/// The samples of `t` by binary COPY, straight from the SQLite cursor
-/// (no per-row allocation).
-fn copy_samples(
+/// The signature, flags (none) and header-extension length (0) that open
+/// a binary COPY stream (PostgreSQL manual, COPY, "Binary Format").
+const COPY_HEADER: &[u8; 19] = b"PGCOPY\n\xff\r\n\0\0\0\0\0\0\0\0\0";
+
+/// Bytes encoded before they go to the connection (about 400 sample rows).
+const FLUSH_BYTES: usize = 64 * 1024;
+
+/// One field of a binary COPY row: its length (i32, network order), then its bytes.
+fn field(buf: &mut Vec<u8>, bytes: &[u8]) {
+    buf.extend_from_slice(&(bytes.len() as i32).to_be_bytes());
+    buf.extend_from_slice(bytes);
+}
+
+/// The rows of `table` for `t` by binary COPY in `tx`, streamed from the
+/// SQLite cursor and encoded here, in the binary COPY format, into one
+/// reused buffer that goes to the connection every [`FLUSH_BYTES`]: per
+/// row a field count (i16), then each field as its length (i32; -1 for
+/// NULL) and its bytes in network order (uuid: 16 bytes, bigint and
+/// double precision: 8, text: its UTF-8). Nothing is allocated or
+/// formatted per row, and the client's runtime is entered once per
+/// buffer, not once per row as `BinaryCopyInWriter::write` does (that
+/// was a fifth of the client's time in `perf`). NULL stays NULL (SQLite
+/// stores NaN as NULL). Returns the rows copied.
+fn copy_in(
     store: &Store,
     tx: &mut Transaction<'_>,
     t: &LocalTest,
+    table: &Table,
 ) -> Result<u64, CentralError> {
-    let mut types = vec![Type::UUID, Type::INT8];
-    types.extend([Type::FLOAT8; 11]);
-    let sink = tx
+    use std::io::Write;
+    let cols = table.columns;
+    let names: Vec<&str> = cols.iter().map(|c| c.0).collect();
+    let mut w = tx
         .copy_in(&format!(
-            "COPY samples (test_uuid, {}) FROM STDIN BINARY",
-            crate::store::CSV_HEADER.join(", ")
+            "COPY {} (test_uuid, {}) FROM STDIN BINARY",
+            table.central,
+            names.join(", ")
         ))
-        .map_err(stmt_err("copy samples"))?;
-    let mut w = BinaryCopyInWriter::new(sink, &types);
-    let ctx = |source| StoreError::classify(&store.path, "read samples for sync", source);
-    let mut stmt = store
-        .conn
-        .prepare_cached(crate::store::samples::sample_select_sql())
-        .map_err(ctx)?;
+        .map_err(stmt_err("copy rows"))?;
+    let ctx = |source| StoreError::classify(&store.path, "read for sync", source);
+    let mut stmt = store.conn.prepare_cached(table.local_sql).map_err(ctx)?;
     let mut rows = stmt.query([t.id]).map_err(ctx)?;
+    let mut buf = Vec::with_capacity(FLUSH_BYTES + 4096);
+    buf.extend_from_slice(COPY_HEADER);
+    let count = ((cols.len() + 1) as i16).to_be_bytes();
     let mut n = 0u64;
     while let Some(r) = rows.next().map_err(ctx)? {
-        let s = crate::store::samples::sample_from_row(r).map_err(ctx)?;
-        let tick = s.tick as i64;
-        let v = crate::store::samples::sample_reals(&s);
-        let row: [&(dyn ToSql + Sync); 13] = [
-            &t.uuid, &tick, &v[0], &v[1], &v[2], &v[3], &v[4], &v[5], &v[6], &v[7], &v[8], &v[9],
-            &v[10],
-        ];
-        w.write(&row).map_err(stmt_err("copy samples"))?;
+        buf.extend_from_slice(&count);
+        field(&mut buf, t.uuid.as_bytes());
+        for (i, (name, kind)) in cols.iter().enumerate() {
+            let v = r.get_ref(i).map_err(ctx)?;
+            match (kind, v) {
+                (_, ValueRef::Null) => buf.extend_from_slice(&(-1i32).to_be_bytes()),
+                (Int, ValueRef::Integer(x)) => field(&mut buf, &x.to_be_bytes()),
+                (Real, ValueRef::Real(x)) => field(&mut buf, &x.to_be_bytes()),
+                (Real, ValueRef::Integer(x)) => field(&mut buf, &(x as f64).to_be_bytes()),
+                (Text, ValueRef::Text(b))
+                    if std::str::from_utf8(b).is_ok() && b.len() <= i32::MAX as usize =>
+                {
+                    field(&mut buf, b)
+                }
+                _ => {
+                    return Err(CentralError::Lookup(format!(
+                        "test {}: {}.{name} holds {:?}, not {kind:?} (or not UTF-8)",
+                        t.id,
+                        table.central,
+                        v.data_type()
+                    )));
+                }
+            }
+        }
         n += 1;
+        if buf.len() >= FLUSH_BYTES {
+            w.write_all(&buf).map_err(CentralError::Copy)?;
+            buf.clear();
+        }
     }
-    w.finish().map_err(stmt_err("finish copy of samples"))?;
+    buf.extend_from_slice(&(-1i16).to_be_bytes());
+    w.write_all(&buf).map_err(CentralError::Copy)?;
+    let copied = w.finish().map_err(stmt_err("finish copy"))?;
+    if copied != n {
+        return Err(CentralError::Lookup(format!(
+            "test {}: the server took {copied} of {n} rows of {}",
+            t.id, table.central
+        )));
+    }
     Ok(n)
 }
 
-/// The rows of `table` for `t`, inserted in `tx` (`late`: skipping rows already there).
-fn copy_table(
+/// The rows of late `table` for `t` (already central), inserted in `tx`
+/// skipping rows already there. Few rows: one `INSERT` each.
+fn insert_late(
     store: &Store,
     tx: &mut Transaction<'_>,
     t: &LocalTest,
@@ -479,15 +613,10 @@ fn copy_table(
     let names: Vec<&str> = table.columns.iter().map(|c| c.0).collect();
     let placeholders: Vec<String> = (1..=names.len() + 1).map(|i| format!("${i}")).collect();
     let sql = format!(
-        "INSERT INTO {} (test_uuid, {}) VALUES ({}){}",
+        "INSERT INTO {} (test_uuid, {}) VALUES ({}) ON CONFLICT DO NOTHING",
         table.central,
         names.join(", "),
         placeholders.join(", "),
-        if table.late {
-            " ON CONFLICT DO NOTHING"
-        } else {
-            ""
-        }
     );
     let stmt = tx.prepare(&sql).map_err(stmt_err("prepare insert"))?;
     let mut n = 0;
@@ -511,9 +640,21 @@ fn push_late(
     let mut n = 0;
     for t in present {
         for table in TABLES.iter().filter(|t| t.late) {
-            n += copy_table(store, &mut tx, t, table)?;
+            n += insert_late(store, &mut tx, t, table)?;
         }
     }
     tx.commit().map_err(stmt_err("commit late rows"))?;
     Ok(n)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn samples_are_copied_under_the_export_header() {
+        let names: Vec<&str> = SAMPLES.columns.iter().map(|c| c.0).collect();
+        assert_eq!(names, crate::store::CSV_HEADER);
+        assert!(SAMPLES.local_sql.contains(&names.join(", ")));
+    }
 }
