@@ -760,11 +760,11 @@ fn query_readonly_answers_reads_and_refuses_writes() {
         scalar(&ro, "SELECT count(*) FROM sqlite_master"),
         scalar(&ro, "PRAGMA user_version"),
     );
-    // The tables of migrations 1-8 in sqlite_master (14 tables, the
+    // The objects of the migrations in sqlite_master (14 tables, the
     // autoindexes of `results`, `identifications`, `seals` and
-    // `test_identity`, the index of `tunings`, the 21 triggers of 0007 and
-    // the 2 of 0008).
-    assert_eq!(before, (10, 1, 42, SCHEMA_VERSION));
+    // `test_identity`, the index of `tunings`, the 21 triggers of 0007, the
+    // 2 of 0008 and the 1 of 0009_identity_sealed).
+    assert_eq!(before, (10, 1, 43, SCHEMA_VERSION));
     assert_eq!(after, before);
     assert!(!dir.path().join("x.db").exists(), "ATTACH never ran");
     assert!(!Path::new("copy.db").exists(), "VACUUM INTO never ran");
