@@ -104,8 +104,16 @@ fn migrations_create_tables_and_set_user_version() {
             "tunings"
         ]
     );
-    // 0001_init to 0008_frames.
-    assert_eq!(SCHEMA_VERSION, 8);
+    // One version per migration file db/NNNN_*.sql (the lead renumbers
+    // them at merges, so the count is not written here).
+    let files = std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("db"))
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .is_ok_and(|e| e.file_name().to_string_lossy().ends_with(".sql"))
+        })
+        .count();
+    assert_eq!(SCHEMA_VERSION, files as i64);
     assert_eq!(scalar(&store, "PRAGMA user_version"), SCHEMA_VERSION);
     let mode: String = rusqlite::Connection::open(&path)
         .and_then(|c| c.pragma_query_value(None, "journal_mode", |r| r.get(0)))
@@ -752,11 +760,11 @@ fn query_readonly_answers_reads_and_refuses_writes() {
         scalar(&ro, "SELECT count(*) FROM sqlite_master"),
         scalar(&ro, "PRAGMA user_version"),
     );
-    // The tables of migrations 1-8 in sqlite_master (14 tables, the
+    // The objects of the migrations in sqlite_master (14 tables, the
     // autoindexes of `results`, `identifications`, `seals` and
-    // `test_identity`, the index of `tunings`, the 21 triggers of 0007 and
-    // the 2 of 0008).
-    assert_eq!(before, (10, 1, 42, SCHEMA_VERSION));
+    // `test_identity`, the index of `tunings`, the 21 triggers of 0007, the
+    // 2 of 0008 and the 1 of 0009_identity_sealed).
+    assert_eq!(before, (10, 1, 43, SCHEMA_VERSION));
     assert_eq!(after, before);
     assert!(!dir.path().join("x.db").exists(), "ATTACH never ran");
     assert!(!Path::new("copy.db").exists(), "VACUUM INTO never ran");
