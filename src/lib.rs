@@ -13,6 +13,7 @@
 //! * [`analysis`]: results computed from a record (tracking error, ...).
 //! * [`identify`]: the swept-sine identification of the machine and its output-error fit.
 //! * [`tune`]: P+I gains designed from an identified model (thesis 6.11.1).
+//! * [`reduce`]: model reduction of transfer functions by the methods of thesis ch. 3 (tables 3.3-3.6).
 //! * [`record`]: the test-record types every output shares, and the sink they go to.
 //! * [`linalg`]: the Lyapunov equation and the ZOH, shared by controllers and rig models.
 //! * [`store`]: the SQLite test record and the background recorder.
@@ -40,6 +41,7 @@ pub mod output;
 pub mod plot;
 pub mod procedure;
 pub mod record;
+pub mod reduce;
 pub mod rig;
 pub mod specimen;
 pub mod store;

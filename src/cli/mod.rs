@@ -13,6 +13,7 @@ mod identify;
 mod plot;
 mod query;
 mod rainflow;
+mod reduce;
 mod run;
 mod sync;
 mod verify;
@@ -48,6 +49,8 @@ enum Command {
     Analyze(analyze::AnalyzeArgs),
     /// Rainflow cycle counting (ASTM E1049-85) of one column of a CSV file.
     Rainflow(rainflow::RainflowArgs),
+    /// Reduce a transfer function's order by a thesis ch. 3 method (tables 3.3-3.6).
+    Reduce(reduce::ReduceArgs),
     /// List the shipped specimens with their computed stiffness.
     Specimens {
         /// Print JSON.
@@ -207,6 +210,7 @@ where
         Command::Analyze(a) => return analyze::analyze(a),
         Command::RigEmulator(a) => return emulator::rig_emulator(a),
         Command::Rainflow(a) => rainflow::rainflow_command(a),
+        Command::Reduce(a) => return reduce::reduce(a),
         Command::Specimens { json } => query::specimens(json),
         Command::Procedures { json } => query::procedures(json),
         Command::Results(a) => query::results(a),

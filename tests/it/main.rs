@@ -38,6 +38,7 @@ mod mcs;
 mod outputs;
 mod rainflow;
 mod recorder;
+mod reduce;
 mod safety;
 mod signals;
 mod stdout;
