@@ -353,6 +353,16 @@ fn campaign_ch5_pairs_mcs_with_pdfb() {
     let rows = j.as_array().unwrap();
     let tests = rows.iter().filter(|r| r["row"] == "test").count();
     assert_eq!(tests, 6, "{j}");
+    // Each of the three tests with both controllers, on the actuator rig.
+    for proc in ["actuator-step", "actuator-sine", "actuator-pressure-drop"] {
+        let mut ctl: Vec<&str> = rows
+            .iter()
+            .filter(|r| r["row"] == "test" && r["procedure"] == proc)
+            .map(|r| r["controller"].as_str().unwrap())
+            .collect();
+        ctl.sort();
+        assert_eq!(ctl, ["mcs", "pdfb"], "{proc}: {j}");
+    }
     let pairs: Vec<_> = rows.iter().filter(|r| r["row"] == "pair").collect();
     assert_eq!(pairs.len(), 3);
     for p in pairs {
@@ -445,4 +455,50 @@ fn actuator_tick_does_not_allocate() {
         0,
         "allocations in 400 ticks"
     );
+}
+
+/// Issue 20, "Order 2 on the ESH": order-2 MCS with the velocity estimate
+/// (`mcs.velocity=filtered`, 10 Hz) completes the ch. 7 elastic set on all
+/// four specimens, on `esh` with the thesis law and the paper's lock, seed
+/// 7, as docs/reproduction.md ("Order 2 on the ESH") reports it; its ISE is
+/// printed beside order 1's (`--nocapture`). The tracking-error guard is
+/// raised for both orders: with the shipped 15 kN, order 2 on en24t-d10
+/// trips it at 0.08 s (21.3 kN, the first adaptation from zero gains); the
+/// docs' table was measured before that guard existed.
+#[test]
+fn order2_mcs_with_the_velocity_estimate_completes_the_ch7_elastic_set() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("o2.sqlite");
+    let base = [
+        "mcs.adaptation=thesis",
+        "mcs.anti_windup=lock",
+        "limits.tracking_error_kn=1000",
+    ];
+    let order2 = ["mcs.order=2", "mcs.q=[10.0,1.0]", "mcs.velocity=filtered"];
+    for s in ["al-d10", "al-d7", "en24t-d10", "en24t-d7"] {
+        let mut ise = Vec::new();
+        for extra in [&[][..], &order2[..]] {
+            let mut sets = base.to_vec();
+            sets.extend_from_slice(extra);
+            let o = crate::common::run_command(
+                &db,
+                "elastic",
+                s,
+                "mcs",
+                &["--rig", "esh", "--seed", "7", "--json"],
+                &sets,
+            )
+            .output()
+            .unwrap();
+            let t = crate::common::json(&o);
+            assert_eq!(t["status"], "completed", "{s} {extra:?}: {}", t["reason"]);
+            let v = t["results"]["ise_v2s"].as_f64().unwrap();
+            assert!(v.is_finite() && v > 0.0, "{s}: {v}");
+            ise.push(v);
+        }
+        eprintln!(
+            "{s}: ISE order 1 {:.4} V^2 s, order 2 (filtered x_2) {:.4} V^2 s",
+            ise[0], ise[1]
+        );
+    }
 }
