@@ -131,7 +131,7 @@ fn bench(c: &mut Criterion) {
                         .unwrap();
                 let db = dir.path().join("c.sqlite");
                 Store::open(&db).unwrap();
-                let tests = servotest::exec::expand_campaign(&camp, &db, Path::new("."));
+                let tests = servotest::exec::expand_campaign(&camp, &db, &".".into());
                 let runs = servotest::exec::run_campaign(&tests, 2, &stop, &|_, _| {});
                 assert!(runs.iter().all(|r| r.is_ok()));
                 runs.len()

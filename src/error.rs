@@ -198,52 +198,6 @@ fn line_of_table(text: &str, table: &str) -> Option<usize> {
         .map(|i| i + 1)
 }
 
-/// Resolves a definition given as a path (contains `/` or ends in `.toml`)
-/// or as a name in `dir`.
-pub fn resolve_definition(
-    name_or_path: &str,
-    dir: &Path,
-    what: &str,
-) -> Result<PathBuf, DefinitionError> {
-    let as_path = Path::new(name_or_path);
-    let path = if name_or_path.ends_with(".toml") || name_or_path.contains('/') {
-        as_path.to_path_buf()
-    } else {
-        dir.join(format!("{name_or_path}.toml"))
-    };
-    if path.is_file() {
-        return Ok(path);
-    }
-    let known = list_definitions(dir, what)
-        .map(|v| {
-            v.iter()
-                .filter_map(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()))
-                .collect::<Vec<_>>()
-                .join(", ")
-        })
-        .unwrap_or_default();
-    Err(DefinitionError::other(
-        &path,
-        format!(
-            "no such {what}; known {what}s in {}: {known}",
-            dir.display()
-        ),
-    ))
-}
-
-/// The `.toml` files in `dir`, sorted.
-pub fn list_definitions(dir: &Path, what: &str) -> Result<Vec<PathBuf>, DefinitionError> {
-    let rd = std::fs::read_dir(dir).map_err(|e| {
-        DefinitionError::other(dir, format!("cannot read the {what} directory: {e}"))
-    })?;
-    let mut v: Vec<PathBuf> = rd
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .collect();
-    v.sort();
-    Ok(v)
-}
-
 /// Applies one `KEY=VALUE` override by dotted path. VALUE is read as a TOML
 /// value (number, boolean, array, quoted string); anything else is a string.
 pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), DefinitionError> {

@@ -18,6 +18,7 @@
 //! * [`store`]: the SQLite test record and the background recorder.
 //! * [`plot`]: PNG and SVG figures (plotters).
 //! * [`live`]: the live view while a test runs (Rerun stream and recording, progress bar).
+//! * [`locate`]: where files are: the definition search path and the default database.
 //!
 //! Each module is a façade: its files are private and it re-exports what a
 //! user of the library needs, so `cargo build` reports anything unused as
@@ -36,6 +37,7 @@ pub mod exec;
 pub mod identify;
 pub mod linalg;
 pub mod live;
+pub mod locate;
 pub mod output;
 pub mod plot;
 pub mod procedure;

@@ -35,6 +35,17 @@ pub enum Status {
 }
 
 impl Status {
+    /// Every status, in the order a test can reach them.
+    pub const ALL: [Status; 7] = [
+        Status::Running,
+        Status::Completed,
+        Status::Suspect,
+        Status::Fractured,
+        Status::Limit,
+        Status::Interrupted,
+        Status::Aborted,
+    ];
+
     /// The string stored in the database and printed in JSON.
     pub fn as_str(self) -> &'static str {
         match self {

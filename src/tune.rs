@@ -324,7 +324,6 @@ pub fn tuning_json(row: &TuningRow) -> serde_json::Value {
 pub fn prepare_campaign(
     tests: &mut [CampaignTest],
     db: &Path,
-    project_dir: &Path,
     stop: &AtomicBool,
 ) -> Result<Vec<String>, TuneError> {
     let mut done: Vec<(String, String, u64, Vec<String>, i64)> = Vec::new();
@@ -352,7 +351,7 @@ pub fn prepare_campaign(
                         seed: r.seed,
                         sets: Vec::new(),
                         db: db.to_path_buf(),
-                        project_dir: project_dir.to_path_buf(),
+                        definitions: r.definitions.clone(),
                         operator: r.operator.clone(),
                     },
                     stop,

@@ -4,12 +4,14 @@
 //! stiffness, modulus, tensile and fatigue results of a recorded test
 //! (`record`), the verdict's own checks (`verdict`), foreign CSV curves
 //! (`import`) and whether they are in loading order (`order`), and
-//! rainflow cycle counting (`rainflow`, ASTM E1049-85).
+//! rainflow cycle counting (`rainflow`, ASTM E1049-85); how results are
+//! shown to a technician (`present`).
 
 mod campaign;
 mod import;
 mod iso;
 mod order;
+mod present;
 mod rainflow;
 mod record;
 mod tensile;
@@ -24,6 +26,7 @@ pub use import::{
 };
 pub use iso::IsoResults;
 pub use order::check_loading_order;
+pub use present::{ResultGroup, ShownResult, present_results};
 pub use rainflow::{HistoryError, RainflowCycle, bin_cycles, rainflow, read_column, reversals};
 pub use record::{ELASTIC_WINDOW_FRACTION, analyze_record};
 pub use tensile::{AnalysisError, ModulusFit, TensileOptions, TensileResults, analyze_tensile};

@@ -18,6 +18,15 @@ pub struct CalibrationArgs {
     command: CalibrationCommand,
 }
 
+impl CalibrationArgs {
+    /// Where the global `--db` goes.
+    pub fn db_slot(&mut self) -> &mut Option<PathBuf> {
+        match &mut self.command {
+            CalibrationCommand::Add { db, .. } | CalibrationCommand::List { db, .. } => db,
+        }
+    }
+}
+
 #[derive(Debug, Subcommand)]
 enum CalibrationCommand {
     /// Record a verification of a transducer.
@@ -40,14 +49,14 @@ enum CalibrationCommand {
         /// Who enters it (default: SERVOTEST_OPERATOR, else the login name).
         #[arg(long)]
         operator: Option<String>,
-        /// Database file.
-        #[arg(long)]
+        /// The global `--db` (given before or after the subcommand).
+        #[arg(skip)]
         db: Option<PathBuf>,
     },
     /// List the verification records and what is in force today.
     List {
-        /// Database file.
-        #[arg(long)]
+        /// The global `--db` (given before or after the subcommand).
+        #[arg(skip)]
         db: Option<PathBuf>,
         /// Print JSON.
         #[arg(long)]

@@ -8,7 +8,7 @@ use std::sync::atomic::AtomicBool;
 use anyhow::Result;
 use clap::Args;
 
-use super::{default_db, project_dir};
+use super::{default_db, definitions};
 use servotest::analysis::{CampaignEntry, CampaignSummary, PairRow, compare_campaign};
 use servotest::control::ControllerKind;
 use servotest::exec::{CampaignTest, SessionError, TestRun, run_campaign};
@@ -19,8 +19,8 @@ use servotest::store::StoredTest;
 pub struct CampaignArgs {
     /// Campaign name (in procedures/, e.g. campaign-ch7) or path to a .toml file.
     pub file: String,
-    /// Database file.
-    #[arg(long)]
+    /// The global `--db` (given before or after the subcommand).
+    #[arg(skip)]
     pub db: Option<PathBuf>,
     /// Print JSON: one object per test, then the pair rows and the summary.
     #[arg(long)]
@@ -46,8 +46,8 @@ fn fmt(v: f64, prec: usize) -> String {
 
 /// Runs `servotest campaign`.
 pub fn campaign(a: CampaignArgs) -> Result<bool> {
-    let home = project_dir();
-    let (c, _path) = servotest::procedure::load_campaign(&a.file, &home.join("procedures"))?;
+    let home = definitions();
+    let (c, _path) = servotest::procedure::load_campaign(&a.file, home.dirs("procedures"))?;
     let db = a.db.unwrap_or_else(default_db);
     let mut tests = servotest::exec::expand_campaign(&c, &db, &home);
     if let Some(op) = &a.operator {
@@ -61,8 +61,7 @@ pub fn campaign(a: CampaignArgs) -> Result<bool> {
     // Create and migrate the database once, before the workers race to.
     servotest::store::Store::open(&db)?;
     // Runs with `tuning = "identify"`: identify and tune each specimen first.
-    for note in servotest::tune::prepare_campaign(&mut tests, &db, &home, &AtomicBool::new(false))?
-    {
+    for note in servotest::tune::prepare_campaign(&mut tests, &db, &AtomicBool::new(false))? {
         eprintln!("servotest: campaign {}: {note}", c.name);
     }
     let jobs = a
@@ -319,8 +318,8 @@ pub struct CampaignPlotArgs {
     /// Output directory for the PNG and SVG files.
     #[arg(long)]
     pub out: PathBuf,
-    /// Database file.
-    #[arg(long)]
+    /// The global `--db` (given before or after the subcommand).
+    #[arg(skip)]
     pub db: Option<PathBuf>,
 }
 
@@ -329,8 +328,8 @@ pub struct CampaignPlotArgs {
 /// and 7.30).
 pub fn campaign_plot(a: CampaignPlotArgs) -> Result<()> {
     use servotest::plot::{Panel, Series, grid_figure};
-    let home = project_dir();
-    let (c, cpath) = servotest::procedure::load_campaign(&a.file, &home.join("procedures"))?;
+    let home = definitions();
+    let (c, cpath) = servotest::procedure::load_campaign(&a.file, home.dirs("procedures"))?;
     let db = a.db.unwrap_or_else(default_db);
     let store = servotest::store::Store::open_readonly(&db)?;
     let tests = store.latest_campaign(&c.name)?;

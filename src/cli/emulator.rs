@@ -4,7 +4,7 @@
 
 use clap::Args;
 
-use super::{EXIT_FAILURE, EXIT_OK, EXIT_USAGE, project_dir};
+use super::{EXIT_FAILURE, EXIT_OK, EXIT_USAGE, definitions};
 use servotest::rig::{ActuatorSettings, Emulator, EmulatorConfig};
 use servotest::specimen;
 
@@ -46,7 +46,7 @@ pub struct EmulatorArgs {
 pub fn rig_emulator(a: EmulatorArgs) -> i32 {
     let actuator = a.rig == "actuator";
     let spec = match (&a.specimen, actuator) {
-        (Some(name), _) => match specimen::load(name, &project_dir().join("specimens")) {
+        (Some(name), _) => match specimen::load(name, &definitions().dirs("specimens")) {
             Ok((s, _)) => s,
             Err(e) => {
                 eprintln!("servotest: {e}");

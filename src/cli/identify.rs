@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use super::{EXIT_EARLY, EXIT_FAILURE, EXIT_OK, EXIT_USAGE, default_db, project_dir};
+use super::{EXIT_EARLY, EXIT_FAILURE, EXIT_OK, EXIT_USAGE, default_db, definitions};
 use servotest::exec::{SessionError, default_operator};
 use servotest::identify::{self, IdentifyError, IdentifyRequest};
 use servotest::rig::RigChoice;
@@ -30,8 +30,8 @@ pub struct IdentifyArgs {
     /// Override a procedure key, e.g. sweep.sweep_s=10 or pi.kp=0.5 (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
-    /// Database file (default db/servotest.sqlite).
-    #[arg(long)]
+    /// The global `--db` (given before or after the subcommand).
+    #[arg(skip)]
     pub db: Option<PathBuf>,
     /// Who runs the identification (default `SERVOTEST_OPERATOR`, else the login name).
     #[arg(long)]
@@ -56,8 +56,8 @@ pub struct TuneArgs {
     /// Damping ratio of the other closed-loop pair.
     #[arg(long, default_value_t = PAIR_DAMPING)]
     pub damping: f64,
-    /// Database file (default db/servotest.sqlite).
-    #[arg(long)]
+    /// The global `--db` (given before or after the subcommand).
+    #[arg(skip)]
     pub db: Option<PathBuf>,
     /// Print one JSON object.
     #[arg(long)]
@@ -169,7 +169,7 @@ pub fn identify(a: IdentifyArgs) -> i32 {
         seed: a.seed,
         sets: a.sets,
         db: a.db.unwrap_or_else(default_db),
-        project_dir: project_dir(),
+        definitions: definitions(),
         operator: a.operator.unwrap_or_else(default_operator),
     };
     let stop = super::stop_on_signals();

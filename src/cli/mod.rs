@@ -36,6 +36,12 @@ pub const EXIT_SUSPECT: i32 = 4;
 #[derive(Debug, Parser)]
 #[command(name = "servotest", version, about)]
 pub struct Cli {
+    /// Database file, or the central store (postgresql://...); before or
+    /// after the subcommand. Default: $SERVOTEST_HOME/db/servotest.sqlite,
+    /// else the per-user data folder ($XDG_DATA_HOME/servotest/, else
+    /// ~/.local/share/servotest/).
+    #[arg(long, global = true, value_name = "DB")]
+    db: Option<PathBuf>,
     #[command(subcommand)]
     command: Command,
 }
@@ -66,9 +72,6 @@ enum Command {
     Show {
         /// Test id.
         id: i64,
-        /// Database file, or the central store (postgresql://...).
-        #[arg(long)]
-        db: Option<PathBuf>,
         /// The frame of the test (central store only; needed when the id is on several frames).
         #[arg(long)]
         frame: Option<String>,
@@ -83,9 +86,6 @@ enum Command {
         /// Output CSV file.
         #[arg(long)]
         csv: PathBuf,
-        /// Database file, or the central store (postgresql://...).
-        #[arg(long)]
-        db: Option<PathBuf>,
         /// The frame of the test (central store only; needed when the id is on several frames).
         #[arg(long)]
         frame: Option<String>,
@@ -116,32 +116,68 @@ enum Command {
     Sql {
         /// The query (SELECT, WITH, EXPLAIN, read-only PRAGMA).
         query: String,
-        /// Database file, or the central store (postgresql://..., one statement in a read-only transaction).
-        #[arg(long)]
-        db: Option<PathBuf>,
         /// Print CSV instead of a table.
         #[arg(long)]
         csv: bool,
     },
 }
 
-/// Where the project's definitions and default database live: the current
-/// directory when it has `procedures/` and `specimens/`, else
-/// `$SERVOTEST_HOME`, else the source tree the binary was built from.
-pub fn project_dir() -> PathBuf {
-    let cwd = PathBuf::from(".");
-    if cwd.join("procedures").is_dir() && cwd.join("specimens").is_dir() {
-        return cwd;
-    }
-    if let Some(h) = std::env::var_os("SERVOTEST_HOME") {
-        return PathBuf::from(h);
-    }
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+/// Where definitions are looked up: the current folder, then
+/// `$SERVOTEST_HOME`, then the shipped ones (`servotest::locate`).
+pub fn definitions() -> servotest::locate::Roots {
+    servotest::locate::Roots::from_env()
 }
 
-/// The default database, `db/servotest.sqlite` under [`project_dir`].
+/// The database when no `--db` is given (`servotest::locate::default_db`):
+/// never the build tree.
 pub fn default_db() -> PathBuf {
-    project_dir().join("db").join("servotest.sqlite")
+    servotest::locate::default_db()
+}
+
+/// A command-line value that is not one of those allowed (exit 2); the
+/// message names the allowed values.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct UsageError(pub String);
+
+/// An error and its causes, each said once: a cause whose text the
+/// message already contains (SQLite's message inside the store's) is left
+/// out, so "no such table: x" is not repeated.
+pub fn said_once(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let s = cause.to_string();
+        if s.is_empty() || out.contains(&s) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&s);
+    }
+    out
+}
+
+impl Command {
+    /// Gives the global `--db` to the subcommands that keep it in their
+    /// own arguments (`#[arg(skip)]` fields).
+    fn take_db(&mut self, db: &Option<PathBuf>) {
+        let slot = match self {
+            Command::Run(a) => &mut a.db,
+            Command::Identify(a) => &mut a.db,
+            Command::Tune(a) => &mut a.db,
+            Command::Campaign(a) => &mut a.db,
+            Command::CampaignPlot(a) => &mut a.db,
+            Command::Plot(a) | Command::Report(a) => &mut a.db,
+            Command::Verify(a) => &mut a.db,
+            Command::Correct(a) => &mut a.db,
+            Command::Calibration(a) => a.db_slot(),
+            Command::Results(a) => &mut a.db,
+            Command::Sync(a) => &mut a.db,
+            _ => return,
+        };
+        slot.clone_from(db);
+    }
 }
 
 /// The stop flag of this process, raised by SIGINT, SIGTERM and SIGHUP
@@ -184,8 +220,11 @@ where
             return code;
         }
     };
-    let db = |d: Option<PathBuf>| d.unwrap_or_else(default_db);
-    let res = match cli.command {
+    let global_db = cli.db;
+    let db = || global_db.clone().unwrap_or_else(default_db);
+    let mut command = cli.command;
+    command.take_db(&global_db);
+    let res = match command {
         Command::Run(a) => return run::run(a),
         Command::Identify(a) => return identify::identify(a),
         Command::Tune(a) => return identify::tune(a),
@@ -215,27 +254,18 @@ where
             Ok(false) => return EXIT_FAILURE,
             Err(e) => Err(e),
         },
-        Command::Show {
-            id,
-            db: d,
-            frame,
-            json,
-        } => query::show(id, &db(d), frame.as_deref(), json),
-        Command::Export {
-            id,
-            csv,
-            db: d,
-            frame,
-        } => query::export(id, &db(d), frame.as_deref(), &csv),
-        Command::Sql { query, db: d, csv } => query::sql(&query, &db(d), csv),
+        Command::Show { id, frame, json } => query::show(id, &db(), frame.as_deref(), json),
+        Command::Export { id, csv, frame } => query::export(id, &db(), frame.as_deref(), &csv),
+        Command::Sql { query, csv } => query::sql(&query, &db(), csv),
     };
     match res {
         Ok(()) => EXIT_OK,
         Err(e) => {
-            eprintln!("servotest: {e:#}");
+            eprintln!("servotest: {}", said_once(&e));
             if e.downcast_ref::<servotest::error::DefinitionError>()
                 .is_some()
                 || e.downcast_ref::<servotest::output::OutputClash>().is_some()
+                || e.downcast_ref::<UsageError>().is_some()
             {
                 EXIT_USAGE
             } else {

@@ -1,4 +1,4 @@
-//! `servotest plot ID --out DIR` and `servotest report ID --out DIR`.
+//! `servotest plot ID --out DIR` and `servotest report ID --out DIR|FILE.html`.
 
 use std::fmt::Write as _;
 use std::io::Write as _;
@@ -16,17 +16,30 @@ use servotest::store::Store;
 pub struct FigureArgs {
     /// Test id.
     pub id: i64,
-    /// Output directory.
+    /// Output folder (`plot`: the figures; `report`: test-ID-report.html
+    /// and its figures). `report --out FILE.html` writes that one file,
+    /// its figures inlined.
     #[arg(long)]
     pub out: PathBuf,
-    /// Database file.
-    #[arg(long)]
+    /// The global `--db` (given before or after the subcommand).
+    #[arg(skip)]
     pub db: Option<PathBuf>,
 }
 
-/// The report's HTML file for test `id` in `dir`.
-fn report_path(dir: &Path, id: i64) -> PathBuf {
-    dir.join(format!("test-{id}-report.html"))
+/// The report's HTML file for test `id`: `out` itself when it names an
+/// `.html` (or `.htm`) file, else `test-ID-report.html` in the folder `out`.
+fn report_path(out: &Path, id: i64) -> PathBuf {
+    if is_html_file(out) {
+        return out.to_path_buf();
+    }
+    out.join(format!("test-{id}-report.html"))
+}
+
+/// Whether `--out` names an HTML file rather than a folder.
+fn is_html_file(out: &Path) -> bool {
+    out.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("html") || e.eq_ignore_ascii_case("htm"))
+        && !out.is_dir()
 }
 
 /// A stored test with its samples, events and cycles.
@@ -96,7 +109,25 @@ fn esc(s: &str) -> String {
 /// `report`: one self-contained HTML file (figures inlined as SVG).
 pub fn report(a: FigureArgs) -> Result<()> {
     let l = load(&a)?;
-    let files = test_figures(&a.out, &l.record())?;
+    // A report file alone: its figures are drawn in a temporary folder
+    // beside it, inlined, and removed with the folder.
+    let scratch = if is_html_file(&a.out) {
+        let parent = a
+            .out
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        Some(
+            tempfile::Builder::new()
+                .prefix(".servotest-report-")
+                .tempdir_in(parent)
+                .with_context(|| format!("creating a temporary folder in {}", parent.display()))?,
+        )
+    } else {
+        None
+    };
+    let fig_dir = scratch.as_ref().map_or(a.out.as_path(), |d| d.path());
+    let files = test_figures(fig_dir, &l.record())?;
     let t = &l.t;
     let mut h = String::new();
     let title = format!(

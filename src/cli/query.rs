@@ -6,9 +6,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 
-use super::{default_db, project_dir};
+use super::{default_db, definitions};
 use servotest::control::ControllerKind;
-use servotest::record::Event;
+use servotest::record::{Event, Status};
 use servotest::store::{Central, QueryTable, Store, StoredTest, TestFilter, is_central_url};
 
 /// Arguments of `servotest results`.
@@ -20,21 +20,26 @@ pub struct ResultsArgs {
     /// Only this procedure.
     #[arg(long)]
     procedure: Option<String>,
-    /// Only this controller (mcs, pi).
-    #[arg(long)]
-    controller: Option<String>,
+    /// Only this controller.
+    #[arg(long, value_enum)]
+    controller: Option<ControllerKind>,
     /// Only this status.
-    #[arg(long)]
+    #[arg(long, value_parser = status_names())]
     status: Option<String>,
     /// Only this frame (central store only).
     #[arg(long)]
     frame: Option<String>,
-    /// Database file, or the central store (postgresql://...).
-    #[arg(long)]
-    db: Option<PathBuf>,
+    /// The global `--db` (given before or after the subcommand).
+    #[arg(skip)]
+    pub db: Option<PathBuf>,
     /// Print JSON.
     #[arg(long)]
     json: bool,
+}
+
+/// The statuses `results --status` accepts.
+fn status_names() -> clap::builder::PossibleValuesParser {
+    clap::builder::PossibleValuesParser::new(Status::ALL.map(Status::as_str))
 }
 
 /// The central store's URL when `db` names one (`postgresql://...`).
@@ -42,17 +47,19 @@ fn central_url(db: &Path) -> Option<&str> {
     db.to_str().filter(|s| is_central_url(s))
 }
 
-/// `specimens`: name, material, cross-section and stiffness k = E A / L (table 7.1).
+/// `specimens`: name, material, cross-section and stiffness k = E A / L
+/// (table 7.1), and where each definition was found.
 pub fn specimens(json: bool) -> Result<()> {
-    let list = servotest::specimen::list(&project_dir().join("specimens"))?;
+    let list = servotest::specimen::list(definitions().dirs("specimens"))?;
     if json {
         let v: Vec<_> = list
             .iter()
-            .map(|s| {
+            .map(|(s, origin)| {
                 // Every field of the definition, and what servotest computes from it.
                 let mut v = serde_json::to_value(s).unwrap_or_default();
                 v["area_mm2"] = serde_json::json!(s.area_mm2());
                 v["stiffness_n_per_mm"] = serde_json::json!(s.stiffness_n_per_mm());
+                v["origin"] = serde_json::json!(origin.as_str());
                 v
             })
             .collect();
@@ -60,7 +67,7 @@ pub fn specimens(json: bool) -> Result<()> {
         return Ok(());
     }
     outln!(
-        "{:<12} {:<22} {:>12} {:>9} {:>7} {:>6} {:>9} {:>14}",
+        "{:<12} {:<22} {:>12} {:>9} {:>7} {:>6} {:>9} {:>14}  from",
         "name",
         "material",
         "section mm",
@@ -70,7 +77,7 @@ pub fn specimens(json: bool) -> Result<()> {
         "Rp0.2 MPa",
         "k N/mm"
     );
-    for s in &list {
+    for (s, origin) in &list {
         let dims: Vec<String> = s
             .section()
             .dimensions()
@@ -83,7 +90,7 @@ pub fn specimens(json: bool) -> Result<()> {
             servotest::specimen::GeometryKind::Tube => "tube ",
         };
         outln!(
-            "{:<12} {:<22} {:>12} {:>9.2} {:>7} {:>6} {:>9} {:>14.0}",
+            "{:<12} {:<22} {:>12} {:>9.2} {:>7} {:>6} {:>9} {:>14.0}  {}",
             s.name,
             s.material,
             format!("{shape}{}", dims.join(" x ")),
@@ -91,27 +98,44 @@ pub fn specimens(json: bool) -> Result<()> {
             s.length_mm,
             s.modulus_gpa,
             s.proof_stress_mpa,
-            s.stiffness_n_per_mm()
+            s.stiffness_n_per_mm(),
+            origin.as_str()
         );
     }
     Ok(())
 }
 
-/// `procedures`: name, waveform, interval and description.
+/// `procedures`: name, waveform, interval, where it was found and description.
 pub fn procedures(json: bool) -> Result<()> {
-    let list = servotest::procedure::list(&project_dir().join("procedures"))?;
+    let list = servotest::procedure::list(definitions().dirs("procedures"))?;
     if json {
-        let v: Vec<_> = list.iter().map(|p| &p.procedure).collect();
+        let v: Vec<_> = list
+            .iter()
+            .map(|(p, origin)| {
+                let mut v = serde_json::to_value(&p.procedure).unwrap_or_default();
+                v["origin"] = serde_json::json!(origin.as_str());
+                v["path"] = serde_json::json!(p.path.display().to_string());
+                v
+            })
+            .collect();
         outln!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
-    for p in &list {
+    outln!(
+        "{:<22} {:<9} {:>6}  {:<7}  description",
+        "name",
+        "waveform",
+        "D s",
+        "from"
+    );
+    for (p, origin) in &list {
         let p = &p.procedure;
         outln!(
-            "{:<22} {:<9} D = {:<6} s  {}",
+            "{:<22} {:<9} {:>6}  {:<7}  {}",
             p.name,
             format!("{:?}", p.waveform).to_lowercase(),
             p.interval_s,
+            origin.as_str(),
             p.description
         );
     }
@@ -134,13 +158,19 @@ pub fn results(a: ResultsArgs) -> Result<()> {
     let filter = TestFilter {
         specimen: a.specimen,
         procedure: a.procedure,
-        controller: a.controller,
+        controller: a.controller.map(|c| c.as_str().to_string()),
         status: a.status,
     };
-    let list = match central_url(&db) {
-        Some(url) => Central::open(url)?.list_tests(&filter, a.frame.as_deref())?,
-        None => open_existing(&db)?.list_tests(&filter)?,
+    let list_of = |f: &TestFilter| -> Result<Vec<servotest::store::TestSummary>> {
+        Ok(match central_url(&db) {
+            Some(url) => Central::open(url)?.list_tests(f, a.frame.as_deref())?,
+            None => open_existing(&db)?.list_tests(f)?,
+        })
     };
+    let list = list_of(&filter)?;
+    if list.is_empty() && (filter.specimen.is_some() || filter.procedure.is_some()) {
+        check_names(&filter, &list_of(&TestFilter::default())?)?;
+    }
     if a.json {
         outln!("{}", serde_json::to_string_pretty(&list)?);
         return Ok(());
@@ -167,6 +197,38 @@ pub fn results(a: ResultsArgs) -> Result<()> {
             t.status.as_str(),
             t.reason
         );
+    }
+    Ok(())
+}
+
+/// A `--specimen` or `--procedure` filter that names nothing recorded is
+/// a usage error naming the recorded values (a typo, not an empty table).
+fn check_names(filter: &TestFilter, all: &[servotest::store::TestSummary]) -> Result<()> {
+    let checks: [(
+        &str,
+        &Option<String>,
+        fn(&servotest::store::TestSummary) -> &str,
+    ); 2] = [
+        ("specimen", &filter.specimen, |t| &t.specimen),
+        ("procedure", &filter.procedure, |t| &t.procedure),
+    ];
+    for (what, wanted, field) in checks {
+        let Some(w) = wanted else { continue };
+        let mut known: Vec<&str> = all.iter().map(field).collect();
+        known.sort_unstable();
+        known.dedup();
+        if !known.contains(&w.as_str()) {
+            let known = if known.is_empty() {
+                "none (no tests recorded)".to_string()
+            } else {
+                known.join(", ")
+            };
+            return Err(super::UsageError(format!(
+                "--{what} {}: no test of that {what} is recorded; recorded {what}s: {known}",
+                w.escape_debug()
+            ))
+            .into());
+        }
     }
     Ok(())
 }
@@ -313,9 +375,7 @@ pub fn print_human(t: &StoredTest) {
     if let Some(line) = mcs_settings_line(&t.controller_json) {
         outln!("{line}");
     }
-    for r in &t.results {
-        outln!("  {:<36} {:>14.6} {}", r.name, r.value, r.unit);
-    }
+    print_results(&t.results);
     if !t.decimation.is_empty() {
         let skipped: u64 = t.decimation.iter().map(|d| d.rows_skipped).sum();
         outln!("decimated: {skipped} samples skipped (the recorder fell behind):");
@@ -328,6 +388,17 @@ pub fn print_human(t: &StoredTest) {
                 d.rows_kept,
                 d.rows_skipped
             );
+        }
+    }
+}
+
+/// The results, grouped with the test's purpose first, in the units of
+/// the trade, inputs last (`analysis::present_results`).
+fn print_results(results: &[servotest::record::ResultValue]) {
+    for g in servotest::analysis::present_results(results) {
+        outln!("{}:", g.title);
+        for r in &g.rows {
+            outln!("  {:<36} {:>14} {}", r.name, r.value, r.unit);
         }
     }
 }

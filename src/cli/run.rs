@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use super::{EXIT_EARLY, EXIT_FAILURE, EXIT_OK, EXIT_SUSPECT, EXIT_USAGE, default_db, project_dir};
+use super::{EXIT_EARLY, EXIT_FAILURE, EXIT_OK, EXIT_SUSPECT, EXIT_USAGE, default_db, definitions};
 use servotest::control::ControllerKind;
 use servotest::exec::{SessionError, TestRequest, default_operator, run_request};
 use servotest::live::{DEFAULT_URL, LiveConfig, check_url};
@@ -33,8 +33,8 @@ pub struct RunArgs {
     /// Seed of the sensor noise.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Database file (default db/servotest.sqlite).
-    #[arg(long)]
+    /// The global `--db` (given before or after the subcommand).
+    #[arg(skip)]
     pub db: Option<PathBuf>,
     /// Print one JSON object instead of a summary.
     #[arg(long)]
@@ -92,7 +92,7 @@ pub fn run(a: RunArgs) -> i32 {
         specimen_sets: Vec::new(),
         realtime: a.realtime,
         db: db.clone(),
-        project_dir: project_dir(),
+        definitions: definitions(),
         live: (live != LiveConfig::default()).then_some(live),
         tuning: a.tuning,
         operator: a.operator.unwrap_or_else(default_operator),

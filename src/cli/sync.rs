@@ -21,9 +21,9 @@ pub struct SyncArgs {
     /// PGPASSWORD or ~/.pgpass.
     #[arg(long, value_name = "URL")]
     to: Option<String>,
-    /// Local database file (default db/servotest.sqlite).
-    #[arg(long)]
-    db: Option<PathBuf>,
+    /// The global `--db` (given before or after the subcommand).
+    #[arg(skip)]
+    pub db: Option<PathBuf>,
     /// The frame of tests recorded before frames existed (default:
     /// SERVOTEST_FRAME, else the host name). Tests carry their own frame.
     #[arg(long)]

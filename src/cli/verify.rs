@@ -20,8 +20,8 @@ pub struct VerifyArgs {
     /// Verify every test.
     #[arg(long)]
     pub all: bool,
-    /// Database file.
-    #[arg(long)]
+    /// The global `--db` (given before or after the subcommand).
+    #[arg(skip)]
     pub db: Option<PathBuf>,
     /// Print JSON.
     #[arg(long)]
@@ -45,8 +45,8 @@ pub struct CorrectArgs {
     /// Who corrects it (default: SERVOTEST_OPERATOR, else the login name).
     #[arg(long)]
     pub operator: Option<String>,
-    /// Database file.
-    #[arg(long)]
+    /// The global `--db` (given before or after the subcommand).
+    #[arg(skip)]
     pub db: Option<PathBuf>,
 }
 

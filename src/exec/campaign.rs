@@ -68,7 +68,11 @@ pub struct CampaignTest {
 
 /// Expands `campaign`'s runs into tests, in file order: run, then
 /// specimen, then controller.
-pub fn expand_campaign(campaign: &Campaign, db: &Path, project_dir: &Path) -> Vec<CampaignTest> {
+pub fn expand_campaign(
+    campaign: &Campaign,
+    db: &Path,
+    definitions: &crate::locate::Roots,
+) -> Vec<CampaignTest> {
     let mut out = Vec::new();
     // A run without specimens (the actuator rig) is one test per controller.
     let none = [String::new()];
@@ -95,7 +99,7 @@ pub fn expand_campaign(campaign: &Campaign, db: &Path, project_dir: &Path) -> Ve
                         specimen_sets: r.specimen_sets.clone(),
                         realtime: false,
                         db: db.to_path_buf(),
-                        project_dir: project_dir.to_path_buf(),
+                        definitions: definitions.clone(),
                         live: None,
                         tuning: (pi && r.tuning == Some(CampaignTuning::Latest))
                             .then_some(TuningRef::Latest),

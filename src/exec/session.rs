@@ -46,8 +46,9 @@ pub struct TestRequest {
     pub realtime: bool,
     /// Database file.
     pub db: PathBuf,
-    /// Directory holding `procedures/` and `specimens/`.
-    pub project_dir: PathBuf,
+    /// Where the definitions are looked up (`locate::Roots`: the current
+    /// folder, `SERVOTEST_HOME`, the shipped ones; or one folder).
+    pub definitions: crate::locate::Roots,
     /// Live view (Rerun file and/or viewer, progress bar); `None`: none.
     pub live: Option<LiveConfig>,
     /// P+I gains from a stored tuning (`servotest tune`); `None`: the procedure's `[pi]`.
@@ -497,13 +498,13 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
     } else {
         specimen::load_with_sets(
             &req.specimen,
-            &req.project_dir.join("specimens"),
+            req.definitions.dirs("specimens"),
             &req.specimen_sets,
         )?
     };
     let mut warnings: Vec<String> = Vec::new();
     let (tuning, sets) = tuning_of(req, &spec, &mut warnings)?;
-    let loaded = procedure::load(&req.procedure, &req.project_dir.join("procedures"), &sets)?;
+    let loaded = procedure::load(&req.procedure, req.definitions.dirs("procedures"), &sets)?;
     let proc = &loaded.procedure;
     let d = proc.interval_s;
     let demand = Demand::new(proc, &spec).map_err(|m| DefinitionError::other(&loaded.path, m))?;
@@ -555,7 +556,8 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
                     &[&loaded.path, &spec_path],
                 )?;
             }
-            let plan = LivePlan::new(proc, &demand, &spec, controller.kind().adapts());
+            let mut plan = LivePlan::new(proc, &demand, &spec, controller.kind().adapts());
+            plan.simulated = !matches!(req.rig, RigChoice::Udp(_));
             let name = format!(
                 "{} on {} ({})",
                 proc.name,

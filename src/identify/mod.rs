@@ -55,8 +55,8 @@ pub struct IdentifyRequest {
     pub sets: Vec<String>,
     /// Database file.
     pub db: PathBuf,
-    /// Directory holding `procedures/` and `specimens/`.
-    pub project_dir: PathBuf,
+    /// Where the definitions are looked up.
+    pub definitions: crate::locate::Roots,
     /// Who runs it (recorded with the identification test).
     pub operator: String,
 }
@@ -179,7 +179,7 @@ pub fn identify(req: &IdentifyRequest, stop: &AtomicBool) -> Result<Identificati
         specimen_sets: req.specimen_sets.clone(),
         realtime: false,
         db: req.db.clone(),
-        project_dir: req.project_dir.clone(),
+        definitions: req.definitions.clone(),
         live: None,
         tuning: None,
         operator: req.operator.clone(),

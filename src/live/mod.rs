@@ -98,6 +98,9 @@ pub struct LivePlan {
     pub area_mm2: f64,
     /// Nominal modulus, MPa (scales the stress-strain view).
     pub modulus_mpa: f64,
+    /// Whether the rig is a model (its time is simulated time); false on
+    /// the hardware link, whose time is the machine's.
+    pub simulated: bool,
 }
 
 impl LivePlan {
@@ -129,6 +132,7 @@ impl LivePlan {
             mcs_order: mcs.then_some(proc.mcs.order),
             area_mm2: spec.area_mm2(),
             modulus_mpa: spec.modulus_mpa(),
+            simulated: true,
         }
     }
 
@@ -398,6 +402,7 @@ mod tests {
             mcs_order: Some(1),
             area_mm2: 38.5,
             modulus_mpa: 200e3,
+            simulated: true,
         };
         let s = LiveSink {
             tx: Some(tx),

@@ -115,8 +115,11 @@ impl Campaign {
 }
 
 /// Finds and loads a campaign by name (in `dir`) or path.
-pub fn load(name_or_path: &str, dir: &Path) -> Result<(Campaign, PathBuf), DefinitionError> {
-    let path = crate::error::resolve_definition(name_or_path, dir, "campaign")?;
+pub fn load(
+    name_or_path: &str,
+    dirs: impl Into<crate::locate::Dirs>,
+) -> Result<(Campaign, PathBuf), DefinitionError> {
+    let path = dirs.into().resolve(name_or_path, "campaign")?;
     let text = std::fs::read_to_string(&path).map_err(|e| DefinitionError::io(&path, e))?;
     Ok((Campaign::from_toml(&text, &path)?, path))
 }

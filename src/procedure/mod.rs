@@ -24,6 +24,7 @@ pub use waveform::{Demand, WaveShape};
 
 use crate::control::{McsSettings, PdfbSettings, PiSettings};
 use crate::error::DefinitionError;
+use crate::locate::{Dirs, Origin};
 use crate::rig::{ActuatorSettings, EshParams, LOAD_KN_PER_V};
 use crate::specimen::Specimen;
 
@@ -748,32 +749,34 @@ impl Procedure {
 
 pub use crate::error::apply_set;
 
-/// Finds and loads a procedure by name (in `dir`) or path, with overrides.
+/// Finds and loads a procedure by name (in `dirs`, a folder or a
+/// `locate::Dirs` search path) or path, with overrides.
 pub fn load(
     name_or_path: &str,
-    dir: &Path,
+    dirs: impl Into<Dirs>,
     sets: &[String],
 ) -> Result<LoadedProcedure, DefinitionError> {
-    let path = crate::error::resolve_definition(name_or_path, dir, "procedure")?;
+    let path = dirs.into().resolve(name_or_path, "procedure")?;
     let text = std::fs::read_to_string(&path).map_err(|e| DefinitionError::io(&path, e))?;
     let procedure = Procedure::from_toml(&text, &path, sets)?;
     Ok(LoadedProcedure { procedure, path })
 }
 
-/// All procedures in `dir` (files named `campaign-*` are campaigns, not procedures).
-pub fn list(dir: &Path) -> Result<Vec<LoadedProcedure>, DefinitionError> {
-    crate::error::list_definitions(dir, "procedure")?
+/// All procedures in `dirs` (files named `campaign-*` are campaigns, not
+/// procedures), with the folder each was found in.
+pub fn list(dirs: impl Into<Dirs>) -> Result<Vec<(LoadedProcedure, Origin)>, DefinitionError> {
+    dirs.into()
+        .list("procedure")?
         .into_iter()
-        .filter(|p| {
-            !p.file_stem()
-                .is_some_and(|s| s.to_string_lossy().starts_with("campaign"))
-        })
-        .map(|p| {
+        .filter(|f| !f.name.starts_with("campaign"))
+        .map(|f| {
+            let p = f.path;
             let text = std::fs::read_to_string(&p).map_err(|e| DefinitionError::io(&p, e))?;
-            Ok(LoadedProcedure {
+            let loaded = LoadedProcedure {
                 procedure: Procedure::from_toml(&text, &p, &[])?,
                 path: p,
-            })
+            };
+            Ok((loaded, f.origin))
         })
         .collect()
 }

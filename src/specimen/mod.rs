@@ -13,6 +13,7 @@ pub use geometry::{GeometryKind, Section};
 pub use material::{MaterialLaw, MaterialState};
 
 use crate::error::DefinitionError;
+use crate::locate::{Dirs, Origin};
 
 /// A specimen definition, as written in `specimens/NAME.toml`.
 ///
@@ -443,19 +444,23 @@ impl Specimen {
 }
 
 /// Finds and loads a specimen: a path to a `.toml` file, or a name looked
-/// up as `DIR/NAME.toml` in the specimens directory.
-pub fn load(name_or_path: &str, dir: &Path) -> Result<(Specimen, PathBuf), DefinitionError> {
-    load_with_sets(name_or_path, dir, &[])
+/// up as `NAME.toml` in the specimens folders `dirs` (a folder or a
+/// `locate::Dirs` search path).
+pub fn load(
+    name_or_path: &str,
+    dirs: impl Into<Dirs>,
+) -> Result<(Specimen, PathBuf), DefinitionError> {
+    load_with_sets(name_or_path, dirs, &[])
 }
 
 /// [`load`] with `KEY=VALUE` overrides applied before validation (as
 /// `error::apply_set` does for procedures).
 pub fn load_with_sets(
     name_or_path: &str,
-    dir: &Path,
+    dirs: impl Into<Dirs>,
     sets: &[String],
 ) -> Result<(Specimen, PathBuf), DefinitionError> {
-    let path = crate::error::resolve_definition(name_or_path, dir, "specimen")?;
+    let path = dirs.into().resolve(name_or_path, "specimen")?;
     let text = std::fs::read_to_string(&path).map_err(|e| DefinitionError::io(&path, e))?;
     if sets.is_empty() {
         return Ok((Specimen::from_toml(&text, &path)?, path));
@@ -475,13 +480,15 @@ pub fn load_with_sets(
     Ok((spec, path))
 }
 
-/// All specimens in `dir`, sorted by name.
-pub fn list(dir: &Path) -> Result<Vec<Specimen>, DefinitionError> {
-    crate::error::list_definitions(dir, "specimen")?
+/// All specimens in `dirs`, sorted by name, with the folder each was found in.
+pub fn list(dirs: impl Into<Dirs>) -> Result<Vec<(Specimen, Origin)>, DefinitionError> {
+    dirs.into()
+        .list("specimen")?
         .into_iter()
-        .map(|p| {
+        .map(|f| {
+            let p = f.path;
             let text = std::fs::read_to_string(&p).map_err(|e| DefinitionError::io(&p, e))?;
-            Specimen::from_toml(&text, &p)
+            Ok((Specimen::from_toml(&text, &p)?, f.origin))
         })
         .collect()
 }

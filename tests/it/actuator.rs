@@ -392,7 +392,7 @@ fn actuator_behind_the_emulator_equals_in_process() {
         specimen_sets: Vec::new(),
         realtime: false,
         db: db.clone(),
-        project_dir: env!("CARGO_MANIFEST_DIR").into(),
+        definitions: env!("CARGO_MANIFEST_DIR").into(),
         live: None,
         tuning: None,
         operator: "actuator-test".into(),

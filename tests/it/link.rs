@@ -57,7 +57,7 @@ fn request(db: &Path, rig: RigChoice, seed: u64, duration_s: f64) -> TestRequest
         specimen_sets: Vec::new(),
         realtime: false,
         db: db.to_path_buf(),
-        project_dir: project(),
+        definitions: project().into(),
         live: None,
         tuning: None,
         operator: "link-test".into(),
