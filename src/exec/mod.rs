@@ -504,7 +504,7 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
                 k,
                 m.t_s,
                 EventKind::Setup,
-                format!("grips closed; load {:.3} kN; program starts", m.load_kn),
+                self.protect.closed_note(m.load_kn),
             );
         }
         let mut r = self

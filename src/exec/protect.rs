@@ -1,5 +1,7 @@
 //! Specimen protect while the grips close (`[setup]`): position control
-//! that keeps the grip load inside a band.
+//! that keeps the grip load inside a band, and, once the grips are closed,
+//! settles the load into the band before the program starts (or says in
+//! the `grips closed` event that it could not, and why).
 
 use super::events::EventLog;
 use crate::procedure::Setup;
@@ -11,12 +13,33 @@ use crate::specimen::Specimen;
 /// band: the thesis P+I's k_p = 2 V per load volt (6.11.1), i.e. 0.4 V/kN.
 pub const PROTECT_RELIEF_V_PER_KN: f64 = 0.4;
 
+/// Longest settle after the grips have closed, s. While the grips close the
+/// position demand only relieves the load beyond the band, so the load
+/// lags at the band's edge plus the misfit rate times the 0.1 s relief
+/// time constant (0.9 kN on al-d10 with the default 0.2 mm over 2 s). The
+/// source is silent on how long a machine may settle; 2 s (the default
+/// grip-closing time, twenty relief time constants) is our choice.
+pub const PROTECT_SETTLE_MAX_S: f64 = 2.0;
+
+/// How long the load must stay within the band before the program starts,
+/// s: the relief time constant, so that one noisy sample is not "settled".
+pub const PROTECT_IN_BAND_S: f64 = 0.1;
+
 /// The set-up phase of a run.
 #[derive(Debug)]
 pub(super) struct Protect {
     setup: Setup,
-    /// Length of the set-up, ticks (0: none).
+    /// Length of the set-up, ticks (0: none): the grip closing, then the
+    /// settle ticks added one by one while the load is outside the band.
     pub(super) ticks: u64,
+    /// Ticks of the grip closing.
+    close_ticks: u64,
+    /// Most set-up ticks (closing plus [`PROTECT_SETTLE_MAX_S`]).
+    max_ticks: u64,
+    /// Consecutive ticks with |load| within the band.
+    in_band: u64,
+    /// Ticks within the band needed to start ([`PROTECT_IN_BAND_S`]).
+    in_band_needed: u64,
     /// Position demand, stroke volts (NaN until the first set-up tick).
     r_v: f64,
     /// Stroke volts per second per kN beyond the band.
@@ -36,9 +59,19 @@ impl Protect {
     /// near zero through position alone.
     pub(super) fn new(setup: Option<Setup>, specimen: &Specimen, d: f64) -> Protect {
         let k_spec_kn_per_stroke_v = specimen.stiffness_n_per_mm() * STROKE_MM_PER_V / 1e3;
+        let close_ticks = setup.map_or(0, |s| (s.grip_close_s / d).round().max(1.0) as u64);
+        let settle_ticks = if setup.is_some_and(|s| s.protect) {
+            (PROTECT_SETTLE_MAX_S / d).round() as u64
+        } else {
+            0
+        };
         Protect {
             setup: setup.unwrap_or_default(),
-            ticks: setup.map_or(0, |s| (s.grip_close_s / d).round().max(1.0) as u64),
+            ticks: close_ticks,
+            close_ticks,
+            max_ticks: close_ticks + settle_ticks,
+            in_band: 0,
+            in_band_needed: (PROTECT_IN_BAND_S / d).round().max(1.0) as u64,
             r_v: f64::NAN,
             gain: 1.0 / (0.1 * k_spec_kn_per_stroke_v),
             interval_s: d,
@@ -82,9 +115,48 @@ impl Protect {
         let mut relief_v = 0.0;
         if s.protect {
             let excess = load_kn - load_kn.clamp(-s.protect_kn, s.protect_kn);
-            self.r_v -= self.gain * excess * self.interval_s;
+            // Closing: relieve what is beyond the band. Settling (grips
+            // closed): bring the load to the band's middle, zero.
+            let settling = k >= self.close_ticks;
+            let error_kn = if settling { load_kn } else { excess };
+            self.r_v -= self.gain * error_kn * self.interval_s;
             relief_v = -PROTECT_RELIEF_V_PER_KN * excess;
+            self.in_band = if load_kn.abs() <= s.protect_kn {
+                self.in_band + 1
+            } else {
+                0
+            };
+            // The last set-up tick: one more while the load has not settled
+            // and the settle time is not used up.
+            if k + 1 == self.ticks
+                && self.in_band < self.in_band_needed
+                && self.ticks < self.max_ticks
+            {
+                self.ticks += 1;
+            }
         }
         (self.r_v, relief_v)
+    }
+
+    /// The `grips closed` event's text at the program's first tick, with
+    /// the load then: within the band (and how long it settled), or outside
+    /// it and why.
+    pub(super) fn closed_note(&self, load_kn: f64) -> String {
+        let s = self.setup;
+        if !s.protect {
+            return format!("grips closed; load {load_kn:.3} kN; program starts");
+        }
+        let settled_s = (self.ticks - self.close_ticks) as f64 * self.interval_s;
+        if load_kn.abs() <= s.protect_kn {
+            format!(
+                "grips closed; load {load_kn:.3} kN, within the specimen-protect band of ±{} kN (settled {settled_s:.2} s after closing); program starts",
+                s.protect_kn
+            )
+        } else {
+            format!(
+                "grips closed; load {load_kn:.3} kN, OUTSIDE the specimen-protect band of ±{} kN: position control did not hold it within the band for {PROTECT_IN_BAND_S} s in the {settled_s:.2} s it may settle (the band may be below the load and stroke resolution, or the grips still move); program starts",
+                s.protect_kn
+            )
+        }
     }
 }

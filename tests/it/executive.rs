@@ -138,16 +138,20 @@ fn protect_relieves_the_grip_load_then_the_program_starts() {
         &stop,
     );
     assert_eq!(r.outcome.status, Status::Completed, "{}", r.outcome.reason);
-    assert_eq!(misfits.get(), (10, 0.1));
+    // 10 ticks of closing (the load reads 2 kN, beyond the 0.5 kN band),
+    // then settling until the load has stayed in the band for 0.1 s.
+    let start = has_event(&r, "setup", "within the specimen-protect band").unwrap();
+    assert!((15..=110).contains(&start), "{start}");
+    assert_eq!(misfits.get(), (start, 0.1));
     assert_eq!(has_event(&r, "setup", "grips closing"), Some(0));
-    assert_eq!(has_event(&r, "setup", "program starts"), Some(10));
-    assert_eq!(has_event(&r, "mode", "position -> load"), Some(10));
+    assert_eq!(has_event(&r, "setup", "program starts"), Some(start));
+    assert_eq!(has_event(&r, "mode", "position -> load"), Some(start));
     // The first tick's command is the relief, -0.4 V/kN * (2 - 0.5) kN, plus
     // the position loop's answer to its demand moving back by 0.1 s worth
     // of the excess: a little more negative, never positive.
     assert!((-0.7..-0.6).contains(&s[0].command_v), "{}", s[0].command_v);
     // One cycle at 0.4 Hz after the set-up: 125 program ticks.
-    assert_eq!(s.len(), 10 + 125);
+    assert_eq!(s.len() as u64, start + 125);
     assert!(rig.safe.get());
 }
 

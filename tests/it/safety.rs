@@ -233,9 +233,28 @@ fn specimen_protect_keeps_the_grip_load_near_zero() {
         assert_eq!(v["status"], "completed", "{}", v["reason"]);
         let ev = events(&v);
         let start = first_tick(&ev, "mode", "position -> load") as usize;
-        assert_eq!(start, 100, "2 s of grip closing at 50 Hz");
+        let closed = ev
+            .iter()
+            .find(|(_, _, d)| d.starts_with("grips closed"))
+            .map(|(_, _, d)| d.clone())
+            .unwrap();
         let s = samples(&db, v["id"].as_i64().unwrap());
-        // Grips closed: the last 10 ticks of the set-up.
+        if protect == "true" {
+            // 2 s of grip closing at 50 Hz, then at most 2 s of settling
+            // until the load has stayed in the band for 0.1 s.
+            assert!((105..=200).contains(&start), "{start}");
+            assert!(
+                closed.contains("within the specimen-protect band"),
+                "{closed}"
+            );
+            for x in &s[start - 5..start] {
+                assert!(x.load_kn.abs() <= 0.5, "settled: {} kN", x.load_kn);
+            }
+        } else {
+            assert_eq!(start, 100, "2 s of grip closing at 50 Hz, no settling");
+            assert!(!closed.contains("band"), "{closed}");
+        }
+        // Grips closed: the last 10 ticks of the closing.
         let mean = s[90..100].iter().map(|x| x.load_kn).sum::<f64>() / 10.0;
         at_close.push(mean);
         // The program starts with its own 4.5 kN step: the P+I continues from
@@ -435,7 +454,8 @@ fn events_survive_sigkill() {
         "elastic",
         "al-d10",
         "pi",
-        &["setup.grip_close_s=1", "cycles=100"],
+        // Protect off: no settling, so the set-up is exactly the 1 s of closing.
+        &["setup.grip_close_s=1", "setup.protect=false", "cycles=100"],
     );
     // The set-up ends at tick 50 (1 s); wait for samples past it, then kill -9.
     wait_until_above(
