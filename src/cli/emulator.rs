@@ -46,7 +46,7 @@ pub struct EmulatorArgs {
 pub fn rig_emulator(a: EmulatorArgs) -> i32 {
     let actuator = a.rig == "actuator";
     let spec = match (&a.specimen, actuator) {
-        (Some(name), _) => match specimen::load(name, &definitions().dirs("specimens")) {
+        (Some(name), _) => match specimen::load(name, definitions().dirs("specimens")) {
             Ok((s, _)) => s,
             Err(e) => {
                 eprintln!("servotest: {e}");

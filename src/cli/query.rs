@@ -201,14 +201,17 @@ pub fn results(a: ResultsArgs) -> Result<()> {
     Ok(())
 }
 
+/// A name filter: the option, its value, the recorded field it matches.
+type Check<'a> = (
+    &'a str,
+    &'a Option<String>,
+    fn(&servotest::store::TestSummary) -> &str,
+);
+
 /// A `--specimen` or `--procedure` filter that names nothing recorded is
 /// a usage error naming the recorded values (a typo, not an empty table).
 fn check_names(filter: &TestFilter, all: &[servotest::store::TestSummary]) -> Result<()> {
-    let checks: [(
-        &str,
-        &Option<String>,
-        fn(&servotest::store::TestSummary) -> &str,
-    ); 2] = [
+    let checks: [Check; 2] = [
         ("specimen", &filter.specimen, |t| &t.specimen),
         ("procedure", &filter.procedure, |t| &t.procedure),
     ];

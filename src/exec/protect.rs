@@ -6,7 +6,7 @@
 use super::events::EventLog;
 use crate::procedure::Setup;
 use crate::record::EventKind;
-use crate::rig::{Rig, STROKE_MM_PER_V};
+use crate::rig::{COUNTS_PER_V, Rig, STROKE_MM_PER_V};
 use crate::specimen::Specimen;
 
 /// Specimen protect's valve relief, command volts per kN of load beyond the
@@ -40,6 +40,9 @@ pub(super) struct Protect {
     in_band: u64,
     /// Ticks within the band needed to start ([`PROTECT_IN_BAND_S`]).
     in_band_needed: u64,
+    /// The load one count of the stroke converter is on this specimen, kN
+    /// (its nominal stiffness times 5 mm/V / 204.8 counts/V).
+    kn_per_stroke_count: f64,
     /// Position demand, stroke volts (NaN until the first set-up tick).
     r_v: f64,
     /// Stroke volts per second per kN beyond the band.
@@ -72,6 +75,7 @@ impl Protect {
             max_ticks: close_ticks + settle_ticks,
             in_band: 0,
             in_band_needed: (PROTECT_IN_BAND_S / d).round().max(1.0) as u64,
+            kn_per_stroke_count: k_spec_kn_per_stroke_v / COUNTS_PER_V,
             r_v: f64::NAN,
             gain: 1.0 / (0.1 * k_spec_kn_per_stroke_v),
             interval_s: d,
@@ -147,15 +151,19 @@ impl Protect {
             return format!("grips closed; load {load_kn:.3} kN; program starts");
         }
         let settled_s = (self.ticks - self.close_ticks) as f64 * self.interval_s;
-        if load_kn.abs() <= s.protect_kn {
+        let band = s.protect_kn;
+        let count = self.kn_per_stroke_count;
+        if load_kn.abs() <= band {
             format!(
-                "grips closed; load {load_kn:.3} kN, within the specimen-protect band of ±{} kN (settled {settled_s:.2} s after closing); program starts",
-                s.protect_kn
+                "grips closed; load {load_kn:.3} kN, within the specimen-protect band of ±{band} kN (settled {settled_s:.2} s after closing); program starts"
+            )
+        } else if self.in_band >= self.in_band_needed {
+            format!(
+                "grips closed; load {load_kn:.3} kN, OUTSIDE the specimen-protect band of ±{band} kN at the program's first tick, although it stayed within it for {PROTECT_IN_BAND_S} s up to the last set-up tick: position control moves in steps of one stroke-converter count, {count:.2} kN on this specimen; program starts"
             )
         } else {
             format!(
-                "grips closed; load {load_kn:.3} kN, OUTSIDE the specimen-protect band of ±{} kN: position control did not hold it within the band for {PROTECT_IN_BAND_S} s in the {settled_s:.2} s it may settle (the band may be below the load and stroke resolution, or the grips still move); program starts",
-                s.protect_kn
+                "grips closed; load {load_kn:.3} kN, OUTSIDE the specimen-protect band of ±{band} kN: it did not stay within the band for {PROTECT_IN_BAND_S} s in the {settled_s:.2} s of settling allowed (one count of the stroke converter is {count:.2} kN on this specimen); program starts"
             )
         }
     }

@@ -275,7 +275,7 @@ fn crash_soak_twenty_kills_leave_a_sound_record() {
             _ => {
                 let spec = servotest::specimen::load(
                     "al-d10",
-                    &Path::new(env!("CARGO_MANIFEST_DIR")).join("specimens"),
+                    Path::new(env!("CARGO_MANIFEST_DIR")).join("specimens"),
                 )
                 .unwrap()
                 .0;

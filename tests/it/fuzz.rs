@@ -366,7 +366,7 @@ fn check_procedure(p: &Procedure) -> Result<(), TestCaseError> {
     prop_assert!(p.limits.unload_rate_kn_per_s >= 0.5);
     prop_assert!(p.rig.supply_pressure_mpa <= 70.0);
     let _ = p.mcs.derive(p.interval_s);
-    let spec = specimen::load("al-d10", &manifest().join("specimens"))
+    let spec = specimen::load("al-d10", manifest().join("specimens"))
         .unwrap()
         .0;
     let _ = p.warnings(&spec);

@@ -555,7 +555,7 @@ fn set_overrides_that_fail_validation_name_the_override() {
     assert_eq!(e.line, Some(13), "{e}");
     let (e, _) = match servotest::specimen::load_with_sets(
         "al-d10",
-        &manifest().join("specimens"),
+        manifest().join("specimens"),
         &["diameter_mm=-3".into()],
     ) {
         Err(e) => (e, ()),
@@ -621,7 +621,7 @@ fn settings_outside_physics_are_refused_with_the_field_named() {
     }
     // The emulator refuses a death time no clock can hold (it panicked on
     // START and then hung, holding its port).
-    let spec = servotest::specimen::load("al-d10", &manifest().join("specimens"))
+    let spec = servotest::specimen::load("al-d10", manifest().join("specimens"))
         .unwrap()
         .0;
     let mut cfg = servotest::rig::EmulatorConfig::new(spec);

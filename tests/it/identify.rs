@@ -181,7 +181,7 @@ fn slow_pole_moves_with_specimen_stiffness_as_the_physical_model_predicts() {
     let db = dir.path().join("id.sqlite");
     let mut slow = Vec::new();
     for name in ["al-d7", "al-d10", "en24t-d7", "en24t-d10"] {
-        let (spec, _) = specimen::load(name, &dir_of_specimens()).unwrap();
+        let (spec, _) = specimen::load(name, dir_of_specimens()).unwrap();
         let want = predicted_slow_pole_rad_s(spec.stiffness_n_per_mm());
         let v = identify_ok(&db, name, &["--seed", "5"]);
         let got = -real_poles(&v)[0];
@@ -202,7 +202,7 @@ fn dir_of_specimens() -> std::path::PathBuf {
 fn over_the_link_the_emulator_gives_the_in_process_model() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("id.sqlite");
-    let (spec, _) = specimen::load("al-d10", &dir_of_specimens()).unwrap();
+    let (spec, _) = specimen::load("al-d10", dir_of_specimens()).unwrap();
     let mut cfg = EmulatorConfig::new(spec);
     cfg.seed = 9;
     let emu = Emulator::bind("127.0.0.1:0", cfg).unwrap().spawn().unwrap();

@@ -35,7 +35,7 @@ fn project() -> PathBuf {
 }
 
 fn config(seed: u64) -> EmulatorConfig {
-    let (spec, _) = specimen::load(SPECIMEN, &project().join("specimens")).unwrap();
+    let (spec, _) = specimen::load(SPECIMEN, project().join("specimens")).unwrap();
     let mut c = EmulatorConfig::new(spec);
     c.seed = seed;
     c.interval_s = 0.02;
