@@ -36,7 +36,7 @@ pub fn reduce(a: ReduceArgs) -> i32 {
     let (g, r) = match result {
         Ok(x) => x,
         Err(e) => {
-            eprintln!("servotest: reduce: {e}");
+            errln!("servotest: reduce: {e}");
             return super::EXIT_USAGE;
         }
     };

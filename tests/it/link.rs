@@ -35,7 +35,7 @@ fn project() -> PathBuf {
 }
 
 fn config(seed: u64) -> EmulatorConfig {
-    let (spec, _) = specimen::load(SPECIMEN, &project().join("specimens")).unwrap();
+    let (spec, _) = specimen::load(SPECIMEN, project().join("specimens")).unwrap();
     let mut c = EmulatorConfig::new(spec);
     c.seed = seed;
     c.interval_s = 0.02;
@@ -57,7 +57,7 @@ fn request(db: &Path, rig: RigChoice, seed: u64, duration_s: f64) -> TestRequest
         specimen_sets: Vec::new(),
         realtime: false,
         db: db.to_path_buf(),
-        project_dir: project(),
+        definitions: project().into(),
         live: None,
         tuning: None,
         operator: "link-test".into(),
