@@ -105,7 +105,9 @@ pub fn after_run(db: &Path, url: Option<&str>, frame: Option<&str>) {
         match sync_after_test(db, &url, frame) {
             Ok(r) => errln!(
                 "servotest: synced to {}: {} sent, {} already there",
-                r.server, r.sent, r.skipped
+                r.server,
+                r.sent,
+                r.skipped
             ),
             Err(warning) => errln!("{warning}"),
         }

@@ -702,6 +702,21 @@ fn logging_front_end(fault: Fault) -> (SocketAddr, std::thread::JoinHandle<Vec<C
     (addr, h)
 }
 
+/// A 2 s P+I elastic run against [`logging_front_end`] breaking as `fault`
+/// says: the run (every tick it counts is in the record) and the log of
+/// what the host sent.
+fn run_against(fault: Fault) -> (TestRun, Vec<CommandPacket>) {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("t.sqlite");
+    let (addr, front_end) = logging_front_end(fault);
+    let mut req = request(&db, RigChoice::Udp(addr.to_string()), 1, 2.0);
+    req.controller = ControllerKind::Pi;
+    let r = run(&req);
+    let log = front_end.join().unwrap();
+    assert_eq!(samples(&db, r.stored.id).len() as u64, r.stored.ticks);
+    (r, log)
+}
+
 /// (issue 22 items 5 and 6) In every shutdown path the host sends a zero
 /// command and then STOP, and the record's `link_last_command_counts` is
 /// what was really sent; an impossible converter value is a front-end
@@ -722,13 +737,7 @@ fn every_shutdown_sends_zero_before_stop() {
         (Fault::BogusJump, ""),
         (Fault::None, ""),
     ] {
-        let dir = tempfile::tempdir().unwrap();
-        let db = dir.path().join("t.sqlite");
-        let (addr, front_end) = logging_front_end(fault);
-        let mut req = request(&db, RigChoice::Udp(addr.to_string()), 1, 2.0);
-        req.controller = ControllerKind::Pi;
-        let r = run(&req);
-        let log = front_end.join().unwrap();
+        let (r, log) = run_against(fault);
         let s = &r.stored;
         if matches!(fault, Fault::None | Fault::BogusJump) {
             assert_eq!(s.status, Status::Completed, "{}", s.reason);
@@ -763,17 +772,7 @@ fn every_shutdown_sends_zero_before_stop() {
 /// dropped, losing nothing; a real jump (samples 50-59 gone) still ends it.
 #[test]
 fn reordered_samples_are_loss_and_a_stray_jump_is_judged_by_the_next_sample() {
-    let go = |fault: Fault| {
-        let dir = tempfile::tempdir().unwrap();
-        let db = dir.path().join("t.sqlite");
-        let (addr, front_end) = logging_front_end(fault);
-        let mut req = request(&db, RigChoice::Udp(addr.to_string()), 1, 2.0);
-        req.controller = ControllerKind::Pi;
-        let r = run(&req);
-        front_end.join().unwrap();
-        assert_eq!(samples(&db, r.stored.id).len() as u64, r.stored.ticks);
-        r
-    };
+    let go = |fault: Fault| run_against(fault).0;
     let r = go(Fault::Reorder);
     assert_eq!(r.stored.status, Status::Aborted, "{}", r.stored.reason);
     let missed = result(&r, "link_missed_samples");
