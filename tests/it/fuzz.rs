@@ -763,7 +763,14 @@ fn check_csv(path: &Path, cols: &CurveColumns, skip: Option<usize>) -> Result<()
             };
             if let (Some((line, cell)), false) = (cell, text.contains('"')) {
                 let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
-                let physical = text.split_inclusive('\n').nth(line - 1).unwrap_or("");
+                // Lines end at LF, CRLF or a lone CR (classic Mac), as the reader's.
+                let physical = text
+                    .replace("\r\n", "\n")
+                    .replace('\r', "\n")
+                    .split('\n')
+                    .nth(line - 1)
+                    .unwrap_or("")
+                    .to_string();
                 let cell = cell.strip_suffix("...").unwrap_or(&cell);
                 prop_assert!(
                     physical.contains(cell),
