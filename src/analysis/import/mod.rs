@@ -467,11 +467,7 @@ pub fn read_export(
     {
         check_geometry(&file, section.as_ref(), *gauge_length_mm)?;
     }
-    reader::check_line_lengths(path)?;
-    let bytes = std::fs::read(path).map_err(|source| ImportError::Io {
-        file: file.clone(),
-        source,
-    })?;
+    let bytes = reader::read_checked(path)?;
     let text = String::from_utf8_lossy(&bytes);
     let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
     let lines = reader::physical_lines(text);

@@ -28,22 +28,24 @@ pub const MAX_ABS_STRESS_MPA: f64 = 1e5;
 /// memory many times its size.
 pub const MAX_LINE_BYTES: usize = 1 << 20;
 
-/// Streams `path` once, in fixed chunks, and fails at the first physical
-/// line longer than [`MAX_LINE_BYTES`] (its 1-based number), before the
-/// file is read whole: a 200 MB single line costs one 64 KiB buffer.
-pub fn check_line_lengths(path: &Path) -> Result<(), ImportError> {
+/// Reads `path` whole, in fixed chunks, checking each physical line's
+/// length as it comes: it fails at the first line longer than
+/// [`MAX_LINE_BYTES`] (its 1-based number) without reading further, so a
+/// 200 MB single line costs at most 1 MiB and one 64 KiB buffer.
+pub fn read_checked(path: &Path) -> Result<Vec<u8>, ImportError> {
     use std::io::Read;
     let io = |source| ImportError::Io {
         file: path.to_path_buf(),
         source,
     };
     let mut f = std::fs::File::open(path).map_err(io)?;
+    let mut out = Vec::new();
     let mut buf = [0u8; 1 << 16];
     let (mut line, mut len, mut after_cr) = (1usize, 0usize, false);
     loop {
         let n = f.read(&mut buf).map_err(io)?;
         if n == 0 {
-            return Ok(());
+            return Ok(out);
         }
         for &b in &buf[..n] {
             match b {
@@ -66,6 +68,7 @@ pub fn check_line_lengths(path: &Path) -> Result<(), ImportError> {
                 }
             }
         }
+        out.extend_from_slice(&buf[..n]);
     }
 }
 
