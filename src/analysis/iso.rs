@@ -144,6 +144,12 @@ pub fn iso_results(strain: &[f64], stress: &[f64], i_rm: usize, rm: f64, e_mpa: 
     r
 }
 
+/// Percentage reduction of area Z (3.11): 100 (S0 - Su) / S0, with Su the
+/// minimum cross-section after fracture, measured by the technician.
+pub fn reduction_of_area_pct(s0_mm2: f64, su_mm2: f64) -> f64 {
+    100.0 * (s0_mm2 - su_mm2) / s0_mm2
+}
+
 /// ISO 10275 n-value: least-squares slope of ln(true stress) on ln(true
 /// plastic strain) over the points with total strain in [`from`, `to`];
 /// true stress = R (1 + e), true plastic strain = ln(1 + e) - true stress / E.

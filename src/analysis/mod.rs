@@ -1,10 +1,12 @@
 //! Results computed from a test or from imported data: tracking error
 //! (`tracking`), tensile properties the ISO 6892-1 way (`tensile`, and
-//! `iso` for Rm's validity, Agt, Ag, At, A, Rt0.5 and the n-value),
+//! `iso` for Rm's validity, Agt, Ag, At, A, Rt0.5 and the n-value,
+//! `yield_point` for ReH, ReL and Ae),
 //! stiffness, modulus, tensile and fatigue results of a recorded test
 //! (`record`), the verdict's own checks (`verdict`), foreign CSV curves
 //! (`import`) and whether they are in loading order (`order`), and
-//! rainflow cycle counting (`rainflow`, ASTM E1049-85); how results are
+//! rainflow cycle counting (`rainflow`, ASTM E1049-85), the achieved
+//! strain rates against ISO 6892-1 method A1 (`rates`); how results are
 //! shown to a technician (`present`).
 
 mod campaign;
@@ -13,10 +15,13 @@ mod iso;
 mod order;
 mod present;
 mod rainflow;
+mod rates;
 mod record;
+mod series;
 mod tensile;
 mod tracking;
 mod verdict;
+mod yield_point;
 
 pub use campaign::{CampaignEntry, CampaignSummary, PairRow, compare_campaign};
 pub use import::{
@@ -28,8 +33,11 @@ pub use iso::IsoResults;
 pub use order::check_loading_order;
 pub use present::{ResultGroup, ShownResult, present_results};
 pub use rainflow::{HistoryError, RainflowCycle, bin_cycles, rainflow, read_column, reversals};
+pub use rates::{RATE_TOLERANCE, SegmentRate, rate_results, segment_rates};
 pub use record::{ELASTIC_WINDOW_FRACTION, analyze_record};
+pub use series::{SeriesStats, series_statistics};
 pub use tensile::{AnalysisError, ModulusFit, TensileOptions, TensileResults, analyze_tensile};
 pub(crate) use tracking::ReversalCounter;
 pub use tracking::TrackingStats;
 pub use verdict::{VerdictInput, suspect_reasons};
+pub use yield_point::YieldPointResults;

@@ -137,7 +137,14 @@ pub fn analyze_record(
             ..TensileOptions::default()
         };
         match analyze_tensile(&strain, &stress, &opts) {
-            Ok(t) => out.extend(t.results()),
+            Ok(t) => {
+                out.extend(t.results());
+                if let Some(su) = spec.final_section() {
+                    let z = super::iso::reduction_of_area_pct(area, su.area_mm2());
+                    out.push(res("z_pct", z, "%"));
+                    out.push(res("final_area_mm2", su.area_mm2(), "mm^2"));
+                }
+            }
             Err(e) => {
                 out.push(res("flag_tensile_analysis_failed", 1.0, "flag"));
                 crate::error::say(format_args!("servotest: tensile analysis: {e}"));

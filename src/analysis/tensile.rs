@@ -21,12 +21,14 @@
 //!   only when the test passed its maximum force (`super::iso`); otherwise
 //!   the highest stress is reported as `max_stress_mpa` with
 //!   `flag_rm_not_reached`. Agt, Ag, At, A, Rt0.5 and the n-value come from
-//!   `super::iso` with the E of the offset line.
+//!   `super::iso` with the E of the offset line; ReH, ReL and Ae from
+//!   `super::yield_point` (flagged when the curve yields continuously).
 //!
 //! Only the loading curve up to Rm is searched, so an unloading branch after
 //! the stop criterion does not disturb the fit or the crossing.
 
 use super::iso::{IsoResults, iso_results};
+use super::yield_point::{YieldPointResults, yield_point};
 use crate::record::ResultValue;
 
 /// Options of [`analyze_tensile`]. Defaults are ISO 6892-1's.
@@ -224,6 +226,8 @@ pub struct TensileResults {
     pub strain_at_rm: f64,
     /// Whether the maximum was passed, and the elongations, Rt0.5 and n.
     pub iso: IsoResults,
+    /// ReH, ReL and Ae when the curve yields discontinuously (`super::yield_point`).
+    pub yield_point: Option<YieldPointResults>,
     /// Human-readable warnings (flags).
     pub flags: Vec<String>,
     /// The point count below which the fit was flagged.
@@ -337,6 +341,10 @@ pub fn analyze_tensile(
     }
     let proportional = crossing(e_used, b_used, opts.proportional_tolerance_strain);
     let iso = iso_results(strain, stress_mpa, i_rm, rm, e_used);
+    let yield_point = yield_point(eps, sig);
+    if yield_point.is_none() {
+        flags.push("no discontinuous yield: no ReH, ReL or Ae".into());
+    }
     if !iso.rm_reached {
         flags.push(format!(
             "the curve never passes its maximum force (highest stress {rm:.3} MPa at strain {:.6}): no Rm, Ag or Agt",
@@ -356,6 +364,7 @@ pub fn analyze_tensile(
         rm_mpa: rm,
         strain_at_rm: strain[i_rm],
         iso,
+        yield_point,
         flags,
         min_fit_points: opts.min_fit_points,
     })
@@ -400,6 +409,14 @@ impl TensileResults {
         }
         if let Some(p) = self.proportional_limit_mpa {
             v.push(r("proportional_limit_mpa", p, "MPa"));
+        }
+        match self.yield_point {
+            Some(y) => {
+                v.push(r("reh_mpa", y.reh_mpa, "MPa"));
+                v.push(r("rel_mpa", y.rel_mpa, "MPa"));
+                v.push(r("ae_pct", y.ae_pct, "%"));
+            }
+            None => v.push(r("flag_no_discontinuous_yield", 1.0, "flag")),
         }
         let iso = &self.iso;
         if iso.rm_reached {

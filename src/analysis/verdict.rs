@@ -14,6 +14,9 @@
 //!   extensometer every sound test has R² ≈ 0.97-0.98, so that flag cannot
 //!   void a result; 0.9 can (the unstable MCS ramp of issue 21 had R²
 //!   0.066; with `mcs.adaptation_scale_per_v = 204.8`, 0.54).
+//! * **A strain rate out of tolerance** (ISO 6892-1 method A1, 10.3:
+//!   ±20 % on each range): `flag_strain_rate_out_of_tolerance` of
+//!   `super::rates`.
 //! * **A stop criterion overrun**: a ramp's measured strain (or load) past
 //!   its `ramp.stop_strain` (`ramp.stop_force_kn`) by more than
 //!   [`STOP_OVERRUN_FRACTION`]. A sound ramp at 10 MPa/s stops within one
@@ -109,6 +112,12 @@ pub fn suspect_reasons(results: &[ResultValue], v: &VerdictInput) -> Vec<String>
 /// The checks of a ramp's main results and stop criteria.
 fn ramp_reasons(get: &dyn Fn(&str) -> Option<f64>, v: &VerdictInput, why: &mut Vec<String>) {
     let max_strain = get("max_abs_strain");
+    if get("flag_strain_rate_out_of_tolerance").is_some() {
+        why.push(format!(
+            "the achieved strain rate left ISO 6892-1's ±{:.0} % tolerance (method A1, 10.3; see strain_rate_seg* results)",
+            100.0 * super::rates::RATE_TOLERANCE
+        ));
+    }
     if get("flag_tensile_analysis_failed").is_some() {
         why.push("the tensile analysis failed (no modulus, no proof strength)".into());
     } else if get("modulus_gpa").is_none() {

@@ -10,11 +10,13 @@ mod calibration;
 mod campaign;
 mod emulator;
 mod identify;
+mod iso_report;
 mod plot;
 mod query;
 mod rainflow;
 mod reduce;
 mod run;
+mod series;
 mod sync;
 mod verify;
 

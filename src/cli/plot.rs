@@ -48,6 +48,11 @@ struct Loaded {
     samples: Vec<servotest::record::Sample>,
     events: Vec<servotest::record::Event>,
     cycles: Vec<servotest::record::CycleRow>,
+    /// The test's series and that series' statistics, if it ran in one.
+    series: Option<(
+        servotest::store::SeriesTag,
+        std::collections::BTreeMap<String, servotest::analysis::SeriesStats>,
+    )>,
 }
 
 impl Loaded {
@@ -83,11 +88,24 @@ fn load(a: &FigureArgs) -> Result<Loaded> {
     }
     let events = store.events(a.id)?;
     let cycles = store.cycles(a.id)?;
+    let series = match store.series_of(a.id)? {
+        Some(tag) => {
+            let mut all = Vec::new();
+            for m in store.series_members(&tag.series)? {
+                if let Some(x) = store.get_test(m.test_id)? {
+                    all.push(x.results);
+                }
+            }
+            Some((tag, servotest::analysis::series_statistics(&all)))
+        }
+        None => None,
+    };
     Ok(Loaded {
         t,
         samples,
         events,
         cycles,
+        series,
     })
 }
 
@@ -159,6 +177,9 @@ pub fn report(a: FigureArgs) -> Result<()> {
         esc(&t.git_revision),
         esc(&t.host)
     );
+    if super::iso_report::is_tensile(t) {
+        h.push_str(&super::iso_report::iso_section(t, l.series.as_ref()));
+    }
     h.push_str("<h2>Results</h2>\n<table><tr><th>name</th><th>value</th><th>unit</th></tr>\n");
     for r in &t.results {
         let flag = r.unit == "flag";

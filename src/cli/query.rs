@@ -29,6 +29,10 @@ pub struct ResultsArgs {
     /// Only this frame's tests.
     #[arg(long)]
     frame: Option<String>,
+    /// The tests of this series (`run --series FILE`: the file's stem),
+    /// with the statistics of each result (n, mean, sd, min, max).
+    #[arg(long, conflicts_with_all = ["specimen", "procedure", "controller", "status", "frame"])]
+    series: Option<String>,
     /// The global `--db` (given before or after the subcommand).
     #[arg(skip)]
     pub db: Option<PathBuf>,
@@ -155,6 +159,9 @@ fn open_existing(db: &Path) -> Result<Store> {
 /// `results`: tests in creation order.
 pub fn results(a: ResultsArgs) -> Result<()> {
     let db = a.db.unwrap_or_else(default_db);
+    if let Some(name) = &a.series {
+        return super::series::results_series(&db, name, a.json);
+    }
     let filter = TestFilter {
         specimen: a.specimen,
         procedure: a.procedure,

@@ -21,8 +21,14 @@ pub struct RunArgs {
     pub procedure: String,
     /// Specimen name (in specimens/) or path to a .toml file. Optional on
     /// the actuator rig (no specimen) and a udp front end.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "series")]
     pub specimen: Option<String>,
+    /// Run a series: a CSV file `id,specimen,diameter_mm` (or
+    /// `width_mm,thickness_mm`, ...; optional final dimensions), one test
+    /// per row with that specimen's measured dimensions; the file's name
+    /// names the series.
+    #[arg(long, value_name = "FILE")]
+    pub series: Option<PathBuf>,
     /// Controller.
     #[arg(long, value_enum)]
     pub controller: ControllerKind,
@@ -75,45 +81,12 @@ pub fn run(a: RunArgs) -> i32 {
         errln!("servotest: --tuning holds P+I gains: use it with --controller pi");
         return EXIT_USAGE;
     }
-    let db = a.db.clone().unwrap_or_else(default_db);
-    // The progress bar only on a terminal and never under --json.
-    let live = LiveConfig {
-        rrd: a.rrd.clone(),
-        url: a.live.clone(),
-        progress: !a.json && std::io::stderr().is_terminal(),
-    };
-    let req = TestRequest {
-        procedure: a.procedure,
-        specimen: a.specimen.unwrap_or_default(),
-        controller: a.controller,
-        rig: a.rig,
-        seed: a.seed,
-        sets: a.sets,
-        specimen_sets: Vec::new(),
-        realtime: a.realtime,
-        db: db.clone(),
-        definitions: definitions(),
-        live: (live != LiveConfig::default()).then_some(live),
-        tuning: a.tuning,
-        operator: a.operator.unwrap_or_else(default_operator),
-        frame: a.frame.clone(),
-    };
-    // Ctrl-C / SIGTERM end the test through the executive, which makes the
-    // rig safe; the record is then finished as `interrupted`.
-    let stop = super::stop_on_signals();
-    match run_request(&req, stop) {
+    if let Some(file) = a.series.clone() {
+        return super::series::run_series(&a, &file);
+    }
+    let req = request(&a, a.specimen.clone().unwrap_or_default(), Vec::new(), None);
+    match run_one(&a, &req) {
         Ok(run) => {
-            // Warnings go to stderr with or without --json: stdout stays JSON.
-            for w in &run.warnings {
-                errln!("servotest: warning: {w}");
-            }
-            if !a.json && run.interrupted_on_open > 0 {
-                errln!(
-                    "servotest: {} unfinished test(s) found in {} and marked interrupted",
-                    run.interrupted_on_open,
-                    db.display()
-                );
-            }
             if a.json {
                 match serde_json::to_string_pretty(&super::query::test_json_with_events(
                     &run.stored,
@@ -129,19 +102,82 @@ pub fn run(a: RunArgs) -> i32 {
                 super::query::print_human(&run.stored);
                 super::query::print_events(&run.events);
             }
-            super::sync::after_run(&db, a.sync_to.as_deref(), a.frame.as_deref());
-            match run.stored.status {
-                Status::Completed => EXIT_OK,
-                Status::Suspect => EXIT_SUSPECT,
-                _ => EXIT_EARLY,
+            super::sync::after_run(&req.db, a.sync_to.as_deref(), a.frame.as_deref());
+            exit_of(run.stored.status)
+        }
+        Err(code) => code,
+    }
+}
+
+/// The exit code of a test that ended with `status`.
+pub(super) fn exit_of(status: Status) -> i32 {
+    match status {
+        Status::Completed => EXIT_OK,
+        Status::Suspect => EXIT_SUSPECT,
+        _ => EXIT_EARLY,
+    }
+}
+
+/// The request of `a` for one specimen (`specimen_sets`: its measured
+/// dimensions; `series`: its place in a series).
+pub(super) fn request(
+    a: &RunArgs,
+    specimen: String,
+    specimen_sets: Vec<String>,
+    series: Option<servotest::store::SeriesTag>,
+) -> TestRequest {
+    let db = a.db.clone().unwrap_or_else(default_db);
+    // The progress bar only on a terminal and never under --json.
+    let live = LiveConfig {
+        rrd: a.rrd.clone(),
+        url: a.live.clone(),
+        progress: !a.json && std::io::stderr().is_terminal(),
+    };
+    TestRequest {
+        procedure: a.procedure.clone(),
+        specimen,
+        controller: a.controller,
+        rig: a.rig.clone(),
+        seed: a.seed,
+        sets: a.sets.clone(),
+        specimen_sets,
+        realtime: a.realtime,
+        db,
+        definitions: definitions(),
+        live: (live != LiveConfig::default()).then_some(live),
+        tuning: a.tuning,
+        operator: a.operator.clone().unwrap_or_else(default_operator),
+        frame: a.frame.clone(),
+        series,
+    }
+}
+
+/// Runs `req` and prints its warnings; the exit code on an error (said).
+pub(super) fn run_one(a: &RunArgs, req: &TestRequest) -> Result<servotest::exec::TestRun, i32> {
+    // Ctrl-C / SIGTERM end the test through the executive, which makes the
+    // rig safe; the record is then finished as `interrupted`.
+    let stop = super::stop_on_signals();
+    match run_request(req, stop) {
+        Ok(run) => {
+            // Warnings go to stderr with or without --json: stdout stays JSON.
+            for w in &run.warnings {
+                errln!("servotest: warning: {w}");
             }
+            if !a.json && run.interrupted_on_open > 0 {
+                errln!(
+                    "servotest: {} unfinished test(s) found in {} and marked interrupted",
+                    run.interrupted_on_open,
+                    req.db.display()
+                );
+            }
+            Ok(run)
         }
         Err(e) => {
             errln!("servotest: {e}");
-            match e {
+            Err(match e {
                 SessionError::Definition(_) | SessionError::Output(_) => EXIT_USAGE,
                 _ => EXIT_FAILURE,
-            }
+            })
         }
     }
 }

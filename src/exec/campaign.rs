@@ -138,6 +138,7 @@ pub fn expand_campaign(
                             .then_some(TuningRef::Latest),
                         operator: super::session::default_operator(),
                         frame: None,
+                        series: None,
                     },
                 });
             }

@@ -57,6 +57,8 @@ pub struct TestRequest {
     pub operator: String,
     /// The frame it runs on; `None`: `store::default_frame` (`SERVOTEST_FRAME`, else the host name).
     pub frame: Option<String>,
+    /// The series and specimen id the test is recorded under (`run --series`).
+    pub series: Option<crate::store::SeriesTag>,
 }
 
 /// The operator recorded when none is given: `SERVOTEST_OPERATOR`, else
@@ -470,6 +472,12 @@ fn store_outcome(
         spec,
         proc,
     ));
+    out.results.extend(crate::analysis::rate_results(
+        &samples,
+        &report.events,
+        proc,
+        spec.length_mm,
+    ));
     if out.status == Status::Completed {
         let why = crate::analysis::suspect_reasons(&out.results, verdict);
         if !why.is_empty() {
@@ -604,6 +612,7 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
         warnings: warnings.clone(),
         calibrations,
         frame: req.frame.clone().unwrap_or_default(),
+        series: req.series.clone(),
     };
     let mut store = Store::open(&req.db)?;
     let interrupted_on_open = store.interrupted_on_open();

@@ -184,6 +184,7 @@ pub fn identify(req: &IdentifyRequest, stop: &AtomicBool) -> Result<Identificati
         tuning: None,
         operator: req.operator.clone(),
         frame: None,
+        series: None,
     };
     let run = run_request(&test, stop)?;
     let t = &run.stored;

@@ -23,8 +23,15 @@
 //!   quickly near the end. phi >= 1 is fracture.
 //! * Fracture also when the total strain passes the elongation at break.
 //!   A fractured bar carries no load.
+//! * A steel with a yield point (`[yield_point]` of a specimen file) takes
+//!   the flow curve of `super::yield_point` instead of the hardening above:
+//!   isotropic flow |sigma| = R(p) over the accumulated plastic strain p
+//!   (upper yield, fall, Lüders plateau, hardening, necking), and fracture
+//!   at p = A. Fatigue damage is counted the same way.
 
 use serde::Serialize;
+
+use super::yield_point::FlowCurve;
 
 /// Plastic strain at which the proof stress is defined (0.2 %, ISO 6892-1).
 pub const PROOF_OFFSET_STRAIN: f64 = 0.002;
@@ -50,6 +57,9 @@ pub struct MaterialLaw {
     pub damage_exponent: f64,
     /// Stress hysteresis for reversal detection, MPa.
     pub reversal_threshold_mpa: f64,
+    /// The flow curve of a steel with a yield point, replacing the
+    /// Armstrong-Frederick hardening (module doc).
+    pub flow: Option<FlowCurve>,
 }
 
 /// Error in material constants.
@@ -102,7 +112,32 @@ impl MaterialLaw {
             basquin_b,
             damage_exponent,
             reversal_threshold_mpa: 0.01 * sigma_p_mpa,
+            flow: None,
         })
+    }
+
+    /// The law of a steel with a yield point: `flow` instead of the
+    /// hardening, breaking at total strain `elongation_at_break` (At).
+    pub fn with_flow_curve(
+        e_mpa: f64,
+        flow: FlowCurve,
+        elongation_at_break: f64,
+        basquin_sf_mpa: f64,
+        basquin_b: f64,
+        damage_exponent: f64,
+    ) -> MaterialLaw {
+        MaterialLaw {
+            e_mpa,
+            sigma_p_mpa: flow.reh_mpa,
+            c_mpa: 0.0,
+            gamma: 1.0,
+            elongation_at_break,
+            basquin_sf_mpa,
+            basquin_b,
+            damage_exponent,
+            reversal_threshold_mpa: 0.01 * flow.rel_mpa,
+            flow: Some(flow),
+        }
     }
 
     /// Stress at total strain `eps` from the committed `state`, without
@@ -115,6 +150,10 @@ impl MaterialLaw {
         }
         let e = self.e_mpa * (1.0 - state.damage);
         let sig_tr = e * (eps - state.eps_p);
+        if let Some(c) = &self.flow {
+            let dp = c.plastic_increment(sig_tr.abs(), state.accumulated_plastic, e);
+            return (sig_tr - e * sig_tr.signum() * dp, dp);
+        }
         let xi = sig_tr - state.x_mpa;
         let f = xi.abs() - self.sigma_p_mpa;
         if f <= 0.0 {
@@ -157,6 +196,21 @@ impl MaterialLaw {
             return 0.0;
         }
         let (sig, dp) = self.trial(state, eps);
+        if let Some(c) = &self.flow {
+            if dp > 0.0 {
+                let e = self.e_mpa * (1.0 - state.damage);
+                state.eps_p = eps - sig / e;
+                state.accumulated_plastic += dp;
+                if state.accumulated_plastic >= c.p_f {
+                    state.fractured = true;
+                    state.stress_mpa = 0.0;
+                    return 0.0;
+                }
+            }
+            self.track_reversals(state, sig);
+            state.stress_mpa = sig;
+            return sig;
+        }
         if dp > 0.0 {
             let e = self.e_mpa * (1.0 - state.damage);
             let n = (sig - state.x_mpa).signum();
@@ -356,6 +410,56 @@ mod tests {
         let d_half = d_half.unwrap();
         assert!(d_half > 0.0 && d_half < 0.2, "damage at half life {d_half}");
         assert_eq!(l.commit(&mut st, 0.001), 0.0);
+    }
+
+    /// A monotonic strain ramp through the yield-point law (S355-like) finds
+    /// ReH, the plateau at ReL, Rm at Ag, and breaks at A.
+    #[test]
+    fn yield_point_law_on_a_monotonic_ramp() {
+        let y = crate::specimen::YieldPoint {
+            upper_yield_mpa: 400.0,
+            lower_yield_mpa: 380.0,
+            yield_point_extension_pct: 1.5,
+            tensile_strength_mpa: 540.0,
+            uniform_elongation_pct: 16.0,
+            elongation_after_fracture_pct: 22.0,
+            fracture_stress_mpa: 430.0,
+        };
+        let e = 210_000.0;
+        let at = y.total_at_break_pct(e) / 100.0;
+        let l = MaterialLaw::with_flow_curve(e, FlowCurve::new(&y, e), at, 885.0, -0.1, 9.0);
+        let mut st = MaterialState::default();
+        let (mut top, mut eps_top, mut at_001) = (0.0_f64, 0.0, 0.0);
+        let mut first_max = 0.0_f64;
+        let mut eps = 0.0;
+        let mut broke_at = None;
+        while eps < 0.25 {
+            eps += 1e-5;
+            let s = l.commit(&mut st, eps);
+            if st.fractured {
+                broke_at = Some(eps);
+                break;
+            }
+            if eps < 0.003 {
+                first_max = first_max.max(s);
+            }
+            if (eps - 0.01).abs() < 5e-6 {
+                at_001 = s;
+            }
+            if s > top {
+                top = s;
+                eps_top = eps;
+            }
+        }
+        assert!((first_max - 400.0).abs() < 0.5, "ReH {first_max}");
+        assert!((at_001 - 380.0).abs() < 1e-6, "plateau {at_001}");
+        assert!((top - 540.0).abs() < 1e-3, "Rm {top}");
+        assert!((eps_top - 540.0 / e - 0.16).abs() < 1e-3, "Ag at {eps_top}");
+        let broke = broke_at.expect("fracture");
+        assert!(
+            (broke - (0.22 + 430.0 / e)).abs() < 2e-5,
+            "broke at {broke}"
+        );
     }
 
     #[test]

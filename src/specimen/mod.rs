@@ -1,8 +1,12 @@
 //! Specimens: the TOML definition in `specimens/`, its geometry and
-//! stiffness, and the constitutive law it implies (`material`).
+//! stiffness, the constitutive law it implies (`material`, and
+//! `yield_point` for a steel with a yield point), and series files of
+//! measured specimens (`series`).
 
 mod geometry;
 mod material;
+mod series;
+mod yield_point;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -11,6 +15,8 @@ use serde::{Deserialize, Serialize};
 
 pub use geometry::{GeometryKind, Section};
 pub use material::{MaterialLaw, MaterialState};
+pub use series::{DIMENSION_COLUMNS, Series, SeriesRow, read_series};
+pub use yield_point::{FlowCurve, YieldPoint};
 
 use crate::error::DefinitionError;
 use crate::locate::{Dirs, Origin};
@@ -55,11 +61,19 @@ pub struct Specimen {
     pub modulus_gpa: f64,
     /// Proportional limit, MPa.
     pub proportional_limit_mpa: f64,
-    /// 0.2 % proof stress Rp0.2, MPa.
+    /// 0.2 % proof stress Rp0.2, MPa. With a `[yield_point]` it is not
+    /// written in the file: it is the lower yield strength ReL (the 0.2 %
+    /// offset line meets the Lüders plateau).
+    #[serde(default = "missing")]
     pub proof_stress_mpa: f64,
-    /// Stress the Armstrong-Frederick hardening saturates at, MPa.
+    /// Stress the Armstrong-Frederick hardening saturates at, MPa. With a
+    /// `[yield_point]` it is not written: it is Rm, the highest
+    /// engineering stress.
+    #[serde(default = "missing")]
     pub hardening_saturation_mpa: f64,
-    /// Total strain at break, percent.
+    /// Total strain at break, percent. With a `[yield_point]` it is not
+    /// written: it is At = A + Rf / E.
+    #[serde(default = "missing")]
     pub elongation_at_break_pct: f64,
     /// Basquin fatigue-strength coefficient sigma_f', MPa.
     pub fatigue_strength_coefficient_mpa: f64,
@@ -67,13 +81,42 @@ pub struct Specimen {
     pub fatigue_strength_exponent: f64,
     /// Lemaitre-Chaboche damage exponent m.
     pub damage_exponent: f64,
+    /// A steel with a yield point (`specimen::YieldPoint`): its true ISO
+    /// 6892-1 values, from which the law's flow curve is built.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub yield_point: Option<YieldPoint>,
+    /// Final diameter du after fracture, mm (round bars; for Z).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub final_diameter_mm: Option<f64>,
+    /// Final width bu after fracture, mm (rectangular; for Z).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub final_width_mm: Option<f64>,
+    /// Final thickness au after fracture, mm (rectangular; for Z).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub final_thickness_mm: Option<f64>,
     /// Source note for each value.
     #[serde(default)]
     pub sources: BTreeMap<String, String>,
 }
 
+/// A value the file left out: NaN until [`Specimen::complete`] derives it
+/// from `[yield_point]` or refuses the file.
+fn missing() -> f64 {
+    f64::NAN
+}
+
+/// The values a `[yield_point]` sets, with the value of the table each is.
+const DERIVED_BY_YIELD_POINT: [(&str, &str); 3] = [
+    ("proof_stress_mpa", "lower_yield_mpa"),
+    ("hardening_saturation_mpa", "tensile_strength_mpa"),
+    (
+        "elongation_at_break_pct",
+        "elongation_after_fracture_pct + fracture_stress_mpa / E",
+    ),
+];
+
 /// The keys `[sources]` may hold: the specimen's values.
-const SOURCED_FIELDS: [&str; 18] = [
+const SOURCED_FIELDS: [&str; 22] = [
     "name",
     "material",
     "diameter_mm",
@@ -92,6 +135,10 @@ const SOURCED_FIELDS: [&str; 18] = [
     "fatigue_strength_coefficient_mpa",
     "fatigue_strength_exponent",
     "damage_exponent",
+    "yield_point",
+    "final_diameter_mm",
+    "final_width_mm",
+    "final_thickness_mm",
 ];
 
 impl Specimen {
@@ -121,6 +168,10 @@ impl Specimen {
             fatigue_strength_coefficient_mpa: 927.0,
             fatigue_strength_exponent: -0.113,
             damage_exponent: 9.0,
+            yield_point: None,
+            final_diameter_mm: None,
+            final_width_mm: None,
+            final_thickness_mm: None,
             sources: BTreeMap::new(),
         }
     }
@@ -160,8 +211,34 @@ impl Specimen {
         self.modulus_gpa * 1e3
     }
 
+    /// The cross-section after fracture Su from the final dimensions, if
+    /// they were entered (a round bar's `final_diameter_mm`, a flat one's
+    /// `final_width_mm` and `final_thickness_mm`).
+    pub fn final_section(&self) -> Option<Section> {
+        match self.geometry {
+            GeometryKind::Round => self
+                .final_diameter_mm
+                .map(|d| Section::Round { diameter_mm: d }),
+            GeometryKind::Rectangular => Some(Section::Rectangular {
+                width_mm: self.final_width_mm?,
+                thickness_mm: self.final_thickness_mm?,
+            }),
+            GeometryKind::Tube => None,
+        }
+    }
+
     /// The constitutive law calibrated from this definition.
     pub fn law(&self) -> Result<MaterialLaw, material::MaterialError> {
+        if let Some(y) = &self.yield_point {
+            return Ok(MaterialLaw::with_flow_curve(
+                self.modulus_mpa(),
+                FlowCurve::new(y, self.modulus_mpa()),
+                self.elongation_at_break_pct / 100.0,
+                self.fatigue_strength_coefficient_mpa,
+                self.fatigue_strength_exponent,
+                self.damage_exponent,
+            ));
+        }
         MaterialLaw::calibrate(
             self.modulus_mpa(),
             self.proportional_limit_mpa,
@@ -176,10 +253,55 @@ impl Specimen {
 
     /// Parses and validates a definition from `text` (read from `file`).
     pub fn from_toml(text: &str, file: &Path) -> Result<Specimen, DefinitionError> {
-        let spec: Specimen =
+        let mut spec: Specimen =
             toml::from_str(text).map_err(|e| DefinitionError::from_toml(file, text, &e))?;
+        let table: toml::Table = toml::from_str(text).unwrap_or_default();
+        spec.complete(&table, file, text)?;
         spec.validate(file, text)?;
         Ok(spec)
+    }
+
+    /// Derives the values a `[yield_point]` sets, refusing them when the
+    /// file writes them too, and refuses a file without one that leaves a
+    /// value out.
+    fn complete(
+        &mut self,
+        table: &toml::Table,
+        file: &Path,
+        text: &str,
+    ) -> Result<(), DefinitionError> {
+        let Some(y) = self.yield_point else {
+            for (key, _) in DERIVED_BY_YIELD_POINT {
+                if !table.contains_key(key) {
+                    return Err(DefinitionError::field(
+                        file,
+                        text,
+                        key,
+                        format!(
+                            "missing field `{key}` (a specimen without [yield_point] needs it)"
+                        ),
+                    ));
+                }
+            }
+            return Ok(());
+        };
+        for (key, from) in DERIVED_BY_YIELD_POINT {
+            if table.contains_key(key) {
+                return Err(DefinitionError::field(
+                    file,
+                    text,
+                    key,
+                    format!("is set by [yield_point] ({from}): remove it"),
+                ));
+            }
+        }
+        if let Err((key, why)) = y.check(self.modulus_mpa()) {
+            return Err(DefinitionError::field(file, text, key, why));
+        }
+        self.proof_stress_mpa = y.lower_yield_mpa;
+        self.hardening_saturation_mpa = y.tensile_strength_mpa;
+        self.elongation_at_break_pct = y.total_at_break_pct(self.modulus_mpa());
+        Ok(())
     }
 
     fn validate(&self, file: &Path, text: &str) -> Result<(), DefinitionError> {
@@ -191,6 +313,55 @@ impl Specimen {
         self.validate_exponents(file, text)?;
         self.validate_ordering(file, text)?;
         self.validate_elongation(file, text)?;
+        self.validate_final(file, text)?;
+        Ok(())
+    }
+
+    /// Checks the final dimensions: those of the geometry, positive, and
+    /// not above the original ones (a bar does not thicken as it breaks).
+    fn validate_final(&self, file: &Path, text: &str) -> Result<(), DefinitionError> {
+        let given = [
+            ("final_diameter_mm", self.final_diameter_mm, "diameter_mm"),
+            ("final_width_mm", self.final_width_mm, "width_mm"),
+            (
+                "final_thickness_mm",
+                self.final_thickness_mm,
+                "thickness_mm",
+            ),
+        ];
+        let original = self.section().dimensions();
+        for (key, v, of) in given {
+            let Some(v) = v else { continue };
+            let Some(&(_, d0)) = original.iter().find(|(k, _)| *k == of) else {
+                return Err(DefinitionError::field(
+                    file,
+                    text,
+                    key,
+                    format!(
+                        "is not a final dimension of geometry `{}` (round bars take final_diameter_mm, rectangular ones final_width_mm and final_thickness_mm)",
+                        self.geometry.name()
+                    ),
+                ));
+            };
+            if !(v > 0.0 && v <= d0) {
+                return Err(DefinitionError::field(
+                    file,
+                    text,
+                    key,
+                    format!("must be positive and at most {of} = {d0} mm, got {v}"),
+                ));
+            }
+        }
+        if self.geometry == GeometryKind::Rectangular
+            && self.final_width_mm.is_some() != self.final_thickness_mm.is_some()
+        {
+            return Err(DefinitionError::field(
+                file,
+                text,
+                "final_width_mm",
+                "needs final_thickness_mm with it (Su = bu au)",
+            ));
+        }
         Ok(())
     }
 
@@ -395,6 +566,23 @@ impl Specimen {
                 "must not exceed length_mm",
             ));
         }
+        if let Some(y) = &self.yield_point {
+            // Linear to ReH: the stated proportional limit (the bound of the
+            // stiffness window) must not lie above it. The table's own
+            // ordering was checked by `complete`.
+            if self.proportional_limit_mpa > y.upper_yield_mpa {
+                return Err(DefinitionError::field(
+                    file,
+                    text,
+                    "proportional_limit_mpa",
+                    format!(
+                        "must not exceed yield_point.upper_yield_mpa ({} MPa): the curve is linear only up to it",
+                        y.upper_yield_mpa
+                    ),
+                ));
+            }
+            return Ok(());
+        }
         if !(self.proportional_limit_mpa < self.proof_stress_mpa) {
             return Err(DefinitionError::field(
                 file,
@@ -470,11 +658,13 @@ pub fn load_with_sets(
     for s in sets {
         crate::error::apply_set(&mut table, s)?;
     }
-    let spec: Specimen = table.try_into().map_err(|e: toml::de::Error| {
+    let mut spec: Specimen = table.clone().try_into().map_err(|e: toml::de::Error| {
         let mut d = DefinitionError::from_toml(&path, "", &e);
         d.line = None;
         d
     })?;
+    spec.complete(&table, &path, &text)
+        .map_err(|e| e.after_sets(sets))?;
     spec.validate(&path, &text)
         .map_err(|e| e.after_sets(sets))?;
     Ok((spec, path))

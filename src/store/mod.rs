@@ -54,6 +54,7 @@ mod recorder;
 mod samples;
 mod schema;
 mod seal;
+mod series;
 mod tables;
 mod warm_start;
 
@@ -77,6 +78,7 @@ pub use samples::INSERT_BATCH_ROWS;
 pub use schema::SCHEMA_VERSION;
 use schema::*;
 pub use seal::{PARTS, SEAL_ALGORITHM, TRIGGERS, Verdict, VerifyReport, sha256_hex};
+pub use series::{SeriesMember, SeriesTag};
 pub use warm_start::FinalGains;
 
 use std::cell::RefCell;

@@ -28,6 +28,8 @@ pub struct Provenance {
     pub calibrations: Vec<InForce>,
     /// The frame it runs on; empty: [`default_frame`].
     pub frame: String,
+    /// Its series, when it runs from a series file (db/0010).
+    pub series: Option<super::SeriesTag>,
 }
 
 /// The frame id recorded when none is given: `SERVOTEST_FRAME`, else the
@@ -157,6 +159,9 @@ impl Store {
         )
         .ctx(self, "create test identity")?;
         store_in_force(&tx, id, &p.calibrations).ctx(self, "store calibrations in force")?;
+        if let Some(tag) = &p.series {
+            super::series::insert_tag(&tx, id, tag).ctx(self, "store series")?;
+        }
         let lock = RunLock::acquire(&self.path, id, &p.host)?;
         tx.commit().ctx(self, "create test")?;
         self.locks.borrow_mut().push(lock);

@@ -407,6 +407,7 @@ fn actuator_behind_the_emulator_equals_in_process() {
         tuning: None,
         operator: "actuator-test".into(),
         frame: None,
+        series: None,
     };
     let stop = AtomicBool::new(false);
     let link = run_request(&req(RigChoice::Udp(emu.local_addr().to_string())), &stop).unwrap();

@@ -62,6 +62,7 @@ fn request(db: &Path, rig: RigChoice, seed: u64, duration_s: f64) -> TestRequest
         tuning: None,
         operator: "link-test".into(),
         frame: None,
+        series: None,
     }
 }
 

@@ -45,4 +45,5 @@ mod safety;
 mod signals;
 mod stdout;
 mod store;
+mod tensile;
 mod verdict;

@@ -1,0 +1,234 @@
+//! The ISO 6892-1 part of `servotest report` for a tensile test (a ramp
+//! or a segment program): what the standard's test-report clause asks for
+//! (ISO 6892-1:2019, "Test report"): the reference to the standard with
+//! the method and the rate ranges, the specimen's identification and
+//! geometry, the rates set and achieved, each result with its flags, and,
+//! for a test of a series, the series' statistics. The stress-strain
+//! figure follows in the report's figures.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+
+use servotest::analysis::{RATE_TOLERANCE, SeriesStats};
+use servotest::store::{SeriesTag, StoredTest};
+
+/// The ISO results in the order a lab reports them, with their symbol.
+const ISO_RESULTS: [(&str, &str); 16] = [
+    ("reh_mpa", "ReH"),
+    ("rel_mpa", "ReL"),
+    ("rp02_mpa", "Rp0.2"),
+    ("rt05_mpa", "Rt0.5"),
+    ("rm_mpa", "Rm"),
+    ("max_stress_mpa", "highest stress (no Rm)"),
+    ("ae_pct", "Ae"),
+    ("ag_pct", "Ag"),
+    ("agt_pct", "Agt"),
+    ("a_pct", "A"),
+    ("at_pct", "At"),
+    ("z_pct", "Z"),
+    ("n_value", "n (ISO 10275)"),
+    ("modulus_gpa", "E (Annex G)"),
+    ("modulus_from_stiffness_gpa", "E (stiffness)"),
+    ("final_area_mm2", "Su"),
+];
+
+/// Escapes text for HTML.
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+/// True if the test is a tensile test (a ramp or a segment program).
+pub fn is_tensile(t: &StoredTest) -> bool {
+    matches!(
+        t.procedure_json["waveform"].as_str(),
+        Some("ramp") | Some("segments")
+    )
+}
+
+/// The method and ranges of the test: ISO 6892-1 A1 with the ranges of
+/// its strain-controlled segments, or method B for a stress-rate ramp.
+fn method(t: &StoredTest) -> String {
+    let p = &t.procedure_json;
+    let range = |r: f64| {
+        // ISO 6892-1:2019 10.3: ranges 1-4 are 0.00007, 0.00025, 0.002, 0.0067 /s.
+        [(1, 0.00007), (2, 0.00025), (3, 0.002), (4, 0.0067)]
+            .iter()
+            .find(|(_, x)| (r / x - 1.0).abs() <= RATE_TOLERANCE)
+            .map_or_else(
+                || format!("{r} /s (no ISO range)"),
+                |(n, x)| format!("range {n} ({x} /s)"),
+            )
+    };
+    let segs: Vec<String> = p["segment"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter(|s| s["mode"] == "strain")
+        .filter_map(|s| s["rate_per_s"].as_f64())
+        .map(range)
+        .collect();
+    if !segs.is_empty() {
+        return format!(
+            "method A1 (closed-loop strain rate on the extensometer): {}",
+            segs.join(", then ")
+        );
+    }
+    match p["ramp"]["stress_rate_mpa_per_s"].as_f64() {
+        Some(r) => format!("method B (stress rate {r} MPa/s in the elastic range)"),
+        None => "as the procedure states".into(),
+    }
+}
+
+/// The ISO 6892-1 section of the report of `t`.
+pub fn iso_section(
+    t: &StoredTest,
+    series: Option<&(SeriesTag, BTreeMap<String, SeriesStats>)>,
+) -> String {
+    let get = |k: &str| t.results.iter().find(|r| r.name == k);
+    let mut h = String::new();
+    h.push_str("<h2>ISO 6892-1 test report</h2>\n<table>\n");
+    let row = |h: &mut String, k: &str, v: &str| {
+        let _ = writeln!(h, "<tr><th>{}</th><td>{}</td></tr>", esc(k), v);
+    };
+    row(
+        &mut h,
+        "standard",
+        "ISO 6892-1:2019, tensile testing at room temperature",
+    );
+    row(&mut h, "method", &esc(&method(t)));
+    row(
+        &mut h,
+        "procedure",
+        &format!(
+            "<code>{}</code>: {}",
+            esc(&t.procedure),
+            esc(t.procedure_json["description"].as_str().unwrap_or(""))
+        ),
+    );
+    let s = &t.specimen_json;
+    let id = series.map_or_else(
+        || format!("specimen {}", esc(&t.specimen)),
+        |(tag, _)| {
+            format!(
+                "specimen id <b>{}</b> of series <b>{}</b> (row {}), definition {}",
+                esc(&tag.specimen_id),
+                esc(&tag.series),
+                tag.row,
+                esc(&t.specimen)
+            )
+        },
+    );
+    row(&mut h, "test piece", &id);
+    row(
+        &mut h,
+        "material",
+        &esc(s["material"].as_str().unwrap_or("")),
+    );
+    let geometry = s["geometry"].as_str().unwrap_or("round");
+    let dims: Vec<String> = [
+        "diameter_mm",
+        "width_mm",
+        "thickness_mm",
+        "outer_diameter_mm",
+        "wall_thickness_mm",
+        "final_diameter_mm",
+        "final_width_mm",
+        "final_thickness_mm",
+        "gauge_length_mm",
+        "length_mm",
+    ]
+    .iter()
+    .filter_map(|k| {
+        s[*k]
+            .as_f64()
+            .filter(|v| *v > 0.0)
+            .map(|v| format!("{k} = {v}"))
+    })
+    .collect();
+    row(
+        &mut h,
+        "geometry",
+        &esc(&format!("{geometry}: {}", dims.join(", "))),
+    );
+    // Rates: set and achieved per segment.
+    let mut rates = Vec::new();
+    for n in 1.. {
+        let Some(set) = get(&format!("strain_rate_seg{n}_set_per_s")) else {
+            break;
+        };
+        let v =
+            |k: &str| get(&format!("strain_rate_seg{n}{k}_per_s")).map_or(f64::NAN, |r| r.value);
+        let out = get(&format!("flag_strain_rate_seg{n}")).is_some();
+        rates.push(format!(
+            "segment {n}: set {} /s, achieved {:.6} /s (local {:.6} to {:.6} /s){}",
+            set.value,
+            v(""),
+            v("_min"),
+            v("_max"),
+            if out {
+                format!(" <b>outside ±{:.0} %</b>", 100.0 * RATE_TOLERANCE)
+            } else {
+                format!(" within ±{:.0} %", 100.0 * RATE_TOLERANCE)
+            }
+        ));
+    }
+    if !rates.is_empty() {
+        row(&mut h, "strain rates", &rates.join("<br>"));
+    }
+    row(
+        &mut h,
+        "status",
+        &format!("{}: {}", esc(t.status.as_str()), esc(&t.reason)),
+    );
+    h.push_str("</table>\n<h3>Results</h3>\n<table><tr><th>symbol</th><th>result</th><th>value</th><th>unit</th>");
+    if series.is_some() {
+        h.push_str("<th>series n</th><th>mean</th><th>sd</th><th>min</th><th>max</th>");
+    }
+    h.push_str("</tr>\n");
+    for (k, sym) in ISO_RESULTS {
+        let Some(r) = get(k) else { continue };
+        let _ = write!(
+            h,
+            "<tr><td>{}</td><td>{k}</td><td class=\"num\">{:.3}</td><td>{}</td>",
+            esc(sym),
+            r.value,
+            esc(&r.unit)
+        );
+        if let Some((_, stats)) = series {
+            match stats.get(k) {
+                Some(s) => {
+                    let _ = write!(
+                        h,
+                        "<td class=\"num\">{}</td><td class=\"num\">{:.3}</td><td class=\"num\">{:.3}</td><td class=\"num\">{:.3}</td><td class=\"num\">{:.3}</td>",
+                        s.n, s.mean, s.sd, s.min, s.max
+                    );
+                }
+                None => h.push_str("<td colspan=\"5\">-</td>"),
+            }
+        }
+        h.push_str("</tr>\n");
+    }
+    h.push_str("</table>\n");
+    let flags: Vec<&str> = t
+        .results
+        .iter()
+        .filter(|r| r.unit == "flag")
+        .map(|r| r.name.as_str())
+        .collect();
+    let _ = writeln!(
+        h,
+        "<p>Flags (what the curve cannot support, or a condition the standard's tolerance does not meet): {}</p>",
+        if flags.is_empty() {
+            "none".to_string()
+        } else {
+            flags
+                .iter()
+                .map(|f| format!("<code>{}</code>", esc(f)))
+                .collect::<Vec<_>>()
+                .join(", ")
+        }
+    );
+    h
+}
