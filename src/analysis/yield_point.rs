@@ -138,8 +138,10 @@ pub fn yield_point(strain: &[f64], stress: &[f64]) -> Option<YieldPointResults> 
         (1.0 + HARDENING_TO) * level,
     ) {
         Ok(f) if f.points >= 5 && f.slope_mpa > 0.0 => {
-            let hi = strain[(i_end - 1).max(i_h)];
-            ((level - f.intercept_mpa) / f.slope_mpa).clamp(strain[i_h], hi)
+            // Inside the plateau (max/min, not clamp: a noisy strain may
+            // put its end before ReH's strain, and clamp panics then).
+            let (lo, hi) = (strain[i_h], strain[(i_end - 1).max(i_h)]);
+            ((level - f.intercept_mpa) / f.slope_mpa).min(hi).max(lo)
         }
         _ => strain[i_last],
     };

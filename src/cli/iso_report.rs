@@ -61,13 +61,24 @@ fn method(t: &StoredTest) -> String {
                 |(n, x)| format!("range {n} ({x} /s)"),
             )
     };
+    // Strain segments control e_Le; position segments e_Lc = v_c / L_c.
+    let lc_mm = t.specimen_json["length_mm"].as_f64().unwrap_or(f64::NAN);
     let segs: Vec<String> = p["segment"]
         .as_array()
         .into_iter()
         .flatten()
-        .filter(|s| s["mode"] == "strain")
-        .filter_map(|s| s["rate_per_s"].as_f64())
-        .map(range)
+        .filter_map(|s| match s["mode"].as_str() {
+            Some("strain") => s["rate_per_s"]
+                .as_f64()
+                .map(|r| format!("{} on the extensometer", range(r))),
+            Some("position") => s["rate_mm_per_s"].as_f64().map(|v| {
+                format!(
+                    "{} on the crosshead ({v} mm/s over L_c = {lc_mm} mm)",
+                    range(v / lc_mm)
+                )
+            }),
+            _ => None,
+        })
         .collect();
     if !segs.is_empty() {
         return format!(

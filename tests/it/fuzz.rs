@@ -337,7 +337,7 @@ fn check_def_error(e: &DefinitionError, file: &Path, text: &str) -> Result<(), T
 /// What a loaded specimen promises: positive finite geometry and moduli,
 /// and a law that calibrates without panicking.
 fn check_specimen(s: &Specimen) -> Result<(), TestCaseError> {
-    for v in [s.diameter_mm, s.length_mm, s.gauge_length_mm, s.modulus_gpa] {
+    for v in [s.area_mm2(), s.length_mm, s.gauge_length_mm, s.modulus_gpa] {
         prop_assert!(v > 0.0 && v.is_finite(), "{s:?}");
     }
     let k = s.stiffness_n_per_mm();

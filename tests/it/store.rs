@@ -100,6 +100,7 @@ fn migrations_create_tables_and_set_user_version() {
             "seals",
             "test_calibrations",
             "test_identity",
+            "test_series",
             "tests",
             "tunings"
         ]
@@ -763,8 +764,9 @@ fn query_readonly_answers_reads_and_refuses_writes() {
     // The objects of the migrations in sqlite_master (14 tables, the
     // autoindexes of `results`, `identifications`, `seals` and
     // `test_identity`, the index of `tunings`, the 21 triggers of 0007, the
-    // 2 of 0008 and the 1 of 0009_identity_sealed).
-    assert_eq!(before, (10, 1, 43, SCHEMA_VERSION));
+    // 2 of 0008, the 1 of 0009_identity_sealed, and 0010's `test_series`
+    // with its index and 2 triggers).
+    assert_eq!(before, (10, 1, 47, SCHEMA_VERSION));
     assert_eq!(after, before);
     assert!(!dir.path().join("x.db").exists(), "ATTACH never ran");
     assert!(!Path::new("copy.db").exists(), "VACUUM INTO never ran");
