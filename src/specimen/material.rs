@@ -451,7 +451,8 @@ mod tests {
                 eps_top = eps;
             }
         }
-        assert!((first_max - 400.0).abs() < 0.5, "ReH {first_max}");
+        // Within one strain step (1e-5 x E = 2.1 MPa) of ReH.
+        assert!((first_max - 400.0).abs() < 2.2, "ReH {first_max}");
         assert!((at_001 - 380.0).abs() < 1e-6, "plateau {at_001}");
         assert!((top - 540.0).abs() < 1e-3, "Rm {top}");
         assert!((eps_top - 540.0 / e - 0.16).abs() < 1e-3, "Ag at {eps_top}");

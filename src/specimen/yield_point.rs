@@ -203,6 +203,10 @@ impl FlowCurve {
         let mut dp = 0.5 * (lo + hi);
         for _ in 0..80 {
             let gv = g(dp);
+            // Converged at this dp: return it (not the next trial).
+            if gv.abs() < 1e-10 {
+                break;
+            }
             if gv > 0.0 {
                 lo = dp;
             } else {
@@ -215,7 +219,7 @@ impl FlowCurve {
             } else {
                 0.5 * (lo + hi)
             };
-            if hi - lo < 1e-15 || gv.abs() < 1e-10 {
+            if hi - lo < 1e-15 {
                 break;
             }
         }
