@@ -11,6 +11,10 @@ pub struct TrackingStats {
     max_abs_v: f64,
     n: u64,
     interval_s: f64,
+    /// The controller's command limit, V (0: not counted), and the ticks
+    /// whose command reached it.
+    command_limit_v: f64,
+    at_limit: u64,
 }
 
 impl TrackingStats {
@@ -22,12 +26,38 @@ impl TrackingStats {
         }
     }
 
+    /// Also counts the ticks whose valve command reaches `limit_v` (within
+    /// 0.1 %, as the amplitude loop judges saturation).
+    pub fn with_command_limit(self, limit_v: f64) -> TrackingStats {
+        TrackingStats {
+            command_limit_v: limit_v,
+            ..self
+        }
+    }
+
     /// Adds one tick's error x_m(k) - y(k), volts.
     #[inline]
     pub fn add(&mut self, e_v: f64) {
         self.sum_sq_v2 += e_v * e_v;
         self.max_abs_v = self.max_abs_v.max(e_v.abs());
         self.n += 1;
+    }
+
+    /// Adds the command u(k) of the tick just added, volts.
+    #[inline]
+    pub fn add_command(&mut self, u_v: f64) {
+        if self.command_limit_v > 0.0 && u_v.abs() >= 0.999 * self.command_limit_v {
+            self.at_limit += 1;
+        }
+    }
+
+    /// Share of the counted ticks whose command was at its limit, percent.
+    pub fn at_limit_pct(&self) -> f64 {
+        if self.n == 0 {
+            0.0
+        } else {
+            100.0 * self.at_limit as f64 / self.n as f64
+        }
     }
 
     /// ISE = sum e(k)^2 D (rectangle rule of the integral of (x_m - y)^2 dt), V^2 s.
@@ -60,6 +90,7 @@ impl TrackingStats {
             ),
             r("rms_error_kn", self.rms_kn(), "kN"),
             r("max_abs_error_kn", self.max_abs_v * LOAD_KN_PER_V, "kN"),
+            r("command_at_limit_pct", self.at_limit_pct(), "%"),
         ]
     }
 }

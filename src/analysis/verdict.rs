@@ -19,6 +19,10 @@
 //!   [`STOP_OVERRUN_FRACTION`]. A sound ramp at 10 MPa/s stops within one
 //!   tick of its criterion, plus the creep of the unload's first ticks
 //!   (al-d10, MCS: 1.054 % for a 1 % stop).
+//! * **A command at its limit most of the time**: the valve command at
+//!   its limit in more than [`MAX_COMMAND_AT_LIMIT_PCT`] of the program's
+//!   ticks (`command_at_limit_pct`), a loop in a saturated limit cycle that
+//!   still reached its end criterion.
 //! * **A stiffness far from the specimen's**: the stored
 //!   `stiffness_n_per_mm` against the definition's expected stiffness,
 //!   outside `end.stiffness_check_pct` (as the specimen check of the first
@@ -33,6 +37,14 @@ use crate::specimen::Specimen;
 pub const MIN_R_SQUARED: f64 = 0.9;
 /// A stop criterion overrun by more than this fraction of the criterion.
 pub const STOP_OVERRUN_FRACTION: f64 = 0.2;
+/// A test whose valve command is at its limit in more of its program's
+/// ticks than this, percent, was not in control, whatever its end. No
+/// standard gives a figure; a sound loop saturates only through the edges
+/// of a large step (measured, seed 7: order-1 MCS on the ch. 7
+/// elastic set, 0 %), while a loop in a saturated limit cycle sits there
+/// almost always (order-2 MCS with the rate in V/s on the same set:
+/// 99.5 %). Half is far from both.
+pub const MAX_COMMAND_AT_LIMIT_PCT: f64 = 50.0;
 
 /// What the verdict needs to know of the test besides its results.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -101,6 +113,13 @@ pub fn suspect_reasons(results: &[ResultValue], v: &VerdictInput) -> Vec<String>
         why.push(format!(
             "measured stiffness {k:.0} N/mm is {:+.1} % from the specimen's expected {k_ref:.0} N/mm (band ±{band} %)",
             100.0 * (k / k_ref - 1.0)
+        ));
+    }
+    if let Some(pct) = get("command_at_limit_pct")
+        && pct > MAX_COMMAND_AT_LIMIT_PCT
+    {
+        why.push(format!(
+            "the valve command sat at its limit in {pct:.1} % of the program's ticks (more than {MAX_COMMAND_AT_LIMIT_PCT} %): the loop was not in control"
         ));
     }
     why

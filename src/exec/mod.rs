@@ -240,7 +240,8 @@ pub fn run_test<R: Rig, S: SampleSink>(
         String::new()
     };
     let clock_every_tick = opts.realtime || rig.real_time();
-    let amplitude = amplitude_loop(proc, &demand, controller.kind());
+    let kind = controller.kind();
+    let amplitude = amplitude_loop(proc, &demand, kind);
     let check = StiffnessCheck::new(
         specimen,
         demand.peak_v * LOAD_KN_PER_V,
@@ -251,7 +252,7 @@ pub fn run_test<R: Rig, S: SampleSink>(
         check,
         loops: ModeLoops::new(controller, proc, specimen, start_mode),
         cycles: CycleBook::new(plan.planned_cycles, plan.freq_hz, plan.d, plan.gate_kn),
-        tracking: TrackingStats::new(plan.d),
+        tracking: TrackingStats::new(plan.d).with_command_limit(command_limit_v(proc, kind)),
         amplitude,
         rig,
         sink,
@@ -290,6 +291,15 @@ pub fn run_test<R: Rig, S: SampleSink>(
     ex.finish()
 }
 
+/// The command limit of the `kind` loop of `proc`, V.
+fn command_limit_v(proc: &Procedure, kind: ControllerKind) -> f64 {
+    match kind {
+        ControllerKind::Pi => proc.pi.command_limit_v,
+        ControllerKind::Mcs => proc.mcs.command_limit_v,
+        ControllerKind::Pdfb => proc.pdfb.command_limit_v,
+    }
+}
+
 /// The outer amplitude loop of `proc`, if `[amplitude_control]` is on and
 /// the demand is a cyclic load demand; its valve limit is `kind`'s.
 fn amplitude_loop(
@@ -300,11 +310,7 @@ fn amplitude_loop(
     let WaveShape::Cyclic { amp_v, mean_v, .. } = demand.shape else {
         return None;
     };
-    let limit_v = match kind {
-        ControllerKind::Pi => proc.pi.command_limit_v,
-        ControllerKind::Mcs => proc.mcs.command_limit_v,
-        ControllerKind::Pdfb => proc.pdfb.command_limit_v,
-    };
+    let limit_v = command_limit_v(proc, kind);
     (proc.amplitude_control.enabled && demand.mode() == ControlMode::Load).then(|| {
         AmplitudeLoop::new(
             proc.amplitude_control,
@@ -401,6 +407,7 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
         }
         if in_program && mode != ControlMode::Position {
             self.tracking.add(self.loops.error_v());
+            self.tracking.add_command(u);
             self.check.add(r, m.load_kn, m.strain);
         }
         self.peak_load_kn = self.peak_load_kn.max(m.load_kn.abs());

@@ -538,6 +538,7 @@ impl Procedure {
         c.pos("mcs.adaptation_scale_per_v", m.adaptation_scale_per_v)?;
         c.pos("mcs.norm_rho_v", m.norm_rho_v)?;
         c.pos("mcs.norm_ref_v", m.norm_ref_v)?;
+        c.pos("mcs.norm_ref_order2_v", m.norm_ref_order2_v)?;
         c.pos("mcs.norm_release_s", m.norm_release_s)?;
         if !(m.k0.is_empty() || m.k0.len() == usize::from(m.order)) {
             return Err(c.err(

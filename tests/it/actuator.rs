@@ -457,48 +457,84 @@ fn actuator_tick_does_not_allocate() {
     );
 }
 
-/// Issue 20, "Order 2 on the ESH": order-2 MCS with the velocity estimate
-/// (`mcs.velocity=filtered`, 10 Hz) completes the ch. 7 elastic set on all
-/// four specimens, on `esh` with the thesis law and the paper's lock, seed
-/// 7, as docs/reproduction.md ("Order 2 on the ESH") reports it; its ISE is
-/// printed beside order 1's (`--nocapture`). The tracking-error guard is
-/// raised for both orders: with the shipped 15 kN, order 2 on en24t-d10
-/// trips it at 0.08 s (21.3 kN, the first adaptation from zero gains); the
-/// docs' table was measured before that guard existed.
+/// Runs `elastic` on `esh`, seed 7, with MCS and `sets`; returns the record.
+fn elastic_mcs(db: &std::path::Path, specimen: &str, sets: &[&str]) -> serde_json::Value {
+    let o = crate::common::run_command(
+        db,
+        "elastic",
+        specimen,
+        "mcs",
+        &["--rig", "esh", "--seed", "7", "--json"],
+        sets,
+    )
+    .output()
+    .unwrap();
+    crate::common::json(&o)
+}
+
+/// Issue 20, "Order 2 on the ESH": order-2 MCS completes the ch. 7 elastic
+/// set on all four specimens with the shipped procedure (`--set
+/// mcs.order=2` and nothing else: the rate in volts, `rate_scale =
+/// "model"`, from the 4 Hz filtered difference; the normalised law, the
+/// 15 kN tracking guard), and with the thesis law and the paper's lock (the
+/// ch. 7 campaign's settings), in control: its command is at the valve
+/// limit in under 1 % of the ticks. docs/reproduction.md ("Order 2 on the
+/// ESH") has the ISE beside order 1's, printed here with `--nocapture`.
 #[test]
-fn order2_mcs_with_the_velocity_estimate_completes_the_ch7_elastic_set() {
+fn order2_mcs_completes_the_ch7_elastic_set_in_control() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("o2.sqlite");
-    let base = [
-        "mcs.adaptation=thesis",
-        "mcs.anti_windup=lock",
-        "limits.tracking_error_kn=1000",
-    ];
-    let order2 = ["mcs.order=2", "mcs.q=[10.0,1.0]", "mcs.velocity=filtered"];
+    let thesis = ["mcs.adaptation=thesis", "mcs.anti_windup=lock"];
     for s in ["al-d10", "al-d7", "en24t-d10", "en24t-d7"] {
-        let mut ise = Vec::new();
-        for extra in [&[][..], &order2[..]] {
-            let mut sets = base.to_vec();
-            sets.extend_from_slice(extra);
-            let o = crate::common::run_command(
-                &db,
-                "elastic",
-                s,
-                "mcs",
-                &["--rig", "esh", "--seed", "7", "--json"],
-                &sets,
-            )
-            .output()
-            .unwrap();
-            let t = crate::common::json(&o);
-            assert_eq!(t["status"], "completed", "{s} {extra:?}: {}", t["reason"]);
-            let v = t["results"]["ise_v2s"].as_f64().unwrap();
-            assert!(v.is_finite() && v > 0.0, "{s}: {v}");
-            ise.push(v);
+        for (law, base) in [("shipped", &[][..]), ("thesis", &thesis[..])] {
+            let mut ise = Vec::new();
+            for order in ["mcs.order=1", "mcs.order=2"] {
+                let mut sets = base.to_vec();
+                sets.push(order);
+                let t = elastic_mcs(&db, s, &sets);
+                assert_eq!(t["status"], "completed", "{s} {sets:?}: {}", t["reason"]);
+                let at_limit = t["results"]["command_at_limit_pct"].as_f64().unwrap();
+                assert!(
+                    at_limit < 1.0,
+                    "{s} {sets:?}: command at its limit {at_limit} %"
+                );
+                let v = t["results"]["ise_v2s"].as_f64().unwrap();
+                assert!(v.is_finite() && v > 0.0, "{s}: {v}");
+                ise.push(v);
+            }
+            eprintln!(
+                "{s} ({law} law): ISE order 1 {:.4} V^2 s, order 2 {:.4} V^2 s",
+                ise[0], ise[1]
+            );
         }
-        eprintln!(
-            "{s}: ISE order 1 {:.4} V^2 s, order 2 (filtered x_2) {:.4} V^2 s",
-            ise[0], ise[1]
-        );
     }
+}
+
+/// The order-2 law with the rate in V/s (`rate_scale = "none"`, the
+/// thesis's units, as order 2 ran on the ESH before the rate scale
+/// existed) adapts its rate gain within a few ticks into a 25 Hz limit
+/// cycle with the valve at +-10 V. The test still reaches its 10 cycles
+/// (the tracking guard raised), and the verdict calls it what it is:
+/// `suspect`, the command at its limit most of the time.
+#[test]
+fn order2_with_the_rate_in_volts_per_second_is_a_saturated_limit_cycle_and_suspect() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("o2v.sqlite");
+    let t = elastic_mcs(
+        &db,
+        "al-d10",
+        &[
+            "mcs.adaptation=thesis",
+            "mcs.anti_windup=lock",
+            "mcs.order=2",
+            "mcs.rate_scale=none",
+            "mcs.velocity_filter_hz=10",
+            "limits.tracking_error_kn=1000",
+        ],
+    );
+    assert_eq!(t["status"], "suspect", "{}", t["reason"]);
+    let why = t["reason"].as_str().unwrap();
+    assert!(why.contains("valve command sat at its limit"), "{why}");
+    let at_limit = t["results"]["command_at_limit_pct"].as_f64().unwrap();
+    assert!(at_limit > 90.0, "{at_limit}");
 }

@@ -93,6 +93,38 @@ pub enum VelocityEstimate {
     Filtered,
 }
 
+/// The units of the order-2 rate state x_2.
+///
+/// The thesis writes x_2 = dy/dt (5.17, V/s on the actuator rig) and one
+/// pair alpha, beta for both states. Its adaptive law multiplies the
+/// regressor by itself (K changes by beta y_e x), so a state's adaptation
+/// rate goes with the square of its units. On the ESH loop (D = 20 ms,
+/// t_s = 0.35 s) a rate in V/s is about w = 4/t_s = 11.4 times the load in
+/// V through an edge of the demand, and the rate gain K_2 adapts some 130
+/// times faster than K_1: measured (elastic, seed 7, thesis law), K_2
+/// reaches -2.1 s within five ticks, the rate loop then oscillates at the
+/// 25 Hz Nyquist frequency with the valve at +-10 V, the paper's lock
+/// latches, and the test runs its 10 cycles in that limit cycle (ISE 21-82
+/// V^2 s against order 1's 0.24-0.33; en24t-d10 trips the 15 kN tracking
+/// guard). `model` measures the rate on the reference model's time scale,
+/// x_2 = dy/dt / w, so that both states are volts and the one signal
+/// scaling ([`McsSettings::adaptation_scale_per_v`]) means the same for
+/// both. It is a change of state coordinates, so A_m, B_m, P and C_e are
+/// derived in them (see [`McsSettings::derive`]); the reference model and
+/// the closed loop asked for are the same. Beyond the thesis, which ran
+/// order 2 only on the actuator rig (where `none` is kept, to stay the
+/// thesis's arithmetic).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RateScale {
+    /// x_2 = dy/dt in V/s (5.17).
+    #[default]
+    None,
+    /// x_2 = (t_s/4) dy/dt in V: the rate over the reference model's time
+    /// constant 1/w.
+    Model,
+}
+
 /// MCS settings. Defaults are the chapter-7 values (tables 7.3-7.4), with
 /// the adaptation scale of [`DEFAULT_ADAPTATION_SCALE_PER_V`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -117,9 +149,12 @@ pub struct McsSettings {
     /// the law behaves as the thesis law scaled up; it keeps sensor noise at
     /// rest from being amplified without bound.
     pub norm_rho_v: f64,
-    /// Normalised law: the signal level a, V, at which it adapts exactly as
-    /// the thesis law does (envelope of y^2 + r^2 = a^2).
+    /// Normalised law at order 1: the signal level a, V, at which it adapts
+    /// exactly as the thesis law does (envelope of y^2 + r^2 = a^2).
     pub norm_ref_v: f64,
+    /// Normalised law at order 2: its level a, V. Default 1
+    /// ([`DEFAULT_NORM_REF_ORDER2_V`]).
+    pub norm_ref_order2_v: f64,
     /// Normalised law: release time constant of the signal envelope, s. The
     /// envelope follows a rise of y^2 + r^2 at once and decays with this
     /// time constant, so that within a load cycle the normalisation is
@@ -137,6 +172,9 @@ pub struct McsSettings {
     /// four times the bandwidth of a t_s = 0.25 s reference model (16
     /// rad/s), with half the Nyquist frequency of the 20 ms ESH loop.
     pub velocity_filter_hz: f64,
+    /// Order 2: the units of the rate state x_2, `none` (default: V/s, the
+    /// thesis's 5.17-5.23) or `model` (volts: x_2 = (t_s/4) dy/dt).
+    pub rate_scale: RateScale,
     /// Command limit in volts.
     pub command_limit_v: f64,
     /// What the gains do at the command limit: `conditional` or `lock`.
@@ -165,11 +203,13 @@ impl Default for McsSettings {
             adaptation: AdaptationLaw::Thesis,
             norm_rho_v: DEFAULT_NORM_RHO_V,
             norm_ref_v: DEFAULT_NORM_REF_V,
+            norm_ref_order2_v: DEFAULT_NORM_REF_ORDER2_V,
             norm_release_s: DEFAULT_NORM_RELEASE_S,
             q: Vec::new(),
             output_weight: OutputWeight::Lyapunov,
             velocity: VelocityEstimate::Difference,
             velocity_filter_hz: 10.0,
+            rate_scale: RateScale::None,
             command_limit_v: 10.0,
             anti_windup: AntiWindup::Conditional,
             emcs_n_v: 0.0,
@@ -185,6 +225,18 @@ impl Default for McsSettings {
 pub const DEFAULT_NORM_RHO_V: f64 = 0.1;
 /// Default reference level a of the normalised law, V.
 pub const DEFAULT_NORM_REF_V: f64 = 2.0;
+/// Default level a of the normalised law at order 2, V: about the ch. 7
+/// elastic set's 0.9 V, lower than order 1's 2 V. The normalised law
+/// adapts as the thesis law does at a; the ch. 7 weights (alpha 0.01, beta
+/// 0.001) suit order 2 at the 0.9 V the thesis ran, and the thesis law's
+/// rate grows with the square of the level. Measured (elastic, esh, seed 7,
+/// rate in volts, 4 Hz filter): with a = 2 V the order-2 gains swing from
+/// tick to tick from the first step (n = 4.9 there): al-d10 ends by the
+/// specimen check, en24t-d7 by the 15 kN tracking guard, en24t-d10
+/// completes with ISE 5.1 V^2 s; with a = 1 V all four complete in
+/// control, ISE 0.081-0.091 V^2 s. No thesis
+/// figure: the thesis has no normalised law and no order 2 on the ESH.
+pub const DEFAULT_NORM_REF_ORDER2_V: f64 = 1.0;
 /// Default release time constant of the normalised law's envelope, s.
 pub const DEFAULT_NORM_RELEASE_S: f64 = 5.0;
 
@@ -204,6 +256,8 @@ pub struct McsDerived {
     pub ce: Vec<f64>,
     /// sigma = beta - alpha D.
     pub sigma: f64,
+    /// Time unit T of the order-2 rate state x_2 = T dy/dt, s (1 for V/s).
+    pub rate_time_s: f64,
 }
 
 /// Error in MCS settings (the CLI adds the file and field context).
@@ -236,6 +290,12 @@ impl McsSettings {
     /// w = 4/t_s, critically damped (5.5.2). P solves A_m^T P + P A_m = -Q.
     /// B_e = [0 .. 0 1]^T, which gives C_e = t_s/8 for order 1 (6.31) and
     /// [0.01953, 0.01624] for order 2 at t_s = 0.25 s, Q = diag(10,1) (2.7).
+    ///
+    /// With the rate in units T dy/dt ([`RateScale::Model`], T = 1/w) the
+    /// same model reads `A_m = [[0, 1/T], [-w^2 T, -2w]]`, `B_m = [0, w^2 T]`,
+    /// and P, C_e solve the Lyapunov equation in those coordinates (Q
+    /// weights the states as the law sees them); the rig's C_e becomes
+    /// [w^2, w/T] so that y_e is unchanged.
     pub fn derive(&self, interval_s: f64) -> Result<McsDerived, McsError> {
         let n = match self.order {
             1 => 1,
@@ -251,12 +311,14 @@ impl McsSettings {
             return Err(McsError::Q(n));
         }
         let w = 4.0 / self.ts_s;
+        // The rate's time unit T (x_2 = T dy/dt): 1 s, or 1/w (RateScale).
+        let t = self.rate_time_s();
         let (am, bm) = if n == 1 {
             (DMatrix::from_row_slice(1, 1, &[-w]), vec![w])
         } else {
             (
-                DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -w * w, -2.0 * w]),
-                vec![0.0, w * w],
+                DMatrix::from_row_slice(2, 2, &[0.0, 1.0 / t, -w * w * t, -2.0 * w]),
+                vec![0.0, w * w * t],
             )
         };
         let qm = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(q.clone()));
@@ -264,7 +326,7 @@ impl McsSettings {
         let ce: Vec<f64> = match (self.output_weight, n) {
             (OutputWeight::Lyapunov, _) => p.row(n - 1).iter().copied().collect(),
             // (5.20): y_e = (16/t_s^2) x_e1 + (4/t_s) x_e2.
-            (OutputWeight::Rig, 2) => vec![w * w, w],
+            (OutputWeight::Rig, 2) => vec![w * w, w / t],
             (OutputWeight::Rig, _) => return Err(McsError::OutputWeight),
         };
         let row_major = |m: &DMatrix<f64>| m.transpose().as_slice().to_vec();
@@ -275,7 +337,16 @@ impl McsSettings {
             p: row_major(&p),
             ce,
             sigma: self.beta - self.alpha * interval_s,
+            rate_time_s: t,
         })
+    }
+
+    /// The rate state's time unit T, s: x_2 = T dy/dt (1 at order 1).
+    pub fn rate_time_s(&self) -> f64 {
+        match (self.order, self.rate_scale) {
+            (2, RateScale::Model) => self.ts_s / 4.0,
+            _ => 1.0,
+        }
     }
 }
 
@@ -385,8 +456,15 @@ impl ReferenceModel {
 /// both the beta and the sigma term (the latter through n(k-1)), so the law
 /// stays the discrete form of K = integral(alpha n y_e x) + beta n y_e x.
 /// With the thesis law n = 1 exactly and the arithmetic is the thesis's.
-/// Only x and r, not the order-2 rate state, enter m^2: the rate scales with
-/// amplitude as well, and its units (V/s) would dominate the sum.
+/// At order 2 with the rate in V/s ([`RateScale::None`]) only y and r enter
+/// p: the rate scales with amplitude as well, and its units would dominate
+/// the sum. With the rate in volts ([`RateScale::Model`]) the whole
+/// regressor does, p = max(y^2 + x_2^2 + r^2, lambda p(k-1)), Ioannou and
+/// Sun's m^2 = 1 + phi^T phi / rho^2: through an edge of the demand the
+/// rate is as large as the load, and a law normalised by y and r alone
+/// adapts 2.5 times faster than the thesis law at 0.9 V (n = 4.01/1.61)
+/// and, measured (elastic, seed 7), trips the 15 kN tracking guard on
+/// three of the four specimens.
 ///
 /// **Anti-windup.** `lock` is the conference paper's rule: "during periods
 /// of saturation ... the adaptive gains are locked at their current values,
@@ -441,6 +519,10 @@ pub struct Mcs {
     /// pole a (0 for the plain difference).
     v_prev: f64,
     v_pole: f64,
+    /// T of the rate state (x_2 = T dy/dt), s, and whether the normalised
+    /// law's signal includes the rate (only when it is in volts).
+    rate_time_s: f64,
+    norm_rate: bool,
     xm_v: f64,
     locked: bool,
     /// Bumpless-transfer offset added to the command, V, and its decay per tick.
@@ -470,7 +552,12 @@ impl Mcs {
         let model = ReferenceModel::new(settings.order, settings.ts_s, interval_s);
         let offset_decay = (-interval_s / settings.ts_s).exp();
         let rho2 = settings.norm_rho_v * settings.norm_rho_v;
-        let a2 = settings.norm_ref_v * settings.norm_ref_v;
+        let a = if settings.order == 2 {
+            settings.norm_ref_order2_v
+        } else {
+            settings.norm_ref_v
+        };
+        let a2 = a * a;
         let norm_release = (-interval_s / settings.norm_release_s).exp();
         let v_pole = match settings.velocity {
             VelocityEstimate::Difference => 0.0,
@@ -478,9 +565,13 @@ impl Mcs {
                 (-2.0 * std::f64::consts::PI * settings.velocity_filter_hz * interval_s).exp()
             }
         };
+        let rate_time_s = derived.rate_time_s;
+        let norm_rate = settings.order == 2 && settings.rate_scale == RateScale::Model;
         Ok(Mcs {
             v_prev: 0.0,
             v_pole,
+            rate_time_s,
+            norm_rate,
             kr: settings.kr0,
             settings,
             derived,
@@ -522,7 +613,7 @@ impl Mcs {
         self.x_prev = [s * y_v, 0.0];
         self.r_prev = s * y_v;
         self.env_v2 = 0.0;
-        self.n_prev = self.normaliser(y_v, y_v);
+        self.n_prev = self.normaliser(y_v, y_v, 0.0);
         self.y_prev_v = y_v;
         self.v_prev = 0.0;
         self.locked = false;
@@ -534,14 +625,17 @@ impl Mcs {
         };
     }
 
-    /// Advances the envelope with measurement `y_v` and demand `r_v` and
-    /// returns the normalising factor n (1 for the thesis law).
+    /// Advances the envelope with measurement `y_v`, demand `r_v` and the
+    /// order-2 rate state `rate_v` (volts, [`RateScale::Model`]; ignored
+    /// otherwise) and returns the normalising factor n (1 for the thesis
+    /// law).
     #[inline]
-    fn normaliser(&mut self, y_v: f64, r_v: f64) -> f64 {
+    fn normaliser(&mut self, y_v: f64, r_v: f64, rate_v: f64) -> f64 {
         match self.settings.adaptation {
             AdaptationLaw::Thesis => 1.0,
             AdaptationLaw::Normalised => {
-                let p = y_v * y_v + r_v * r_v;
+                let rate = if self.norm_rate { rate_v } else { 0.0 };
+                let p = y_v * y_v + r_v * r_v + rate * rate;
                 self.env_v2 = p.max(self.norm_release * self.env_v2);
                 self.norm_num_v2 / (self.norm_rho2_v2 + self.env_v2)
             }
@@ -576,13 +670,13 @@ impl Controller for Mcs {
             // With a = 0 (the plain difference) this is exactly diff.
             let v = self.v_pole * self.v_prev + (1.0 - self.v_pole) * diff;
             self.v_prev = v;
-            [s * y_v, v]
+            [s * y_v, self.rate_time_s * v]
         };
         let r = s * r_v;
         let xm = self.model.step(r);
         self.xm_v = xm[0] / s;
-        let ye = self.ce[0] * (xm[0] - x[0]) + self.ce[1] * (xm[1] - x[1]);
-        let n = self.normaliser(y_v, r_v);
+        let ye = self.ce[0] * (xm[0] - x[0]) + self.ce[1] * (self.rate_time_s * xm[1] - x[1]);
+        let n = self.normaliser(y_v, r_v, x[1] / s);
         let beta = self.settings.beta;
         let sigma = self.derived.sigma;
         // (beta y_e n) x: with n = 1 this is bit for bit the thesis's beta y_e x.

@@ -23,6 +23,63 @@ mod basics {
         assert!((d.ce[1] - 0.01624).abs() < 5e-6, "{:?}", d.ce);
     }
 
+    /// `rate_scale = "model"` is a change of state coordinates x' = S x,
+    /// S = diag(1, T), T = t_s/4: A_m' = S A_m S^-1, B_m' = S B_m (the same
+    /// reference model), P' solves the Lyapunov equation in them, and the
+    /// rig's C_e gives the same y_e for the same error.
+    #[test]
+    fn model_rate_scale_is_a_change_of_coordinates() {
+        let base = McsSettings {
+            order: 2,
+            ts_s: 0.35,
+            ..Default::default()
+        };
+        let scaled = McsSettings {
+            rate_scale: RateScale::Model,
+            ..base.clone()
+        };
+        let (d, ds) = (base.derive(0.02).unwrap(), scaled.derive(0.02).unwrap());
+        let t = 0.35 / 4.0;
+        assert_eq!((d.rate_time_s, ds.rate_time_s), (1.0, t));
+        let want_am = [d.am[0], d.am[1] / t, d.am[2] * t, d.am[3]];
+        for (a, b) in ds.am.iter().zip(want_am) {
+            assert!((a - b).abs() < 1e-12, "{:?} vs {want_am:?}", ds.am);
+        }
+        assert!((ds.bm[1] - d.bm[1] * t).abs() < 1e-12);
+        // P' A_m' + A_m'^T P' = -Q in the scaled coordinates.
+        let (a, p) = (&ds.am, &ds.p);
+        let r = |i: usize, j: usize| {
+            (0..2)
+                .map(|k| p[i * 2 + k] * a[k * 2 + j] + a[k * 2 + i] * p[k * 2 + j])
+                .sum::<f64>()
+        };
+        assert!((r(0, 0) + 10.0).abs() < 1e-9 && (r(1, 1) + 1.0).abs() < 1e-9);
+        assert!(r(0, 1).abs() < 1e-9);
+        let rig = |s: &McsSettings| {
+            McsSettings {
+                output_weight: OutputWeight::Rig,
+                ..s.clone()
+            }
+            .derive(0.02)
+            .unwrap()
+            .ce
+        };
+        let (c, cs) = (rig(&base), rig(&scaled));
+        let (e1, e2) = (0.3, -2.0);
+        let ye = c[0] * e1 + c[1] * e2;
+        let ye_s = cs[0] * e1 + cs[1] * (t * e2);
+        assert!((ye - ye_s).abs() < 1e-12, "{ye} vs {ye_s}");
+        // Order 1 ignores it.
+        let o1 = McsSettings {
+            rate_scale: RateScale::Model,
+            ..Default::default()
+        };
+        assert_eq!(
+            o1.derive(0.02).unwrap(),
+            McsSettings::default().derive(0.02).unwrap()
+        );
+    }
+
     #[test]
     fn bad_order_and_q_are_errors() {
         assert_eq!(
