@@ -16,18 +16,29 @@ use servotest::store::{Store, sync_to_central};
 
 const ROWS: u64 = 200_000;
 
-fn sample(k: u64) -> Sample {
+/// Sample `k` of a 1 kHz sine test, every measured channel with
+/// pseudo-random noise (xorshift64, seed 1) so that the server's
+/// compression of the central chunks is not flattered by constant or
+/// smooth columns; the gains constant, as a P+I test records them.
+fn sample(k: u64, rng: &mut u64) -> Sample {
+    let mut noise = || {
+        *rng ^= *rng << 13;
+        *rng ^= *rng >> 7;
+        *rng ^= *rng << 17;
+        (*rng >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
     let t = k as f64 * 1e-3;
+    let demand_v = (t * 6.0).sin();
     Sample {
         tick: k,
         t_s: t,
-        demand_v: (t * 6.0).sin(),
-        model_v: 0.89,
-        load_v: 0.5 + 1e-6 * k as f64,
-        load_kn: 2.5,
-        stroke_mm: 0.01 * t,
-        strain: 1e-6 * k as f64,
-        command_v: -0.3,
+        demand_v,
+        model_v: 0.9 * demand_v + 1e-3 * noise(),
+        load_v: demand_v + 2e-3 * noise(),
+        load_kn: 25.0 * demand_v + 0.05 * noise(),
+        stroke_mm: 0.1 * demand_v + 1e-4 * noise(),
+        strain: 1e-3 * demand_v + 1e-7 * noise(),
+        command_v: 0.3 * demand_v + 1e-3 * noise(),
         gain_k1: 1.0,
         gain_k2: 0.0,
         gain_kr: 0.5,
@@ -65,7 +76,8 @@ fn bench(c: &mut Criterion) {
         rig_json: serde_json::json!({}),
     };
     let id = store.create_test(&h, "bench", "0", "x").unwrap();
-    let rows: Vec<Sample> = (0..ROWS).map(sample).collect();
+    let mut rng = 1u64;
+    let rows: Vec<Sample> = (0..ROWS).map(|k| sample(k, &mut rng)).collect();
     for chunk in rows.chunks(10_000) {
         store.insert_samples(id, chunk).unwrap();
     }

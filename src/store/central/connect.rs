@@ -15,6 +15,7 @@ use super::CentralError;
 const MIGRATIONS: &[&str] = &[
     include_str!("../../../db/postgres/0001_central.sql"),
     include_str!("../../../db/postgres/0002_calibrations_fast_samples.sql"),
+    include_str!("../../../db/postgres/0003_sample_chunks.sql"),
 ];
 
 /// The central schema version this build creates and understands.

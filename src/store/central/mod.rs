@@ -12,6 +12,8 @@
 //! * `push`: [`sync`], one transaction per test (samples by binary COPY),
 //!   idempotent and resumable because a test is keyed by its UUID and
 //!   arrives whole or not at all;
+//! * `chunks`: the samples' central layout (1024 rows to a row of arrays,
+//!   migration 0003, behind the view `samples`), written and read back;
 //! * `read`: [`Central`], `results`, `show`, `export` and `sql` on the
 //!   central store, across frames or for one.
 //!
@@ -20,6 +22,7 @@
 //! and uuid were already in the build through rerun, so no system OpenSSL
 //! is needed.
 
+mod chunks;
 mod connect;
 mod push;
 mod read;

@@ -9,10 +9,10 @@
 //! transaction that the server rolls back when the connection drops, so a
 //! reader sees a test whole or not at all, and the next sync sends it.
 //!
-//! Speed: every table of a new test, its samples first, goes by binary
-//! `COPY`, streamed from one prepared SQLite statement and encoded into
-//! one reused buffer (see [`copy_in`]: no per-row allocation or string
-//! formatting). The frame's calibration records go first, in a
+//! Speed: every table of a new test, its samples first (in chunks of
+//! 1024 rows, `chunks`), goes by binary `COPY`, streamed from one
+//! prepared SQLite statement and encoded into one reused buffer (see
+//! [`copy_in`]: no per-row allocation or string formatting). The frame's calibration records go first, in a
 //! transaction of their own.
 
 use postgres::types::ToSql;
@@ -21,6 +21,7 @@ use rusqlite::types::ValueRef;
 use serde::Serialize;
 
 use super::CentralError;
+use super::chunks::{COPY_HEADER, FLUSH_BYTES, copy_samples, field};
 use super::connect::{connect, migrate, redact_url};
 use crate::store::{Store, StoreError, TEST_COLUMNS};
 
@@ -70,28 +71,6 @@ struct Table {
 }
 
 use Kind::{Int, Real, Text};
-
-/// The samples, copied first (columns as `store::CSV_HEADER`).
-const SAMPLES: Table = Table {
-    central: "samples",
-    columns: &[
-        ("tick", Int),
-        ("t_s", Real),
-        ("demand_v", Real),
-        ("model_v", Real),
-        ("load_v", Real),
-        ("load_kn", Real),
-        ("stroke_mm", Real),
-        ("strain", Real),
-        ("command_v", Real),
-        ("gain_k1", Real),
-        ("gain_k2", Real),
-        ("gain_kr", Real),
-    ],
-    local_sql: "SELECT tick, t_s, demand_v, model_v, load_v, load_kn, stroke_mm, strain, \
-                command_v, gain_k1, gain_k2, gain_kr FROM samples WHERE test_id = ?1 ORDER BY tick",
-    late: false,
-};
 
 const TABLES: &[Table] = &[
     Table {
@@ -500,25 +479,12 @@ fn push_test(
     {
         return Ok(None);
     }
-    let samples = copy_in(store, &mut tx, t, &SAMPLES)?;
+    let samples = copy_samples(store, &mut tx, t.id, &t.uuid)?;
     for table in TABLES {
         copy_in(store, &mut tx, t, table)?;
     }
     tx.commit().map_err(stmt_err("commit test"))?;
     Ok(Some(samples))
-}
-
-/// The signature, flags (none) and header-extension length (0) that open
-/// a binary COPY stream (PostgreSQL manual, COPY, "Binary Format").
-const COPY_HEADER: &[u8; 19] = b"PGCOPY\n\xff\r\n\0\0\0\0\0\0\0\0\0";
-
-/// Bytes encoded before they go to the connection (about 400 sample rows).
-const FLUSH_BYTES: usize = 64 * 1024;
-
-/// One field of a binary COPY row: its length (i32, network order), then its bytes.
-fn field(buf: &mut Vec<u8>, bytes: &[u8]) {
-    buf.extend_from_slice(&(bytes.len() as i32).to_be_bytes());
-    buf.extend_from_slice(bytes);
 }
 
 /// The rows of `table` for `t` by binary COPY in `tx`, streamed from the
@@ -649,12 +615,9 @@ fn push_late(
 
 #[cfg(test)]
 mod tests {
-    use super::*;
-
     #[test]
     fn samples_are_copied_under_the_export_header() {
-        let names: Vec<&str> = SAMPLES.columns.iter().map(|c| c.0).collect();
-        assert_eq!(names, crate::store::CSV_HEADER);
-        assert!(SAMPLES.local_sql.contains(&names.join(", ")));
+        let names = crate::store::CSV_HEADER.join(", ");
+        assert!(super::super::chunks::LOCAL_SAMPLES_SQL.contains(&names));
     }
 }

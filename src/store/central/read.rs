@@ -6,8 +6,9 @@ use postgres::{Client, Row, SimpleQueryMessage};
 use uuid::Uuid;
 
 use super::CentralError;
+use super::chunks::for_each_sample;
 use super::connect::{check_version, connect, redact_url};
-use crate::record::{Event, ResultValue, Sample, Status};
+use crate::record::{Event, ResultValue, Status};
 use crate::store::{
     Calibration, Correction, DecimationRange, InForce, QueryTable, RawTest, SampleSpan, StoredTest,
     TEST_COLUMNS, TestFilter, TestSummary,
@@ -240,13 +241,18 @@ impl Central {
         Ok(t)
     }
 
+    /// The samples kept and their first and last tick and time, from the
+    /// chunks (migration 0003) without unnesting them.
     fn sample_span(&mut self, uuid: Uuid) -> Result<SampleSpan, CentralError> {
         let r = self.query(
             "count samples",
-            "SELECT count(*), min(tick), max(tick), \
-             (SELECT t_s FROM samples WHERE test_uuid = $1 ORDER BY tick LIMIT 1), \
-             (SELECT t_s FROM samples WHERE test_uuid = $1 ORDER BY tick DESC LIMIT 1) \
-             FROM samples WHERE test_uuid = $1",
+            "SELECT coalesce(sum(cardinality(tick)), 0)::bigint, min(first_tick), \
+             (SELECT tick[cardinality(tick)] FROM sample_chunks WHERE test_uuid = $1 \
+              ORDER BY first_tick DESC LIMIT 1), \
+             (SELECT t_s[1] FROM sample_chunks WHERE test_uuid = $1 ORDER BY first_tick LIMIT 1), \
+             (SELECT t_s[cardinality(t_s)] FROM sample_chunks WHERE test_uuid = $1 \
+              ORDER BY first_tick DESC LIMIT 1) \
+             FROM sample_chunks WHERE test_uuid = $1",
             &[&uuid],
         )?;
         let r = &r[0];
@@ -317,10 +323,6 @@ impl Central {
         uuid: Uuid,
         writer: impl std::io::Write,
     ) -> Result<u64, CentralError> {
-        let sql = format!(
-            "SELECT {} FROM samples WHERE test_uuid = $1 ORDER BY tick",
-            crate::store::CSV_HEADER.join(", ")
-        );
         let url = self.url.clone();
         let err = move |source| CentralError::Sql {
             url: url.clone(),
@@ -331,29 +333,13 @@ impl Central {
         w.write_record(crate::store::CSV_HEADER)
             .map_err(|e| CentralError::Local(e.into()))?;
         let mut fields: [String; 12] = Default::default();
-        let mut n = 0u64;
-        let params: [&(dyn postgres::types::ToSql + Sync); 1] = [&uuid];
-        let mut rows = self.client.query_raw(&sql, params).map_err(&err)?;
-        use postgres::fallible_iterator::FallibleIterator;
-        while let Some(r) = rows.next().map_err(&err)? {
-            let v = |i: usize| nan(r.get(i));
-            let s = Sample {
-                tick: r.get::<_, i64>(0) as u64,
-                t_s: v(1),
-                demand_v: v(2),
-                model_v: v(3),
-                load_v: v(4),
-                load_kn: v(5),
-                stroke_mm: v(6),
-                strain: v(7),
-                command_v: v(8),
-                gain_k1: v(9),
-                gain_k2: v(10),
-                gain_kr: v(11),
-            };
-            crate::store::samples::write_csv_sample(&mut w, &mut fields, &s)?;
-            n += 1;
-        }
+        let n = for_each_sample(&mut self.client, uuid, err, |s| {
+            Ok(crate::store::samples::write_csv_sample(
+                &mut w,
+                &mut fields,
+                s,
+            )?)
+        })?;
         w.flush()
             .map_err(|e| CentralError::Local(csv::Error::from(e).into()))?;
         Ok(n)
