@@ -122,6 +122,9 @@ enum Command {
         /// Print CSV instead of a table.
         #[arg(long)]
         csv: bool,
+        /// On the central store: the query sees only this frame's rows.
+        #[arg(long)]
+        frame: Option<String>,
     },
 }
 
@@ -260,7 +263,7 @@ where
         },
         Command::Show { id, frame, json } => query::show(id, &db(), frame.as_deref(), json),
         Command::Export { id, csv, frame } => query::export(id, &db(), frame.as_deref(), &csv),
-        Command::Sql { query, csv } => query::sql(&query, &db(), csv),
+        Command::Sql { query, csv, frame } => query::sql(&query, &db(), frame.as_deref(), csv),
     };
     match res {
         Ok(()) => EXIT_OK,

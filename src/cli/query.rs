@@ -557,11 +557,21 @@ fn local_sql(query: &str, db: &Path) -> Result<QueryTable> {
     Ok(store.query_readonly(query)?)
 }
 
-/// `sql`: read-only query, as an aligned table or CSV.
-pub fn sql(query: &str, db: &Path, as_csv: bool) -> Result<()> {
-    let t = match central_url(db) {
-        Some(url) => Central::open(url)?.query_readonly(query)?,
-        None => local_sql(query, db)?,
+/// `sql`: read-only query, as an aligned table or CSV (`frame`: on the
+/// central store, only that frame's rows are seen).
+pub fn sql(query: &str, db: &Path, frame: Option<&str>, as_csv: bool) -> Result<()> {
+    let t = match (central_url(db), frame) {
+        (Some(url), _) => Central::open(url)?.query_readonly(query, frame)?,
+        (None, Some(_)) => {
+            return Err(super::UsageError(format!(
+                "--frame filters `sql` on the central store (--db postgresql://...); on the \
+                 frame's file {} select the frame in the query (the frame of a test is \
+                 test_identity.frame)",
+                db.display()
+            ))
+            .into());
+        }
+        (None, None) => local_sql(query, db)?,
     };
     if as_csv {
         let mut w = csv::Writer::from_writer(std::io::stdout());

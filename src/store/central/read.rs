@@ -14,6 +14,24 @@ use crate::store::{
     TEST_COLUMNS, TestFilter, TestSummary,
 };
 
+/// The statements that shadow, for the frame `$1`, each table and view of
+/// the central schema with a `frame` column (its rows of that frame) or a
+/// `test_uuid` column (the rows of that frame's tests) by a temporary view
+/// of the same name. The views name the real relations by their schema.
+const FRAME_VIEWS_SQL: &str = "\
+    SELECT format('CREATE TEMPORARY VIEW %I AS SELECT * FROM %I.%I WHERE %s', \
+                  c.relname, n.nspname, c.relname, \
+                  CASE WHEN EXISTS (SELECT 1 FROM pg_attribute a WHERE a.attrelid = c.oid \
+                                    AND a.attname = 'frame' AND NOT a.attisdropped) \
+                       THEN format('frame = %L', $1::text) \
+                       ELSE format('test_uuid IN (SELECT uuid FROM %I.tests WHERE frame = %L)', \
+                                   n.nspname, $1::text) END) \
+    FROM pg_class c JOIN pg_namespace n ON n.oid = c.relnamespace \
+    WHERE n.nspname = current_schema() AND c.relkind IN ('r', 'v', 'm', 'p') \
+      AND EXISTS (SELECT 1 FROM pg_attribute a WHERE a.attrelid = c.oid \
+                  AND a.attname IN ('frame', 'test_uuid') AND NOT a.attisdropped) \
+    ORDER BY c.relname";
+
 /// A connection to the central store for reading.
 pub struct Central {
     client: Client,
@@ -349,7 +367,19 @@ impl Central {
     /// after): the statement is first parsed alone, so a string of several
     /// statements (`...; COMMIT; DELETE ...`) is refused. Values come back
     /// as PostgreSQL's text form; NULL as ''.
-    pub fn query_readonly(&mut self, sql: &str) -> Result<QueryTable, CentralError> {
+    ///
+    /// With `frame`, the statement sees that frame's rows only: before the
+    /// transaction turns read-only, every table and view of the central
+    /// schema with a `frame` or `test_uuid` column is shadowed by a
+    /// temporary view of the same name holding that frame's rows
+    /// ([`FRAME_VIEWS_SQL`]; the session's temporary schema is searched
+    /// first). The views go with the rollback. A filter, not a barrier:
+    /// a schema-qualified name (`public.tests`) still reads every frame.
+    pub fn query_readonly(
+        &mut self,
+        sql: &str,
+        frame: Option<&str>,
+    ) -> Result<QueryTable, CentralError> {
         let url = self.url.clone();
         let err = move |op| {
             let url = url.clone();
@@ -361,10 +391,22 @@ impl Central {
         };
         let mut tx = self
             .client
-            .build_transaction()
-            .read_only(true)
-            .start()
-            .map_err(err("begin read-only transaction"))?;
+            .transaction()
+            .map_err(err("begin transaction"))?;
+        if let Some(frame) = frame {
+            let views: Vec<String> = tx
+                .query(FRAME_VIEWS_SQL, &[&frame])
+                .map_err(err("list tables for --frame"))?
+                .iter()
+                .map(|r| r.get(0))
+                .collect();
+            for v in views {
+                tx.batch_execute(&v)
+                    .map_err(err("create the temporary view of --frame"))?;
+            }
+        }
+        tx.batch_execute("SET TRANSACTION READ ONLY")
+            .map_err(err("make the transaction read-only"))?;
         // One statement only: the extended protocol refuses several.
         tx.prepare(sql).map_err(err("prepare query"))?;
         let mut table = QueryTable {
