@@ -2,7 +2,7 @@
 //! two frames into one store, idempotent and resumable sync (SIGKILL at
 //! random points), a server that is down, secrets that never show, a
 //! newer central schema refused, read-only `sql` and its `--frame`
-//! (`central/sql.rs`).
+//! (`central/sql.rs`), TLS as libpq's sslmode (`central/tls.rs`).
 //!
 //! The server is `SERVOTEST_TEST_PG_URL` (a superuser's URL; `.ci/run`
 //! starts a private cluster with `scripts/pg-test-cluster` and exports
@@ -17,6 +17,7 @@ use rand::{Rng, SeedableRng};
 use crate::common;
 
 mod sql;
+mod tls;
 
 /// The server's URL, or `None` (with a notice) outside CI.
 fn server() -> Option<String> {

@@ -3,13 +3,13 @@
 //! where the server offers it, and the central migrations with the refusal
 //! of a newer schema.
 
-use std::sync::Arc;
 use std::time::Duration;
 
-use postgres::config::{Host, SslMode};
-use postgres::{Client, Config};
+use postgres::config::{Host, SslMode as PgSslMode};
+use postgres::{Client, Config, NoTls};
 
 use super::CentralError;
+use super::tls::{SslMode, TlsSettings};
 
 /// The central migrations, in order: entry `i` brings the schema to version `i + 1`.
 const MIGRATIONS: &[&str] = &[
@@ -114,37 +114,19 @@ fn pgpass_lookup(text: &str, want: [&str; 4]) -> Option<String> {
     None
 }
 
-/// The rustls connector: the system's root certificates, the ring provider.
-fn tls() -> Result<tokio_postgres_rustls::MakeRustlsConnect, CentralError> {
-    let mut roots = rustls::RootCertStore::empty();
-    for cert in rustls_native_certs::load_native_certs().certs {
-        let _ = roots.add(cert);
-    }
-    // ring: the provider this crate enables itself (aws-lc-rs is in the
-    // build only through rerun's features). rustls 0.23.48 deprecates it for
-    // lacking post-quantum key exchange, which a lab network's PostgreSQL
-    // connection does not need yet.
-    #[allow(deprecated)]
-    let provider = Arc::new(rustls::crypto::ring::default_provider());
-    let config = rustls::ClientConfig::builder_with_provider(provider)
-        .with_safe_default_protocol_versions()
-        .map_err(|e| CentralError::Tls(e.to_string()))?
-        .with_root_certificates(roots)
-        .with_no_client_auth();
-    Ok(tokio_postgres_rustls::MakeRustlsConnect::new(config))
-}
-
-/// Opens a connection to `url` (`postgresql://user[:password]@host[:port]/db[?sslmode=...]`).
-/// TLS: `sslmode=prefer` (the default) uses it when the server offers it,
-/// `require` insists, `disable` never asks.
+/// Opens a connection to `url`
+/// (`postgresql://user[:password]@host[:port]/db[?sslmode=...&sslrootcert=...]`),
+/// TLS as libpq's `sslmode` (see `tls`: `prefer` by default).
 pub fn connect(url: &str) -> Result<Client, CentralError> {
     let shown = redact_url(url);
-    let mut cfg: Config = url
+    let bad_url = |reason: String| CentralError::Url {
+        url: shown.clone(),
+        reason,
+    };
+    let (rest, tls) = TlsSettings::take_from_url(url).map_err(bad_url)?;
+    let mut cfg: Config = rest
         .parse()
-        .map_err(|e: postgres::Error| CentralError::Url {
-            url: shown.clone(),
-            reason: e.to_string(),
-        })?;
+        .map_err(|e: postgres::Error| bad_url(e.to_string()))?;
     if cfg.get_password().is_none()
         && let Some(p) = password_from_environment(&cfg)
     {
@@ -154,12 +136,27 @@ pub fn connect(url: &str) -> Result<Client, CentralError> {
         cfg.application_name("servotest");
     }
     cfg.connect_timeout(CONNECT_TIMEOUT);
-    let client = if cfg.get_ssl_mode() == SslMode::Disable {
-        cfg.connect(postgres::NoTls)
-    } else {
-        cfg.connect(tls()?)
+    let failed = |source| CentralError::Connect {
+        url: shown.clone(),
+        source,
     };
-    client.map_err(|source| CentralError::Connect { url: shown, source })
+    match tls.mode {
+        SslMode::Disable => cfg.ssl_mode(PgSslMode::Disable).connect(NoTls),
+        SslMode::Allow => {
+            // Plain first; TLS only when the server itself refuses it.
+            match cfg.ssl_mode(PgSslMode::Disable).connect(NoTls) {
+                Err(e) if e.as_db_error().is_some() => {
+                    cfg.ssl_mode(PgSslMode::Require).connect(tls.connector()?)
+                }
+                r => r,
+            }
+        }
+        SslMode::Prefer => cfg.ssl_mode(PgSslMode::Prefer).connect(tls.connector()?),
+        SslMode::Require | SslMode::VerifyCa | SslMode::VerifyFull => {
+            cfg.ssl_mode(PgSslMode::Require).connect(tls.connector()?)
+        }
+    }
+    .map_err(failed)
 }
 
 /// The central schema version found (0: none yet).

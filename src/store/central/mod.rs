@@ -6,9 +6,10 @@
 //! it:
 //!
 //! * `connect`: the URL (its password never shown: [`redact_url`]),
-//!   passwords from the URL, `PGPASSWORD` or `~/.pgpass`, TLS through rustls
-//!   where the server offers it, the numbered migrations of
-//!   `db/postgres/` and the refusal of a newer central schema;
+//!   passwords from the URL, `PGPASSWORD` or `~/.pgpass`, the numbered
+//!   migrations of `db/postgres/` and the refusal of a newer central schema;
+//! * `tls`: libpq's `sslmode` (disable ... verify-full) and `sslrootcert`
+//!   through rustls;
 //! * `push`: [`sync`], one transaction per test (samples by binary COPY),
 //!   idempotent and resumable because a test is keyed by its UUID and
 //!   arrives whole or not at all;
@@ -26,6 +27,7 @@ mod chunks;
 mod connect;
 mod push;
 mod read;
+mod tls;
 
 pub use connect::{CENTRAL_SCHEMA_VERSION, is_central_url, redact_url};
 pub use push::{SyncReport, sync};
