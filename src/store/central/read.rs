@@ -6,12 +6,31 @@ use postgres::{Client, Row, SimpleQueryMessage};
 use uuid::Uuid;
 
 use super::CentralError;
+use super::chunks::for_each_sample;
 use super::connect::{check_version, connect, redact_url};
-use crate::record::{Event, ResultValue, Sample, Status};
+use crate::record::{Event, ResultValue, Status};
 use crate::store::{
     Calibration, Correction, DecimationRange, InForce, QueryTable, RawTest, SampleSpan, StoredTest,
     TEST_COLUMNS, TestFilter, TestSummary,
 };
+
+/// The statements that shadow, for the frame `$1`, each table and view of
+/// the central schema with a `frame` column (its rows of that frame) or a
+/// `test_uuid` column (the rows of that frame's tests) by a temporary view
+/// of the same name. The views name the real relations by their schema.
+const FRAME_VIEWS_SQL: &str = "\
+    SELECT format('CREATE TEMPORARY VIEW %I AS SELECT * FROM %I.%I WHERE %s', \
+                  c.relname, n.nspname, c.relname, \
+                  CASE WHEN EXISTS (SELECT 1 FROM pg_attribute a WHERE a.attrelid = c.oid \
+                                    AND a.attname = 'frame' AND NOT a.attisdropped) \
+                       THEN format('frame = %L', $1::text) \
+                       ELSE format('test_uuid IN (SELECT uuid FROM %I.tests WHERE frame = %L)', \
+                                   n.nspname, $1::text) END) \
+    FROM pg_class c JOIN pg_namespace n ON n.oid = c.relnamespace \
+    WHERE n.nspname = current_schema() AND c.relkind IN ('r', 'v', 'm', 'p') \
+      AND EXISTS (SELECT 1 FROM pg_attribute a WHERE a.attrelid = c.oid \
+                  AND a.attname IN ('frame', 'test_uuid') AND NOT a.attisdropped) \
+    ORDER BY c.relname";
 
 /// A connection to the central store for reading.
 pub struct Central {
@@ -240,13 +259,18 @@ impl Central {
         Ok(t)
     }
 
+    /// The samples kept and their first and last tick and time, from the
+    /// chunks (migration 0003) without unnesting them.
     fn sample_span(&mut self, uuid: Uuid) -> Result<SampleSpan, CentralError> {
         let r = self.query(
             "count samples",
-            "SELECT count(*), min(tick), max(tick), \
-             (SELECT t_s FROM samples WHERE test_uuid = $1 ORDER BY tick LIMIT 1), \
-             (SELECT t_s FROM samples WHERE test_uuid = $1 ORDER BY tick DESC LIMIT 1) \
-             FROM samples WHERE test_uuid = $1",
+            "SELECT coalesce(sum(cardinality(tick)), 0)::bigint, min(first_tick), \
+             (SELECT tick[cardinality(tick)] FROM sample_chunks WHERE test_uuid = $1 \
+              ORDER BY first_tick DESC LIMIT 1), \
+             (SELECT t_s[1] FROM sample_chunks WHERE test_uuid = $1 ORDER BY first_tick LIMIT 1), \
+             (SELECT t_s[cardinality(t_s)] FROM sample_chunks WHERE test_uuid = $1 \
+              ORDER BY first_tick DESC LIMIT 1) \
+             FROM sample_chunks WHERE test_uuid = $1",
             &[&uuid],
         )?;
         let r = &r[0];
@@ -317,10 +341,6 @@ impl Central {
         uuid: Uuid,
         writer: impl std::io::Write,
     ) -> Result<u64, CentralError> {
-        let sql = format!(
-            "SELECT {} FROM samples WHERE test_uuid = $1 ORDER BY tick",
-            crate::store::CSV_HEADER.join(", ")
-        );
         let url = self.url.clone();
         let err = move |source| CentralError::Sql {
             url: url.clone(),
@@ -331,29 +351,13 @@ impl Central {
         w.write_record(crate::store::CSV_HEADER)
             .map_err(|e| CentralError::Local(e.into()))?;
         let mut fields: [String; 12] = Default::default();
-        let mut n = 0u64;
-        let params: [&(dyn postgres::types::ToSql + Sync); 1] = [&uuid];
-        let mut rows = self.client.query_raw(&sql, params).map_err(&err)?;
-        use postgres::fallible_iterator::FallibleIterator;
-        while let Some(r) = rows.next().map_err(&err)? {
-            let v = |i: usize| nan(r.get(i));
-            let s = Sample {
-                tick: r.get::<_, i64>(0) as u64,
-                t_s: v(1),
-                demand_v: v(2),
-                model_v: v(3),
-                load_v: v(4),
-                load_kn: v(5),
-                stroke_mm: v(6),
-                strain: v(7),
-                command_v: v(8),
-                gain_k1: v(9),
-                gain_k2: v(10),
-                gain_kr: v(11),
-            };
-            crate::store::samples::write_csv_sample(&mut w, &mut fields, &s)?;
-            n += 1;
-        }
+        let n = for_each_sample(&mut self.client, uuid, err, |s| {
+            Ok(crate::store::samples::write_csv_sample(
+                &mut w,
+                &mut fields,
+                s,
+            )?)
+        })?;
         w.flush()
             .map_err(|e| CentralError::Local(csv::Error::from(e).into()))?;
         Ok(n)
@@ -363,7 +367,19 @@ impl Central {
     /// after): the statement is first parsed alone, so a string of several
     /// statements (`...; COMMIT; DELETE ...`) is refused. Values come back
     /// as PostgreSQL's text form; NULL as ''.
-    pub fn query_readonly(&mut self, sql: &str) -> Result<QueryTable, CentralError> {
+    ///
+    /// With `frame`, the statement sees that frame's rows only: before the
+    /// transaction turns read-only, every table and view of the central
+    /// schema with a `frame` or `test_uuid` column is shadowed by a
+    /// temporary view of the same name holding that frame's rows
+    /// ([`FRAME_VIEWS_SQL`]; the session's temporary schema is searched
+    /// first). The views go with the rollback. A filter, not a barrier:
+    /// a schema-qualified name (`public.tests`) still reads every frame.
+    pub fn query_readonly(
+        &mut self,
+        sql: &str,
+        frame: Option<&str>,
+    ) -> Result<QueryTable, CentralError> {
         let url = self.url.clone();
         let err = move |op| {
             let url = url.clone();
@@ -375,10 +391,22 @@ impl Central {
         };
         let mut tx = self
             .client
-            .build_transaction()
-            .read_only(true)
-            .start()
-            .map_err(err("begin read-only transaction"))?;
+            .transaction()
+            .map_err(err("begin transaction"))?;
+        if let Some(frame) = frame {
+            let views: Vec<String> = tx
+                .query(FRAME_VIEWS_SQL, &[&frame])
+                .map_err(err("list tables for --frame"))?
+                .iter()
+                .map(|r| r.get(0))
+                .collect();
+            for v in views {
+                tx.batch_execute(&v)
+                    .map_err(err("create the temporary view of --frame"))?;
+            }
+        }
+        tx.batch_execute("SET TRANSACTION READ ONLY")
+            .map_err(err("make the transaction read-only"))?;
         // One statement only: the extended protocol refuses several.
         tx.prepare(sql).map_err(err("prepare query"))?;
         let mut table = QueryTable {
