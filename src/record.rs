@@ -149,11 +149,13 @@ pub enum EventKind {
     Amplitude,
     /// A check of the test's own validity (the specimen check) failed.
     Check,
+    /// The stable cycle of a cyclic test was found (`exec::stable`).
+    Stable,
 }
 
 impl EventKind {
     /// Every kind, in declaration order.
-    pub const ALL: [EventKind; 9] = [
+    pub const ALL: [EventKind; 10] = [
         EventKind::Setup,
         EventKind::Segment,
         EventKind::Mode,
@@ -163,6 +165,7 @@ impl EventKind {
         EventKind::Interrupt,
         EventKind::Amplitude,
         EventKind::Check,
+        EventKind::Stable,
     ];
 
     /// The word stored in the database and printed.
@@ -177,6 +180,7 @@ impl EventKind {
             EventKind::Interrupt => "interrupt",
             EventKind::Amplitude => "amplitude",
             EventKind::Check => "check",
+            EventKind::Stable => "stable",
         }
     }
 

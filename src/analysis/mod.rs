@@ -4,8 +4,9 @@
 //! stiffness, modulus, tensile and fatigue results of a recorded test
 //! (`record`), the verdict's own checks (`verdict`), foreign CSV curves
 //! (`import`) and whether they are in loading order (`order`), and
-//! rainflow cycle counting (`rainflow`, ASTM E1049-85); how results are
-//! shown to a technician (`present`).
+//! rainflow cycle counting (`rainflow`, ASTM E1049-85), the Basquin fit of
+//! an S-N series (`sn`, ASTM E739); how results are shown to a technician
+//! (`present`).
 
 mod campaign;
 mod import;
@@ -14,6 +15,7 @@ mod order;
 mod present;
 mod rainflow;
 mod record;
+mod sn;
 mod tensile;
 mod tracking;
 mod verdict;
@@ -29,6 +31,7 @@ pub use order::check_loading_order;
 pub use present::{ResultGroup, ShownResult, present_results};
 pub use rainflow::{HistoryError, RainflowCycle, bin_cycles, rainflow, read_column, reversals};
 pub use record::{ELASTIC_WINDOW_FRACTION, analyze_record};
+pub use sn::{BasquinFit, SnPoint, fit_basquin, sn_point, t975};
 pub use tensile::{AnalysisError, ModulusFit, TensileOptions, TensileResults, analyze_tensile};
 pub(crate) use tracking::ReversalCounter;
 pub use tracking::TrackingStats;

@@ -62,6 +62,8 @@ const LIFE: &[&str] = &[
     "cycles_counted_peak_valley",
     "stable_cycle",
     "stable_cycle_amplitude_kn",
+    "stable_found_cycle",
+    "stable_found_amplitude_kn",
     "max_abs_amplitude_error_kn",
     "peak_error_last_cycle_kn",
 ];
@@ -82,6 +84,7 @@ const STIFFNESS: &[&str] = &[
     "specimen_check_stiffness_n_per_mm",
     "cycle_stiffness_reference_n_per_mm",
     "cycle_stiffness_last_n_per_mm",
+    "stable_found_stiffness_n_per_mm",
     "machine_stiffness_n_per_mm",
     "machine_stiffness_se_n_per_mm",
 ];
@@ -190,7 +193,12 @@ fn shown(r: &ResultValue) -> ShownResult {
     } else if dimensionless && (n.starts_with("cycles") || n.contains("_cycle")) {
         (
             r.value,
-            if n == "stable_cycle" { "" } else { "cycles" }.to_string(),
+            if n == "stable_cycle" || n == "stable_found_cycle" {
+                ""
+            } else {
+                "cycles"
+            }
+            .to_string(),
         )
     } else if dimensionless || r.unit == "flag" {
         (r.value, String::new())

@@ -1,4 +1,4 @@
-//! `servotest campaign FILE [--db PATH] [--json] [--jobs N] [--sync-to URL]`:
+//! `servotest campaign FILE [--db PATH] [--json] [--jobs N] [--sync-to URL] [--figures DIR]`:
 //! runs every test of a campaign into the database (copying each to the
 //! central store as it ends, with `--sync-to`) and prints the per-test
 //! table and the MCS/P+I comparison.
@@ -41,6 +41,9 @@ pub struct CampaignArgs {
     /// one warning, and the next sync catches up.
     #[arg(long, value_name = "URL")]
     pub sync_to: Option<String>,
+    /// An S-N campaign: draw its S-N diagram into DIR (NAME-sn.png, .svg).
+    #[arg(long, value_name = "DIR")]
+    pub figures: Option<PathBuf>,
 }
 
 fn fmt(v: f64, prec: usize) -> String {
@@ -73,6 +76,12 @@ pub fn campaign(a: CampaignArgs) -> Result<bool> {
     for note in servotest::tune::prepare_campaign(&mut tests, &db, &AtomicBool::new(false))? {
         errln!("servotest: campaign {}: {note}", c.name);
     }
+    if let (Some(dir), Some(_)) = (&a.figures, &c.sn) {
+        for e in ["png", "svg"] {
+            let f = dir.join(format!("{}-sn.{e}", c.name));
+            servotest::output::refuse_clash("--figures", &f, Some(&db), &[path.as_ref()])?;
+        }
+    }
     let jobs = a
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
@@ -85,6 +94,17 @@ pub fn campaign(a: CampaignArgs) -> Result<bool> {
         s.finish();
     }
     recorded?;
+    if c.sn.is_some() {
+        super::sn::print_sn(
+            &c.name,
+            &tests,
+            &runs,
+            json_rows,
+            a.json,
+            a.figures.as_deref(),
+        )?;
+        return Ok(failed == 0);
+    }
     let (pairs, summary) = compare_campaign(&entries);
     if a.json {
         print_json(&mut json_rows, &pairs, &summary, &c.name)?;

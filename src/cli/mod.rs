@@ -15,6 +15,7 @@ mod query;
 mod rainflow;
 mod reduce;
 mod run;
+mod sn;
 mod sync;
 mod verify;
 

@@ -59,6 +59,10 @@ pub fn specimens(json: bool) -> Result<()> {
                 let mut v = serde_json::to_value(s).unwrap_or_default();
                 v["area_mm2"] = serde_json::json!(s.area_mm2());
                 v["stiffness_n_per_mm"] = serde_json::json!(s.stiffness_n_per_mm());
+                // The specimen model's Basquin constants under the names an
+                // S-N campaign's fit reports (`campaign --json`, row `sn`).
+                v["basquin_b"] = serde_json::json!(s.fatigue_strength_exponent);
+                v["basquin_sf_mpa"] = serde_json::json!(s.fatigue_strength_coefficient_mpa);
                 v["origin"] = serde_json::json!(origin.as_str());
                 v
             })

@@ -12,6 +12,9 @@ pub(super) enum Cause {
     Fracture,
     Interrupt,
     Check,
+    /// A failure criterion (stiffness or load-amplitude drop) with
+    /// `end.on_failure = "unload"`.
+    Failure,
 }
 
 impl Cause {
@@ -22,6 +25,7 @@ impl Cause {
             Cause::Fracture => "position hold after fracture",
             Cause::Interrupt => "controlled unload",
             Cause::Check => "unload after the failed specimen check",
+            Cause::Failure => "unload after the failure criterion",
         }
     }
 }

@@ -126,6 +126,12 @@ impl AmplitudeLoop {
         self.target_mean_kn - self.target_amp_kn
     }
 
+    /// Whether the ramp is over: converged, given up or frozen (the stable
+    /// cycle is sought only after it, `exec::stable`).
+    pub(super) fn ramped(&self) -> bool {
+        self.converged_at.is_some() || self.state != State::Adjusting
+    }
+
     /// A cycle `row` closed at tick `k`, `t_s`; `reference_n_per_mm` is the
     /// stiffness reference of the stiffness-drop end (0 while unknown).
     pub(super) fn on_cycle(

@@ -97,16 +97,73 @@ pub struct CampaignTest {
     /// A P+I test whose specimen is identified and tuned before the
     /// campaign runs (`tuning = "identify"`, `tune::prepare_campaign`).
     pub identify_first: bool,
+    /// The stress amplitude of a test of an S-N series (`[sn]`), MPa.
+    pub sn_amplitude_mpa: Option<f64>,
+}
+
+/// The request of one campaign test.
+#[allow(clippy::too_many_arguments)]
+fn request(
+    procedure: &str,
+    specimen: &str,
+    controller: ControllerKind,
+    rig: crate::rig::RigChoice,
+    seed: u64,
+    sets: Vec<String>,
+    specimen_sets: Vec<String>,
+    db: &Path,
+    definitions: &crate::locate::Roots,
+) -> TestRequest {
+    TestRequest {
+        procedure: procedure.to_string(),
+        specimen: specimen.to_string(),
+        controller,
+        rig,
+        seed,
+        sets,
+        specimen_sets,
+        realtime: false,
+        db: db.to_path_buf(),
+        definitions: definitions.clone(),
+        live: None,
+        tuning: None,
+        operator: super::session::default_operator(),
+        frame: None,
+    }
 }
 
 /// Expands `campaign`'s runs into tests, in file order: run, then
-/// specimen, then controller.
+/// specimen, then controller. An S-N series (`[sn]`) expands by
+/// amplitude, then specimen (seed, seed + 1, ...), labelled `sn-AMPMPa`.
 pub fn expand_campaign(
     campaign: &Campaign,
     db: &Path,
     definitions: &crate::locate::Roots,
 ) -> Vec<CampaignTest> {
     let mut out = Vec::new();
+    if let Some(sn) = &campaign.sn {
+        for &a in &sn.amplitudes_mpa {
+            for i in 0..sn.specimens_per_level {
+                out.push(CampaignTest {
+                    index: out.len(),
+                    label: format!("sn-{a}MPa"),
+                    request: request(
+                        &sn.procedure,
+                        &sn.specimen,
+                        sn.controller,
+                        campaign.rig.clone(),
+                        sn.seed + u64::from(i),
+                        sn.test_sets(a),
+                        sn.specimen_sets.clone(),
+                        db,
+                        definitions,
+                    ),
+                    identify_first: false,
+                    sn_amplitude_mpa: Some(a),
+                });
+            }
+        }
+    }
     // A run without specimens (the actuator rig) is one test per controller.
     let none = [String::new()];
     for r in &campaign.run {
@@ -118,27 +175,25 @@ pub fn expand_campaign(
         for s in specimens {
             for c in &r.controllers {
                 let pi = *c == ControllerKind::Pi;
+                let mut request = request(
+                    &r.procedure,
+                    s,
+                    *c,
+                    r.rig.clone().unwrap_or_else(|| campaign.rig.clone()),
+                    r.seed,
+                    r.sets.clone(),
+                    r.specimen_sets.clone(),
+                    db,
+                    definitions,
+                );
+                request.tuning =
+                    (pi && r.tuning == Some(CampaignTuning::Latest)).then_some(TuningRef::Latest);
                 out.push(CampaignTest {
                     identify_first: pi && r.tuning == Some(CampaignTuning::Identify),
                     index: out.len(),
                     label: r.label.clone().unwrap_or_else(|| r.procedure.clone()),
-                    request: TestRequest {
-                        procedure: r.procedure.clone(),
-                        specimen: s.clone(),
-                        controller: *c,
-                        rig: r.rig.clone().unwrap_or_else(|| campaign.rig.clone()),
-                        seed: r.seed,
-                        sets: r.sets.clone(),
-                        specimen_sets: r.specimen_sets.clone(),
-                        realtime: false,
-                        db: db.to_path_buf(),
-                        definitions: definitions.clone(),
-                        live: None,
-                        tuning: (pi && r.tuning == Some(CampaignTuning::Latest))
-                            .then_some(TuningRef::Latest),
-                        operator: super::session::default_operator(),
-                        frame: None,
-                    },
+                    request,
+                    sn_amplitude_mpa: None,
                 });
             }
         }

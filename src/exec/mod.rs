@@ -16,6 +16,7 @@ mod amplitude;
 mod campaign;
 mod check;
 mod cycles;
+mod ends;
 mod events;
 mod fracture;
 mod interrupt;
@@ -24,6 +25,7 @@ mod monitor;
 mod protect;
 mod retain;
 mod session;
+mod stable;
 mod stops;
 
 use std::sync::atomic::AtomicBool;
@@ -31,21 +33,21 @@ use std::time::{Duration, Instant};
 
 use crate::analysis::TrackingStats;
 use crate::control::{AnyController, Controller, ControllerKind};
-use crate::procedure::Trip;
-use crate::procedure::{ControlMode, Demand, FractureAction, LimitAction, Procedure, WaveShape};
+use crate::procedure::{ControlMode, Demand, LimitAction, Procedure, WaveShape};
 use crate::record::{CycleRow, Event, EventKind, ResultValue, Sample, Status, TestOutcome};
 use crate::rig::{EXTENSOMETER_MM_PER_V, LOAD_KN_PER_V, Reading, Rig, STROKE_MM_PER_V};
 use crate::specimen::Specimen;
 use action::{Action, ActionTiming, Cause};
 use amplitude::AmplitudeLoop;
-use check::{CheckFailure, StiffnessCheck};
+use check::StiffnessCheck;
 use cycles::CycleBook;
 use events::EventLog;
-use fracture::{FractureDetector, FractureInput};
+use fracture::FractureDetector;
 use modes::ModeLoops;
 use monitor::LimitMonitor;
 use protect::Protect;
 use retain::Retention;
+use stable::StableCycle;
 
 pub use campaign::{CampaignTest, check_campaign, expand_campaign, run_campaign};
 pub use events::MAX_EVENTS;
@@ -193,6 +195,8 @@ struct Executive<'a, 'c, R: Rig, S: SampleSink> {
     retain: Retention,
     /// Complete cycles when a failure ended the program.
     cycles_to_failure: Option<u64>,
+    /// The stable cycle and the drops from it (`exec::stable`).
+    stable: StableCycle,
 }
 
 /// Runs one test to its end and returns the outcome. Every end makes the
@@ -282,6 +286,7 @@ pub fn run_test<R: Rig, S: SampleSink>(
             proc.record.log_cycles,
         ),
         cycles_to_failure: None,
+        stable: StableCycle::new(&proc.end),
     };
     let mut k: u64 = 0;
     while let Flow::Next = ex.tick(k, stop) {
@@ -552,214 +557,6 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
         }
     }
 
-    /// The end stages of a tick, in order: the limit monitor, the fracture
-    /// detector, the stiffness-drop end. A stage that ends the program makes
-    /// sure the tick's sample is recorded (per-cycle recording keeps it too).
-    /// Returns true when the test ends at once.
-    #[allow(clippy::too_many_arguments)]
-    fn end_checks(
-        &mut self,
-        k: u64,
-        in_program: bool,
-        cycle_closed: bool,
-        mode: ControlMode,
-        r: f64,
-        m: &Measured,
-        sample: &Sample,
-        recorded: &mut bool,
-    ) -> bool {
-        let err_kn = self.loops.error_v() * LOAD_KN_PER_V;
-        let worst = self
-            .limits
-            .check(&self.proc.limits, sample, err_kn, &mut self.log);
-        if let Some(t) = worst
-            && self.limit_acts(t, k, m, sample, recorded)
-        {
-            return true;
-        }
-        let e = &self.proc.end;
-        if in_program && self.action.is_none() {
-            let input = FractureInput {
-                mode,
-                r_v: r,
-                load_kn: m.load_kn,
-                peak_load_kn: self.peak_load_kn,
-                demand_peak_v: self.demand.peak_v,
-                t_s: m.t_s,
-                interval_s: self.plan.d,
-            };
-            if let Some(msg) = self.fracture.check(e, input) {
-                self.keep(sample, recorded);
-                self.failed();
-                self.status = Status::Fractured;
-                let hold = e.on_fracture == FractureAction::PositionHold;
-                self.reason = if hold {
-                    format!(
-                        "{msg}; switched to position control and held {} s, then hydraulics off",
-                        e.fracture_hold_s
-                    )
-                } else {
-                    format!("{msg}; valve to zero, hydraulics off")
-                };
-                self.log
-                    .note(k, m.t_s, EventKind::Fracture, self.reason.clone());
-                if !hold {
-                    return true;
-                }
-                self.start_action(
-                    Cause::Fracture,
-                    LimitAction::PositionHold,
-                    k,
-                    m,
-                    e.fracture_hold_s,
-                );
-            }
-        }
-        if cycle_closed
-            && in_program
-            && self.action.is_none()
-            && let Some(msg) = fracture::stiffness_failure(
-                e,
-                &self.cycles.last,
-                self.cycles.tracker.reference_n_per_mm,
-            )
-        {
-            self.failed();
-            self.status = Status::Fractured;
-            self.reason = msg;
-            return true;
-        }
-        if in_program && self.action.is_none() {
-            let failed = if cycle_closed {
-                self.check
-                    .on_cycle(self.cycles.last.cycle)
-                    .map(|f| (f, format!("at cycle {}", self.cycles.last.cycle)))
-            } else {
-                self.check
-                    .on_ramp_tick(m.load_kn, m.strain)
-                    .map(|f| (f, format!("at {:.2} kN", m.load_kn)))
-            };
-            if let Some((f, when)) = failed {
-                self.specimen_check_failed(f, &when, k, m, sample, recorded);
-            }
-        }
-        false
-    }
-
-    /// The specimen check failed: the test ends `aborted` with the reason,
-    /// the load ramped to zero under the fixed-gain loop.
-    fn specimen_check_failed(
-        &mut self,
-        f: CheckFailure,
-        when: &str,
-        k: u64,
-        m: &Measured,
-        sample: &Sample,
-        recorded: &mut bool,
-    ) {
-        self.keep(sample, recorded);
-        let l = &self.proc.limits;
-        self.status = Status::Aborted;
-        self.reason = format!(
-            "{}; load ramped to zero at {} kN/s and held {} s, then hydraulics off",
-            f.describe(&self.specimen.name, when),
-            l.unload_rate_kn_per_s,
-            l.hold_s
-        );
-        self.log
-            .note(k, m.t_s, EventKind::Check, self.reason.clone());
-        let hold_s = l.hold_s;
-        self.start_action(Cause::Check, LimitAction::RampToZero, k, m, hold_s);
-    }
-
-    /// A failure ends the program: the ring is written out and the
-    /// complete cycles are kept as `cycles_to_failure`.
-    fn failed(&mut self) {
-        self.retain.flush(self.sink);
-        if self.plan.cyclic {
-            self.cycles_to_failure = Some(self.cycles.last.cycle);
-        }
-    }
-
-    /// Pushes the tick's sample if per-cycle recording skipped it.
-    fn keep(&mut self, sample: &Sample, recorded: &mut bool) {
-        if !*recorded {
-            self.sink.push(sample);
-            *recorded = true;
-        }
-        self.retain.flush(self.sink);
-    }
-
-    /// The most severe tripped limit `t` acts (the first action wins; an
-    /// `indicate` only notes). Returns true when the test ends at once.
-    fn limit_acts(
-        &mut self,
-        t: Trip,
-        k: u64,
-        m: &Measured,
-        sample: &Sample,
-        recorded: &mut bool,
-    ) -> bool {
-        let describe = |what: &str| {
-            format!(
-                "limit {} tripped: |{}| = {:.4} > {} at t = {:.3} s; {what}",
-                t.limit, t.limit, t.value, t.threshold, m.t_s
-            )
-        };
-        let l = &self.proc.limits;
-        match t.action {
-            LimitAction::Indicate => false,
-            LimitAction::HydraulicsOff => {
-                self.keep(sample, recorded);
-                self.status = Status::Limit;
-                self.reason = describe("valve to zero, hydraulics off");
-                true
-            }
-            kind if self.action.is_none() => {
-                self.keep(sample, recorded);
-                self.status = Status::Limit;
-                self.reason = describe(&match kind {
-                    LimitAction::Hold if self.holds_at_limit(&t) => format!(
-                        "held in load control at the limit {} kN for {} s, then hydraulics off",
-                        t.threshold, l.hold_s
-                    ),
-                    LimitAction::Hold => format!(
-                        "held in {} control for {} s, then hydraulics off",
-                        self.loops.mode().as_str(),
-                        l.hold_s
-                    ),
-                    LimitAction::RampToZero => format!(
-                        "load ramped to zero at {} kN/s and held {} s, then hydraulics off",
-                        l.unload_rate_kn_per_s, l.hold_s
-                    ),
-                    _ => format!(
-                        "switched to position control and held {} s, then hydraulics off",
-                        l.hold_s
-                    ),
-                });
-                self.log
-                    .note(k, m.t_s, EventKind::Action, self.reason.clone());
-                let at_limit = self.holds_at_limit(&t);
-                self.start_action(Cause::Limit, kind, k, m, l.hold_s);
-                if let (true, Some(a)) = (at_limit, &mut self.action) {
-                    a.hold_within(t.threshold / LOAD_KN_PER_V);
-                }
-                false
-            }
-            _ => false,
-        }
-    }
-
-    /// Whether a `hold` for the trip `t` holds at the limit: a load limit
-    /// tripped in load control (the hold then holds the load at the limit,
-    /// not at the overshoot it tripped on). A hold of another channel, or in
-    /// another mode, holds the active channel where it tripped.
-    fn holds_at_limit(&self, t: &Trip) -> bool {
-        t.action == LimitAction::Hold
-            && t.limit == "load_kn"
-            && self.loops.mode() == ControlMode::Load
-    }
-
     /// After the last tick: the action's end event, the remaining events,
     /// the rig made safe, the online results.
     fn finish(mut self) -> RunReport {
@@ -810,6 +607,17 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
             results.push(r("cycles_counted_peak_valley", c.reversals.cycles(), "1"));
             if let Some(n) = self.cycles_to_failure {
                 results.push(r("cycles_to_failure", n as f64, "1"));
+            }
+            if let Some(v) = self.stable.found {
+                results.push(r("stable_found_cycle", v.cycle as f64, "1"));
+                results.push(r("stable_found_amplitude_kn", v.load_amplitude_kn, "kN"));
+                if v.stiffness_n_per_mm.is_finite() {
+                    results.push(r(
+                        "stable_found_stiffness_n_per_mm",
+                        v.stiffness_n_per_mm,
+                        "N/mm",
+                    ));
+                }
             }
             if self.plan.runout && self.status == Status::Completed {
                 results.push(r("runout", 1.0, "1"));

@@ -7,9 +7,11 @@
 //! time we read DejaVu Sans (Debian package `fonts-dejavu-core`), or the
 //! file named by `$SERVOTEST_FONT`.
 
+mod sn;
 mod summary;
 mod test_figures;
 
+pub use sn::sn_figure;
 pub use summary::FigureRecord;
 pub use test_figures::{test_figure_paths, test_figures};
 

@@ -1,6 +1,8 @@
 //! Campaigns: a TOML list of runs (procedure x specimens x controllers,
-//! with fixed seeds and overrides), expanded into test requests in a fixed
-//! order so that the same file gives the same tests at any `--jobs`.
+//! with fixed seeds and overrides), or an S-N series (`[sn]`: one fatigue
+//! procedure at several stress amplitudes, several specimens each),
+//! expanded into test requests in a fixed order so that the same file
+//! gives the same tests at any `--jobs`.
 
 use std::path::{Path, PathBuf};
 
@@ -78,8 +80,54 @@ pub struct Campaign {
     /// Default rig. Default `esh`.
     #[serde(default = "esh")]
     pub rig: RigChoice,
-    /// The runs.
+    /// The runs (none in an S-N campaign).
+    #[serde(default)]
     pub run: Vec<CampaignRun>,
+    /// An S-N series instead of runs (`exec::expand_campaign` expands it,
+    /// `analysis::fit_basquin` fits it).
+    #[serde(default)]
+    pub sn: Option<SnSeries>,
+}
+
+/// An S-N series (`[sn]`): the fatigue procedure at each stress amplitude,
+/// `specimens_per_level` specimens each, every test ending at a failure or
+/// at `runout_cycles` (a runout).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SnSeries {
+    /// A cyclic procedure whose amplitude is given as `amplitude_mpa`
+    /// (the series sets it for each level).
+    pub procedure: String,
+    /// The specimen (one definition; each test is a fresh bar of it).
+    pub specimen: String,
+    /// Controller of every test. Default `mcs`.
+    #[serde(default = "mcs")]
+    pub controller: ControllerKind,
+    /// Stress amplitudes, MPa.
+    pub amplitudes_mpa: Vec<f64>,
+    /// Specimens per amplitude. Default 3.
+    #[serde(default = "three")]
+    pub specimens_per_level: u32,
+    /// A test that reaches this many cycles without failing is a runout
+    /// (sets `cycles` and `end.runout_cycles`).
+    pub runout_cycles: f64,
+    /// Noise seed of the first specimen of each level; the i-th specimen
+    /// has seed + i. Default 1.
+    #[serde(default = "one")]
+    pub seed: u64,
+    /// Procedure overrides, `KEY=VALUE`, for every test.
+    #[serde(default)]
+    pub sets: Vec<String>,
+    /// Specimen overrides, `KEY=VALUE`, for every test.
+    #[serde(default)]
+    pub specimen_sets: Vec<String>,
+}
+
+fn mcs() -> ControllerKind {
+    ControllerKind::Mcs
+}
+fn three() -> u32 {
+    3
 }
 
 fn esh() -> RigChoice {
@@ -91,12 +139,14 @@ impl Campaign {
     pub fn from_toml(text: &str, file: &Path) -> Result<Campaign, DefinitionError> {
         let c: Campaign =
             toml::from_str(text).map_err(|e| DefinitionError::from_toml(file, text, &e))?;
-        if c.run.is_empty() {
+        if let Some(sn) = &c.sn {
+            sn.validate(file, text, !c.run.is_empty())?;
+        } else if c.run.is_empty() {
             return Err(DefinitionError::field(
                 file,
                 text,
                 "run",
-                "a campaign needs at least one [[run]]",
+                "a campaign needs at least one [[run]] (or an [sn] series)",
             ));
         }
         for r in &c.run {
@@ -111,6 +161,61 @@ impl Campaign {
             }
         }
         Ok(c)
+    }
+}
+
+impl SnSeries {
+    fn validate(&self, file: &Path, text: &str, has_runs: bool) -> Result<(), DefinitionError> {
+        let err = |f: &str, m: String| Err(DefinitionError::field(file, text, f, m));
+        if has_runs {
+            return err(
+                "sn",
+                "an S-N campaign ([sn]) has no [[run]] entries: its tests come from the series"
+                    .into(),
+            );
+        }
+        if self.amplitudes_mpa.len() < 2 {
+            return err(
+                "sn.amplitudes_mpa",
+                format!(
+                    "an S-N series needs at least 2 stress amplitudes, got {}",
+                    self.amplitudes_mpa.len()
+                ),
+            );
+        }
+        if let Some(a) = self
+            .amplitudes_mpa
+            .iter()
+            .find(|a| !(**a > 0.0 && a.is_finite()))
+        {
+            return err(
+                "sn.amplitudes_mpa",
+                format!("every amplitude must be a positive number of MPa, got {a}"),
+            );
+        }
+        if !(1..=100).contains(&self.specimens_per_level) {
+            return err(
+                "sn.specimens_per_level",
+                format!("must be 1 to 100, got {}", self.specimens_per_level),
+            );
+        }
+        if !(self.runout_cycles >= 1.0 && self.runout_cycles <= 1e10) {
+            return err(
+                "sn.runout_cycles",
+                format!("must be 1 to 1e10 cycles, got {}", self.runout_cycles),
+            );
+        }
+        Ok(())
+    }
+
+    /// The overrides of the test at `amplitude_mpa`: the series' own, then
+    /// the amplitude, the planned cycles and the runout count.
+    pub fn test_sets(&self, amplitude_mpa: f64) -> Vec<String> {
+        let mut sets = self.sets.clone();
+        sets.push(format!("amplitude_mpa={amplitude_mpa}"));
+        sets.push(format!("cycles={}", self.runout_cycles));
+        sets.push(format!("end.runout_cycles={}", self.runout_cycles));
+        sets
     }
 }
 

@@ -68,6 +68,46 @@ pub enum FractureAction {
     HydraulicsOff,
 }
 
+/// How a cyclic test ends on a failure criterion (a stiffness or
+/// load-amplitude drop): `[end] on_failure`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum FailureAction {
+    /// Ramp the load to zero under control (the fixed-gain P+I in load
+    /// control, at `limits.unload_rate_kn_per_s`), hold `limits.hold_s`,
+    /// then hydraulics off: a cracked specimen comes out unloaded, as a lab
+    /// ends a test (issue 16 item 3). The default.
+    #[default]
+    Unload,
+    /// Valve to zero, hydraulics off, at once (what servotest did before).
+    HydraulicsOff,
+}
+
+/// Which per-cycle quantity must be steady for the stable cycle:
+/// `[end] stable_on`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum StableOn {
+    /// The load amplitude (peak - valley) / 2 (the default).
+    #[default]
+    LoadAmplitude,
+    /// The cycle stiffness (load range over extension range).
+    Stiffness,
+    /// Both: a cycle is stable when neither moves.
+    Both,
+}
+
+impl StableOn {
+    /// The word used in the procedure file.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            StableOn::LoadAmplitude => "load-amplitude",
+            StableOn::Stiffness => "stiffness",
+            StableOn::Both => "both",
+        }
+    }
+}
+
 /// One limit: the largest allowed absolute value and, optionally, its own
 /// action. In TOML either a number (`load_kn = 47.5`, using
 /// [`Limits::action`]) or a table (`stroke_mm = { max = 48, action = "position-hold" }`).
@@ -325,8 +365,42 @@ pub struct EndCriteria {
     pub fracture_hold_s: f64,
     /// Cyclic tests: end when the per-cycle stiffness has fallen by this
     /// fraction of its reference (the largest of the first 10 cycles).
-    /// Default none; the fatigue procedure sets 0.5.
+    /// Default none. The end is acted on by `on_failure`.
     pub stiffness_drop_fraction: Option<f64>,
+    /// The stable cycle (`exec::stable`): the first cycle at which each of
+    /// the last `stable_window_cycles` cycles lies within this band, plus
+    /// or minus percent of the window's mean, in the quantity of
+    /// `stable_on`. Default 2 %: the amplitude control holds the load
+    /// amplitude within 1 % once converged, so 2 % finds a steady test.
+    /// With the amplitude control on, the window starts only once it has
+    /// converged, given up or frozen (its ramp holds the amplitude for a
+    /// few cycles between updates, which is not a stable test). No
+    /// standard fixes the band (ASTM E606 takes the half-life cycle after
+    /// the test; we need it during it).
+    pub stable_band_pct: f64,
+    /// ... over this many consecutive cycles. Default 20 (2 s at 10 Hz),
+    /// at most 10 000.
+    pub stable_window_cycles: u32,
+    /// ... in this quantity: `load-amplitude` (default), `stiffness` or
+    /// `both`. The stable stiffness is the window's mean either way. The
+    /// default is the amplitude because the cycle stiffness of al-d10 at
+    /// 4 kN scatters by about +-5 % with the converters' quantisation
+    /// (`procedure::AmplitudeControl`), beyond a 2 % band; a wider band
+    /// for `stiffness` is the procedure's choice.
+    pub stable_on: StableOn,
+    /// End when a cycle's load amplitude has fallen this many percent below
+    /// the stable cycle's (the usual end under strain or stroke control,
+    /// where the load falls as the crack grows). Default none; acts only
+    /// once the stable cycle is found, by `on_failure`.
+    pub load_amplitude_drop_pct: Option<f64>,
+    /// End when a cycle's stiffness has fallen this many percent below the
+    /// stable cycle's. Default none; acts only once the stable cycle is
+    /// found, by `on_failure`.
+    pub stiffness_drop_pct: Option<f64>,
+    /// What ends the test on a stiffness or load-amplitude drop: `unload`
+    /// (default: the load ramped to zero under control, then hydraulics
+    /// off) or `hydraulics-off`.
+    pub on_failure: FailureAction,
     /// The specimen check: the test ends (`aborted`, load ramped to zero)
     /// when the stiffness measured in its first cycles (or the first half
     /// of a ramp's elastic range) is further than this from the specimen's
@@ -352,6 +426,12 @@ impl Default for EndCriteria {
             on_fracture: FractureAction::PositionHold,
             fracture_hold_s: 1.0,
             stiffness_drop_fraction: None,
+            stable_band_pct: 2.0,
+            stable_window_cycles: 20,
+            stable_on: StableOn::LoadAmplitude,
+            load_amplitude_drop_pct: None,
+            stiffness_drop_pct: None,
+            on_failure: FailureAction::Unload,
             stiffness_check_pct: 15.0,
             runout_cycles: None,
         }
@@ -375,6 +455,33 @@ impl EndCriteria {
         in01("end.fracture_load_fraction", self.fracture_load_fraction)?;
         if let Some(v) = self.stiffness_drop_fraction {
             in01("end.stiffness_drop_fraction", v)?;
+        }
+        for (f, v) in [
+            ("end.load_amplitude_drop_pct", self.load_amplitude_drop_pct),
+            ("end.stiffness_drop_pct", self.stiffness_drop_pct),
+            ("end.stable_band_pct", Some(self.stable_band_pct)),
+        ] {
+            if let Some(v) = v
+                && !(v > 0.0 && v < 100.0)
+            {
+                return Err(DefinitionError::field(
+                    file,
+                    text,
+                    f,
+                    format!("must be between 0 and 100 % (exclusive), got {v}"),
+                ));
+            }
+        }
+        if !(2..=10_000).contains(&self.stable_window_cycles) {
+            return Err(DefinitionError::field(
+                file,
+                text,
+                "end.stable_window_cycles",
+                format!(
+                    "must be between 2 and 10000 cycles, got {}",
+                    self.stable_window_cycles
+                ),
+            ));
         }
         if !(0.0..=100.0).contains(&self.stiffness_check_pct) {
             return Err(DefinitionError::field(

@@ -17,8 +17,10 @@ use serde::{Deserialize, Serialize};
 
 pub use amplitude::AmplitudeControl;
 pub use analysis::{AnalysisSettings, MAX_OFFSET_PCT, MIN_OFFSET_PCT, check_offset_pct};
-pub use campaign::{Campaign, CampaignRun, CampaignTuning, load as load_campaign};
-pub use limits::{EndCriteria, FractureAction, LimitAction, LimitSpec, Limits};
+pub use campaign::{Campaign, CampaignRun, CampaignTuning, SnSeries, load as load_campaign};
+pub use limits::{
+    EndCriteria, FailureAction, FractureAction, LimitAction, LimitSpec, Limits, StableOn,
+};
 pub(crate) use limits::{LIMIT_NAMES, Trip};
 pub use segments::{ControlMode, PositionLoop, Segment, Setup};
 pub use sweep::{SweepLaw, SweepSettings};

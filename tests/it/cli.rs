@@ -410,7 +410,18 @@ fn fatigue_ends_at_the_stiffness_drop_and_records_per_cycle() {
     let fail = r["cycles_to_failure_stiffness"].as_f64().unwrap();
     assert!(fail <= cycles && fail > 0.9 * cycles, "{fail} vs {cycles}");
     assert!(r["stable_cycle_amplitude_kn"].as_f64().unwrap() > 3.0);
-    // Per-cycle recording: the first tick plus one row per completed cycle.
-    assert_eq!(r["rows_recorded"].as_f64().unwrap(), cycles + 1.0);
+    // Per-cycle recording: the first tick plus one row per completed cycle,
+    // then every tick of the controlled unload after the failure (issue 16
+    // item 3, `end.on_failure = "unload"`).
+    let fail_tick = v["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|e| e["kind"] == "fracture")
+        .and_then(|e| e["tick"].as_f64())
+        .expect("the failure's event");
+    let after = v["ticks"].as_f64().unwrap() - 1.0 - fail_tick;
+    assert!(after > 100.0, "{after} ticks of unload");
+    assert_eq!(r["rows_recorded"].as_f64().unwrap(), cycles + 1.0 + after);
     assert!(v["ticks"].as_f64().unwrap() > 200_000.0);
 }

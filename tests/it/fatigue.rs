@@ -278,3 +278,104 @@ fn runout_cycle_end_and_duration_cap_are_told_apart() {
     );
     assert!(outcome_result(&r, "runout").is_none());
 }
+
+/// Issue 16 item 3: the stable cycle is found once the amplitude control
+/// has converged (load amplitude and stiffness within 2 % over 20 cycles),
+/// and a stiffness drop measured from it ends the test earlier than the
+/// 50 % drop from the reference, by a controlled unload (the load ramped
+/// to zero, its action event, the last samples near zero load).
+#[test]
+fn stable_cycle_and_a_drop_from_it_end_by_a_controlled_unload() {
+    use servotest::record::Status;
+    let (base, _) = weak_bar_fatigue(&[]);
+    assert_eq!(base.outcome.status, Status::Fractured);
+    let n_stable = outcome_result(&base, "stable_found_cycle").expect("stable_found_cycle");
+    let n_conv = outcome_result(&base, "amplitude_control_cycles_to_converge").unwrap();
+    // The window (20 cycles) starts when the amplitude control converges.
+    assert!(
+        n_stable >= n_conv + 19.0 && n_stable <= n_conv + 40.0,
+        "stable at {n_stable}, converged at {n_conv}"
+    );
+    let a = outcome_result(&base, "stable_found_amplitude_kn").unwrap();
+    assert!((a - 4.0).abs() < 0.04, "stable amplitude {a} kN");
+    let k = outcome_result(&base, "stable_found_stiffness_n_per_mm").unwrap();
+    let k_ref = outcome_result(&base, "cycle_stiffness_reference_n_per_mm").unwrap();
+    // The reference is the largest of cycles 1-10 (their scatter is about
+    // +-5 % at 4 kN), the stable value a 20-cycle mean.
+    assert!(
+        (k / k_ref - 1.0).abs() < 0.08,
+        "stable {k}, reference {k_ref}"
+    );
+    assert!(
+        base.events
+            .iter()
+            .any(|e| e.kind.as_str() == "stable" && e.detail.contains("stable cycle")),
+        "{:?}",
+        base.events
+    );
+    // The shipped end (50 % below the reference) now unloads under control.
+    assert!(
+        base.outcome.reason.contains("load ramped to zero"),
+        "{}",
+        base.outcome.reason
+    );
+    let n_base = outcome_result(&base, "cycles_to_failure").unwrap();
+
+    let (r, samples) = weak_bar_fatigue(&["end.stiffness_drop_pct=10"]);
+    assert_eq!(r.outcome.status, Status::Fractured);
+    assert!(
+        r.outcome.reason.contains("below the stable cycle's")
+            && r.outcome.reason.contains("load ramped to zero"),
+        "{}",
+        r.outcome.reason
+    );
+    let n10 = outcome_result(&r, "cycles_to_failure").unwrap();
+    // Lemaitre-Chaboche with m = 9: 10 % stiffness loss at phi = 1 - 0.9^10
+    // = 0.65 of the life, 50 % at 0.999.
+    let ratio = n10 / n_base;
+    assert!((0.55..0.75).contains(&ratio), "{n10} / {n_base} = {ratio}");
+    assert!(
+        r.events.iter().any(|e| e.kind.as_str() == "action"
+            && e.detail.contains("unload after the failure criterion"))
+    );
+    let last = samples.last().unwrap();
+    assert!(last.load_kn.abs() < 0.3, "last load {} kN", last.load_kn);
+
+    // hydraulics-off ends at once, no unload.
+    let (r, _) = weak_bar_fatigue(&["end.stiffness_drop_pct=10", "end.on_failure=hydraulics-off"]);
+    assert!(
+        r.outcome.reason.ends_with("valve to zero, hydraulics off"),
+        "{}",
+        r.outcome.reason
+    );
+    assert!(!r.events.iter().any(|e| e.kind.as_str() == "action"));
+    assert_eq!(outcome_result(&r, "cycles_to_failure"), Some(n10));
+}
+
+#[test]
+fn bad_stable_and_drop_settings_name_the_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("t.db");
+    for (set, field) in [
+        ("end.stable_band_pct=0", "end.stable_band_pct"),
+        ("end.stable_window_cycles=1", "end.stable_window_cycles"),
+        ("end.stiffness_drop_pct=100", "end.stiffness_drop_pct"),
+        (
+            "end.load_amplitude_drop_pct=-5",
+            "end.load_amplitude_drop_pct",
+        ),
+    ] {
+        let o = common::run_command(
+            &db,
+            "fatigue",
+            "al-d10",
+            "pi",
+            &["--rig", "nominal"],
+            &[set],
+        )
+        .output()
+        .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains(field), "{set}: {err}");
+    }
+}

@@ -43,6 +43,7 @@ mod recorder;
 mod reduce;
 mod safety;
 mod signals;
+mod sn;
 mod stdout;
 mod store;
 mod verdict;
