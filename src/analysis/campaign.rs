@@ -1,7 +1,20 @@
 //! The comparison a campaign exists for: for each set and specimen, MCS
 //! against P+I (ISE, its ratio, RMS and maximum error) beside the measured
 //! stiffness, modulus and proof stress and their references, and the
-//! geometric mean of the MCS/P+I ISE ratios.
+//! geometric mean of the MCS/P+I ISE ratios; and its Markdown form
+//! ([`campaign_markdown`], `servotest campaign NAME --markdown`), the tables
+//! `docs/reproduction.md` quotes.
+//!
+//! Stiffness and modulus are compared only where they measure the bar
+//! ([`stayed_elastic`]): a ramp, whose fit takes the loading branch before
+//! any yield, or a test whose peak load stayed within the specimen's
+//! proportional limit. Past that limit the bar yields, its loading branches
+//! sit on shifted elastic lines, and the cyclic fit reads a stiffness that
+//! is not the bar's (`campaign-ch7`, elastic-plastic en24t-d7 under MCS:
+//! 9 230 N/mm against the 67 348 of table 7.1). The stored result keeps it;
+//! the comparison shows `NaN` (`–` in the table). This is the verdict's own
+//! rule (`verdict::VerdictInput::stiffness_measures_bar`), on the measured
+//! peak instead of the demanded one, which a stored record does not keep.
 
 use std::collections::BTreeMap;
 
@@ -26,6 +39,8 @@ pub struct PairRow {
     pub label: String,
     /// Specimen.
     pub specimen: String,
+    /// The fixed-gain side of the pair (`pi`, or `pdfb` on the actuator rig).
+    pub fixed_controller: String,
     /// ISE of MCS, V^2 s.
     pub ise_mcs_v2s: f64,
     /// ISE of P+I, V^2 s.
@@ -44,7 +59,9 @@ pub struct PairRow {
     pub status_mcs: String,
     /// Status of the P+I test.
     pub status_pi: String,
-    /// Stiffness measured in the MCS test, N/mm.
+    /// Stiffness measured in the MCS test, N/mm; NaN where it does not
+    /// measure the bar ([`stayed_elastic`]), as every stiffness and modulus
+    /// below.
     pub stiffness_mcs_n_per_mm: f64,
     /// Stiffness measured in the P+I test, N/mm.
     pub stiffness_pi_n_per_mm: f64,
@@ -89,6 +106,39 @@ fn spec_value(t: &StoredTest, key: &str) -> f64 {
         .unwrap_or(f64::NAN)
 }
 
+/// Whether the stored stiffness and modulus of `t` measure the bar: a ramp
+/// or segment program (a tensile test, fitted before its maximum), or a
+/// test whose `peak_load_kn` stayed within the specimen's proportional
+/// limit times its cross-section. Unknown (no specimen, no peak): false.
+pub fn stayed_elastic(t: &StoredTest) -> bool {
+    if stand_in(t) {
+        return false;
+    }
+    let tensile = matches!(
+        t.procedure_json.get("waveform").and_then(|w| w.as_str()),
+        Some("ramp" | "segments")
+    );
+    let d = spec_value(t, "diameter_mm");
+    let area_mm2 = std::f64::consts::PI * d * d / 4.0;
+    let limit_kn = spec_value(t, "proportional_limit_mpa") * area_mm2 / 1e3;
+    tensile || result(t, "peak_load_kn").abs() <= limit_kn
+}
+
+/// Whether `t` ran with the no-specimen stand-in (the actuator rig): its
+/// specimen values mean nothing (`Specimen::no_specimen`).
+pub fn stand_in(t: &StoredTest) -> bool {
+    t.specimen == crate::specimen::Specimen::no_specimen().name
+}
+
+/// `result(t, name)` where the stiffness measures the bar, else NaN.
+fn elastic_result(t: &StoredTest, name: &str) -> f64 {
+    if stayed_elastic(t) {
+        result(t, name)
+    } else {
+        f64::NAN
+    }
+}
+
 /// Pairs the entries by (label, specimen) and summarises.
 pub fn compare_campaign(entries: &[CampaignEntry<'_>]) -> (Vec<PairRow>, CampaignSummary) {
     let mut by_key: BTreeMap<(usize, String, String), [Option<&StoredTest>; 2]> = BTreeMap::new();
@@ -111,13 +161,22 @@ pub fn compare_campaign(entries: &[CampaignEntry<'_>]) -> (Vec<PairRow>, Campaig
     let mut rows = Vec::new();
     for ((_, label, specimen), pair) in by_key {
         let [Some(m), Some(p)] = pair else { continue };
-        let d = spec_value(m, "diameter_mm");
+        // The stand-in's values are the aluminium bar's, not a specimen's.
+        let spec = |key: &str| {
+            if stand_in(m) {
+                f64::NAN
+            } else {
+                spec_value(m, key)
+            }
+        };
+        let d = spec("diameter_mm");
         let area = std::f64::consts::PI * d * d / 4.0;
-        let e_gpa = spec_value(m, "modulus_gpa");
+        let e_gpa = spec("modulus_gpa");
         let (im, ip) = (result(m, "ise_v2s"), result(p, "ise_v2s"));
         rows.push(PairRow {
             label,
             specimen,
+            fixed_controller: p.controller.clone(),
             ise_mcs_v2s: im,
             ise_pi_v2s: ip,
             ratio_mcs_over_pi: im / ip,
@@ -127,15 +186,15 @@ pub fn compare_campaign(entries: &[CampaignEntry<'_>]) -> (Vec<PairRow>, Campaig
             max_abs_error_pi_kn: result(p, "max_abs_error_kn"),
             status_mcs: m.status.as_str().into(),
             status_pi: p.status.as_str().into(),
-            stiffness_mcs_n_per_mm: result(m, "stiffness_n_per_mm"),
-            stiffness_pi_n_per_mm: result(p, "stiffness_n_per_mm"),
-            stiffness_reference_n_per_mm: e_gpa * 1e3 * area / spec_value(m, "length_mm"),
-            modulus_mcs_gpa: result(m, "modulus_gpa"),
-            modulus_pi_gpa: result(p, "modulus_gpa"),
+            stiffness_mcs_n_per_mm: elastic_result(m, "stiffness_n_per_mm"),
+            stiffness_pi_n_per_mm: elastic_result(p, "stiffness_n_per_mm"),
+            stiffness_reference_n_per_mm: e_gpa * 1e3 * area / spec("length_mm"),
+            modulus_mcs_gpa: elastic_result(m, "modulus_gpa"),
+            modulus_pi_gpa: elastic_result(p, "modulus_gpa"),
             modulus_reference_gpa: e_gpa,
             rp02_mcs_mpa: result(m, "rp02_mpa"),
             rp02_pi_mpa: result(p, "rp02_mpa"),
-            proof_stress_reference_mpa: spec_value(m, "proof_stress_mpa"),
+            proof_stress_reference_mpa: spec("proof_stress_mpa"),
         });
     }
     let logs: Vec<f64> = rows

@@ -5,9 +5,11 @@
 //! (`record`), the verdict's own checks (`verdict`), foreign CSV curves
 //! (`import`) and whether they are in loading order (`order`), and
 //! rainflow cycle counting (`rainflow`, ASTM E1049-85); how results are
-//! shown to a technician (`present`).
+//! shown to a technician (`present`); a campaign's MCS/P+I comparison
+//! (`campaign`) and its Markdown table (`campaign_table`).
 
 mod campaign;
+mod campaign_table;
 mod import;
 mod iso;
 mod order;
@@ -19,6 +21,7 @@ mod tracking;
 mod verdict;
 
 pub use campaign::{CampaignEntry, CampaignSummary, PairRow, compare_campaign};
+pub use campaign_table::campaign_markdown;
 pub use import::{
     ColumnUnit, Curve, CurveColumns, Export, ExportColumns, ForceUnit, ImportError, LengthUnit,
     MPA_PER_KSI, MetaEntry, StrainUnit, StressUnit, UnitSource, ValueSource, read_curve,

@@ -1,7 +1,8 @@
 //! `servotest campaign FILE [--db PATH] [--json] [--jobs N] [--sync-to URL]`:
 //! runs every test of a campaign into the database (copying each to the
 //! central store as it ends, with `--sync-to`) and prints the per-test
-//! table and the MCS/P+I comparison.
+//! table and the MCS/P+I comparison (`--markdown`: the comparison as the
+//! Markdown tables `docs/reproduction.md` quotes).
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -10,7 +11,9 @@ use anyhow::Result;
 use clap::Args;
 
 use super::{default_db, definitions};
-use servotest::analysis::{CampaignEntry, CampaignSummary, PairRow, compare_campaign};
+use servotest::analysis::{
+    CampaignEntry, CampaignSummary, PairRow, campaign_markdown, compare_campaign,
+};
 use servotest::control::ControllerKind;
 use servotest::exec::{CampaignTest, SessionError, TestRun, run_campaign};
 use servotest::store::StoredTest;
@@ -26,6 +29,10 @@ pub struct CampaignArgs {
     /// Print JSON: one object per test, then the pair rows and the summary.
     #[arg(long)]
     pub json: bool,
+    /// Print the comparison as Markdown tables (the pairs, the tests
+    /// without a pair, the summary line), as docs/reproduction.md quotes them.
+    #[arg(long, conflicts_with = "json")]
+    pub markdown: bool,
     /// Tests run in parallel (default: the available cores).
     #[arg(long)]
     pub jobs: Option<usize>,
@@ -76,7 +83,7 @@ pub fn campaign(a: CampaignArgs) -> Result<bool> {
     let jobs = a
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let quiet = a.json || !std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let quiet = a.json || a.markdown || !std::io::IsTerminal::is_terminal(&std::io::stderr());
     let syncer = super::sync::CampaignSync::start(&db, a.sync_to.as_deref(), a.frame.as_deref());
     let runs = run_tests(&c.name, &tests, jobs, quiet, syncer.as_ref());
     let (entries, failed, mut json_rows) = collect_results(&tests, &runs);
@@ -88,6 +95,13 @@ pub fn campaign(a: CampaignArgs) -> Result<bool> {
     let (pairs, summary) = compare_campaign(&entries);
     if a.json {
         print_json(&mut json_rows, &pairs, &summary, &c.name)?;
+        return Ok(failed == 0);
+    }
+    if a.markdown {
+        super::out::write(format_args!(
+            "{}",
+            campaign_markdown(&entries, &pairs, &summary)
+        ));
         return Ok(failed == 0);
     }
     print_test_table(&c.name, tests.len(), jobs, &db, &entries);

@@ -2,7 +2,8 @@
 //! (ripgrep's layout): the thesis numbers (`core`, `independent`), MCS at
 //! every load (`mcs`), the executive on a scripted rig (`executive`), the
 //! command line end to end (`cli`, `campaign`, `figures`, `analyze`, `exports`,
-//! `analysis_sim`, `golden`), the record (`store`, `recorder`, `kill`),
+//! `analysis_sim`, `golden`; `reproduction` regenerates the tables of
+//! docs/reproduction.md), the record (`store`, `recorder`, `kill`),
 //! safety (`safety`), the hardware link (`link`), the live view (`live`),
 //! identification and tuning (`identify`), fatigue's amplitude control
 //! (`fatigue`), rainflow counting (`rainflow`), the actuator rig and its
@@ -41,6 +42,7 @@ mod outputs;
 mod rainflow;
 mod recorder;
 mod reduce;
+mod reproduction;
 mod safety;
 mod signals;
 mod stdout;
