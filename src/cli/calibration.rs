@@ -143,17 +143,30 @@ pub fn calibration(a: CalibrationArgs) -> Result<()> {
                 );
             }
             outln!("in force today:");
+            outln!(
+                "  {:<7} {:<9} {:>4}  {:>5}  due",
+                "channel",
+                "state",
+                "id",
+                "class"
+            );
             for f in &now {
                 match &f.calibration {
                     Some(c) => outln!(
-                        "  {:<7} {} (id {}, class {}, due {})",
+                        "  {:<7} {:<9} {:>4}  {:>5}  {}",
                         f.channel,
                         f.state,
                         c.id,
                         c.class,
                         c.due
                     ),
-                    None => outln!("  {:<7} missing", f.channel),
+                    None => outln!(
+                        "  {:<7} {:<9} {:>4}  {:>5}  -",
+                        f.channel,
+                        "missing",
+                        "-",
+                        "-"
+                    ),
                 }
             }
             Ok(())

@@ -305,9 +305,10 @@ pub fn print_events(events: &[Event]) {
         return;
     }
     outln!("events:");
+    outln!("  {:>12}  {:>9}  {:<9} detail", "t s", "tick", "kind");
     for e in events {
         outln!(
-            "  t = {:>10.3} s  tick {:>9}  {:<9} {}",
+            "  {:>12.3}  {:>9}  {:<9} {}",
             e.t_s,
             e.tick,
             e.kind,
@@ -388,9 +389,16 @@ pub fn print_human(t: &StoredTest) {
     if !t.decimation.is_empty() {
         let skipped: u64 = t.decimation.iter().map(|d| d.rows_skipped).sum();
         outln!("decimated: {skipped} samples skipped (the recorder fell behind):");
+        outln!(
+            "  {:>10}  {:>10}  {:>7}  {:>9}  skipped",
+            "first tick",
+            "last tick",
+            "every",
+            "kept"
+        );
         for d in &t.decimation {
             outln!(
-                "  ticks {}..={}: every {}th kept, {} kept, {} skipped",
+                "  {:>10}  {:>10}  {:>7}  {:>9}  {}",
                 d.first_tick,
                 d.last_tick,
                 d.factor,
@@ -404,7 +412,11 @@ pub fn print_human(t: &StoredTest) {
 /// The results, grouped with the test's purpose first, in the units of
 /// the trade, inputs last (`analysis::present_results`).
 fn print_results(results: &[servotest::record::ResultValue]) {
-    for g in servotest::analysis::present_results(results) {
+    let groups = servotest::analysis::present_results(results);
+    if !groups.is_empty() {
+        outln!("  {:<36} {:>14} unit", "result", "value");
+    }
+    for g in groups {
         outln!("{}:", g.title);
         for r in &g.rows {
             outln!("  {:<36} {:>14} {}", r.name, r.value, r.unit);

@@ -74,8 +74,11 @@ pub fn verify(a: VerifyArgs) -> Result<bool> {
         );
         return Ok(report.ok());
     }
+    if !report.tests.is_empty() {
+        outln!("{:>5}  {:<10}  detail", "test", "state");
+    }
     for v in &report.tests {
-        outln!("test {}: {}: {}", v.id, v.state, v.detail);
+        outln!("{:>5}  {:<10}  {}", v.id, v.state, v.detail);
     }
     if !report.missing_triggers.is_empty() {
         outln!(

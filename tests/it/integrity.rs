@@ -79,8 +79,25 @@ fn sealed_rows_are_refused_and_tampering_behind_the_triggers_is_named() {
     let o = cmd(&db, &["verify", "--all"]);
     assert_eq!(o.status.code(), Some(1), "{}", stdout(&o));
     let text = stdout(&o);
-    assert!(text.contains("test 1: altered: samples altered"), "{text}");
-    assert!(text.contains("test 2: intact"), "{text}");
+    // The table: test, state, detail (a header row first).
+    let row = |id: &str| {
+        text.lines()
+            .find(|l| l.split_whitespace().next() == Some(id))
+            .unwrap_or_else(|| panic!("no row for test {id}: {text}"))
+            .to_string()
+    };
+    assert!(
+        text.lines()
+            .next()
+            .is_some_and(|l| l.split_whitespace().eq(["test", "state", "detail"])),
+        "{text}"
+    );
+    assert!(
+        row("1").split_whitespace().nth(1) == Some("altered")
+            && row("1").contains("samples altered"),
+        "{text}"
+    );
+    assert_eq!(row("2").split_whitespace().nth(1), Some("intact"), "{text}");
     assert!(text.contains("samples_frozen_update"), "{text}");
 
     // A result and a definition text changed: named as such.

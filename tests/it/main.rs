@@ -29,6 +29,7 @@ mod fatigue;
 mod figures;
 mod fuzz;
 mod golden;
+mod headers;
 mod hostile;
 mod identify;
 mod independent;

@@ -312,11 +312,23 @@ fn loop_finishes_with_a_stalled_recorder_and_show_reports_the_decimation() {
         "{text}"
     );
     let d = &ranges[0];
+    // Under its header row: first tick, last tick, every, kept, skipped.
+    let header = ["first", "tick", "last", "tick", "every", "kept", "skipped"];
     assert!(
-        text.contains(&format!(
-            "ticks {}..={}: every {}th kept, {} kept, {} skipped",
-            d.first_tick, d.last_tick, d.factor, d.rows_kept, d.rows_skipped
-        )),
+        text.lines().any(|l| l.split_whitespace().eq(header)),
+        "{text}"
+    );
+    let want = [
+        d.first_tick,
+        d.last_tick,
+        d.factor,
+        d.rows_kept,
+        d.rows_skipped,
+    ]
+    .map(|v| v.to_string());
+    assert!(
+        text.lines()
+            .any(|l| l.split_whitespace().eq(want.iter().map(String::as_str))),
         "{text}"
     );
     let v: serde_json::Value = serde_json::from_str(&show(true)).unwrap();
