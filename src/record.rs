@@ -301,6 +301,10 @@ pub trait SampleSink {
     fn push(&mut self, s: &Sample);
     /// Called once per tick with the wall clock, so a sink can flush on time.
     fn tick(&mut self, _now: Instant) {}
+    /// Takes a cycle's row when the cycle closes (cyclic tests; the complete
+    /// list is in the run's report). Called from the control loop: no
+    /// allocation, no blocking; may drop.
+    fn cycle(&mut self, _row: &CycleRow) {}
     /// Takes one event, when it happens (rare: limit trips, mode switches,
     /// segment starts). Must not block; may drop (the run's report keeps
     /// every event and the session stores them all at the end).

@@ -418,6 +418,9 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
                 m.spec_ext_mm,
                 self.loops.error_v(),
             );
+        if cycle_closed {
+            self.sink.cycle(&self.cycles.last);
+        }
         if cycle_closed && let Some(a) = &mut self.amplitude {
             let reference = self.cycles.tracker.reference_n_per_mm;
             a.on_cycle(&self.cycles.last, reference, k, m.t_s, &mut self.log);

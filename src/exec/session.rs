@@ -148,6 +148,12 @@ impl SampleSink for RecorderSink {
         self.events.send(e);
     }
     #[inline]
+    fn cycle(&mut self, row: &crate::record::CycleRow) {
+        if let Some(live) = &mut self.live {
+            live.cycle(row);
+        }
+    }
+    #[inline]
     fn failed(&self) -> bool {
         self.rec.failed()
     }

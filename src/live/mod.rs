@@ -2,16 +2,20 @@
 //! recording (`run --live`, `run --rrd`) and the terminal progress bar.
 //!
 //! This module owns the [`LiveSink`], the executive's second output beside
-//! the SQLite recorder. The control loop only hands it `Copy` samples through
-//! a bounded channel ([`CHANNEL_CAPACITY`]) with `try_send`: it never waits
-//! for the viewer, never allocates per tick, and counts what it drops when
-//! the channel is full. A dedicated thread owns the `RecordingStream`, drains
+//! the SQLite recorder. The control loop only hands it `Copy` samples and,
+//! as each cycle closes, `Copy` cycle rows, through one bounded channel
+//! ([`CHANNEL_CAPACITY`]) with `try_send`: it never waits for the viewer,
+//! never allocates per tick, and counts what it drops when the channel is
+//! full. A dedicated thread owns the `RecordingStream`, drains
 //! the channel and logs column batches; long tests are decimated to at most
 //! one row every [`LivePlan::stride_ticks`] ticks (at most [`MAX_RATE_HZ`]
 //! rows per simulated second and [`MAX_ROWS`] rows per entity), and the
-//! recording says so in its `meta/live` document. After the run the sink
-//! logs the per-cycle rows, the results and the status, flushes, and closes
-//! the `.rrd` file before [`LiveSink::finish`] returns.
+//! recording says so in its `meta/live` document. The per-cycle rows are
+//! logged live, on a `cycle` timeline besides `tick` and `time`, at most
+//! [`MAX_ROWS`] per entity (one every [`LivePlan::cycle_stride`] cycles).
+//! After the run the sink logs the cycle rows the full channel dropped (so
+//! the per-cycle plots are complete), the results and the status, flushes,
+//! and closes the `.rrd` file before [`LiveSink::finish`] returns.
 //!
 //! Entity layout (one parent per plot; units in the names):
 //! * `signals/demand_kn`, `signals/model_kn`, `signals/load_kn`: demand r,
@@ -22,14 +26,16 @@
 //! * `stress_strain/curve` (line strip, grows) and `stress_strain/now`
 //!   (point): x = strain in %, y = engineering stress in MPa (a static
 //!   `Transform3D` on each stretches x and flips y for display);
-//! * `cycles/stiffness_n_per_mm`, `cycles/peak_error_kn`,
-//!   `cycles/valley_error_kn`, `cycles/amplitude_kn`: cyclic tests, logged
-//!   from the executive's cycle rows after the run;
+//! * `cycles/peak_kn`, `cycles/valley_kn` (measured peak and valley load),
+//!   `cycles/stiffness_n_per_mm`, `cycles/peak_error_kn`,
+//!   `cycles/valley_error_kn`, `cycles/amplitude_kn`: cyclic tests, one row
+//!   per closed cycle as it closes;
 //! * `meta` (specimen, procedure, controller, rig, seed, record id; then
 //!   status and results), `meta/live` (decimation and drops).
 //!
 //! Timelines: `tick` (sequence, the control tick k) and `time` (duration,
-//! k * interval). Rerun's own `log_tick`/`log_time` are switched off.
+//! k * interval); the per-cycle entities also `cycle` (sequence, the cycle
+//! number, 1-based). Rerun's own `log_tick`/`log_time` are switched off.
 
 mod progress;
 mod stream;
@@ -47,6 +53,7 @@ use crate::record::SampleSink;
 use crate::record::{CycleRow, Sample, TestHeader};
 use crate::specimen::Specimen;
 use crate::store::StoredTest;
+use stream::Msg;
 
 pub use progress::Progress;
 
@@ -92,6 +99,9 @@ pub struct LivePlan {
     pub per_cycle: bool,
     /// Log at most one row every this many ticks (1: every tick).
     pub stride_ticks: u64,
+    /// Log the per-cycle rows of cycles 1, 1 + n, 1 + 2n, ... (1: every
+    /// cycle): at most [`MAX_ROWS`] per entity over the planned cycles.
+    pub cycle_stride: u64,
     /// MCS order (1 or 2), `None` for P+I (no adaptive gains to log).
     pub mcs_order: Option<u8>,
     /// Specimen cross-section, mm^2 (stress = load / area).
@@ -123,12 +133,14 @@ impl LivePlan {
         });
         let planned_ticks = (planned_s.min(cap_s) / d).round().max(1.0) as u64;
         let per_cycle = freq_hz.is_some() && planned_ticks > proc.record.per_cycle_above_ticks;
+        let planned_cycles = freq_hz.map_or(0, |f| (planned_ticks as f64 * d * f).ceil() as u64);
         LivePlan {
             interval_s: d,
             planned_ticks,
             freq_hz,
             per_cycle,
             stride_ticks: stride(d, planned_ticks),
+            cycle_stride: planned_cycles.div_ceil(MAX_ROWS).max(1),
             mcs_order: mcs.then_some(proc.mcs.order),
             area_mm2: spec.area_mm2(),
             modulus_mpa: spec.modulus_mpa(),
@@ -188,6 +200,10 @@ pub struct LiveSummary {
     pub rows_logged: u64,
     /// Samples dropped because the channel was full (the logger fell behind).
     pub rows_dropped: u64,
+    /// Cycle rows handed to the logger thread as their cycles closed.
+    pub cycles_logged: u64,
+    /// Cycle rows the full channel dropped (logged at the end instead).
+    pub cycles_dropped: u64,
     /// The decimation stride, ticks.
     pub stride_ticks: u64,
     /// Problems met (viewer lost, file error); already printed once on stderr.
@@ -196,7 +212,7 @@ pub struct LiveSummary {
 
 /// The executive's live output: Rerun (file and/or viewer) and progress.
 pub struct LiveSink {
-    tx: Option<SyncSender<Sample>>,
+    tx: Option<SyncSender<Msg>>,
     worker: Option<JoinHandle<stream::WorkerReport>>,
     rec: Option<::rerun::RecordingStream>,
     /// The temporary `.rrd` file and its destination, renamed at the end.
@@ -207,6 +223,8 @@ pub struct LiveSink {
     last_queued: bool,
     queued: u64,
     dropped: u64,
+    cycles_queued: u64,
+    cycles_dropped: u64,
     ticks: u64,
     counter: Option<Arc<AtomicU64>>,
     progress: Option<Progress>,
@@ -266,6 +284,8 @@ impl LiveSink {
             last_queued: false,
             queued: 0,
             dropped: 0,
+            cycles_queued: 0,
+            cycles_dropped: 0,
             ticks: 0,
             counter,
             progress,
@@ -288,7 +308,7 @@ impl LiveSink {
         }
         // The last sample, if decimation skipped it, so the plots reach the end.
         if let (Some(tx), Some(s), false) = (&self.tx, self.last, self.last_queued) {
-            match tx.try_send(s) {
+            match tx.try_send(Msg::Sample(s)) {
                 Ok(()) => self.queued += 1,
                 Err(_) => self.dropped += 1,
             }
@@ -302,12 +322,18 @@ impl LiveSink {
             let (done_tx, done_rx) = std::sync::mpsc::channel();
             let worker = self.worker.take();
             let (stored, cycles, plan) = (stored.clone(), cycles.to_vec(), self.plan.clone());
-            let (queued, dropped) = (self.queued, self.dropped);
+            let counts = stream::Counts {
+                rows: self.queued,
+                rows_dropped: self.dropped,
+                cycles: self.cycles_queued,
+                cycles_dropped: self.cycles_dropped,
+            };
             let closer = std::thread::Builder::new()
                 .name("servotest-live-close".into())
                 .spawn(move || {
-                    let report = worker.and_then(|h| h.join().ok()).unwrap_or_default();
-                    stream::log_end(&rec, &stored, &cycles, &plan, queued, dropped);
+                    let report: stream::WorkerReport =
+                        worker.and_then(|h| h.join().ok()).unwrap_or_default();
+                    stream::log_end(&rec, &stored, &cycles, &plan, &report, &counts);
                     let closed = stream::close(rec);
                     let _ = done_tx.send((report, closed));
                 });
@@ -341,6 +367,8 @@ impl LiveSink {
         LiveSummary {
             rows_logged: self.queued,
             rows_dropped: self.dropped,
+            cycles_logged: self.cycles_queued,
+            cycles_dropped: self.cycles_dropped,
             stride_ticks: self.plan.stride_ticks,
             warnings,
         }
@@ -357,12 +385,26 @@ impl SampleSink for LiveSink {
             return;
         }
         self.next_tick = s.tick + self.plan.stride_ticks;
-        match tx.try_send(*s) {
+        match tx.try_send(Msg::Sample(*s)) {
             Ok(()) => {
                 self.queued += 1;
                 self.last_queued = true;
             }
             Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => self.dropped += 1,
+        }
+    }
+
+    /// A closed cycle's row, to the logger as it closes (every
+    /// `cycle_stride`-th); dropped and counted when the channel is full.
+    #[inline]
+    fn cycle(&mut self, row: &CycleRow) {
+        let Some(tx) = &self.tx else { return };
+        if !(row.cycle.max(1) - 1).is_multiple_of(self.plan.cycle_stride) {
+            return;
+        }
+        match tx.try_send(Msg::Cycle(*row)) {
+            Ok(()) => self.cycles_queued += 1,
+            Err(_) => self.cycles_dropped += 1,
         }
     }
 
@@ -391,7 +433,7 @@ mod tests {
         assert_eq!(stride(0.001, 10_000_000), 50);
     }
 
-    fn sink(capacity: usize, stride_ticks: u64) -> (LiveSink, std::sync::mpsc::Receiver<Sample>) {
+    fn sink(capacity: usize, stride_ticks: u64) -> (LiveSink, std::sync::mpsc::Receiver<Msg>) {
         let (tx, rx) = std::sync::mpsc::sync_channel(capacity);
         let plan = LivePlan {
             interval_s: 0.001,
@@ -399,6 +441,7 @@ mod tests {
             freq_hz: None,
             per_cycle: false,
             stride_ticks,
+            cycle_stride: 1,
             mcs_order: Some(1),
             area_mm2: 38.5,
             modulus_mpa: 200e3,
@@ -415,6 +458,8 @@ mod tests {
             last_queued: false,
             queued: 0,
             dropped: 0,
+            cycles_queued: 0,
+            cycles_dropped: 0,
             ticks: 0,
             counter: None,
             progress: None,
@@ -435,7 +480,13 @@ mod tests {
         }
         // Ticks 0, 3, ..., 27 are due (10); 4 fit, 6 are dropped.
         assert_eq!((s.queued, s.dropped), (4, 6));
-        let got: Vec<u64> = rx.try_iter().map(|x| x.tick).collect();
+        let got: Vec<u64> = rx
+            .try_iter()
+            .filter_map(|m| match m {
+                Msg::Sample(x) => Some(x.tick),
+                Msg::Cycle(_) => None,
+            })
+            .collect();
         assert_eq!(got, [0, 3, 6, 9]);
     }
 
@@ -450,5 +501,107 @@ mod tests {
         }
         assert_eq!((s.queued, s.dropped), (10, 0));
         assert_eq!(rx.try_iter().count(), 10);
+    }
+
+    #[test]
+    fn cycle_rows_keep_the_cycle_stride_and_drop_when_full() {
+        let (mut s, rx) = sink(3, 1);
+        s.plan.cycle_stride = 2;
+        for c in 1..=9u64 {
+            s.cycle(&CycleRow {
+                cycle: c,
+                ..CycleRow::default()
+            });
+        }
+        // Cycles 1, 3, 5, 7, 9 are due; 3 fit, 2 are dropped (never waited for).
+        assert_eq!((s.cycles_queued, s.cycles_dropped), (3, 2));
+        let got: Vec<u64> = rx
+            .try_iter()
+            .filter_map(|m| match m {
+                Msg::Cycle(c) => Some(c.cycle),
+                Msg::Sample(_) => None,
+            })
+            .collect();
+        assert_eq!(got, [1, 3, 5]);
+    }
+
+    /// The logger sends closed cycles to the recording while the test runs
+    /// (the sender still open), on the `cycle`, `tick` and `time` timelines:
+    /// rerun's in-memory sink, no viewer, no network.
+    #[test]
+    fn cycle_rows_reach_the_recording_before_the_test_ends() {
+        use ::rerun::log::{Chunk, LogMsg};
+        use std::collections::BTreeMap;
+        let (rec, storage) = ::rerun::RecordingStreamBuilder::new("servotest-live-test")
+            .memory()
+            .unwrap();
+        let mut plan = sink(1, 1).0.plan;
+        plan.freq_hz = Some(10.0);
+        let (tx, rx) = std::sync::mpsc::sync_channel(64);
+        let worker_rec = rec.clone();
+        let worker = std::thread::spawn(move || stream::worker(rx, worker_rec, plan));
+        let row = |c: u64| CycleRow {
+            cycle: c,
+            t_end_s: c as f64 * 0.1,
+            peak_kn: 8.0 + c as f64,
+            valley_kn: 1.0 - c as f64,
+            demand_peak_kn: 8.0,
+            demand_valley_kn: 1.0,
+            ise_v2s: 0.0,
+            stiffness_n_per_mm: 47_000.0 + c as f64,
+        };
+        for c in 1..=5 {
+            tx.send(Msg::Cycle(row(c))).unwrap();
+        }
+        // entity -> (cycle timeline values, scalar values)
+        let mut got: BTreeMap<String, (Vec<i64>, Vec<f64>)> = BTreeMap::new();
+        fn collect(got: &mut BTreeMap<String, (Vec<i64>, Vec<f64>)>, msgs: Vec<LogMsg>) {
+            for m in msgs {
+                let LogMsg::ArrowMsg(_, arrow) = m else {
+                    continue;
+                };
+                let chunk = Chunk::from_arrow_msg(&arrow).unwrap();
+                let path = chunk.entity_path().to_string();
+                let path = path.trim_start_matches('/').to_string();
+                if !path.starts_with("cycles/") || chunk.is_static() {
+                    continue;
+                }
+                let e = got.entry(path).or_default();
+                for (name, col) in chunk.timelines() {
+                    if name.as_str() == "cycle" {
+                        e.0.extend(col.times_raw().iter().copied());
+                    }
+                }
+                let scalars = ::rerun::Scalars::descriptor_scalars().component;
+                for v in chunk.iter_component::<::rerun::components::Scalar>(scalars) {
+                    e.1.extend(v.iter().map(|x| x.0.0));
+                }
+            }
+        }
+        // Bounded wait (the logger flushes every 0.1 s); the sender stays open.
+        let deadline = Instant::now() + Duration::from_secs(30);
+        while got.get("cycles/peak_kn").map_or(0, |e| e.0.len()) < 5 && Instant::now() < deadline {
+            collect(&mut got, storage.take());
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        for e in [
+            "cycles/peak_kn",
+            "cycles/valley_kn",
+            "cycles/stiffness_n_per_mm",
+            "cycles/peak_error_kn",
+            "cycles/valley_error_kn",
+            "cycles/amplitude_kn",
+        ] {
+            let (cycles, values) = got.get(e).cloned().unwrap_or_default();
+            assert_eq!(cycles, [1, 2, 3, 4, 5], "{e}: {got:?}");
+            assert_eq!(values.len(), 5, "{e}");
+        }
+        assert_eq!(got["cycles/peak_kn"].1, [9.0, 10.0, 11.0, 12.0, 13.0]);
+        assert_eq!(got["cycles/valley_kn"].1, [0.0, -1.0, -2.0, -3.0, -4.0]);
+        assert_eq!(got["cycles/stiffness_n_per_mm"].1[4], 47_005.0);
+        assert_eq!(got["cycles/amplitude_kn"].1[0], 4.5);
+        drop(tx);
+        let report = worker.join().unwrap();
+        assert_eq!(report.cycles_logged, [1, 2, 3, 4, 5]);
     }
 }

@@ -1,7 +1,7 @@
 //! The Rerun side of the live view: opens the recording stream (file and/or
 //! viewer), sends the blueprint and the static styling, runs the logger
-//! thread that turns channel samples into column batches, and logs the
-//! metadata, the cycle rows and the results.
+//! thread that turns channel samples and cycle rows into column batches,
+//! and logs the metadata, the cycle rows the channel dropped and the results.
 
 use std::net::{TcpStream, ToSocketAddrs};
 use std::sync::mpsc::{Receiver, RecvTimeoutError};
@@ -163,8 +163,30 @@ const SIGNALS: [Signal; 10] = [
     },
 ];
 
-/// The per-cycle entities (logged when the test ends).
-const CYCLES: [Entity; 4] = [
+/// What the control loop hands the logger thread (both `Copy`: sending
+/// one allocates nothing).
+#[derive(Debug, Clone, Copy)]
+pub(super) enum Msg {
+    /// One tick's sample.
+    Sample(Sample),
+    /// A cycle's row, when the cycle closes.
+    Cycle(CycleRow),
+}
+
+/// The per-cycle entities, in the order of [`cycle_values`].
+const CYCLES: [Entity; 6] = [
+    entity(
+        "cycles/peak_kn",
+        "measured peak (kN)",
+        [31, 119, 180],
+        Shown::Cyclic,
+    ),
+    entity(
+        "cycles/valley_kn",
+        "measured valley (kN)",
+        [148, 103, 189],
+        Shown::Cyclic,
+    ),
     entity(
         "cycles/stiffness_n_per_mm",
         "cycle stiffness (N/mm)",
@@ -191,6 +213,18 @@ const CYCLES: [Entity; 4] = [
     ),
 ];
 
+/// A cycle row's values, in the order of [`CYCLES`].
+fn cycle_values(c: &CycleRow) -> [f64; 6] {
+    [
+        c.peak_kn,
+        c.valley_kn,
+        c.stiffness_n_per_mm,
+        c.peak_error_kn(),
+        c.valley_error_kn(),
+        c.amplitude_kn(),
+    ]
+}
+
 /// Whether an entity shown for `shown` applies to this test.
 fn wanted(shown: Shown, plan: &LivePlan) -> bool {
     match shown {
@@ -205,6 +239,17 @@ fn wanted(shown: Shown, plan: &LivePlan) -> bool {
 #[derive(Debug, Default)]
 pub(super) struct WorkerReport {
     pub(super) warnings: Vec<String>,
+    /// The cycle numbers logged live, ascending.
+    pub(super) cycles_logged: Vec<u64>,
+}
+
+/// What the sink handed to (or dropped before) the logger thread.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct Counts {
+    pub(super) rows: u64,
+    pub(super) rows_dropped: u64,
+    pub(super) cycles: u64,
+    pub(super) cycles_dropped: u64,
 }
 
 fn warn(warnings: &mut Vec<String>, w: String) {
@@ -316,6 +361,12 @@ fn blueprint(plan: &LivePlan) -> Blueprint {
     );
     let mut tabs = Vec::new();
     if plan.freq_hz.is_some() {
+        tabs.push(
+            TimeSeriesView::new("Per cycle: peak and valley (kN; timeline `cycle`)")
+                .with_origin("/cycles")
+                .with_contents(["/cycles/peak_kn", "/cycles/valley_kn"])
+                .into(),
+        );
         tabs.push(
             TimeSeriesView::new("Per cycle: stiffness (N/mm)")
                 .with_origin("/cycles")
@@ -476,6 +527,68 @@ impl Batch {
     }
 }
 
+/// Column batch of the per-cycle rows, on the `cycle`, `tick` and `time`
+/// timelines.
+struct CycleBatch {
+    cycle: Vec<i64>,
+    tick: Vec<i64>,
+    time: Vec<f64>,
+    cols: [Vec<f64>; 6],
+}
+
+impl CycleBatch {
+    fn new() -> CycleBatch {
+        CycleBatch {
+            cycle: Vec::with_capacity(BATCH_ROWS),
+            tick: Vec::with_capacity(BATCH_ROWS),
+            time: Vec::with_capacity(BATCH_ROWS),
+            cols: std::array::from_fn(|_| Vec::with_capacity(BATCH_ROWS)),
+        }
+    }
+    fn push(&mut self, c: &CycleRow, interval_s: f64) {
+        self.cycle.push(c.cycle as i64);
+        self.tick.push((c.t_end_s / interval_s).round() as i64);
+        self.time.push(c.t_end_s);
+        for (col, v) in self.cols.iter_mut().zip(cycle_values(c)) {
+            col.push(v);
+        }
+    }
+    fn len(&self) -> usize {
+        self.cycle.len()
+    }
+    fn send(&mut self, rec: &RecordingStream, errors: &mut u64) {
+        if self.cycle.is_empty() {
+            return;
+        }
+        for (e, col) in CYCLES.iter().zip(&self.cols) {
+            let sent = Scalars::new(col.iter().copied())
+                .columns_of_unit_batches()
+                .map_err(|e| e.to_string())
+                .and_then(|cols| {
+                    rec.send_columns(
+                        e.path,
+                        [
+                            TimeColumn::new_sequence("cycle", self.cycle.iter().copied()),
+                            TimeColumn::new_sequence("tick", self.tick.iter().copied()),
+                            TimeColumn::new_duration_secs("time", self.time.iter().copied()),
+                        ],
+                        cols,
+                    )
+                    .map_err(|e| e.to_string())
+                });
+            if sent.is_err() {
+                *errors += 1;
+            }
+        }
+        self.cycle.clear();
+        self.tick.clear();
+        self.time.clear();
+        for c in &mut self.cols {
+            c.clear();
+        }
+    }
+}
+
 /// The stress-strain curve, thinned to at most [`CURVE_POINTS`] points.
 struct Curve {
     pts: Vec<[f32; 2]>,
@@ -539,9 +652,13 @@ impl Curve {
 }
 
 /// The logger thread: drains the channel into column batches until the
-/// sender is dropped, then sends what is left.
-pub(super) fn worker(rx: Receiver<Sample>, rec: RecordingStream, plan: LivePlan) -> WorkerReport {
+/// sender is dropped, then sends what is left. Batches go out when full or
+/// at least every [`FLUSH_EVERY`], so a closed cycle reaches the viewer
+/// within about 0.1 s, while the test runs.
+pub(super) fn worker(rx: Receiver<Msg>, rec: RecordingStream, plan: LivePlan) -> WorkerReport {
     let mut batch = Batch::new();
+    let mut cycle_batch = CycleBatch::new();
+    let mut cycles_logged = Vec::new();
     let mut curve = Curve {
         pts: Vec::with_capacity(CURVE_POINTS + 1),
         every: 1,
@@ -555,12 +672,21 @@ pub(super) fn worker(rx: Receiver<Sample>, rec: RecordingStream, plan: LivePlan)
     loop {
         let msg = rx.recv_timeout(FLUSH_EVERY);
         let end = matches!(msg, Err(RecvTimeoutError::Disconnected));
-        if let Ok(s) = msg {
-            batch.push(&s);
-            curve.push(&s, plan.area_mm2);
+        match msg {
+            Ok(Msg::Sample(s)) => {
+                batch.push(&s);
+                curve.push(&s, plan.area_mm2);
+            }
+            Ok(Msg::Cycle(c)) => {
+                cycle_batch.push(&c, plan.interval_s);
+                cycles_logged.push(c.cycle);
+            }
+            Err(_) => {}
         }
-        if end || batch.len() >= BATCH_ROWS || last_send.elapsed() >= FLUSH_EVERY {
+        let full = batch.len() >= BATCH_ROWS || cycle_batch.len() >= BATCH_ROWS;
+        if end || full || last_send.elapsed() >= FLUSH_EVERY {
             batch.send(&rec, &plan, &mut errors);
+            cycle_batch.send(&rec, &mut errors);
             last_send = Instant::now();
         }
         if end || last_curve.elapsed() >= CURVE_EVERY {
@@ -571,7 +697,10 @@ pub(super) fn worker(rx: Receiver<Sample>, rec: RecordingStream, plan: LivePlan)
             break;
         }
     }
-    let mut report = WorkerReport::default();
+    let mut report = WorkerReport {
+        warnings: Vec::new(),
+        cycles_logged,
+    };
     if errors > 0 {
         warn(
             &mut report.warnings,
@@ -581,40 +710,25 @@ pub(super) fn worker(rx: Receiver<Sample>, rec: RecordingStream, plan: LivePlan)
     report
 }
 
-/// Logs the cycle rows, the final status, results and drop counts.
+/// Logs the cycle rows the live stream did not deliver (the channel was
+/// full when they closed), the final status, results and drop counts.
 pub(super) fn log_end(
     rec: &RecordingStream,
     stored: &StoredTest,
     cycles: &[CycleRow],
     plan: &LivePlan,
-    queued: u64,
-    dropped: u64,
+    report: &WorkerReport,
+    counts: &Counts,
 ) {
-    if !cycles.is_empty() {
-        let ticks: Vec<i64> = cycles
-            .iter()
-            .map(|c| (c.t_end_s / plan.interval_s).round() as i64)
-            .collect();
-        let times: Vec<f64> = cycles.iter().map(|c| c.t_end_s).collect();
-        let values: [Vec<f64>; 4] = [
-            cycles.iter().map(|c| c.stiffness_n_per_mm).collect(),
-            cycles.iter().map(|c| c.peak_error_kn()).collect(),
-            cycles.iter().map(|c| c.valley_error_kn()).collect(),
-            cycles.iter().map(|c| c.amplitude_kn()).collect(),
-        ];
-        for (e, v) in CYCLES.iter().zip(values) {
-            if let Ok(cols) = Scalars::new(v).columns_of_unit_batches() {
-                let _ = rec.send_columns(
-                    e.path,
-                    [
-                        TimeColumn::new_sequence("tick", ticks.iter().copied()),
-                        TimeColumn::new_duration_secs("time", times.iter().copied()),
-                    ],
-                    cols,
-                );
-            }
-        }
+    let mut late = CycleBatch::new();
+    for c in cycles.iter().filter(|c| {
+        (c.cycle.max(1) - 1).is_multiple_of(plan.cycle_stride)
+            && report.cycles_logged.binary_search(&c.cycle).is_err()
+    }) {
+        late.push(c, plan.interval_s);
     }
+    let late_rows = late.len();
+    late.send(rec, &mut 0);
     let mut md = format!(
         "# servotest record {id}\n\n\
          | key | value |\n|---|---|\n\
@@ -649,11 +763,18 @@ pub(super) fn log_end(
     let _ = rec.log_static(
         "meta/live",
         &TextDocument::from_markdown(format!(
-            "# Live view\n\n{}\n\nRows logged: {queued}. Rows dropped (logger behind, channel of {} samples full): {dropped}.\n\
-             Per-cycle stiffness and amplitude errors are logged from the executive's cycle rows at the end of the test ({} cycles).\n",
+            "# Live view\n\n{}\n\nRows logged: {}. Rows dropped (logger behind, channel of {} samples full): {}.\n\
+             Per-cycle rows (peak, valley, stiffness, amplitude errors; timeline `cycle`) are logged live as each cycle \
+             closes, one every {} cycles: {} of the test's {} cycles logged live, {} dropped by the full channel and \
+             logged at the end ({late_rows}).\n",
             plan.decimation_note(),
+            counts.rows,
             super::CHANNEL_CAPACITY,
-            cycles.len()
+            counts.rows_dropped,
+            plan.cycle_stride,
+            counts.cycles,
+            cycles.len(),
+            counts.cycles_dropped,
         )),
     );
 }

@@ -61,6 +61,10 @@ struct Rrd {
     rows: BTreeMap<String, usize>,
     /// `tick` values per entity.
     ticks: BTreeMap<String, Vec<i64>>,
+    /// `cycle` timeline values per entity (the per-cycle entities).
+    cycle_numbers: BTreeMap<String, Vec<i64>>,
+    /// Scalar values of the per-cycle entities, in file order.
+    cycle_values: BTreeMap<String, Vec<f64>>,
     /// Timelines seen per entity.
     timelines: BTreeMap<String, BTreeSet<String>>,
     /// Texts of the static `meta` documents, in file order.
@@ -106,6 +110,21 @@ fn read_rrd(path: &Path) -> Rrd {
                     .entry(entity.clone())
                     .or_default()
                     .extend(col.times_raw().iter().copied());
+            }
+            if name.as_str() == "cycle" {
+                out.cycle_numbers
+                    .entry(entity.clone())
+                    .or_default()
+                    .extend(col.times_raw().iter().copied());
+            }
+        }
+        if entity.starts_with("cycles/") {
+            let scalars = rerun::Scalars::descriptor_scalars().component;
+            for v in chunk.iter_component::<rerun::components::Scalar>(scalars) {
+                out.cycle_values
+                    .entry(entity.clone())
+                    .or_default()
+                    .extend(v.iter().map(|x| x.0.0));
             }
         }
     }
@@ -213,6 +232,71 @@ fn rrd_holds_the_signals_one_row_per_tick_and_the_metadata() {
             }
         }
     }
+}
+
+/// A fatigue test's recording holds one row per closed cycle on each
+/// per-cycle entity, on the `cycle` timeline (1..=N), with the measured
+/// peak, valley and stiffness of the stored `cycles` table (logged live as
+/// each cycle closed; `src/live` tests that they arrive before the end).
+#[test]
+fn rrd_holds_the_per_cycle_rows_on_a_cycle_timeline() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("f.sqlite");
+    let rrd_path = dir.path().join("fatigue.rrd");
+    let o = bin()
+        .args([
+            "run",
+            "fatigue",
+            "--specimen",
+            "al-d10",
+            "--controller",
+            "pi",
+        ])
+        .args(["--set", "cycles=20", "--json", "--rrd"])
+        .arg(&rrd_path)
+        .arg("--db")
+        .arg(&db)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let id = json(&o)["id"].as_i64().unwrap();
+    let stored = servotest::store::Store::open_readonly(&db)
+        .unwrap()
+        .cycles(id)
+        .unwrap();
+    let n = stored.len();
+    assert!(n >= 19, "{n} cycles stored");
+    let rrd = read_rrd(&rrd_path);
+    let col =
+        |f: fn(&servotest::record::CycleRow) -> f64| -> Vec<f64> { stored.iter().map(f).collect() };
+    for e in [
+        "cycles/peak_kn",
+        "cycles/valley_kn",
+        "cycles/stiffness_n_per_mm",
+        "cycles/peak_error_kn",
+        "cycles/valley_error_kn",
+        "cycles/amplitude_kn",
+    ] {
+        assert_eq!(rrd.rows.get(e).copied(), Some(n), "{e}: {:?}", rrd.rows);
+        let mut c = rrd.cycle_numbers[e].clone();
+        c.sort_unstable();
+        assert_eq!(c, (1..=n as i64).collect::<Vec<_>>(), "{e}");
+        let tl = &rrd.timelines[e];
+        assert!(tl.contains("tick") && tl.contains("time"), "{e}: {tl:?}");
+    }
+    let same = |e: &str, want: Vec<f64>| {
+        let got = &rrd.cycle_values[e];
+        assert_eq!(got.len(), want.len(), "{e}");
+        for (g, w) in got.iter().zip(&want) {
+            assert!(
+                g == w || (g.is_nan() && w.is_nan()),
+                "{e}: {got:?} against {want:?}"
+            );
+        }
+    };
+    same("cycles/peak_kn", col(|c| c.peak_kn));
+    same("cycles/valley_kn", col(|c| c.valley_kn));
+    same("cycles/stiffness_n_per_mm", col(|c| c.stiffness_n_per_mm));
 }
 
 /// A loopback port with nothing listening (bound, then released).
@@ -342,5 +426,64 @@ fn live_reaches_a_listening_viewer() {
         &rrd,
         v["ticks"].as_u64().unwrap() as usize,
         v["id"].as_i64().unwrap(),
+    );
+}
+
+/// The loop side of the live sink (a sample per tick, a cycle row per
+/// closed cycle, into the bounded channel) allocates nothing: the same
+/// counting allocator as the recorder's test. The logger thread writes an
+/// `.rrd` file meanwhile; what it allocates is on its own thread.
+#[test]
+fn live_sink_loop_side_does_not_allocate_per_tick_or_cycle() {
+    use servotest::live::{LiveConfig, LivePlan, LiveSink};
+    use servotest::record::{CycleRow, Sample, SampleSink};
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = LiveConfig {
+        rrd: Some(dir.path().join("a.rrd")),
+        url: None,
+        progress: false,
+    };
+    let plan = LivePlan {
+        interval_s: 0.001,
+        planned_ticks: 400_000,
+        freq_hz: Some(10.0),
+        per_cycle: false,
+        stride_ticks: 1,
+        cycle_stride: 1,
+        mcs_order: Some(1),
+        area_mm2: 78.54,
+        modulus_mpa: 72e3,
+        simulated: true,
+    };
+    let mut sink = LiveSink::start(&cfg, plan, "alloc test").unwrap();
+    let mut k = 0u64;
+    let step = |sink: &mut LiveSink, k: &mut u64| {
+        sink.push(&Sample {
+            tick: *k,
+            t_s: *k as f64 * 0.001,
+            ..Sample::default()
+        });
+        if (*k + 1).is_multiple_of(100) {
+            sink.cycle(&CycleRow {
+                cycle: (*k + 1) / 100,
+                t_end_s: *k as f64 * 0.001,
+                ..CycleRow::default()
+            });
+        }
+        sink.tick(std::time::Instant::now());
+        *k += 1;
+    };
+    // Warm-up: std's channel allocates its per-thread context once.
+    for _ in 0..20_000 {
+        step(&mut sink, &mut k);
+    }
+    let before = crate::common::allocations_on_this_thread();
+    for _ in 0..200_000 {
+        step(&mut sink, &mut k);
+    }
+    let allocs = crate::common::allocations_on_this_thread() - before;
+    assert!(
+        allocs < 16,
+        "{allocs} allocations for 200 000 ticks and 2000 cycles"
     );
 }
