@@ -149,11 +149,13 @@ pub enum EventKind {
     Amplitude,
     /// A check of the test's own validity (the specimen check) failed.
     Check,
+    /// The stable cycle of a cyclic test was found (`exec::stable`).
+    Stable,
 }
 
 impl EventKind {
     /// Every kind, in declaration order.
-    pub const ALL: [EventKind; 9] = [
+    pub const ALL: [EventKind; 10] = [
         EventKind::Setup,
         EventKind::Segment,
         EventKind::Mode,
@@ -163,6 +165,7 @@ impl EventKind {
         EventKind::Interrupt,
         EventKind::Amplitude,
         EventKind::Check,
+        EventKind::Stable,
     ];
 
     /// The word stored in the database and printed.
@@ -177,6 +180,7 @@ impl EventKind {
             EventKind::Interrupt => "interrupt",
             EventKind::Amplitude => "amplitude",
             EventKind::Check => "check",
+            EventKind::Stable => "stable",
         }
     }
 
@@ -301,6 +305,10 @@ pub trait SampleSink {
     fn push(&mut self, s: &Sample);
     /// Called once per tick with the wall clock, so a sink can flush on time.
     fn tick(&mut self, _now: Instant) {}
+    /// Takes a cycle's row when the cycle closes (cyclic tests; the complete
+    /// list is in the run's report). Called from the control loop: no
+    /// allocation, no blocking; may drop.
+    fn cycle(&mut self, _row: &CycleRow) {}
     /// Takes one event, when it happens (rare: limit trips, mode switches,
     /// segment starts). Must not block; may drop (the run's report keeps
     /// every event and the session stores them all at the end).

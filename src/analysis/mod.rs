@@ -6,10 +6,13 @@
 //! (`record`), the verdict's own checks (`verdict`), foreign CSV curves
 //! (`import`) and whether they are in loading order (`order`), and
 //! rainflow cycle counting (`rainflow`, ASTM E1049-85), the achieved
-//! strain rates against ISO 6892-1 method A1 (`rates`); how results are
-//! shown to a technician (`present`).
+//! strain rates against ISO 6892-1 method A1 (`rates`), the Basquin fit of
+//! an S-N series (`sn`, ASTM E739); how results are shown to a technician
+//! (`present`); a campaign's MCS/P+I comparison (`campaign`) and its
+//! Markdown table (`campaign_table`).
 
 mod campaign;
+mod campaign_table;
 mod import;
 mod iso;
 mod order;
@@ -18,12 +21,14 @@ mod rainflow;
 mod rates;
 mod record;
 mod series;
+mod sn;
 mod tensile;
 mod tracking;
 mod verdict;
 mod yield_point;
 
 pub use campaign::{CampaignEntry, CampaignSummary, PairRow, compare_campaign};
+pub use campaign_table::campaign_markdown;
 pub use import::{
     ColumnUnit, Curve, CurveColumns, Export, ExportColumns, ForceUnit, ImportError, LengthUnit,
     MPA_PER_KSI, MetaEntry, StrainUnit, StressUnit, UnitSource, ValueSource, read_curve,
@@ -36,6 +41,7 @@ pub use rainflow::{HistoryError, RainflowCycle, bin_cycles, rainflow, read_colum
 pub use rates::{RATE_TOLERANCE, SegmentRate, rate_results, segment_rates};
 pub use record::{ELASTIC_WINDOW_FRACTION, analyze_record};
 pub use series::{SeriesStats, series_statistics};
+pub use sn::{BasquinFit, SnPoint, fit_basquin, sn_point, t975};
 pub use tensile::{AnalysisError, ModulusFit, TensileOptions, TensileResults, analyze_tensile};
 pub(crate) use tracking::ReversalCounter;
 pub use tracking::TrackingStats;

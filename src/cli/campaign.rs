@@ -1,7 +1,8 @@
-//! `servotest campaign FILE [--db PATH] [--json] [--jobs N] [--sync-to URL]`:
+//! `servotest campaign FILE [--db PATH] [--json] [--jobs N] [--sync-to URL] [--figures DIR]`:
 //! runs every test of a campaign into the database (copying each to the
 //! central store as it ends, with `--sync-to`) and prints the per-test
-//! table and the MCS/P+I comparison.
+//! table and the MCS/P+I comparison (`--markdown`: the comparison as the
+//! Markdown tables `docs/reproduction.md` quotes).
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -10,7 +11,9 @@ use anyhow::Result;
 use clap::Args;
 
 use super::{default_db, definitions};
-use servotest::analysis::{CampaignEntry, CampaignSummary, PairRow, compare_campaign};
+use servotest::analysis::{
+    CampaignEntry, CampaignSummary, PairRow, campaign_markdown, compare_campaign,
+};
 use servotest::control::ControllerKind;
 use servotest::exec::{CampaignTest, SessionError, TestRun, run_campaign};
 use servotest::store::StoredTest;
@@ -26,6 +29,10 @@ pub struct CampaignArgs {
     /// Print JSON: one object per test, then the pair rows and the summary.
     #[arg(long)]
     pub json: bool,
+    /// Print the comparison as Markdown tables (the pairs, the tests
+    /// without a pair, the summary line), as docs/reproduction.md quotes them.
+    #[arg(long, conflicts_with = "json")]
+    pub markdown: bool,
     /// Tests run in parallel (default: the available cores).
     #[arg(long)]
     pub jobs: Option<usize>,
@@ -41,6 +48,9 @@ pub struct CampaignArgs {
     /// one warning, and the next sync catches up.
     #[arg(long, value_name = "URL")]
     pub sync_to: Option<String>,
+    /// An S-N campaign: draw its S-N diagram into DIR (NAME-sn.png, .svg).
+    #[arg(long, value_name = "DIR")]
+    pub figures: Option<PathBuf>,
 }
 
 fn fmt(v: f64, prec: usize) -> String {
@@ -73,10 +83,16 @@ pub fn campaign(a: CampaignArgs) -> Result<bool> {
     for note in servotest::tune::prepare_campaign(&mut tests, &db, &AtomicBool::new(false))? {
         errln!("servotest: campaign {}: {note}", c.name);
     }
+    if let (Some(dir), Some(_)) = (&a.figures, &c.sn) {
+        for e in ["png", "svg"] {
+            let f = dir.join(format!("{}-sn.{e}", c.name));
+            servotest::output::refuse_clash("--figures", &f, Some(&db), &[path.as_ref()])?;
+        }
+    }
     let jobs = a
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let quiet = a.json || !std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let quiet = a.json || a.markdown || !std::io::IsTerminal::is_terminal(&std::io::stderr());
     let syncer = super::sync::CampaignSync::start(&db, a.sync_to.as_deref(), a.frame.as_deref());
     let runs = run_tests(&c.name, &tests, jobs, quiet, syncer.as_ref());
     let (entries, failed, mut json_rows) = collect_results(&tests, &runs);
@@ -85,9 +101,27 @@ pub fn campaign(a: CampaignArgs) -> Result<bool> {
         s.finish();
     }
     recorded?;
+    if c.sn.is_some() {
+        super::sn::print_sn(
+            &c.name,
+            &tests,
+            &runs,
+            json_rows,
+            a.json,
+            a.figures.as_deref(),
+        )?;
+        return Ok(failed == 0);
+    }
     let (pairs, summary) = compare_campaign(&entries);
     if a.json {
         print_json(&mut json_rows, &pairs, &summary, &c.name)?;
+        return Ok(failed == 0);
+    }
+    if a.markdown {
+        super::out::write(format_args!(
+            "{}",
+            campaign_markdown(&entries, &pairs, &summary)
+        ));
         return Ok(failed == 0);
     }
     print_test_table(&c.name, tests.len(), jobs, &db, &entries);

@@ -63,6 +63,10 @@ pub fn specimens(json: bool) -> Result<()> {
                 let mut v = serde_json::to_value(s).unwrap_or_default();
                 v["area_mm2"] = serde_json::json!(s.area_mm2());
                 v["stiffness_n_per_mm"] = serde_json::json!(s.stiffness_n_per_mm());
+                // The specimen model's Basquin constants under the names an
+                // S-N campaign's fit reports (`campaign --json`, row `sn`).
+                v["basquin_b"] = serde_json::json!(s.fatigue_strength_exponent);
+                v["basquin_sf_mpa"] = serde_json::json!(s.fatigue_strength_coefficient_mpa);
                 v["origin"] = serde_json::json!(origin.as_str());
                 v
             })
@@ -312,9 +316,10 @@ pub fn print_events(events: &[Event]) {
         return;
     }
     outln!("events:");
+    outln!("  {:>12}  {:>9}  {:<9} detail", "t s", "tick", "kind");
     for e in events {
         outln!(
-            "  t = {:>10.3} s  tick {:>9}  {:<9} {}",
+            "  {:>12.3}  {:>9}  {:<9} {}",
             e.t_s,
             e.tick,
             e.kind,
@@ -395,9 +400,16 @@ pub fn print_human(t: &StoredTest) {
     if !t.decimation.is_empty() {
         let skipped: u64 = t.decimation.iter().map(|d| d.rows_skipped).sum();
         outln!("decimated: {skipped} samples skipped (the recorder fell behind):");
+        outln!(
+            "  {:>10}  {:>10}  {:>7}  {:>9}  skipped",
+            "first tick",
+            "last tick",
+            "every",
+            "kept"
+        );
         for d in &t.decimation {
             outln!(
-                "  ticks {}..={}: every {}th kept, {} kept, {} skipped",
+                "  {:>10}  {:>10}  {:>7}  {:>9}  {}",
                 d.first_tick,
                 d.last_tick,
                 d.factor,
@@ -411,7 +423,11 @@ pub fn print_human(t: &StoredTest) {
 /// The results, grouped with the test's purpose first, in the units of
 /// the trade, inputs last (`analysis::present_results`).
 fn print_results(results: &[servotest::record::ResultValue]) {
-    for g in servotest::analysis::present_results(results) {
+    let groups = servotest::analysis::present_results(results);
+    if !groups.is_empty() {
+        outln!("  {:<36} {:>14} unit", "result", "value");
+    }
+    for g in groups {
         outln!("{}:", g.title);
         for r in &g.rows {
             outln!("  {:<36} {:>14} {}", r.name, r.value, r.unit);
@@ -564,11 +580,21 @@ fn local_sql(query: &str, db: &Path) -> Result<QueryTable> {
     Ok(store.query_readonly(query)?)
 }
 
-/// `sql`: read-only query, as an aligned table or CSV.
-pub fn sql(query: &str, db: &Path, as_csv: bool) -> Result<()> {
-    let t = match central_url(db) {
-        Some(url) => Central::open(url)?.query_readonly(query)?,
-        None => local_sql(query, db)?,
+/// `sql`: read-only query, as an aligned table or CSV (`frame`: on the
+/// central store, only that frame's rows are seen).
+pub fn sql(query: &str, db: &Path, frame: Option<&str>, as_csv: bool) -> Result<()> {
+    let t = match (central_url(db), frame) {
+        (Some(url), _) => Central::open(url)?.query_readonly(query, frame)?,
+        (None, Some(_)) => {
+            return Err(super::UsageError(format!(
+                "--frame filters `sql` on the central store (--db postgresql://...); on the \
+                 frame's file {} select the frame in the query (the frame of a test is \
+                 test_identity.frame)",
+                db.display()
+            ))
+            .into());
+        }
+        (None, None) => local_sql(query, db)?,
     };
     if as_csv {
         let mut w = csv::Writer::from_writer(std::io::stdout());

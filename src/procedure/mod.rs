@@ -17,8 +17,10 @@ use serde::{Deserialize, Serialize};
 
 pub use amplitude::AmplitudeControl;
 pub use analysis::{AnalysisSettings, MAX_OFFSET_PCT, MIN_OFFSET_PCT, check_offset_pct};
-pub use campaign::{Campaign, CampaignRun, CampaignTuning, load as load_campaign};
-pub use limits::{EndCriteria, FractureAction, LimitAction, LimitSpec, Limits};
+pub use campaign::{Campaign, CampaignRun, CampaignTuning, SnSeries, load as load_campaign};
+pub use limits::{
+    EndCriteria, FailureAction, FractureAction, LimitAction, LimitSpec, Limits, StableOn,
+};
 pub(crate) use limits::{LIMIT_NAMES, Trip};
 pub use segments::{ControlMode, PositionLoop, Segment, Setup};
 pub use sweep::{SweepLaw, SweepSettings};
@@ -538,6 +540,7 @@ impl Procedure {
         c.pos("mcs.adaptation_scale_per_v", m.adaptation_scale_per_v)?;
         c.pos("mcs.norm_rho_v", m.norm_rho_v)?;
         c.pos("mcs.norm_ref_v", m.norm_ref_v)?;
+        c.pos("mcs.norm_ref_order2_v", m.norm_ref_order2_v)?;
         c.pos("mcs.norm_release_s", m.norm_release_s)?;
         if !(m.k0.is_empty() || m.k0.len() == usize::from(m.order)) {
             return Err(c.err(

@@ -6,12 +6,15 @@
 //! it:
 //!
 //! * `connect`: the URL (its password never shown: [`redact_url`]),
-//!   passwords from the URL, `PGPASSWORD` or `~/.pgpass`, TLS through rustls
-//!   where the server offers it, the numbered migrations of
-//!   `db/postgres/` and the refusal of a newer central schema;
+//!   passwords from the URL, `PGPASSWORD` or `~/.pgpass`, the numbered
+//!   migrations of `db/postgres/` and the refusal of a newer central schema;
+//! * `tls`: libpq's `sslmode` (disable ... verify-full) and `sslrootcert`
+//!   through rustls;
 //! * `push`: [`sync`], one transaction per test (samples by binary COPY),
 //!   idempotent and resumable because a test is keyed by its UUID and
 //!   arrives whole or not at all;
+//! * `chunks`: the samples' central layout (1024 rows to a row of arrays,
+//!   migration 0003, behind the view `samples`), written and read back;
 //! * `read`: [`Central`], `results`, `show`, `export` and `sql` on the
 //!   central store, across frames or for one.
 //!
@@ -20,9 +23,11 @@
 //! and uuid were already in the build through rerun, so no system OpenSSL
 //! is needed.
 
+mod chunks;
 mod connect;
 mod push;
 mod read;
+mod tls;
 
 pub use connect::{CENTRAL_SCHEMA_VERSION, is_central_url, redact_url};
 pub use push::{SyncReport, sync};
