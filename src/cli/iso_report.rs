@@ -138,26 +138,17 @@ pub fn iso_section(
         &esc(s["material"].as_str().unwrap_or("")),
     );
     let geometry = s["geometry"].as_str().unwrap_or("round");
-    let dims: Vec<String> = [
-        "diameter_mm",
-        "width_mm",
-        "thickness_mm",
-        "outer_diameter_mm",
-        "wall_thickness_mm",
-        "final_diameter_mm",
-        "final_width_mm",
-        "final_thickness_mm",
-        "gauge_length_mm",
-        "length_mm",
-    ]
-    .iter()
-    .filter_map(|k| {
-        s[*k]
-            .as_f64()
-            .filter(|v| *v > 0.0)
-            .map(|v| format!("{k} = {v}"))
-    })
-    .collect();
+    // The series file's dimension columns, then the lengths.
+    let dims: Vec<String> = servotest::specimen::DIMENSION_COLUMNS
+        .iter()
+        .chain(&["gauge_length_mm", "length_mm"])
+        .filter_map(|k| {
+            s[*k]
+                .as_f64()
+                .filter(|v| *v > 0.0)
+                .map(|v| format!("{k} = {v}"))
+        })
+        .collect();
     row(
         &mut h,
         "geometry",
