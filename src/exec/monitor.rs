@@ -25,6 +25,9 @@ impl LimitMonitor {
         err_kn: f64,
         log: &mut EventLog,
     ) -> Option<Trip> {
+        if self.tripped_before == [false; 4] && !limits.any_exceeded(sample, err_kn) {
+            return None;
+        }
         let trips = limits.check_all(sample, err_kn);
         let mut worst: Option<Trip> = None;
         for (i, t) in trips.iter().enumerate() {

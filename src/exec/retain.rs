@@ -61,7 +61,12 @@ impl Retention {
             self.ring.push((*s, pushed));
         } else {
             self.ring[self.head] = (*s, pushed);
-            self.head = (self.head + 1) % self.capacity;
+            // Not `% capacity`: a 64-bit division every tick was 2.6 % of
+            // a fatigue run's profile.
+            self.head += 1;
+            if self.head == self.capacity {
+                self.head = 0;
+            }
         }
     }
 

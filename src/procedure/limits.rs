@@ -250,6 +250,24 @@ impl Limits {
         ]
     }
 
+    /// Whether `s` (or the tracking error) exceeds any limit: the loop's
+    /// fast path, the same comparisons as [`Limits::check_all`] without
+    /// building its trips (the full check was 5 % of a fatigue run's
+    /// profile while nothing tripped).
+    #[inline]
+    pub fn any_exceeded(&self, s: &Sample, tracking_error_kn: f64) -> bool {
+        let values = [
+            s.load_kn.abs(),
+            s.stroke_mm.abs(),
+            s.strain.abs(),
+            tracking_error_kn.abs(),
+        ];
+        self.specs()
+            .iter()
+            .zip(values)
+            .any(|(spec, v)| spec.is_some_and(|spec| v > spec.max))
+    }
+
     /// Every limit that `s` exceeds, by [`LIMIT_NAMES`] index (fixed size,
     /// nothing allocated: the loop calls this every tick). `tracking_error_kn`
     /// is the active loop's x_m - y in kN (load-equivalent in strain control).

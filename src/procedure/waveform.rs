@@ -216,7 +216,7 @@ impl CyclicWave {
 /// first half-cycle and -1 in the second; sine and triangle start at 0 rising.
 #[inline]
 pub fn unit_wave(kind: CyclicWave, ph: f64) -> f64 {
-    let f = ph - ph.floor();
+    let f = ph - crate::rig::floor_nonnegative(ph);
     match kind {
         CyclicWave::Square => {
             if f < 0.5 {
@@ -235,6 +235,63 @@ pub fn unit_wave(kind: CyclicWave, ph: f64) -> f64 {
                 4.0 * f - 4.0
             }
         }
+    }
+}
+
+/// The cyclic sine `sin(2 pi ph)` for a phase `ph` (cycles) that advances
+/// by the same step every tick, by rotation: `sin` and `cos` of the step
+/// are taken once, and each tick turns the last (sin, cos) pair by it (four
+/// multiplications instead of a library `sin`, which was 5.5 % of a
+/// fatigue run's profile). The pair is re-anchored to the exact
+/// `sin(2 pi frac(ph))` at every cycle start, and whenever the phase did not
+/// advance by the step (the first call, a jump, another frequency), so the
+/// rounding of the rotation accumulates over one cycle at most: about
+/// 1e-16 a tick, 1e-14 over a 100-tick cycle, against the 12-bit command's
+/// 4.9e-3 V step. The exact form's own phase, `ph - floor(ph)` at 10^6
+/// cycles, carries 1e-10 cycles of rounding.
+#[derive(Debug, Clone, Copy, Default)]
+struct SineRotation {
+    /// Whether the fields describe a last call.
+    valid: bool,
+    /// The last phase, cycles, and its whole cycles.
+    ph: f64,
+    cycle: f64,
+    /// The step these cos/sin are for, cycles.
+    step: f64,
+    cos_step: f64,
+    sin_step: f64,
+    /// sin and cos of the last phase.
+    sin: f64,
+    cos: f64,
+}
+
+impl SineRotation {
+    /// sin(2 pi ph), expecting `ph` one `step` after the last call.
+    #[inline]
+    fn value(&mut self, ph: f64, step: f64) -> f64 {
+        let cycle = crate::rig::floor_nonnegative(ph);
+        let advanced = ph - (self.ph + step);
+        if self.valid
+            && step == self.step
+            && cycle == self.cycle
+            && advanced.abs() <= 1e-6 * step.abs()
+        {
+            let (s, c) = (self.sin, self.cos);
+            self.sin = s * self.cos_step + c * self.sin_step;
+            self.cos = c * self.cos_step - s * self.sin_step;
+        } else {
+            if step != self.step || !self.valid {
+                let (s, c) = (std::f64::consts::TAU * step).sin_cos();
+                (self.sin_step, self.cos_step) = (s, c);
+            }
+            let (s, c) = (std::f64::consts::TAU * (ph - cycle)).sin_cos();
+            (self.sin, self.cos) = (s, c);
+            self.step = step;
+            self.valid = true;
+        }
+        self.ph = ph;
+        self.cycle = cycle;
+        self.sin
     }
 }
 
@@ -261,6 +318,8 @@ pub struct Demand {
     pub blocks: Option<BlockProgram>,
     /// The history of a `spectrum` demand.
     pub spectrum: Option<SpectrumProgram>,
+    /// A cyclic sine's rotation (see [`SineRotation`]).
+    sine: SineRotation,
 }
 
 impl Demand {
@@ -335,6 +394,7 @@ impl Demand {
             program,
             blocks,
             spectrum,
+            sine: SineRotation::default(),
         })
     }
 
@@ -366,7 +426,15 @@ impl Demand {
                 amp_v,
                 mean_v,
                 freq_hz,
-            } => mean_v + amp_v * unit_wave(kind, freq_hz * t_s),
+            } => {
+                let ph = freq_hz * t_s;
+                let unit = if kind == CyclicWave::Sine {
+                    self.sine.value(ph, freq_hz * self.interval_s)
+                } else {
+                    unit_wave(kind, ph)
+                };
+                mean_v + amp_v * unit
+            }
             WaveShape::Sweep {
                 amp_v,
                 mean_v,
@@ -444,7 +512,9 @@ impl Demand {
     pub fn closes_cycle(&self, kp: u64) -> bool {
         match (self.shape, &self.blocks) {
             (WaveShape::Cyclic { freq_hz, .. }, _) => {
-                let cycle_of = |k: u64| (freq_hz * k as f64 * self.interval_s + 1e-9).floor();
+                let cycle_of = |k: u64| {
+                    crate::rig::floor_nonnegative(freq_hz * k as f64 * self.interval_s + 1e-9)
+                };
                 cycle_of(kp + 1) > cycle_of(kp)
             }
             (_, Some(b)) => b.closed.is_some(),
@@ -463,6 +533,26 @@ impl Demand {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The rotation follows the exact sine within 1e-12 over 10^6 ticks
+    /// of a 10 Hz demand at 1 kHz and of a 7.3 Hz one (no whole number of
+    /// ticks a cycle), and re-anchors after a jump in phase.
+    #[test]
+    fn sine_rotation_follows_the_exact_sine() {
+        for freq_hz in [10.0, 7.3] {
+            let mut rot = SineRotation::default();
+            let d = 1e-3;
+            let mut worst = 0.0f64;
+            for k in 0..1_000_000u64 {
+                let ph = freq_hz * (k as f64 * d);
+                let v = rot.value(ph, freq_hz * d);
+                worst = worst.max((v - unit_wave(CyclicWave::Sine, ph)).abs());
+            }
+            assert!(worst < 1e-12, "{freq_hz} Hz: {worst:e}");
+            let ph = 0.3 + 12.0;
+            assert_eq!(rot.value(ph, freq_hz * d), unit_wave(CyclicWave::Sine, ph));
+        }
+    }
 
     #[test]
     fn unit_waves() {
@@ -494,6 +584,7 @@ mod tests {
             program: None,
             blocks: None,
             spectrum: None,
+            sine: SineRotation::default(),
         };
         let mut v = 0.0;
         for _ in 0..10 {

@@ -31,27 +31,40 @@
 //! sqrt((K_h + k)/M) ~ 2400 rad/s for the aluminium 10 mm bar: the
 //! unmodelled dynamics of the reduced-order theory.
 //!
-//! Integration, two integrators (`integrator` in [`EshParams`]):
+//! Integration, three integrators (`integrator` in [`EshParams`]). The two
+//! exponential ones share the linear part and differ in how the remainder
+//! enters:
 //!
-//! * `exponential` (default): the exact exponential step of the linear part
-//!   plus the nonlinear remainder as an input ramped over the step
+//! * The linear part is the model linearised at zero load with the
+//!   specimen's current elastic stiffness (its damaged modulus, or its
+//!   tangent while it flows plastically; zero once broken): valve lag, the
+//!   flow `K_q0 xv` with `K_q0 = K_q sqrt(P_s / P_s,nom)`, leakage, piston,
+//!   mass, damping and the spring. Its discretisation (`rig::exponential`,
+//!   Van Loan 1978) is exact at any step, so the 2400-3070 rad/s resonance
+//!   sets no stability limit. What is left, the valve's square-root flow
+//!   correction `Q - K_q0 xv` and the specimen's departure from the linear
+//!   spring `k x - F(x)`, enters as an input ramped over the step (a
+//!   splitting: the linear flow is exact, the square-root correction second
+//!   order). The matrices are rebuilt when the stiffness the linearisation
+//!   uses moves more than [`RELINEARISE_FRACTION`] of the undamaged
+//!   stiffness, so the remainder stays small. Substeps:
+//!   `ceil(D / exponential_max_substep_s)`, default 1e-3 s: one per tick
+//!   of a 1 kHz loop, 20 per tick of a 50 Hz loop.
+//! * `etd2` (default since issue 16's speed work): the ramp's slope is
+//!   extrapolated from the remainder at the last substep and now
 //!   (exponential time differencing of order 2, Cox & Matthews, J. Comput.
-//!   Phys. 176 (2002), eq. 22, "ETD2RK"). The linear part is the model
-//!   linearised at zero load with the specimen's current elastic stiffness
-//!   (its damaged modulus, or its tangent while it flows plastically; zero
-//!   once broken): valve lag, the flow `K_q0 xv` with
-//!   `K_q0 = K_q sqrt(P_s / P_s,nom)`, leakage, piston, mass, damping and
-//!   the spring. Its discretisation (`rig::exponential`, Van Loan 1978) is
-//!   exact at any step, so the 2400-3070 rad/s resonance sets no stability
-//!   limit. What is left, the valve's square-root flow correction
-//!   `Q - K_q0 xv` and the specimen's departure from the linear spring
-//!   `k x - F(x)`, is evaluated at the start of the step and at a predicted
-//!   end, and enters as a first-order-hold input (a splitting: the linear
-//!   flow is exact, the square-root correction second-order). The matrices
-//!   are rebuilt when the stiffness the linearisation uses moves more than
-//!   [`RELINEARISE_FRACTION`] of the undamaged stiffness, so the remainder
-//!   stays small. Substeps: `ceil(D / exponential_max_substep_s)`, default
-//!   1e-3 s: one per tick of a 1 kHz loop, 20 per tick of a 50 Hz loop.
+//!   Phys. 176 (2002), eq. 6, "ETD2"): one evaluation of the remainder a
+//!   substep. While the bar flows plastically, for two substeps after, and
+//!   after a relinearisation, a substep takes the corrector of `exponential`
+//!   instead: at the onset and the end of flow the remainder's slope
+//!   changes within a step, and the extrapolation through yield alone
+//!   measured 0.103 % of full scale on en24t-d10, over the convergence
+//!   test's 0.1 % (with the corrector there: 0.071 %).
+//! * `exponential`: the remainder is evaluated at the start of the step
+//!   and at a predicted end (Cox & Matthews eq. 22, "ETD2RK"): two
+//!   evaluations in series a substep. The default of issue 16's first
+//!   exponential integrator, kept under its name, so a record that says
+//!   `exponential` means this one.
 //! * `rk4`: classical fourth-order Runge-Kutta with `n` equal substeps per
 //!   control interval, `n = ceil(D / max_substep_s)` (the only integrator
 //!   before issue 16, kept as the fine-step reference and for the bench). The
@@ -61,8 +74,8 @@
 //!   stability limit of 2.8; a 1 kHz loop takes 4 substeps per tick, a
 //!   50 Hz loop 80.
 //!
-//! Accuracy: `cargo run --release --example convergence` compares both
-//! against RK4 at 1/8 of its default substep; the convergence test asks for
+//! Accuracy: `cargo run --release --example convergence` compares all
+//! three against RK4 at 1/8 of its default substep; the convergence test asks for
 //! less than 0.1 % of full scale (docs/performance.md has the figures).
 //! The material state is committed once per substep (return mapping from
 //! the committed state at every stage).
@@ -93,8 +106,13 @@ pub const RELINEARISE_FRACTION: f64 = 0.05;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Integrator {
-    /// Exact step of the linear part, ETD2 for the remainder (default).
+    /// Exact step of the linear part, the remainder extrapolated from the
+    /// last step (Cox & Matthews ETD2, multistep; default).
     #[default]
+    Etd2,
+    /// Exact step of the linear part, the remainder by predictor and
+    /// corrector (Cox & Matthews ETD2RK; the default of issue 16's first
+    /// exponential integrator, kept under its name).
     Exponential,
     /// Classical Runge-Kutta, fourth order.
     Rk4,
@@ -149,7 +167,7 @@ pub struct EshParams {
     pub position_noise_v: f64,
     /// Apply 12-bit ADC/DAC quantisation. Default true.
     pub quantise: bool,
-    /// Integrator: `exponential` (default) or `rk4` (see module doc).
+    /// Integrator: `etd2` (default), `exponential` (ETD2RK) or `rk4` (see module doc).
     pub integrator: Integrator,
     /// Largest RK4 substep, s. Default 2.5e-4 (see module doc).
     pub max_substep_s: f64,
@@ -175,7 +193,7 @@ impl Default for EshParams {
             strain_noise_v: 0.002,
             position_noise_v: 0.002,
             quantise: true,
-            integrator: Integrator::Exponential,
+            integrator: Integrator::Etd2,
             max_substep_s: 2.5e-4,
             exponential_max_substep_s: 1e-3,
         }
@@ -227,6 +245,12 @@ pub struct EshRig {
     area_m2: f64,
     spec_area_mm2: f64,
     length_m: f64,
+    /// 1 / length_m, 1 / P_s,nom and 1 / M: the loop multiplies by them
+    /// (a division's latency is three to four multiplications', and these
+    /// are on the tick's critical path).
+    inv_length_m: f64,
+    inv_ps_nom: f64,
+    inv_mass_kg: f64,
     gauge_length_mm: f64,
     interval_s: f64,
     substeps: usize,
@@ -244,6 +268,31 @@ pub struct EshRig {
     /// specimen stiffness (N/m) it was built with.
     lin: Option<LinearStep>,
     k_lin: f64,
+    /// ETD2 (multistep): the remainder inputs of the last substep, none
+    /// after a relinearisation (the remainder's definition changed) or at
+    /// the start.
+    w_prev: Option<SVector<f64, { exponential::M }>>,
+    /// ETD2: substeps still to take with the corrector: 2 after every
+    /// substep whose commit moved the plastic strain (the bar flows; the
+    /// remainder's slope changes at the onset and the end of flow, where
+    /// an extrapolated slope is wrong for a step).
+    corrector_substeps: u8,
+    /// Valve flow gain at zero load, m^3/s per volt: `K_q sqrt(P_s /
+    /// P_s,nom)`, constant over a run (computed once: the square root and
+    /// the division were 14 % of `apply` when taken twice a substep).
+    kq0: f64,
+    /// The undamaged elastic stiffness in series with the frame, N/m: the
+    /// scale of [`RELINEARISE_FRACTION`].
+    k0_n_per_m: f64,
+    /// The damaged elastic stiffness, N/m, and the (damage bits, fractured)
+    /// it was computed for: it changes only at reversals and at fracture.
+    elastic: Option<((u64, bool), f64)>,
+    /// Specimen force (N) and extension (m) of the current state from the
+    /// committed material state: what [`Rig::read`] reports and where the
+    /// next substep starts. Refreshed after every commit and grip change,
+    /// so each is computed once instead of three times a tick.
+    now_force_n: f64,
+    now_ds_m: f64,
 }
 
 impl EshRig {
@@ -257,7 +306,7 @@ impl EshRig {
         let law = specimen.law().map_err(|e| e.to_string())?;
         let cal = params.calibrate();
         let max_h = match params.integrator {
-            Integrator::Exponential => params.exponential_max_substep_s,
+            Integrator::Etd2 | Integrator::Exponential => params.exponential_max_substep_s,
             Integrator::Rk4 => params.max_substep_s,
         };
         if !(max_h > 0.0 && max_h.is_finite()) {
@@ -276,6 +325,9 @@ impl EshRig {
             area_m2: a,
             spec_area_mm2: specimen.area_mm2(),
             length_m: specimen.length_mm * 1e-3,
+            inv_length_m: 1.0 / (specimen.length_mm * 1e-3),
+            inv_ps_nom: 1.0 / (params.rated_supply_pressure_mpa * 1e6),
+            inv_mass_kg: 1.0 / params.moving_mass_kg,
             gauge_length_mm: specimen.gauge_length_mm,
             interval_s,
             substeps,
@@ -291,9 +343,20 @@ impl EshRig {
             t_s: 0.0,
             lin: None,
             k_lin: 0.0,
+            w_prev: None,
+            corrector_substeps: 0,
+            kq0: cal.valve_gain_m3_per_s_v
+                * (params.supply_pressure_mpa * 1e6 / (params.rated_supply_pressure_mpa * 1e6))
+                    .sqrt(),
+            k0_n_per_m: 0.0,
+            elastic: None,
+            now_force_n: 0.0,
+            now_ds_m: 0.0,
             params,
         };
-        if rig.params.integrator == Integrator::Exponential {
+        rig.k0_n_per_m = rig.in_series(rig.law.e_mpa * rig.spec_area_mm2 / rig.length_m);
+        rig.refresh_force();
+        if rig.params.integrator != Integrator::Rk4 {
             rig.relinearise(rig.elastic_stiffness_n_per_m());
         }
         Ok(rig)
@@ -307,7 +370,7 @@ impl EshRig {
     fn specimen_force(&self, x: f64) -> (f64, f64) {
         let x = x + self.grip_m;
         let force_at =
-            |ds: f64| self.law.trial(&self.mat, ds / self.length_m).0 * self.spec_area_mm2;
+            |ds: f64| self.law.trial(&self.mat, ds * self.inv_length_m).0 * self.spec_area_mm2;
         if self.kframe <= 0.0 {
             return (force_at(x), x);
         }
@@ -389,9 +452,25 @@ impl EshRig {
         self.in_series(et * self.spec_area_mm2 / self.length_m)
     }
 
-    /// Valve flow gain at zero load, m^3/s per volt.
-    fn kq0(&self) -> f64 {
-        self.cal.valve_gain_m3_per_s_v * (self.ps / self.ps_nom).sqrt()
+    /// The damaged elastic stiffness ([`EshRig::elastic_stiffness_n_per_m`]),
+    /// recomputed only when the damage or the fracture flag changed.
+    fn elastic_stiffness_cached(&mut self) -> f64 {
+        let key = (self.mat.damage.to_bits(), self.mat.fractured);
+        match self.elastic {
+            Some((k, v)) if k == key => v,
+            _ => {
+                let v = self.elastic_stiffness_n_per_m();
+                self.elastic = Some((key, v));
+                v
+            }
+        }
+    }
+
+    /// Recomputes the current state's specimen force and extension.
+    fn refresh_force(&mut self) {
+        let (f, ds) = self.specimen_force(self.st.x);
+        self.now_force_n = f;
+        self.now_ds_m = ds;
     }
 
     /// Rebuilds the exponential integrator's linear part with spring `k_n_per_m`.
@@ -402,7 +481,7 @@ impl EshRig {
         #[rustfmt::skip]
         let a = SMatrix::<f64, { exponential::N }, { exponential::N }>::from_row_slice(&[
             -wv, 0.0, 0.0, 0.0,
-            self.c_p * self.kq0(), -self.c_p * self.cal.leakage_m3_per_s_pa, 0.0, -self.c_p * self.area_m2,
+            self.c_p * self.kq0, -self.c_p * self.cal.leakage_m3_per_s_pa, 0.0, -self.c_p * self.area_m2,
             0.0, 0.0, 0.0, 1.0,
             0.0, self.area_m2 / m, -k_n_per_m / m, -p.damping_n_s_per_m / m,
         ]);
@@ -416,45 +495,67 @@ impl EshRig {
         ]);
         self.lin = Some(LinearStep::new(&a, &b, self.h));
         self.k_lin = k_n_per_m;
+        self.w_prev = None;
     }
 
-    /// The exponential integrator's inputs at state `s`: the command, the
-    /// square-root flow's departure from `K_q0 xv` and the specimen's
-    /// departure from the linear spring.
+    /// The exponential integrator's inputs at state `s`, whose specimen
+    /// force is `f` (N): the command, the square-root flow's departure from
+    /// `K_q0 xv` and the specimen's departure from the linear spring.
     #[inline]
-    fn inputs(&self, s: &State, u: f64) -> SVector<f64, { exponential::M }> {
+    fn inputs(&self, s: &State, f: f64, u: f64) -> SVector<f64, { exponential::M }> {
         let xv = s.xv.clamp(-CONVERTER_RANGE_V, CONVERTER_RANGE_V);
         let dp = (self.ps - xv.signum() * s.p).max(0.0);
-        let q = self.cal.valve_gain_m3_per_s_v * xv * (dp / self.ps_nom).sqrt();
-        let (f, _) = self.specimen_force(s.x);
+        let q = self.cal.valve_gain_m3_per_s_v * xv * (dp * self.inv_ps_nom).sqrt();
         SVector::<f64, { exponential::M }>::new(
             u,
-            self.c_p * (q - self.kq0() * s.xv),
-            (self.k_lin * s.x - f) / self.params.moving_mass_kg,
+            self.c_p * (q - self.kq0 * s.xv),
+            (self.k_lin * s.x - f) * self.inv_mass_kg,
         )
     }
 
-    /// One exponential substep (ETD2RK: predictor with the inputs held,
-    /// corrector with them ramped to their value at the prediction).
+    /// One exponential substep from `s`, whose specimen force is `f0` (N).
+    /// The linear part is exact; the remainder `w` enters as a ramp over
+    /// the step (`Phi s + G0 w0 + G1 dw`), its slope `dw` taken one of two
+    /// ways (Cox & Matthews 2002):
+    ///
+    /// * `corrector` (ETD2RK, eq. 22): predict with `w` held, evaluate `w`
+    ///   at the prediction, ramp to it. Two evaluations of the remainder in
+    ///   series.
+    /// * otherwise (ETD2, eq. 6): extrapolate the ramp through the last
+    ///   substep's `w` and this one's, `dw = w0 - w_-1`. One evaluation,
+    ///   also second order; the command's input is held (zero-order hold),
+    ///   so its slope is zero. Without a last `w` (the first step, or the
+    ///   first after a relinearisation, which changes what `w` is) the step
+    ///   holds `w` once.
     #[inline]
-    fn exponential_step(&self, lin: &LinearStep, s: &State, u: f64) -> State {
-        let v = |s: &State| SVector::<f64, { exponential::N }>::new(s.xv, s.p, s.x, s.v);
-        let w0 = self.inputs(s, u);
-        let pred = lin.hold(&v(s), &w0);
-        let ps = State {
-            xv: pred[0],
-            p: pred[1],
-            x: pred[2],
-            v: pred[3],
+    fn exponential_step(&mut self, s: &State, f0: f64, u: f64, corrector: bool) -> State {
+        let as_state = |v: SVector<f64, { exponential::N }>| State {
+            xv: v[0],
+            p: v[1],
+            x: v[2],
+            v: v[3],
         };
-        let w1 = self.inputs(&ps, u);
-        let out = pred + lin.ramp(&(w1 - w0));
-        State {
-            xv: out[0],
-            p: out[1],
-            x: out[2],
-            v: out[3],
-        }
+        let w0 = self.inputs(s, f0, u);
+        let Some(lin) = self.lin.as_ref() else {
+            return *s;
+        };
+        let pred = lin.hold(
+            &SVector::<f64, { exponential::N }>::new(s.xv, s.p, s.x, s.v),
+            &w0,
+        );
+        let out = if corrector {
+            let ps = as_state(pred);
+            let w1 = self.inputs(&ps, self.specimen_force(ps.x).0, u);
+            pred + lin.ramp(&(w1 - w0))
+        } else if let Some(wp) = self.w_prev {
+            let mut dw = w0 - wp;
+            dw[0] = 0.0;
+            pred + lin.ramp(&dw)
+        } else {
+            pred
+        };
+        self.w_prev = Some(w0);
+        as_state(out)
     }
 
     /// Small-signal frequency response from command volts to load volts of
@@ -491,14 +592,14 @@ impl EshRig {
 
 impl Rig for EshRig {
     fn read(&mut self) -> Result<Reading, RigError> {
-        let (f, ds) = self.specimen_force(self.st.x);
+        let (f, ds) = (self.now_force_n, self.now_ds_m);
         if !(f.is_finite() && self.st.p.is_finite() && self.st.x.is_finite()) {
             return Err(RigError::NonFinite { t_s: self.t_s });
         }
         let mut n = || -> f64 { StandardNormal.sample(&mut self.rng) };
-        let load_v = f / (LOAD_KN_PER_V * 1e3) + self.params.load_noise_v * n();
+        let load_v = f * (1.0 / (LOAD_KN_PER_V * 1e3)) + self.params.load_noise_v * n();
         let stroke_v = self.st.x * 1e3 / STROKE_MM_PER_V + self.params.stroke_noise_v * n();
-        let ext_mm = ds / self.length_m * self.gauge_length_mm;
+        let ext_mm = ds * self.inv_length_m * self.gauge_length_mm;
         let strain_v = ext_mm / EXTENSOMETER_MM_PER_V + self.params.strain_noise_v * n();
         let r = if self.params.quantise {
             Reading {
@@ -524,31 +625,50 @@ impl Rig for EshRig {
             u_v.clamp(-CONVERTER_RANGE_V, CONVERTER_RANGE_V)
         };
         for _ in 0..self.substeps {
-            let mut s = match self.lin {
-                Some(ref lin) => self.exponential_step(lin, &self.st, u),
-                None => self.rk4(&self.st, u, self.h),
+            let st = self.st;
+            let mut s = match self.params.integrator {
+                Integrator::Rk4 => self.rk4(&st, u, self.h),
+                Integrator::Exponential => self.exponential_step(&st, self.now_force_n, u, true),
+                // The corrector while the bar flows and right after a
+                // relinearisation (module doc), the one-evaluation step
+                // while it is elastic.
+                Integrator::Etd2 => {
+                    let corrector = self.corrector_substeps > 0 || self.w_prev.is_none();
+                    self.corrector_substeps = self.corrector_substeps.saturating_sub(1);
+                    self.exponential_step(&st, self.now_force_n, u, corrector)
+                }
             };
             if s.x.abs() > self.xlim {
                 s.x = s.x.clamp(-self.xlim, self.xlim);
                 s.v = 0.0;
             }
             self.st = s;
-            let (_, ds) = self.specimen_force(s.x);
+            // With a rigid frame the extension is the displacement itself
+            // (what `specimen_force` returns then, without its force).
+            let ds = if self.kframe <= 0.0 {
+                s.x + self.grip_m
+            } else {
+                self.specimen_force(s.x).1
+            };
             self.ds = ds;
-            let eps = ds / self.length_m;
+            let eps = ds * self.inv_length_m;
             let eps_p = self.mat.eps_p;
             self.law.commit(&mut self.mat, eps);
+            let flowing = self.mat.eps_p != eps_p && !self.mat.fractured;
+            if flowing {
+                self.corrector_substeps = 2;
+            }
             if self.lin.is_some() {
-                let k = if self.mat.eps_p != eps_p && !self.mat.fractured {
+                let k = if flowing {
                     self.plastic_stiffness_n_per_m(eps)
                 } else {
-                    self.elastic_stiffness_n_per_m()
+                    self.elastic_stiffness_cached()
                 };
-                let k0 = self.in_series(self.law.e_mpa * self.spec_area_mm2 / self.length_m);
-                if (k - self.k_lin).abs() > RELINEARISE_FRACTION * k0 {
+                if (k - self.k_lin).abs() > RELINEARISE_FRACTION * self.k0_n_per_m {
                     self.relinearise(k);
                 }
             }
+            self.refresh_force();
         }
         self.t_s += self.interval_s;
         if !(self.st.p.is_finite() && self.st.x.is_finite() && self.st.v.is_finite()) {
@@ -563,6 +683,7 @@ impl Rig for EshRig {
 
     fn set_grip_misfit_mm(&mut self, mm: f64) {
         self.grip_m = mm * 1e-3;
+        self.refresh_force();
     }
 
     fn describe(&self) -> serde_json::Value {

@@ -307,11 +307,11 @@ pub fn volts_to_counts(v: f64) -> i16 {
     c.clamp(COUNTS_MIN as f64, COUNTS_MAX as f64) as i16
 }
 
-/// Volts for converter counts: counts / 204.8, bit for bit what
+/// Volts for converter counts: counts x 20/4096 V, bit for bit what
 /// [`super::quantise_12bit`] returns.
 #[inline]
 pub fn counts_to_volts(c: i16) -> f64 {
-    c as f64 / super::COUNTS_PER_V
+    c as f64 * super::VOLTS_PER_COUNT
 }
 
 /// What a sequence number is, relative to the ones accepted before.

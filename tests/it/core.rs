@@ -264,8 +264,8 @@ fn worst_difference_v(a: &[f64], b: &[f64]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Convergence (2c): with the default integrator (exponential) and
-/// substep, the load trace differs from a fine-step reference (RK4 at 1/8
+/// Convergence (2c): with the default integrator (ETD2) and the ETD2RK
+/// one at the default substep, the load trace differs from a fine-step reference (RK4 at 1/8
 /// of its default substep) by less than 0.1 % of full scale (10 V): on a
 /// P+I square-wave test with the stiffest specimen (the highest resonance),
 /// 50 Hz loop, and on 10 fatigue cycles at 1 kHz (one substep a tick).
@@ -273,7 +273,7 @@ fn worst_difference_v(a: &[f64], b: &[f64]) -> f64 {
 #[test]
 fn esh_substep_convergence() {
     let d = EshParams::default();
-    assert_eq!(d.integrator, Integrator::Exponential);
+    assert_eq!(d.integrator, Integrator::Etd2);
     let fine = d.max_substep_s / 8.0;
     let cases: [(&str, &str, &[&str]); 2] = [
         ("en24t-d10", "elastic", &["cycles=2"]),
@@ -286,19 +286,15 @@ fn esh_substep_convergence() {
     for (name, proc_name, sets) in cases {
         let s = spec(name);
         let reference = quiet_trace(&s, proc_name, sets, Integrator::Rk4, fine);
-        let a = quiet_trace(
-            &s,
-            proc_name,
-            sets,
-            Integrator::Exponential,
-            d.exponential_max_substep_s,
-        );
-        let worst = worst_difference_v(&a, &reference);
-        assert!(
-            worst < 0.001 * 10.0,
-            "{name} {proc_name}: exponential vs fine RK4, worst difference {worst} V"
-        );
-        assert!(a.iter().any(|v| v.abs() > 0.5), "trace never loaded");
+        for integrator in [Integrator::Etd2, Integrator::Exponential] {
+            let a = quiet_trace(&s, proc_name, sets, integrator, d.exponential_max_substep_s);
+            let worst = worst_difference_v(&a, &reference);
+            assert!(
+                worst < 0.001 * 10.0,
+                "{name} {proc_name}: {integrator:?} vs fine RK4, worst difference {worst} V"
+            );
+            assert!(a.iter().any(|v| v.abs() > 0.5), "trace never loaded");
+        }
     }
     let s = spec("en24t-d10");
     let h = d.max_substep_s;
@@ -313,7 +309,7 @@ fn esh_substep_convergence() {
     );
 }
 
-/// The exponential integrator follows a bar through yield: on the
+/// Both exponential integrators (ETD2, the default, and ETD2RK) follow a bar through yield: on the
 /// elastic-plastic P+I test (en24t-d10, the stiffest) it stays within 0.1 %
 /// of full scale of the fine RK4 reference, relinearising as the bar flows.
 #[test]
@@ -328,15 +324,20 @@ fn esh_exponential_integrator_through_yield() {
         Integrator::Rk4,
         d.max_substep_s / 8.0,
     );
-    let a = quiet_trace(
-        &s,
-        "elastic-plastic",
-        sets,
-        Integrator::Exponential,
-        d.exponential_max_substep_s,
-    );
-    let worst = worst_difference_v(&a, &reference);
-    assert!(worst < 0.001 * 10.0, "worst difference {worst} V");
+    for integrator in [Integrator::Etd2, Integrator::Exponential] {
+        let a = quiet_trace(
+            &s,
+            "elastic-plastic",
+            sets,
+            integrator,
+            d.exponential_max_substep_s,
+        );
+        let worst = worst_difference_v(&a, &reference);
+        assert!(
+            worst < 0.001 * 10.0,
+            "{integrator:?}: worst difference {worst} V"
+        );
+    }
 }
 
 /// P+I traces on `esh` and `nominal` with the aluminium 10 mm specimen agree

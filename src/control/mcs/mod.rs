@@ -695,8 +695,12 @@ impl Controller for Mcs {
         let lim = self.settings.command_limit_v;
         let emcs_v = emcs_v + self.offset_v;
         self.offset_v *= self.offset_decay;
-        let u_kept = (self.k[0] * x[0] + self.k[1] * x[1] + self.kr * r) / s + emcs_v;
-        let u_new = (k_new[0] * x[0] + k_new[1] * x[1] + kr_new * r) / s + emcs_v;
+        // 1/s does not depend on the signals, so it is ready long before
+        // the products are: the command waits for a multiplication, not a
+        // division (the tick's critical path, docs/performance.md).
+        let inv_s = 1.0 / s;
+        let u_kept = (self.k[0] * x[0] + self.k[1] * x[1] + self.kr * r) * inv_s + emcs_v;
+        let u_new = (k_new[0] * x[0] + k_new[1] * x[1] + kr_new * r) * inv_s + emcs_v;
         let keep = match self.settings.anti_windup {
             // Locked and still saturated: the gains stay locked.
             AntiWindup::Lock => self.locked && !(u_kept.abs() < lim),
