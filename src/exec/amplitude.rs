@@ -21,6 +21,28 @@
 //! measured ratio) rises under a large command. The settings and their reasons are in
 //! [`crate::procedure::AmplitudeControl`].
 //!
+//! **A rising inner-loop gain.** The Newton step takes the gain of the next
+//! measured cycle (two cycles on: one transient, one measured) as this
+//! cycle's measured ratio times its rise since the last update, g_n/g_(n-1)
+//! clamped to [1, 1 + 15 %]; a falling or steady gain is taken as measured.
+//! MCS's gain rises on its own while it adapts (al-d10, 3 kN at R = 0.1,
+//! 10 Hz: 0.43 to 0.92 over the first 40 cycles, up to 11 % between
+//! updates), so the step on the measured ratio alone overshot: the shipped
+//! `fatigue` (4 kN) under MCS peaked 4.37 % over its target peak, the 3 kN
+//! block of `fatigue-blocks` 4.4 % (cycle 22); with the trend 1.07 % and
+//! 1.1 % (esh, seed 1, simulated, `servotest run fatigue --specimen al-d10
+//! --controller mcs --set cycles=100 --json`; converged at cycle 71, was
+//! 83). Under P+I (a fixed gain) the trend is 1 within the noise.
+//!
+//! **Block changes** (`retarget`, `exec::blocks`): the map of the target
+//! demand to the command changes with the targets, which stepped the
+//! command at the change (+0.44 kN on esh under P+I at fatigue-blocks' 5 kN
+//! to 3 kN change). On the way into the new block's first peak the command
+//! instead runs from its last value to the new map's peak, linear in the
+//! target's progress from its value before the change to the new target
+//! peak (for sine and triangle blocks a quarter cycle; square blocks jump to
+//! the peak and take the new map at once): the command is continuous.
+//!
 //! It gives up (an `amplitude` event; the command returns to the
 //! uncompensated demand, so the test runs as without the loop) when
 //! the valve command saturates short of the target, or when the needed
@@ -67,10 +89,30 @@ pub(super) struct AmplitudeLoop {
     max_abs_u_v: f64,
     max_peak_overshoot_kn: f64,
     last: Option<CycleRow>,
+    /// The measured ratio A_m/A_c of the last update (the gain's trend).
+    last_gain: Option<f64>,
     /// Updates in a row that needed more than the largest command.
     over_max: u32,
     /// It gave up at some time (a block program resumes at the next block).
     ever_gave_up: bool,
+    /// The target demand and the command of the last tick, kN.
+    last_r_kn: f64,
+    last_c_kn: f64,
+    /// The command's way into the first peak after a block change.
+    blend: Option<Blend>,
+}
+
+/// The command across a block change (`retarget`), from its last value
+/// before the change `from_c_kn` (at the target `from_r_kn`) to the new
+/// block's commanded peak (at the target `to_r_kn`), linear in the target's
+/// progress `w` in [0, 1]; it ends when the target reaches (or turns
+/// before) `to_r_kn`.
+#[derive(Debug, Clone, Copy)]
+struct Blend {
+    from_r_kn: f64,
+    from_c_kn: f64,
+    to_r_kn: f64,
+    w: f64,
 }
 
 /// Updates in a row at the largest command, still short, before giving up.
@@ -104,8 +146,12 @@ impl AmplitudeLoop {
             max_abs_u_v: 0.0,
             max_peak_overshoot_kn: f64::NEG_INFINITY,
             last: None,
+            last_gain: None,
             over_max: 0,
             ever_gave_up: false,
+            last_r_kn: mean_kn,
+            last_c_kn: mean_kn,
+            blend: None,
         }
     }
 
@@ -139,16 +185,45 @@ impl AmplitudeLoop {
         self.cmd_mean_kn = mean_kn + offset_kn;
         self.in_band = 0;
         self.over_max = 0;
+        self.last_gain = None;
         self.transient = true;
         if self.state == State::GaveUp {
             self.state = State::Adjusting;
         }
+        self.blend = Some(Blend {
+            from_r_kn: self.last_r_kn,
+            from_c_kn: self.last_c_kn,
+            to_r_kn: mean_kn + amp_kn,
+            w: 0.0,
+        });
     }
 
-    /// The commanded demand for the target demand `r_kn`, kN.
+    /// The command's map of the target demand `r_kn`, kN.
     #[inline]
-    pub(super) fn command_kn(&self, r_kn: f64) -> f64 {
+    fn map_kn(&self, r_kn: f64) -> f64 {
         self.cmd_mean_kn + self.cmd_amp_kn / self.target_amp_kn * (r_kn - self.target_mean_kn)
+    }
+
+    /// The commanded demand for the target demand `r_kn` of this tick, kN:
+    /// the map M_c + (A_c/A_t)(r - M_t), except on the way into the first
+    /// peak after a block change (module doc, "Block changes"), where it
+    /// runs from the last command to the new map's peak.
+    #[inline]
+    pub(super) fn command_kn(&mut self, r_kn: f64) -> f64 {
+        let mut c = self.map_kn(r_kn);
+        if let Some(b) = self.blend {
+            let w = (r_kn - b.from_r_kn) / (b.to_r_kn - b.from_r_kn);
+            if w.is_finite() && w >= b.w && w < 1.0 {
+                let to_c = self.map_kn(b.to_r_kn);
+                c = b.from_c_kn + w * (to_c - b.from_c_kn);
+                self.blend = Some(Blend { w, ..b });
+            } else {
+                self.blend = None;
+            }
+        }
+        self.last_r_kn = r_kn;
+        self.last_c_kn = c;
+        c
     }
 
     /// Every program tick: the valve command `u_v`.
@@ -255,8 +330,15 @@ impl AmplitudeLoop {
     fn update(&mut self, row: &CycleRow, amp_m: f64, k: u64, t_s: f64, log: &mut EventLog) {
         let (at, g) = (self.target_amp_kn, self.s.gain);
         let ratio = amp_m / self.cmd_amp_kn;
+        // The inner loop's gain over the next measured cycle: this one's
+        // times its rise since the last update (at most GROWTH), when rising.
+        let trend = self
+            .last_gain
+            .filter(|&p| p > 1e-3)
+            .map_or(1.0, |p| (ratio / p).clamp(1.0, 1.0 + GROWTH));
+        self.last_gain = Some(ratio);
         let needed = if ratio > 1e-3 {
-            at / ratio
+            at / (ratio * trend)
         } else {
             f64::INFINITY
         };
@@ -397,5 +479,46 @@ impl AmplitudeLoop {
                 "%",
             ));
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// fatigue-blocks' 5 kN to 3 kN change (R = 0.1) played as the
+    /// program does: the rise from the 5 kN valley to the 3 kN peak, half in
+    /// each block, with P+I's settled maps (ratios 1.205 and 1.143). The
+    /// command never steps by more than the rise's own steepest tick, and
+    /// reaches the new map's peak.
+    #[test]
+    fn the_command_is_continuous_across_a_retarget() {
+        let s = AmplitudeControl::default();
+        let (m5, m3) = (5.0 * 1.1 / 0.9, 3.0 * 1.1 / 0.9);
+        let mut a = AmplitudeLoop::new(s, 5.0, m5, 10.0, None);
+        a.retarget(5.0, m5, 1.205, 0.06);
+        let (v5, p3) = (m5 - 5.0, m3 + 3.0);
+        let rise = |s: f64| v5 + (p3 - v5) * 0.5 * (1.0 - (std::f64::consts::PI * s).cos());
+        // 50 ticks for the half cycle at 10 Hz and 1 kHz.
+        let mut last = a.command_kn(rise(0.0));
+        let mut steepest = 0.0f64;
+        let mut largest = 0.0f64;
+        for i in 1..=50 {
+            if i == 25 {
+                a.retarget(3.0, m3, 1.143, 0.0);
+            }
+            let c = a.command_kn(rise(f64::from(i) / 50.0));
+            let step = (c - last).abs();
+            if i < 25 {
+                steepest = steepest.max(step);
+            }
+            largest = largest.max(step);
+            last = c;
+        }
+        assert!(largest <= 1.25 * steepest, "{largest} vs {steepest}");
+        assert!((last - (m3 + 1.143 * 3.0)).abs() < 1e-9, "{last}");
+        // The next ticks fall from the peak on the plain map.
+        let c = a.command_kn(p3 - 0.1);
+        assert!((c - (m3 + 1.143 * (3.0 - 0.1))).abs() < 1e-9, "{c}");
     }
 }

@@ -26,23 +26,59 @@
 //! Cases 1 and 2 take the ratio times (1 - 2 tolerance_fraction), 0.98 by
 //! default: the remembered ratio held the peaks within ±tolerance, so this
 //! margin puts the block's first peaks at or below the target, and the loop
-//! then converges from below as it does at the start. The demand itself is
-//! continuous across the change (`procedure::blocks`). What the outer loop
-//! cannot remove is the inner loop's own transient when the mean falls: on
-//! the nominal rig under P+I at 10 Hz, the first cycle of the 3 kN block
-//! after the 5 kN one (R = 0.1: the mean falls 2.44 kN within a half cycle)
-//! peaks 0.15 kN (2.2 %) above its target, with a command peak below the
-//! settled one: the P+I's slow integral root (about -10 rad/s) lags the
-//! mean; the next cycles are within the band. The change happens
-//! at a cycle boundary, where the demand is near the mean, so changing the
-//! command's scale there moves the demand little. Nothing here allocates on
-//! a tick: the per-block sums are allocated with the book.
+//! then converges from below as it does at the start.
+//!
+//! **The first peak after a change of mean.** The target demand is
+//! continuous across the change (`procedure::blocks`); two things here keep
+//! the first peak of the new block within 2 % of its target when the mean
+//! falls (fatigue-blocks, 5 kN to 3 kN at R = 0.1: the mean falls 2.44 kN
+//! within a half cycle):
+//! 1. the command is continuous too: on the way into the new block's first
+//!    peak it runs from its last value under the old block's map to the
+//!    new map's peak (`AmplitudeLoop::command_kn`). Before, the new map
+//!    stepped the command by +0.44 kN at the change (esh, P+I);
+//! 2. a feed-forward of the mean change into the command: the new block's
+//!    mean offset is its remembered one plus [`MEAN_FEED_FORWARD`] (0.1)
+//!    times M_new - M_old, -0.244 kN at the fall. The inner loop lags a
+//!    change of its mean: P+I's slow integral root (about -10 rad/s, near
+//!    its zero at -ki/kp = -12 rad/s) leaves about a fifth of a step in a
+//!    tail of 0.1 s, and the first peak and the valleys around it came out
+//!    0.25 kN (0.10 of the fall) high, with the command's peak below the
+//!    settled one. The outer loop's mean integral then takes the offset
+//!    back within a few updates (its measured mean), and the block's
+//!    settled command is remembered without it.
+//!
+//! Measured, `servotest run fatigue-blocks --specimen al-d10 --controller
+//! C --json` (esh, seed 1, simulated, 10 repetitions), largest peak of the
+//! 3 kN block against its target peak 6.667 kN: P+I 6.958 kN (+4.4 %)
+//! before, 6.909 (+3.6 %) with (1) alone, 6.714 (+0.7 %) with (1) and (2);
+//! MCS 6.958 (+4.4 %, at cycle 22 of the start, not at a change: its gain
+//! still rising under the outer loop, mended in `exec::amplitude`) before,
+//! 6.738 (+1.1 %) after. The 5 kN block: 11.304 (+1.7 %) and 11.255
+//! (+1.3 %) before, 11.279 (+1.5 %) under both after. The achieved
+//! amplitudes stay within 0.15 % of their targets. On the rise (3 kN to
+//! 5 kN) the same feed-forward raises the first peak, which the lag keeps
+//! low (P+I: 10.30 kN before, 10.35 after, of 11.11). The price is a few
+//! low cycles after the fall while the outer loop takes the offset back
+//! (P+I: peaks down to 6.42 kN, -3.7 %, in cycles 2-9 of the 3 kN block),
+//! in the block's first half, which the achieved amplitude leaves out. The
+//! 0.1 is P+I's (a fixed loop); MCS lags the mean less (its first peak
+//! after the fall was 6.30 kN, -5.5 %, before), so for it the feed-forward
+//! lowers an already low first peak (our choice: one share for both, the
+//! outer loop does not know its inner loop's dynamics). Nothing here
+//! allocates on a tick: the per-block sums are allocated with the book.
 
 use crate::procedure::{BlockPlan, BlockProgram, ClosedCycle};
 use crate::record::{CycleRow, EventKind, ResultValue};
 
 use super::amplitude::AmplitudeLoop;
 use super::events::EventLog;
+
+/// The share of a block change's mean change added to the new block's
+/// commanded mean offset (module doc): the P+I's slow root leaves 0.245 kN
+/// of the 2.44 kN fall of fatigue-blocks in the first peak (esh, al-d10,
+/// seed 1, simulated), 0.10 of it.
+const MEAN_FEED_FORWARD: f64 = 0.1;
 
 /// One block's sums over its cycles.
 #[derive(Debug, Clone, Copy)]
@@ -127,6 +163,8 @@ impl BlockBook {
                 ),
                 None => (s.start_fraction, 0.0, "start_fraction (a new frequency)"),
             };
+            // The feed-forward of the mean change (module doc).
+            let offset = offset + MEAN_FEED_FORWARD * (p.mean_kn() - q.mean_kn());
             a.retarget(p.amplitude_kn(), p.mean_kn(), ratio, offset);
             start = format!(
                 "; amplitude control starts it at {:.3} x the amplitude, from {why}",

@@ -593,7 +593,7 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
         ) {
             b.on_start(i, rep, self.amplitude.as_mut(), k, m.t_s, &mut self.log);
         }
-        if let Some(a) = &self.amplitude {
+        if let Some(a) = &mut self.amplitude {
             r = a.command_kn(r * LOAD_KN_PER_V) / LOAD_KN_PER_V;
         }
         if let Some(p) = &self.demand.program {

@@ -4,7 +4,9 @@
 //! histogram reproduces; the shipped `fatigue-spectrum` plays its CSV
 //! history and its stored histogram is the batch rainflow count of the
 //! recorded load; bad block tables and spectrum files are named by file,
-//! line and field or column. On the `nominal` rig so that each run is fast.
+//! line and field or column. On the `nominal` rig so that each run is fast,
+//! except the peak check of `fatigue-blocks` on `esh` (two repetitions, under
+//! a second each).
 
 use std::path::Path;
 
@@ -110,25 +112,24 @@ fn two_level_blocks_record_each_blocks_amplitude_and_a_reproducible_miner_sum() 
             "block {n}: mean {}",
             r("achieved_mean_kn")
         );
-        // The largest peak over all the block's cycles: within 2.5 % of
-        // its target peak. (Measured: +0.15 kN, 2.2 %, on the first cycle
-        // of the 3 kN block after the 5 kN one, cycle 1101: the mean falls
-        // by 2.44 kN there and P+I's slow integral root, about -10 rad/s,
-        // lags it; the command's peak, 7.02 kN, is below the settled 7.12.)
+        // The largest peak over all the block's cycles: within 2 % of its
+        // target peak, at the block changes included (nominal, seed 1,
+        // simulated: 6.654 kN, -0.2 %, and 11.275 kN, +1.5 %; before the
+        // continuous command and the mean feed-forward of `exec::blocks`,
+        // cycle 1101 peaked at +2.2 %).
         assert!(
-            r("max_peak_kn") <= 1.025 * (mean + amp),
+            r("max_peak_kn") <= 1.02 * (mean + amp),
             "block {n}: peak {} over {}",
             r("max_peak_kn"),
             mean + amp
         );
     }
-    // Every other cycle's peak (cycle 1101 is that first cycle) within 2 %
-    // of its block's target peak.
+    // The same over the stored cycles, each against its block's target peak.
     let id = j["id"].as_i64().unwrap();
     let over = sql_rows(
         &db,
         &format!(
-            "SELECT count(*) FROM cycles WHERE test_id = {id} AND cycle <> 1101 \
+            "SELECT count(*) FROM cycles WHERE test_id = {id} \
              AND peak_kn > 1.02 * CASE WHEN (cycle - 1) % 1100 < 1000 THEN 6.6667 ELSE 11.1111 END"
         ),
     );
@@ -181,6 +182,59 @@ fn two_level_blocks_record_each_blocks_amplitude_and_a_reproducible_miner_sum() 
         stored > 0.95 * target && stored < 1.2 * target,
         "Miner {stored} vs {target} of the commanded blocks"
     );
+}
+
+/// The shipped `fatigue-blocks` on the `esh` rig (seed 1, simulated), twice
+/// through the sequence, under P+I and MCS: no peak of either block more
+/// than 2 % above its target peak, at the block changes (the mean falls
+/// 2.44 kN from the 5 kN to the 3 kN block) and the start included, and each
+/// block's achieved amplitude within 1 % of its target. Before the fixes of
+/// `exec::blocks` and `exec::amplitude` the 3 kN block peaked at +4.4 %
+/// under both (P+I: its first cycle after each 5 kN block; MCS: cycle 22 of
+/// the start, its gain still rising under the outer loop).
+#[test]
+fn two_level_blocks_on_esh_hold_every_peak_within_2_pct_under_pi_and_mcs() {
+    let dir = tempfile::tempdir().unwrap();
+    for controller in ["pi", "mcs"] {
+        let db = dir.path().join(format!("{controller}.db"));
+        let o = common::run_command(
+            &db,
+            "fatigue-blocks",
+            "al-d10",
+            controller,
+            &["--rig", "esh", "--json"],
+            &["repeat=2"],
+        )
+        .output()
+        .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let j = common::json(&o);
+        assert_eq!(j["status"], "completed", "{controller}: {}", j["reason"]);
+        assert_eq!(result(&j, "cycles_completed"), 2200.0);
+        for (n, amp) in [(1, 3.0), (2, 5.0)] {
+            let peak = amp * 1.1 / 0.9 + amp;
+            let r = |k: &str| result(&j, &format!("block_{n}_{k}"));
+            assert!(
+                r("max_peak_kn") <= 1.02 * peak,
+                "{controller} block {n}: largest peak {} kN over {peak} kN + 2 %",
+                r("max_peak_kn")
+            );
+            assert!(
+                (r("achieved_amplitude_kn") - amp).abs() <= 0.01 * amp,
+                "{controller} block {n}: achieved {} kN vs {amp} kN",
+                r("achieved_amplitude_kn")
+            );
+        }
+        let id = j["id"].as_i64().unwrap();
+        let over = sql_rows(
+            &db,
+            &format!(
+                "SELECT count(*) FROM cycles WHERE test_id = {id} \
+                 AND peak_kn > 1.02 * CASE WHEN (cycle - 1) % 1100 < 1000 THEN 6.6667 ELSE 11.1111 END"
+            ),
+        );
+        assert_eq!(over[0][0], 0.0, "{controller}: cycles with a peak over 2 %");
+    }
 }
 
 /// The shipped spectrum procedure (48 turning points at 20 reversals/s),
