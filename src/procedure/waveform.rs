@@ -246,9 +246,11 @@ pub fn unit_wave(kind: CyclicWave, ph: f64) -> f64 {
 /// `sin(2 pi frac(ph))` at every cycle start, and whenever the phase did not
 /// advance by the step (the first call, a jump, another frequency), so the
 /// rounding of the rotation accumulates over one cycle at most: about
-/// 1e-16 a tick, 1e-14 over a 100-tick cycle, against the 12-bit command's
-/// 4.9e-3 V step. The exact form's own phase, `ph - floor(ph)` at 10^6
-/// cycles, carries 1e-10 cycles of rounding.
+/// 1e-16 a tick, against the 12-bit command's 4.9e-3 V step. Both this and
+/// the library form share the rounding of the phase `f t` itself (1e-11 of
+/// the unit sine at 10^4 cycles, growing with the cycle count); the unit
+/// test holds the rotation to within 1e-13 of the library form's error
+/// against the exact phase.
 #[derive(Debug, Clone, Copy, Default)]
 struct SineRotation {
     /// Whether the fields describe a last call.
@@ -534,21 +536,28 @@ impl Demand {
 mod tests {
     use super::*;
 
-    /// The rotation follows the exact sine within 1e-12 over 10^6 ticks
-    /// of a 10 Hz demand at 1 kHz and of a 7.3 Hz one (no whole number of
-    /// ticks a cycle), and re-anchors after a jump in phase.
+    /// The rotation adds no error of its own: over 10^6 ticks of a 10 Hz
+    /// and a 7.3 Hz demand at 1 kHz (no whole number of ticks a cycle), its
+    /// worst difference from the sine of the exact phase (taken in integers:
+    /// f d = 1/100 and 73/10000 cycles a tick) is within 1e-13 of what the
+    /// library form `sin(2 pi frac(f t))` itself shows (the rounding of the
+    /// phase `f t`, which both share); and it re-anchors after a jump.
     #[test]
     fn sine_rotation_follows_the_exact_sine() {
-        for freq_hz in [10.0, 7.3] {
+        for (freq_hz, num, den) in [(10.0, 1u64, 100u64), (7.3, 73, 10_000)] {
             let mut rot = SineRotation::default();
             let d = 1e-3;
-            let mut worst = 0.0f64;
+            let (mut worst_rot, mut worst_lib) = (0.0f64, 0.0f64);
             for k in 0..1_000_000u64 {
                 let ph = freq_hz * (k as f64 * d);
-                let v = rot.value(ph, freq_hz * d);
-                worst = worst.max((v - unit_wave(CyclicWave::Sine, ph)).abs());
+                let exact = (std::f64::consts::TAU * ((num * k) % den) as f64 / den as f64).sin();
+                worst_rot = worst_rot.max((rot.value(ph, freq_hz * d) - exact).abs());
+                worst_lib = worst_lib.max((unit_wave(CyclicWave::Sine, ph) - exact).abs());
             }
-            assert!(worst < 1e-12, "{freq_hz} Hz: {worst:e}");
+            assert!(
+                worst_rot <= worst_lib + 1e-13,
+                "{freq_hz} Hz: rotation {worst_rot:e}, library {worst_lib:e}"
+            );
             let ph = 0.3 + 12.0;
             assert_eq!(rot.value(ph, freq_hz * d), unit_wave(CyclicWave::Sine, ph));
         }

@@ -73,10 +73,11 @@ pub fn round_half_away(x: f64) -> f64 {
 
 /// `x.floor()`, bit for bit, without the libm call (see
 /// [`round_half_away`]): exact through `i64` for 0 <= x < 2^52, which the
-/// demand's cycle phase always is; anything else takes `f64::floor`.
+/// demand's cycle phase always is; anything else (-0.0 included, whose
+/// floor is -0.0) takes `f64::floor`.
 #[inline]
 pub fn floor_nonnegative(x: f64) -> f64 {
-    if (0.0..4_503_599_627_370_496.0).contains(&x) {
+    if x.is_sign_positive() && x < 4_503_599_627_370_496.0 {
         (x as i64) as f64
     } else {
         x.floor()

@@ -58,7 +58,13 @@ fn an_unstable_ramp_without_a_tracking_limit_ends_suspect_with_its_reasons() {
     assert_eq!(code, Some(4));
     let reason = t["reason"].as_str().unwrap();
     assert!(reason.starts_with("suspect: "), "{reason}");
-    assert!(reason.contains("the modulus fit has R²"), "{reason}");
+    // The unstable loop's trajectory is chaotic: which of the modulus
+    // reasons it gives (a fit with a poor R², or no fit at all) moves with
+    // the last bit of the integration; either voids the modulus.
+    assert!(
+        reason.contains("the modulus fit has R²") || reason.contains("no modulus"),
+        "{reason}"
+    );
     assert!(reason.contains("(ended: ramp, stop criterion"), "{reason}");
     // `results --status suspect` finds it.
     let o = common::bin()
