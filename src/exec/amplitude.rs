@@ -89,6 +89,9 @@ pub(super) struct AmplitudeLoop {
     max_abs_u_v: f64,
     max_peak_overshoot_kn: f64,
     last: Option<CycleRow>,
+    /// A_c/A_t, kept with them by [`AmplitudeLoop::set_command_amplitude`]
+    /// (the map divided every tick).
+    scale: f64,
     /// The measured ratio A_m/A_c of the last update (the gain's trend).
     last_gain: Option<f64>,
     /// Updates in a row that needed more than the largest command.
@@ -136,6 +139,7 @@ impl AmplitudeLoop {
             target_amp_kn: amp_kn,
             target_mean_kn: mean_kn,
             cmd_amp_kn: s.start_fraction * amp_kn,
+            scale: s.start_fraction * amp_kn / amp_kn,
             cmd_mean_kn: mean_kn,
             command_limit_v,
             max_peak_kn: load_limit_kn.map_or(f64::INFINITY, |l| 0.95 * l),
@@ -181,7 +185,9 @@ impl AmplitudeLoop {
     pub(super) fn retarget(&mut self, amp_kn: f64, mean_kn: f64, ratio: f64, offset_kn: f64) {
         self.target_amp_kn = amp_kn;
         self.target_mean_kn = mean_kn;
-        self.cmd_amp_kn = (ratio * amp_kn).clamp(1e-3 * amp_kn, self.s.max_command_ratio * amp_kn);
+        self.set_command_amplitude(
+            (ratio * amp_kn).clamp(1e-3 * amp_kn, self.s.max_command_ratio * amp_kn),
+        );
         self.cmd_mean_kn = mean_kn + offset_kn;
         self.in_band = 0;
         self.over_max = 0;
@@ -201,7 +207,14 @@ impl AmplitudeLoop {
     /// The command's map of the target demand `r_kn`, kN.
     #[inline]
     fn map_kn(&self, r_kn: f64) -> f64 {
-        self.cmd_mean_kn + self.cmd_amp_kn / self.target_amp_kn * (r_kn - self.target_mean_kn)
+        self.cmd_mean_kn + self.scale * (r_kn - self.target_mean_kn)
+    }
+
+    /// Sets the commanded amplitude A_c, kN, and the map's scale A_c/A_t
+    /// (set the target A_t first).
+    fn set_command_amplitude(&mut self, amp_kn: f64) {
+        self.cmd_amp_kn = amp_kn;
+        self.scale = self.cmd_amp_kn / self.target_amp_kn;
     }
 
     /// The commanded demand for the target demand `r_kn` of this tick, kN:
@@ -378,7 +391,7 @@ impl AmplitudeLoop {
             self.give_up(row, &why, k, t_s, log);
             return;
         }
-        self.cmd_amp_kn = amp;
+        self.set_command_amplitude(amp);
         self.cmd_mean_kn = mean;
         self.transient = true;
     }
@@ -391,7 +404,7 @@ impl AmplitudeLoop {
         let over = row.peak_kn - self.target_peak_kn() > self.s.tolerance_fraction * at;
         let amp_m = 0.5 * (row.peak_kn - row.valley_kn);
         if over && !transient && amp_m > 0.0 {
-            self.cmd_amp_kn = (self.cmd_amp_kn * at / amp_m).min(self.cmd_amp_kn);
+            self.set_command_amplitude((self.cmd_amp_kn * at / amp_m).min(self.cmd_amp_kn));
             self.transient = true;
         }
     }
@@ -401,7 +414,7 @@ impl AmplitudeLoop {
     fn give_up(&mut self, row: &CycleRow, why: &str, k: u64, t_s: f64, log: &mut EventLog) {
         self.state = State::GaveUp;
         self.ever_gave_up = true;
-        self.cmd_amp_kn = self.target_amp_kn;
+        self.set_command_amplitude(self.target_amp_kn);
         self.cmd_mean_kn = self.target_mean_kn;
         self.transient = true;
         let msg = format!(

@@ -55,6 +55,7 @@ impl FractureDetector {
     /// tick and stays down for `fracture_confirm_s`, or stays below
     /// `fracture_load_fraction` of the peak for `fracture_confirm_s` while
     /// the demand asks for load. Returns the description of a fracture.
+    #[inline]
     pub(super) fn check(&mut self, e: &EndCriteria, x: FractureInput) -> Option<String> {
         let confirm_s = e.fracture_confirm_s;
         let (r, load_kn, t_s) = (x.r_v, x.load_kn, x.t_s);
@@ -99,7 +100,7 @@ impl FractureDetector {
             }
         }
         let asks = if x.mode == ControlMode::Load {
-            r.abs() > 0.5 * x.demand_peak_v.max(x.peak_load_kn / LOAD_KN_PER_V)
+            r.abs() > 0.5 * x.demand_peak_v.max(x.peak_load_kn * (1.0 / LOAD_KN_PER_V))
         } else {
             r.abs() >= 0.5 * self.peak_r_mode_v && r != 0.0
         };

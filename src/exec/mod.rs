@@ -196,6 +196,10 @@ struct Measured {
 
 /// One run in progress: the stages and the state the loop carries.
 struct Executive<'a, 'c, R: Rig, S: SampleSink> {
+    /// Strain per extensometer volt (`EXTENSOMETER_MM_PER_V` over the gauge
+    /// length), taken once: a division every tick sat on the tick's
+    /// critical path.
+    strain_per_v: f64,
     rig: &'a mut R,
     sink: &'a mut S,
     proc: &'a Procedure,
@@ -292,6 +296,7 @@ pub fn run_test<R: Rig, S: SampleSink>(
         proc.end.stiffness_check_pct,
     );
     let mut ex = Executive {
+        strain_per_v: EXTENSOMETER_MM_PER_V / specimen.gauge_length_mm,
         check,
         loops: ModeLoops::new(controller, proc, specimen, start_mode),
         cycles: CycleBook::new(plan.planned_cycles, plan.d, plan.gate_kn),
@@ -419,7 +424,7 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
             Ok(r) => r,
             Err(e) => return self.abort(e),
         };
-        let strain = reading.strain_v * EXTENSOMETER_MM_PER_V / self.specimen.gauge_length_mm;
+        let strain = reading.strain_v * self.strain_per_v;
         let m = Measured {
             reading,
             t_s: k as f64 * d,

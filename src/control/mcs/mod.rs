@@ -672,11 +672,15 @@ impl Controller for Mcs {
             self.v_prev = v;
             [s * y_v, self.rate_time_s * v]
         };
+        // 1/s does not depend on the signals, so it is ready long before
+        // the products are: the outputs wait for a multiplication, not a
+        // division (the tick's critical path, docs/performance.md).
+        let inv_s = 1.0 / s;
         let r = s * r_v;
         let xm = self.model.step(r);
-        self.xm_v = xm[0] / s;
+        self.xm_v = xm[0] * inv_s;
         let ye = self.ce[0] * (xm[0] - x[0]) + self.ce[1] * (self.rate_time_s * xm[1] - x[1]);
-        let n = self.normaliser(y_v, r_v, x[1] / s);
+        let n = self.normaliser(y_v, r_v, x[1] * inv_s);
         let beta = self.settings.beta;
         let sigma = self.derived.sigma;
         // (beta y_e n) x: with n = 1 this is bit for bit the thesis's beta y_e x.
@@ -695,10 +699,6 @@ impl Controller for Mcs {
         let lim = self.settings.command_limit_v;
         let emcs_v = emcs_v + self.offset_v;
         self.offset_v *= self.offset_decay;
-        // 1/s does not depend on the signals, so it is ready long before
-        // the products are: the command waits for a multiplication, not a
-        // division (the tick's critical path, docs/performance.md).
-        let inv_s = 1.0 / s;
         let u_kept = (self.k[0] * x[0] + self.k[1] * x[1] + self.kr * r) * inv_s + emcs_v;
         let u_new = (k_new[0] * x[0] + k_new[1] * x[1] + kr_new * r) * inv_s + emcs_v;
         let keep = match self.settings.anti_windup {
