@@ -1,5 +1,5 @@
 //! Throughput of whole pieces: the ch7 campaign (16 tests), a fatigue run on
-//! `esh` at 1 kHz (P+I and MCS; MCS also with the ETD2RK and the old RK4 integrators), the nominal MCS loop alone, and the
+//! `esh` at 1 kHz (P+I and MCS; MCS also with the ETD2 and the old RK4 integrators), the nominal MCS loop alone, and the
 //! analysis of a 10^6-sample record. Recorder ingest into SQLite is in
 //! `benches/recorder.rs`.
 //!
@@ -60,9 +60,9 @@ fn bench(c: &mut Criterion) {
         .procedure;
     g.throughput(Throughput::Elements(1_000_000));
     for (kind, integrator, suffix) in [
-        ("pi", Integrator::Etd2, ""),
-        ("mcs", Integrator::Etd2, ""),
-        ("mcs", Integrator::Exponential, "-etd2rk"),
+        ("pi", Integrator::Exponential, ""),
+        ("mcs", Integrator::Exponential, ""),
+        ("mcs", Integrator::Etd2, "-etd2"),
         ("mcs", Integrator::Rk4, "-rk4"),
     ] {
         g.bench_function(format!("esh-fatigue-1kHz-1e6-ticks-{kind}{suffix}"), |b| {

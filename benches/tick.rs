@@ -79,10 +79,10 @@ fn bench(c: &mut Criterion) {
         });
     }
     for (integrator, tag, dt, label) in [
-        (Integrator::Etd2, "esh", 0.02, "50Hz"),
-        (Integrator::Etd2, "esh", 0.001, "1kHz"),
-        (Integrator::Exponential, "esh-etd2rk", 0.02, "50Hz"),
-        (Integrator::Exponential, "esh-etd2rk", 0.001, "1kHz"),
+        (Integrator::Exponential, "esh", 0.02, "50Hz"),
+        (Integrator::Exponential, "esh", 0.001, "1kHz"),
+        (Integrator::Etd2, "esh-etd2", 0.02, "50Hz"),
+        (Integrator::Etd2, "esh-etd2", 0.001, "1kHz"),
         (Integrator::Rk4, "esh-rk4", 0.02, "50Hz"),
         (Integrator::Rk4, "esh-rk4", 0.001, "1kHz"),
     ] {

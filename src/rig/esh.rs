@@ -50,21 +50,23 @@
 //!   stiffness, so the remainder stays small. Substeps:
 //!   `ceil(D / exponential_max_substep_s)`, default 1e-3 s: one per tick
 //!   of a 1 kHz loop, 20 per tick of a 50 Hz loop.
-//! * `etd2` (default since issue 16's speed work): the ramp's slope is
-//!   extrapolated from the remainder at the last substep and now
-//!   (exponential time differencing of order 2, Cox & Matthews, J. Comput.
-//!   Phys. 176 (2002), eq. 6, "ETD2"): one evaluation of the remainder a
-//!   substep. While the bar flows plastically, for two substeps after, and
+//! * `exponential` (default): the remainder is evaluated at the start of
+//!   the step and at a predicted end (exponential time differencing of
+//!   order 2, Cox & Matthews, J. Comput. Phys. 176 (2002), eq. 22,
+//!   "ETD2RK"): two evaluations in series a substep.
+//! * `etd2`: the ramp's slope is extrapolated from the remainder at the
+//!   last substep and now (Cox & Matthews eq. 6, "ETD2"): one evaluation
+//!   of the remainder a substep. While the bar flows plastically, for two substeps after, and
 //!   after a relinearisation, a substep takes the corrector of `exponential`
 //!   instead: at the onset and the end of flow the remainder's slope
 //!   changes within a step, and the extrapolation through yield alone
 //!   measured 0.103 % of full scale on en24t-d10, over the convergence
-//!   test's 0.1 % (with the corrector there: 0.071 %).
-//! * `exponential`: the remainder is evaluated at the start of the step
-//!   and at a predicted end (Cox & Matthews eq. 22, "ETD2RK"): two
-//!   evaluations in series a substep. The default of issue 16's first
-//!   exponential integrator, kept under its name, so a record that says
-//!   `exponential` means this one.
+//!   test's 0.1 % (with the corrector there: 0.071 %, against ETD2RK's
+//!   0.019 %). Not the default: it was built for speed, and the whole
+//!   fatigue loop measured no faster with it (`cargo bench --bench
+//!   throughput -- esh-fatigue`: 534 ms against ETD2RK's 519 ms per 10^6
+//!   ticks, within the noise; docs/performance.md), so ETD2RK's accuracy
+//!   margin wins.
 //! * `rk4`: classical fourth-order Runge-Kutta with `n` equal substeps per
 //!   control interval, `n = ceil(D / max_substep_s)` (the only integrator
 //!   before issue 16, kept as the fine-step reference and for the bench). The
@@ -107,12 +109,11 @@ pub const RELINEARISE_FRACTION: f64 = 0.05;
 #[serde(rename_all = "lowercase")]
 pub enum Integrator {
     /// Exact step of the linear part, the remainder extrapolated from the
-    /// last step (Cox & Matthews ETD2, multistep; default).
-    #[default]
+    /// last step (Cox & Matthews ETD2, multistep).
     Etd2,
     /// Exact step of the linear part, the remainder by predictor and
-    /// corrector (Cox & Matthews ETD2RK; the default of issue 16's first
-    /// exponential integrator, kept under its name).
+    /// corrector (Cox & Matthews ETD2RK; default).
+    #[default]
     Exponential,
     /// Classical Runge-Kutta, fourth order.
     Rk4,
@@ -167,7 +168,7 @@ pub struct EshParams {
     pub position_noise_v: f64,
     /// Apply 12-bit ADC/DAC quantisation. Default true.
     pub quantise: bool,
-    /// Integrator: `etd2` (default), `exponential` (ETD2RK) or `rk4` (see module doc).
+    /// Integrator: `exponential` (ETD2RK, default), `etd2` or `rk4` (see module doc).
     pub integrator: Integrator,
     /// Largest RK4 substep, s. Default 2.5e-4 (see module doc).
     pub max_substep_s: f64,
@@ -193,7 +194,7 @@ impl Default for EshParams {
             strain_noise_v: 0.002,
             position_noise_v: 0.002,
             quantise: true,
-            integrator: Integrator::Etd2,
+            integrator: Integrator::Exponential,
             max_substep_s: 2.5e-4,
             exponential_max_substep_s: 1e-3,
         }

@@ -264,8 +264,8 @@ fn worst_difference_v(a: &[f64], b: &[f64]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Convergence (2c): with the default integrator (ETD2) and the ETD2RK
-/// one at the default substep, the load trace differs from a fine-step reference (RK4 at 1/8
+/// Convergence (2c): with the default integrator (ETD2RK, `exponential`)
+/// and the ETD2 one at the default substep, the load trace differs from a fine-step reference (RK4 at 1/8
 /// of its default substep) by less than 0.1 % of full scale (10 V): on a
 /// P+I square-wave test with the stiffest specimen (the highest resonance),
 /// 50 Hz loop, and on 10 fatigue cycles at 1 kHz (one substep a tick).
@@ -273,7 +273,7 @@ fn worst_difference_v(a: &[f64], b: &[f64]) -> f64 {
 #[test]
 fn esh_substep_convergence() {
     let d = EshParams::default();
-    assert_eq!(d.integrator, Integrator::Etd2);
+    assert_eq!(d.integrator, Integrator::Exponential);
     let fine = d.max_substep_s / 8.0;
     let cases: [(&str, &str, &[&str]); 2] = [
         ("en24t-d10", "elastic", &["cycles=2"]),
@@ -309,7 +309,7 @@ fn esh_substep_convergence() {
     );
 }
 
-/// Both exponential integrators (ETD2, the default, and ETD2RK) follow a bar through yield: on the
+/// Both exponential integrators (ETD2RK, the default, and ETD2) follow a bar through yield: on the
 /// elastic-plastic P+I test (en24t-d10, the stiffest) it stays within 0.1 %
 /// of full scale of the fine RK4 reference, relinearising as the bar flows.
 #[test]
