@@ -125,15 +125,7 @@ fn two_level_blocks_record_each_blocks_amplitude_and_a_reproducible_miner_sum() 
         );
     }
     // The same over the stored cycles, each against its block's target peak.
-    let id = j["id"].as_i64().unwrap();
-    let over = sql_rows(
-        &db,
-        &format!(
-            "SELECT count(*) FROM cycles WHERE test_id = {id} \
-             AND peak_kn > 1.02 * CASE WHEN (cycle - 1) % 1100 < 1000 THEN 6.6667 ELSE 11.1111 END"
-        ),
-    );
-    assert_eq!(over[0][0], 0.0, "cycles with a peak over 2 %");
+    assert_eq!(cycles_over_2_pct(&db, &j), 0, "cycles with a peak over 2 %");
     // Each block's start is an event of the first repetition.
     let starts: Vec<&str> = j["events"]
         .as_array()
@@ -150,6 +142,7 @@ fn two_level_blocks_record_each_blocks_amplitude_and_a_reproducible_miner_sum() 
     );
 
     // The Miner sum from the stored histogram, recomputed here.
+    let id = j["id"].as_i64().unwrap();
     let rows = sql_rows(
         &db,
         &format!("SELECT range_kn, mean_kn, count FROM rainflow WHERE test_id = {id}"),
@@ -225,16 +218,27 @@ fn two_level_blocks_on_esh_hold_every_peak_within_2_pct_under_pi_and_mcs() {
                 r("achieved_amplitude_kn")
             );
         }
-        let id = j["id"].as_i64().unwrap();
-        let over = sql_rows(
-            &db,
-            &format!(
-                "SELECT count(*) FROM cycles WHERE test_id = {id} \
-                 AND peak_kn > 1.02 * CASE WHEN (cycle - 1) % 1100 < 1000 THEN 6.6667 ELSE 11.1111 END"
-            ),
+        assert_eq!(
+            cycles_over_2_pct(&db, &j),
+            0,
+            "{controller}: cycles with a peak over 2 %"
         );
-        assert_eq!(over[0][0], 0.0, "{controller}: cycles with a peak over 2 %");
     }
+}
+
+/// The stored cycles of the shipped fatigue-blocks test `j` whose peak is
+/// more than 2 % over its block's target peak (3 kN x 1000 cycles: 6.667
+/// kN; 5 kN x 100: 11.111 kN, at R = 0.1).
+fn cycles_over_2_pct(db: &Path, j: &serde_json::Value) -> usize {
+    let id = j["id"].as_i64().unwrap();
+    let over = sql_rows(
+        db,
+        &format!(
+            "SELECT count(*) FROM cycles WHERE test_id = {id} \
+             AND peak_kn > 1.02 * CASE WHEN (cycle - 1) % 1100 < 1000 THEN 6.6667 ELSE 11.1111 END"
+        ),
+    );
+    over[0][0] as usize
 }
 
 /// The shipped spectrum procedure (48 turning points at 20 reversals/s),
