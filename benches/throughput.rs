@@ -1,5 +1,5 @@
 //! Throughput of whole pieces: the ch7 campaign (16 tests), a fatigue run on
-//! `esh` at 1 kHz (P+I and MCS; MCS also with the ETD2 and the old RK4 integrators), the nominal MCS loop alone, and the
+//! `esh` at 1 kHz (P+I and MCS; MCS also with the old RK4 integrator), the nominal MCS loop alone, and the
 //! analysis of a 10^6-sample record. Recorder ingest into SQLite is in
 //! `benches/recorder.rs`.
 //!
@@ -62,7 +62,6 @@ fn bench(c: &mut Criterion) {
     for (kind, integrator, suffix) in [
         ("pi", Integrator::Exponential, ""),
         ("mcs", Integrator::Exponential, ""),
-        ("mcs", Integrator::Etd2, "-etd2"),
         ("mcs", Integrator::Rk4, "-rk4"),
     ] {
         g.bench_function(format!("esh-fatigue-1kHz-1e6-ticks-{kind}{suffix}"), |b| {

@@ -81,8 +81,6 @@ fn bench(c: &mut Criterion) {
     for (integrator, tag, dt, label) in [
         (Integrator::Exponential, "esh", 0.02, "50Hz"),
         (Integrator::Exponential, "esh", 0.001, "1kHz"),
-        (Integrator::Etd2, "esh-etd2", 0.02, "50Hz"),
-        (Integrator::Etd2, "esh-etd2", 0.001, "1kHz"),
         (Integrator::Rk4, "esh-rk4", 0.02, "50Hz"),
         (Integrator::Rk4, "esh-rk4", 0.001, "1kHz"),
     ] {

@@ -70,10 +70,9 @@ fn main() {
             .0;
         for (proc_name, sets) in &cases {
             let reference = trace(&spec, proc_name, sets, Integrator::Rk4, 2.5e-4 / 8.0);
-            let rows: [(Integrator, &[f64]); 3] = [
+            let rows: [(Integrator, &[f64]); 2] = [
                 (Integrator::Rk4, &[4e-4, 2.5e-4, 1e-4]),
                 (Integrator::Exponential, &[2e-3, 1e-3, 5e-4, 2.5e-4]),
-                (Integrator::Etd2, &[2e-3, 1e-3, 5e-4, 2.5e-4]),
             ];
             for (integrator, hs) in rows {
                 for &h in hs {

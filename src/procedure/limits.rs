@@ -256,15 +256,9 @@ impl Limits {
     /// profile while nothing tripped).
     #[inline]
     pub fn any_exceeded(&self, s: &Sample, tracking_error_kn: f64) -> bool {
-        let values = [
-            s.load_kn.abs(),
-            s.stroke_mm.abs(),
-            s.strain.abs(),
-            tracking_error_kn.abs(),
-        ];
         self.specs()
             .iter()
-            .zip(values)
+            .zip(checked_values(s, tracking_error_kn))
             .any(|(spec, v)| spec.is_some_and(|spec| v > spec.max))
     }
 
@@ -272,12 +266,7 @@ impl Limits {
     /// nothing allocated: the loop calls this every tick). `tracking_error_kn`
     /// is the active loop's x_m - y in kN (load-equivalent in strain control).
     pub fn check_all(&self, s: &Sample, tracking_error_kn: f64) -> [Option<Trip>; 4] {
-        let values = [
-            s.load_kn.abs(),
-            s.stroke_mm.abs(),
-            s.strain.abs(),
-            tracking_error_kn.abs(),
-        ];
+        let values = checked_values(s, tracking_error_kn);
         let specs = self.specs();
         std::array::from_fn(|index| match specs[index] {
             Some(spec) if values[index] > spec.max => Some(Trip {
@@ -556,6 +545,17 @@ impl EndCriteria {
         }
         Ok(())
     }
+}
+
+/// The magnitudes the limits compare, by [`LIMIT_NAMES`] index.
+#[inline]
+fn checked_values(s: &Sample, tracking_error_kn: f64) -> [f64; 4] {
+    [
+        s.load_kn.abs(),
+        s.stroke_mm.abs(),
+        s.strain.abs(),
+        tracking_error_kn.abs(),
+    ]
 }
 
 #[cfg(test)]

@@ -31,9 +31,7 @@
 //! sqrt((K_h + k)/M) ~ 2400 rad/s for the aluminium 10 mm bar: the
 //! unmodelled dynamics of the reduced-order theory.
 //!
-//! Integration, three integrators (`integrator` in [`EshParams`]). The two
-//! exponential ones share the linear part and differ in how the remainder
-//! enters:
+//! Integration, two integrators (`integrator` in [`EshParams`]):
 //!
 //! * The linear part is the model linearised at zero load with the
 //!   specimen's current elastic stiffness (its damaged modulus, or its
@@ -53,20 +51,10 @@
 //! * `exponential` (default): the remainder is evaluated at the start of
 //!   the step and at a predicted end (exponential time differencing of
 //!   order 2, Cox & Matthews, J. Comput. Phys. 176 (2002), eq. 22,
-//!   "ETD2RK"): two evaluations in series a substep.
-//! * `etd2`: the ramp's slope is extrapolated from the remainder at the
-//!   last substep and now (Cox & Matthews eq. 6, "ETD2"): one evaluation
-//!   of the remainder a substep. While the bar flows plastically, for two substeps after, and
-//!   after a relinearisation, a substep takes the corrector of `exponential`
-//!   instead: at the onset and the end of flow the remainder's slope
-//!   changes within a step, and the extrapolation through yield alone
-//!   measured 0.103 % of full scale on en24t-d10, over the convergence
-//!   test's 0.1 % (with the corrector there: 0.071 %, against ETD2RK's
-//!   0.019 %). Not the default: it was built for speed, and the whole
-//!   fatigue loop measured no faster with it (`cargo bench --bench
-//!   throughput -- esh-fatigue`: 534 ms against ETD2RK's 519 ms per 10^6
-//!   ticks, within the noise; docs/performance.md), so ETD2RK's accuracy
-//!   margin wins.
+//!   "ETD2RK"): two evaluations in series a substep. The multistep ETD2
+//!   (eq. 6, one evaluation) was tried for speed and dropped: the whole
+//!   fatigue loop measured no faster with it and its error through yield
+//!   was 3.7 times larger (docs/performance.md, "The tick made cheaper").
 //! * `rk4`: classical fourth-order Runge-Kutta with `n` equal substeps per
 //!   control interval, `n = ceil(D / max_substep_s)` (the only integrator
 //!   before issue 16, kept as the fine-step reference and for the bench). The
@@ -108,9 +96,6 @@ pub const RELINEARISE_FRACTION: f64 = 0.05;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Integrator {
-    /// Exact step of the linear part, the remainder extrapolated from the
-    /// last step (Cox & Matthews ETD2, multistep).
-    Etd2,
     /// Exact step of the linear part, the remainder by predictor and
     /// corrector (Cox & Matthews ETD2RK; default).
     #[default]
@@ -168,7 +153,7 @@ pub struct EshParams {
     pub position_noise_v: f64,
     /// Apply 12-bit ADC/DAC quantisation. Default true.
     pub quantise: bool,
-    /// Integrator: `exponential` (ETD2RK, default), `etd2` or `rk4` (see module doc).
+    /// Integrator: `exponential` (default) or `rk4` (see module doc).
     pub integrator: Integrator,
     /// Largest RK4 substep, s. Default 2.5e-4 (see module doc).
     pub max_substep_s: f64,
@@ -269,15 +254,6 @@ pub struct EshRig {
     /// specimen stiffness (N/m) it was built with.
     lin: Option<LinearStep>,
     k_lin: f64,
-    /// ETD2 (multistep): the remainder inputs of the last substep, none
-    /// after a relinearisation (the remainder's definition changed) or at
-    /// the start.
-    w_prev: Option<SVector<f64, { exponential::M }>>,
-    /// ETD2: substeps still to take with the corrector: 2 after every
-    /// substep whose commit moved the plastic strain (the bar flows; the
-    /// remainder's slope changes at the onset and the end of flow, where
-    /// an extrapolated slope is wrong for a step).
-    corrector_substeps: u8,
     /// Valve flow gain at zero load, m^3/s per volt: `K_q sqrt(P_s /
     /// P_s,nom)`, constant over a run (computed once: the square root and
     /// the division were 14 % of `apply` when taken twice a substep).
@@ -307,7 +283,7 @@ impl EshRig {
         let law = specimen.law().map_err(|e| e.to_string())?;
         let cal = params.calibrate();
         let max_h = match params.integrator {
-            Integrator::Etd2 | Integrator::Exponential => params.exponential_max_substep_s,
+            Integrator::Exponential => params.exponential_max_substep_s,
             Integrator::Rk4 => params.max_substep_s,
         };
         if !(max_h > 0.0 && max_h.is_finite()) {
@@ -344,8 +320,6 @@ impl EshRig {
             t_s: 0.0,
             lin: None,
             k_lin: 0.0,
-            w_prev: None,
-            corrector_substeps: 0,
             kq0: cal.valve_gain_m3_per_s_v
                 * (params.supply_pressure_mpa * 1e6 / (params.rated_supply_pressure_mpa * 1e6))
                     .sqrt(),
@@ -496,7 +470,6 @@ impl EshRig {
         ]);
         self.lin = Some(LinearStep::new(&a, &b, self.h));
         self.k_lin = k_n_per_m;
-        self.w_prev = None;
     }
 
     /// The exponential integrator's inputs at state `s`, whose specimen
@@ -514,22 +487,11 @@ impl EshRig {
         )
     }
 
-    /// One exponential substep from `s`, whose specimen force is `f0` (N).
-    /// The linear part is exact; the remainder `w` enters as a ramp over
-    /// the step (`Phi s + G0 w0 + G1 dw`), its slope `dw` taken one of two
-    /// ways (Cox & Matthews 2002):
-    ///
-    /// * `corrector` (ETD2RK, eq. 22): predict with `w` held, evaluate `w`
-    ///   at the prediction, ramp to it. Two evaluations of the remainder in
-    ///   series.
-    /// * otherwise (ETD2, eq. 6): extrapolate the ramp through the last
-    ///   substep's `w` and this one's, `dw = w0 - w_-1`. One evaluation,
-    ///   also second order; the command's input is held (zero-order hold),
-    ///   so its slope is zero. Without a last `w` (the first step, or the
-    ///   first after a relinearisation, which changes what `w` is) the step
-    ///   holds `w` once.
+    /// One exponential substep from `s`, whose specimen force is `f0` (N)
+    /// (ETD2RK: predictor with the inputs held, corrector with them ramped
+    /// to their value at the prediction).
     #[inline]
-    fn exponential_step(&mut self, s: &State, f0: f64, u: f64, corrector: bool) -> State {
+    fn exponential_step(&self, lin: &LinearStep, s: &State, f0: f64, u: f64) -> State {
         let as_state = |v: SVector<f64, { exponential::N }>| State {
             xv: v[0],
             p: v[1],
@@ -537,26 +499,13 @@ impl EshRig {
             v: v[3],
         };
         let w0 = self.inputs(s, f0, u);
-        let Some(lin) = self.lin.as_ref() else {
-            return *s;
-        };
         let pred = lin.hold(
             &SVector::<f64, { exponential::N }>::new(s.xv, s.p, s.x, s.v),
             &w0,
         );
-        let out = if corrector {
-            let ps = as_state(pred);
-            let w1 = self.inputs(&ps, self.specimen_force(ps.x).0, u);
-            pred + lin.ramp(&(w1 - w0))
-        } else if let Some(wp) = self.w_prev {
-            let mut dw = w0 - wp;
-            dw[0] = 0.0;
-            pred + lin.ramp(&dw)
-        } else {
-            pred
-        };
-        self.w_prev = Some(w0);
-        as_state(out)
+        let ps = as_state(pred);
+        let w1 = self.inputs(&ps, self.specimen_force(ps.x).0, u);
+        as_state(pred + lin.ramp(&(w1 - w0)))
     }
 
     /// Small-signal frequency response from command volts to load volts of
@@ -626,18 +575,9 @@ impl Rig for EshRig {
             u_v.clamp(-CONVERTER_RANGE_V, CONVERTER_RANGE_V)
         };
         for _ in 0..self.substeps {
-            let st = self.st;
-            let mut s = match self.params.integrator {
-                Integrator::Rk4 => self.rk4(&st, u, self.h),
-                Integrator::Exponential => self.exponential_step(&st, self.now_force_n, u, true),
-                // The corrector while the bar flows and right after a
-                // relinearisation (module doc), the one-evaluation step
-                // while it is elastic.
-                Integrator::Etd2 => {
-                    let corrector = self.corrector_substeps > 0 || self.w_prev.is_none();
-                    self.corrector_substeps = self.corrector_substeps.saturating_sub(1);
-                    self.exponential_step(&st, self.now_force_n, u, corrector)
-                }
+            let mut s = match self.lin {
+                Some(ref lin) => self.exponential_step(lin, &self.st, self.now_force_n, u),
+                None => self.rk4(&self.st, u, self.h),
             };
             if s.x.abs() > self.xlim {
                 s.x = s.x.clamp(-self.xlim, self.xlim);
@@ -655,12 +595,8 @@ impl Rig for EshRig {
             let eps = ds * self.inv_length_m;
             let eps_p = self.mat.eps_p;
             self.law.commit(&mut self.mat, eps);
-            let flowing = self.mat.eps_p != eps_p && !self.mat.fractured;
-            if flowing {
-                self.corrector_substeps = 2;
-            }
             if self.lin.is_some() {
-                let k = if flowing {
+                let k = if self.mat.eps_p != eps_p && !self.mat.fractured {
                     self.plastic_stiffness_n_per_m(eps)
                 } else {
                     self.elastic_stiffness_cached()

@@ -264,8 +264,8 @@ fn worst_difference_v(a: &[f64], b: &[f64]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Convergence (2c): with the default integrator (ETD2RK, `exponential`)
-/// and the ETD2 one at the default substep, the load trace differs from a fine-step reference (RK4 at 1/8
+/// Convergence (2c): with the default integrator (exponential) and
+/// substep, the load trace differs from a fine-step reference (RK4 at 1/8
 /// of its default substep) by less than 0.1 % of full scale (10 V): on a
 /// P+I square-wave test with the stiffest specimen (the highest resonance),
 /// 50 Hz loop, and on 10 fatigue cycles at 1 kHz (one substep a tick).
@@ -286,15 +286,19 @@ fn esh_substep_convergence() {
     for (name, proc_name, sets) in cases {
         let s = spec(name);
         let reference = quiet_trace(&s, proc_name, sets, Integrator::Rk4, fine);
-        for integrator in [Integrator::Etd2, Integrator::Exponential] {
-            let a = quiet_trace(&s, proc_name, sets, integrator, d.exponential_max_substep_s);
-            let worst = worst_difference_v(&a, &reference);
-            assert!(
-                worst < 0.001 * 10.0,
-                "{name} {proc_name}: {integrator:?} vs fine RK4, worst difference {worst} V"
-            );
-            assert!(a.iter().any(|v| v.abs() > 0.5), "trace never loaded");
-        }
+        let a = quiet_trace(
+            &s,
+            proc_name,
+            sets,
+            Integrator::Exponential,
+            d.exponential_max_substep_s,
+        );
+        let worst = worst_difference_v(&a, &reference);
+        assert!(
+            worst < 0.001 * 10.0,
+            "{name} {proc_name}: exponential vs fine RK4, worst difference {worst} V"
+        );
+        assert!(a.iter().any(|v| v.abs() > 0.5), "trace never loaded");
     }
     let s = spec("en24t-d10");
     let h = d.max_substep_s;
@@ -309,7 +313,7 @@ fn esh_substep_convergence() {
     );
 }
 
-/// Both exponential integrators (ETD2RK, the default, and ETD2) follow a bar through yield: on the
+/// The exponential integrator follows a bar through yield: on the
 /// elastic-plastic P+I test (en24t-d10, the stiffest) it stays within 0.1 %
 /// of full scale of the fine RK4 reference, relinearising as the bar flows.
 #[test]
@@ -324,20 +328,15 @@ fn esh_exponential_integrator_through_yield() {
         Integrator::Rk4,
         d.max_substep_s / 8.0,
     );
-    for integrator in [Integrator::Etd2, Integrator::Exponential] {
-        let a = quiet_trace(
-            &s,
-            "elastic-plastic",
-            sets,
-            integrator,
-            d.exponential_max_substep_s,
-        );
-        let worst = worst_difference_v(&a, &reference);
-        assert!(
-            worst < 0.001 * 10.0,
-            "{integrator:?}: worst difference {worst} V"
-        );
-    }
+    let a = quiet_trace(
+        &s,
+        "elastic-plastic",
+        sets,
+        Integrator::Exponential,
+        d.exponential_max_substep_s,
+    );
+    let worst = worst_difference_v(&a, &reference);
+    assert!(worst < 0.001 * 10.0, "worst difference {worst} V");
 }
 
 /// P+I traces on `esh` and `nominal` with the aluminium 10 mm specimen agree

@@ -354,17 +354,21 @@ fn tensile_report_carries_the_iso_6892_1_test_report_items() {
     // The series' own report: every specimen with its results, the same
     // statistics, and one figure with every specimen's curve.
     let out = dir.path().join("series-out");
-    let o = servotest(
-        &[
-            "report",
-            "--series",
-            "batch-7",
-            "--out",
-            out.to_str().unwrap(),
-        ],
-        &db,
-    );
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // `report` or `plot` of the series into `out`, which must succeed.
+    let series_into_out = |command: &str| {
+        let o = servotest(
+            &[
+                command,
+                "--series",
+                "batch-7",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            &db,
+        );
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    series_into_out("report");
     let html = std::fs::read_to_string(out.join("series-batch-7-report.html")).unwrap();
     for want in [
         "ISO 6892-1:2019",
@@ -394,17 +398,7 @@ fn tensile_report_carries_the_iso_6892_1_test_report_items() {
             "{k}: {cells} missing from the series' report"
         );
     }
-    let o = servotest(
-        &[
-            "plot",
-            "--series",
-            "batch-7",
-            "--out",
-            out.to_str().unwrap(),
-        ],
-        &db,
-    );
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    series_into_out("plot");
     let png = std::fs::read(out.join("series-batch-7-stress-strain.png")).unwrap();
     assert_eq!(&png[..4], b"\x89PNG");
     // An unknown series is an error that names the recorded ones.
