@@ -46,7 +46,7 @@ pub use rainflow_stream::{STACK_POINTS, StreamingRainflow};
 pub use rates::{RATE_TOLERANCE, SegmentRate, rate_results, segment_rates};
 pub use record::{ELASTIC_WINDOW_FRACTION, analyze_record};
 pub use series::{SeriesStats, series_statistics};
-pub use sn::{BasquinFit, SnPoint, fit_basquin, sn_point, t975};
+pub use sn::{BasquinFit, SnPoint, fit_basquin, sn_exclusion, sn_point, t975};
 pub use tensile::{AnalysisError, ModulusFit, TensileOptions, TensileResults, analyze_tensile};
 pub(crate) use tracking::ReversalCounter;
 pub use tracking::TrackingStats;

@@ -17,7 +17,8 @@
 //! Runouts (tests that reached the runout count without failing) are
 //! marked and left out of the fit, as E739 clause 1.2 prescribes for its
 //! method (a censored-data method is out of its scope). Tests that ended
-//! otherwise (a limit, an abort) are neither.
+//! otherwise (a limit, an abort), and tests whose amplitude control gave
+//! up (they ran at another load than their level's), are neither.
 
 use serde::Serialize;
 
@@ -51,11 +52,26 @@ pub struct BasquinFit {
     pub runouts: usize,
 }
 
+/// Why a stored test is no S-N point at its nominal amplitude even though
+/// it failed or ran out: its amplitude control gave up (the demand went
+/// back to the uncompensated one, so the bar ran at another load; a failure
+/// there belongs to no level of the series).
+pub fn sn_exclusion(test: &crate::store::StoredTest) -> Option<&'static str> {
+    let gave_up = test
+        .results
+        .iter()
+        .any(|r| r.name == "amplitude_control_gave_up" && r.value == 1.0);
+    gave_up.then_some("the amplitude control gave up: the bar did not run at its stress amplitude")
+}
+
 /// The S-N point of a stored test run at `amplitude_mpa`: a runout when
 /// its result `runout` is 1 (cycles: `cycles_completed`), a failure when it
 /// has `cycles_to_failure`; `None` otherwise (a limit, an abort, a cycle
-/// end that is neither).
+/// end that is neither, or an [`sn_exclusion`]).
 pub fn sn_point(amplitude_mpa: f64, test: &crate::store::StoredTest) -> Option<SnPoint> {
+    if sn_exclusion(test).is_some() {
+        return None;
+    }
     let get = |n: &str| test.results.iter().find(|r| r.name == n).map(|r| r.value);
     if get("runout") == Some(1.0) {
         return Some(SnPoint {

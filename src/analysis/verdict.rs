@@ -26,6 +26,12 @@
 //!   its limit in more than [`MAX_COMMAND_AT_LIMIT_PCT`] of the program's
 //!   ticks (`command_at_limit_pct`), a loop in a saturated limit cycle that
 //!   still reached its end criterion.
+//! * **An amplitude control that gave up** (`amplitude_control_gave_up`
+//!   = 1, `exec::amplitude`): the valve saturated short of the target, or
+//!   the needed command passed its bound, and the demand went back to the
+//!   uncompensated one, so the test did not run at the load it names (the
+//!   shipped `fatigue-sn` at 150 MPa under MCS: 20 % under). A lab reports
+//!   such a test, but not as a test at its nominal load.
 //! * **A stiffness far from the specimen's**: the stored
 //!   `stiffness_n_per_mm` against the definition's expected stiffness,
 //!   outside `end.stiffness_check_pct` (as the specimen check of the first
@@ -116,6 +122,14 @@ pub fn suspect_reasons(results: &[ResultValue], v: &VerdictInput) -> Vec<String>
         why.push(format!(
             "measured stiffness {k:.0} N/mm is {:+.1} % from the specimen's expected {k_ref:.0} N/mm (band ±{band} %)",
             100.0 * (k / k_ref - 1.0)
+        ));
+    }
+    if get("amplitude_control_gave_up") == Some(1.0) {
+        let pct = |n: &str| get(n).map_or("unknown".into(), |v| format!("{v:+.1} %"));
+        why.push(format!(
+            "the amplitude control gave up (see its event): the test did not run at its target load (stable amplitude {}, mean {} of the target amplitude)",
+            pct("amplitude_control_stable_amplitude_error_pct"),
+            pct("amplitude_control_stable_mean_error_pct")
         ));
     }
     if let Some(pct) = get("command_at_limit_pct")
@@ -236,8 +250,13 @@ mod tests {
 
     #[test]
     fn each_check_gives_its_reason() {
-        let cases: [(&str, Option<f64>, &str); 7] = [
+        let cases: [(&str, Option<f64>, &str); 8] = [
             ("max_abs_strain", Some(0.037), "past the 1.00 % stop"),
+            (
+                "amplitude_control_gave_up",
+                Some(1.0),
+                "the amplitude control gave up",
+            ),
             ("peak_load_kn", Some(60.0), "past the 45 kN stop"),
             ("rp02_mpa", None, "no proof strength"),
             ("r_squared", Some(0.066), "R² = 0.066"),

@@ -7,7 +7,7 @@ use std::path::Path;
 
 use anyhow::Result;
 
-use servotest::analysis::{SnPoint, fit_basquin, sn_point};
+use servotest::analysis::{SnPoint, fit_basquin, sn_exclusion, sn_point};
 use servotest::exec::{CampaignTest, SessionError, TestRun};
 
 fn num(v: f64) -> serde_json::Value {
@@ -36,6 +36,7 @@ pub fn print_sn(
         let Some(a) = t.sn_amplitude_mpa else {
             continue;
         };
+        let excluded = r.as_ref().ok().and_then(|run| sn_exclusion(&run.stored));
         let p = r.as_ref().ok().and_then(|run| {
             let s = &run.stored.specimen_json;
             specimen_b = s["fatigue_strength_exponent"].as_f64().unwrap_or(f64::NAN);
@@ -55,6 +56,9 @@ pub fn print_sn(
                     None => "excluded".into(),
                 },
             );
+            if let Some(why) = excluded {
+                o.insert("sn_excluded_because".into(), why.into());
+            }
         }
         row_of += 1;
         points.extend(p);

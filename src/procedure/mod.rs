@@ -589,6 +589,18 @@ impl Procedure {
                 format!("must be >= 0 V, got {}", m.emcs_n_v),
             ));
         }
+        // Leakage lambda (sigma-modification): 0 is off; lambda D must stay
+        // below 1 for the decay factor 1 - lambda D to be a decay.
+        if !(m.leakage_per_s >= 0.0 && m.leakage_per_s * self.interval_s < 1.0) {
+            return Err(c.err(
+                "mcs.leakage_per_s",
+                format!(
+                    "must be >= 0 per second and below 1/interval_s = {} per second, got {}",
+                    1.0 / self.interval_s,
+                    m.leakage_per_s
+                ),
+            ));
+        }
         c.pos("mcs.emcs_xi", m.emcs_xi)?;
         c.pos("mcs.command_limit_v", m.command_limit_v)?;
         c.pos("mcs.velocity_filter_hz", m.velocity_filter_hz)?;

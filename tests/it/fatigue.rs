@@ -8,6 +8,17 @@ use crate::common::result;
 /// `fatigue` on al-d10 (4 kN, R = 0.1: targets 8.889 / 0.889 kN) on the
 /// nominal rig at 10 Hz for 60 cycles, with `sets`; returns the JSON.
 fn fatigue(db: &std::path::Path, controller: &str, sets: &[&str]) -> serde_json::Value {
+    fatigue_on(db, "nominal", controller, sets, 0)
+}
+
+/// `fatigue` on `rig`, as [`fatigue`], expecting exit code `code`.
+fn fatigue_on(
+    db: &std::path::Path,
+    rig: &str,
+    controller: &str,
+    sets: &[&str],
+    code: i32,
+) -> serde_json::Value {
     let mut all = vec!["frequency_hz=10", "cycles=60"];
     all.extend_from_slice(sets);
     let o = common::run_command(
@@ -15,13 +26,46 @@ fn fatigue(db: &std::path::Path, controller: &str, sets: &[&str]) -> serde_json:
         "fatigue",
         "al-d10",
         controller,
-        &["--rig", "nominal", "--json"],
+        &["--rig", rig, "--json"],
         &all,
     )
     .output()
     .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(code),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     common::json(&o)
+}
+
+/// Issue 16's must-show on the physical model with the shipped settings:
+/// within 1 % of the target amplitude by cycle 50, at 10 and 20 Hz, under
+/// P+I and MCS, and no peak more than 2 % over its target on the way (esh,
+/// seed 1, simulated; docs/performance.md, "MCS under amplitude control").
+#[test]
+fn on_esh_both_loops_converge_by_cycle_50_at_10_and_20_hz() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("t.db");
+    for controller in ["pi", "mcs"] {
+        for f in ["frequency_hz=10", "frequency_hz=20"] {
+            let j = fatigue_on(&db, "esh", controller, &[f, "cycles=80"], 0);
+            let r = |n: &str| result(&j, n);
+            let what = format!("{controller} {f}: {}", j["results"]);
+            assert_eq!(r("amplitude_control_converged"), 1.0, "{what}");
+            assert_eq!(r("amplitude_control_gave_up"), 0.0, "{what}");
+            assert!(r("amplitude_control_cycles_to_converge") <= 50.0, "{what}");
+            assert!(
+                r("amplitude_control_stable_amplitude_error_pct").abs() <= 1.0,
+                "{what}"
+            );
+            assert!(
+                r("amplitude_control_max_peak_overshoot_pct") <= 2.0,
+                "{what}"
+            );
+        }
+    }
 }
 
 fn amplitude_events(j: &serde_json::Value) -> Vec<String> {
@@ -103,7 +147,13 @@ fn gives_up_with_a_reason_when_the_command_would_pass_its_bound() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("t.db");
     // P+I needs about 1.15x the amplitude at 10 Hz; allow only 1x.
-    let j = fatigue(&db, "pi", &["amplitude_control.max_command_ratio=1.0"]);
+    let j = fatigue_on(
+        &db,
+        "nominal",
+        "pi",
+        &["amplitude_control.max_command_ratio=1.0"],
+        4,
+    );
     assert_eq!(result(&j, "amplitude_control_gave_up"), 1.0);
     assert_eq!(result(&j, "amplitude_control_converged"), 0.0);
     let ev = amplitude_events(&j);
@@ -112,8 +162,14 @@ fn gives_up_with_a_reason_when_the_command_would_pass_its_bound() {
             .any(|e| e.contains("cannot reach the target") && e.contains("max_command_ratio")),
         "{ev:?}"
     );
-    // The test itself still completes: giving up is not an abort.
-    assert_eq!(j["status"], "completed");
+    // The test runs to its end (giving up is not an abort), but it did not
+    // run at its target load: it is stored `suspect`, exit code 4.
+    assert_eq!(j["status"], "suspect");
+    let reason = j["reason"].as_str().unwrap();
+    assert!(
+        reason.contains("the amplitude control gave up") && reason.contains("60 cycles done"),
+        "{reason}"
+    );
 }
 
 #[test]

@@ -85,6 +85,46 @@ fn a_reduced_series_recovers_basquin_b_and_marks_runouts() {
     assert!(svg.contains("runout"));
 }
 
+/// A test whose amplitude control gave up ran at another load than its
+/// level's: it keeps its record, but it is no S-N point and the row says
+/// why. P+I allowed only 1x the amplitude (it needs about 1.15x at 10 Hz)
+/// gives up at every level.
+#[test]
+fn a_test_whose_amplitude_control_gave_up_is_no_sn_point() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = REDUCED
+        .replace(
+            "amplitudes_mpa = [135.0, 120.0, 105.0, 90.0]",
+            "amplitudes_mpa = [135.0, 120.0]",
+        )
+        .replace("specimens_per_level = 2", "specimens_per_level = 1")
+        .replace(
+            "controller = \"mcs\"",
+            "controller = \"pi\"\nsets = [\"amplitude_control.max_command_ratio=1.0\"]",
+        );
+    let o = run(dir.path(), &text, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rows: Vec<serde_json::Value> = serde_json::from_slice(&o.stdout).unwrap();
+    let tests: Vec<&serde_json::Value> = rows.iter().filter(|r| r["row"] == "test").collect();
+    assert_eq!(tests.len(), 2);
+    for t in &tests {
+        assert_eq!(t["sn"], "excluded", "{t}");
+        assert!(
+            t["sn_excluded_because"]
+                .as_str()
+                .is_some_and(|w| w.contains("gave up")),
+            "{t}"
+        );
+    }
+    let sn = rows.last().unwrap();
+    assert_eq!(
+        (sn["failures"].as_u64(), sn["runouts"].as_u64()),
+        (Some(0), Some(0)),
+        "{sn}"
+    );
+    assert!(sn["basquin_b"].is_null(), "{sn}");
+}
+
 #[test]
 fn specimens_json_shows_the_model_basquin_constants() {
     let o = crate::common::bin()

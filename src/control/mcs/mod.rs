@@ -179,6 +179,14 @@ pub struct McsSettings {
     pub command_limit_v: f64,
     /// What the gains do at the command limit: `conditional` or `lock`.
     pub anti_windup: AntiWindup,
+    /// Leakage lambda of the integral gains, 1/s (sigma-modification,
+    /// beyond the thesis; 0, the default, is the thesis law): the integral
+    /// part decays as K_I(k) = (1 - lambda D) K_I(k-1) + ..., so the gains
+    /// stay bounded where the plant cannot follow the reference model
+    /// exactly ([`Mcs`], "Leakage"). Left out of a serialised procedure
+    /// when 0, so that the records of procedures without it stay as before.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub leakage_per_s: f64,
     /// EMCS switching gain N in volts (3.4): adds `N y_e/(|y_e| + xi)`; 0 is off.
     pub emcs_n_v: f64,
     /// EMCS smoothing xi, in the scaled units of y_e.
@@ -212,6 +220,7 @@ impl Default for McsSettings {
             rate_scale: RateScale::None,
             command_limit_v: 10.0,
             anti_windup: AntiWindup::Conditional,
+            leakage_per_s: 0.0,
             emcs_n_v: 0.0,
             emcs_xi: 1.0,
             start: GainStart::Given,
@@ -219,6 +228,11 @@ impl Default for McsSettings {
             kr0: 0.0,
         }
     }
+}
+
+/// Serde's test for a leakage of 0 (the thesis law), left out of records.
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 /// Default floor rho of the normalised law, V.
@@ -466,6 +480,29 @@ impl ReferenceModel {
 /// and, measured (elastic, seed 7), trips the 15 kN tracking guard on
 /// three of the four specimens.
 ///
+/// **Leakage** (`leakage_per_s` = lambda, beyond the thesis; 0 by
+/// default). The law above is an integrator of y_e x: where the plant
+/// cannot follow the reference model exactly it has no equilibrium, and the
+/// gains drift without bound. Measured (esh, al-d10, `fatigue` at 20 Hz
+/// with its amplitude control, normalised law at a = 16 V, seed 1,
+/// simulated): K_1 went -4.1, -8.3, -15.8, -29.7 and K_r 5.1, 8.6, 14.5,
+/// 25.7 at cycles 50, 200, 1000, 5000 while the load stayed on target (the
+/// two grow together, u ~ K_r (r - y), a proportional gain rising with
+/// time), and at a = 32 V the valve reached its limit at cycle 522-537.
+/// The remedy of the robust adaptive control literature is the
+/// sigma-modification (Ioannou and Kokotovic 1983; Ioannou and Sun 1996,
+/// sec. 8.4.1, the "fixed sigma" leakage): the integral part of the gains
+/// decays at the rate lambda,
+///
+/// K_I(k) = (1 - lambda D) K_I(k-1) + (alpha D) n(k-1) y_e(k-1) x(k-1),
+/// K(k) = K_I(k) + beta n(k) y_e(k) x(k),
+///
+/// which in the incremental form above subtracts lambda D K_I(k-1), with
+/// K_I(k-1) = K(k-1) - beta n(k-1) y_e(k-1) x(k-1). The gains then settle
+/// where the adaptation balances the decay, at the price of a residual
+/// model-following error that an outer loop (amplitude control) takes out.
+/// With lambda = 0 the arithmetic is bit for bit the law without it.
+///
 /// **Anti-windup.** `lock` is the conference paper's rule: "during periods
 /// of saturation ... the adaptive gains are locked at their current values,
 /// and then released when |u| < limit". A tick whose command (with the
@@ -524,6 +561,8 @@ pub struct Mcs {
     rate_time_s: f64,
     norm_rate: bool,
     xm_v: f64,
+    /// lambda D of the leakage (0: none).
+    leak: f64,
     locked: bool,
     /// Bumpless-transfer offset added to the command, V, and its decay per tick.
     offset_v: f64,
@@ -566,6 +605,7 @@ impl Mcs {
             }
         };
         let rate_time_s = derived.rate_time_s;
+        let leak = settings.leakage_per_s * interval_s;
         let norm_rate = settings.order == 2 && settings.rate_scale == RateScale::Model;
         Ok(Mcs {
             v_prev: 0.0,
@@ -589,6 +629,7 @@ impl Mcs {
             env_v2: 0.0,
             y_prev_v: 0.0,
             xm_v: 0.0,
+            leak,
             locked: false,
             offset_v: 0.0,
             offset_decay,
@@ -686,11 +727,19 @@ impl Controller for Mcs {
         // (beta y_e n) x: with n = 1 this is bit for bit the thesis's beta y_e x.
         let bn = beta * ye * n;
         let sn = sigma * self.ye_prev * self.n_prev;
-        let k_new = [
+        let mut k_new = [
             self.k[0] + bn * x[0] - sn * self.x_prev[0],
             self.k[1] + bn * x[1] - sn * self.x_prev[1],
         ];
-        let kr_new = self.kr + bn * r - sn * self.r_prev;
+        let mut kr_new = self.kr + bn * r - sn * self.r_prev;
+        if self.leak > 0.0 {
+            // Leakage: minus lambda D K_I(k-1), K_I = K - beta n y_e x of
+            // the last tick (the doc above, "Leakage").
+            let bp = beta * self.ye_prev * self.n_prev;
+            k_new[0] -= self.leak * (self.k[0] - bp * self.x_prev[0]);
+            k_new[1] -= self.leak * (self.k[1] - bp * self.x_prev[1]);
+            kr_new -= self.leak * (self.kr - bp * self.r_prev);
+        }
         let emcs_v = if self.settings.emcs_n_v != 0.0 {
             self.settings.emcs_n_v * ye / (ye.abs() + self.settings.emcs_xi)
         } else {

@@ -193,6 +193,68 @@ mod law_tests {
         );
     }
 
+    /// Leakage alone (no error: y = r = 0) decays the integral gains as
+    /// (1 - lambda D)^k; without it they stay exactly where they start.
+    #[test]
+    fn leakage_decays_the_gains_geometrically_and_zero_is_the_thesis_law() {
+        let at = |leakage_per_s: f64| {
+            let mut c = Mcs::new(
+                McsSettings {
+                    k0: vec![2.0],
+                    kr0: -3.0,
+                    leakage_per_s,
+                    ..Default::default()
+                },
+                0.02,
+            )
+            .unwrap();
+            for _ in 0..100 {
+                c.step(0.0, 0.0);
+            }
+            c.gains()
+        };
+        assert_eq!(at(0.0), [2.0, 0.0, -3.0]);
+        let f = (1.0f64 - 0.5 * 0.02).powi(100);
+        let g = at(0.5);
+        assert!(
+            (g[0] - 2.0 * f).abs() < 1e-12 && (g[2] + 3.0 * f).abs() < 1e-12,
+            "{g:?} {f}"
+        );
+    }
+
+    /// A plant that cannot follow the reference model (an integrator behind
+    /// a two-tick delay, driven at a frequency where the model lags it): the
+    /// thesis law's gains keep growing, with leakage they settle.
+    #[test]
+    fn leakage_bounds_the_gains_where_the_plant_cannot_follow_the_model() {
+        let run = |leakage_per_s: f64, ticks: usize| {
+            let mut c = Mcs::new(
+                McsSettings {
+                    ts_s: 0.05,
+                    adaptation: AdaptationLaw::Normalised,
+                    norm_ref_v: 8.0,
+                    adaptation_scale_per_v: 50.0,
+                    leakage_per_s,
+                    ..Default::default()
+                },
+                0.001,
+            )
+            .unwrap();
+            let (mut y, mut u1, mut u2) = (0.0, 0.0, 0.0);
+            for k in 0..ticks {
+                let r = 1.0 + 0.8 * (std::f64::consts::TAU * 20.0 * k as f64 * 0.001).sin();
+                let u = c.step(r, y);
+                y += 0.05 * u2;
+                (u2, u1) = (u1, u);
+            }
+            c.gains()[2]
+        };
+        let (a, b) = (run(0.0, 20_000), run(0.0, 40_000));
+        assert!(b.abs() > 1.2 * a.abs(), "without leakage K_r {a} then {b}");
+        let (a, b) = (run(0.5, 20_000), run(0.5, 40_000));
+        assert!((b / a - 1.0).abs() < 0.02, "with leakage K_r {a} then {b}");
+    }
+
     /// Conditional anti-windup: a first update that alone jumps past the
     /// limit is taken (the gains do not stay at zero); once at the limit,
     /// an update pushing further out is skipped and one bringing the
