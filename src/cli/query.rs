@@ -331,7 +331,8 @@ pub fn print_events(events: &[Event]) {
 /// The MCS settings of a record in one line: order, t_s, alpha, beta, the
 /// adaptation scale (recorded as `adaptation_scale_per_v`, or as
 /// `scale_counts_per_v` by servotest before the 50/V default), the law,
-/// the anti-windup and where the gains started. Records written before the
+/// the leakage if any, the anti-windup and where the gains started.
+/// Records written before the
 /// law and anti-windup were selectable ran the thesis law with the lock.
 fn mcs_settings_line(c: &serde_json::Value) -> Option<String> {
     if c["kind"] != ControllerKind::Mcs.as_str() {
@@ -352,6 +353,11 @@ fn mcs_settings_line(c: &serde_json::Value) -> Option<String> {
         )
     } else {
         law.to_string()
+    };
+    // Recorded only when set (absent: none, the thesis law).
+    let law = match c["leakage_per_s"].as_f64() {
+        Some(l) if l > 0.0 => format!("{law}, leakage {l} /s"),
+        _ => law,
     };
     let start = match c["start_from_test"].as_i64() {
         Some(id) => format!("final gains of test {id}"),

@@ -64,6 +64,19 @@ fn on_esh_both_loops_converge_by_cycle_50_at_10_and_20_hz() {
                 r("amplitude_control_max_peak_overshoot_pct") <= 2.0,
                 "{what}"
             );
+            // The record says how MCS adapted: the leakage is in its line.
+            if controller == "mcs" {
+                let o = common::bin()
+                    .args(["show", &j["id"].to_string(), "--db"])
+                    .arg(&db)
+                    .output()
+                    .unwrap();
+                let text = String::from_utf8_lossy(&o.stdout);
+                assert!(
+                    text.contains("normalised (rho 0.1 V, a 32 V), leakage 0.5 /s law"),
+                    "{text}"
+                );
+            }
         }
     }
 }
