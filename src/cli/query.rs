@@ -331,9 +331,9 @@ pub fn print_events(events: &[Event]) {
 /// The MCS settings of a record in one line: order, t_s, alpha, beta, the
 /// adaptation scale (recorded as `adaptation_scale_per_v`, or as
 /// `scale_counts_per_v` by servotest before the 50/V default), the law,
-/// the leakage if any, the anti-windup and where the gains started.
-/// Records written before the
-/// law and anti-windup were selectable ran the thesis law with the lock.
+/// the leakage if any, the anti-windup and where the gains started. Records
+/// written before the law and anti-windup were selectable ran the thesis
+/// law with the lock.
 fn mcs_settings_line(c: &serde_json::Value) -> Option<String> {
     if c["kind"] != ControllerKind::Mcs.as_str() {
         return None;

@@ -490,9 +490,9 @@ impl ReferenceModel {
 /// two grow together, u ~ K_r (r - y), a proportional gain rising with
 /// time), and at a = 32 V the valve reached its limit at cycle 522-537.
 /// The remedy of the robust adaptive control literature is the
-/// sigma-modification (Ioannou and Kokotovic 1983; Ioannou and Sun 1996,
-/// sec. 8.4.1, the "fixed sigma" leakage): the integral part of the gains
-/// decays at the rate lambda,
+/// fixed sigma-modification (Ioannou and Kokotovic, Automatica 20(5),
+/// 1984; Ioannou and Sun 1996, ch. 8, the leakage modifications): the
+/// integral part of the gains decays at the rate lambda,
 ///
 /// K_I(k) = (1 - lambda D) K_I(k-1) + (alpha D) n(k-1) y_e(k-1) x(k-1),
 /// K(k) = K_I(k) + beta n(k) y_e(k) x(k),
