@@ -1,7 +1,7 @@
 //! S-N series (issue 16 item 5): an S-N campaign (`[sn]`) through the
 //! binary recovers the specimen model's Basquin exponent, marks runouts as
 //! runouts and leaves them out of the fit, and draws its S-N diagram. The
-//! shipped `campaign-sn` (lives of 3e6 to 10^7 cycles, ~5e9 ticks) is too
+//! shipped `campaign-sn` (1.3e7 cycles, 1.3e9 ticks, 7 min on two cores) is too
 //! long for the suite; this runs the same procedure on a reduced series:
 //! al-d10 with its Basquin coefficient lowered to 300 MPa (b kept at
 //! -0.113) so that lives are 600 to 5 500 cycles, and a runout level.
