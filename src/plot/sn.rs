@@ -38,12 +38,21 @@ where
         .margin(16)
         .x_label_area_size(50)
         .y_label_area_size(70)
-        .build_cartesian_2d((n_lo..n_hi).log_scale(), (s_lo..s_hi).log_scale())
+        .build_cartesian_2d(
+            (n_lo..n_hi)
+                .log_scale()
+                .with_key_points(one_two_five(n_lo, n_hi)),
+            (s_lo..s_hi)
+                .log_scale()
+                .with_key_points(round_steps(s_lo, s_hi)),
+        )
         .map_err(|e| e.to_string())?;
     chart
         .configure_mesh()
         .x_desc("cycles N")
         .y_desc("stress amplitude, MPa")
+        .x_label_formatter(&|n| cycles_label(*n))
+        .y_label_formatter(&|s| format!("{s:.0}"))
         .label_style(("sans-serif", 14))
         .draw()
         .map_err(|e| e.to_string())?;
@@ -96,6 +105,54 @@ where
     root.present().map_err(|e| e.to_string())
 }
 
+/// The 1-2-5 values of each decade within [lo, hi] (the log axis's own key
+/// points are every integer multiple of a decade, whose labels run into
+/// each other past 3e6 cycles).
+fn one_two_five(lo: f64, hi: f64) -> Vec<f64> {
+    let mut out = Vec::new();
+    let mut decade = 10f64.powi(lo.log10().floor() as i32);
+    while decade <= hi {
+        for m in [1.0, 2.0, 5.0] {
+            let v = m * decade;
+            if (lo..=hi).contains(&v) {
+                out.push(v);
+            }
+        }
+        decade *= 10.0;
+    }
+    out
+}
+
+/// About six round stress values within [lo, hi], MPa: steps of 1, 2 or 5
+/// times a power of ten (a log axis over 73-162 MPa labels only 100).
+fn round_steps(lo: f64, hi: f64) -> Vec<f64> {
+    let raw = (hi - lo) / 6.0;
+    let p = 10f64.powi(raw.log10().floor() as i32);
+    let step = [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .map(|m| m * p)
+        .find(|s| *s >= raw)
+        .unwrap_or(10.0 * p);
+    let first = (lo / step).ceil() as i64;
+    let last = (hi / step).floor() as i64;
+    (first..=last).map(|i| i as f64 * step).collect()
+}
+
+/// A cycle count as a label: 500, 2000, 5e4, 1e6, 2e6.
+fn cycles_label(n: f64) -> String {
+    if n < 1e4 {
+        format!("{n:.0}")
+    } else {
+        let e = n.log10().floor() as i32;
+        let m = n / 10f64.powi(e);
+        if (m - m.round()).abs() < 1e-6 {
+            format!("{}e{e}", m.round())
+        } else {
+            format!("{m:.1}e{e}")
+        }
+    }
+}
+
 /// Draws the S-N diagram of `points` (and `fit`) into `DIR/NAME-sn.png`
 /// and `DIR/NAME-sn.svg`; returns both paths.
 pub fn sn_figure(
@@ -134,4 +191,23 @@ pub fn sn_figure(
     png_tmp.commit().map_err(|e| err(&png, e.to_string()))?;
     svg_tmp.commit().map_err(|e| err(&svg, e.to_string()))?;
     Ok(vec![png, svg])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn axis_key_points_are_1_2_5_decades_and_round_stresses() {
+        assert_eq!(one_two_five(1.5e5, 9e6), vec![2e5, 5e5, 1e6, 2e6, 5e6]);
+        assert_eq!(
+            round_steps(73.0, 162.0),
+            vec![80.0, 100.0, 120.0, 140.0, 160.0]
+        );
+        let labels: Vec<String> = [500.0, 2e4, 461_600.0, 2e6]
+            .into_iter()
+            .map(cycles_label)
+            .collect();
+        assert_eq!(labels, ["500", "2e4", "4.6e5", "2e6"]);
+    }
 }
