@@ -30,7 +30,7 @@
 //!   = 1, `exec::amplitude`): the valve saturated short of the target, or
 //!   the needed command passed its bound, and the demand went back to the
 //!   uncompensated one, so the test did not run at the load it names (the
-//!   shipped `fatigue-sn` at 150 MPa under MCS ran 15-21 % under). A lab reports
+//!   `fatigue-sn` at its former default 150 MPa under MCS ran 15-21 % under). A lab reports
 //!   such a test, but not as a test at its nominal load.
 //! * **A stiffness far from the specimen's**: the stored
 //!   `stiffness_n_per_mm` against the definition's expected stiffness,
