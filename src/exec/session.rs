@@ -18,8 +18,8 @@ use crate::rig::{
 };
 use crate::specimen;
 use crate::store::{
-    CHUNK_ROWS, EventWriter, InForce, Provenance, Recorder, Store, StoreError, StoredTest,
-    TuningRef, TuningRow,
+    CHUNK_ROWS, CycleWriter, EventWriter, InForce, Provenance, Recorder, Store, StoreError,
+    StoredTest, TuningRef, TuningRow,
 };
 
 use crate::control::ControllerKind;
@@ -124,6 +124,8 @@ struct RecorderSink {
     /// to the wall clock: nothing is lost, and a seed gives one record).
     lossless: bool,
     events: EventWriter,
+    /// The per-cycle rows, stored while the test runs.
+    cycles: CycleWriter,
     live: Option<LiveSink>,
 }
 
@@ -151,6 +153,7 @@ impl SampleSink for RecorderSink {
     }
     #[inline]
     fn cycle(&mut self, row: &crate::record::CycleRow) {
+        self.cycles.push(row);
         if let Some(live) = &mut self.live {
             live.cycle(row);
         }
@@ -450,7 +453,8 @@ fn end_aborted(
     }
 }
 
-/// Stores the cycles and events, analyses the stored samples (only when
+/// Stores the cycles the live writer did not (`cycles_stored`: cycles
+/// 1..=n are stored already) and the events, analyses the stored samples (only when
 /// every tick was kept), turns a completed test whose own checks fail
 /// `suspect` (`analysis::suspect_reasons`) and finishes (and seals) the record.
 #[allow(clippy::too_many_arguments)]
@@ -463,8 +467,14 @@ fn store_outcome(
     spec: &specimen::Specimen,
     proc: &procedure::Procedure,
     verdict: &crate::analysis::VerdictInput,
+    cycles_stored: u64,
 ) -> Result<(), StoreError> {
-    store.insert_cycles(id, &report.cycles)?;
+    // The report's rows are cycles 1, 2, ... in order (`exec::cycles`).
+    match usize::try_from(cycles_stored).map_or(report.cycles.len(), |n| n.min(report.cycles.len()))
+    {
+        0 => store.insert_cycles(id, &report.cycles)?,
+        n => store.append_cycles(id, &report.cycles[n..])?,
+    }
     store.insert_rainflow(id, &report.rainflow)?;
     store.insert_events(id, &report.events)?;
     let samples = if per_tick {
@@ -629,10 +639,12 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
         live.begin(id, &header);
     }
     let events = EventWriter::start(&req.db, id)?;
+    let cycles = CycleWriter::start(&req.db, id)?;
     let mut sink = RecorderSink {
         rec,
         lossless: !req.realtime && !req.rig.has_own_clock(),
         events,
+        cycles,
         live,
     };
     let report = run_test(
@@ -659,6 +671,7 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
     let live = sink.live.take();
     // The complete list is stored below; the live writer only has to be done first.
     sink.events.finish();
+    let cycles_stored = sink.cycles.finish().through;
     let per_tick = recorder_results(sink.rec.finish(), &mut outcome);
     let stored_ok = store_outcome(
         &mut store,
@@ -669,6 +682,7 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
         &spec,
         proc,
         &verdict,
+        cycles_stored,
     );
     if let Err(e) = stored_ok {
         end_aborted(&mut store, id, &mut outcome, e, &req.db, &mut warnings)?;

@@ -593,10 +593,10 @@ impl Rig for EshRig {
             };
             self.ds = ds;
             let eps = ds * self.inv_length_m;
-            let eps_p = self.mat.eps_p;
-            self.law.commit(&mut self.mat, eps);
+            let before = self.mat;
+            let sig = self.law.commit(&mut self.mat, eps);
             if self.lin.is_some() {
-                let k = if self.mat.eps_p != eps_p && !self.mat.fractured {
+                let k = if self.mat.eps_p != before.eps_p && !self.mat.fractured {
                     self.plastic_stiffness_n_per_m(eps)
                 } else {
                     self.elastic_stiffness_cached()
@@ -605,7 +605,18 @@ impl Rig for EshRig {
                     self.relinearise(k);
                 }
             }
-            self.refresh_force();
+            // The force of the committed state: with a rigid frame and a
+            // material state the commit left as it was (an elastic step
+            // without a reversal's damage), it is the committed stress
+            // itself, the same trial at the same strain from the same state
+            // that `refresh_force` would compute again; otherwise computed
+            // afresh.
+            if self.kframe <= 0.0 && self.law.trial_inputs_equal(&before, &self.mat) {
+                self.now_force_n = sig * self.spec_area_mm2;
+                self.now_ds_m = ds;
+            } else {
+                self.refresh_force();
+            }
         }
         self.t_s += self.interval_s;
         if !(self.st.p.is_finite() && self.st.x.is_finite() && self.st.v.is_finite()) {

@@ -159,6 +159,21 @@ impl MaterialLaw {
         if f <= 0.0 {
             return (sig_tr, 0.0);
         }
+        self.return_map(state, e, sig_tr, xi, f)
+    }
+
+    /// The plastic part of [`MaterialLaw::trial`] (kinematic hardening):
+    /// out of line, so the elastic path, taken on almost every call of a
+    /// fatigue test, inlines into the rig's substep without the Newton loop.
+    #[inline(never)]
+    fn return_map(
+        &self,
+        state: &MaterialState,
+        e: f64,
+        sig_tr: f64,
+        xi: f64,
+        f: f64,
+    ) -> (f64, f64) {
         let n = xi.signum();
         let csat = self.c_mpa / self.gamma;
         let a = n * state.x_mpa - csat;
@@ -177,6 +192,17 @@ impl MaterialLaw {
         (sig_tr - e * n * dp, dp)
     }
 
+    /// True when [`MaterialLaw::trial`] gives the same answer from `a` as
+    /// from `b` at any strain: every field it reads is equal (bit for bit).
+    #[inline]
+    pub fn trial_inputs_equal(&self, a: &MaterialState, b: &MaterialState) -> bool {
+        a.fractured == b.fractured
+            && a.damage.to_bits() == b.damage.to_bits()
+            && a.eps_p.to_bits() == b.eps_p.to_bits()
+            && a.x_mpa.to_bits() == b.x_mpa.to_bits()
+            && a.accumulated_plastic.to_bits() == b.accumulated_plastic.to_bits()
+    }
+
     /// Tangent modulus at `eps` from `state` (for series-spring Newton), MPa.
     pub fn tangent(&self, state: &MaterialState, eps: f64) -> f64 {
         let h = 1e-9;
@@ -187,6 +213,7 @@ impl MaterialLaw {
 
     /// Commits the step to total strain `eps`: updates plastic strain, back
     /// stress, fatigue counters and fracture. Returns the stress, MPa.
+    #[inline]
     pub fn commit(&self, state: &mut MaterialState, eps: f64) -> f64 {
         if state.fractured {
             return 0.0;
@@ -224,6 +251,7 @@ impl MaterialLaw {
         sig
     }
 
+    #[inline]
     fn track_reversals(&self, st: &mut MaterialState, sig: f64) {
         let thr = self.reversal_threshold_mpa;
         match st.direction {
@@ -254,6 +282,8 @@ impl MaterialLaw {
         }
     }
 
+    #[cold]
+    #[inline(never)]
     fn half_cycle(&self, st: &mut MaterialState) {
         let (a, b) = (st.last_reversal_mpa, st.extreme_mpa);
         st.last_reversal_mpa = b;

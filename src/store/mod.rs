@@ -43,6 +43,7 @@
 
 mod calibration;
 mod central;
+mod cycles;
 mod error;
 mod events;
 mod identification;
@@ -66,6 +67,7 @@ pub use central::{
     CENTRAL_SCHEMA_VERSION, Central, CentralError, SyncReport, is_central_url, redact_url,
     sync as sync_to_central,
 };
+pub use cycles::{CYCLE_BATCH, CYCLE_BUFFERS, CycleWriter, CyclesWritten};
 pub use error::{Result, StoreError};
 pub use events::{EVENT_QUEUE, EventWriter};
 pub use identification::{IdentificationRow, TuningRef, TuningRow};

@@ -47,25 +47,32 @@ pub(super) const SAMPLE_COLUMNS: usize = 13;
 pub(super) fn sample_insert_batch_sql() -> &'static str {
     static SQL: std::sync::OnceLock<String> = std::sync::OnceLock::new();
     SQL.get_or_init(|| {
-        let mut sql = format!(
-            "INSERT INTO samples (test_id, {}) VALUES ",
-            sample_columns()
-        );
-        for row in 0..INSERT_BATCH_ROWS {
-            if row > 0 {
+        multi_row_insert_sql(
+            &format!("INSERT INTO samples (test_id, {})", sample_columns()),
+            SAMPLE_COLUMNS,
+            INSERT_BATCH_ROWS,
+        )
+    })
+}
+
+/// `head VALUES (?1, ..., ?columns), (...), ...` for `rows` rows, numbered
+/// row by row: the statement a batch of rows is bound to (samples, cycles).
+pub(super) fn multi_row_insert_sql(head: &str, columns: usize, rows: usize) -> String {
+    let mut sql = format!("{head} VALUES ");
+    for row in 0..rows {
+        if row > 0 {
+            sql.push(',');
+        }
+        sql.push('(');
+        for col in 0..columns {
+            if col > 0 {
                 sql.push(',');
             }
-            sql.push('(');
-            for col in 0..SAMPLE_COLUMNS {
-                if col > 0 {
-                    sql.push(',');
-                }
-                let _ = write!(sql, "?{}", row * SAMPLE_COLUMNS + col + 1);
-            }
-            sql.push(')');
+            let _ = write!(sql, "?{}", row * columns + col + 1);
         }
-        sql
-    })
+        sql.push(')');
+    }
+    sql
 }
 
 /// An error inside [`insert_sample_rows`]: SQLite's, or a tick out of range.

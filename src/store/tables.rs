@@ -137,35 +137,22 @@ impl Store {
     pub fn insert_cycles(&mut self, id: i64, cycles: &[CycleRow]) -> Result<()> {
         self.require_test(id)?;
         self.write("insert cycles", |tx, sql_err| {
-        tx.execute("DELETE FROM cycles WHERE test_id = ?1", [id])
-            .map_err(sql_err)?;
-        {
-            let mut insert = tx
-                .prepare_cached(
-                    "INSERT INTO cycles (test_id, cycle, t_end_s, peak_kn, valley_kn, demand_peak_kn, \
-                     demand_valley_kn, peak_error_kn, valley_error_kn, ise_v2s, stiffness_n_per_mm) \
-                     VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)",
-                )
+            tx.execute("DELETE FROM cycles WHERE test_id = ?1", [id])
                 .map_err(sql_err)?;
-            for c in cycles {
-                insert
-                    .execute(rusqlite::params![
-                        id,
-                        to_i64(c.cycle, "cycle")?,
-                        c.t_end_s,
-                        c.peak_kn,
-                        c.valley_kn,
-                        c.demand_peak_kn,
-                        c.demand_valley_kn,
-                        c.peak_error_kn(),
-                        c.valley_error_kn(),
-                        c.ise_v2s,
-                        c.stiffness_n_per_mm,
-                    ])
-                    .map_err(sql_err)?;
-            }
+            insert_cycle_rows(tx, id, cycles, sql_err)
+        })
+    }
+
+    /// Adds per-cycle rows of test `id` after those stored, in one
+    /// transaction (the live [`super::CycleWriter`] and the end of a test
+    /// whose writer did not get every row). A cycle stored already is an
+    /// error (the primary key), never a second row.
+    pub fn append_cycles(&mut self, id: i64, cycles: &[CycleRow]) -> Result<()> {
+        if cycles.is_empty() {
+            return Ok(());
         }
-        Ok(())
+        self.write("append cycles", |tx, sql_err| {
+            insert_cycle_rows(tx, id, cycles, sql_err)
         })
     }
 
@@ -233,4 +220,81 @@ impl Store {
             },
         )
     }
+}
+
+/// Columns of a `cycles` row.
+const CYCLE_COLUMNS: usize = 11;
+
+/// The insert of `rows` (1 or [`INSERT_BATCH_ROWS`]) `cycles` rows, built once each.
+fn cycle_insert_sql(rows: usize) -> &'static str {
+    static ONE: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    static BATCH: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    let cell = if rows == 1 { &ONE } else { &BATCH };
+    cell.get_or_init(|| {
+        super::samples::multi_row_insert_sql(
+            "INSERT INTO cycles (test_id, cycle, t_end_s, peak_kn, valley_kn, demand_peak_kn, \
+             demand_valley_kn, peak_error_kn, valley_error_kn, ise_v2s, stiffness_n_per_mm)",
+            CYCLE_COLUMNS,
+            rows,
+        )
+    })
+}
+
+/// Binds the 11 columns of cycle row `c` (test `id`) at parameters `base + 1 ..= base + 11`.
+fn bind_cycle(
+    stmt: &mut rusqlite::CachedStatement<'_>,
+    base: usize,
+    id: i64,
+    c: &CycleRow,
+    sql_err: &dyn Fn(rusqlite::Error) -> StoreError,
+) -> Result<()> {
+    stmt.raw_bind_parameter(base + 1, id).map_err(sql_err)?;
+    stmt.raw_bind_parameter(base + 2, to_i64(c.cycle, "cycle")?)
+        .map_err(sql_err)?;
+    let reals = [
+        c.t_end_s,
+        c.peak_kn,
+        c.valley_kn,
+        c.demand_peak_kn,
+        c.demand_valley_kn,
+        c.peak_error_kn(),
+        c.valley_error_kn(),
+        c.ise_v2s,
+        c.stiffness_n_per_mm,
+    ];
+    for (i, v) in reals.into_iter().enumerate() {
+        stmt.raw_bind_parameter(base + 3 + i, v).map_err(sql_err)?;
+    }
+    Ok(())
+}
+
+/// Inserts `cycles` of test `id` inside the caller's transaction,
+/// [`INSERT_BATCH_ROWS`] rows a statement as the samples are.
+fn insert_cycle_rows(
+    tx: &rusqlite::Transaction<'_>,
+    id: i64,
+    cycles: &[CycleRow],
+    sql_err: &dyn Fn(rusqlite::Error) -> StoreError,
+) -> Result<()> {
+    let mut batches = cycles.chunks_exact(INSERT_BATCH_ROWS);
+    if batches.len() > 0 {
+        let mut insert = tx
+            .prepare_cached(cycle_insert_sql(INSERT_BATCH_ROWS))
+            .map_err(sql_err)?;
+        for batch in batches.by_ref() {
+            for (row, c) in batch.iter().enumerate() {
+                bind_cycle(&mut insert, row * CYCLE_COLUMNS, id, c, sql_err)?;
+            }
+            insert.raw_execute().map_err(sql_err)?;
+        }
+    }
+    let rest = batches.remainder();
+    if !rest.is_empty() {
+        let mut insert = tx.prepare_cached(cycle_insert_sql(1)).map_err(sql_err)?;
+        for c in rest {
+            bind_cycle(&mut insert, 0, id, c, sql_err)?;
+            insert.raw_execute().map_err(sql_err)?;
+        }
+    }
+    Ok(())
 }
