@@ -454,7 +454,7 @@ fn end_aborted(
 }
 
 /// Stores the cycles the live writer did not (`cycles_stored`: cycles
-/// 1..=n are stored already) and the events, analyses the stored samples (only when
+/// 1..=n are stored already, and read back for the seal) and the events, analyses the stored samples (only when
 /// every tick was kept), turns a completed test whose own checks fail
 /// `suspect` (`analysis::suspect_reasons`) and finishes (and seals) the record.
 #[allow(clippy::too_many_arguments)]
@@ -467,11 +467,12 @@ fn store_outcome(
     spec: &specimen::Specimen,
     proc: &procedure::Procedure,
     verdict: &crate::analysis::VerdictInput,
-    cycles_stored: u64,
+    cycles_stored: crate::store::CyclesWritten,
 ) -> Result<(), StoreError> {
     // The report's rows are cycles 1, 2, ... in order (`exec::cycles`).
-    match usize::try_from(cycles_stored).map_or(report.cycles.len(), |n| n.min(report.cycles.len()))
-    {
+    let through = cycles_stored.through;
+    let all = report.cycles.len();
+    match usize::try_from(through).map_or(all, |n| n.min(all)) {
         0 => store.insert_cycles(id, &report.cycles)?,
         n => store.append_cycles(id, &report.cycles[n..])?,
     }
@@ -502,7 +503,8 @@ fn store_outcome(
             out.reason = format!("suspect: {} (ended: {})", why.join("; "), out.reason);
         }
     }
-    store.finish_test(id, &out)?;
+    let digest = cycles_stored.digest.filter(|d| d.through() == through);
+    store.finish_test_with(id, &out, digest.as_ref())?;
     *outcome = out;
     Ok(())
 }
@@ -671,7 +673,7 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
     let live = sink.live.take();
     // The complete list is stored below; the live writer only has to be done first.
     sink.events.finish();
-    let cycles_stored = sink.cycles.finish().through;
+    let cycles_stored = sink.cycles.finish();
     let per_tick = recorder_results(sink.rec.finish(), &mut outcome);
     let stored_ok = store_outcome(
         &mut store,

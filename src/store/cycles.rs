@@ -14,12 +14,18 @@
 //! writer is given up for the rest of the test, so what it stored is always
 //! cycles 1..=n; the session stores the rows after n when the test ends
 //! ([`CycleWriter::finish`]), from the run's complete list.
+//!
+//! After each batch the writer reads the rows back and adds them to the
+//! seal's `cycles` digest ([`CyclesDigest`]), so sealing the test reads
+//! back only what the writer did not store (about 2 s per 10^6 rows off the
+//! end of the run; the seal still hashes what the database holds, not what
+//! the loop meant to write).
 
 use std::path::Path;
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::thread::JoinHandle;
 
-use super::{Result, Store};
+use super::{CyclesDigest, Result, Store};
 use crate::record::CycleRow;
 
 /// Rows per batch handed to the writer (one transaction each).
@@ -35,10 +41,13 @@ pub const CYCLE_BATCH: usize = 4096;
 pub const CYCLE_BUFFERS: usize = 4;
 
 /// What the writer thread stored, from [`CycleWriter::finish`].
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Default)]
 pub struct CyclesWritten {
     /// Cycles 1..=`through` are stored (0: none).
     pub through: u64,
+    /// The seal's `cycles` digest over the stored rows read back, when it
+    /// covers all of them (`digest.through() == through`).
+    pub digest: Option<CyclesDigest>,
 }
 
 /// The loop's side of the live cycle writer.
@@ -52,29 +61,44 @@ pub struct CycleWriter {
 impl CycleWriter {
     /// Starts the writer for test `id` of the database at `path`.
     pub fn start(path: &Path, id: i64) -> Result<CycleWriter> {
+        CycleWriter::start_with_buffers(path, id, CYCLE_BUFFERS)
+    }
+
+    /// [`CycleWriter::start`] with `buffers` batches in flight (tests: with
+    /// one, the first full batch finds no free buffer and the writer is
+    /// given up).
+    pub fn start_with_buffers(path: &Path, id: i64, buffers: usize) -> Result<CycleWriter> {
+        let buffers = buffers.max(1);
         let mut store = Store::open_rw(path, false)?;
-        let (tx, rx): (SyncSender<Vec<CycleRow>>, Receiver<Vec<CycleRow>>) =
-            sync_channel(CYCLE_BUFFERS);
-        let (back, free) = sync_channel(CYCLE_BUFFERS);
-        for _ in 1..CYCLE_BUFFERS {
+        let (tx, rx): (SyncSender<Vec<CycleRow>>, Receiver<Vec<CycleRow>>) = sync_channel(buffers);
+        let (back, free) = sync_channel(buffers);
+        for _ in 1..buffers {
             let _ = back.try_send(Vec::with_capacity(CYCLE_BATCH));
         }
         let handle = std::thread::Builder::new()
             .name("servotest-cycles".into())
             .spawn(move || {
-                let mut written = CyclesWritten::default();
+                let mut through = 0;
+                let mut digest = Some(CyclesDigest::default());
                 for mut rows in rx {
                     // Only contiguous rows (the loop sends them in order); a
                     // failed write ends the writer, the session stores the rest.
-                    let contiguous = rows.first().is_some_and(|r| r.cycle == written.through + 1);
+                    let contiguous = rows.first().is_some_and(|r| r.cycle == through + 1);
                     if !contiguous || store.append_cycles(id, &rows).is_err() {
                         break;
                     }
-                    written.through = rows.last().map_or(written.through, |r| r.cycle);
+                    through = rows.last().map_or(through, |r| r.cycle);
+                    // Read back what was stored and hash it for the seal; on
+                    // an error the seal reads everything back itself.
+                    if let Some(d) = &mut digest
+                        && store.extend_cycles_digest(id, d, through).is_err()
+                    {
+                        digest = None;
+                    }
                     rows.clear();
                     let _ = back.try_send(rows);
                 }
-                written
+                CyclesWritten { through, digest }
             })
             .map_err(super::StoreError::Spawn)?;
         Ok(CycleWriter {

@@ -127,21 +127,88 @@ fn hash_value(h: &mut Sha256, v: ValueRef<'_>) {
     }
 }
 
-/// The five digests of test `id`, read in one read transaction.
-fn digests(conn: &Connection, id: i64) -> rusqlite::Result<[[u8; 32]; 5]> {
+/// The `cycles` part's first query (module doc), for the rows after a cycle.
+const CYCLES_AFTER: &str = "SELECT cycle, t_end_s, peak_kn, valley_kn, demand_peak_kn, \
+     demand_valley_kn, peak_error_kn, valley_error_kn, ise_v2s, stiffness_n_per_mm FROM cycles \
+     WHERE test_id = ?1 AND cycle > ?2 AND cycle <= ?3 ORDER BY cycle";
+
+/// Hashes the rows of `stmt` run with `params` into `h`, in the layout of
+/// the module doc.
+fn hash_rows(
+    h: &mut Sha256,
+    stmt: &mut rusqlite::CachedStatement<'_>,
+    params: impl rusqlite::Params,
+) -> rusqlite::Result<()> {
+    let n = stmt.column_count();
+    let mut rows = stmt.query(params)?;
+    while let Some(row) = rows.next()? {
+        for i in 0..n {
+            hash_value(h, row.get_ref(i)?);
+        }
+        h.update([0xffu8]);
+    }
+    Ok(())
+}
+
+/// The `cycles` digest of a test read so far: the hash state after cycles
+/// 1..=`through` as read back from the database. The live cycle writer
+/// keeps one while it stores the rows ([`super::CycleWriter`]), so the
+/// seal reads back only the rows after it instead of all of them.
+#[derive(Debug, Clone, Default)]
+pub struct CyclesDigest {
+    h: Sha256,
+    through: u64,
+}
+
+impl CyclesDigest {
+    /// The cycles hashed so far: 1..=this.
+    pub fn through(&self) -> u64 {
+        self.through
+    }
+}
+
+impl Store {
+    /// Reads back the stored cycles of test `id` after `d.through` up to
+    /// `to` and adds them to `d` (the live cycle writer, after each batch).
+    pub(super) fn extend_cycles_digest(
+        &self,
+        id: i64,
+        d: &mut CyclesDigest,
+        to: u64,
+    ) -> Result<()> {
+        let from = to_i64(d.through, "cycle")?;
+        let to_i = to_i64(to, "cycle")?;
+        let mut stmt = self
+            .conn
+            .prepare_cached(CYCLES_AFTER)
+            .ctx(self, "seal: read cycles")?;
+        hash_rows(&mut d.h, &mut stmt, rusqlite::params![id, from, to_i])
+            .ctx(self, "seal: hash cycles")?;
+        d.through = to;
+        Ok(())
+    }
+}
+
+/// The five digests of test `id`, read in one read transaction; the
+/// `cycles` part continues `cycles` (rows read back already) when given.
+fn digests(
+    conn: &Connection,
+    id: i64,
+    cycles: Option<&CyclesDigest>,
+) -> rusqlite::Result<[[u8; 32]; 5]> {
     let mut out = [[0u8; 32]; 5];
-    for (slot, queries) in out.iter_mut().zip(part_queries()) {
+    for (part, (slot, queries)) in out.iter_mut().zip(part_queries()).enumerate() {
         let mut h = Sha256::new();
-        for sql in queries {
-            let mut stmt = conn.prepare_cached(&sql)?;
-            let n = stmt.column_count();
-            let mut rows = stmt.query([id])?;
-            while let Some(row) = rows.next()? {
-                for i in 0..n {
-                    hash_value(&mut h, row.get_ref(i)?);
-                }
-                h.update([0xffu8]);
+        for (q, sql) in queries.iter().enumerate() {
+            if let (4, 0, Some(c)) = (part, q, cycles) {
+                h = c.h.clone();
+                let from = i64::try_from(c.through).unwrap_or(i64::MAX);
+                let mut stmt = conn.prepare_cached(CYCLES_AFTER)?;
+                hash_rows(&mut h, &mut stmt, rusqlite::params![id, from, i64::MAX])?;
+                continue;
             }
+            let mut stmt = conn.prepare_cached(sql)?;
+            hash_rows(&mut h, &mut stmt, [id])?;
         }
         *slot = h.finalize().into();
     }
@@ -235,6 +302,12 @@ impl Store {
     /// rows of an ended test are frozen by the triggers), the seal is
     /// written in a short immediate transaction that reads the chain's end.
     pub fn seal_test(&self, id: i64) -> Result<bool> {
+        self.seal_test_with(id, None)
+    }
+
+    /// [`Store::seal_test`], the `cycles` part continuing `cycles` (the
+    /// rows the live cycle writer read back while the test ran).
+    pub fn seal_test_with(&self, id: i64, cycles: Option<&CyclesDigest>) -> Result<bool> {
         let status: Option<String> = self
             .conn
             .query_row("SELECT status FROM tests WHERE id = ?1", [id], |r| r.get(0))
@@ -247,7 +320,7 @@ impl Store {
         }
         let d = {
             let tx = self.conn.unchecked_transaction().ctx(self, "seal: begin")?;
-            let d = digests(&tx, id).ctx(self, "seal: hash the record")?;
+            let d = digests(&tx, id, cycles).ctx(self, "seal: hash the record")?;
             tx.finish().ctx(self, "seal: end read")?;
             d
         };
@@ -400,7 +473,7 @@ impl Store {
                 )
             });
         };
-        let d = digests(&self.conn, id).ctx(self, "verify: hash the record")?;
+        let d = digests(&self.conn, id, None).ctx(self, "verify: hash the record")?;
         let mut altered: Vec<String> = PARTS
             .iter()
             .zip(d.iter().zip(&seal.digests))

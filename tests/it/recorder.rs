@@ -417,3 +417,69 @@ fn same_seed_simulated_runs_keep_every_sample_and_export_identically() {
     assert_eq!(digests[0], digests[1]);
     assert_eq!(digests[1], digests[2]);
 }
+
+fn cycle_row(n: u64) -> servotest::record::CycleRow {
+    servotest::record::CycleRow {
+        cycle: n,
+        t_end_s: n as f64 * 0.1,
+        peak_kn: 8.9 + 1e-6 * n as f64,
+        valley_kn: 0.9,
+        demand_peak_kn: 8.889,
+        demand_valley_kn: 0.889,
+        // The values SQLite does not keep as given: NaN is stored as NULL,
+        // -0.0 as 0.0; the seal hashes what was stored.
+        ise_v2s: if n % 7 == 0 { -0.0 } else { 1e-3 },
+        stiffness_n_per_mm: if n % 5 == 0 { f64::NAN } else { 47_000.0 },
+    }
+}
+
+/// The live cycle writer stores every row in order across several batches
+/// (two full ones and the rest at the end), and the digest it reads back
+/// on the way is the one `verify` recomputes from the whole table: the
+/// test seals intact.
+#[test]
+fn the_cycle_writer_stores_every_row_and_its_digest_seals_intact() {
+    use servotest::store::{CYCLE_BATCH, CycleWriter};
+    let dir = tempfile::tempdir().unwrap();
+    let (path, store, id) = new_test(&dir);
+    let n = 2 * CYCLE_BATCH as u64 + 1808;
+    let mut w = CycleWriter::start(&path, id).unwrap();
+    for k in 1..=n {
+        w.push(&cycle_row(k));
+    }
+    let written = w.finish();
+    assert_eq!(written.through, n);
+    let digest = written.digest.expect("the writer read every batch back");
+    assert_eq!(digest.through(), n);
+    let stored = store.cycles(id).unwrap();
+    assert_eq!(stored.len() as u64, n);
+    assert_eq!(stored[4999].cycle, 5000);
+    assert_eq!(stored[4999].peak_kn, cycle_row(5000).peak_kn);
+    let outcome = servotest::record::TestOutcome {
+        status: servotest::record::Status::Completed,
+        reason: "done".into(),
+        ticks: n * 100,
+        duration_s: n as f64 * 0.1,
+        results: vec![],
+    };
+    store.finish_test_with(id, &outcome, Some(&digest)).unwrap();
+    let report = store.verify(Some(&[id])).unwrap();
+    assert!(report.ok(), "{report:?}");
+    assert_eq!(report.tests[0].state, "intact");
+}
+
+/// With no free buffer when a batch is full the writer is given up, never
+/// waited for: it stored nothing, says so, and the session stores the rows.
+#[test]
+fn a_cycle_writer_without_a_free_buffer_gives_up_and_stores_nothing() {
+    use servotest::store::{CYCLE_BATCH, CycleWriter};
+    let dir = tempfile::tempdir().unwrap();
+    let (path, store, id) = new_test(&dir);
+    let mut w = CycleWriter::start_with_buffers(&path, id, 1).unwrap();
+    for k in 1..=(CYCLE_BATCH as u64 + 10) {
+        w.push(&cycle_row(k));
+    }
+    let written = w.finish();
+    assert_eq!(written.through, 0);
+    assert!(store.cycles(id).unwrap().is_empty());
+}
