@@ -454,7 +454,8 @@ fn end_aborted(
 }
 
 /// Stores the cycles the live writer did not (`cycles_stored`: cycles
-/// 1..=n are stored already, and read back for the seal) and the events, analyses the stored samples (only when
+/// 1..=n are stored already, and read back for the seal, as the recorder
+/// read back its samples into `samples_digest`) and the events, analyses the stored samples (only when
 /// every tick was kept), turns a completed test whose own checks fail
 /// `suspect` (`analysis::suspect_reasons`) and finishes (and seals) the record.
 #[allow(clippy::too_many_arguments)]
@@ -468,6 +469,7 @@ fn store_outcome(
     proc: &procedure::Procedure,
     verdict: &crate::analysis::VerdictInput,
     cycles_stored: crate::store::CyclesWritten,
+    samples_digest: Option<crate::store::PartDigest>,
 ) -> Result<(), StoreError> {
     // The report's rows are cycles 1, 2, ... in order (`exec::cycles`).
     let through = cycles_stored.through;
@@ -503,8 +505,14 @@ fn store_outcome(
             out.reason = format!("suspect: {} (ended: {})", why.join("; "), out.reason);
         }
     }
-    let digest = cycles_stored.digest.filter(|d| d.through() == through);
-    store.finish_test_with(id, &out, digest.as_ref())?;
+    let digest = cycles_stored
+        .digest
+        .filter(|d| d.through() == Some(through));
+    let prefixes = crate::store::SealPrefixes {
+        samples: samples_digest.as_ref(),
+        cycles: digest.as_ref(),
+    };
+    store.finish_test_with(id, &out, prefixes)?;
     *outcome = out;
     Ok(())
 }
@@ -674,7 +682,11 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
     // The complete list is stored below; the live writer only has to be done first.
     sink.events.finish();
     let cycles_stored = sink.cycles.finish();
-    let per_tick = recorder_results(sink.rec.finish(), &mut outcome);
+    let (finished, samples_digest) = match sink.rec.finish_with_digest() {
+        Ok((stats, digest)) => (Ok(stats), digest),
+        Err(e) => (Err(e), None),
+    };
+    let per_tick = recorder_results(finished, &mut outcome);
     let stored_ok = store_outcome(
         &mut store,
         id,
@@ -685,6 +697,7 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
         proc,
         &verdict,
         cycles_stored,
+        samples_digest,
     );
     if let Err(e) = stored_ok {
         end_aborted(&mut store, id, &mut outcome, e, &req.db, &mut warnings)?;

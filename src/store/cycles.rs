@@ -16,16 +16,14 @@
 //! ([`CycleWriter::finish`]), from the run's complete list.
 //!
 //! After each batch the writer reads the rows back and adds them to the
-//! seal's `cycles` digest ([`CyclesDigest`]), so sealing the test reads
-//! back only what the writer did not store (about 2 s per 10^6 rows off the
-//! end of the run; the seal still hashes what the database holds, not what
-//! the loop meant to write).
+//! seal's `cycles` digest ([`PartDigest`]), so sealing the test reads
+//! back only what the writer did not store.
 
 use std::path::Path;
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::thread::JoinHandle;
 
-use super::{CyclesDigest, Result, Store};
+use super::{DigestedPart, PartDigest, Result, Store};
 use crate::record::CycleRow;
 
 /// Rows per batch handed to the writer (one transaction each).
@@ -47,7 +45,7 @@ pub struct CyclesWritten {
     pub through: u64,
     /// The seal's `cycles` digest over the stored rows read back, when it
     /// covers all of them (`digest.through() == through`).
-    pub digest: Option<CyclesDigest>,
+    pub digest: Option<PartDigest>,
 }
 
 /// The loop's side of the live cycle writer.
@@ -79,7 +77,7 @@ impl CycleWriter {
             .name("servotest-cycles".into())
             .spawn(move || {
                 let mut through = 0;
-                let mut digest = Some(CyclesDigest::default());
+                let mut digest = Some(PartDigest::default());
                 for mut rows in rx {
                     // Only contiguous rows (the loop sends them in order); a
                     // failed write ends the writer, the session stores the rest.
@@ -91,7 +89,9 @@ impl CycleWriter {
                     // Read back what was stored and hash it for the seal; on
                     // an error the seal reads everything back itself.
                     if let Some(d) = &mut digest
-                        && store.extend_cycles_digest(id, d, through).is_err()
+                        && store
+                            .extend_digest(DigestedPart::Cycles, id, d, through)
+                            .is_err()
                     {
                         digest = None;
                     }

@@ -79,7 +79,7 @@ pub use recorder::{CHUNK_ROWS, FLUSH_INTERVAL, QUEUE_CHUNKS, Recorder, RecorderS
 pub use samples::INSERT_BATCH_ROWS;
 pub use schema::SCHEMA_VERSION;
 use schema::*;
-pub use seal::CyclesDigest;
+pub use seal::{DigestedPart, PartDigest, SealPrefixes};
 pub use seal::{PARTS, SEAL_ALGORITHM, TRIGGERS, Verdict, VerifyReport, sha256_hex};
 pub use series::{SeriesMember, SeriesTag};
 pub use warm_start::FinalGains;

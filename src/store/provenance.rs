@@ -174,16 +174,16 @@ impl Store {
     /// already ended is refused ([`StoreError::Sealed`]): corrections are
     /// new rows ([`Store::add_correction`]).
     pub fn finish_test(&self, id: i64, outcome: &TestOutcome) -> Result<()> {
-        self.finish_test_with(id, outcome, None)
+        self.finish_test_with(id, outcome, super::SealPrefixes::default())
     }
 
-    /// [`Store::finish_test`], sealing with the cycles the live cycle
-    /// writer read back already ([`Store::seal_test_with`]).
+    /// [`Store::finish_test`], sealing with the rows the writer threads
+    /// read back already ([`Store::seal_test_with`]).
     pub fn finish_test_with(
         &self,
         id: i64,
         outcome: &TestOutcome,
-        cycles: Option<&super::CyclesDigest>,
+        prefixes: super::SealPrefixes<'_>,
     ) -> Result<()> {
         let ticks = to_i64(outcome.ticks, "ticks")?;
         let tx = rusqlite::Transaction::new_unchecked(&self.conn, TransactionBehavior::Immediate)
@@ -236,7 +236,7 @@ impl Store {
         )
         .ctx(self, "finish test")?;
         tx.commit().ctx(self, "commit finished test")?;
-        let sealed = self.seal_test_with(id, cycles);
+        let sealed = self.seal_test_with(id, prefixes);
         self.release(id);
         sealed.map(drop)
     }

@@ -7,7 +7,7 @@ use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use super::{DecimationRange, Result, Store, StoreError};
+use super::{DecimationRange, DigestedPart, PartDigest, Result, Store, StoreError};
 use crate::record::Sample;
 
 /// Rows per chunk (one chunk = one transaction) that the session uses.
@@ -112,6 +112,9 @@ struct WriterStats {
     skipped: u64,
     max_factor: u64,
     commits: u64,
+    /// The seal's `samples` digest over the stored rows read back, while
+    /// they arrived in tick order (none once a chunk did not).
+    digest: Option<PartDigest>,
 }
 
 /// Writes the samples of one test on a background thread; the control loop
@@ -324,16 +327,26 @@ impl Recorder {
 
     /// Sends what is left, waits for the writer to commit everything and
     /// returns the statistics, or the writer's error.
-    pub fn finish(mut self) -> Result<RecorderStats> {
+    pub fn finish(self) -> Result<RecorderStats> {
+        self.finish_with_digest().map(|(stats, _)| stats)
+    }
+
+    /// [`Recorder::finish`], and the seal's `samples` digest of the rows
+    /// the writer stored and read back, when they came in tick order
+    /// (every run but one whose failure flushed the ring out of order).
+    pub fn finish_with_digest(mut self) -> Result<(RecorderStats, Option<PartDigest>)> {
         let joined = self.shut_down();
         let stats = joined.ok_or(StoreError::RecorderPanicked)??;
-        Ok(RecorderStats {
-            rows_written: stats.rows,
-            rows_dropped: self.dropped,
-            rows_skipped: stats.skipped,
-            max_factor: stats.max_factor,
-            commits: stats.commits,
-        })
+        Ok((
+            RecorderStats {
+                rows_written: stats.rows,
+                rows_dropped: self.dropped,
+                rows_skipped: stats.skipped,
+                max_factor: stats.max_factor,
+                commits: stats.commits,
+            },
+            stats.digest,
+        ))
     }
 
     /// Whether the next sample offered to the current chunk is one to keep.
@@ -455,6 +468,7 @@ fn write_chunks(
         skipped: 0,
         max_factor: 1,
         commits: 0,
+        digest: Some(PartDigest::default()),
     };
     // The decimation range the previous chunk wrote, if any (its first
     // tick is the key to merge into).
@@ -489,6 +503,23 @@ fn write_chunks(
         }
         stats.rows += chunk.rows.len() as u64;
         stats.commits += 1;
+        // Read the stored rows back into the seal's digest while they come
+        // in tick order; otherwise the seal reads the part back itself.
+        let in_order = |d: &PartDigest| {
+            chunk
+                .rows
+                .first()
+                .is_some_and(|r| d.through().is_none_or(|t| r.tick > t))
+                && chunk.rows.windows(2).all(|w| w[0].tick < w[1].tick)
+        };
+        if let Some(last) = chunk.rows.last() {
+            stats.digest = stats.digest.take().filter(in_order).and_then(|mut d| {
+                store
+                    .extend_digest(DigestedPart::Samples, test_id, &mut d, last.tick)
+                    .ok()
+                    .map(|()| d)
+            });
+        }
         if let Some(d) = &dec {
             stats.skipped += d.rows_skipped;
             stats.max_factor = stats.max_factor.max(d.factor);

@@ -127,10 +127,32 @@ fn hash_value(h: &mut Sha256, v: ValueRef<'_>) {
     }
 }
 
-/// The `cycles` part's first query (module doc), for the rows after a cycle.
-const CYCLES_AFTER: &str = "SELECT cycle, t_end_s, peak_kn, valley_kn, demand_peak_kn, \
-     demand_valley_kn, peak_error_kn, valley_error_kn, ise_v2s, stiffness_n_per_mm FROM cycles \
-     WHERE test_id = ?1 AND cycle > ?2 AND cycle <= ?3 ORDER BY cycle";
+/// A part of the record whose rows a writer thread reads back while the
+/// test runs ([`PartDigest`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DigestedPart {
+    /// `samples`, by tick (the recorder's writer).
+    Samples,
+    /// `cycles`, by cycle (the live cycle writer).
+    Cycles,
+}
+
+impl DigestedPart {
+    /// The part's first query (the module doc's), for the rows with key
+    /// in (?2, ?3].
+    fn rows_after_sql(self) -> String {
+        match self {
+            DigestedPart::Samples => format!(
+                "SELECT {} FROM samples WHERE test_id = ?1 AND tick > ?2 AND tick <= ?3 ORDER BY tick",
+                CSV_HEADER.join(", ")
+            ),
+            DigestedPart::Cycles => "SELECT cycle, t_end_s, peak_kn, valley_kn, demand_peak_kn, \
+                 demand_valley_kn, peak_error_kn, valley_error_kn, ise_v2s, stiffness_n_per_mm \
+                 FROM cycles WHERE test_id = ?1 AND cycle > ?2 AND cycle <= ?3 ORDER BY cycle"
+                .into(),
+        }
+    }
+}
 
 /// Hashes the rows of `stmt` run with `params` into `h`, in the layout of
 /// the module doc.
@@ -150,60 +172,91 @@ fn hash_rows(
     Ok(())
 }
 
-/// The `cycles` digest of a test read so far: the hash state after cycles
-/// 1..=`through` as read back from the database. The live cycle writer
-/// keeps one while it stores the rows ([`super::CycleWriter`]), so the
-/// seal reads back only the rows after it instead of all of them.
-#[derive(Debug, Clone, Default)]
-pub struct CyclesDigest {
+/// A part's digest read so far: the hash state after the rows with key
+/// (tick or cycle) up to `through`, as read back from the database. The
+/// writer threads keep one while they store the rows (the recorder for
+/// `samples`, [`super::CycleWriter`] for `cycles`), so sealing a test reads
+/// back only the rows after it instead of all of them: about 2 s per 10^6
+/// cycle rows and 1.3 s per 10^6 samples off the end of a run. The seal
+/// still hashes what the database holds, read back, not what the loop
+/// meant to write.
+#[derive(Debug, Clone)]
+pub struct PartDigest {
     h: Sha256,
-    through: u64,
+    /// The largest key hashed; -1 before any (ticks start at 0).
+    through: i64,
 }
 
-impl CyclesDigest {
-    /// The cycles hashed so far: 1..=this.
-    pub fn through(&self) -> u64 {
-        self.through
+impl Default for PartDigest {
+    fn default() -> Self {
+        PartDigest {
+            h: Sha256::new(),
+            through: -1,
+        }
     }
 }
 
+impl PartDigest {
+    /// The largest key hashed so far, if any.
+    pub fn through(&self) -> Option<u64> {
+        u64::try_from(self.through).ok()
+    }
+}
+
+/// Digests read back while the test ran, for [`Store::seal_test_with`].
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SealPrefixes<'a> {
+    /// `samples` through some tick.
+    pub samples: Option<&'a PartDigest>,
+    /// `cycles` through some cycle.
+    pub cycles: Option<&'a PartDigest>,
+}
+
 impl Store {
-    /// Reads back the stored cycles of test `id` after `d.through` up to
-    /// `to` and adds them to `d` (the live cycle writer, after each batch).
-    pub(super) fn extend_cycles_digest(
+    /// Reads back the stored rows of `part` of test `id` with key after
+    /// `d.through` up to `to` and adds them to `d` (a writer thread, after
+    /// each batch it stored; keys only grow).
+    pub(super) fn extend_digest(
         &self,
+        part: DigestedPart,
         id: i64,
-        d: &mut CyclesDigest,
+        d: &mut PartDigest,
         to: u64,
     ) -> Result<()> {
-        let from = to_i64(d.through, "cycle")?;
-        let to_i = to_i64(to, "cycle")?;
+        let from = d.through;
+        let to_i = to_i64(to, "key")?;
         let mut stmt = self
             .conn
-            .prepare_cached(CYCLES_AFTER)
-            .ctx(self, "seal: read cycles")?;
+            .prepare_cached(&part.rows_after_sql())
+            .ctx(self, "seal: read back")?;
         hash_rows(&mut d.h, &mut stmt, rusqlite::params![id, from, to_i])
-            .ctx(self, "seal: hash cycles")?;
-        d.through = to;
+            .ctx(self, "seal: hash")?;
+        d.through = to_i;
         Ok(())
     }
 }
 
 /// The five digests of test `id`, read in one read transaction; the
-/// `cycles` part continues `cycles` (rows read back already) when given.
+/// `samples` and `cycles` parts continue the digests in `prefixes` (rows
+/// read back already) when given.
 fn digests(
     conn: &Connection,
     id: i64,
-    cycles: Option<&CyclesDigest>,
+    prefixes: SealPrefixes<'_>,
 ) -> rusqlite::Result<[[u8; 32]; 5]> {
     let mut out = [[0u8; 32]; 5];
     for (part, (slot, queries)) in out.iter_mut().zip(part_queries()).enumerate() {
         let mut h = Sha256::new();
         for (q, sql) in queries.iter().enumerate() {
-            if let (4, 0, Some(c)) = (part, q, cycles) {
-                h = c.h.clone();
-                let from = i64::try_from(c.through).unwrap_or(i64::MAX);
-                let mut stmt = conn.prepare_cached(CYCLES_AFTER)?;
+            let prefix = match (part, q) {
+                (1, 0) => prefixes.samples.map(|d| (DigestedPart::Samples, d)),
+                (4, 0) => prefixes.cycles.map(|d| (DigestedPart::Cycles, d)),
+                _ => None,
+            };
+            if let Some((p, d)) = prefix {
+                h = d.h.clone();
+                let from = d.through;
+                let mut stmt = conn.prepare_cached(&p.rows_after_sql())?;
                 hash_rows(&mut h, &mut stmt, rusqlite::params![id, from, i64::MAX])?;
                 continue;
             }
@@ -302,12 +355,12 @@ impl Store {
     /// rows of an ended test are frozen by the triggers), the seal is
     /// written in a short immediate transaction that reads the chain's end.
     pub fn seal_test(&self, id: i64) -> Result<bool> {
-        self.seal_test_with(id, None)
+        self.seal_test_with(id, SealPrefixes::default())
     }
 
-    /// [`Store::seal_test`], the `cycles` part continuing `cycles` (the
-    /// rows the live cycle writer read back while the test ran).
-    pub fn seal_test_with(&self, id: i64, cycles: Option<&CyclesDigest>) -> Result<bool> {
+    /// [`Store::seal_test`], the `samples` and `cycles` parts continuing
+    /// `prefixes` (the rows the writers read back while the test ran).
+    pub fn seal_test_with(&self, id: i64, prefixes: SealPrefixes<'_>) -> Result<bool> {
         let status: Option<String> = self
             .conn
             .query_row("SELECT status FROM tests WHERE id = ?1", [id], |r| r.get(0))
@@ -320,7 +373,7 @@ impl Store {
         }
         let d = {
             let tx = self.conn.unchecked_transaction().ctx(self, "seal: begin")?;
-            let d = digests(&tx, id, cycles).ctx(self, "seal: hash the record")?;
+            let d = digests(&tx, id, prefixes).ctx(self, "seal: hash the record")?;
             tx.finish().ctx(self, "seal: end read")?;
             d
         };
@@ -473,7 +526,8 @@ impl Store {
                 )
             });
         };
-        let d = digests(&self.conn, id, None).ctx(self, "verify: hash the record")?;
+        let d = digests(&self.conn, id, SealPrefixes::default())
+            .ctx(self, "verify: hash the record")?;
         let mut altered: Vec<String> = PARTS
             .iter()
             .zip(d.iter().zip(&seal.digests))

@@ -450,7 +450,7 @@ fn the_cycle_writer_stores_every_row_and_its_digest_seals_intact() {
     let written = w.finish();
     assert_eq!(written.through, n);
     let digest = written.digest.expect("the writer read every batch back");
-    assert_eq!(digest.through(), n);
+    assert_eq!(digest.through(), Some(n));
     let stored = store.cycles(id).unwrap();
     assert_eq!(stored.len() as u64, n);
     assert_eq!(stored[4999].cycle, 5000);
@@ -462,7 +462,16 @@ fn the_cycle_writer_stores_every_row_and_its_digest_seals_intact() {
         duration_s: n as f64 * 0.1,
         results: vec![],
     };
-    store.finish_test_with(id, &outcome, Some(&digest)).unwrap();
+    store
+        .finish_test_with(
+            id,
+            &outcome,
+            servotest::store::SealPrefixes {
+                samples: None,
+                cycles: Some(&digest),
+            },
+        )
+        .unwrap();
     let report = store.verify(Some(&[id])).unwrap();
     assert!(report.ok(), "{report:?}");
     assert_eq!(report.tests[0].state, "intact");
@@ -482,4 +491,43 @@ fn a_cycle_writer_without_a_free_buffer_gives_up_and_stores_nothing() {
     let written = w.finish();
     assert_eq!(written.through, 0);
     assert!(store.cycles(id).unwrap().is_empty());
+}
+
+/// The recorder reads its stored samples back into the seal's digest while
+/// they come in tick order, and gives it up when a chunk does not (a
+/// failure's ring flush can push older ticks late): either way the test
+/// seals intact.
+#[test]
+fn the_recorders_samples_digest_holds_in_tick_order_and_is_dropped_otherwise() {
+    for (ticks, in_order) in [
+        ((0..300).collect::<Vec<u64>>(), true),
+        ((100..300).chain(0..50).collect(), false),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let (path, store, id) = new_test(&dir);
+        let mut rec = Recorder::start(&path, id, 64).unwrap();
+        for &k in &ticks {
+            rec.push_blocking(sample(k));
+        }
+        let (stats, digest) = rec.finish_with_digest().unwrap();
+        assert_eq!(stats.rows_written, ticks.len() as u64);
+        assert_eq!(digest.is_some(), in_order, "{ticks:?}");
+        if let Some(d) = &digest {
+            assert_eq!(d.through(), Some(299));
+        }
+        let outcome = servotest::record::TestOutcome {
+            status: servotest::record::Status::Completed,
+            reason: "done".into(),
+            ticks: ticks.len() as u64,
+            duration_s: 0.3,
+            results: vec![],
+        };
+        let prefixes = servotest::store::SealPrefixes {
+            samples: digest.as_ref(),
+            cycles: None,
+        };
+        store.finish_test_with(id, &outcome, prefixes).unwrap();
+        let report = store.verify(Some(&[id])).unwrap();
+        assert!(report.ok(), "{report:?}");
+    }
 }
