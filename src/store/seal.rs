@@ -82,20 +82,14 @@ fn part_queries() -> [Vec<String>; 5] {
              FROM test_calibrations WHERE test_id = ?1 ORDER BY channel"
                 .into(),
         ],
-        vec![format!(
-            "SELECT {} FROM samples WHERE test_id = ?1 ORDER BY tick",
-            CSV_HEADER.join(", ")
-        )],
+        vec![DigestedPart::Samples.query(false)],
         vec!["SELECT name, value, unit FROM results WHERE test_id = ?1 ORDER BY rowid".into()],
         vec![
             "SELECT seq, tick, t_s, kind, detail FROM events WHERE test_id = ?1 ORDER BY seq"
                 .into(),
         ],
         vec![
-            "SELECT cycle, t_end_s, peak_kn, valley_kn, demand_peak_kn, demand_valley_kn, \
-             peak_error_kn, valley_error_kn, ise_v2s, stiffness_n_per_mm FROM cycles \
-             WHERE test_id = ?1 ORDER BY cycle"
-                .into(),
+            DigestedPart::Cycles.query(false),
             "SELECT first_tick, last_tick, factor, rows_kept, rows_skipped FROM decimation \
              WHERE test_id = ?1 ORDER BY first_tick"
                 .into(),
@@ -138,19 +132,31 @@ pub enum DigestedPart {
 }
 
 impl DigestedPart {
-    /// The part's first query (the module doc's), for the rows with key
-    /// in (?2, ?3].
-    fn rows_after_sql(self) -> String {
+    /// The part's table, its sealed columns in the digest's order, and its key.
+    fn layout(self) -> (&'static str, String, &'static str) {
         match self {
-            DigestedPart::Samples => format!(
-                "SELECT {} FROM samples WHERE test_id = ?1 AND tick > ?2 AND tick <= ?3 ORDER BY tick",
-                CSV_HEADER.join(", ")
+            DigestedPart::Samples => ("samples", CSV_HEADER.join(", "), "tick"),
+            DigestedPart::Cycles => (
+                "cycles",
+                "cycle, t_end_s, peak_kn, valley_kn, demand_peak_kn, demand_valley_kn, \
+                 peak_error_kn, valley_error_kn, ise_v2s, stiffness_n_per_mm"
+                    .into(),
+                "cycle",
             ),
-            DigestedPart::Cycles => "SELECT cycle, t_end_s, peak_kn, valley_kn, demand_peak_kn, \
-                 demand_valley_kn, peak_error_kn, valley_error_kn, ise_v2s, stiffness_n_per_mm \
-                 FROM cycles WHERE test_id = ?1 AND cycle > ?2 AND cycle <= ?3 ORDER BY cycle"
-                .into(),
         }
+    }
+
+    /// The part's query (the module doc's): all rows of test ?1, or with
+    /// `after` only those with key in (?2, ?3]; one column list for both,
+    /// so a digest read back in pieces is the digest read at once.
+    fn query(self, after: bool) -> String {
+        let (table, columns, key) = self.layout();
+        let range = if after {
+            format!(" AND {key} > ?2 AND {key} <= ?3")
+        } else {
+            String::new()
+        };
+        format!("SELECT {columns} FROM {table} WHERE test_id = ?1{range} ORDER BY {key}")
     }
 }
 
@@ -227,7 +233,7 @@ impl Store {
         let to_i = to_i64(to, "key")?;
         let mut stmt = self
             .conn
-            .prepare_cached(&part.rows_after_sql())
+            .prepare_cached(&part.query(true))
             .ctx(self, "seal: read back")?;
         hash_rows(&mut d.h, &mut stmt, rusqlite::params![id, from, to_i])
             .ctx(self, "seal: hash")?;
@@ -248,15 +254,17 @@ fn digests(
     for (part, (slot, queries)) in out.iter_mut().zip(part_queries()).enumerate() {
         let mut h = Sha256::new();
         for (q, sql) in queries.iter().enumerate() {
-            let prefix = match (part, q) {
-                (1, 0) => prefixes.samples.map(|d| (DigestedPart::Samples, d)),
-                (4, 0) => prefixes.cycles.map(|d| (DigestedPart::Cycles, d)),
+            // A prefix continues its part's first query (the hash state
+            // is the one after that query's rows up to `through`).
+            let prefix = match (PARTS[part], q) {
+                ("samples", 0) => prefixes.samples.map(|d| (DigestedPart::Samples, d)),
+                ("cycles", 0) => prefixes.cycles.map(|d| (DigestedPart::Cycles, d)),
                 _ => None,
             };
             if let Some((p, d)) = prefix {
                 h = d.h.clone();
                 let from = d.through;
-                let mut stmt = conn.prepare_cached(&p.rows_after_sql())?;
+                let mut stmt = conn.prepare_cached(&p.query(true))?;
                 hash_rows(&mut h, &mut stmt, rusqlite::params![id, from, i64::MAX])?;
                 continue;
             }
