@@ -1,7 +1,7 @@
 //! Live cycle writing for one test: [`CycleWriter`].
 //!
 //! A fatigue test of 10^6 cycles has 10^6 per-cycle rows. Stored after the
-//! loop they took about 3.5 s of the run's wall time on this machine
+//! loop they took about 3.7 s of the run's wall time on this machine
 //! (docs/performance.md, "Cycle rows written during the run"); written on a
 //! thread of their own while the test runs, they cost the loop a copy of
 //! the row, and the rows of a test that dies with its process are kept up
