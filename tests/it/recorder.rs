@@ -428,8 +428,12 @@ fn cycle_row(n: u64) -> servotest::record::CycleRow {
         demand_valley_kn: 0.889,
         // The values SQLite does not keep as given: NaN is stored as NULL,
         // -0.0 as 0.0; the seal hashes what was stored.
-        ise_v2s: if n % 7 == 0 { -0.0 } else { 1e-3 },
-        stiffness_n_per_mm: if n % 5 == 0 { f64::NAN } else { 47_000.0 },
+        ise_v2s: if n.is_multiple_of(7) { -0.0 } else { 1e-3 },
+        stiffness_n_per_mm: if n.is_multiple_of(5) {
+            f64::NAN
+        } else {
+            47_000.0
+        },
     }
 }
 
