@@ -141,6 +141,9 @@ pub fn report_series(a: &FigureArgs, name: &str) -> Result<()> {
                 .filter(|f| get(f).is_some())
                 .collect();
             let cell = match get(k) {
+                // A pure number (unit "1", the n-value) shows without
+                // its unit: "0.222", not "0.222 1" in one cell.
+                Some(r) if r.unit == "1" => format!("{:.3}", r.value),
                 Some(r) => format!("{:.3} {}", r.value, esc(&r.unit)),
                 None if !flags.is_empty() => "not reported".to_string(),
                 None => "-".to_string(),

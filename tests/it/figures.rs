@@ -389,6 +389,12 @@ fn tensile_report_carries_the_iso_6892_1_test_report_items() {
     for (i, t) in s["tests"].as_array().unwrap().iter().enumerate() {
         let rm = format!("{:.3} MPa", t["results"]["rm_mpa"].as_f64().unwrap());
         assert!(html.contains(&rm), "specimen {i}: Rm {rm} missing");
+        // A pure number (unit "1") shows without its unit.
+        let n = t["results"]["n_value"].as_f64().expect("n_value");
+        assert!(
+            html.contains(&format!(">{n:.3}<")) && !html.contains(&format!(">{n:.3} 1<")),
+            "specimen {i}: n-value {n:.3} not shown as a pure number"
+        );
     }
     for k in ["rm_mpa", "rel_mpa", "a_pct"] {
         let st = &s["statistics"][k];
