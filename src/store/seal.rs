@@ -6,17 +6,25 @@
 //! * `definitions`: the `tests` row (the columns in [`TEST_SEALED_COLUMNS`],
 //!   including the operator, the exact procedure and specimen texts and
 //!   their hashes) and the calibrations in force;
-//! * `samples`, `results`, `events`, and `cycles` (with `decimation`).
+//! * `samples`, `results`, `events`, and `cycles` (with `decimation` and,
+//!   from `servotest-seal-v2` on, the `rainflow` histogram).
 //!
 //! The test's identity (`test_identity`: uuid and frame, migration 0008)
 //! came after `servotest-seal-v1` and is not in its digests; triggers
 //! freeze it (0008, 0009) and `verify` checks that they are there.
 //!
+//! Two algorithms, named in each seal's `algorithm`: `servotest-seal-v1`
+//! (every record sealed before the rainflow histogram was; its
+//! `rainflow` rows are frozen by triggers only) and `servotest-seal-v2`
+//! (the same, with the `rainflow` rows, by range then mean, hashed after
+//! `decimation` into the `cycles` digest). New seals are v2; `verify`
+//! recomputes each seal by its own algorithm.
+//!
 //! Each digest hashes the rows of one query in a fixed order, every value
 //! as a type tag and its bytes: NULL `0`; INTEGER `1` + 8 bytes LE; REAL
 //! `2` + the 8 bytes LE of its IEEE-754 bits; TEXT `3` + length (u64 LE) +
 //! UTF-8; BLOB `4` + length + bytes; each row ends with `0xff`. The seal is
-//! SHA-256 of `servotest-seal-v1`, the test id (i64 LE), the five digests
+//! SHA-256 of the algorithm's name, the test id (i64 LE), the five digests
 //! (32 bytes each, in the order above) and the previous seal's hex text
 //! (empty for the first seal). Hand-written on purpose: it is the one
 //! byte layout an auditor needs to recompute a seal, stated here.
@@ -28,8 +36,32 @@ use sha2::{Digest, Sha256};
 
 use super::*;
 
-/// The algorithm name stored with each seal.
-pub const SEAL_ALGORITHM: &str = "servotest-seal-v1";
+/// The algorithm new seals are made with (module doc).
+pub const SEAL_ALGORITHM: &str = Algorithm::V2.name();
+
+/// A seal's algorithm (module doc): what its digests cover.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Algorithm {
+    /// Without the rainflow histogram.
+    V1,
+    /// With the rainflow histogram in the `cycles` digest.
+    V2,
+}
+
+impl Algorithm {
+    const ALL: [Algorithm; 2] = [Algorithm::V1, Algorithm::V2];
+
+    const fn name(self) -> &'static str {
+        match self {
+            Algorithm::V1 => "servotest-seal-v1",
+            Algorithm::V2 => "servotest-seal-v2",
+        }
+    }
+
+    fn parse(name: &str) -> Option<Algorithm> {
+        Algorithm::ALL.into_iter().find(|a| a.name() == name)
+    }
+}
 
 /// The columns of `tests` a seal covers (a later migration that adds a
 /// column does not change old seals).
@@ -73,8 +105,21 @@ pub const TRIGGERS: [&str; 27] = [
 /// The parts of a record a seal covers, in seal order.
 pub const PARTS: [&str; 5] = ["definitions", "samples", "results", "events", "cycles"];
 
-/// The queries of each part (parameter 1: the test id).
-fn part_queries() -> [Vec<String>; 5] {
+/// The queries of each part under `alg` (parameter 1: the test id).
+fn part_queries(alg: Algorithm) -> [Vec<String>; 5] {
+    let mut cycles = vec![
+        DigestedPart::Cycles.query(false),
+        "SELECT first_tick, last_tick, factor, rows_kept, rows_skipped FROM decimation \
+         WHERE test_id = ?1 ORDER BY first_tick"
+            .into(),
+    ];
+    if alg == Algorithm::V2 {
+        cycles.push(
+            "SELECT range_kn, mean_kn, count FROM rainflow WHERE test_id = ?1 \
+             ORDER BY range_kn, mean_kn"
+                .into(),
+        );
+    }
     [
         vec![
             format!("SELECT {TEST_SEALED_COLUMNS} FROM tests WHERE id = ?1"),
@@ -88,12 +133,7 @@ fn part_queries() -> [Vec<String>; 5] {
             "SELECT seq, tick, t_s, kind, detail FROM events WHERE test_id = ?1 ORDER BY seq"
                 .into(),
         ],
-        vec![
-            DigestedPart::Cycles.query(false),
-            "SELECT first_tick, last_tick, factor, rows_kept, rows_skipped FROM decimation \
-             WHERE test_id = ?1 ORDER BY first_tick"
-                .into(),
-        ],
+        cycles,
     ]
 }
 
@@ -247,11 +287,12 @@ impl Store {
 /// read back already) when given.
 fn digests(
     conn: &Connection,
+    alg: Algorithm,
     id: i64,
     prefixes: SealPrefixes<'_>,
 ) -> rusqlite::Result<[[u8; 32]; 5]> {
     let mut out = [[0u8; 32]; 5];
-    for (part, (slot, queries)) in out.iter_mut().zip(part_queries()).enumerate() {
+    for (part, (slot, queries)) in out.iter_mut().zip(part_queries(alg)).enumerate() {
         let mut h = Sha256::new();
         for (q, sql) in queries.iter().enumerate() {
             // A prefix continues its part's first query (the hash state
@@ -284,9 +325,9 @@ fn hex(bytes: &[u8]) -> String {
     s
 }
 
-fn seal_hex(id: i64, d: &[[u8; 32]; 5], prev: &str) -> String {
+fn seal_hex(alg: Algorithm, id: i64, d: &[[u8; 32]; 5], prev: &str) -> String {
     let mut h = Sha256::new();
-    h.update(SEAL_ALGORITHM.as_bytes());
+    h.update(alg.name().as_bytes());
     h.update(id.to_le_bytes());
     for x in d {
         h.update(x);
@@ -352,6 +393,7 @@ impl VerifyReport {
 struct SealRow {
     seq: i64,
     test_id: i64,
+    algorithm: String,
     digests: [String; 5],
     prev: String,
     seal: String,
@@ -381,7 +423,7 @@ impl Store {
         }
         let d = {
             let tx = self.conn.unchecked_transaction().ctx(self, "seal: begin")?;
-            let d = digests(&tx, id, prefixes).ctx(self, "seal: hash the record")?;
+            let d = digests(&tx, Algorithm::V2, id, prefixes).ctx(self, "seal: hash the record")?;
             tx.finish().ctx(self, "seal: end read")?;
             d
         };
@@ -404,7 +446,7 @@ impl Store {
             .optional()
             .ctx(self, "seal: chain")?
             .unwrap_or_default();
-        let seal = seal_hex(id, &d, &prev);
+        let seal = seal_hex(Algorithm::V2, id, &d, &prev);
         tx.execute(
             "INSERT INTO seals (test_id, created, algorithm, definitions_sha256, samples_sha256, \
              results_sha256, events_sha256, cycles_sha256, prev_seal, seal) \
@@ -441,7 +483,7 @@ impl Store {
         self.rows_of(
             "read seals",
             "SELECT seq, test_id, definitions_sha256, samples_sha256, results_sha256, \
-             events_sha256, cycles_sha256, prev_seal, seal FROM seals WHERE ?1 ORDER BY seq",
+             events_sha256, cycles_sha256, prev_seal, seal, algorithm FROM seals WHERE ?1 ORDER BY seq",
             1,
             |r| {
                 Ok(SealRow {
@@ -450,6 +492,7 @@ impl Store {
                     digests: [r.get(2)?, r.get(3)?, r.get(4)?, r.get(5)?, r.get(6)?],
                     prev: r.get(7)?,
                     seal: r.get(8)?,
+                    algorithm: r.get(9)?,
                 })
             },
         )
@@ -534,7 +577,19 @@ impl Store {
                 )
             });
         };
-        let d = digests(&self.conn, id, SealPrefixes::default())
+        let Some(alg) = Algorithm::parse(&seal.algorithm) else {
+            let known: Vec<&str> = Algorithm::ALL.iter().map(|a| a.name()).collect();
+            return Ok(mk(
+                "altered",
+                vec!["seal".into()],
+                format!(
+                    "seal altered: its algorithm `{}` is none of {}",
+                    seal.algorithm,
+                    known.join(", ")
+                ),
+            ));
+        };
+        let d = digests(&self.conn, alg, id, SealPrefixes::default())
             .ctx(self, "verify: hash the record")?;
         let mut altered: Vec<String> = PARTS
             .iter()
@@ -543,7 +598,7 @@ impl Store {
             .map(|(part, _)| part.to_string())
             .collect();
         let stored: [[u8; 32]; 5] = std::array::from_fn(|i| unhex(&seal.digests[i]));
-        if seal_hex(id, &stored, &seal.prev) != seal.seal {
+        if seal_hex(alg, id, &stored, &seal.prev) != seal.seal {
             altered.push("seal".into());
         }
         if let Some(bad) = self.correction_break(id, &seal.seal)? {

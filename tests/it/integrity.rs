@@ -543,3 +543,170 @@ fn a_dead_run_on_a_read_only_database_reads_interrupted_without_a_write() {
     std::fs::set_permissions(&db, std::fs::Permissions::from_mode(0o644)).unwrap();
     assert_eq!(sql(&db, "SELECT status FROM tests"), "interrupted");
 }
+
+/// One part's digest as `src/store/seal.rs` states the layout, recomputed
+/// here with `sha2` alone (what an auditor would write): each value a type
+/// tag and its bytes, each row ending `0xff`, the queries in turn.
+fn stated_digest(c: &Connection, id: i64, queries: &[&str]) -> [u8; 32] {
+    use rusqlite::types::ValueRef;
+    use sha2::{Digest, Sha256};
+    let mut h = Sha256::new();
+    for q in queries {
+        let mut stmt = c.prepare(q).unwrap();
+        let n = stmt.column_count();
+        let mut rows = stmt.query([id]).unwrap();
+        while let Some(row) = rows.next().unwrap() {
+            for i in 0..n {
+                match row.get_ref(i).unwrap() {
+                    ValueRef::Null => h.update([0u8]),
+                    ValueRef::Integer(v) => {
+                        h.update([1u8]);
+                        h.update(v.to_le_bytes());
+                    }
+                    ValueRef::Real(v) => {
+                        h.update([2u8]);
+                        h.update(v.to_bits().to_le_bytes());
+                    }
+                    ValueRef::Text(t) => {
+                        h.update([3u8]);
+                        h.update((t.len() as u64).to_le_bytes());
+                        h.update(t);
+                    }
+                    ValueRef::Blob(b) => {
+                        h.update([4u8]);
+                        h.update((b.len() as u64).to_le_bytes());
+                        h.update(b);
+                    }
+                }
+            }
+            h.update([0xffu8]);
+        }
+    }
+    h.finalize().into()
+}
+
+/// The seal over five stored digests (hex), as the module doc states it.
+fn stated_seal(algorithm: &str, id: i64, digests: &[String; 5], prev: &str) -> String {
+    use sha2::{Digest, Sha256};
+    let mut h = Sha256::new();
+    h.update(algorithm.as_bytes());
+    h.update(id.to_le_bytes());
+    for d in digests {
+        let bytes: Vec<u8> = (0..d.len())
+            .step_by(2)
+            .map(|i| u8::from_str_radix(&d[i..i + 2], 16).unwrap())
+            .collect();
+        h.update(&bytes);
+    }
+    h.update(prev.as_bytes());
+    h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// New seals (servotest-seal-v2) cover the rainflow histogram in the
+/// `cycles` digest, recomputed here from the stated layout; a changed bin
+/// is named `cycles altered`. A record sealed before (servotest-seal-v1,
+/// without the histogram) still verifies by its own algorithm, and an
+/// algorithm servotest does not know is an altered seal.
+#[test]
+fn seals_cover_the_rainflow_histogram_and_old_seals_verify_by_their_own_algorithm() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = tmp_db(&dir, "t.sqlite");
+    let o = run_command(
+        &db,
+        "fatigue",
+        "al-d10",
+        "pi",
+        &["--json"],
+        &["cycles=40", "rainflow.enabled=true"],
+    )
+    .output()
+    .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let c = raw(&db);
+    let bins: i64 = c
+        .query_row("SELECT count(*) FROM rainflow WHERE test_id = 1", [], |r| {
+            r.get(0)
+        })
+        .unwrap();
+    assert!(bins > 0, "the run counted no rainflow bins");
+    let seal_row = |c: &Connection| -> (String, [String; 5], String, String) {
+        c.query_row(
+            "SELECT algorithm, definitions_sha256, samples_sha256, results_sha256, \
+             events_sha256, cycles_sha256, prev_seal, seal FROM seals WHERE test_id = 1",
+            [],
+            |r| {
+                Ok((
+                    r.get(0)?,
+                    [r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?, r.get(5)?],
+                    r.get(6)?,
+                    r.get(7)?,
+                ))
+            },
+        )
+        .unwrap()
+    };
+    let (alg, digests, prev, seal) = seal_row(&c);
+    assert_eq!(alg, "servotest-seal-v2");
+    let cycles = "SELECT cycle, t_end_s, peak_kn, valley_kn, demand_peak_kn, demand_valley_kn, \
+                  peak_error_kn, valley_error_kn, ise_v2s, stiffness_n_per_mm FROM cycles \
+                  WHERE test_id = ?1 ORDER BY cycle";
+    let decimation = "SELECT first_tick, last_tick, factor, rows_kept, rows_skipped \
+                      FROM decimation WHERE test_id = ?1 ORDER BY first_tick";
+    let rainflow = "SELECT range_kn, mean_kn, count FROM rainflow WHERE test_id = ?1 \
+                    ORDER BY range_kn, mean_kn";
+    let hex = |d: [u8; 32]| -> String { d.iter().map(|b| format!("{b:02x}")).collect() };
+    let v2 = hex(stated_digest(&c, 1, &[cycles, decimation, rainflow]));
+    assert_eq!(
+        v2, digests[4],
+        "the cycles digest is not the stated v2 layout"
+    );
+    assert_eq!(stated_seal(&alg, 1, &digests, &prev), seal);
+    let verify = || json(&cmd(&db, &["verify", "--all", "--json"]));
+    assert_eq!(verify()["tests"][0]["state"], "intact");
+
+    // One bin changed behind the triggers' back.
+    c.execute_batch(
+        "DROP TRIGGER rainflow_frozen_update; \
+         UPDATE rainflow SET count = count + 0.5 WHERE test_id = 1 \
+           AND range_kn = (SELECT max(range_kn) FROM rainflow WHERE test_id = 1);",
+    )
+    .unwrap();
+    let v = verify();
+    assert_eq!(
+        v["tests"][0]["altered"],
+        serde_json::json!(["cycles"]),
+        "{v}"
+    );
+
+    // The same record sealed as v1 (the layout before, without the
+    // histogram) verifies intact by v1, the changed bin unseen by it.
+    let v1 = hex(stated_digest(&c, 1, &[cycles, decimation]));
+    let mut d1 = digests.clone();
+    d1[4] = v1;
+    let seal1 = stated_seal("servotest-seal-v1", 1, &d1, &prev);
+    c.execute_batch("DROP TRIGGER seals_append_only_update;")
+        .unwrap();
+    c.execute(
+        "UPDATE seals SET algorithm = 'servotest-seal-v1', cycles_sha256 = ?1, seal = ?2 \
+         WHERE test_id = 1",
+        rusqlite::params![d1[4], seal1],
+    )
+    .unwrap();
+    let v = verify();
+    assert_eq!(v["tests"][0]["state"], "intact", "{v}");
+
+    // An algorithm servotest does not know.
+    c.execute(
+        "UPDATE seals SET algorithm = 'servotest-seal-v9' WHERE test_id = 1",
+        [],
+    )
+    .unwrap();
+    let v = verify();
+    assert_eq!(v["tests"][0]["altered"], serde_json::json!(["seal"]), "{v}");
+    assert!(
+        v["tests"][0]["detail"]
+            .as_str()
+            .is_some_and(|d| d.contains("servotest-seal-v9")),
+        "{v}"
+    );
+}
