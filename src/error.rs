@@ -289,25 +289,55 @@ pub fn apply_set(table: &mut toml::Table, set: &str) -> Result<(), DefinitionErr
             message: "empty key segment".into(),
         });
     }
-    let mut cur = table;
-    for p in &parts[..parts.len() - 1] {
-        let entry = cur
-            .entry(p.to_string())
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        cur = match entry {
-            toml::Value::Table(t) => t,
-            _ => {
-                return Err(DefinitionError {
-                    file: file.into(),
-                    line: None,
-                    field: Some(key.into()),
-                    message: format!("`{p}` is not a table"),
-                });
-            }
-        };
+    set_path(table, &parts, value).map_err(|message| DefinitionError {
+        file: file.into(),
+        line: None,
+        field: Some(key.into()),
+        message,
+    })
+}
+
+/// Sets `parts` (a dotted key split at its dots) in `table` to `value`,
+/// making the tables on the way. A number after an array's name is one of
+/// its entries, counted from 1 as the record counts blocks and segments
+/// (`blocks.2.cycles` is the second `[[blocks]]` table's `cycles`); the
+/// entry must exist. Err: what is wrong, for the message.
+fn set_path(table: &mut toml::Table, parts: &[&str], value: toml::Value) -> Result<(), String> {
+    let (&p, rest) = parts.split_first().ok_or("empty key")?;
+    if rest.is_empty() {
+        table.insert(p.to_string(), value);
+        return Ok(());
     }
-    cur.insert(parts[parts.len() - 1].to_string(), value);
-    Ok(())
+    let entry = table
+        .entry(p.to_string())
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    match entry {
+        toml::Value::Table(t) => set_path(t, rest, value),
+        toml::Value::Array(a) => {
+            let n = a.len();
+            let i = rest[0]
+                .parse::<usize>()
+                .ok()
+                .filter(|i| (1..=n).contains(i))
+                .ok_or_else(|| {
+                    format!(
+                        "`{p}` is an array of {n} entries: the segment after it is an entry's \
+                         number, 1 to {n} (`{p}.1.NAME=VALUE`), not `{}`",
+                        rest[0]
+                    )
+                })?;
+            let item = &mut a[i - 1];
+            match (item, &rest[1..]) {
+                (item, []) => {
+                    *item = value;
+                    Ok(())
+                }
+                (toml::Value::Table(t), more) => set_path(t, more, value),
+                (_, _) => Err(format!("`{p}.{i}` is a value, not a table")),
+            }
+        }
+        _ => Err(format!("`{p}` is not a table")),
+    }
 }
 
 #[cfg(test)]

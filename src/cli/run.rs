@@ -45,7 +45,7 @@ pub struct RunArgs {
     /// Print one JSON object instead of a summary.
     #[arg(long)]
     pub json: bool,
-    /// Override a procedure key by dotted path, e.g. mcs.alpha=0.1 (repeatable).
+    /// Override a procedure key by dotted path, e.g. mcs.alpha=0.1; an array's entries by number from 1, e.g. blocks.2.cycles=50 (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
     /// Pace the loop to the wall clock.

@@ -570,6 +570,41 @@ fn set_overrides_that_fail_validation_name_the_override() {
     );
 }
 
+/// `--set` reaches an array's entries by number, counted from 1 as the
+/// record counts blocks (`blocks.2.cycles`); a number past the end, zero,
+/// a name instead of a number, or a key under a plain value is refused
+/// with the field and the allowed numbers named.
+#[test]
+fn set_overrides_reach_array_entries_by_number() {
+    let text = shipped("procedures/fatigue-blocks.toml");
+    let file = Path::new("procedures/fatigue-blocks.toml");
+    let p = Procedure::from_toml(
+        &text,
+        file,
+        &[
+            "blocks.2.cycles=7".into(),
+            "blocks.1.amplitude_kn=2.5".into(),
+        ],
+    )
+    .unwrap();
+    let blocks = &p.blocks;
+    assert_eq!(blocks.len(), 2);
+    assert_eq!(blocks[1].cycles, 7);
+    assert_eq!(blocks[0].amplitude_kn, Some(2.5));
+    assert_eq!(blocks[0].cycles, 1000, "the other entries are untouched");
+    for (set, want) in [
+        ("blocks.3.cycles=7", "array of 2 entries"),
+        ("blocks.0.cycles=7", "1 to 2"),
+        ("blocks.last.cycles=7", "not `last`"),
+        ("blocks.1.cycles.x=7", "`cycles` is not a table"),
+    ] {
+        let e = Procedure::from_toml(&text, file, &[set.into()]).unwrap_err();
+        let key = set.split_once('=').unwrap().0;
+        assert_eq!(e.field.as_deref(), Some(key), "{set}: {e}");
+        assert!(e.to_string().contains(want), "{set}: {e}");
+    }
+}
+
 /// Settings outside physics are refused at validation, with the field
 /// named (issue 22 item 9): before any record is written.
 #[test]
