@@ -41,6 +41,9 @@ pub(super) struct Action {
     r_v: f64,
     /// Unloading rate (ramp to zero), load volts per tick.
     step_v: f64,
+    /// A `hold` beyond its limit ramps its demand to this level (channel
+    /// volts) at the unload rate, then holds it ([`Action::hold_within`]).
+    hold_to_v: Option<f64>,
     /// The hold ends at this tick (set once a ramp reaches zero).
     hold_end: Option<u64>,
     hold_ticks: u64,
@@ -89,6 +92,7 @@ impl Action {
             mode,
             r_v,
             step_v,
+            hold_to_v: None,
             hold_end: (kind != LimitAction::RampToZero).then_some(k + hold_ticks),
             hold_ticks,
             hard_end: k + ramp_ticks + hold_ticks + 1,
@@ -99,14 +103,29 @@ impl Action {
     /// limit, `max_v` in the channel's volts, when it tripped beyond it (an
     /// overshoot past the threshold in the tick it tripped): the hold then
     /// unloads to the limit and never holds above it.
+    ///
+    /// It unloads by a ramp from the load it tripped on, at the procedure's
+    /// unload rate, not by a step. A step of the demand from the overshoot
+    /// to the limit is a step of the fixed-gain P+I: on al-d10 at 50 Hz
+    /// (5.20 kN to 3 kN) the load fell to 1.76 kN and came back to 3.10
+    /// kN, above the limit it was meant to hold (measured, esh seed 1). The
+    /// ramp starts where the load is, so the hand-over has no bump either.
     pub(super) fn hold_within(&mut self, max_v: f64) {
         if self.kind == LimitAction::Hold && self.r_v.abs() > max_v {
-            self.r_v = max_v * self.r_v.signum();
+            self.hold_to_v = Some(max_v * self.r_v.signum());
         }
     }
 
     /// Demand at tick `k`, in the channel volts of `self.mode`.
     pub(super) fn demand(&mut self, k: u64) -> f64 {
+        if let Some(to) = self.hold_to_v {
+            if (self.r_v - to).abs() <= self.step_v {
+                self.r_v = to;
+                self.hold_to_v = None;
+            } else {
+                self.r_v -= self.step_v * (self.r_v - to).signum();
+            }
+        }
         if self.kind == LimitAction::RampToZero && self.hold_end.is_none() {
             if self.r_v.abs() <= self.step_v {
                 self.r_v = 0.0;

@@ -186,8 +186,8 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
                 self.status = Status::Limit;
                 self.reason = describe(&match kind {
                     LimitAction::Hold if self.holds_at_limit(&t) => format!(
-                        "held in load control at the limit {} kN for {} s, then hydraulics off",
-                        t.threshold, l.hold_s
+                        "held in load control at the limit {} kN (reached at {} kN/s) for {} s, then hydraulics off",
+                        t.threshold, l.unload_rate_kn_per_s, l.hold_s
                     ),
                     LimitAction::Hold => format!(
                         "held in {} control for {} s, then hydraulics off",

@@ -71,8 +71,9 @@ fn indicate_notes_every_trip_and_carries_on() {
 }
 
 /// A `hold` on a 3 kN load limit holds at 3 kN, not at the load it
-/// tripped on (the loop is past the threshold by then): it never holds
-/// above its own limit.
+/// tripped on (the loop is past the threshold by then), reached by a ramp
+/// at the unload rate from where the load is: it never holds above its own
+/// limit beyond the converter's noise, and does not sag on the way.
 #[test]
 fn hold_at_a_3_kn_limit_never_holds_above_it() {
     let (v, s) = trip_with("hold");
@@ -80,7 +81,7 @@ fn hold_at_a_3_kn_limit_never_holds_above_it() {
     let reason = v["reason"].as_str().unwrap();
     assert!(
         reason.contains("limit load_kn tripped")
-            && reason.contains("held in load control at the limit 3 kN"),
+            && reason.contains("held in load control at the limit 3 kN (reached at 10 kN/s)"),
         "{reason}"
     );
     let ev = events(&v);
@@ -92,20 +93,47 @@ fn hold_at_a_3_kn_limit_never_holds_above_it() {
         "{} samples, trip at {trip}",
         s.len()
     );
-    for x in &s[trip + 1..] {
-        assert!(
-            (x.demand_v * 5.0 - 3.0).abs() < 1e-9,
-            "demand {} kN, not the 3 kN limit",
-            x.demand_v * 5.0
-        );
+    // The demand ramps from the load it tripped on down to the limit at
+    // the unload rate (10 kN/s at 50 Hz: 0.2 kN a tick), then holds it;
+    // no step.
+    let demand_kn: Vec<f64> = s[trip + 1..].iter().map(|x| x.demand_v * 5.0).collect();
+    assert!(
+        (s[trip].load_kn - demand_kn[0] - 0.2).abs() < 1e-9,
+        "the ramp starts at the tripped load {} kN: {demand_kn:?}",
+        s[trip].load_kn
+    );
+    for w in demand_kn.windows(2) {
+        let fall = w[0] - w[1];
+        assert!((-1e-12..=0.2 + 1e-9).contains(&fall), "{demand_kn:?}");
     }
-    // Settled (after 0.5 s): at the limit, and above it by at most two
-    // converter counts (50 kN / 2048 each) of noise.
-    for x in &s[trip + 25..] {
+    let at = demand_kn
+        .iter()
+        .position(|d| (d - 3.0).abs() < 1e-12)
+        .expect("the demand reaches the limit");
+    assert!(
+        at <= 11,
+        "reached the limit after {at} ticks: {demand_kn:?}"
+    );
+    assert!(
+        demand_kn[at..].iter().all(|d| (d - 3.0).abs() < 1e-12),
+        "{demand_kn:?}"
+    );
+    // Once the load has come down to the limit it stays within it: above
+    // it by at most three converter counts (50 kN / 2048 each) while the
+    // P+I settles after the ramp (measured: 2.1 counts, 3.052 kN, once),
+    // two once settled (after 0.5 s), and never sagging below 2.9 kN (the
+    // step this replaced fell to 1.76 kN and came back to 3.10 kN).
+    let count = 50.0 / 2048.0;
+    let loads: Vec<f64> = s[trip..].iter().map(|x| x.load_kn).collect();
+    let down = loads
+        .iter()
+        .position(|l| *l <= 3.0)
+        .expect("the load comes down to the limit");
+    for (i, l) in loads.iter().enumerate().skip(down) {
+        let over = if i >= 25 { 2.0 } else { 3.0 } * count;
         assert!(
-            x.load_kn <= 3.0 + 2.0 * 50.0 / 2048.0 && x.load_kn > 2.5,
-            "load {} kN held against a 3 kN limit",
-            x.load_kn
+            *l <= 3.0 + over && *l > 2.9,
+            "load {l} kN, {i} ticks after the trip, held against a 3 kN limit: {loads:?}"
         );
     }
 }
