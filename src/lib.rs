@@ -2,7 +2,7 @@
 //!
 //! A test executive for servohydraulic materials-testing machines, built
 //! from a PhD thesis on reduced-order Minimal Control Synthesis (MCS) of
-//! electrohydraulic servos (see `../shared/reference/thesis-digest.md`).
+//! electrohydraulic servos (see `docs/reference/thesis.md`).
 //!
 //! Modules, one per concept:
 //! * [`rig`]: the machine behind one interface (identified linear plant, nonlinear physical model).

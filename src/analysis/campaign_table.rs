@@ -9,7 +9,7 @@
 //! when a test did not complete), so one generator serves every campaign.
 //! Without a specimen (the actuator rig, `Specimen::no_specimen`) the
 //! specimen column and the errors in kN are left out too: there the `_kn`
-//! results are 5 kN/V times LVDT volts and mean nothing (README).
+//! results are 5 kN/V times LVDT volts and mean nothing (docs/guide/actuator-rig.md).
 //! Numbers: ISE to 4 significant digits (it spans 10^-3 to 10^2 V² s), ratios
 //! and errors in kN to 3 decimals, stiffness to 1 N/mm, modulus to 0.1 GPa,
 //! stresses to 0.1 MPa; a value that is not there (NaN) is `–`.

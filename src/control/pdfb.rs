@@ -7,7 +7,7 @@ use super::Controller;
 
 /// P+DFB settings. Defaults are the thesis design on the [A] third-order
 /// model (5.5.1): k_p = 1, k_d = 0.1 s (phase margin 61 deg at 18.3 rad/s,
-/// digest "Check"). The thesis's sine test used k_p = 1.2 (Fig. 5.12).
+/// docs/reference/thesis.md). The thesis's sine test used k_p = 1.2 (Fig. 5.12).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PdfbSettings {
@@ -39,7 +39,7 @@ impl PdfbSettings {
 /// Discrete P+DFB exactly as (5.16):
 /// `u(k) = k_p e(k) - k_p k_d [y(k) - y(k-1)] / D`, `e(k) = r(k) - y(k)`
 /// (the paper's eq. (1) prints "k_d k_s"; read as k_p k_d, which the
-/// thesis's 61 deg margin confirms: digest, "Weights and gains"). The
+/// thesis's 61 deg margin confirms: docs/reference/thesis.md, "P+DFB"). The
 /// derivative acts on the measurement, not on the error, so a step of the
 /// demand gives no derivative kick. y(-1) = 0; the command is clamped to
 /// the limit (no state can wind up).

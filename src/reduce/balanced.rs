@@ -10,7 +10,7 @@
 //! truncation of the stable `R/D0` (Gramians from the Lyapunov equations
 //! 3.50 by `linalg::solve_continuous_lyapunov`), then `Q/s^m` added back.
 //! On G_p3 this gives (-1.393 s + 110.96)/(s (s + 13.07)) with Hankel
-//! singular values 0.3779 and 0.1539, as the actuator-rig digest computed.
+//! singular values 0.3779 and 0.1539, as docs/model-reduction.md gives.
 
 use nalgebra::DMatrix;
 

@@ -1,6 +1,6 @@
 //! `actuator`: the seed's second machine, the Bristol electrohydraulic
 //! positioning rig (thesis ch. 2.6 and 5, the conference paper at the end
-//! of the seed; `actuator-rig-digest.md`). A Moog E760 valve drives a
+//! of the seed; `docs/reference/thesis.md`). A Moog E760 valve drives a
 //! single-rod actuator and an inertial load; the LVDT position is
 //! controlled at a 5 ms interval through a ±2.5 V amplifier.
 //!
@@ -14,12 +14,12 @@
 //! | `b`: 11.0 MPa, accumulators off | 17900 | 81.8 | 2084.9 | 0, -40.9 ± j20.3 |
 //! | `c`: 1.4 MPa, accumulators on | 4600 | 55.6 | 1189.0 | 0, -27.8 ± j20.4 |
 //!
-//! (denominators expanded from the printed roots; digest "Identified
+//! (denominators expanded from the printed roots; docs/reference/thesis.md, "Identified
 //! plants"). The printed physical model (ch. 2.6) does not reproduce its
-//! own numbers (digest, "Bulk modulus and w_c"), so it is not used. The
+//! own numbers (docs/reference/thesis.md, "Why no physical model"), so it is not used. The
 //! states are the physical output and its derivatives (y, y', y''), so a
 //! change of condition switches the coefficients of
-//! y''' = -a_2 y'' - a_1 y' + b u while y stays continuous (digest, last
+//! y''' = -a_2 y'' - a_1 y' + b u while y stays continuous (docs/reference/thesis.md, an
 //! inference). Each tick is discretised exactly (zero-order hold, Van
 //! Loan's method, `linalg::zoh`) with the coefficients in force during it.
 //!

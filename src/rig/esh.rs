@@ -7,7 +7,7 @@
 //! plus the specimen's material state.
 //!
 //! * Servovalve: first-order lag `xv' = w_v (u - xv)`, w_v = 87.01 rad/s (the
-//!   fast root of G_p, digest "Inference for a physical model"); opening
+//!   fast root of G_p, docs/reference/thesis.md, the ESH machine); opening
 //!   limited to ±10 V (rated flow); square-root law
 //!   `Q = K_q xv sqrt((P_s - sgn(xv) p) / P_s,nom)` (Merritt 1967, eq. 5-51).
 //! * Actuator continuity (6.5-6.7, 6.13): `(V_t/4N) p' = Q - K_ce p - A_p v`.

@@ -33,7 +33,7 @@ pub const LOAD_KN_PER_V: f64 = 5.0;
 /// Stroke LVDT scale, mm per volt. The thesis gives no stroke range; we
 /// assume a ±50 mm actuator stroke on ±10 V, typical of a 50 kN frame.
 pub const STROKE_MM_PER_V: f64 = 5.0;
-/// Extensometer scale, mm per volt: 5 mm range = ±10 V (digest, 6.6/7.4),
+/// Extensometer scale, mm per volt: 5 mm range = ±10 V (thesis 7.3.2; docs/reference/thesis.md),
 /// i.e. ±2.5 mm over 20 V.
 pub const EXTENSOMETER_MM_PER_V: f64 = 0.25;
 /// Converter range, volts (12-bit ±10 V D/A and A/D, 6.11).

@@ -11,7 +11,7 @@
 //! is gone and reads the test as `interrupted`. No heartbeat: a loaded
 //! machine cannot make a live test look dead, and no clock is compared.
 //!
-//! Limits (documented in the README): the lock is only seen by processes on
+//! Limits (documented in docs/guide/records.md): the lock is only seen by processes on
 //! the same machine. A database on a network file system is not supported
 //! (neither are SQLite's WAL shared-memory locks there).
 

@@ -1,5 +1,5 @@
 //! Minimal Control Synthesis, orders 1 and 2, exactly as the thesis's discrete
-//! laws (digest "Controllers"; thesis 6.11.2 eqs. 6.23-6.31 for order 1,
+//! laws (docs/reference/thesis.md; thesis 6.11.2 eqs. 6.23-6.31 for order 1,
 //! 5.5.2 eqs. 5.22-5.23 and 2.7 for order 2).
 
 use nalgebra::DMatrix;
@@ -17,7 +17,7 @@ use crate::linalg::solve_continuous_lyapunov;
 /// and in 7.3.3, with gains that settle in about 14-16 s (6.12). The first
 /// default, 204.8 (the 12-bit converter's counts per volt), was a wrong
 /// inference: it makes first-order MCS saturate and latch on most tests the
-/// thesis ran successfully (digest, "Signal units of the adaptive law,
+/// thesis ran successfully (docs/reference/thesis.md, "The units of the adaptive law,
 /// revised"; `docs/reproduction.md`, the scaling sensitivity).
 pub const DEFAULT_ADAPTATION_SCALE_PER_V: f64 = 50.0;
 
@@ -80,7 +80,7 @@ pub enum OutputWeight {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum VelocityEstimate {
-    /// The backward difference (y(k) - y(k-1))/D: the digest's reading of
+    /// The backward difference (y(k) - y(k-1))/D: the inferred reading (docs/reference/thesis.md) of
     /// the rig (only an LVDT is described). On a 12-bit signal one count
     /// per tick is a rate of 1/(204.8 D) V/s (0.98 V/s at D = 5 ms).
     #[default]
