@@ -1,5 +1,5 @@
 //! Minimal Control Synthesis, orders 1 and 2, exactly as the thesis's discrete
-//! laws (digest "Controllers"; thesis 6.11.2 eqs. 6.23-6.31 for order 1,
+//! laws (docs/reference/thesis.md; thesis 6.11.2 eqs. 6.23-6.31 for order 1,
 //! 5.5.2 eqs. 5.22-5.23 and 2.7 for order 2).
 
 use super::Controller;
