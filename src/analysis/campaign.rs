@@ -114,10 +114,8 @@ pub fn stayed_elastic(t: &StoredTest) -> bool {
     if stand_in(t) {
         return false;
     }
-    let tensile = matches!(
-        t.procedure_json.get("waveform").and_then(|w| w.as_str()),
-        Some("ramp" | "segments")
-    );
+    let tensile = crate::procedure::stored_kind(&t.procedure_json)
+        == Some(crate::procedure::ProgramKind::Tensile);
     let d = spec_value(t, "diameter_mm");
     let area_mm2 = std::f64::consts::PI * d * d / 4.0;
     let limit_kn = spec_value(t, "proportional_limit_mpa") * area_mm2 / 1e3;

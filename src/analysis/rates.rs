@@ -29,7 +29,7 @@
 //!   and the verdict makes a completed test `suspect`.
 
 use super::tensile::fit_line;
-use crate::procedure::{ControlMode, Procedure};
+use crate::procedure::{ControlMode, Program, TestSpec};
 use crate::record::{Event, EventKind, ResultValue, Sample};
 
 /// ISO 6892-1:2019 10.3: ±20 % on every strain-rate range of method A1.
@@ -83,7 +83,7 @@ fn slope(s: &[Sample], lc_mm: Option<f64>) -> Option<f64> {
 pub fn segment_rates(
     samples: &[Sample],
     events: &[Event],
-    proc: &Procedure,
+    proc: &TestSpec,
     lc_mm: f64,
 ) -> Vec<SegmentRate> {
     let starts: Vec<u64> = events
@@ -97,7 +97,11 @@ pub fn segment_rates(
         .map_or(u64::MAX, |e| e.tick);
     let interval = proc.interval_s;
     let mut out = Vec::new();
-    for (i, seg) in proc.segment.iter().enumerate() {
+    let segments: &[_] = match &proc.program {
+        Program::Segments(s) => s,
+        _ => &[],
+    };
+    for (i, seg) in segments.iter().enumerate() {
         let (rate, lc) = match seg.mode {
             ControlMode::Strain => (seg.rate_per_s, None),
             ControlMode::Position => (seg.rate_mm_per_s.map(|v| v / lc_mm), Some(lc_mm)),
@@ -146,7 +150,7 @@ pub fn segment_rates(
 pub fn rate_results(
     samples: &[Sample],
     events: &[Event],
-    proc: &Procedure,
+    proc: &TestSpec,
     lc_mm: f64,
 ) -> Vec<ResultValue> {
     let r = |name: String, value: f64, unit: &str| ResultValue {

@@ -34,7 +34,7 @@
 
 use super::crosshead::{rail_strain, tensile_strain};
 use super::tensile::{TensileOptions, TensileResults, analyze_tensile, fit_line};
-use crate::procedure::{Procedure, Waveform};
+use crate::procedure::{ProgramKind, TestSpec};
 use crate::record::{CycleRow, ResultValue, Sample};
 use crate::specimen::Specimen;
 
@@ -74,7 +74,7 @@ pub fn analyze_record(
     samples: &[Sample],
     cycles: &[CycleRow],
     spec: &Specimen,
-    proc: &Procedure,
+    proc: &TestSpec,
 ) -> Vec<ResultValue> {
     analyze_record_with_notes(samples, cycles, spec, proc).0
 }
@@ -85,7 +85,7 @@ pub fn analyze_record_with_notes(
     samples: &[Sample],
     cycles: &[CycleRow],
     spec: &Specimen,
-    proc: &Procedure,
+    proc: &TestSpec,
 ) -> (Vec<ResultValue>, Vec<String>) {
     let mut notes = Vec::new();
     let mut out = Vec::new();
@@ -95,7 +95,7 @@ pub fn analyze_record_with_notes(
     // Segment programs are monotonic tensile tests in several modes
     // (`tensile-modes`): analysed like a ramp, over the loading branch up to
     // the maximum load.
-    let ramp = matches!(proc.waveform, Waveform::Ramp | Waveform::Segments);
+    let ramp = proc.program.kind() == ProgramKind::Tensile;
 
     // Loading parts inside the elastic window.
     let (mut f_n, mut ext, mut stroke) = (Vec::new(), Vec::new(), Vec::new());

@@ -48,7 +48,7 @@
 //!   cycles, `exec::check`, and for the same tests: ramps, and cyclic
 //!   tests whose demand peak stays within the proportional limit).
 
-use crate::procedure::{Procedure, Waveform};
+use crate::procedure::{Program, ProgramKind, TestSpec};
 use crate::record::{ResultValue, Status};
 use crate::specimen::Specimen;
 
@@ -90,18 +90,17 @@ pub struct VerdictInput {
 impl VerdictInput {
     /// The verdict input of `proc` on `spec` with a demand whose peak is
     /// `demand_peak_kn`.
-    pub fn new(proc: &Procedure, spec: &Specimen, demand_peak_kn: f64) -> VerdictInput {
-        let ramp = matches!(proc.waveform, Waveform::Ramp | Waveform::Segments);
-        let is_ramp = matches!(proc.waveform, Waveform::Ramp);
+    pub fn new(proc: &TestSpec, spec: &Specimen, demand_peak_kn: f64) -> VerdictInput {
+        let ramp = proc.program.kind() == ProgramKind::Tensile;
+        let stops = match &proc.program {
+            Program::Ramp(r) => Some(r),
+            _ => None,
+        };
         let prop_limit_kn = spec.proportional_limit_mpa * spec.area_mm2() / 1e3;
         let end = &proc.end;
-        let fracture_planned = match proc.waveform {
-            Waveform::Ramp => proc
-                .ramp
-                .as_ref()
-                .is_none_or(|r| r.stop_strain.is_none() && r.stop_force_kn.is_none()),
-            Waveform::Segments => proc
-                .segment
+        let fracture_planned = match &proc.program {
+            Program::Ramp(r) => r.stop_strain.is_none() && r.stop_force_kn.is_none(),
+            Program::Segments(s) => s
                 .last()
                 .is_some_and(|s| s.mode != crate::procedure::ControlMode::Load),
             _ => {
@@ -113,16 +112,8 @@ impl VerdictInput {
         VerdictInput {
             fracture_planned,
             ramp,
-            stop_strain: proc
-                .ramp
-                .as_ref()
-                .filter(|_| is_ramp)
-                .and_then(|r| r.stop_strain),
-            stop_force_kn: proc
-                .ramp
-                .as_ref()
-                .filter(|_| is_ramp)
-                .and_then(|r| r.stop_force_kn),
+            stop_strain: stops.and_then(|r| r.stop_strain),
+            stop_force_kn: stops.and_then(|r| r.stop_force_kn),
             offset: proc.analysis.offset_pct / 100.0,
             stiffness_band_pct: proc.end.stiffness_check_pct,
             stiffness_measures_bar: ramp || demand_peak_kn.abs() <= prop_limit_kn,

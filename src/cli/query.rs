@@ -141,7 +141,7 @@ pub fn procedures(json: bool) -> Result<()> {
         outln!(
             "{:<22} {:<9} {:>6}  {:<7}  {}",
             p.name,
-            format!("{:?}", p.waveform).to_lowercase(),
+            format!("{:?}", p.waveform()).to_lowercase(),
             p.interval_s,
             origin.as_str(),
             p.description

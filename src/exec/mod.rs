@@ -35,7 +35,7 @@ use std::time::{Duration, Instant};
 
 use crate::analysis::TrackingStats;
 use crate::control::{AnyController, Controller, ControllerKind};
-use crate::procedure::{BlockPlan, ControlMode, Demand, LimitAction, Procedure, WaveShape};
+use crate::procedure::{ControlMode, Demand, LimitAction, Program, RunPlan, TestSpec, WaveShape};
 use crate::record::{CycleRow, Event, EventKind, ResultValue, Sample, Status, TestOutcome};
 use crate::rig::{EXTENSOMETER_MM_PER_V, LOAD_KN_PER_V, Reading, Rig, STROKE_MM_PER_V};
 use crate::specimen::Specimen;
@@ -82,101 +82,6 @@ pub struct RunReport {
     pub events: Vec<Event>,
 }
 
-/// The shape of one run in ticks, fixed before it starts.
-#[derive(Debug, Clone, Copy)]
-struct RunPlan {
-    /// Control interval D, s.
-    d: f64,
-    cyclic: bool,
-    /// Planned program length (cycles / frequency; infinite for ramps), s.
-    planned_s: f64,
-    /// Cycles of the program (cyclic), and the cycles it ends at (a runout's).
-    cycles: f64,
-    end_cycles: f64,
-    /// `duration_s`, or its default (none for cyclic tests, 1 h otherwise), s.
-    cap_s: f64,
-    /// Program ticks at most.
-    max_ticks: u64,
-    /// Record one sample per cycle instead of per tick.
-    per_cycle: bool,
-    /// Preallocated cycle rows.
-    planned_cycles: usize,
-    /// Peak-valley gate of the cycle count, kN.
-    gate_kn: f64,
-    /// The program ends at `end.runout_cycles` (a runout, not a cycle end).
-    runout: bool,
-}
-
-impl RunPlan {
-    fn new(proc: &Procedure, demand: &Demand) -> RunPlan {
-        let d = proc.interval_s;
-        // A block program's frequency is its mean (cycles over seconds) and
-        // its gate amplitude the smallest block's.
-        let (cyclic, freq_hz, amp_kn, cycles) = match (demand.shape, &demand.blocks) {
-            (WaveShape::Cyclic { freq_hz, amp_v, .. }, _) => (
-                true,
-                freq_hz,
-                amp_v * LOAD_KN_PER_V,
-                proc.cycles.unwrap_or(1.0),
-            ),
-            (_, Some(b)) => (
-                true,
-                b.cycles_per_rep() as f64 / b.seconds_per_rep(),
-                b.plans
-                    .iter()
-                    .map(BlockPlan::amplitude_kn)
-                    .fold(f64::INFINITY, f64::min),
-                b.total_cycles(),
-            ),
-            _ => (false, 0.0, f64::INFINITY, 1.0),
-        };
-        let runout = cyclic && proc.end.runout_cycles.is_some_and(|n| n <= cycles);
-        let end_cycles = proc.end.runout_cycles.unwrap_or(cycles).min(cycles);
-        let planned_s = match (&demand.blocks, &demand.spectrum) {
-            (Some(b), _) => b.seconds_to_cycle(end_cycles),
-            (_, Some(s)) => s.total_s(),
-            _ if cyclic => end_cycles / freq_hz,
-            _ => f64::INFINITY,
-        };
-        let ends_itself = demand.blocks.is_some() || demand.spectrum.is_some();
-        let cap_s = proc.duration_s.unwrap_or(if cyclic || ends_itself {
-            f64::INFINITY
-        } else {
-            3600.0
-        });
-        let run_s = planned_s.min(cap_s);
-        let mut max_ticks = (run_s / d).round().max(1.0) as u64;
-        if ends_itself && planned_s <= cap_s && !runout {
-            // The program ends itself (`Demand::finished`); a margin for
-            // the rounding of each block's ticks to the loop's.
-            let blocks = demand.blocks.as_ref().map_or(1, |b| b.plans.len() as u64);
-            let reps = proc.repeat.unwrap_or(1);
-            max_ticks = max_ticks.saturating_add(blocks.saturating_mul(reps).saturating_mul(2) + 2);
-        }
-        RunPlan {
-            d,
-            cyclic,
-            planned_s,
-            cycles,
-            end_cycles,
-            cap_s,
-            max_ticks,
-            per_cycle: cyclic && max_ticks > proc.record.per_cycle_above_ticks,
-            // Bounded to 10^7 rows.
-            planned_cycles: if cyclic {
-                (run_s * freq_hz).ceil().min(1e7) as usize + 1
-            } else {
-                0
-            },
-            // Gated at 25 % of the demand's peak-to-peak range so that
-            // overshoot ringing (P+I rings at about 15 % of the range on the
-            // square waves) is not counted.
-            gate_kn: 0.5 * amp_kn,
-            runout,
-        }
-    }
-}
-
 /// Whether the loop goes on after a tick.
 enum Flow {
     Next,
@@ -202,7 +107,7 @@ struct Executive<'a, 'c, R: Rig, S: SampleSink> {
     strain_per_v: f64,
     rig: &'a mut R,
     sink: &'a mut S,
-    proc: &'a Procedure,
+    proc: &'a TestSpec,
     specimen: &'a Specimen,
     demand: Demand,
     plan: RunPlan,
@@ -260,7 +165,7 @@ struct Executive<'a, 'c, R: Rig, S: SampleSink> {
 pub fn run_test<R: Rig, S: SampleSink>(
     rig: &mut R,
     controller: &mut AnyController,
-    proc: &Procedure,
+    proc: &TestSpec,
     demand: Demand,
     specimen: &Specimen,
     sink: &mut S,
@@ -300,7 +205,7 @@ pub fn run_test<R: Rig, S: SampleSink>(
         check,
         loops: ModeLoops::new(controller, proc, specimen, start_mode),
         cycles: CycleBook::new(plan.planned_cycles, plan.d, plan.gate_kn),
-        blocks: demand.blocks.as_ref().map(BlockBook::new),
+        blocks: demand.blocks().map(BlockBook::new),
         rainflow: rainflow::counter(proc),
         tracking: TrackingStats::new(plan.d).with_command_limit(command_limit_v(proc, kind)),
         amplitude,
@@ -343,7 +248,7 @@ pub fn run_test<R: Rig, S: SampleSink>(
 }
 
 /// The command limit of the `kind` loop of `proc`, V.
-fn command_limit_v(proc: &Procedure, kind: ControllerKind) -> f64 {
+fn command_limit_v(proc: &TestSpec, kind: ControllerKind) -> f64 {
     match kind {
         ControllerKind::Pi => proc.pi.command_limit_v,
         ControllerKind::Mcs => proc.mcs.command_limit_v,
@@ -353,14 +258,10 @@ fn command_limit_v(proc: &Procedure, kind: ControllerKind) -> f64 {
 
 /// The outer amplitude loop of `proc`, if `[amplitude_control]` is on and
 /// the demand is a cyclic load demand; its valve limit is `kind`'s.
-fn amplitude_loop(
-    proc: &Procedure,
-    demand: &Demand,
-    kind: ControllerKind,
-) -> Option<AmplitudeLoop> {
-    let (amp_v, mean_v) = match (demand.shape, &demand.blocks) {
-        (WaveShape::Cyclic { amp_v, mean_v, .. }, _) => (amp_v, mean_v),
-        (_, Some(b)) => {
+fn amplitude_loop(proc: &TestSpec, demand: &Demand, kind: ControllerKind) -> Option<AmplitudeLoop> {
+    let (amp_v, mean_v) = match &demand.shape {
+        &WaveShape::Cyclic { amp_v, mean_v, .. } => (amp_v, mean_v),
+        WaveShape::Blocks(b) => {
             let p = b.plans.first()?;
             (p.amp_kn / LOAD_KN_PER_V, p.mean_kn / LOAD_KN_PER_V)
         }
@@ -490,7 +391,7 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
             self.sink.cycle(&self.cycles.last);
             if let (Some(b), Some(c)) = (
                 &mut self.blocks,
-                self.demand.blocks.as_ref().and_then(|p| p.closed),
+                self.demand.blocks().and_then(|p| p.closed),
             ) {
                 b.on_cycle(c, &self.cycles.last);
             }
@@ -530,16 +431,16 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
             return Flow::Stop;
         }
         if in_program && self.action.is_none() && self.demand.finished() {
-            self.reason = match self.demand.shape {
-                WaveShape::Segments => format!("all {} segments done", self.proc.segment.len()),
-                WaveShape::Blocks => std::mem::take(&mut self.reason),
-                WaveShape::Spectrum => format!(
+            self.reason = match &self.proc.program {
+                Program::Segments(s) => format!("all {} segments done", s.len()),
+                Program::Blocks(_) => std::mem::take(&mut self.reason),
+                Program::Spectrum(s) => format!(
                     "spectrum: {} repetition(s) of the history done",
-                    self.proc.repeat.unwrap_or(1)
+                    s.repeats()
                 ),
-                WaveShape::Sweep { sweep, .. } => format!(
+                Program::Sweep(s) => format!(
                     "sweep {}-{} Hz over {} s done",
-                    sweep.start_hz, sweep.end_hz, sweep.sweep_s
+                    s.sweep.start_hz, s.sweep.end_hz, s.sweep.sweep_s
                 ),
                 _ => "ramp, stop criterion and unload done".into(),
             };
@@ -594,14 +495,14 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
             .value(kp as f64 * self.plan.d, &m.reading, m.strain);
         if let (Some(b), Some((i, rep))) = (
             &mut self.blocks,
-            self.demand.blocks.as_ref().and_then(|p| p.started),
+            self.demand.blocks().and_then(|p| p.started),
         ) {
             b.on_start(i, rep, self.amplitude.as_mut(), k, m.t_s, &mut self.log);
         }
         if let Some(a) = &mut self.amplitude {
             r = a.command_kn(r * LOAD_KN_PER_V) / LOAD_KN_PER_V;
         }
-        if let Some(p) = &self.demand.program {
+        if let Some(p) = self.demand.segments() {
             let cur = p.current().map(|(i, _)| i);
             if cur != self.last_segment {
                 if let Some((i, name)) = p.current() {

@@ -26,7 +26,7 @@
 //! measured value, so the valve command does not jump.
 
 use crate::control::{AnyController, Controller, Pi, PiSettings, ReferenceModel};
-use crate::procedure::{ControlMode, PositionLoop, Procedure};
+use crate::procedure::{ControlMode, PositionLoop, TestSpec};
 use crate::rig::{EXTENSOMETER_MM_PER_V, LOAD_KN_PER_V, Reading};
 use crate::specimen::Specimen;
 
@@ -55,7 +55,7 @@ impl<'a> ModeLoops<'a> {
     /// The loops for `proc`, starting in `mode` at rest.
     pub fn new(
         main: &'a mut AnyController,
-        proc: &Procedure,
+        proc: &TestSpec,
         specimen: &Specimen,
         mode: ControlMode,
     ) -> ModeLoops<'a> {

@@ -7,7 +7,7 @@
 //! (`analysis::miner_damage`, Basquin with SWT) becomes `miner_damage`.
 
 use crate::analysis::{RainflowCycle, StreamingRainflow, miner_damage};
-use crate::procedure::{Procedure, Waveform};
+use crate::procedure::{Program, TestSpec};
 use crate::record::ResultValue;
 use crate::rig::LOAD_KN_PER_V;
 use crate::specimen::Specimen;
@@ -16,10 +16,10 @@ use crate::specimen::Specimen;
 const FULL_SCALE_KN: f64 = 10.0 * LOAD_KN_PER_V;
 
 /// The counter of `proc`, if its rainflow count is on.
-pub(super) fn counter(proc: &Procedure) -> Option<StreamingRainflow> {
+pub(super) fn counter(proc: &TestSpec) -> Option<StreamingRainflow> {
     let on = proc.rainflow.enabled.unwrap_or(matches!(
-        proc.waveform,
-        Waveform::Blocks | Waveform::Spectrum
+        proc.program,
+        Program::Blocks(_) | Program::Spectrum(_)
     ));
     on.then(|| {
         StreamingRainflow::new(
@@ -34,7 +34,7 @@ pub(super) fn counter(proc: &Procedure) -> Option<StreamingRainflow> {
 pub(super) fn results(
     rf: &StreamingRainflow,
     bins: &[RainflowCycle],
-    proc: &Procedure,
+    proc: &TestSpec,
     specimen: &Specimen,
     out: &mut Vec<ResultValue>,
 ) {

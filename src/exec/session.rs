@@ -232,7 +232,7 @@ fn last_gains(
 /// start reads the database), or P+I.
 fn build_controller(
     req: &TestRequest,
-    proc: &procedure::Procedure,
+    proc: &procedure::TestSpec,
     spec: &specimen::Specimen,
     proc_path: &std::path::Path,
     warnings: &mut Vec<String>,
@@ -276,7 +276,7 @@ fn build_controller(
 /// `[rig]`), or the link to a front end.
 fn build_rig(
     req: &TestRequest,
-    proc: &procedure::Procedure,
+    proc: &procedure::TestSpec,
     spec: &specimen::Specimen,
     spec_path: &std::path::Path,
     proc_path: &std::path::Path,
@@ -397,7 +397,7 @@ fn tuning_of(
 /// class) that `calibrations`, the ones in force on `db`, do not meet.
 fn check_calibration(
     calibrations: &[InForce],
-    proc: &procedure::Procedure,
+    proc: &procedure::TestSpec,
     proc_path: &std::path::Path,
     db: &std::path::Path,
 ) -> Result<(), SessionError> {
@@ -466,7 +466,7 @@ fn store_outcome(
     outcome: &mut crate::record::TestOutcome,
     per_tick: bool,
     spec: &specimen::Specimen,
-    proc: &procedure::Procedure,
+    proc: &procedure::TestSpec,
     verdict: &crate::analysis::VerdictInput,
     cycles_stored: crate::store::CyclesWritten,
     samples_digest: Option<crate::store::PartDigest>,
@@ -503,7 +503,7 @@ fn store_outcome(
     // Square waves only: a sine's or a sweep's peaks past the demand are
     // its frequency response (the amplitude control's business), not an
     // edge's overshoot.
-    if proc.waveform == procedure::Waveform::Square {
+    if proc.waveform() == procedure::Waveform::Square {
         out.results
             .extend(crate::analysis::overshoot_results(&samples, &report.events));
     }
@@ -574,7 +574,7 @@ pub fn check_request(req: &TestRequest) -> Result<(), SessionError> {
 /// needs 62.7 kN of a 50 kN cell, and stalls at the 43.8 kN the simulated
 /// actuator gives). On every rig with a bar: not `nominal`.
 fn within_the_frame(
-    proc: &procedure::Procedure,
+    proc: &procedure::TestSpec,
     spec: &specimen::Specimen,
     demand: &Demand,
     rig: &RigChoice,
@@ -584,10 +584,7 @@ fn within_the_frame(
     }
     let planned = crate::analysis::VerdictInput::new(proc, spec, 0.0).fracture_planned;
     if planned
-        && matches!(
-            proc.waveform,
-            procedure::Waveform::Ramp | procedure::Waveform::Segments
-        )
+        && proc.program.kind() == procedure::ProgramKind::Tensile
         && let (Some(rm), Some(limit)) = (spec.stated_tensile_strength_mpa(), proc.limits.load_kn)
         && rm * spec.area_mm2() / 1e3 > limit.max
     {

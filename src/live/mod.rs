@@ -48,7 +48,7 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use crate::output::AtomicFile;
-use crate::procedure::{Demand, Procedure, WaveShape};
+use crate::procedure::{Demand, RunPlan, TestSpec};
 use crate::record::SampleSink;
 use crate::record::{CycleRow, Sample, TestHeader};
 use crate::specimen::Specimen;
@@ -114,40 +114,32 @@ pub struct LivePlan {
 }
 
 impl LivePlan {
-    /// The plan for `proc` on `spec`; mirrors the executive's tick budget
-    /// (`run_test`) to choose the decimation.
-    pub fn new(proc: &Procedure, demand: &Demand, spec: &Specimen, mcs: bool) -> LivePlan {
-        let d = proc.interval_s;
-        // A block program's frequency is its mean (cycles over seconds).
-        let freq_hz = match (demand.shape, &demand.blocks) {
-            (WaveShape::Cyclic { freq_hz, .. }, _) => Some(freq_hz),
-            (_, Some(b)) => Some(b.cycles_per_rep() as f64 / b.seconds_per_rep()),
-            _ => None,
-        };
-        let planned_s = match (freq_hz, &demand.blocks, &demand.spectrum) {
-            (_, Some(b), _) => b.seconds_to_cycle(b.total_cycles()),
-            (_, _, Some(s)) => s.total_s(),
-            (Some(f), _, _) => proc.cycles.unwrap_or(1.0) / f,
-            _ => f64::INFINITY,
-        };
-        let cap_s = proc
-            .duration_s
-            .unwrap_or(if freq_hz.is_some() || demand.spectrum.is_some() {
-                f64::INFINITY
-            } else {
-                3600.0
-            });
-        let planned_ticks = (planned_s.min(cap_s) / d).round().max(1.0) as u64;
-        let per_cycle = freq_hz.is_some() && planned_ticks > proc.record.per_cycle_above_ticks;
+    /// The plan for `proc` with `demand` on `spec`: the executive's own
+    /// [`RunPlan`] ([`LivePlan::of_run`]).
+    pub fn new(proc: &TestSpec, demand: &Demand, spec: &Specimen, mcs: bool) -> LivePlan {
+        LivePlan::of_run(
+            &RunPlan::new(proc, demand),
+            spec,
+            mcs.then_some(proc.mcs.order),
+        )
+    }
+
+    /// The live view of the executive's `plan` on `spec` (`mcs_order`:
+    /// the MCS order, `None` for a fixed-gain controller): the decimation
+    /// follows the ticks the executive runs at most.
+    pub fn of_run(plan: &RunPlan, spec: &Specimen, mcs_order: Option<u8>) -> LivePlan {
+        let d = plan.d;
+        let planned_ticks = plan.max_ticks;
+        let freq_hz = plan.cyclic.then_some(plan.freq_hz);
         let planned_cycles = freq_hz.map_or(0, |f| (planned_ticks as f64 * d * f).ceil() as u64);
         LivePlan {
             interval_s: d,
             planned_ticks,
             freq_hz,
-            per_cycle,
+            per_cycle: plan.per_cycle,
             stride_ticks: stride(d, planned_ticks),
             cycle_stride: planned_cycles.div_ceil(MAX_ROWS).max(1),
-            mcs_order: mcs.then_some(proc.mcs.order),
+            mcs_order,
             area_mm2: spec.area_mm2(),
             modulus_mpa: spec.modulus_mpa(),
             simulated: true,

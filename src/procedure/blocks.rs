@@ -24,7 +24,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::waveform::CyclicWave;
-use super::{MAX_CYCLES, Procedure};
+use super::{Blocks, MAX_CYCLES, ProcedureFile};
 use crate::error::DefinitionError;
 use crate::rig::LOAD_KN_PER_V;
 use crate::specimen::Specimen;
@@ -116,7 +116,7 @@ fn block_err(file: &Path, text: &str, n: usize, key: &str, msg: String) -> Defin
 }
 
 /// Checks the `[[blocks]]` of a `blocks` procedure and its `repeat`.
-pub(super) fn validate(p: &Procedure, file: &Path, text: &str) -> Result<(), DefinitionError> {
+pub(super) fn validate(p: &ProcedureFile, file: &Path, text: &str) -> Result<(), DefinitionError> {
     let top = |f: &str, m: String| DefinitionError::field(file, text, f, m);
     if p.blocks.is_empty() {
         return Err(top(
@@ -223,7 +223,7 @@ pub(super) fn validate(p: &Procedure, file: &Path, text: &str) -> Result<(), Def
 /// Checks the keys that only some waveforms take: `repeat` (blocks and
 /// spectrum) and `amplitude_control.enabled` (cyclic waveforms and blocks).
 pub(super) fn validate_program_keys(
-    p: &Procedure,
+    p: &ProcedureFile,
     file: &Path,
     text: &str,
 ) -> Result<(), DefinitionError> {
@@ -330,9 +330,9 @@ fn half(wave: BlockWave, a: f64, b: f64, s: f64) -> f64 {
 }
 
 impl BlockProgram {
-    /// The blocks of `proc` for `specimen`.
-    pub fn new(proc: &Procedure, specimen: &Specimen) -> BlockProgram {
-        let plans: Vec<BlockPlan> = proc
+    /// The blocks of `program` for `specimen`, at control interval `interval_s`.
+    pub fn new(program: &Blocks, interval_s: f64, specimen: &Specimen) -> BlockProgram {
+        let plans: Vec<BlockPlan> = program
             .blocks
             .iter()
             .map(|b| {
@@ -343,26 +343,26 @@ impl BlockProgram {
                 let mean = match (b.mean_kn, b.r_ratio) {
                     (Some(m), _) => m,
                     (None, Some(r)) => amp * (1.0 + r) / (1.0 - r),
-                    (None, None) => proc.mean_kn(amp),
+                    (None, None) => program.mean.kn(amp),
                 };
                 BlockPlan {
                     amp_kn: amp,
                     mean_kn: mean,
                     peak_v: (mean + amp) / LOAD_KN_PER_V,
                     valley_v: (mean - amp) / LOAD_KN_PER_V,
-                    freq_hz: b.frequency_hz.or(proc.frequency_hz).unwrap_or(1.0),
+                    freq_hz: b.frequency_hz.or(program.frequency_hz).unwrap_or(1.0),
                     cycles: b.cycles,
                     wave: b.waveform,
                 }
             })
             .collect();
-        let names = proc
+        let names = program
             .blocks
             .iter()
             .enumerate()
             .map(|(i, b)| b.name.clone().unwrap_or_else(|| format!("block {}", i + 1)))
             .collect();
-        BlockProgram::start(plans, names, proc.repeat.unwrap_or(1), proc.interval_s)
+        BlockProgram::start(plans, names, program.repeats(), interval_s)
     }
 
     /// Cycles of one repetition of the sequence.

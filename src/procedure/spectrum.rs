@@ -71,7 +71,7 @@ fn one() -> f64 {
 
 /// Checks the `[spectrum]` table of waveform `spectrum` and `repeat`.
 pub(super) fn validate(
-    p: &super::Procedure,
+    p: &super::ProcedureFile,
     file: &Path,
     text: &str,
 ) -> Result<(), DefinitionError> {

@@ -13,7 +13,8 @@ use std::f64::consts::TAU;
 
 use serde::{Deserialize, Serialize};
 
-use super::{Check, Procedure};
+use super::ProcedureFile;
+use super::validate::Check;
 use crate::error::DefinitionError;
 
 /// How the frequency moves from `start_hz` to `end_hz`.
@@ -69,7 +70,7 @@ impl SweepSettings {
 
 /// Checks `waveform = "sweep"`: the `[sweep]` table (positive band below
 /// Nyquist, rising, positive length) and one amplitude key.
-pub(super) fn validate(proc: &Procedure, c: &Check) -> Result<(), DefinitionError> {
+pub(super) fn validate(proc: &ProcedureFile, c: &Check) -> Result<(), DefinitionError> {
     let Some(s) = &proc.sweep else {
         return Err(c.err(
             "sweep",

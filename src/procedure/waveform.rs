@@ -4,12 +4,13 @@
 //! `blocks` and `spectrum`) block programs and load histories. A demand is
 //! in the volts of the channel its mode controls ([`Demand::mode`]).
 
-use super::{BlockProgram, ControlMode, Procedure, Segment, SpectrumProgram, Waveform};
+use super::{BlockProgram, ControlMode, Program, Segment, SpectrumProgram, TestSpec, Waveform};
 use crate::rig::{EXTENSOMETER_MM_PER_V, LOAD_KN_PER_V, Reading, STROKE_MM_PER_V};
 use crate::specimen::Specimen;
 
-/// Shape of the demand, in load volts.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Shape of the demand, in load volts, with the running state of a
+/// program that has one.
+#[derive(Debug, Clone)]
 pub enum WaveShape {
     /// Periodic demand `mean + amp * w(f t)`.
     Cyclic {
@@ -33,8 +34,8 @@ pub enum WaveShape {
         /// Unload after stopping.
         unload: bool,
     },
-    /// A program of segments ([`SegmentProgram`]).
-    Segments,
+    /// A program of segments.
+    Segments(SegmentProgram),
     /// A swept sine `mean + amp * sin(2 pi phase(t))` (identification, 6.9).
     Sweep {
         /// Amplitude, V.
@@ -44,10 +45,10 @@ pub enum WaveShape {
         /// Band, length and law.
         sweep: super::SweepSettings,
     },
-    /// A block program ([`BlockProgram`]).
-    Blocks,
-    /// A load history ([`SpectrumProgram`]).
-    Spectrum,
+    /// A block program.
+    Blocks(BlockProgram),
+    /// A load history.
+    Spectrum(SpectrumProgram),
 }
 
 /// One segment, converted to the volts of its channel.
@@ -314,19 +315,13 @@ pub struct Demand {
     interval_s: f64,
     /// Peak demand magnitude the generator can reach, V (for fracture arming).
     pub peak_v: f64,
-    /// The program of a `segments` demand.
-    pub program: Option<SegmentProgram>,
-    /// The program of a `blocks` demand.
-    pub blocks: Option<BlockProgram>,
-    /// The history of a `spectrum` demand.
-    pub spectrum: Option<SpectrumProgram>,
     /// A cyclic sine's rotation (see [`SineRotation`]).
     sine: SineRotation,
 }
 
 impl Demand {
     /// Builds the demand of `proc` for `specimen`.
-    pub fn new(proc: &Procedure, specimen: &Specimen) -> Result<Demand, String> {
+    pub fn new(proc: &TestSpec, specimen: &Specimen) -> Result<Demand, String> {
         if proc.requires_continuous_yield
             && let Some(y) = &specimen.yield_point
         {
@@ -335,65 +330,53 @@ impl Demand {
                 proc.name, specimen.name, specimen.name, y.upper_yield_mpa, y.lower_yield_mpa
             ));
         }
-        let shape = match proc.waveform {
-            Waveform::Segments => WaveShape::Segments,
-            Waveform::Blocks => WaveShape::Blocks,
-            Waveform::Spectrum => WaveShape::Spectrum,
-            Waveform::Sweep => {
-                let amp = proc.amplitude_kn(specimen)?;
+        let load = |a: &super::Amplitude, m: super::Mean| {
+            let amp = a.kn(specimen, &proc.name)?;
+            Ok::<_, String>((amp / LOAD_KN_PER_V, m.kn(amp) / LOAD_KN_PER_V))
+        };
+        let shape = match &proc.program {
+            Program::Segments(s) => WaveShape::Segments(SegmentProgram::new(s, specimen)),
+            Program::Blocks(b) => {
+                WaveShape::Blocks(BlockProgram::new(b, proc.interval_s, specimen))
+            }
+            Program::Spectrum(s) => WaveShape::Spectrum(SpectrumProgram::new(
+                &s.settings,
+                &s.history,
+                s.repeats(),
+                proc.interval_s,
+            )),
+            Program::Sweep(s) => {
+                let (amp_v, mean_v) = load(&s.amplitude, s.mean)?;
                 WaveShape::Sweep {
-                    amp_v: amp / LOAD_KN_PER_V,
-                    mean_v: proc.mean_kn(amp) / LOAD_KN_PER_V,
-                    sweep: proc.sweep.ok_or("sweep waveform without [sweep]")?,
+                    amp_v,
+                    mean_v,
+                    sweep: s.sweep,
                 }
             }
-            Waveform::Ramp => {
-                let r = proc.ramp.as_ref().ok_or("ramp waveform without [ramp]")?;
-                WaveShape::Ramp {
-                    rate_v_per_s: r.stress_rate_mpa_per_s * specimen.area_mm2()
-                        / 1e3
-                        / LOAD_KN_PER_V,
-                    stop_strain: r.stop_strain,
-                    stop_load_v: r.stop_force_kn.map(|f| f / LOAD_KN_PER_V),
-                    unload: r.unload,
-                }
-            }
-            w => {
-                let amp = proc.amplitude_kn(specimen)?;
+            Program::Ramp(r) => WaveShape::Ramp {
+                rate_v_per_s: r.stress_rate_mpa_per_s * specimen.area_mm2() / 1e3 / LOAD_KN_PER_V,
+                stop_strain: r.stop_strain,
+                stop_load_v: r.stop_force_kn.map(|f| f / LOAD_KN_PER_V),
+                unload: r.unload,
+            },
+            Program::Cyclic(c) => {
+                let (amp_v, mean_v) = load(&c.amplitude, c.mean)?;
                 WaveShape::Cyclic {
-                    kind: CyclicWave::of(w).ok_or("not a periodic waveform")?,
-                    amp_v: amp / LOAD_KN_PER_V,
-                    mean_v: proc.mean_kn(amp) / LOAD_KN_PER_V,
-                    freq_hz: proc.frequency_hz.unwrap_or(1.0),
+                    kind: c.shape,
+                    amp_v,
+                    mean_v,
+                    freq_hz: c.frequency_hz,
                 }
             }
         };
-        let peak_v = match shape {
+        let peak_v = match &shape {
             WaveShape::Cyclic { amp_v, mean_v, .. } | WaveShape::Sweep { amp_v, mean_v, .. } => {
                 amp_v + mean_v.abs()
             }
             WaveShape::Ramp { stop_load_v, .. } => stop_load_v.unwrap_or(0.0),
-            WaveShape::Segments | WaveShape::Blocks | WaveShape::Spectrum => 0.0,
-        };
-        let program = matches!(shape, WaveShape::Segments)
-            .then(|| SegmentProgram::new(&proc.segment, specimen));
-        let blocks = matches!(shape, WaveShape::Blocks).then(|| BlockProgram::new(proc, specimen));
-        let spectrum = match (&shape, &proc.spectrum) {
-            (WaveShape::Spectrum, Some(s)) => Some(SpectrumProgram::new(
-                s,
-                &proc.spectrum_history,
-                proc.repeat.unwrap_or(1),
-                proc.interval_s,
-            )),
-            (WaveShape::Spectrum, None) => {
-                return Err("spectrum waveform without [spectrum]".into());
-            }
-            _ => None,
-        };
-        let peak_v = match (&blocks, &spectrum) {
-            (Some(b), _) => b.peak_v(),
-            (_, Some(s)) => s.peak_v(),
-            _ => peak_v,
+            WaveShape::Segments(_) => 0.0,
+            WaveShape::Blocks(b) => b.peak_v(),
+            WaveShape::Spectrum(s) => s.peak_v(),
         };
         Ok(Demand {
             shape,
@@ -401,9 +384,6 @@ impl Demand {
             phase: RampPhase::Loading,
             interval_s: proc.interval_s,
             peak_v,
-            program,
-            blocks,
-            spectrum,
             sine: SineRotation::default(),
         })
     }
@@ -411,9 +391,33 @@ impl Demand {
     /// The control mode the demand is for (load, except in segment programs).
     #[inline]
     pub fn mode(&self) -> ControlMode {
-        match &self.program {
-            Some(p) => p.mode(),
-            None => ControlMode::Load,
+        match &self.shape {
+            WaveShape::Segments(p) => p.mode(),
+            _ => ControlMode::Load,
+        }
+    }
+
+    /// The running segment program, if the demand is one.
+    pub fn segments(&self) -> Option<&SegmentProgram> {
+        match &self.shape {
+            WaveShape::Segments(p) => Some(p),
+            _ => None,
+        }
+    }
+
+    /// The running block program, if the demand is one.
+    pub fn blocks(&self) -> Option<&BlockProgram> {
+        match &self.shape {
+            WaveShape::Blocks(b) => Some(b),
+            _ => None,
+        }
+    }
+
+    /// The running load history, if the demand is one.
+    pub fn spectrum(&self) -> Option<&SpectrumProgram> {
+        match &self.shape {
+            WaveShape::Spectrum(s) => Some(s),
+            _ => None,
         }
     }
 
@@ -425,12 +429,9 @@ impl Demand {
     pub fn value(&mut self, t_s: f64, reading: &Reading, strain: f64) -> f64 {
         let load_v = reading.load_v;
         match self.shape {
-            WaveShape::Segments => match &mut self.program {
-                Some(p) => p.value(self.interval_s, reading, strain),
-                None => 0.0,
-            },
-            WaveShape::Blocks => self.blocks.as_mut().map_or(0.0, BlockProgram::value),
-            WaveShape::Spectrum => self.spectrum.as_mut().map_or(0.0, SpectrumProgram::value),
+            WaveShape::Segments(ref mut p) => p.value(self.interval_s, reading, strain),
+            WaveShape::Blocks(ref mut b) => b.value(),
+            WaveShape::Spectrum(ref mut s) => s.value(),
             WaveShape::Cyclic {
                 kind,
                 amp_v,
@@ -503,15 +504,11 @@ impl Demand {
     /// True once a ramp, a sweep or a segment program has finished (cyclic
     /// demands end by tick count).
     pub fn finished(&self) -> bool {
-        if let Some(b) = &self.blocks {
-            return b.done();
-        }
-        if let Some(s) = &self.spectrum {
-            return s.done();
-        }
-        match &self.program {
-            Some(p) => p.done(),
-            None => self.phase == RampPhase::Done,
+        match &self.shape {
+            WaveShape::Blocks(b) => b.done(),
+            WaveShape::Spectrum(s) => s.done(),
+            WaveShape::Segments(p) => p.done(),
+            _ => self.phase == RampPhase::Done,
         }
     }
 
@@ -520,14 +517,14 @@ impl Demand {
     /// tick (a cyclic demand), or the block program closed one.
     #[inline]
     pub fn closes_cycle(&self, kp: u64) -> bool {
-        match (self.shape, &self.blocks) {
-            (WaveShape::Cyclic { freq_hz, .. }, _) => {
+        match &self.shape {
+            &WaveShape::Cyclic { freq_hz, .. } => {
                 let cycle_of = |k: u64| {
                     crate::rig::floor_nonnegative(freq_hz * k as f64 * self.interval_s + 1e-9)
                 };
                 cycle_of(kp + 1) > cycle_of(kp)
             }
-            (_, Some(b)) => b.closed.is_some(),
+            WaveShape::Blocks(b) => b.closed.is_some(),
             _ => false,
         }
     }
@@ -598,9 +595,6 @@ mod tests {
             phase: RampPhase::Loading,
             interval_s: 0.1,
             peak_v: 0.0,
-            program: None,
-            blocks: None,
-            spectrum: None,
             sine: SineRotation::default(),
         };
         let mut v = 0.0;

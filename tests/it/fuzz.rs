@@ -4,7 +4,7 @@
 //!
 //! Targets:
 //! * `specimen_*`, `procedure_*`, `campaign_*`: the definition loaders
-//!   (`Specimen::from_toml`, `specimen::load_with_sets`, `Procedure::from_toml`,
+//!   (`Specimen::from_toml`, `specimen::load_with_sets`, `TestSpec::from_toml`,
 //!   `Campaign::from_toml`), fed arbitrary text and structured mutations of
 //!   the shipped files (delete, duplicate or swap lines, replace a value with
 //!   a random number, NaN, a negative, a huge number or a string, insert an
@@ -41,7 +41,7 @@ use servotest::analysis::{
 use servotest::analysis::{TensileOptions, analyze_tensile};
 use servotest::error::DefinitionError;
 use servotest::procedure::Campaign;
-use servotest::procedure::Procedure;
+use servotest::procedure::{Cyclic, Program, Sweep, TestSpec};
 use servotest::rig::protocol::{
     self, COMMAND_LEN, CommandPacket, DecodeError, MAGIC, Packet, SAMPLE_LEN, SamplePacket,
     SeqCheck, SeqVerdict, VERSION, WireMode,
@@ -347,17 +347,19 @@ fn check_specimen(s: &Specimen) -> Result<(), TestCaseError> {
 }
 
 /// What a loaded procedure promises, and its derived values do not panic.
-fn check_procedure(p: &Procedure) -> Result<(), TestCaseError> {
+fn check_procedure(p: &TestSpec) -> Result<(), TestCaseError> {
     prop_assert!(p.interval_s > 0.0 && p.interval_s <= 1.0, "{p:?}");
     prop_assert!(p.mcs.alpha > 0.0 && p.mcs.alpha.is_finite(), "{p:?}");
     prop_assert!(p.mcs.beta >= 0.0 && p.mcs.beta.is_finite(), "{p:?}");
     prop_assert!(p.mcs.ts_s > 0.0 && p.mcs.ts_s.is_finite(), "{p:?}");
     // The physical bounds of issue 22 item 9.
     prop_assert!(p.mcs.ts_s >= 2.0 * p.interval_s, "{p:?}");
-    if let Some(f) = p.frequency_hz {
+    // The bounds of the keys as the file holds them.
+    let file = p.to_file();
+    if let Some(f) = file.frequency_hz {
         prop_assert!(f <= 0.25 / p.interval_s, "frequency {f}: {p:?}");
     }
-    if let Some(c) = p.cycles {
+    if let Some(c) = file.cycles {
         prop_assert!(c <= 1e9, "cycles {c}");
     }
     if let Some(l) = p.limits.load_kn {
@@ -370,8 +372,11 @@ fn check_procedure(p: &Procedure) -> Result<(), TestCaseError> {
         .unwrap()
         .0;
     let _ = p.warnings(&spec);
-    if let Ok(a) = p.amplitude_kn(&spec) {
-        let _ = p.mean_kn(a);
+    if let Ok(a) = p.amplitude_kn(&spec)
+        && let Program::Cyclic(Cyclic { mean, .. }) | Program::Sweep(Sweep { mean, .. }) =
+            &p.program
+    {
+        let _ = mean.kn(a);
     }
     Ok(())
 }
@@ -484,7 +489,7 @@ fn definition_value_replaced_gives_its_line() {
             let err = if is_spec {
                 Specimen::from_toml(&text, path).err()
             } else {
-                Procedure::from_toml(&text, path, &[]).err()
+                TestSpec::from_toml(&text, path, &[]).err()
             };
             if let Some(e) = err {
                 check_def_error(&e, path, &text)?;
@@ -513,7 +518,7 @@ fn procedure_arbitrary_text() {
             }),
         ],
         |text| {
-            match Procedure::from_toml(&text, file, &[]) {
+            match TestSpec::from_toml(&text, file, &[]) {
                 Ok(p) => check_procedure(&p)?,
                 Err(e) => check_def_error(&e, file, &text)?,
             }
@@ -540,7 +545,7 @@ fn procedure_mutated_shipped_files() {
                 .map(|(k, v)| format!("{}={v}", k.trim_matches(['[', ']'])))
                 .collect();
             for s in [&[][..], &sets[..]] {
-                match Procedure::from_toml(&text, path, s) {
+                match TestSpec::from_toml(&text, path, s) {
                     Ok(p) => check_procedure(&p)?,
                     Err(e) => check_def_error(&e, path, &text)?,
                 }
@@ -582,7 +587,7 @@ fn procedure_set_values_at_the_validation_boundary() {
         ),
         |(i, sets)| {
             let (path, text) = &files[i.index(files.len())];
-            match Procedure::from_toml(text, path, &sets) {
+            match TestSpec::from_toml(text, path, &sets) {
                 Ok(p) => check_procedure(&p)?,
                 Err(e) => {
                     prop_assert!(!e.to_string().is_empty());
@@ -1059,7 +1064,7 @@ fn corpus_files_are_refused_or_loaded_without_panics() {
         }
         // Through the other loaders too: refused, not a panic.
         if let Ok(text) = std::fs::read_to_string(&p) {
-            if let Err(e) = Procedure::from_toml(&text, &p, &[]) {
+            if let Err(e) = TestSpec::from_toml(&text, &p, &[]) {
                 named(&p, &e.to_string());
             }
             if let Err(e) = Campaign::from_toml(&text, &p) {

@@ -27,7 +27,7 @@ use std::path::Path;
 use std::process::Output;
 
 use common::{bin, run_short, sql1};
-use servotest::procedure::Procedure;
+use servotest::procedure::{Blocks, Program, TestSpec};
 use servotest::specimen::Specimen;
 
 fn manifest() -> &'static Path {
@@ -179,7 +179,7 @@ fn every_positive_specimen_value_is_refused_when_not_positive() {
 #[test]
 fn procedure_physical_values_are_refused_with_the_line() {
     // An interval below 10 us (100 kHz) is no servohydraulic loop.
-    let e = Procedure::from_toml(
+    let e = TestSpec::from_toml(
         &shipped("procedures/elastic.toml").replace("interval_s = 0.02", "interval_s = 1e-300"),
         Path::new("elastic.toml"),
         &[],
@@ -191,7 +191,7 @@ fn procedure_physical_values_are_refused_with_the_line() {
         "{e}"
     );
     // A key in an inline table: the line of the table's key.
-    let e = Procedure::from_toml(
+    let e = TestSpec::from_toml(
         &shipped("procedures/elastic.toml")
             .replace("[pi]\nkp = 2.0\nki = 24.0\n", "")
             .replace("amplitude_v = 0.9", "amplitude_v = 0.9\npi = { kp = -2.0 }"),
@@ -206,7 +206,7 @@ fn procedure_physical_values_are_refused_with_the_line() {
     );
     let good = shipped("procedures/elastic.toml");
     let file = Path::new("procedures/elastic.toml");
-    Procedure::from_toml(&good, file, &[]).expect("the shipped file is valid");
+    TestSpec::from_toml(&good, file, &[]).expect("the shipped file is valid");
     // (field, key as written in the file, bad values)
     let cases: &[(&str, &str, &[&str])] = &[
         ("interval_s", "interval_s", &["0.0", "-0.02", "nan"]),
@@ -249,7 +249,7 @@ fn procedure_physical_values_are_refused_with_the_line() {
             .unwrap_or_else(|| panic!("{key} not in elastic.toml"));
         for bad in *bads {
             let text = good.replace(line, &format!("{key} = {bad}"));
-            let e = Procedure::from_toml(&text, file, &[]).unwrap_err();
+            let e = TestSpec::from_toml(&text, file, &[]).unwrap_err();
             assert_eq!(e.field.as_deref(), Some(*field), "{key} = {bad}: {e}");
             assert_eq!(e.line, Some(line_no + 1), "{key} = {bad}: {e}");
             assert!(e.to_string().contains("elastic.toml"), "{e}");
@@ -310,7 +310,7 @@ fn model_and_amplitude_values_are_validated() {
                 &format!("amplitude_v = 0.9\n{field} = {bad}"),
             ),
         };
-        let e = Procedure::from_toml(&text, file, &[]).unwrap_err();
+        let e = TestSpec::from_toml(&text, file, &[]).unwrap_err();
         assert_eq!(e.field.as_deref(), Some(field), "{field} = {bad}: {e}");
         let line = e
             .line
@@ -321,7 +321,7 @@ fn model_and_amplitude_values_are_validated() {
             "{field} = {bad}: line {line} is `{written}`"
         );
         // And through --set.
-        let e = Procedure::from_toml(&good, file, &[format!("{field}={bad}")]).unwrap_err();
+        let e = TestSpec::from_toml(&good, file, &[format!("{field}={bad}")]).unwrap_err();
         assert_eq!(e.field.as_deref(), Some(field), "--set {field}={bad}: {e}");
     }
     // Per-specimen amplitudes (table 7.2's form).
@@ -335,7 +335,7 @@ fn model_and_amplitude_values_are_validated() {
     let (table, keys) = table.rsplit_once("\"al-d7\" = -2.0").unwrap();
     let text =
         format!("{head}{keys}\n[{rest}\n[amplitude_per_specimen_kn]{table}\"al-d7\" = -2.0\n");
-    let e = Procedure::from_toml(&text, file, &[]).unwrap_err();
+    let e = TestSpec::from_toml(&text, file, &[]).unwrap_err();
     assert_eq!(
         e.field.as_deref(),
         Some("amplitude_per_specimen_kn.al-d7"),
@@ -343,7 +343,7 @@ fn model_and_amplitude_values_are_validated() {
     );
     let line = e.line.expect("line of the per-specimen amplitude");
     assert!(text.lines().nth(line - 1).unwrap().contains("-2.0"), "{e}");
-    Procedure::from_toml(&text.replace("-2.0", "2.0"), file, &[]).expect("positive is fine");
+    TestSpec::from_toml(&text.replace("-2.0", "2.0"), file, &[]).expect("positive is fine");
 }
 
 /// D > t_s/10 (thesis 6.11.1) is a warning, not an error: the run goes on,
@@ -549,13 +549,13 @@ fn specimen_values_that_break_the_derived_quantities_are_refused() {
 fn set_overrides_that_fail_validation_name_the_override() {
     let good = shipped("procedures/elastic.toml");
     let file = Path::new("procedures/elastic.toml");
-    let e = Procedure::from_toml(&good, file, &["mcs.alpha=-1".into()]).unwrap_err();
+    let e = TestSpec::from_toml(&good, file, &["mcs.alpha=-1".into()]).unwrap_err();
     assert_eq!(e.field.as_deref(), Some("mcs.alpha"), "{e}");
     assert_eq!(e.line, None, "{e}");
     assert!(e.to_string().contains("(set by --set mcs.alpha=-1)"), "{e}");
     // Without an override the same error points at the line.
     let e =
-        Procedure::from_toml(&good.replace("alpha = 0.01", "alpha = -1.0"), file, &[]).unwrap_err();
+        TestSpec::from_toml(&good.replace("alpha = 0.01", "alpha = -1.0"), file, &[]).unwrap_err();
     assert_eq!(e.line, Some(13), "{e}");
     let (e, _) = match servotest::specimen::load_with_sets(
         "al-d10",
@@ -582,7 +582,7 @@ fn set_overrides_that_fail_validation_name_the_override() {
 fn set_overrides_reach_array_entries_by_number() {
     let text = shipped("procedures/fatigue-blocks.toml");
     let file = Path::new("procedures/fatigue-blocks.toml");
-    let p = Procedure::from_toml(
+    let p = TestSpec::from_toml(
         &text,
         file,
         &[
@@ -591,7 +591,9 @@ fn set_overrides_reach_array_entries_by_number() {
         ],
     )
     .unwrap();
-    let blocks = &p.blocks;
+    let Program::Blocks(Blocks { blocks, .. }) = &p.program else {
+        panic!("a blocks program: {:?}", p.program)
+    };
     assert_eq!(blocks.len(), 2);
     assert_eq!(blocks[1].cycles, 7);
     assert_eq!(blocks[0].amplitude_kn, Some(2.5));
@@ -602,7 +604,7 @@ fn set_overrides_reach_array_entries_by_number() {
         ("blocks.last.cycles=7", "not `last`"),
         ("blocks.1.cycles.x=7", "`cycles` is not a table"),
     ] {
-        let e = Procedure::from_toml(&text, file, &[set.into()]).unwrap_err();
+        let e = TestSpec::from_toml(&text, file, &[set.into()]).unwrap_err();
         let key = set.split_once('=').unwrap().0;
         assert_eq!(e.field.as_deref(), Some(key), "{set}: {e}");
         assert!(e.to_string().contains(want), "{set}: {e}");
@@ -644,7 +646,7 @@ fn settings_outside_physics_are_refused_with_the_field_named() {
         ),
     ];
     for (set, field, says) in cases {
-        let e = Procedure::from_toml(&good, file, &[set.to_string()]).unwrap_err();
+        let e = TestSpec::from_toml(&good, file, &[set.to_string()]).unwrap_err();
         assert_eq!(e.field.as_deref(), Some(*field), "{set}: {e}");
         assert!(e.to_string().contains(says), "{set}: {e}");
     }
@@ -655,7 +657,7 @@ fn settings_outside_physics_are_refused_with_the_field_named() {
         "cycles=1e9",
         "limits.load_kn=50",
     ] {
-        Procedure::from_toml(&good, file, &[set.to_string()])
+        TestSpec::from_toml(&good, file, &[set.to_string()])
             .unwrap_or_else(|e| panic!("{set}: {e}"));
     }
     // The emulator refuses a death time no clock can hold (it panicked on
@@ -682,13 +684,13 @@ fn overrides_and_control_characters_name_the_right_field() {
         ("cycles=true", "cycles", "invalid type"),
         ("mcs.q=[1e400]", "mcs.q", "not a valid TOML value"),
     ] {
-        let e = Procedure::from_toml(&good, file, &[set.to_string()]).unwrap_err();
+        let e = TestSpec::from_toml(&good, file, &[set.to_string()]).unwrap_err();
         assert_eq!(e.field.as_deref(), Some(field), "{set}: {e}");
         assert!(e.to_string().contains(says), "{set}: {e}");
     }
     // A NUL byte after a comment line: the error has its line, and no field.
     let text = good.replacen("\n", "\n# a comment\n\0", 1);
-    let e = Procedure::from_toml(&text, file, &[]).unwrap_err();
+    let e = TestSpec::from_toml(&text, file, &[]).unwrap_err();
     assert_eq!(e.field, None, "{e}");
     assert_eq!(e.line, Some(3), "{e}");
     assert!(e.to_string().contains("U+0000"), "{e}");
@@ -903,7 +905,7 @@ fn analyze_names_huge_values_cr_files_long_lines_and_tiny_offsets() {
     assert!(!String::from_utf8_lossy(&o.stdout).contains("rp0_mpa"));
     // The procedure's own offset is bounded the same way.
     let good = shipped("procedures/stress-strain.toml");
-    let err = Procedure::from_toml(
+    let err = TestSpec::from_toml(
         &good,
         Path::new("procedures/stress-strain.toml"),
         &["analysis.offset_pct=1e-300".to_string()],

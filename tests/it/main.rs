@@ -43,6 +43,7 @@ mod locations;
 mod matrix;
 mod mcs;
 mod outputs;
+mod program;
 mod rainflow;
 mod recorder;
 mod reduce;
