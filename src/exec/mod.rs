@@ -35,7 +35,7 @@ use std::time::{Duration, Instant};
 
 use crate::analysis::TrackingStats;
 use crate::control::{AnyController, Controller, ControllerKind};
-use crate::procedure::{ControlMode, Demand, LimitAction, Program, RunPlan, TestSpec, WaveShape};
+use crate::procedure::{ControlMode, Demand, LimitAction, RunPlan, TestSpec, WaveShape};
 use crate::record::{CycleRow, Event, EventKind, ResultValue, Sample, Status, TestOutcome};
 use crate::rig::{EXTENSOMETER_MM_PER_V, LOAD_KN_PER_V, Reading, Rig, STROKE_MM_PER_V};
 use crate::specimen::Specimen;
@@ -431,19 +431,9 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
             return Flow::Stop;
         }
         if in_program && self.action.is_none() && self.demand.finished() {
-            self.reason = match &self.proc.program {
-                Program::Segments(s) => format!("all {} segments done", s.len()),
-                Program::Blocks(_) => std::mem::take(&mut self.reason),
-                Program::Spectrum(s) => format!(
-                    "spectrum: {} repetition(s) of the history done",
-                    s.repeats()
-                ),
-                Program::Sweep(s) => format!(
-                    "sweep {}-{} Hz over {} s done",
-                    s.sweep.start_hz, s.sweep.end_hz, s.sweep.sweep_s
-                ),
-                _ => "ramp, stop criterion and unload done".into(),
-            };
+            if let Some(reason) = self.proc.program.done_reason() {
+                self.reason = reason;
+            }
             return Flow::Stop;
         }
         match self.rig.apply(u) {

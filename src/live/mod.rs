@@ -576,20 +576,26 @@ mod tests {
                 }
             }
         }
-        // Bounded wait (the logger flushes every 0.1 s); the sender stays open.
-        let deadline = Instant::now() + Duration::from_secs(30);
-        while got.get("cycles/peak_kn").map_or(0, |e| e.0.len()) < 5 && Instant::now() < deadline {
-            collect(&mut got, storage.take());
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        for e in [
+        let entities = [
             "cycles/peak_kn",
             "cycles/valley_kn",
             "cycles/stiffness_n_per_mm",
             "cycles/peak_error_kn",
             "cycles/valley_error_kn",
             "cycles/amplitude_kn",
-        ] {
+        ];
+        // Bounded wait (the logger flushes every 0.1 s); the sender stays
+        // open. Every entity's rows, which may come in separate chunks.
+        let deadline = Instant::now() + Duration::from_secs(30);
+        while entities
+            .iter()
+            .any(|e| got.get(*e).map_or(0, |r| r.0.len()) < 5)
+            && Instant::now() < deadline
+        {
+            collect(&mut got, storage.take());
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        for e in entities {
             let (cycles, values) = got.get(e).cloned().unwrap_or_default();
             assert_eq!(cycles, [1, 2, 3, 4, 5], "{e}: {got:?}");
             assert_eq!(values.len(), 5, "{e}");

@@ -220,8 +220,8 @@ pub(super) fn validate(p: &ProcedureFile, file: &Path, text: &str) -> Result<(),
     Ok(())
 }
 
-/// Checks the keys that only some waveforms take: `repeat` (blocks and
-/// spectrum) and `amplitude_control.enabled` (cyclic waveforms and blocks).
+/// Checks `amplitude_control.enabled`, which only cyclic waveforms and
+/// blocks take (the program keys are `program`'s business).
 pub(super) fn validate_program_keys(
     p: &ProcedureFile,
     file: &Path,
@@ -244,12 +244,6 @@ pub(super) fn validate_program_keys(
                 "needs a cyclic waveform (sine, square, triangle or blocks), got {:?}{why}",
                 p.waveform
             ),
-        ));
-    }
-    if p.repeat.is_some() && !matches!(p.waveform, Waveform::Blocks | Waveform::Spectrum) {
-        return Err(err(
-            "repeat",
-            "is for waveform = \"blocks\" or \"spectrum\"".into(),
         ));
     }
     Ok(())

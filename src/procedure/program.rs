@@ -49,32 +49,31 @@ impl Waveform {
 
     /// The program keys this waveform takes (besides the keys every
     /// program takes).
-    fn takes(self) -> &'static [&'static str] {
-        match self {
-            Waveform::Square | Waveform::Sine | Waveform::Triangle => &[
-                "frequency_hz",
-                "cycles",
-                "amplitude_v",
-                "amplitude_kn",
-                "amplitude_mpa",
-                "amplitude_per_specimen_kn",
-                "mean_kn",
-                "r_ratio",
-            ],
-            Waveform::Sweep => &[
-                "sweep",
-                "amplitude_v",
-                "amplitude_kn",
-                "amplitude_mpa",
-                "amplitude_per_specimen_kn",
-                "mean_kn",
-                "r_ratio",
-            ],
-            Waveform::Ramp => &["ramp"],
-            Waveform::Segments => &["segment"],
-            Waveform::Blocks => &["blocks", "repeat", "frequency_hz", "mean_kn", "r_ratio"],
-            Waveform::Spectrum => &["spectrum", "repeat"],
-        }
+    fn takes(self) -> Vec<&'static str> {
+        /// The keys of a load demand's amplitude and mean.
+        const LOAD: [&str; 6] = [
+            "amplitude_v",
+            "amplitude_kn",
+            "amplitude_mpa",
+            "amplitude_per_specimen_kn",
+            "mean_kn",
+            "r_ratio",
+        ];
+        let (own, load): (&[&str], bool) = match self {
+            Waveform::Square | Waveform::Sine | Waveform::Triangle => {
+                (&["frequency_hz", "cycles"], true)
+            }
+            Waveform::Sweep => (&["sweep"], true),
+            Waveform::Ramp => (&["ramp"], false),
+            Waveform::Segments => (&["segment"], false),
+            Waveform::Blocks => (
+                &["blocks", "repeat", "frequency_hz", "mean_kn", "r_ratio"],
+                false,
+            ),
+            Waveform::Spectrum => (&["spectrum", "repeat"], false),
+        };
+        let load: &[&str] = if load { &LOAD } else { &[] };
+        [own, load].concat()
     }
 
     /// The file's name of the waveform (`sine`).
@@ -293,39 +292,56 @@ impl Program {
         }
     }
 
-    /// The program of a validated file (`history`: its spectrum's rows).
-    fn of(f: &ProcedureFile, history: History) -> Program {
-        match CyclicWave::of(f.waveform) {
-            Some(shape) => Program::Cyclic(Cyclic {
-                shape,
-                frequency_hz: f.frequency_hz.unwrap_or(1.0),
-                cycles: f.cycles.unwrap_or(1.0),
+    /// Why the program ended when it ended itself (`Demand::finished`);
+    /// `None` for a block program (its book names the last block) and for
+    /// cycles (which end by count).
+    pub fn done_reason(&self) -> Option<String> {
+        match self {
+            Program::Segments(s) => Some(format!("all {} segments done", s.len())),
+            Program::Spectrum(s) => Some(format!(
+                "spectrum: {} repetition(s) of the history done",
+                s.repeats()
+            )),
+            Program::Sweep(s) => Some(format!(
+                "sweep {}-{} Hz over {} s done",
+                s.sweep.start_hz, s.sweep.end_hz, s.sweep.sweep_s
+            )),
+            Program::Ramp(_) => Some("ramp, stop criterion and unload done".into()),
+            Program::Blocks(_) | Program::Cyclic(_) => None,
+        }
+    }
+
+    /// The program of a validated file (`history`: its spectrum's rows);
+    /// `None` when the table its waveform needs is missing (validation
+    /// refuses that first).
+    fn of(f: &ProcedureFile, history: History) -> Option<Program> {
+        Some(match f.waveform {
+            Waveform::Square | Waveform::Sine | Waveform::Triangle => Program::Cyclic(Cyclic {
+                shape: CyclicWave::of(f.waveform)?,
+                frequency_hz: f.frequency_hz?,
+                cycles: f.cycles?,
                 amplitude: Amplitude::of(f),
                 mean: Mean::of(f),
             }),
-            None => match (f.waveform, &f.ramp, &f.sweep, &f.spectrum) {
-                (Waveform::Ramp, Some(r), _, _) => Program::Ramp(r.clone()),
-                (Waveform::Sweep, _, Some(s), _) => Program::Sweep(Sweep {
-                    sweep: *s,
-                    amplitude: Amplitude::of(f),
-                    mean: Mean::of(f),
-                }),
-                (Waveform::Spectrum, _, _, Some(s)) => Program::Spectrum(Spectrum {
-                    settings: s.clone(),
-                    history,
-                    repeat: f.repeat,
-                }),
-                (Waveform::Blocks, ..) => Program::Blocks(Blocks {
-                    blocks: f.blocks.clone(),
-                    repeat: f.repeat,
-                    frequency_hz: f.frequency_hz,
-                    mean: Mean::of(f),
-                }),
-                // Validation refuses a ramp, sweep or spectrum without its
-                // table; what is left is a segment program.
-                _ => Program::Segments(f.segment.clone()),
-            },
-        }
+            Waveform::Ramp => Program::Ramp(f.ramp.clone()?),
+            Waveform::Segments => Program::Segments(f.segment.clone()),
+            Waveform::Sweep => Program::Sweep(Sweep {
+                sweep: f.sweep?,
+                amplitude: Amplitude::of(f),
+                mean: Mean::of(f),
+            }),
+            Waveform::Blocks => Program::Blocks(Blocks {
+                blocks: f.blocks.clone(),
+                repeat: f.repeat,
+                frequency_hz: f.frequency_hz,
+                mean: Mean::of(f),
+            }),
+            Waveform::Spectrum => Program::Spectrum(Spectrum {
+                settings: f.spectrum.clone()?,
+                history,
+                repeat: f.repeat,
+            }),
+        })
     }
 
     /// Writes the program's keys into `f` (whose program keys are unset).
@@ -449,35 +465,54 @@ fn refuse_foreign_keys(
 }
 
 /// A test's definition, typed: the program and the settings every program
-/// takes (their meaning is documented on [`ProcedureFile`]'s fields).
+/// takes (each documented at its key on [`ProcedureFile`]).
 #[derive(Debug, Clone, PartialEq)]
-#[allow(missing_docs)]
 pub struct TestSpec {
+    /// Short name (`elastic`).
     pub name: String,
+    /// One line saying what the procedure is.
     pub description: String,
+    /// Where the settings come from.
     pub source: String,
     /// Control interval D, s.
     pub interval_s: f64,
     /// What the demand does.
     pub program: Program,
+    /// Refuses specimens with a discontinuous yield.
     pub requires_continuous_yield: bool,
+    /// Refuses a demand past the specimen's proportional limit.
     pub elastic_only: bool,
     /// Caps the run length, s.
     pub duration_s: Option<f64>,
+    /// Rainflow counting of the measured load.
     pub rainflow: RainflowSettings,
+    /// Specimen protect while the grips close, before the program.
     pub setup: Option<Setup>,
+    /// The position loop.
     pub position: PositionLoop,
+    /// MCS defaults.
     pub mcs: McsSettings,
+    /// P+I defaults.
     pub pi: PiSettings,
+    /// P+DFB defaults (5.16).
     pub pdfb: PdfbSettings,
+    /// Limits with actions.
     pub limits: Limits,
+    /// End criteria.
     pub end: EndCriteria,
+    /// Recording policy.
     pub record: RecordSettings,
+    /// Peak-valley compensation of cyclic load demands.
     pub amplitude_control: AmplitudeControl,
+    /// Overrides of the `esh` model's parameters.
     pub rig: EshParams,
+    /// The `actuator` rig's condition.
     pub actuator: ActuatorSettings,
+    /// Analysis settings (offset, supplied modulus).
     pub analysis: AnalysisSettings,
+    /// Refuse to start without calibrations in force.
     pub require_calibration: bool,
+    /// The least class of the load cell and the extensometer.
     pub calibration_class: Option<f64>,
 }
 
@@ -496,7 +531,15 @@ impl TestSpec {
             Some(s) => s.read(&s.path(file), file)?,
             None => History::new(),
         };
-        let program = Program::of(&f, history);
+        let w = f.waveform.key();
+        let program = Program::of(&f, history).ok_or_else(|| {
+            DefinitionError::field(
+                file,
+                text,
+                "waveform",
+                format!("`{w}` lacks the keys of its program"),
+            )
+        })?;
         Ok(TestSpec {
             name: f.name,
             description: f.description,
@@ -564,7 +607,7 @@ impl TestSpec {
             blocks: Vec::new(),
             repeat: None,
             spectrum: None,
-            rainflow: self.rainflow.clone(),
+            rainflow: self.rainflow,
             setup: self.setup,
             position: self.position,
             mcs: self.mcs.clone(),

@@ -13,10 +13,6 @@ use std::f64::consts::TAU;
 
 use serde::{Deserialize, Serialize};
 
-use super::ProcedureFile;
-use super::validate::Check;
-use crate::error::DefinitionError;
-
 /// How the frequency moves from `start_hz` to `end_hz`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -68,48 +64,51 @@ impl SweepSettings {
     }
 }
 
-/// Checks `waveform = "sweep"`: the `[sweep]` table (positive band below
-/// Nyquist, rising, positive length) and one amplitude key.
-pub(super) fn validate(proc: &ProcedureFile, c: &Check) -> Result<(), DefinitionError> {
-    let Some(s) = &proc.sweep else {
-        return Err(c.err(
-            "sweep",
-            "waveform = \"sweep\" needs a [sweep] table with start_hz, end_hz and sweep_s".into(),
-        ));
-    };
-    c.pos("sweep.start_hz", s.start_hz)?;
-    c.pos("sweep.end_hz", s.end_hz)?;
-    c.pos("sweep.sweep_s", s.sweep_s)?;
-    if s.end_hz <= s.start_hz {
-        return Err(c.err(
-            "sweep.end_hz",
-            format!(
-                "must be above sweep.start_hz = {}, got {}",
-                s.start_hz, s.end_hz
-            ),
-        ));
+impl SweepSettings {
+    /// Checks the band (positive, rising, below the Nyquist frequency of
+    /// `interval_s`) and the length (at least 10 intervals); an error is
+    /// the field under `[sweep]` and what is allowed.
+    pub(super) fn check(&self, interval_s: f64) -> Result<(), (&'static str, String)> {
+        for (f, v) in [
+            ("sweep.start_hz", self.start_hz),
+            ("sweep.end_hz", self.end_hz),
+            ("sweep.sweep_s", self.sweep_s),
+        ] {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err((f, format!("must be a positive number, got {v}")));
+            }
+        }
+        if self.end_hz <= self.start_hz {
+            return Err((
+                "sweep.end_hz",
+                format!(
+                    "must be above sweep.start_hz = {}, got {}",
+                    self.start_hz, self.end_hz
+                ),
+            ));
+        }
+        let nyquist_hz = 0.5 / interval_s;
+        if self.end_hz >= nyquist_hz {
+            return Err((
+                "sweep.end_hz",
+                format!(
+                    "must be below the Nyquist frequency 1/(2 interval_s) = {nyquist_hz} Hz, got {}",
+                    self.end_hz
+                ),
+            ));
+        }
+        if self.sweep_s < 10.0 * interval_s {
+            return Err((
+                "sweep.sweep_s",
+                format!(
+                    "must last at least 10 control intervals ({} s), got {}",
+                    10.0 * interval_s,
+                    self.sweep_s
+                ),
+            ));
+        }
+        Ok(())
     }
-    let nyquist_hz = 0.5 / proc.interval_s;
-    if s.end_hz >= nyquist_hz {
-        return Err(c.err(
-            "sweep.end_hz",
-            format!(
-                "must be below the Nyquist frequency 1/(2 interval_s) = {nyquist_hz} Hz, got {}",
-                s.end_hz
-            ),
-        ));
-    }
-    if s.sweep_s < 10.0 * proc.interval_s {
-        return Err(c.err(
-            "sweep.sweep_s",
-            format!(
-                "must last at least 10 control intervals ({} s), got {}",
-                10.0 * proc.interval_s,
-                s.sweep_s
-            ),
-        ));
-    }
-    proc.validate_amplitude(c)
 }
 
 #[cfg(test)]

@@ -5,13 +5,11 @@
 use std::path::Path;
 
 use super::file::{ProcedureFile, Waveform};
-use super::{
-    MAX_CYCLES, MAX_SUPPLY_PRESSURE_MPA, blocks, check_offset_pct, segments, spectrum, sweep,
-};
+use super::{MAX_CYCLES, MAX_SUPPLY_PRESSURE_MPA, blocks, check_offset_pct, segments, spectrum};
 use crate::error::DefinitionError;
 
 /// The file and text a procedure is validated against, for its errors.
-pub(super) struct Check<'a> {
+struct Check<'a> {
     /// The file the procedure came from.
     file: &'a Path,
     /// The file's text (for the line of a field).
@@ -20,12 +18,12 @@ pub(super) struct Check<'a> {
 
 impl Check<'_> {
     /// An error at `field` with `msg`.
-    pub(super) fn err(&self, field: &str, msg: String) -> DefinitionError {
+    fn err(&self, field: &str, msg: String) -> DefinitionError {
         DefinitionError::field(self.file, self.text, field, msg)
     }
 
     /// Checks that `v` is a positive finite number.
-    pub(super) fn pos(&self, field: &str, v: f64) -> Result<(), DefinitionError> {
+    fn pos(&self, field: &str, v: f64) -> Result<(), DefinitionError> {
         if v > 0.0 && v.is_finite() {
             Ok(())
         } else {
@@ -34,13 +32,7 @@ impl Check<'_> {
     }
 
     /// Checks that `v` is at most `max` (`why` says where the bound comes from).
-    pub(super) fn at_most(
-        &self,
-        field: &str,
-        v: f64,
-        max: f64,
-        why: &str,
-    ) -> Result<(), DefinitionError> {
+    fn at_most(&self, field: &str, v: f64, max: f64, why: &str) -> Result<(), DefinitionError> {
         if v <= max {
             Ok(())
         } else {
@@ -149,11 +141,25 @@ impl ProcedureFile {
         match self.waveform {
             Waveform::Segments => segments::validate_segments(&self.segment, c.file, c.text),
             Waveform::Ramp => self.validate_ramp(c),
-            Waveform::Sweep => sweep::validate(self, c),
+            Waveform::Sweep => self.validate_sweep(c),
             Waveform::Blocks => blocks::validate(self, c.file, c.text),
             Waveform::Spectrum => spectrum::validate(self, c.file, c.text),
             _ => self.validate_cyclic(c),
         }
+    }
+
+    /// Checks `waveform = "sweep"`: the `[sweep]` table (positive band below
+    /// Nyquist, rising, positive length) and one amplitude key.
+    fn validate_sweep(&self, c: &Check) -> Result<(), DefinitionError> {
+        let Some(s) = &self.sweep else {
+            return Err(c.err(
+                "sweep",
+                "waveform = \"sweep\" needs a [sweep] table with start_hz, end_hz and sweep_s"
+                    .into(),
+            ));
+        };
+        s.check(self.interval_s).map_err(|(f, m)| c.err(f, m))?;
+        self.validate_amplitude(c)
     }
 
     /// Checks the `[ramp]` table of waveform `ramp`.
@@ -194,7 +200,7 @@ impl ProcedureFile {
     }
 
     /// Checks that exactly one amplitude key (or a per-specimen table) is given and positive.
-    pub(super) fn validate_amplitude(&self, c: &Check) -> Result<(), DefinitionError> {
+    fn validate_amplitude(&self, c: &Check) -> Result<(), DefinitionError> {
         let given = [
             self.amplitude_v.is_some(),
             self.amplitude_kn.is_some(),
