@@ -84,6 +84,7 @@ fn a_set_of_a_key_the_program_does_not_take_is_refused() {
         ("tensile", "amplitude_kn=2", "amplitude_kn", "segments"),
         ("identify", "cycles=10", "cycles", "sweep"),
         ("fatigue-spectrum", "mean_kn=1", "mean_kn", "spectrum"),
+        ("fatigue", "repeat=2", "repeat", "sine"),
     ] {
         let (text, path) = shipped(name);
         let e = TestSpec::from_toml(&text, &path, &[set.into()]).unwrap_err();
