@@ -131,8 +131,8 @@ fn bench(c: &mut Criterion) {
                         .unwrap();
                 let db = dir.path().join("c.sqlite");
                 Store::open(&db).unwrap();
-                let tests = servotest::exec::expand_campaign(&camp, &db, &".".into());
-                let runs = servotest::exec::run_campaign(&tests, 2, &stop, &|_, _| {});
+                let tests = servotest::session::expand_campaign(&camp, &db, &".".into());
+                let runs = servotest::session::run_campaign(&tests, 2, &stop, &|_, _| {});
                 assert!(runs.iter().all(|r| r.is_ok()));
                 runs.len()
             },

@@ -9,7 +9,8 @@
 //! * [`control`]: MCS (orders 1 and 2) and P+I controllers.
 //! * [`specimen`]: specimen definitions, stiffness and the constitutive law.
 //! * [`procedure`]: procedure definitions, waveforms, limits and end criteria.
-//! * [`exec`]: the executive that runs one test and produces its record.
+//! * [`exec`]: the executive: the loop that runs one test and its stages.
+//! * [`session`]: one test from request to stored record (prepares, runs the executive, finishes); campaigns.
 //! * [`analysis`]: results computed from a record (tracking error, ...).
 //! * [`identify`]: the swept-sine identification of the machine and its output-error fit.
 //! * [`tune`]: P+I gains designed from an identified model (thesis 6.11.1).
@@ -45,6 +46,7 @@ pub mod procedure;
 pub mod record;
 pub mod reduce;
 pub mod rig;
+pub mod session;
 pub mod specimen;
 pub mod store;
 pub mod tune;

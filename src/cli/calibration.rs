@@ -8,7 +8,7 @@ use anyhow::{Result, bail};
 use clap::{Args, Subcommand};
 
 use super::default_db;
-use servotest::exec::default_operator;
+use servotest::session::default_operator;
 use servotest::store::{NewCalibration, Store};
 
 /// Arguments of `servotest calibration`.

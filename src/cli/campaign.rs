@@ -15,7 +15,7 @@ use servotest::analysis::{
     CampaignEntry, CampaignSummary, PairRow, campaign_markdown, compare_campaign,
 };
 use servotest::control::ControllerKind;
-use servotest::exec::{CampaignTest, SessionError, TestRun, run_campaign};
+use servotest::session::{CampaignTest, SessionError, TestRun, run_campaign};
 use servotest::store::StoredTest;
 
 /// Arguments of `servotest campaign`.
@@ -66,7 +66,7 @@ pub fn campaign(a: CampaignArgs) -> Result<bool> {
     let home = definitions();
     let (c, path) = servotest::procedure::load_campaign(&a.file, home.dirs("procedures"))?;
     let db = a.db.unwrap_or_else(default_db);
-    let mut tests = servotest::exec::expand_campaign(&c, &db, &home);
+    let mut tests = servotest::session::expand_campaign(&c, &db, &home);
     if let Some(op) = &a.operator {
         for t in &mut tests {
             t.request.operator = op.clone();
@@ -76,7 +76,7 @@ pub fn campaign(a: CampaignArgs) -> Result<bool> {
         t.request.frame.clone_from(&a.frame);
     }
     // Every definition loads before the first test runs (exit 2 otherwise).
-    servotest::exec::check_campaign(&path, &tests)?;
+    servotest::session::check_campaign(&path, &tests)?;
     // Create and migrate the database once, before the workers race to.
     servotest::store::Store::open(&db)?;
     // Runs with `tuning = "identify"`: identify and tune each specimen first.

@@ -6,9 +6,9 @@ use std::path::PathBuf;
 use clap::Args;
 
 use super::{EXIT_EARLY, EXIT_FAILURE, EXIT_OK, EXIT_USAGE, default_db, definitions};
-use servotest::exec::{SessionError, default_operator};
 use servotest::identify::{self, IdentifyError, IdentifyRequest};
 use servotest::rig::RigChoice;
+use servotest::session::{SessionError, default_operator};
 use servotest::store::IdentificationRow;
 use servotest::tune::{self, DOMINANT_ROOT_RAD_S, DesignTargets, PAIR_DAMPING, TuneError};
 

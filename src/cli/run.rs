@@ -8,10 +8,10 @@ use clap::Args;
 
 use super::{EXIT_EARLY, EXIT_FAILURE, EXIT_OK, EXIT_SUSPECT, EXIT_USAGE, default_db, definitions};
 use servotest::control::ControllerKind;
-use servotest::exec::{SessionError, TestRequest, default_operator, run_request};
 use servotest::live::{DEFAULT_URL, LiveConfig, check_url};
 use servotest::record::Status;
 use servotest::rig::RigChoice;
+use servotest::session::{SessionError, TestRequest, default_operator, run_request};
 use servotest::store::TuningRef;
 
 /// Arguments of `servotest run`.
@@ -155,7 +155,7 @@ pub(super) fn request(
 }
 
 /// Runs `req` and prints its warnings; the exit code on an error (said).
-pub(super) fn run_one(a: &RunArgs, req: &TestRequest) -> Result<servotest::exec::TestRun, i32> {
+pub(super) fn run_one(a: &RunArgs, req: &TestRequest) -> Result<servotest::session::TestRun, i32> {
     // Ctrl-C / SIGTERM end the test through the executive, which makes the
     // rig safe; the record is then finished as `interrupted`.
     let stop = super::stop_on_signals();

@@ -8,7 +8,7 @@ use std::path::Path;
 use anyhow::Result;
 
 use servotest::analysis::{SnPoint, fit_basquin, sn_exclusion, sn_point};
-use servotest::exec::{CampaignTest, SessionError, TestRun};
+use servotest::session::{CampaignTest, SessionError, TestRun};
 
 fn num(v: f64) -> serde_json::Value {
     if v.is_finite() {

@@ -9,7 +9,7 @@ use anyhow::{Result, bail};
 use clap::Args;
 
 use super::default_db;
-use servotest::exec::default_operator;
+use servotest::session::default_operator;
 use servotest::store::Store;
 
 /// Arguments of `servotest verify`.

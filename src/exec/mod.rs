@@ -9,12 +9,11 @@
 //! loops and bumpless switching), `cycles` (per-cycle rows), `monitor` (the
 //! limits), `fracture` (fracture and the stiffness-drop end), `action`
 //! (limit, fracture and Ctrl-C actions) and `events` (the event log).
-//! `session` turns a request into a stored record; `campaign` runs many.
+//! Turning a request into a stored record is the `session`'s, above this.
 
 mod action;
 mod amplitude;
 mod blocks;
-mod campaign;
 mod check;
 mod cycles;
 mod ends;
@@ -26,7 +25,6 @@ mod monitor;
 mod protect;
 mod rainflow;
 mod retain;
-mod session;
 mod stable;
 mod stops;
 
@@ -52,13 +50,9 @@ use protect::Protect;
 use retain::Retention;
 use stable::StableCycle;
 
-pub use campaign::{CampaignTest, check_campaign, expand_campaign, run_campaign};
 pub use events::MAX_EVENTS;
 pub use interrupt::{install_signal_handlers, last_signal_name, note_signal, signals_received};
 pub use protect::PROTECT_RELIEF_V_PER_KN;
-pub use session::{
-    SessionError, TestRequest, TestRun, controller_json, default_operator, run_request,
-};
 
 pub use crate::record::{NullSink, SampleSink};
 

@@ -29,10 +29,10 @@ use serde_json::json;
 pub use fit::{FitError, FitReport, SecondOrder, Whiteness, fit_output_error};
 
 use crate::control::ControllerKind;
-use crate::exec::{SessionError, TestRequest, run_request};
 use crate::record::{Sample, Status};
 use crate::rig::CONVERTER_RANGE_V;
 use crate::rig::RigChoice;
+use crate::session::{SessionError, TestRequest, run_request};
 use crate::store::{IdentificationRow, Store, StoreError, StoredTest};
 
 /// The shipped identification procedure (`procedures/identify.toml`).

@@ -55,8 +55,8 @@ use nalgebra::Complex;
 use serde_json::json;
 
 use crate::control::PiSettings;
-use crate::exec::CampaignTest;
 use crate::identify::{self, IdentifyRequest, SecondOrder};
+use crate::session::CampaignTest;
 use crate::store::{Store, StoreError, TuningRef, TuningRow};
 
 mod design;

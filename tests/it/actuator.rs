@@ -380,8 +380,8 @@ fn campaign_ch5_pairs_mcs_with_pdfb() {
 #[test]
 fn actuator_behind_the_emulator_equals_in_process() {
     use servotest::control::ControllerKind;
-    use servotest::exec::{TestRequest, run_request};
     use servotest::rig::{Emulator, EmulatorConfig, RigChoice};
+    use servotest::session::{TestRequest, run_request};
     use servotest::specimen::Specimen;
     use std::sync::atomic::AtomicBool;
     let dir = tempfile::tempdir().unwrap();

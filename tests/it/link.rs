@@ -14,7 +14,6 @@ use std::time::{Duration, Instant};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use servotest::control::ControllerKind;
-use servotest::exec::{SessionError, TestRequest, TestRun, run_request};
 use servotest::record::{Sample, Status};
 use servotest::rig::protocol::{
     self, COMMAND_LEN, CommandPacket, DecodeError, Packet, SAMPLE_LEN, SamplePacket, SeqCheck,
@@ -23,6 +22,7 @@ use servotest::rig::protocol::{
 use servotest::rig::{
     Emulator, EmulatorConfig, EmulatorHandle, LatencyHistogram, Rig, RigChoice, UdpRig,
 };
+use servotest::session::{SessionError, TestRequest, TestRun, run_request};
 use servotest::specimen;
 use servotest::store::Store;
 

@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use std::path::Path;
 
-use super::session::{SessionError, TestRequest, TestRun, check_request, run_request};
+use super::{SessionError, TestRequest, TestRun, check_request, run_request};
 use crate::control::ControllerKind;
 use crate::error::DefinitionError;
 use crate::procedure::{Campaign, CampaignTuning};
@@ -127,7 +127,7 @@ fn request(
         definitions: definitions.clone(),
         live: None,
         tuning: None,
-        operator: super::session::default_operator(),
+        operator: super::default_operator(),
         frame: None,
         series: None,
     }

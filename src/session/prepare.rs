@@ -1,0 +1,479 @@
+//! Preparing a test: the definitions and their overrides, the tuning, the
+//! MCS warm start, the calibrations in force, the provenance, the rig and
+//! the controller, and the live view, all resolved before the record is
+//! created (a request that cannot run leaves no record behind).
+
+use std::path::PathBuf;
+
+use super::{SessionError, TestRequest};
+use crate::control::{
+    AnyController, Controller, ControllerKind, GainSlot, GainStart, Mcs, Pdfb, Pi,
+};
+use crate::error::DefinitionError;
+use crate::live::{LivePlan, LiveSink};
+use crate::procedure::{self, Demand, LoadedProcedure};
+use crate::record::{ResultValue, TestHeader};
+use crate::rig::{
+    ActuatorRig, ActuatorSensors, AnyRig, EshParams, EshRig, NominalRig, Rig, RigChoice, UdpRig,
+};
+use crate::specimen;
+use crate::store::{InForce, Provenance, Store, TuningRef, TuningRow};
+
+/// A test ready to run: everything [`super::run_request`] needs before it
+/// creates the record.
+pub(super) struct Prepared {
+    pub(super) spec: specimen::Specimen,
+    pub(super) loaded: LoadedProcedure,
+    pub(super) tuning: Option<TuningRow>,
+    pub(super) demand: Demand,
+    pub(super) verdict: crate::analysis::VerdictInput,
+    pub(super) controller: AnyController,
+    pub(super) warm: WarmStart,
+    pub(super) rig: AnyRig,
+    pub(super) header: TestHeader,
+    pub(super) live: Option<LiveSink>,
+    pub(super) provenance: Provenance,
+    pub(super) warnings: Vec<String>,
+}
+
+/// Resolves the definitions of `req`, builds its rig and controller, opens
+/// its live view and gathers its provenance.
+pub(super) fn prepare(req: &TestRequest) -> Result<Prepared, SessionError> {
+    let (spec, spec_path) = load_specimen(req)?;
+    let mut warnings: Vec<String> = Vec::new();
+    let (tuning, sets) = tuning_of(req, &spec, &mut warnings)?;
+    let loaded = procedure::load(&req.procedure, req.definitions.dirs("procedures"), &sets)?;
+    let proc = &loaded.procedure;
+    let d = proc.interval_s;
+    // The design placed the poles of the loop sampled at its interval
+    // (`tune`): at another interval the same gains give other poles.
+    if let Some(t) = &tuning
+        && let Some(di) = t.report["interval_s"].as_f64()
+        && (di - d).abs() > 1e-12
+    {
+        warnings.push(format!(
+            "tuning {} was designed for a loop interval of {di} s, but `{}` runs at {d} s: its closed-loop poles are not the ones it reports",
+            t.id, proc.name
+        ));
+    }
+    let demand = Demand::new(proc, &spec).map_err(|m| DefinitionError::other(&loaded.path, m))?;
+    within_the_frame(proc, &spec, &demand, &req.rig)
+        .map_err(|m| DefinitionError::other(&loaded.path, m))?;
+    let verdict =
+        crate::analysis::VerdictInput::new(proc, &spec, demand.peak_v * crate::rig::LOAD_KN_PER_V);
+    let (controller, warm) = build_controller(req, proc, &spec, &loaded.path, &mut warnings)?;
+    let rig = build_rig(req, proc, &spec, &spec_path, &loaded.path)?;
+    warnings.extend(
+        proc.warnings(&spec)
+            .into_iter()
+            .map(|w| format!("{}: {w}", loaded.path.display())),
+    );
+    if matches!(req.rig, RigChoice::Udp(_)) && proc.rig != EshParams::default() {
+        warnings.push(format!(
+            "{}: rig.* settings do not reach a udp rig: the front end owns the machine",
+            loaded.path.display()
+        ));
+    }
+    let header = TestHeader {
+        specimen: spec.name.clone(),
+        procedure: proc.name.clone(),
+        controller: controller.kind().as_str().into(),
+        rig: req.rig.as_str(),
+        seed: req.seed,
+        procedure_json: serde_json::to_value(proc)
+            .map_err(|e| SessionError::Other(e.to_string()))?,
+        specimen_json: serde_json::to_value(&spec)
+            .map_err(|e| SessionError::Other(e.to_string()))?,
+        controller_json: {
+            let mut v = controller_json(&controller, d);
+            if let (Some(o), false) = (v.as_object_mut(), controller.adaptive_gains().is_empty()) {
+                o.insert("start_from_test".into(), warm.from_test.into());
+            }
+            if let (Some(o), Some(t)) = (v.as_object_mut(), &tuning) {
+                o.insert("tuning_id".into(), t.id.into());
+            }
+            v
+        },
+        rig_json: rig.describe(),
+    };
+    // Opened before the record so that a bad `--rrd` path leaves no record behind.
+    let live = match &req.live {
+        Some(cfg) => {
+            if let Some(rrd) = &cfg.rrd {
+                crate::output::refuse_clash(
+                    "--rrd",
+                    rrd,
+                    Some(&req.db),
+                    &[&loaded.path, &spec_path],
+                )?;
+            }
+            let mut plan = LivePlan::new(proc, &demand, &spec, controller.kind().adapts());
+            plan.simulated = !matches!(req.rig, RigChoice::Udp(_));
+            let name = format!(
+                "{} on {} ({})",
+                proc.name,
+                spec.name,
+                controller.kind().as_str()
+            );
+            Some(LiveSink::start(cfg, plan, &name).map_err(SessionError::Other)?)
+        }
+        None => None,
+    };
+    let calibrations = calibrations_in_force(&req.db)?;
+    check_calibration(&calibrations, proc, &loaded.path, &req.db)?;
+    let cal_warnings = crate::store::calibration_warnings(&calibrations);
+    warnings.extend(cal_warnings.iter().cloned());
+    let provenance = Provenance {
+        host: host_name(),
+        software_version: env!("CARGO_PKG_VERSION").into(),
+        git_revision: env!("SERVOTEST_GIT_REV").into(),
+        operator: req.operator.clone(),
+        procedure_text: std::fs::read_to_string(&loaded.path).unwrap_or_default(),
+        specimen_text: std::fs::read_to_string(&spec_path).unwrap_or_default(),
+        overrides: req.sets.iter().chain(&req.specimen_sets).cloned().collect(),
+        warnings: warnings.clone(),
+        calibrations,
+        frame: req.frame.clone().unwrap_or_default(),
+        series: req.series.clone(),
+    };
+    Ok(Prepared {
+        spec,
+        loaded,
+        tuning,
+        demand,
+        verdict,
+        controller,
+        warm,
+        rig,
+        header,
+        live,
+        provenance,
+        warnings,
+    })
+}
+
+/// The calibrations in force today on `db` (none when it does not exist).
+pub(super) fn calibrations_in_force(db: &std::path::Path) -> Result<Vec<InForce>, SessionError> {
+    let day = crate::store::today();
+    if !db.exists() {
+        return Ok(crate::store::in_force(&[], day));
+    }
+    Ok(Store::open_for_reading(db)?.calibrations_in_force(day)?)
+}
+
+fn host_name() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|s| s.trim().to_string())
+        .or_else(|_| std::env::var("HOSTNAME"))
+        .unwrap_or_else(|_| "unknown".into())
+}
+
+/// The controller settings actually used (with derived values), its kind
+/// and the control interval, as the record's `controller_json`.
+pub fn controller_json(c: &AnyController, interval_s: f64) -> serde_json::Value {
+    let mut v = c.settings_json();
+    if let Some(o) = v.as_object_mut() {
+        o.insert("kind".into(), c.kind().as_str().into());
+        o.insert("interval_s".into(), interval_s.into());
+    }
+    v
+}
+
+/// The gains an MCS run starts from, and the test they came from.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct WarmStart {
+    from_test: Option<i64>,
+    k: [f64; 2],
+    kr: f64,
+}
+
+impl WarmStart {
+    /// `initial_gain_*` results of the controller's adapting gains, and
+    /// `initial_gains_from_test` for a warm start.
+    pub(super) fn results(&self, slots: &[GainSlot]) -> Vec<ResultValue> {
+        let g = [self.k[0], self.k[1], self.kr];
+        let mut v: Vec<ResultValue> = slots
+            .iter()
+            .map(|s| ResultValue::new(&format!("initial_gain_{}", s.name), g[s.index], s.unit))
+            .collect();
+        if let Some(id) = self.from_test {
+            v.push(ResultValue::new("initial_gains_from_test", id as f64, "1"));
+        }
+        v
+    }
+}
+
+/// `mcs.start = "last"`: the newest completed test's final gains, read from
+/// `db` without creating it (a missing database has no earlier test).
+fn last_gains(
+    db: &std::path::Path,
+    procedure: &str,
+    material: &str,
+    order: u8,
+) -> Result<WarmStart, SessionError> {
+    if !db.exists() {
+        return Ok(WarmStart::default());
+    }
+    let store = Store::open_readonly(db)?;
+    Ok(match store.last_mcs_gains(procedure, material, order)? {
+        Some(g) => WarmStart {
+            from_test: Some(g.test_id),
+            k: g.k,
+            kr: g.kr,
+        },
+        None => WarmStart::default(),
+    })
+}
+
+/// The controller of `req`: MCS with its initial gains resolved (a warm
+/// start reads the database), or P+I.
+fn build_controller(
+    req: &TestRequest,
+    proc: &procedure::Procedure,
+    spec: &specimen::Specimen,
+    proc_path: &std::path::Path,
+    warnings: &mut Vec<String>,
+) -> Result<(AnyController, WarmStart), SessionError> {
+    let d = proc.interval_s;
+    let mut warm = WarmStart::default();
+    let controller = match req.controller {
+        ControllerKind::Mcs => {
+            let mut settings = proc.mcs.clone();
+            if settings.start == GainStart::Last {
+                warm = last_gains(&req.db, &proc.name, &spec.material, settings.order)?;
+                match warm.from_test {
+                    // The record names the test (`initial_gains_from_test`).
+                    Some(_) => {
+                        settings.k0 = warm.k[..usize::from(settings.order)].to_vec();
+                        settings.kr0 = warm.kr;
+                    }
+                    None => warnings.push(format!(
+                        "mcs.start = last: no completed MCS test of `{}` on {} in {}; starting from mcs.k0, mcs.kr0",
+                        proc.name,
+                        spec.material,
+                        req.db.display()
+                    )),
+                }
+            }
+            warm.k = [0.0; 2];
+            warm.k[..settings.k0.len()].copy_from_slice(&settings.k0);
+            warm.kr = settings.kr0;
+            AnyController::Mcs(
+                Mcs::new(settings, d)
+                    .map_err(|e| DefinitionError::other(proc_path, e.to_string()))?,
+            )
+        }
+        ControllerKind::Pi => AnyController::Pi(Pi::new(proc.pi, d)),
+        ControllerKind::Pdfb => AnyController::Pdfb(Pdfb::new(proc.pdfb, d)),
+    };
+    Ok((controller, warm))
+}
+
+/// The rig of `req`: a model built for `spec` (`esh` takes the procedure's
+/// `[rig]`), or the link to a front end.
+fn build_rig(
+    req: &TestRequest,
+    proc: &procedure::Procedure,
+    spec: &specimen::Specimen,
+    spec_path: &std::path::Path,
+    proc_path: &std::path::Path,
+) -> Result<AnyRig, SessionError> {
+    let d = proc.interval_s;
+    Ok(match req.rig {
+        RigChoice::Nominal => AnyRig::Nominal(NominalRig::new(
+            d,
+            spec.stiffness_n_per_mm(),
+            spec.length_mm,
+            spec.gauge_length_mm,
+        )),
+        RigChoice::Esh => AnyRig::Esh(Box::new(
+            EshRig::new(proc.rig.clone(), spec, d, req.seed)
+                .map_err(|m| DefinitionError::other(spec_path, m))?,
+        )),
+        RigChoice::Actuator => AnyRig::Actuator(Box::new(
+            ActuatorRig::new(
+                proc.actuator.clone(),
+                ActuatorSensors {
+                    position_noise_v: proc.rig.position_noise_v,
+                    quantise: proc.rig.quantise,
+                },
+                d,
+                req.seed,
+            )
+            .map_err(|m| DefinitionError::other(proc_path, m))?,
+        )),
+        RigChoice::Udp(ref addr) => {
+            AnyRig::Link(Box::new(UdpRig::connect(addr, d).map_err(|e| {
+                if e.is_definition() {
+                    SessionError::from(DefinitionError::other(proc_path, e.to_string()))
+                } else {
+                    SessionError::Other(e.to_string())
+                }
+            })?))
+        }
+    })
+}
+
+/// The tuning `req` names (P+I only), read from its database; its gains
+/// become `pi.kp` and `pi.ki` overrides after the request's own.
+fn tuning_of(
+    req: &TestRequest,
+    spec: &specimen::Specimen,
+    warnings: &mut Vec<String>,
+) -> Result<(Option<TuningRow>, Vec<String>), SessionError> {
+    let Some(r) = req.tuning else {
+        return Ok((None, req.sets.clone()));
+    };
+    if req.controller != ControllerKind::Pi {
+        return Err(SessionError::Other(
+            "a tuning holds P+I gains: use it with --controller pi".into(),
+        ));
+    }
+    let missing = || {
+        let what = match r {
+            TuningRef::Id(id) => format!("no tuning {id}"),
+            TuningRef::Latest => format!("no tuning of specimen `{}`", spec.name),
+        };
+        DefinitionError::other(
+            &req.db,
+            format!(
+                "{what} in this database (`servotest identify --specimen {0}` then `servotest tune --specimen {0}` make one)",
+                spec.name
+            ),
+        )
+    };
+    if !req.db.exists() {
+        return Err(missing().into());
+    }
+    let t = Store::open_readonly(&req.db)?
+        .resolve_tuning(r, &spec.name)?
+        .ok_or_else(missing)?;
+    if t.specimen != spec.name {
+        warnings.push(format!(
+            "tuning {} was designed for specimen `{}`, not `{}`",
+            t.id, t.specimen, spec.name
+        ));
+    }
+    let mut sets = req.sets.clone();
+    sets.push(format!("pi.kp={:?}", t.kp));
+    sets.push(format!("pi.ki={:?}", t.ki));
+    Ok((Some(t), sets))
+}
+
+/// Refuses to start a test whose procedure requires a calibration (or a
+/// class) that `calibrations`, the ones in force on `db`, do not meet.
+fn check_calibration(
+    calibrations: &[InForce],
+    proc: &procedure::Procedure,
+    proc_path: &std::path::Path,
+    db: &std::path::Path,
+) -> Result<(), SessionError> {
+    let Some(why) = crate::store::calibration_unmet(
+        calibrations,
+        proc.require_calibration,
+        proc.calibration_class,
+    ) else {
+        return Ok(());
+    };
+    let field = if proc.calibration_class.is_some() {
+        "calibration_class"
+    } else {
+        "require_calibration"
+    };
+    Err(DefinitionError::other(
+        proc_path,
+        format!(
+            "{field}: the test cannot start: {why} in {} (servotest calibration list)",
+            db.display()
+        ),
+    )
+    .into())
+}
+
+/// The specimen `req` names, with its overrides applied, and its file; the
+/// no-specimen stand-in where the rig needs none.
+fn load_specimen(req: &TestRequest) -> Result<(specimen::Specimen, PathBuf), SessionError> {
+    if req.specimen.is_empty() {
+        if matches!(req.rig, RigChoice::Esh | RigChoice::Nominal) {
+            return Err(SessionError::Other(format!(
+                "--specimen is required on rig `{}` (the actuator rig and a udp front end need none)",
+                req.rig.as_str()
+            )));
+        }
+        return Ok((
+            specimen::Specimen::no_specimen(),
+            PathBuf::from("(no specimen)"),
+        ));
+    }
+    Ok(specimen::load_with_sets(
+        &req.specimen,
+        req.definitions.dirs("specimens"),
+        &req.specimen_sets,
+    )?)
+}
+
+/// Checks the definitions of `req` as [`run_request`] would before it
+/// writes a record: the specimen and the procedure load and validate with
+/// their overrides, and the demand can be built for that specimen. Nothing
+/// is written and no rig is opened. A tuning reference is not resolved here
+/// (a campaign may make the tuning on its way; [`run_request`] resolves it).
+pub fn check_request(req: &TestRequest) -> Result<(), SessionError> {
+    let (spec, _) = load_specimen(req)?;
+    let loaded = procedure::load(
+        &req.procedure,
+        req.definitions.dirs("procedures"),
+        &req.sets,
+    )?;
+    let demand = Demand::new(&loaded.procedure, &spec)
+        .map_err(|m| DefinitionError::other(&loaded.path, m))?;
+    within_the_frame(&loaded.procedure, &spec, &demand, &req.rig)
+        .map_err(|m| DefinitionError::other(&loaded.path, m))?;
+    Ok(())
+}
+
+/// Refuses a test the frame cannot do on this bar: an `elastic_only`
+/// procedure whose demand would load it past its proportional limit, and a
+/// test to fracture whose bar needs more than the load limit to break (the
+/// maximum force Rm S0 of its definition above `limits.load_kn`: en24t-d10
+/// needs 62.7 kN of a 50 kN cell, and stalls at the 43.8 kN the simulated
+/// actuator gives). On every rig with a bar: not `nominal`.
+fn within_the_frame(
+    proc: &procedure::Procedure,
+    spec: &specimen::Specimen,
+    demand: &Demand,
+    rig: &RigChoice,
+) -> Result<(), String> {
+    if matches!(rig, RigChoice::Nominal) {
+        return Ok(());
+    }
+    let planned = crate::analysis::VerdictInput::new(proc, spec, 0.0).fracture_planned;
+    if planned
+        && matches!(
+            proc.waveform,
+            procedure::Waveform::Ramp | procedure::Waveform::Segments
+        )
+        && let (Some(rm), Some(limit)) = (spec.stated_tensile_strength_mpa(), proc.limits.load_kn)
+        && rm * spec.area_mm2() / 1e3 > limit.max
+    {
+        return Err(format!(
+            "procedure `{}` tests to fracture, but specimen `{}` needs Fm = Rm S0 = {rm} MPa x {:.1} mm^2 = {:.1} kN to break, above the load limit {} kN (limits.load_kn): this frame cannot break it; use a smaller section",
+            proc.name,
+            spec.name,
+            spec.area_mm2(),
+            rm * spec.area_mm2() / 1e3,
+            limit.max
+        ));
+    }
+    let peak_kn = demand.peak_v.abs() * crate::rig::LOAD_KN_PER_V;
+    let peak_mpa = peak_kn * 1e3 / spec.area_mm2();
+    if !proc.elastic_only || peak_mpa <= spec.proportional_limit_mpa {
+        return Ok(());
+    }
+    Err(format!(
+        "procedure `{}` is for the elastic range, but its peak demand {peak_kn:.2} kN is {peak_mpa:.0} MPa on specimen `{}`, past its proportional limit {} MPa: the bar would yield or break; lower the amplitude to at most {:.2} kN, or use `elastic-plastic`",
+        proc.name,
+        spec.name,
+        spec.proportional_limit_mpa,
+        spec.proportional_limit_mpa * spec.area_mm2() / 1e3
+    ))
+}
