@@ -13,6 +13,9 @@ use crate::record::{ResultValue, Sample, Status};
 use crate::specimen;
 use crate::store::{CycleWriter, EventWriter, Recorder, Store, StoreError};
 
+// The event queue holds every event a test records: the live writer drops none.
+const _: () = assert!(crate::store::EVENT_QUEUE >= crate::exec::MAX_EVENTS);
+
 /// Adapts the recorder to the executive's sink. The loop never waits for
 /// the writer, on any rig: when the writer falls behind the recorder
 /// decimates and the record says so (the `decimation` table, the
@@ -128,7 +131,8 @@ pub(super) fn end_aborted(
 
 /// Stores the cycles the live writer did not (`cycles_stored`: cycles
 /// 1..=n are stored already, and read back for the seal, as the recorder
-/// read back its samples into `samples_digest`) and the events, analyses the stored samples (only when
+/// read back its samples into `samples_digest`) and the events the live
+/// writer did not, analyses the stored samples (only when
 /// every tick was kept), turns a completed test whose own checks fail
 /// `suspect` (`analysis::suspect_reasons`) and finishes (and seals) the record.
 #[allow(clippy::too_many_arguments)]
@@ -152,7 +156,7 @@ pub(super) fn store_outcome(
         n => store.append_cycles(id, &report.cycles[n..])?,
     }
     store.insert_rainflow(id, &report.rainflow)?;
-    store.insert_events(id, &report.events)?;
+    store.complete_events(id, &report.events)?;
     let samples = if per_tick {
         store.samples(id)?
     } else {

@@ -18,9 +18,7 @@ use crate::error::DefinitionError;
 use crate::exec::{RunOptions, run_test};
 use crate::live::LiveConfig;
 use crate::record::ResultValue;
-use crate::store::{
-    CHUNK_ROWS, CycleWriter, EventWriter, Recorder, Store, StoreError, StoredTest, TuningRef,
-};
+use crate::store::{CHUNK_ROWS, CycleWriter, Recorder, Store, StoreError, StoredTest, TuningRef};
 use finish::{RecorderSink, end_aborted, recorder_results, store_outcome};
 use prepare::{Prepared, prepare};
 
@@ -122,16 +120,19 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
         live,
         provenance,
         mut warnings,
+        store,
     } = prepare(req)?;
     let proc = &loaded.procedure;
-    let mut store = Store::open(&req.db)?;
+    let mut store = match store {
+        Some(s) => s,
+        None => Store::open(&req.db)?,
+    };
     let interrupted_on_open = store.interrupted_on_open();
     let id = store.create_test_with(&header, &provenance)?;
-    let rec = Recorder::start(&req.db, id, CHUNK_ROWS)?;
+    let (rec, events) = Recorder::start_with_events(&req.db, id, CHUNK_ROWS)?;
     if let Some(live) = &live {
         live.begin(id, &header);
     }
-    let events = EventWriter::start(&req.db, id)?;
     let cycles = CycleWriter::start(&req.db, id)?;
     let mut sink = RecorderSink {
         rec,
@@ -162,7 +163,8 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
             .push(ResultValue::new("pi_tuning_id", t.id as f64, "1"));
     }
     let live = sink.live.take();
-    // The complete list is stored below; the live writer only has to be done first.
+    // Closed before the recorder finishes, whose writer stores what is
+    // queued; the events it did not store are stored below.
     sink.events.finish();
     let cycles_stored = sink.cycles.finish();
     let (finished, samples_digest) = match sink.rec.finish_with_digest() {

@@ -34,6 +34,9 @@ pub(super) struct Prepared {
     pub(super) live: Option<LiveSink>,
     pub(super) provenance: Provenance,
     pub(super) warnings: Vec<String>,
+    /// The session's connection, if preparing opened it (the database
+    /// exists); otherwise the record opens (and creates) it.
+    pub(super) store: Option<Store>,
 }
 
 /// Resolves the definitions of `req`, builds its rig and controller, opens
@@ -41,7 +44,11 @@ pub(super) struct Prepared {
 pub(super) fn prepare(req: &TestRequest) -> Result<Prepared, SessionError> {
     let (spec, spec_path) = load_specimen(req)?;
     let mut warnings: Vec<String> = Vec::new();
-    let (tuning, sets) = tuning_of(req, &spec, &mut warnings)?;
+    let mut db = SessionDb {
+        path: &req.db,
+        store: None,
+    };
+    let (tuning, sets) = tuning_of(req, &mut db, &spec, &mut warnings)?;
     let loaded = procedure::load(&req.procedure, req.definitions.dirs("procedures"), &sets)?;
     let proc = &loaded.procedure;
     let d = proc.interval_s;
@@ -61,7 +68,8 @@ pub(super) fn prepare(req: &TestRequest) -> Result<Prepared, SessionError> {
         .map_err(|m| DefinitionError::other(&loaded.path, m))?;
     let verdict =
         crate::analysis::VerdictInput::new(proc, &spec, demand.peak_v * crate::rig::LOAD_KN_PER_V);
-    let (controller, warm) = build_controller(req, proc, &spec, &loaded.path, &mut warnings)?;
+    let (controller, warm) =
+        build_controller(req, &mut db, proc, &spec, &loaded.path, &mut warnings)?;
     let rig = build_rig(req, proc, &spec, &spec_path, &loaded.path)?;
     warnings.extend(
         proc.warnings(&spec)
@@ -119,7 +127,7 @@ pub(super) fn prepare(req: &TestRequest) -> Result<Prepared, SessionError> {
         }
         None => None,
     };
-    let calibrations = calibrations_in_force(&req.db)?;
+    let calibrations = calibrations_in_force(&mut db)?;
     check_calibration(&calibrations, proc, &loaded.path, &req.db)?;
     let cal_warnings = crate::store::calibration_warnings(&calibrations);
     warnings.extend(cal_warnings.iter().cloned());
@@ -149,16 +157,37 @@ pub(super) fn prepare(req: &TestRequest) -> Result<Prepared, SessionError> {
         live,
         provenance,
         warnings,
+        store: db.store,
     })
 }
 
-/// The calibrations in force today on `db` (none when it does not exist).
-pub(super) fn calibrations_in_force(db: &std::path::Path) -> Result<Vec<InForce>, SessionError> {
-    let day = crate::store::today();
-    if !db.exists() {
-        return Ok(crate::store::in_force(&[], day));
+/// The session's own connection to the database, opened once, on first
+/// use: the tuning, the warm start and the calibrations are read through
+/// it, and the record is written through it. A database that does not
+/// exist yet is not created to be read (it has no tuning, earlier test or
+/// calibration); the record creates it.
+struct SessionDb<'a> {
+    path: &'a std::path::Path,
+    store: Option<Store>,
+}
+
+impl SessionDb<'_> {
+    /// The connection, opening it if the database exists; `None` if it does not.
+    fn get(&mut self) -> Result<Option<&Store>, SessionError> {
+        if self.store.is_none() && self.path.exists() {
+            self.store = Some(Store::open(self.path)?);
+        }
+        Ok(self.store.as_ref())
     }
-    Ok(Store::open_for_reading(db)?.calibrations_in_force(day)?)
+}
+
+/// The calibrations in force today on `db` (none when it does not exist).
+fn calibrations_in_force(db: &mut SessionDb) -> Result<Vec<InForce>, SessionError> {
+    let day = crate::store::today();
+    match db.get()? {
+        Some(store) => Ok(store.calibrations_in_force(day)?),
+        None => Ok(crate::store::in_force(&[], day)),
+    }
 }
 
 fn host_name() -> String {
@@ -206,15 +235,14 @@ impl WarmStart {
 /// `mcs.start = "last"`: the newest completed test's final gains, read from
 /// `db` without creating it (a missing database has no earlier test).
 fn last_gains(
-    db: &std::path::Path,
+    db: &mut SessionDb,
     procedure: &str,
     material: &str,
     order: u8,
 ) -> Result<WarmStart, SessionError> {
-    if !db.exists() {
+    let Some(store) = db.get()? else {
         return Ok(WarmStart::default());
-    }
-    let store = Store::open_readonly(db)?;
+    };
     Ok(match store.last_mcs_gains(procedure, material, order)? {
         Some(g) => WarmStart {
             from_test: Some(g.test_id),
@@ -229,6 +257,7 @@ fn last_gains(
 /// start reads the database), or P+I.
 fn build_controller(
     req: &TestRequest,
+    db: &mut SessionDb,
     proc: &procedure::Procedure,
     spec: &specimen::Specimen,
     proc_path: &std::path::Path,
@@ -240,7 +269,7 @@ fn build_controller(
         ControllerKind::Mcs => {
             let mut settings = proc.mcs.clone();
             if settings.start == GainStart::Last {
-                warm = last_gains(&req.db, &proc.name, &spec.material, settings.order)?;
+                warm = last_gains(db, &proc.name, &spec.material, settings.order)?;
                 match warm.from_test {
                     // The record names the test (`initial_gains_from_test`).
                     Some(_) => {
@@ -318,6 +347,7 @@ fn build_rig(
 /// become `pi.kp` and `pi.ki` overrides after the request's own.
 fn tuning_of(
     req: &TestRequest,
+    db: &mut SessionDb,
     spec: &specimen::Specimen,
     warnings: &mut Vec<String>,
 ) -> Result<(Option<TuningRow>, Vec<String>), SessionError> {
@@ -342,12 +372,10 @@ fn tuning_of(
             ),
         )
     };
-    if !req.db.exists() {
+    let Some(store) = db.get()? else {
         return Err(missing().into());
-    }
-    let t = Store::open_readonly(&req.db)?
-        .resolve_tuning(r, &spec.name)?
-        .ok_or_else(missing)?;
+    };
+    let t = store.resolve_tuning(r, &spec.name)?.ok_or_else(missing)?;
     if t.specimen != spec.name {
         warnings.push(format!(
             "tuning {} was designed for specimen `{}`, not `{}`",

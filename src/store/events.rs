@@ -1,54 +1,45 @@
-//! Live event writing for one test: [`EventWriter`].
+//! Live event writing for one test: [`EventWriter`], the loop's side, and
+//! the queue the recorder's writer thread drains.
 
-use std::path::Path;
-use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
-use std::thread::JoinHandle;
+use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, TrySendError, sync_channel};
 
-use super::{Result, Store};
+use super::Store;
 use crate::record::Event;
 
-/// Events queued to the writer before [`EventWriter::send`] drops (the
-/// executive records at most `exec::MAX_EVENTS` per test).
-pub const EVENT_QUEUE: usize = 64;
+/// Events queued to the writer before [`EventWriter::send`] drops one: as
+/// many as the executive records in a test (`exec::MAX_EVENTS`), so the
+/// queue never drops one while the writer lives.
+pub const EVENT_QUEUE: usize = 256;
 
 /// An event with its position in the test.
 type Queued = (u64, Event);
 
-/// Writes the events of one running test as they happen, on its own thread
-/// and connection, so that a killed process keeps them (the samples go
-/// through the [`super::Recorder`]). The loop never waits: a full queue
-/// drops the event here, and the session stores the complete list when the
-/// test ends ([`Store::insert_events`]), so only a kill can lose one, and
-/// then only one that was dropped. Events are rare (limit trips, mode
-/// switches): one transaction each.
+/// Sends the events of one running test, as they happen, to the
+/// recorder's writer thread (its connection; [`super::Recorder::start_with_events`]),
+/// which stores each in its own transaction between sample chunks, so that
+/// a killed process keeps them. The loop never waits: a full queue or a
+/// writer that stopped drops the event here, and the session stores the
+/// events the writer did not when the test ends
+/// ([`Store::complete_events`]): every event is written once.
 pub struct EventWriter {
     tx: Option<SyncSender<Queued>>,
-    handle: Option<JoinHandle<()>>,
     next_seq: u64,
     dropped: u64,
 }
 
+/// The writer thread's side of an [`EventWriter`].
+pub(super) struct EventQueue(Receiver<Queued>);
+
 impl EventWriter {
-    /// Starts the writer for test `id` on the database at `path`.
-    pub fn start(path: &Path, id: i64) -> Result<EventWriter> {
-        let mut store = Store::open_rw(path, false)?;
-        let (tx, rx): (SyncSender<Queued>, Receiver<Queued>) = sync_channel(EVENT_QUEUE);
-        let handle = std::thread::Builder::new()
-            .name("servotest-events".into())
-            .spawn(move || {
-                for (seq, e) in rx {
-                    // A failed write is not fatal: the end of the test
-                    // stores every event again.
-                    let _ = store.append_event(id, seq, &e);
-                }
-            })
-            .map_err(super::StoreError::Spawn)?;
-        Ok(EventWriter {
+    /// A writer and the queue it fills.
+    pub(super) fn channel() -> (EventWriter, EventQueue) {
+        let (tx, rx) = sync_channel(EVENT_QUEUE);
+        let w = EventWriter {
             tx: Some(tx),
-            handle: Some(handle),
             next_seq: 0,
             dropped: 0,
-        })
+        };
+        (w, EventQueue(rx))
     }
 
     /// Queues `e` (the next in order) without waiting.
@@ -65,21 +56,26 @@ impl EventWriter {
         }
     }
 
-    /// Waits for the queued events to be written; returns how many were dropped.
+    /// Closes the queue (the writer stores what is in it before the
+    /// recorder finishes); returns how many events were dropped.
     pub fn finish(mut self) -> u64 {
         self.tx.take();
-        if let Some(h) = self.handle.take() {
-            let _ = h.join();
-        }
         self.dropped
     }
 }
 
-impl Drop for EventWriter {
-    fn drop(&mut self) {
-        self.tx.take();
-        if let Some(h) = self.handle.take() {
-            let _ = h.join();
+impl EventQueue {
+    /// Stores the events queued so far for test `id`, each in its own
+    /// transaction (events are rare: limit trips, mode switches). A failed
+    /// write is not fatal: the end of the test stores the events missing.
+    pub(super) fn drain(&self, store: &mut Store, id: i64) {
+        loop {
+            match self.0.try_recv() {
+                Ok((seq, e)) => {
+                    let _ = store.append_event(id, seq, &e);
+                }
+                Err(TryRecvError::Empty | TryRecvError::Disconnected) => return,
+            }
         }
     }
 }

@@ -7,7 +7,8 @@ use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use super::{DecimationRange, DigestedPart, PartDigest, Result, Store, StoreError};
+use super::events::EventQueue;
+use super::{DecimationRange, DigestedPart, EventWriter, PartDigest, Result, Store, StoreError};
 use crate::record::Sample;
 
 /// Rows per chunk (one chunk = one transaction) that the session uses.
@@ -208,6 +209,29 @@ impl Recorder {
         chunk_rows: usize,
         queue_chunks: usize,
     ) -> Result<Recorder> {
+        Recorder::spawn(path, test_id, chunk_rows, queue_chunks, None)
+    }
+
+    /// [`Recorder::start`], and the [`EventWriter`] whose events the same
+    /// writer thread and connection store while the test runs (between
+    /// chunks, and at least every [`FLUSH_INTERVAL`]).
+    pub fn start_with_events(
+        path: &Path,
+        test_id: i64,
+        chunk_rows: usize,
+    ) -> Result<(Recorder, EventWriter)> {
+        let (events, queue) = EventWriter::channel();
+        let rec = Recorder::spawn(path, test_id, chunk_rows, QUEUE_CHUNKS, Some(queue))?;
+        Ok((rec, events))
+    }
+
+    fn spawn(
+        path: &Path,
+        test_id: i64,
+        chunk_rows: usize,
+        queue_chunks: usize,
+        events: Option<EventQueue>,
+    ) -> Result<Recorder> {
         let store = Store::open_rw(path, false)?;
         store.require_test(test_id)?;
         store.tune_for_bulk_insert()?;
@@ -230,7 +254,12 @@ impl Recorder {
             std::thread::Builder::new()
                 .name(format!("recorder-{test_id}"))
                 .spawn(move || {
-                    let r = write_chunks(store, test_id, full_rx, empty_tx, &done, &file, &path);
+                    let queues = Queues {
+                        full_rx,
+                        empty_tx,
+                        events,
+                    };
+                    let r = write_chunks(store, test_id, queues, &done, &file, &path);
                     if r.is_err() {
                         // Seen by the control loop at its next tick.
                         failed.store(true, Ordering::Release);
@@ -450,15 +479,22 @@ impl FileIdentity {
     }
 }
 
+/// What the writer thread receives from the loop: full chunks (and sends
+/// back emptied ones), and the test's events if it stores them.
+struct Queues {
+    full_rx: Receiver<Chunk>,
+    empty_tx: SyncSender<Vec<Sample>>,
+    events: Option<EventQueue>,
+}
+
 /// The writer thread: commits each chunk it receives (one transaction per
 /// chunk, retrying a lock [`LOCKED_RETRIES`] times) and, after each commit
-/// and at least every [`FLUSH_INTERVAL`], checks that the database file is
-/// still the one it opened.
+/// and at least every [`FLUSH_INTERVAL`], stores the events queued and
+/// checks that the database file is still the one it opened.
 fn write_chunks(
     mut store: Store,
     test_id: i64,
-    full_rx: Receiver<Chunk>,
-    empty_tx: SyncSender<Vec<Sample>>,
+    queues: Queues,
     done: &AtomicU64,
     file: &FileIdentity,
     path: &Path,
@@ -473,12 +509,20 @@ fn write_chunks(
     // The decimation range the previous chunk wrote, if any (its first
     // tick is the key to merge into).
     let mut open: Option<DecimationRange> = None;
+    let Queues {
+        full_rx,
+        empty_tx,
+        events,
+    } = queues;
     loop {
         let chunk = match full_rx.recv_timeout(FLUSH_INTERVAL) {
             Ok(c) => Some(c),
             Err(std::sync::mpsc::RecvTimeoutError::Timeout) => None,
             Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
         };
+        if let Some(q) = &events {
+            q.drain(&mut store, test_id);
+        }
         if FileIdentity::of(path) != *file {
             return Err(StoreError::Deleted {
                 path: path.to_path_buf(),
@@ -537,6 +581,11 @@ fn write_chunks(
         // Full only if the loop had to allocate extra chunks.
         let _ = empty_tx.try_send(rows);
         done.fetch_add(1, Ordering::Release);
+    }
+    // The session closes the event queue before the recorder: what is
+    // left in it is all that will come.
+    if let Some(q) = &events {
+        q.drain(&mut store, test_id);
     }
     Ok(stats)
 }

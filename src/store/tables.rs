@@ -3,12 +3,17 @@
 
 use super::*;
 
-/// One event row; `OR REPLACE` lets the end-of-test write overwrite the
-/// rows the live [`EventWriter`] wrote.
-pub(super) const EVENT_INSERT: &str = "INSERT OR REPLACE INTO events (test_id, seq, tick, t_s, kind, detail) \
+/// One event row, written while the test runs ([`EventWriter`]): an event
+/// stored already is an error (the primary key), never a second write.
+const EVENT_INSERT: &str = "INSERT INTO events (test_id, seq, tick, t_s, kind, detail) \
      VALUES (?1, ?2, ?3, ?4, ?5, ?6)";
 
-pub(super) fn insert_event(
+/// One event row at the end of the test, if the live writer did not store
+/// it: a row stored already is kept as it is (the same event).
+const EVENT_COMPLETE: &str = "INSERT OR IGNORE INTO events (test_id, seq, tick, t_s, kind, detail) \
+     VALUES (?1, ?2, ?3, ?4, ?5, ?6)";
+
+fn insert_event(
     insert: &mut rusqlite::CachedStatement<'_>,
     id: i64,
     seq: u64,
@@ -156,13 +161,14 @@ impl Store {
         })
     }
 
-    /// Stores the events of test `id` (replacing any), in one transaction.
-    pub fn insert_events(&mut self, id: i64, events: &[Event]) -> Result<()> {
+    /// Stores the events of test `id` that are not stored yet (`events[k]`
+    /// is the one at position `k`), in one transaction: the end of a test
+    /// adds what its live writer did not store (an event dropped from a
+    /// full queue, a failed write), and leaves the rows it did store alone.
+    pub fn complete_events(&mut self, id: i64, events: &[Event]) -> Result<()> {
         self.require_test(id)?;
-        self.write("insert events", |tx, sql_err| {
-            tx.execute("DELETE FROM events WHERE test_id = ?1", [id])
-                .map_err(sql_err)?;
-            let mut insert = tx.prepare_cached(EVENT_INSERT).map_err(sql_err)?;
+        self.write("complete events", |tx, sql_err| {
+            let mut insert = tx.prepare_cached(EVENT_COMPLETE).map_err(sql_err)?;
             for (seq, e) in events.iter().enumerate() {
                 insert_event(&mut insert, id, seq as u64, e, sql_err)?;
             }
@@ -170,9 +176,9 @@ impl Store {
         })
     }
 
-    /// Appends one event of test `id` at position `seq` (replacing one
-    /// already there), in its own transaction: the executive's events reach
-    /// the database while the test runs, so a killed process keeps them.
+    /// Appends one event of test `id` at position `seq`, in its own
+    /// transaction: the executive's events reach the database while the
+    /// test runs, so a killed process keeps them.
     pub fn append_event(&mut self, id: i64, seq: u64, e: &Event) -> Result<()> {
         self.write("append event", |tx, sql_err| {
             let mut insert = tx.prepare_cached(EVENT_INSERT).map_err(sql_err)?;
