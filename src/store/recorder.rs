@@ -1,4 +1,5 @@
-//! Background sample recording for one test: [`Recorder`].
+//! Background sample recording for one test: [`Recorder`]. Its writer
+//! thread also stores the test's events ([`Recorder::start_with_events`]).
 
 use std::path::Path;
 use std::sync::Arc;

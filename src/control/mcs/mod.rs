@@ -59,7 +59,7 @@ pub enum GainStart {
     Given,
     /// From the final gains of the newest completed MCS test of the same
     /// procedure, material and order in the database; from `k0`, `kr0` when
-    /// there is none. The executive resolves it (`exec::session`).
+    /// there is none. The session resolves it (`session`).
     Last,
 }
 
