@@ -15,6 +15,7 @@
 //! * [`tune`]: P+I gains designed from an identified model (thesis 6.11.1).
 //! * [`reduce`]: model reduction of transfer functions by the methods of thesis ch. 3 (tables 3.3-3.6).
 //! * [`record`]: the test-record types every output shares, and the sink they go to.
+//! * [`results`]: the declared results: name, unit, group, source, flags, rounding, checks.
 //! * [`linalg`]: the Lyapunov equation and the ZOH, shared by controllers and rig models.
 //! * [`store`]: the SQLite test record and the background recorder.
 //! * [`plot`]: PNG and SVG figures (plotters).
@@ -43,6 +44,7 @@ pub mod output;
 pub mod plot;
 pub mod procedure;
 pub mod record;
+pub mod results;
 pub mod reduce;
 pub mod rig;
 pub mod specimen;

@@ -1,0 +1,349 @@
+//! The declared results: every result servotest stores or reads, declared
+//! once with its stored name, unit, group, source (the ISO clause or
+//! thesis equation it comes from), the flags that qualify it, its rounding
+//! rule for a report and its validity checks (OpenHTF's measurements
+//! declared up front with validators).
+//!
+//! Analysis produces results through these declarations
+//! ([`ResultValue::of`], [`Family::of`]); everything else finds a stored
+//! result through them ([`Declared::in_results`], [`lookup`]). A name in an
+//! old record that no declaration knows still loads: [`lookup`] gives
+//! `None` and the result is shown as stored. Stored values stay unrounded.
+
+mod all;
+mod names;
+mod run;
+
+pub use all::{ALL, FAMILIES};
+pub use names::*;
+pub use run::*;
+
+use std::fmt::Display;
+
+use crate::record::ResultValue;
+
+/// Where a result is shown (`analysis::present`), in the order shown.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Group {
+    /// Tensile properties (ISO 6892-1), in the order a report lists them.
+    Tensile,
+    /// Fatigue life.
+    Life,
+    /// Stiffness and modulus from the load-stroke loops.
+    Stiffness,
+    /// How well the load followed its demand.
+    Tracking,
+    /// The amplitude control's results (`exec::amplitude`).
+    AmplitudeControl,
+    /// The controller's final gains.
+    Controller,
+    /// A hardware link's counts and latency.
+    Link,
+    /// The analysis's flags (value 1 = raised).
+    Checks,
+    /// Everything else the record keeps.
+    Other,
+    /// Settings the record keeps as results: what the test was asked to do
+    /// or started from, not what it measured.
+    Inputs,
+}
+
+impl Group {
+    /// The group's title as shown.
+    pub fn title(self) -> &'static str {
+        match self {
+            Group::Tensile => "tensile properties",
+            Group::Life => "life",
+            Group::Stiffness => "stiffness",
+            Group::Tracking => "tracking",
+            Group::AmplitudeControl => "amplitude control",
+            Group::Controller => "controller",
+            Group::Link => "link",
+            Group::Checks => "checks (1 = raised)",
+            Group::Other => "other",
+            Group::Inputs => "inputs (settings, not results)",
+        }
+    }
+
+    /// Whether the group's rows are shown in declaration order (else in
+    /// the record's order).
+    pub fn ranked(self) -> bool {
+        matches!(
+            self,
+            Group::Tensile | Group::Life | Group::Stiffness | Group::Tracking
+        )
+    }
+}
+
+/// How a report rounds a result (ISO 6892-1:2019 clause 22); stored values
+/// are never rounded.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Rounding {
+    /// Shown as the analysis gives it (five significant digits).
+    None,
+    /// Rounded to the nearest multiple of the step, in the result's unit.
+    ToMultiple(f64),
+}
+
+/// A validity check of one result (the verdict's, `analysis::verdict`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Check {
+    /// The value is finite (every result).
+    Finite,
+    /// The value is at least this.
+    AtLeast(f64),
+    /// The value is at most this.
+    AtMost(f64),
+    /// The result is absent: a flag whose presence voids the test.
+    Absent,
+}
+
+impl Check {
+    /// Whether a stored `value` passes the check.
+    pub fn passes(self, value: f64) -> bool {
+        match self {
+            Check::Finite => value.is_finite(),
+            Check::AtLeast(x) => value >= x,
+            Check::AtMost(x) => value <= x,
+            Check::Absent => false,
+        }
+    }
+}
+
+/// One declared result.
+#[derive(Debug, PartialEq)]
+pub struct Declared {
+    /// The stored name (a family's pattern holds `{}` for its parameter).
+    pub name: &'static str,
+    /// The stored unit (`MPa`, `V^2 s`, `1`, `flag`).
+    pub unit: &'static str,
+    /// The symbol a report shows (`Rp0.2`); the name when it has none.
+    pub label: &'static str,
+    /// Where it is shown.
+    pub group: Group,
+    /// The ISO clause, thesis equation or servotest's own definition.
+    pub source: &'static str,
+    /// The flags that qualify it: a flagged result is shown with them.
+    pub flags: &'static [&'static Declared],
+    /// How a report rounds it.
+    pub rounding: Rounding,
+    /// Its validity checks.
+    pub checks: &'static [Check],
+}
+
+/// The checks every result has.
+const FINITE: &[Check] = &[Check::Finite];
+
+impl Declared {
+    /// A result `name` in `unit`, shown in `group`, from `source`; no
+    /// flags, no rounding, finite.
+    pub const fn new(
+        name: &'static str,
+        unit: &'static str,
+        group: Group,
+        source: &'static str,
+    ) -> Declared {
+        Declared {
+            name,
+            unit,
+            label: name,
+            group,
+            source,
+            flags: &[],
+            rounding: Rounding::None,
+            checks: FINITE,
+        }
+    }
+
+    /// A flag (value 1, unit `flag`) raised by `source`.
+    pub const fn flag(name: &'static str, source: &'static str) -> Declared {
+        Declared::new(name, "flag", Group::Checks, source)
+    }
+
+    /// With the report symbol `label`.
+    pub const fn label(mut self, label: &'static str) -> Declared {
+        self.label = label;
+        self
+    }
+
+    /// With the flags that qualify it.
+    pub const fn flags(mut self, flags: &'static [&'static Declared]) -> Declared {
+        self.flags = flags;
+        self
+    }
+
+    /// With a report's rounding rule.
+    pub const fn rounding(mut self, r: Rounding) -> Declared {
+        self.rounding = r;
+        self
+    }
+
+    /// With its validity checks (include [`Check::Finite`] where it applies).
+    pub const fn checks(mut self, c: &'static [Check]) -> Declared {
+        self.checks = c;
+        self
+    }
+
+    /// The first of its checks that a stored `value` fails.
+    pub fn failed_check(&self, value: f64) -> Option<Check> {
+        self.checks.iter().copied().find(|c| !c.passes(value))
+    }
+
+    /// Its value among `results` (the first of that name), if stored.
+    pub fn in_results(&self, results: &[ResultValue]) -> Option<f64> {
+        results.iter().find(|r| r.name == self.name).map(|r| r.value)
+    }
+
+    /// Whether `name` is this declaration's stored name.
+    pub fn is(&self, name: &str) -> bool {
+        self.name == name
+    }
+}
+
+/// What a family's parameter may be.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Param {
+    /// A count from 1 (`block_{n}_cycles`).
+    Index,
+    /// A decimal number (`rp{pct}_mpa`).
+    Number,
+    /// A lowercase word with underscores (`limit_{name}_trips`).
+    Word,
+}
+
+impl Param {
+    fn accepts(self, s: &str) -> bool {
+        !s.is_empty()
+            && s.chars().all(|c| match self {
+                Param::Index => c.is_ascii_digit(),
+                Param::Number => c.is_ascii_digit() || c == '.',
+                Param::Word => c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_',
+            })
+    }
+}
+
+/// A family of results whose name holds a parameter (a block number, a
+/// limit name, an offset): one declaration, its members built by
+/// [`Family::name`].
+#[derive(Debug, PartialEq)]
+pub struct Family {
+    /// The declaration; its name holds `{}` where the parameter goes.
+    pub declared: Declared,
+    /// What the parameter may be.
+    pub param: Param,
+}
+
+impl Family {
+    /// The family `declared` (name with `{}`) of parameter kind `param`.
+    pub const fn new(param: Param, declared: Declared) -> Family {
+        Family { declared, param }
+    }
+
+    fn split(&self) -> (&'static str, &'static str) {
+        self.declared
+            .name
+            .split_once("{}")
+            .expect("a family's name holds {}")
+    }
+
+    /// The stored name of the member for `param`.
+    pub fn name(&self, param: impl Display) -> String {
+        let (head, tail) = self.split();
+        format!("{head}{param}{tail}")
+    }
+
+    /// The member for `param` of `value`, in the declared unit.
+    pub fn of(&self, param: impl Display, value: f64) -> ResultValue {
+        self.of_unit(param, value, self.declared.unit)
+    }
+
+    /// The member for `param` of `value` in `unit`, for a family whose unit
+    /// is its member's own (the gains: `GainSlot::unit`).
+    pub fn of_unit(&self, param: impl Display, value: f64, unit: &str) -> ResultValue {
+        ResultValue {
+            name: self.name(param),
+            value,
+            unit: unit.into(),
+        }
+    }
+
+    /// Whether `name` is a member of the family.
+    pub fn matches(&self, name: &str) -> bool {
+        let (head, tail) = self.split();
+        name.len() > head.len() + tail.len()
+            && name.starts_with(head)
+            && name.ends_with(tail)
+            && self.param.accepts(&name[head.len()..name.len() - tail.len()])
+    }
+}
+
+impl ResultValue {
+    /// The result `d` = `value`, in `d`'s unit.
+    pub fn of(d: &Declared, value: f64) -> ResultValue {
+        debug_assert!(!d.name.contains("{}"), "{} is a family", d.name);
+        ResultValue {
+            name: d.name.into(),
+            value,
+            unit: d.unit.into(),
+        }
+    }
+
+    /// The declaration of this result, if any ([`lookup`]).
+    pub fn declared(&self) -> Option<&'static Declared> {
+        lookup(&self.name)
+    }
+}
+
+/// The declaration of the stored `name`: a single result, else the family
+/// it belongs to; `None` for a name no declaration knows (an old record's).
+pub fn lookup(name: &str) -> Option<&'static Declared> {
+    ALL.iter()
+        .copied()
+        .find(|d| d.name == name)
+        .or_else(|| {
+            FAMILIES
+                .iter()
+                .copied()
+                .find(|f| f.matches(name))
+                .map(|f| &f.declared)
+        })
+}
+
+/// The position of a declaration in [`ALL`] (families after every single
+/// result, in [`FAMILIES`] order): the order results are shown in.
+pub fn rank(d: &Declared) -> usize {
+    ALL.iter()
+        .position(|x| std::ptr::eq(*x, d))
+        .or_else(|| {
+            FAMILIES
+                .iter()
+                .position(|f| std::ptr::eq(&f.declared, d))
+                .map(|i| ALL.len() + i)
+        })
+        .unwrap_or(usize::MAX)
+}
+
+/// The groups of names no declaration knows (an old record's), by prefix.
+const UNKNOWN_PREFIXES: [(&str, Group); 4] = [
+    ("amplitude_control_", Group::AmplitudeControl),
+    ("final_gain_", Group::Controller),
+    ("link_", Group::Link),
+    ("flag_", Group::Checks),
+];
+
+/// The group a stored `name` is shown in: its declaration's; for an
+/// unknown name, the group of its prefix, else [`Group::Other`].
+pub fn group_of(name: &str) -> Group {
+    lookup(name).map_or_else(
+        || {
+            UNKNOWN_PREFIXES
+                .iter()
+                .find(|(p, _)| name.starts_with(p))
+                .map_or(Group::Other, |(_, g)| *g)
+        },
+        |d| d.group,
+    )
+}
+
+#[cfg(test)]
+mod tests;
