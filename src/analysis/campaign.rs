@@ -21,6 +21,8 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use crate::control::ControllerKind;
+use crate::results::{self as res, Declared};
+use crate::specimen::Section;
 use crate::store::StoredTest;
 
 /// One finished campaign test, as the comparison sees it.
@@ -92,11 +94,8 @@ pub struct CampaignSummary {
     pub mcs_lower_ise: usize,
 }
 
-fn result(t: &StoredTest, name: &str) -> f64 {
-    t.results
-        .iter()
-        .find(|r| r.name == name)
-        .map_or(f64::NAN, |r| r.value)
+fn result(t: &StoredTest, d: &Declared) -> f64 {
+    d.in_results(&t.results).unwrap_or(f64::NAN)
 }
 
 fn spec_value(t: &StoredTest, key: &str) -> f64 {
@@ -118,10 +117,15 @@ pub fn stayed_elastic(t: &StoredTest) -> bool {
         t.procedure_json.get("waveform").and_then(|w| w.as_str()),
         Some("ramp" | "segments")
     );
-    let d = spec_value(t, "diameter_mm");
-    let area_mm2 = std::f64::consts::PI * d * d / 4.0;
-    let limit_kn = spec_value(t, "proportional_limit_mpa") * area_mm2 / 1e3;
-    tensile || result(t, "peak_load_kn").abs() <= limit_kn
+    let limit_kn = spec_value(t, "proportional_limit_mpa") * area_mm2(t) / 1e3;
+    tensile || result(t, &res::PEAK_LOAD).abs() <= limit_kn
+}
+
+/// The original cross-section S0 of the specimen `t` ran on, from its
+/// definition's geometry (round, rectangular or tube); NaN when the
+/// snapshot lacks a dimension.
+fn area_mm2(t: &StoredTest) -> f64 {
+    Section::of_definition_json(&t.specimen_json).map_or(f64::NAN, |s| s.area_mm2())
 }
 
 /// Whether `t` ran with the no-specimen stand-in (the actuator rig): its
@@ -131,9 +135,9 @@ pub fn stand_in(t: &StoredTest) -> bool {
 }
 
 /// `result(t, name)` where the stiffness measures the bar, else NaN.
-fn elastic_result(t: &StoredTest, name: &str) -> f64 {
+fn elastic_result(t: &StoredTest, d: &Declared) -> f64 {
     if stayed_elastic(t) {
-        result(t, name)
+        result(t, d)
     } else {
         f64::NAN
     }
@@ -169,10 +173,9 @@ pub fn compare_campaign(entries: &[CampaignEntry<'_>]) -> (Vec<PairRow>, Campaig
                 spec_value(m, key)
             }
         };
-        let d = spec("diameter_mm");
-        let area = std::f64::consts::PI * d * d / 4.0;
+        let area = if stand_in(m) { f64::NAN } else { area_mm2(m) };
         let e_gpa = spec("modulus_gpa");
-        let (im, ip) = (result(m, "ise_v2s"), result(p, "ise_v2s"));
+        let (im, ip) = (result(m, &res::ISE), result(p, &res::ISE));
         rows.push(PairRow {
             label,
             specimen,
@@ -180,20 +183,20 @@ pub fn compare_campaign(entries: &[CampaignEntry<'_>]) -> (Vec<PairRow>, Campaig
             ise_mcs_v2s: im,
             ise_pi_v2s: ip,
             ratio_mcs_over_pi: im / ip,
-            rms_error_mcs_kn: result(m, "rms_error_kn"),
-            rms_error_pi_kn: result(p, "rms_error_kn"),
-            max_abs_error_mcs_kn: result(m, "max_abs_error_kn"),
-            max_abs_error_pi_kn: result(p, "max_abs_error_kn"),
+            rms_error_mcs_kn: result(m, &res::RMS_ERROR),
+            rms_error_pi_kn: result(p, &res::RMS_ERROR),
+            max_abs_error_mcs_kn: result(m, &res::MAX_ABS_ERROR),
+            max_abs_error_pi_kn: result(p, &res::MAX_ABS_ERROR),
             status_mcs: m.status.as_str().into(),
             status_pi: p.status.as_str().into(),
-            stiffness_mcs_n_per_mm: elastic_result(m, "stiffness_n_per_mm"),
-            stiffness_pi_n_per_mm: elastic_result(p, "stiffness_n_per_mm"),
+            stiffness_mcs_n_per_mm: elastic_result(m, &res::STIFFNESS),
+            stiffness_pi_n_per_mm: elastic_result(p, &res::STIFFNESS),
             stiffness_reference_n_per_mm: e_gpa * 1e3 * area / spec("length_mm"),
-            modulus_mcs_gpa: elastic_result(m, "modulus_gpa"),
-            modulus_pi_gpa: elastic_result(p, "modulus_gpa"),
+            modulus_mcs_gpa: elastic_result(m, &res::MODULUS),
+            modulus_pi_gpa: elastic_result(p, &res::MODULUS),
             modulus_reference_gpa: e_gpa,
-            rp02_mcs_mpa: result(m, "rp02_mpa"),
-            rp02_pi_mpa: result(p, "rp02_mpa"),
+            rp02_mcs_mpa: result(m, &res::RP02),
+            rp02_pi_mpa: result(p, &res::RP02),
             proof_stress_reference_mpa: spec("proof_stress_mpa"),
         });
     }
@@ -214,4 +217,106 @@ pub fn compare_campaign(entries: &[CampaignEntry<'_>]) -> (Vec<PairRow>, Campaig
         mcs_lower_ise: rows.iter().filter(|r| r.ise_mcs_v2s < r.ise_pi_v2s).count(),
     };
     (rows, summary)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::record::{ResultValue, Status};
+    use crate::specimen::{GeometryKind, Specimen};
+
+    /// A finished test of `controller` on `spec` with `results`.
+    fn stored(spec: &Specimen, controller: &str, results: Vec<ResultValue>) -> StoredTest {
+        let text = String::new;
+        StoredTest {
+            id: 1,
+            created: text(),
+            host: text(),
+            software_version: text(),
+            git_revision: text(),
+            specimen: spec.name.clone(),
+            procedure: "elastic".into(),
+            controller: controller.into(),
+            rig: "esh".into(),
+            seed: 1,
+            procedure_json: serde_json::json!({ "waveform": "sine" }),
+            specimen_json: serde_json::to_value(spec).unwrap(),
+            controller_json: serde_json::Value::Null,
+            rig_json: serde_json::Value::Null,
+            status: Status::Completed,
+            reason: text(),
+            ticks: 1,
+            duration_s: 1.0,
+            finished: None,
+            results,
+            decimation: Vec::new(),
+            operator: text(),
+            procedure_text: text(),
+            procedure_sha256: text(),
+            specimen_text: text(),
+            specimen_sha256: text(),
+            overrides: Vec::new(),
+            warnings: Vec::new(),
+            samples: Default::default(),
+            calibrations: Vec::new(),
+            seal: None,
+            corrections: Vec::new(),
+            frame: text(),
+            uuid: text(),
+        }
+    }
+
+    /// A flat (40 x 5 mm) and a tube (20 x 2 mm) specimen: the cross-section
+    /// comes from the geometry. Read as `pi d^2 / 4` of a `diameter_mm` that
+    /// such a definition does not have, it was 0 (no stiffness reference,
+    /// and a peak of 10 kN "not elastic": the measured stiffness NaN).
+    #[test]
+    fn flat_and_tube_specimens_compare_on_their_own_cross_section() {
+        let mut flat = Specimen::no_specimen();
+        flat.name = "s355-flat".into();
+        flat.geometry = GeometryKind::Rectangular;
+        flat.diameter_mm = 0.0;
+        flat.width_mm = Some(40.0);
+        flat.thickness_mm = Some(5.0);
+        let mut tube = flat.clone();
+        tube.name = "tube".into();
+        tube.geometry = GeometryKind::Tube;
+        tube.outer_diameter_mm = Some(20.0);
+        tube.wall_thickness_mm = Some(2.0);
+        for (spec, area_mm2) in [(flat, 200.0), (tube, std::f64::consts::PI * 36.0)] {
+            assert_eq!(spec.diameter_mm, 0.0);
+            let results = |k: f64| {
+                vec![
+                    ResultValue::of(&res::ISE, 1.0),
+                    ResultValue::of(&res::PEAK_LOAD, 10.0),
+                    ResultValue::of(&res::STIFFNESS, k),
+                ]
+            };
+            let m = stored(&spec, "mcs", results(1.0e5));
+            let p = stored(&spec, "pi", results(1.1e5));
+            let entries = [
+                CampaignEntry {
+                    label: "set",
+                    test: &m,
+                },
+                CampaignEntry {
+                    label: "set",
+                    test: &p,
+                },
+            ];
+            let (rows, _) = compare_campaign(&entries);
+            let r = &rows[0];
+            let want = spec.modulus_gpa * 1e3 * area_mm2 / spec.length_mm;
+            assert!(
+                (r.stiffness_reference_n_per_mm / want - 1.0).abs() < 1e-12,
+                "{}",
+                spec.name
+            );
+            assert!((spec.stiffness_n_per_mm() / want - 1.0).abs() < 1e-12);
+            // 10 kN over the section is within the 130 MPa limit.
+            assert!(stayed_elastic(&m));
+            assert_eq!(r.stiffness_mcs_n_per_mm, 1.0e5);
+            assert_eq!(r.stiffness_pi_n_per_mm, 1.1e5);
+        }
+    }
 }

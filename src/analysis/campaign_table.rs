@@ -18,6 +18,7 @@ use std::fmt::Write;
 
 use super::campaign::{CampaignEntry, CampaignSummary, PairRow};
 use crate::control::ControllerKind;
+use crate::results::{self as res, Declared};
 
 /// `v` to `digits` significant digits, `–` when not finite.
 pub fn significant(v: f64, digits: i32) -> String {
@@ -190,12 +191,8 @@ fn pair_table(out: &mut String, pairs: &[PairRow], f: &str) {
 }
 
 fn unpaired_table(out: &mut String, alone: &[&CampaignEntry<'_>]) {
-    fn get(e: &CampaignEntry<'_>, name: &str) -> f64 {
-        e.test
-            .results
-            .iter()
-            .find(|r| r.name == name)
-            .map_or(f64::NAN, |r| r.value)
+    fn get(e: &CampaignEntry<'_>, d: &Declared) -> f64 {
+        d.in_results(&e.test.results).unwrap_or(f64::NAN)
     }
     let headers = [
         "set",
@@ -216,9 +213,9 @@ fn unpaired_table(out: &mut String, alone: &[&CampaignEntry<'_>]) {
                 e.test.specimen.clone(),
                 label(&e.test.controller).to_string(),
                 e.test.status.as_str().to_string(),
-                significant(get(e, "ise_v2s"), 4),
-                fixed(get(e, "rms_error_kn"), 3),
-                fixed(get(e, "max_abs_error_kn"), 3),
+                significant(get(e, &res::ISE), 4),
+                fixed(get(e, &res::RMS_ERROR), 3),
+                fixed(get(e, &res::MAX_ABS_ERROR), 3),
             ],
         );
     }

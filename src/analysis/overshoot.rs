@@ -11,6 +11,7 @@
 //! peaks load the bar past what the procedure names.
 
 use crate::record::{Event, ResultValue, Sample};
+use crate::results as res;
 use crate::rig::LOAD_KN_PER_V;
 
 /// The largest overshoot a valid test may show, % of the demand's range.
@@ -38,9 +39,9 @@ pub fn overshoot_results(samples: &[Sample], events: &[Event]) -> Vec<ResultValu
     let Some(pct) = overshoot_pct(samples, events) else {
         return Vec::new();
     };
-    let mut v = vec![ResultValue::new("overshoot_pct", pct, "%")];
+    let mut v = vec![ResultValue::of(&res::OVERSHOOT, pct)];
     if pct > MAX_OVERSHOOT_PCT {
-        v.push(ResultValue::new("flag_overshoot", 1.0, "flag"));
+        v.push(ResultValue::of(&res::FLAG_OVERSHOOT, 1.0));
     }
     v
 }

@@ -6,6 +6,7 @@
 //! The stored names, values and units (and `--json`) are unchanged.
 
 use crate::record::ResultValue;
+use crate::results::{self as res, Declared, Group};
 
 /// One group of results, in the order shown.
 #[derive(Debug, Clone, PartialEq)]
@@ -27,158 +28,59 @@ pub struct ShownResult {
     pub unit: String,
 }
 
-/// Tensile properties (ISO 6892-1), in the order a test report lists them.
-const TENSILE: &[&str] = &[
-    "modulus_gpa",
-    "rp02_mpa",
-    "rm_mpa",
-    "max_stress_mpa",
-    "rt05_mpa",
-    "proportional_limit_mpa",
-    "agt_pct",
-    "ag_pct",
-    "at_pct",
-    "a_pct",
-    "n_value",
-    "strain_at_rm",
-    "strain_at_max_stress",
-    "r_squared",
-    "modulus_sm_rel_pct",
-    "points_in_fit",
-    "modulus_intercept_mpa",
-    "modulus_r1_mpa",
-    "modulus_r2_mpa",
-    "n_value_from_strain",
-    "n_value_to_strain",
-];
-
-/// Fatigue life.
-const LIFE: &[&str] = &[
-    "cycles_to_failure",
-    "runout",
-    "cycles_completed",
-    "cycles_to_failure_stiffness",
-    "cycles_to_failure_peak_load",
-    "cycles_counted_peak_valley",
-    "stable_cycle",
-    "stable_cycle_amplitude_kn",
-    "stable_found_cycle",
-    "stable_found_amplitude_kn",
-    "max_abs_amplitude_error_kn",
-    "peak_error_last_cycle_kn",
-];
-
-/// The names that say a test's purpose was its life.
-const LIFE_MARKS: &[&str] = &[
-    "cycles_to_failure",
-    "runout",
-    "cycles_to_failure_stiffness",
-    "cycles_to_failure_peak_load",
-];
-
-/// Stiffness and modulus from the load-stroke loops.
-const STIFFNESS: &[&str] = &[
-    "stiffness_n_per_mm",
-    "stiffness_se_n_per_mm",
-    "stiffness_points",
-    "specimen_check_stiffness_n_per_mm",
-    "cycle_stiffness_reference_n_per_mm",
-    "cycle_stiffness_last_n_per_mm",
-    "stable_found_stiffness_n_per_mm",
-    "machine_stiffness_n_per_mm",
-    "machine_stiffness_se_n_per_mm",
-];
-
-/// How well the load followed its demand.
-const TRACKING: &[&str] = &[
-    "ise_v2s",
-    "ise_kn2s",
-    "rms_error_kn",
-    "max_abs_error_kn",
-    "ise_first_cycle_v2s",
-    "ise_last_cycle_v2s",
-    "peak_load_kn",
-    "max_abs_strain",
-];
-
-/// Settings the record keeps as results: what the test was asked to do
-/// or started from, not what it measured.
-const INPUTS: &[&str] = &[
-    "failure_drop_fraction",
-    "amplitude_control_target_peak_kn",
-    "amplitude_control_target_valley_kn",
-    "initial_gains_from_test",
-    "pi_tuning_id",
-];
-
-/// Whether `name` is an input (see [`INPUTS`]; also the initial gains).
-fn is_input(name: &str) -> bool {
-    INPUTS.contains(&name) || name.starts_with("initial_gain_")
-}
-
-/// The results of one test, grouped and formatted (module doc).
+/// The results of one test, grouped and formatted (module doc). The groups
+/// and their order are the declarations' (`results::Group`); a name no
+/// declaration knows is grouped by its prefix.
 pub fn present_results(results: &[ResultValue]) -> Vec<ResultGroup> {
-    let has = |names: &[&str]| results.iter().any(|r| names.contains(&r.name.as_str()));
-    let tensile = has(&["rp02_mpa", "rm_mpa", "max_stress_mpa"]);
-    let life = has(LIFE_MARKS);
-    let sections: [(&'static str, &[&str]); 3] = [
-        ("tensile properties", TENSILE),
-        ("life", LIFE),
-        ("stiffness", STIFFNESS),
-    ];
+    let has = |marks: &[&Declared]| results.iter().any(|r| marks.iter().any(|d| d.is(&r.name)));
+    let sections = [Group::Tensile, Group::Life, Group::Stiffness];
     // The purpose first, then the other two in their usual order.
-    let first = if tensile {
+    let first = if has(res::TENSILE_MARKS) {
         0
-    } else if life {
+    } else if has(res::LIFE_MARKS) {
         1
     } else {
         2
     };
-    let mut order: Vec<(&'static str, &[&str])> = vec![sections[first]];
+    let mut order = vec![sections[first]];
     order.extend((0..3).filter(|i| *i != first).map(|i| sections[i]));
-    order.push(("tracking", TRACKING));
-    let mut used = vec![false; results.len()];
+    order.extend([
+        Group::Tracking,
+        Group::AmplitudeControl,
+        Group::Controller,
+        Group::Link,
+        Group::Checks,
+        Group::Other,
+        Group::Inputs,
+    ]);
+    // (group, rank within it, index in the record)
+    let keyed: Vec<(Group, usize, usize)> = results
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let d = res::lookup(&r.name);
+            let group = res::group_of(&r.name);
+            let rank = match d {
+                Some(d) if group.ranked() => res::rank(d),
+                _ => 0,
+            };
+            (group, rank, i)
+        })
+        .collect();
     let mut groups = Vec::new();
-    let mut take = |title: &'static str, pick: &dyn Fn(&str) -> Option<usize>| {
-        let mut picked: Vec<(usize, usize)> = results
+    for g in order {
+        let mut picked: Vec<(usize, usize)> = keyed
             .iter()
-            .enumerate()
-            .filter(|(i, r)| !used[*i] && !is_input(&r.name))
-            .filter_map(|(i, r)| pick(&r.name).map(|rank| (rank, i)))
+            .filter(|(group, _, _)| *group == g)
+            .map(|&(_, rank, i)| (rank, i))
             .collect();
         picked.sort();
-        for (_, i) in &picked {
-            used[*i] = true;
-        }
         if !picked.is_empty() {
             groups.push(ResultGroup {
-                title,
+                title: g.title(),
                 rows: picked.iter().map(|(_, i)| shown(&results[*i])).collect(),
             });
         }
-    };
-    for (title, names) in order {
-        take(title, &|n| names.iter().position(|x| *x == n));
-    }
-    take("amplitude control", &|n| {
-        n.starts_with("amplitude_control_").then_some(0)
-    });
-    take("controller", &|n| n.starts_with("final_gain_").then_some(0));
-    take("link", &|n| n.starts_with("link_").then_some(0));
-    take("checks (1 = raised)", &|n| {
-        n.starts_with("flag_").then_some(0)
-    });
-    take("other", &|_| Some(0));
-    let inputs: Vec<ShownResult> = results
-        .iter()
-        .filter(|r| is_input(&r.name))
-        .map(shown)
-        .collect();
-    if !inputs.is_empty() {
-        groups.push(ResultGroup {
-            title: "inputs (settings, not results)",
-            rows: inputs,
-        });
     }
     groups
 }
@@ -193,7 +95,7 @@ fn shown(r: &ResultValue) -> ShownResult {
     } else if dimensionless && (n.starts_with("cycles") || n.contains("_cycle")) {
         (
             r.value,
-            if n == "stable_cycle" || n == "stable_found_cycle" {
+            if res::STABLE_CYCLE.is(n) || res::STABLE_FOUND_CYCLE.is(n) {
                 ""
             } else {
                 "cycles"

@@ -31,6 +31,7 @@
 use super::tensile::fit_line;
 use crate::procedure::{ControlMode, Procedure};
 use crate::record::{Event, EventKind, ResultValue, Sample};
+use crate::results as res;
 
 /// ISO 6892-1:2019 10.3: ±20 % on every strain-rate range of method A1.
 pub const RATE_TOLERANCE: f64 = 0.2;
@@ -149,37 +150,23 @@ pub fn rate_results(
     proc: &Procedure,
     lc_mm: f64,
 ) -> Vec<ResultValue> {
-    let r = |name: String, value: f64, unit: &str| ResultValue {
-        name,
-        value,
-        unit: unit.into(),
-    };
     let rates = segment_rates(samples, events, proc, lc_mm);
     let mut v = Vec::new();
     for s in &rates {
         let n = s.segment;
-        v.push(r(
-            format!("strain_rate_seg{n}_set_per_s"),
-            s.set_per_s,
-            "1/s",
-        ));
-        v.push(r(format!("strain_rate_seg{n}_per_s"), s.mean_per_s, "1/s"));
-        v.push(r(
-            format!("strain_rate_seg{n}_min_per_s"),
-            s.min_per_s,
-            "1/s",
-        ));
-        v.push(r(
-            format!("strain_rate_seg{n}_max_per_s"),
-            s.max_per_s,
-            "1/s",
-        ));
+        v.push(res::STRAIN_RATE_SET.of(n, s.set_per_s));
+        v.push(res::STRAIN_RATE.of(n, s.mean_per_s));
+        v.push(res::STRAIN_RATE_MIN.of(n, s.min_per_s));
+        v.push(res::STRAIN_RATE_MAX.of(n, s.max_per_s));
         if !s.within() {
-            v.push(r(format!("flag_strain_rate_seg{n}"), 1.0, "flag"));
+            v.push(res::FLAG_STRAIN_RATE_SEG.of(n, 1.0));
         }
     }
     if rates.iter().any(|s| !s.within()) {
-        v.push(r("flag_strain_rate_out_of_tolerance".into(), 1.0, "flag"));
+        v.push(ResultValue::of(
+            &res::FLAG_STRAIN_RATE_OUT_OF_TOLERANCE,
+            1.0,
+        ));
     }
     v
 }

@@ -36,6 +36,7 @@ use super::crosshead::{rail_strain, tensile_strain};
 use super::tensile::{TensileOptions, TensileResults, analyze_tensile, fit_line};
 use crate::procedure::{Procedure, Waveform};
 use crate::record::{CycleRow, ResultValue, Sample};
+use crate::results as res;
 use crate::specimen::Specimen;
 
 /// Fraction of the proportional limit that bounds the elastic window.
@@ -58,14 +59,6 @@ fn regress(x: &[f64], y: &[f64]) -> Option<(f64, f64, usize)> {
 pub fn stiffness_fit(load_n: &[f64], ext_mm: &[f64]) -> Option<(f64, f64, usize)> {
     let (c, se_c, n) = regress(load_n, ext_mm)?;
     (c > 0.0).then(|| (1.0 / c, se_c / (c * c), n))
-}
-
-fn res(name: &str, value: f64, unit: &str) -> ResultValue {
-    ResultValue {
-        name: name.into(),
-        value,
-        unit: unit.into(),
-    }
 }
 
 /// Results from per-tick `samples` (empty when the test recorded per cycle)
@@ -118,26 +111,28 @@ pub fn analyze_record_with_notes(
         }
     }
     if let Some((k, se, n)) = stiffness_fit(&f_n, &ext) {
-        out.push(res("stiffness_n_per_mm", k, "N/mm"));
-        out.push(res("stiffness_se_n_per_mm", se, "N/mm"));
-        out.push(res("stiffness_points", n as f64, "1"));
-        out.push(res(
-            "stiffness_reference_n_per_mm",
+        out.push(ResultValue::of(&res::STIFFNESS, k));
+        out.push(ResultValue::of(&res::STIFFNESS_SE, se));
+        out.push(ResultValue::of(&res::STIFFNESS_POINTS, n as f64));
+        out.push(ResultValue::of(
+            &res::STIFFNESS_REFERENCE,
             spec.stiffness_n_per_mm(),
-            "N/mm",
         ));
         let to_gpa = spec.length_mm / area / 1e3;
-        let name = if ramp {
-            "modulus_from_stiffness_gpa"
+        let (e, e_se) = if ramp {
+            (
+                &res::MODULUS_FROM_STIFFNESS,
+                &res::MODULUS_FROM_STIFFNESS_SE,
+            )
         } else {
-            "modulus_gpa"
+            (&res::MODULUS, &res::MODULUS_SE)
         };
-        out.push(res(name, k * to_gpa, "GPa"));
-        out.push(res(&name.replace("_gpa", "_se_gpa"), se * to_gpa, "GPa"));
+        out.push(ResultValue::of(e, k * to_gpa));
+        out.push(ResultValue::of(e_se, se * to_gpa));
     }
     if let Some((k, se, _)) = stiffness_fit(&f_n, &stroke) {
-        out.push(res("machine_stiffness_n_per_mm", k, "N/mm"));
-        out.push(res("machine_stiffness_se_n_per_mm", se, "N/mm"));
+        out.push(ResultValue::of(&res::MACHINE_STIFFNESS, k));
+        out.push(ResultValue::of(&res::MACHINE_STIFFNESS_SE, se));
     }
 
     if ramp && !samples.is_empty() {
@@ -158,12 +153,12 @@ pub fn analyze_record_with_notes(
                 out.extend(crosshead_results(&t, joined.crosshead_from));
                 if let Some(su) = spec.final_section() {
                     let z = super::iso::reduction_of_area_pct(area, su.area_mm2());
-                    out.push(res("z_pct", z, "%"));
-                    out.push(res("final_area_mm2", su.area_mm2(), "mm^2"));
+                    out.push(ResultValue::of(&res::Z, z));
+                    out.push(ResultValue::of(&res::FINAL_AREA, su.area_mm2()));
                 }
             }
             Err(e) => {
-                out.push(res("flag_tensile_analysis_failed", 1.0, "flag"));
+                out.push(ResultValue::of(&res::FLAG_TENSILE_ANALYSIS_FAILED, 1.0));
                 notes.push(format!("the tensile analysis failed: {e}"));
             }
         }
@@ -172,26 +167,27 @@ pub fn analyze_record_with_notes(
     if !cycles.is_empty() {
         let first = &cycles[0];
         let last = &cycles[cycles.len() - 1];
-        out.push(res("ise_first_cycle_v2s", first.ise_v2s, "V^2 s"));
-        out.push(res("ise_last_cycle_v2s", last.ise_v2s, "V^2 s"));
-        out.push(res("peak_error_last_cycle_kn", last.peak_error_kn(), "kN"));
-        out.push(res(
-            "valley_error_last_cycle_kn",
+        out.push(ResultValue::of(&res::ISE_FIRST_CYCLE, first.ise_v2s));
+        out.push(ResultValue::of(&res::ISE_LAST_CYCLE, last.ise_v2s));
+        out.push(ResultValue::of(
+            &res::PEAK_ERROR_LAST_CYCLE,
+            last.peak_error_kn(),
+        ));
+        out.push(ResultValue::of(
+            &res::VALLEY_ERROR_LAST_CYCLE,
             last.valley_error_kn(),
-            "kN",
         ));
         let worst = cycles
             .iter()
             .map(|c| c.peak_error_kn().abs().max(c.valley_error_kn().abs()))
             .fold(0.0, f64::max);
-        out.push(res("max_abs_amplitude_error_kn", worst, "kN"));
+        out.push(ResultValue::of(&res::MAX_ABS_AMPLITUDE_ERROR, worst));
         let stable = &cycles[(cycles.len() - 1) / 2];
-        out.push(res(
-            "stable_cycle_amplitude_kn",
+        out.push(ResultValue::of(
+            &res::STABLE_CYCLE_AMPLITUDE,
             stable.amplitude_kn(),
-            "kN",
         ));
-        out.push(res("stable_cycle", stable.cycle as f64, "1"));
+        out.push(ResultValue::of(&res::STABLE_CYCLE, stable.cycle as f64));
         let drop = proc.end.stiffness_drop_fraction.unwrap_or(0.5);
         let head = &cycles[..cycles.len().min(10)];
         let k_ref = head
@@ -208,15 +204,21 @@ pub fn analyze_record_with_notes(
             .clone()
             .find(|c| c.stiffness_n_per_mm < (1.0 - drop) * k_ref)
         {
-            out.push(res("cycles_to_failure_stiffness", c.cycle as f64, "1"));
+            out.push(ResultValue::of(
+                &res::CYCLES_TO_FAILURE_STIFFNESS,
+                c.cycle as f64,
+            ));
         }
         if let Some(c) = after_ref
             .clone()
             .find(|c| c.amplitude_kn() < (1.0 - drop) * a_ref)
         {
-            out.push(res("cycles_to_failure_peak_load", c.cycle as f64, "1"));
+            out.push(ResultValue::of(
+                &res::CYCLES_TO_FAILURE_PEAK_LOAD,
+                c.cycle as f64,
+            ));
         }
-        out.push(res("failure_drop_fraction", drop, "1"));
+        out.push(ResultValue::of(&res::FAILURE_DROP_FRACTION, drop));
     }
     (out, notes)
 }
@@ -229,12 +231,12 @@ fn crosshead_results(t: &TensileResults, from: Option<(usize, f64)>) -> Vec<Resu
     let Some((at, strain)) = from.filter(|&(at, _)| t.iso.fracture.is_none_or(|f| at <= f)) else {
         return Vec::new();
     };
-    let mut v = vec![res("extensometer_end_strain", strain, "1")];
+    let mut v = vec![ResultValue::of(&res::EXTENSOMETER_END_STRAIN, strain)];
     if t.iso.ag_pct.is_some() && t.iso.agt_last_index.is_some_and(|i| i >= at) {
-        v.push(res("flag_ag_on_crosshead", 1.0, "flag"));
+        v.push(ResultValue::of(&res::FLAG_AG_ON_CROSSHEAD, 1.0));
     }
     if t.iso.a_pct.is_some() && t.iso.fracture.is_some_and(|i| i >= at) {
-        v.push(res("flag_a_on_crosshead", 1.0, "flag"));
+        v.push(ResultValue::of(&res::FLAG_A_ON_CROSSHEAD, 1.0));
     }
     v
 }

@@ -22,6 +22,8 @@
 
 use serde::Serialize;
 
+use crate::results::{self as res, Declared};
+
 /// One test of an S-N series.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct SnPoint {
@@ -60,7 +62,7 @@ pub fn sn_exclusion(test: &crate::store::StoredTest) -> Option<&'static str> {
     let gave_up = test
         .results
         .iter()
-        .any(|r| r.name == "amplitude_control_gave_up" && r.value == 1.0);
+        .any(|r| res::AMPLITUDE_CONTROL_GAVE_UP.is(&r.name) && r.value == 1.0);
     gave_up.then_some("the amplitude control gave up: the bar did not run at its stress amplitude")
 }
 
@@ -72,15 +74,15 @@ pub fn sn_point(amplitude_mpa: f64, test: &crate::store::StoredTest) -> Option<S
     if sn_exclusion(test).is_some() {
         return None;
     }
-    let get = |n: &str| test.results.iter().find(|r| r.name == n).map(|r| r.value);
-    if get("runout") == Some(1.0) {
+    let get = |d: &Declared| d.in_results(&test.results);
+    if get(&res::RUNOUT) == Some(1.0) {
         return Some(SnPoint {
             amplitude_mpa,
-            cycles: get("cycles_completed")?,
+            cycles: get(&res::CYCLES_COMPLETED)?,
             runout: true,
         });
     }
-    get("cycles_to_failure").map(|n| SnPoint {
+    get(&res::CYCLES_TO_FAILURE).map(|n| SnPoint {
         amplitude_mpa,
         cycles: n,
         runout: false,

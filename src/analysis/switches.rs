@@ -24,6 +24,7 @@
 //!   proof strength visibly).
 
 use crate::record::{Event, EventKind, ResultValue, Sample};
+use crate::results as res;
 
 /// The window after a switch, s.
 pub const SWITCH_WINDOW_S: f64 = 1.0;
@@ -201,7 +202,7 @@ pub fn switch_results(samples: &[Sample], events: &[Event], monotonic: bool) -> 
     }
     let sw = switch_excursions(samples, events);
     if !sw.is_empty() {
-        v.push(ResultValue::new("mode_switches", sw.len() as f64, "1"));
+        v.push(ResultValue::of(&res::MODE_SWITCHES, sw.len() as f64));
     }
     let ratio = |s: &&SwitchExcursion| s.excursion_kn / s.bound_kn;
     // Only a switch into the loop under test (load or strain control)
@@ -214,18 +215,16 @@ pub fn switch_results(samples: &[Sample], events: &[Event], monotonic: bool) -> 
         .filter(|s| s.into_test_loop())
         .max_by(|a, b| ratio(a).total_cmp(&ratio(b)))
     {
-        v.push(ResultValue::new(
-            "mode_switch_max_excursion_kn",
+        v.push(ResultValue::of(
+            &res::MODE_SWITCH_MAX_EXCURSION,
             worst.excursion_kn,
-            "kN",
         ));
-        v.push(ResultValue::new(
-            "mode_switch_excursion_bound_kn",
+        v.push(ResultValue::of(
+            &res::MODE_SWITCH_EXCURSION_BOUND,
             worst.bound_kn,
-            "kN",
         ));
         if worst.excursion_kn > worst.bound_kn {
-            v.push(ResultValue::new("flag_mode_switch_excursion", 1.0, "flag"));
+            v.push(ResultValue::of(&res::FLAG_MODE_SWITCH_EXCURSION, 1.0));
         }
     }
     if let Some(hold) = sw
@@ -234,17 +233,16 @@ pub fn switch_results(samples: &[Sample], events: &[Event], monotonic: bool) -> 
         .map(|s| s.excursion_kn)
         .reduce(f64::max)
     {
-        v.push(ResultValue::new(
-            "mode_switch_position_max_excursion_kn",
+        v.push(ResultValue::of(
+            &res::MODE_SWITCH_POSITION_MAX_EXCURSION,
             hold,
-            "kN",
         ));
     }
     if monotonic {
         let r = max_strain_reversal(samples, events);
-        v.push(ResultValue::new("max_strain_reversal", r, "1"));
+        v.push(ResultValue::of(&res::MAX_STRAIN_REVERSAL, r));
         if r > REVERSAL_STRAIN {
-            v.push(ResultValue::new("flag_unplanned_reversal", 1.0, "flag"));
+            v.push(ResultValue::of(&res::FLAG_UNPLANNED_REVERSAL, 1.0));
         }
     }
     v

@@ -30,6 +30,7 @@
 use super::iso::{IsoResults, iso_results};
 use super::yield_point::{YieldPointResults, yield_point};
 use crate::record::ResultValue;
+use crate::results as res;
 
 /// Options of [`analyze_tensile`]. Defaults are ISO 6892-1's.
 #[derive(Debug, Clone, PartialEq)]
@@ -406,93 +407,89 @@ impl TensileResults {
         // Rounded so that 0.23 % is `rp0.23_mpa`, not `rp0.22999999999999998_mpa`.
         let pct = (self.offset * 100.0 * 1e6).round() / 1e6;
         if pct == 0.2 {
-            "rp02_mpa".into()
+            res::RP02.name.into()
         } else {
-            format!("rp{pct}_mpa")
+            res::RP_OFFSET.name(pct)
         }
     }
 
     /// Named results with units; flags are results of value 1 with unit `flag`.
     pub fn results(&self) -> Vec<ResultValue> {
-        let r = |name: &str, value: f64, unit: &str| ResultValue {
-            name: name.into(),
-            value,
-            unit: unit.into(),
-        };
+        let r = ResultValue::of;
         let mut v = Vec::new();
         if let Some(f) = self.fit {
-            v.push(r("modulus_gpa", f.slope_mpa / 1e3, "GPa"));
-            v.push(r("modulus_intercept_mpa", f.intercept_mpa, "MPa"));
-            v.push(r("r_squared", f.r_squared, "1"));
-            v.push(r("modulus_sm_rel_pct", f.sm_rel_pct, "%"));
-            v.push(r("points_in_fit", f.points as f64, "1"));
-            v.push(r("modulus_r1_mpa", f.r1_mpa, "MPa"));
-            v.push(r("modulus_r2_mpa", f.r2_mpa, "MPa"));
+            v.push(r(&res::MODULUS, f.slope_mpa / 1e3));
+            v.push(r(&res::MODULUS_INTERCEPT, f.intercept_mpa));
+            v.push(r(&res::R_SQUARED, f.r_squared));
+            v.push(r(&res::MODULUS_SM_REL, f.sm_rel_pct));
+            v.push(r(&res::POINTS_IN_FIT, f.points as f64));
+            v.push(r(&res::MODULUS_R1, f.r1_mpa));
+            v.push(r(&res::MODULUS_R2, f.r2_mpa));
         }
-        v.push(r(
-            "offset_line_modulus_gpa",
-            self.modulus_used_mpa / 1e3,
-            "GPa",
-        ));
+        v.push(r(&res::OFFSET_LINE_MODULUS, self.modulus_used_mpa / 1e3));
         if let Some(rp) = self.rp_mpa {
-            v.push(r(&self.rp_name(), rp, "MPa"));
+            v.push(ResultValue {
+                name: self.rp_name(),
+                value: rp,
+                unit: res::RP02.unit.into(),
+            });
         }
         if let Some(p) = self.proportional_limit_mpa {
-            v.push(r("proportional_limit_mpa", p, "MPa"));
+            v.push(r(&res::PROPORTIONAL_LIMIT, p));
         }
         match self.yield_point {
             Some(y) => {
-                v.push(r("reh_mpa", y.reh_mpa, "MPa"));
-                v.push(r("rel_mpa", y.rel_mpa, "MPa"));
-                v.push(r("ae_pct", y.ae_pct, "%"));
+                v.push(r(&res::REH, y.reh_mpa));
+                v.push(r(&res::REL, y.rel_mpa));
+                v.push(r(&res::AE, y.ae_pct));
             }
-            None => v.push(r("flag_no_discontinuous_yield", 1.0, "flag")),
+            None => v.push(r(&res::FLAG_NO_DISCONTINUOUS_YIELD, 1.0)),
         }
         let iso = &self.iso;
         if iso.rm_reached {
-            v.push(r("rm_mpa", self.rm_mpa, "MPa"));
-            v.push(r("strain_at_rm", self.strain_at_rm, "1"));
+            v.push(r(&res::RM, self.rm_mpa));
+            v.push(r(&res::STRAIN_AT_RM, self.strain_at_rm));
         } else {
-            v.push(r("max_stress_mpa", self.rm_mpa, "MPa"));
-            v.push(r("strain_at_max_stress", self.strain_at_rm, "1"));
+            v.push(r(&res::MAX_STRESS, self.rm_mpa));
+            v.push(r(&res::STRAIN_AT_MAX_STRESS, self.strain_at_rm));
         }
-        for (name, value, unit) in [
-            ("rt05_mpa", iso.rt05_mpa, "MPa"),
-            ("agt_pct", iso.agt_pct, "%"),
-            ("ag_pct", iso.ag_pct, "%"),
-            ("at_pct", iso.at_pct, "%"),
-            ("a_pct", iso.a_pct, "%"),
+        for (d, value) in [
+            (&res::RT05, iso.rt05_mpa),
+            (&res::AGT, iso.agt_pct),
+            (&res::AG, iso.ag_pct),
+            (&res::AT, iso.at_pct),
+            (&res::A, iso.a_pct),
         ] {
             if let Some(x) = value {
-                v.push(r(name, x, unit));
+                v.push(r(d, x));
             }
         }
         if let Some((n, from, to)) = iso.n_value {
-            v.push(r("n_value", n, "1"));
-            v.push(r("n_value_from_strain", from, "1"));
-            v.push(r("n_value_to_strain", to, "1"));
+            v.push(r(&res::N_VALUE, n));
+            v.push(r(&res::N_VALUE_FROM_STRAIN, from));
+            v.push(r(&res::N_VALUE_TO_STRAIN, to));
         }
         if let Some(f) = self.fit {
             if f.r_squared <= 0.9995 {
-                v.push(r("flag_modulus_r_squared", 1.0, "flag"));
+                v.push(r(&res::FLAG_MODULUS_R_SQUARED, 1.0));
             }
             if f.sm_rel_pct >= 1.0 {
-                v.push(r("flag_modulus_sm_rel", 1.0, "flag"));
+                v.push(r(&res::FLAG_MODULUS_SM_REL, 1.0));
             }
             if f.points < self.min_fit_points {
-                v.push(r("flag_modulus_few_points", 1.0, "flag"));
+                v.push(r(&res::FLAG_MODULUS_FEW_POINTS, 1.0));
             }
         }
         if self.rp_mpa.is_none() {
-            v.push(r("flag_no_offset_crossing", 1.0, "flag"));
+            v.push(r(&res::FLAG_NO_OFFSET_CROSSING, 1.0));
         }
         if !iso.rm_reached {
-            v.push(r("flag_rm_not_reached", 1.0, "flag"));
+            v.push(r(&res::FLAG_RM_NOT_REACHED, 1.0));
         } else if iso.fracture.is_none() {
-            v.push(r("flag_no_fracture", 1.0, "flag"));
+            v.push(r(&res::FLAG_NO_FRACTURE, 1.0));
         }
         if iso.plateau {
-            v.push(r("flag_ag_plateau", 1.0, "flag"));
+            v.push(r(&res::FLAG_AG_PLATEAU, 1.0));
         }
         v
     }

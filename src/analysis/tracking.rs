@@ -2,6 +2,7 @@
 //! figures hold for per-cycle records too.
 
 use crate::record::ResultValue;
+use crate::results as res;
 use crate::rig::LOAD_KN_PER_V;
 
 /// Online tracking statistics of e = x_m - y (load volts).
@@ -76,21 +77,13 @@ impl TrackingStats {
 
     /// Results named with their units.
     pub fn results(&self) -> Vec<ResultValue> {
-        let r = |name: &str, value: f64, unit: &str| ResultValue {
-            name: name.into(),
-            value,
-            unit: unit.into(),
-        };
+        let r = ResultValue::of;
         vec![
-            r("ise_v2s", self.ise_v2s(), "V^2 s"),
-            r(
-                "ise_kn2s",
-                self.ise_v2s() * LOAD_KN_PER_V * LOAD_KN_PER_V,
-                "kN^2 s",
-            ),
-            r("rms_error_kn", self.rms_kn(), "kN"),
-            r("max_abs_error_kn", self.max_abs_v * LOAD_KN_PER_V, "kN"),
-            r("command_at_limit_pct", self.at_limit_pct(), "%"),
+            r(&res::ISE, self.ise_v2s()),
+            r(&res::ISE_KN, self.ise_v2s() * LOAD_KN_PER_V * LOAD_KN_PER_V),
+            r(&res::RMS_ERROR, self.rms_kn()),
+            r(&res::MAX_ABS_ERROR, self.max_abs_v * LOAD_KN_PER_V),
+            r(&res::COMMAND_AT_LIMIT, self.at_limit_pct()),
         ]
     }
 }

@@ -50,10 +50,12 @@
 
 use crate::procedure::{Procedure, Waveform};
 use crate::record::{ResultValue, Status};
+use crate::results::{self as res, Check, Declared};
 use crate::specimen::Specimen;
 
-/// Below this R² the Annex G modulus fit voids the modulus.
-pub const MIN_R_SQUARED: f64 = 0.8;
+/// Below this R² the Annex G modulus fit voids the modulus (declared with
+/// `r_squared`'s checks).
+pub use crate::results::MIN_R_SQUARED;
 /// A stop criterion overrun by more than this fraction of the criterion.
 pub const STOP_OVERRUN_FRACTION: f64 = 0.2;
 /// A test whose valve command is at its limit in more of its program's
@@ -62,8 +64,9 @@ pub const STOP_OVERRUN_FRACTION: f64 = 0.2;
 /// of a large step (measured, seed 7: order-1 MCS on the ch. 7
 /// elastic set, 0 %), while a loop in a saturated limit cycle sits there
 /// almost always (order-2 MCS with the rate in V/s on the same set:
-/// 99.5 %). Half is far from both.
-pub const MAX_COMMAND_AT_LIMIT_PCT: f64 = 50.0;
+/// 99.5 %). Half is far from both. Declared with `command_at_limit_pct`'s
+/// checks.
+pub use crate::results::MAX_COMMAND_AT_LIMIT_PCT;
 
 /// What the verdict needs to know of the test besides its results.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -139,7 +142,7 @@ pub fn suspect_reasons(
     status: Status,
     v: &VerdictInput,
 ) -> Vec<String> {
-    let get = |name: &str| results.iter().find(|r| r.name == name).map(|r| r.value);
+    let get = |d: &Declared| d.in_results(results);
     let mut why = Vec::new();
     if status == Status::Fractured && !v.fracture_planned {
         why.push(
@@ -147,7 +150,7 @@ pub fn suspect_reasons(
                 .into(),
         );
     }
-    for r in results.iter().filter(|r| !r.value.is_finite()) {
+    for r in results.iter().filter(|r| !Check::Finite.passes(r.value)) {
         why.push(format!("result {} is not finite ({})", r.name, r.value));
     }
     if v.ramp {
@@ -157,10 +160,7 @@ pub fn suspect_reasons(
     let band = v.stiffness_band_pct;
     if band > 0.0
         && v.stiffness_measures_bar
-        && let (Some(k), Some(k_ref)) = (
-            get("stiffness_n_per_mm"),
-            get("stiffness_reference_n_per_mm"),
-        )
+        && let (Some(k), Some(k_ref)) = (get(&res::STIFFNESS), get(&res::STIFFNESS_REFERENCE))
         && k_ref > 0.0
         && (k / k_ref - 1.0).abs() * 100.0 > band
     {
@@ -169,16 +169,24 @@ pub fn suspect_reasons(
             100.0 * (k / k_ref - 1.0)
         ));
     }
-    if get("amplitude_control_gave_up") == Some(1.0) {
-        let pct = |n: &str| get(n).map_or("unknown".into(), |v| format!("{v:+.1} %"));
+    if let Some(gave_up) = get(&res::AMPLITUDE_CONTROL_GAVE_UP)
+        && matches!(
+            res::AMPLITUDE_CONTROL_GAVE_UP.failed_check(gave_up),
+            Some(Check::AtMost(_))
+        )
+    {
+        let pct = |d: &Declared| get(d).map_or("unknown".into(), |v| format!("{v:+.1} %"));
         why.push(format!(
             "the amplitude control gave up (see its event): the test did not run at its target load (stable amplitude {}, mean {} of the target amplitude)",
-            pct("amplitude_control_stable_amplitude_error_pct"),
-            pct("amplitude_control_stable_mean_error_pct")
+            pct(&res::AMPLITUDE_CONTROL_STABLE_AMPLITUDE_ERROR),
+            pct(&res::AMPLITUDE_CONTROL_STABLE_MEAN_ERROR)
         ));
     }
-    if let Some(pct) = get("command_at_limit_pct")
-        && pct > MAX_COMMAND_AT_LIMIT_PCT
+    if let Some(pct) = get(&res::COMMAND_AT_LIMIT)
+        && matches!(
+            res::COMMAND_AT_LIMIT.failed_check(pct),
+            Some(Check::AtMost(_))
+        )
     {
         why.push(format!(
             "the valve command sat at its limit in {pct:.1} % of the program's ticks (more than {MAX_COMMAND_AT_LIMIT_PCT} %): the loop was not in control"
@@ -188,28 +196,28 @@ pub fn suspect_reasons(
 }
 
 /// The checks of the mode switches, the reversal and the overshoot.
-fn switch_reasons(get: &dyn Fn(&str) -> Option<f64>, why: &mut Vec<String>) {
-    if get("flag_mode_switch_excursion").is_some() {
+fn switch_reasons(get: &dyn Fn(&Declared) -> Option<f64>, why: &mut Vec<String>) {
+    if get(&res::FLAG_MODE_SWITCH_EXCURSION).is_some() {
         why.push(format!(
             "a mode switch moved the load by {:.2} kN within {} s (bound {:.2} kN: {:.0} % of the load at the switch, at least {} kN)",
-            get("mode_switch_max_excursion_kn").unwrap_or(f64::NAN),
+            get(&res::MODE_SWITCH_MAX_EXCURSION).unwrap_or(f64::NAN),
             super::SWITCH_WINDOW_S,
-            get("mode_switch_excursion_bound_kn").unwrap_or(f64::NAN),
+            get(&res::MODE_SWITCH_EXCURSION_BOUND).unwrap_or(f64::NAN),
             100.0 * super::SWITCH_BOUND_FRACTION,
             super::SWITCH_BOUND_MIN_KN
         ));
     }
-    if get("flag_unplanned_reversal").is_some() {
+    if get(&res::FLAG_UNPLANNED_REVERSAL).is_some() {
         why.push(format!(
             "an unplanned reversal: the strain fell {:.3} % while the program was loading (bound {:.2} %)",
-            100.0 * get("max_strain_reversal").unwrap_or(f64::NAN),
+            100.0 * get(&res::MAX_STRAIN_REVERSAL).unwrap_or(f64::NAN),
             100.0 * super::REVERSAL_STRAIN
         ));
     }
-    if get("flag_overshoot").is_some() {
+    if get(&res::FLAG_OVERSHOOT).is_some() {
         why.push(format!(
             "the load overshot the demand by {:.1} % of its range (bound {} %)",
-            get("overshoot_pct").unwrap_or(f64::NAN),
+            get(&res::OVERSHOOT).unwrap_or(f64::NAN),
             super::MAX_OVERSHOOT_PCT
         ));
     }
@@ -217,27 +225,27 @@ fn switch_reasons(get: &dyn Fn(&str) -> Option<f64>, why: &mut Vec<String>) {
 
 /// The checks of a ramp's main results and stop criteria.
 fn ramp_reasons(
-    get: &dyn Fn(&str) -> Option<f64>,
+    get: &dyn Fn(&Declared) -> Option<f64>,
     notes: &[String],
     v: &VerdictInput,
     why: &mut Vec<String>,
 ) {
-    let max_strain = get("max_abs_strain");
-    if get("flag_strain_rate_out_of_tolerance").is_some() {
+    let max_strain = get(&res::MAX_ABS_STRAIN);
+    if get(&res::FLAG_STRAIN_RATE_OUT_OF_TOLERANCE).is_some() {
         why.push(format!(
             "the achieved strain rate left ISO 6892-1's ±{:.0} % tolerance (method A1, 10.3; see strain_rate_seg* results)",
             100.0 * super::rates::RATE_TOLERANCE
         ));
     }
-    if get("flag_tensile_analysis_failed").is_some() {
+    if get(&res::FLAG_TENSILE_ANALYSIS_FAILED).is_some() {
         match notes.first() {
             Some(n) => why.push(n.clone()),
             None => why.push("the tensile analysis failed (no modulus, no proof strength)".into()),
         }
-    } else if get("modulus_gpa").is_none() {
+    } else if get(&res::MODULUS).is_none() {
         why.push("no modulus could be fitted".into());
     }
-    if get("rp02_mpa").is_none()
+    if get(&res::RP02).is_none()
         && let Some(e) = max_strain
         && e > 2.0 * v.offset
     {
@@ -246,8 +254,8 @@ fn ramp_reasons(
             100.0 * e
         ));
     }
-    if let Some(r2) = get("r_squared")
-        && r2 < MIN_R_SQUARED
+    if let Some(r2) = get(&res::R_SQUARED)
+        && matches!(res::R_SQUARED.failed_check(r2), Some(Check::AtLeast(_)))
     {
         why.push(format!(
             "the modulus fit has R² = {r2:.3} < {MIN_R_SQUARED}: the elastic range is not a line (an unstable loop?)"
@@ -255,7 +263,7 @@ fn ramp_reasons(
     }
     let band = v.stiffness_band_pct;
     if band > 0.0
-        && let (Some(e), Some(e_k)) = (get("modulus_gpa"), get("modulus_from_stiffness_gpa"))
+        && let (Some(e), Some(e_k)) = (get(&res::MODULUS), get(&res::MODULUS_FROM_STIFFNESS))
         && e_k > 0.0
         && (e / e_k - 1.0).abs() * 100.0 > band
     {
@@ -274,7 +282,7 @@ fn ramp_reasons(
             100.0 * STOP_OVERRUN_FRACTION
         ));
     }
-    if let (Some(stop), Some(f)) = (v.stop_force_kn, get("peak_load_kn"))
+    if let (Some(stop), Some(f)) = (v.stop_force_kn, get(&res::PEAK_LOAD))
         && f > over * stop
     {
         why.push(format!(

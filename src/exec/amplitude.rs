@@ -55,6 +55,7 @@
 
 use crate::procedure::AmplitudeControl;
 use crate::record::{CycleRow, EventKind, ResultValue};
+use crate::results as res;
 
 use super::events::EventLog;
 
@@ -433,38 +434,30 @@ impl AmplitudeLoop {
     /// The results of the run (`amplitude_control_*`); the stable cycle is
     /// the last one closed. Errors are in percent of the target amplitude.
     pub(super) fn results(&self, out: &mut Vec<ResultValue>) {
-        let r = ResultValue::new;
+        let r = ResultValue::of;
         let (at, mt) = (self.target_amp_kn, self.target_mean_kn);
-        out.push(r("amplitude_control_target_peak_kn", mt + at, "kN"));
-        out.push(r("amplitude_control_target_valley_kn", mt - at, "kN"));
+        out.push(r(&res::AMPLITUDE_CONTROL_TARGET_PEAK, mt + at));
+        out.push(r(&res::AMPLITUDE_CONTROL_TARGET_VALLEY, mt - at));
         out.push(r(
-            "amplitude_control_command_amplitude_kn",
+            &res::AMPLITUDE_CONTROL_COMMAND_AMPLITUDE,
             self.cmd_amp_kn,
-            "kN",
         ));
-        out.push(r(
-            "amplitude_control_command_mean_kn",
-            self.cmd_mean_kn,
-            "kN",
-        ));
+        out.push(r(&res::AMPLITUDE_CONTROL_COMMAND_MEAN, self.cmd_mean_kn));
         let reached = self.converged_at.is_some();
         out.push(r(
-            "amplitude_control_converged",
+            &res::AMPLITUDE_CONTROL_CONVERGED,
             f64::from(u8::from(reached)),
-            "1",
         ));
         if let Some(c) = self.converged_at {
-            out.push(r("amplitude_control_cycles_to_converge", c as f64, "1"));
+            out.push(r(&res::AMPLITUDE_CONTROL_CYCLES_TO_CONVERGE, c as f64));
         }
         out.push(r(
-            "amplitude_control_gave_up",
+            &res::AMPLITUDE_CONTROL_GAVE_UP,
             f64::from(u8::from(self.ever_gave_up)),
-            "1",
         ));
         out.push(r(
-            "amplitude_control_frozen",
+            &res::AMPLITUDE_CONTROL_FROZEN,
             f64::from(u8::from(self.state == State::Frozen)),
-            "1",
         ));
         if let Some(row) = self.last {
             let (a, m) = (
@@ -472,24 +465,18 @@ impl AmplitudeLoop {
                 0.5 * (row.peak_kn + row.valley_kn),
             );
             let pct = |e: f64| e / at * 100.0;
-            out.push(r("amplitude_control_stable_amplitude_kn", a, "kN"));
-            out.push(r("amplitude_control_stable_mean_kn", m, "kN"));
+            out.push(r(&res::AMPLITUDE_CONTROL_STABLE_AMPLITUDE, a));
+            out.push(r(&res::AMPLITUDE_CONTROL_STABLE_MEAN, m));
             out.push(r(
-                "amplitude_control_stable_amplitude_error_pct",
+                &res::AMPLITUDE_CONTROL_STABLE_AMPLITUDE_ERROR,
                 pct(a - at),
-                "%",
             ));
-            out.push(r(
-                "amplitude_control_stable_mean_error_pct",
-                pct(m - mt),
-                "%",
-            ));
+            out.push(r(&res::AMPLITUDE_CONTROL_STABLE_MEAN_ERROR, pct(m - mt)));
         }
         if self.max_peak_overshoot_kn.is_finite() {
             out.push(r(
-                "amplitude_control_max_peak_overshoot_pct",
+                &res::AMPLITUDE_CONTROL_MAX_PEAK_OVERSHOOT,
                 self.max_peak_overshoot_kn / (mt + at).abs() * 100.0,
-                "%",
             ));
         }
     }

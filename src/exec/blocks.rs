@@ -70,6 +70,7 @@
 
 use crate::procedure::{BlockPlan, BlockProgram, ClosedCycle};
 use crate::record::{CycleRow, EventKind, ResultValue};
+use crate::results as res;
 
 use super::amplitude::AmplitudeLoop;
 use super::events::EventLog;
@@ -206,41 +207,28 @@ impl BlockBook {
     /// The per-block results `block_N_*` (N from 1) and
     /// `blocks_repetitions_completed`.
     pub(super) fn results(&self, out: &mut Vec<ResultValue>) {
-        let r = ResultValue::new;
+        let r = ResultValue::of;
         out.push(r(
-            "blocks_repetitions_completed",
+            &res::BLOCKS_REPETITIONS_COMPLETED,
             self.repetitions_done as f64,
-            "1",
         ));
         for (i, (p, s)) in self.plans.iter().zip(&self.stats).enumerate() {
             let n = i + 1;
             let (at, mt) = (p.amplitude_kn(), p.mean_kn());
-            out.push(r(&format!("block_{n}_target_amplitude_kn"), at, "kN"));
-            out.push(r(&format!("block_{n}_target_mean_kn"), mt, "kN"));
-            out.push(r(&format!("block_{n}_cycles"), s.cycles as f64, "1"));
+            out.push(res::BLOCK_TARGET_AMPLITUDE.of(n, at));
+            out.push(res::BLOCK_TARGET_MEAN.of(n, mt));
+            out.push(res::BLOCK_CYCLES.of(n, s.cycles as f64));
             if s.settled > 0 {
                 let a = s.sum_amp_kn / s.settled as f64;
                 let m = s.sum_mean_kn / s.settled as f64;
-                out.push(r(&format!("block_{n}_achieved_amplitude_kn"), a, "kN"));
-                out.push(r(&format!("block_{n}_achieved_mean_kn"), m, "kN"));
-                out.push(r(
-                    &format!("block_{n}_amplitude_error_pct"),
-                    (a - at) / at * 100.0,
-                    "%",
-                ));
-                out.push(r(
-                    &format!("block_{n}_mean_error_pct"),
-                    (m - mt) / at * 100.0,
-                    "%",
-                ));
+                out.push(res::BLOCK_ACHIEVED_AMPLITUDE.of(n, a));
+                out.push(res::BLOCK_ACHIEVED_MEAN.of(n, m));
+                out.push(res::BLOCK_AMPLITUDE_ERROR.of(n, (a - at) / at * 100.0));
+                out.push(res::BLOCK_MEAN_ERROR.of(n, (m - mt) / at * 100.0));
             }
             if s.cycles > 0 {
-                out.push(r(&format!("block_{n}_max_peak_kn"), s.max_peak_kn, "kN"));
-                out.push(r(
-                    &format!("block_{n}_min_valley_kn"),
-                    s.min_valley_kn,
-                    "kN",
-                ));
+                out.push(res::BLOCK_MAX_PEAK.of(n, s.max_peak_kn));
+                out.push(res::BLOCK_MIN_VALLEY.of(n, s.min_valley_kn));
             }
         }
     }

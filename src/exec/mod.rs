@@ -37,6 +37,7 @@ use crate::analysis::TrackingStats;
 use crate::control::{AnyController, Controller, ControllerKind};
 use crate::procedure::{BlockPlan, ControlMode, Demand, LimitAction, Procedure, WaveShape};
 use crate::record::{CycleRow, Event, EventKind, ResultValue, Sample, Status, TestOutcome};
+use crate::results as res;
 use crate::rig::{EXTENSOMETER_MM_PER_V, LOAD_KN_PER_V, Reading, Rig, STROKE_MM_PER_V};
 use crate::specimen::Specimen;
 use action::{Action, ActionTiming, Cause};
@@ -693,49 +694,40 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
     }
 
     fn results(&self) -> Vec<ResultValue> {
-        let r = ResultValue::new;
+        let r = ResultValue::of;
         let mut results = self.tracking.results();
-        results.push(r("peak_load_kn", self.peak_load_kn, "kN"));
-        results.push(r("max_abs_strain", self.max_strain, "1"));
+        results.push(r(&res::PEAK_LOAD, self.peak_load_kn));
+        results.push(r(&res::MAX_ABS_STRAIN, self.max_strain));
         if self.plan.cyclic {
             let (c, last) = (&self.cycles, &self.cycles.last);
-            results.push(r("cycles_completed", last.cycle as f64, "1"));
-            results.push(r("cycles_counted_peak_valley", c.reversals.cycles(), "1"));
+            results.push(r(&res::CYCLES_COMPLETED, last.cycle as f64));
+            results.push(r(&res::CYCLES_COUNTED_PEAK_VALLEY, c.reversals.cycles()));
             if let Some(n) = self.cycles_to_failure {
-                results.push(r("cycles_to_failure", n as f64, "1"));
+                results.push(r(&res::CYCLES_TO_FAILURE, n as f64));
             }
             if let Some(v) = self.stable.found {
-                results.push(r("stable_found_cycle", v.cycle as f64, "1"));
-                results.push(r("stable_found_amplitude_kn", v.load_amplitude_kn, "kN"));
+                results.push(r(&res::STABLE_FOUND_CYCLE, v.cycle as f64));
+                results.push(r(&res::STABLE_FOUND_AMPLITUDE, v.load_amplitude_kn));
                 if v.stiffness_n_per_mm.is_finite() {
-                    results.push(r(
-                        "stable_found_stiffness_n_per_mm",
-                        v.stiffness_n_per_mm,
-                        "N/mm",
-                    ));
+                    results.push(r(&res::STABLE_FOUND_STIFFNESS, v.stiffness_n_per_mm));
                 }
             }
             if self.plan.runout && self.status == Status::Completed {
-                results.push(r("runout", 1.0, "1"));
+                results.push(r(&res::RUNOUT, 1.0));
             }
             if c.tracker.reference_n_per_mm > 0.0 {
                 results.push(r(
-                    "cycle_stiffness_reference_n_per_mm",
+                    &res::CYCLE_STIFFNESS_REFERENCE,
                     c.tracker.reference_n_per_mm,
-                    "N/mm",
                 ));
             }
             if last.stiffness_n_per_mm.is_finite() {
-                results.push(r(
-                    "cycle_stiffness_last_n_per_mm",
-                    last.stiffness_n_per_mm,
-                    "N/mm",
-                ));
+                results.push(r(&res::CYCLE_STIFFNESS_LAST, last.stiffness_n_per_mm));
             }
         }
         let gains = self.loops.gains();
         for s in self.loops.main().adaptive_gains() {
-            results.push(r(&format!("final_gain_{}", s.name), gains[s.index], s.unit));
+            results.push(res::FINAL_GAIN.of_unit(s.name, gains[s.index], s.unit));
         }
         if let Some(a) = &self.amplitude {
             a.results(&mut results);
@@ -744,11 +736,11 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
             b.results(&mut results);
         }
         if let Some(k) = self.check.measured_n_per_mm {
-            results.push(r("specimen_check_stiffness_n_per_mm", k, "N/mm"));
+            results.push(r(&res::SPECIMEN_CHECK_STIFFNESS, k));
         }
         self.limits.results(&mut results);
         if self.log.dropped() > 0 {
-            results.push(r("events_not_recorded", self.log.dropped() as f64, "1"));
+            results.push(r(&res::EVENTS_NOT_RECORDED, self.log.dropped() as f64));
         }
         results.extend(self.rig.results());
         results

@@ -5,6 +5,7 @@ use super::action::severity;
 use super::events::EventLog;
 use crate::procedure::{LIMIT_NAMES, Limits, Trip};
 use crate::record::{EventKind, ResultValue, Sample};
+use crate::results as res;
 
 /// The leak of the tracking limit's time over, s.
 const TRACKING_LEAK_S: f64 = 1.0;
@@ -96,16 +97,8 @@ impl LimitMonitor {
     pub(super) fn results(&self, out: &mut Vec<ResultValue>) {
         for (i, name) in LIMIT_NAMES.iter().enumerate() {
             if let Some(t) = self.first_trip_s[i] {
-                out.push(ResultValue::new(
-                    &format!("limit_{name}_first_tripped_at_s"),
-                    t,
-                    "s",
-                ));
-                out.push(ResultValue::new(
-                    &format!("limit_{name}_trips"),
-                    self.trip_count[i] as f64,
-                    "1",
-                ));
+                out.push(res::LIMIT_FIRST_TRIPPED_AT.of(name, t));
+                out.push(res::LIMIT_TRIPS.of(name, self.trip_count[i] as f64));
             }
         }
     }

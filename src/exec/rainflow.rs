@@ -9,6 +9,7 @@
 use crate::analysis::{RainflowCycle, StreamingRainflow, miner_damage};
 use crate::procedure::{Procedure, Waveform};
 use crate::record::ResultValue;
+use crate::results as res;
 use crate::rig::LOAD_KN_PER_V;
 use crate::specimen::Specimen;
 
@@ -38,25 +39,25 @@ pub(super) fn results(
     specimen: &Specimen,
     out: &mut Vec<ResultValue>,
 ) {
-    let r = ResultValue::new;
+    let r = ResultValue::of;
     let damage = miner_damage(
         bins,
         specimen.area_mm2(),
         specimen.fatigue_strength_coefficient_mpa,
         specimen.fatigue_strength_exponent,
     );
-    out.push(r("miner_damage", damage, "1"));
+    out.push(r(&res::MINER_DAMAGE, damage));
     let total: f64 = bins.iter().map(|c| c.count).sum();
-    out.push(r("rainflow_cycles", total, "1"));
-    out.push(r("rainflow_full_cycles", rf.full_cycles as f64, "1"));
-    out.push(r("rainflow_half_cycles", rf.half_cycles as f64, "1"));
-    out.push(r("rainflow_bins", bins.len() as f64, "1"));
-    out.push(r("rainflow_bin_width_kn", proc.rainflow.bin_width_kn, "kN"));
-    out.push(r("rainflow_gate_kn", proc.rainflow.gate_kn, "kN"));
+    out.push(r(&res::RAINFLOW_CYCLES, total));
+    out.push(r(&res::RAINFLOW_FULL_CYCLES, rf.full_cycles as f64));
+    out.push(r(&res::RAINFLOW_HALF_CYCLES, rf.half_cycles as f64));
+    out.push(r(&res::RAINFLOW_BINS, bins.len() as f64));
+    out.push(r(&res::RAINFLOW_BIN_WIDTH, proc.rainflow.bin_width_kn));
+    out.push(r(&res::RAINFLOW_GATE, proc.rainflow.gate_kn));
     if rf.overflow > 0 {
-        out.push(r("rainflow_stack_overflow", rf.overflow as f64, "1"));
+        out.push(r(&res::RAINFLOW_STACK_OVERFLOW, rf.overflow as f64));
     }
     if rf.clamped > 0 {
-        out.push(r("rainflow_clamped", rf.clamped as f64, "1"));
+        out.push(r(&res::RAINFLOW_CLAMPED, rf.clamped as f64));
     }
 }

@@ -13,6 +13,7 @@ use crate::error::DefinitionError;
 use crate::live::{LiveConfig, LivePlan, LiveSink};
 use crate::procedure::{self, Demand};
 use crate::record::{ResultValue, Sample, Status, TestHeader};
+use crate::results as res;
 use crate::rig::{
     ActuatorRig, ActuatorSensors, AnyRig, EshParams, EshRig, NominalRig, Rig, UdpRig,
 };
@@ -197,10 +198,10 @@ impl WarmStart {
         let g = [self.k[0], self.k[1], self.kr];
         let mut v: Vec<ResultValue> = slots
             .iter()
-            .map(|s| ResultValue::new(&format!("initial_gain_{}", s.name), g[s.index], s.unit))
+            .map(|s| res::INITIAL_GAIN.of_unit(s.name, g[s.index], s.unit))
             .collect();
         if let Some(id) = self.from_test {
-            v.push(ResultValue::new("initial_gains_from_test", id as f64, "1"));
+            v.push(ResultValue::of(&res::INITIAL_GAINS_FROM_TEST, id as f64));
         }
         v
     }
@@ -326,16 +327,18 @@ fn recorder_results(
 ) -> bool {
     match finished {
         Ok(st) => {
-            let r = |name: &str, value: u64| ResultValue::new(name, value as f64, "1");
-            outcome.results.push(r("rows_recorded", st.rows_written));
+            let r = |d: &res::Declared, value: u64| ResultValue::of(d, value as f64);
+            outcome
+                .results
+                .push(r(&res::ROWS_RECORDED, st.rows_written));
             if st.rows_dropped > 0 {
-                outcome.results.push(r("rows_dropped", st.rows_dropped));
+                outcome.results.push(r(&res::ROWS_DROPPED, st.rows_dropped));
             }
             if st.rows_skipped > 0 {
-                outcome.results.push(r("rows_skipped", st.rows_skipped));
+                outcome.results.push(r(&res::ROWS_SKIPPED, st.rows_skipped));
                 outcome
                     .results
-                    .push(r("decimation_factor_max", st.max_factor));
+                    .push(r(&res::DECIMATION_FACTOR_MAX, st.max_factor));
             }
             st.rows_written == outcome.ticks && st.rows_dropped == 0
         }
@@ -748,7 +751,7 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
     if let Some(t) = &tuning {
         outcome
             .results
-            .push(ResultValue::new("pi_tuning_id", t.id as f64, "1"));
+            .push(ResultValue::of(&res::PI_TUNING_ID, t.id as f64));
     }
     let live = sink.live.take();
     // The complete list is stored below; the live writer only has to be done first.

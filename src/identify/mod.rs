@@ -124,13 +124,11 @@ fn check_linear(t: &StoredTest, samples: &[Sample], limit_v: f64) -> Result<(), 
     // Over the link, a command the front end got late was not applied (its
     // DAC held the previous one): the recorded command is then not what the
     // valve saw, and the fit would be wrong.
-    let count = |name: &str| {
-        t.results
-            .iter()
-            .find(|r| r.name == name)
-            .map_or(0.0, |r| r.value)
-    };
-    let (late, missed) = (count("link_late_commands"), count("link_missed_samples"));
+    let count = |d: &crate::results::Declared| d.in_results(&t.results).unwrap_or(0.0);
+    let (late, missed) = (
+        count(&crate::results::LINK_LATE_COMMANDS),
+        count(&crate::results::LINK_MISSED_SAMPLES),
+    );
     if late > 0.0 || missed > 0.0 {
         return Err(format!(
             "the front end reported {late} late commands and {missed} missed samples: the recorded command is not what the valve got; repeat it on a less loaded host"

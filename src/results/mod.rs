@@ -191,7 +191,10 @@ impl Declared {
 
     /// Its value among `results` (the first of that name), if stored.
     pub fn in_results(&self, results: &[ResultValue]) -> Option<f64> {
-        results.iter().find(|r| r.name == self.name).map(|r| r.value)
+        results
+            .iter()
+            .find(|r| r.name == self.name)
+            .map(|r| r.value)
     }
 
     /// Whether `name` is this declaration's stored name.
@@ -273,7 +276,9 @@ impl Family {
         name.len() > head.len() + tail.len()
             && name.starts_with(head)
             && name.ends_with(tail)
-            && self.param.accepts(&name[head.len()..name.len() - tail.len()])
+            && self
+                .param
+                .accepts(&name[head.len()..name.len() - tail.len()])
     }
 }
 
@@ -297,16 +302,13 @@ impl ResultValue {
 /// The declaration of the stored `name`: a single result, else the family
 /// it belongs to; `None` for a name no declaration knows (an old record's).
 pub fn lookup(name: &str) -> Option<&'static Declared> {
-    ALL.iter()
-        .copied()
-        .find(|d| d.name == name)
-        .or_else(|| {
-            FAMILIES
-                .iter()
-                .copied()
-                .find(|f| f.matches(name))
-                .map(|f| &f.declared)
-        })
+    ALL.iter().copied().find(|d| d.name == name).or_else(|| {
+        FAMILIES
+            .iter()
+            .copied()
+            .find(|f| f.matches(name))
+            .map(|f| &f.declared)
+    })
 }
 
 /// The position of a declaration in [`ALL`] (families after every single

@@ -8,6 +8,8 @@
 
 use super::{Check, Declared, Group, Rounding};
 
+/// The checks of a flag whose presence voids the test.
+const VOIDS: &[Check] = &[Check::Finite, Check::Absent];
 const ISO_MPA: Rounding = Rounding::ToMultiple(1.0);
 const ISO_PCT: Rounding = Rounding::ToMultiple(0.5);
 const GPA: Rounding = Rounding::ToMultiple(0.1);
@@ -32,16 +34,19 @@ pub static FLAG_NO_OFFSET_CROSSING: Declared =
 pub static FLAG_RM_NOT_REACHED: Declared =
     Declared::flag("flag_rm_not_reached", "ISO 6892-1:2019 3.8, 3.10");
 /// Rm was passed but no fracture was found (3.14).
-pub static FLAG_NO_FRACTURE: Declared =
-    Declared::flag("flag_no_fracture", "ISO 6892-1:2019 3.14");
+pub static FLAG_NO_FRACTURE: Declared = Declared::flag("flag_no_fracture", "ISO 6892-1:2019 3.14");
 /// A flat maximum: Ag taken at the plateau's middle (clause 13).
 pub static FLAG_AG_PLATEAU: Declared = Declared::flag("flag_ag_plateau", "ISO 6892-1:2019 13");
 /// Agt and Ag were taken from the crosshead strain (analysis::crosshead).
-pub static FLAG_AG_ON_CROSSHEAD: Declared =
-    Declared::flag("flag_ag_on_crosshead", "servotest's own (analysis::crosshead)");
+pub static FLAG_AG_ON_CROSSHEAD: Declared = Declared::flag(
+    "flag_ag_on_crosshead",
+    "servotest's own (analysis::crosshead)",
+);
 /// At and A were taken from the crosshead strain (analysis::crosshead).
-pub static FLAG_A_ON_CROSSHEAD: Declared =
-    Declared::flag("flag_a_on_crosshead", "servotest's own (analysis::crosshead)");
+pub static FLAG_A_ON_CROSSHEAD: Declared = Declared::flag(
+    "flag_a_on_crosshead",
+    "servotest's own (analysis::crosshead)",
+);
 /// The Annex G fit's R² is at most 0.9995.
 pub static FLAG_MODULUS_R_SQUARED: Declared = Declared::flag("flag_modulus_r_squared", ANNEX_G);
 /// The Annex G fit's relative standard error is 1 % or more.
@@ -53,29 +58,28 @@ pub static FLAG_TENSILE_ANALYSIS_FAILED: Declared = Declared::flag(
     "flag_tensile_analysis_failed",
     "servotest's own (analysis::record)",
 )
-.checks(&[Check::Absent]);
+.checks(VOIDS);
 /// An achieved strain rate out of its ±20 % tolerance: voids the test.
 pub static FLAG_STRAIN_RATE_OUT_OF_TOLERANCE: Declared = Declared::flag(
     "flag_strain_rate_out_of_tolerance",
     "ISO 6892-1:2019 10.3 (method A1, ±20 %)",
 )
-.checks(&[Check::Absent]);
+.checks(VOIDS);
 /// A bump at a switch into the loop under test: voids the test.
 pub static FLAG_MODE_SWITCH_EXCURSION: Declared = Declared::flag(
     "flag_mode_switch_excursion",
     "servotest's own (analysis::switches)",
 )
-.checks(&[Check::Absent]);
+.checks(VOIDS);
 /// The strain fell while a monotonic program was loading: voids the test.
 pub static FLAG_UNPLANNED_REVERSAL: Declared = Declared::flag(
     "flag_unplanned_reversal",
     "servotest's own (analysis::switches)",
 )
-.checks(&[Check::Absent]);
+.checks(VOIDS);
 /// The load overshot its demand: voids the test.
 pub static FLAG_OVERSHOOT: Declared =
-    Declared::flag("flag_overshoot", "servotest's own (analysis::overshoot)")
-        .checks(&[Check::Absent]);
+    Declared::flag("flag_overshoot", "servotest's own (analysis::overshoot)").checks(VOIDS);
 
 // ---- Tensile properties, in the order a report lists them (shown so).
 
@@ -166,8 +170,7 @@ pub static MODULUS_SM_REL: Declared = Declared::new("modulus_sm_rel_pct", "%", T
 /// Points in the Annex G fit.
 pub static POINTS_IN_FIT: Declared = Declared::new("points_in_fit", "1", T, ANNEX_G);
 /// Intercept of the Annex G line.
-pub static MODULUS_INTERCEPT: Declared =
-    Declared::new("modulus_intercept_mpa", "MPa", T, ANNEX_G);
+pub static MODULUS_INTERCEPT: Declared = Declared::new("modulus_intercept_mpa", "MPa", T, ANNEX_G);
 /// Lower bound R1 of the Annex G fit's stress window.
 pub static MODULUS_R1: Declared = Declared::new("modulus_r1_mpa", "MPa", T, ANNEX_G);
 /// Upper bound R2 of the Annex G fit's stress window.
@@ -325,8 +328,12 @@ pub static STIFFNESS_REFERENCE: Declared = Declared::new(
 // ---- The checks' measures (analysis::switches, overshoot).
 
 /// Mode switches in the record.
-pub static MODE_SWITCHES: Declared =
-    Declared::new("mode_switches", "1", O, "servotest's own (analysis::switches)");
+pub static MODE_SWITCHES: Declared = Declared::new(
+    "mode_switches",
+    "1",
+    O,
+    "servotest's own (analysis::switches)",
+);
 /// The largest load excursion at a switch into the loop under test.
 pub static MODE_SWITCH_MAX_EXCURSION: Declared = Declared::new(
     "mode_switch_max_excursion_kn",
@@ -356,8 +363,12 @@ pub static MAX_STRAIN_REVERSAL: Declared = Declared::new(
     "servotest's own (analysis::switches)",
 );
 /// The load's overshoot past the demand, percent of its range.
-pub static OVERSHOOT: Declared =
-    Declared::new("overshoot_pct", "%", O, "servotest's own (analysis::overshoot)");
+pub static OVERSHOOT: Declared = Declared::new(
+    "overshoot_pct",
+    "%",
+    O,
+    "servotest's own (analysis::overshoot)",
+);
 
 /// The results that say a test's purpose was its tensile properties.
 pub static TENSILE_MARKS: &[&Declared] = &[&RP02, &RM, &MAX_STRESS];

@@ -124,7 +124,7 @@ pub static PEAK_LOAD: Declared = Declared::new("peak_load_kn", "kN", TR, EXEC);
 /// Largest measured strain magnitude.
 pub static MAX_ABS_STRAIN: Declared = Declared::new("max_abs_strain", "1", TR, EXEC);
 /// A valve command at its limit in more of the ticks than this, percent,
-/// voids the test (analysis::verdict).
+/// voids the test (`analysis::verdict` says why).
 pub const MAX_COMMAND_AT_LIMIT_PCT: f64 = 50.0;
 /// Share of the program's ticks with the valve command at its limit.
 pub static COMMAND_AT_LIMIT: Declared = Declared::new("command_at_limit_pct", "%", O, EXEC)
@@ -139,8 +139,12 @@ pub static AMPLITUDE_CONTROL_TARGET_PEAK: Declared =
 pub static AMPLITUDE_CONTROL_TARGET_VALLEY: Declared =
     Declared::new("amplitude_control_target_valley_kn", "kN", IN, AMPLITUDE);
 /// The compensated command's amplitude.
-pub static AMPLITUDE_CONTROL_COMMAND_AMPLITUDE: Declared =
-    Declared::new("amplitude_control_command_amplitude_kn", "kN", AC, AMPLITUDE);
+pub static AMPLITUDE_CONTROL_COMMAND_AMPLITUDE: Declared = Declared::new(
+    "amplitude_control_command_amplitude_kn",
+    "kN",
+    AC,
+    AMPLITUDE,
+);
 /// The compensated command's mean.
 pub static AMPLITUDE_CONTROL_COMMAND_MEAN: Declared =
     Declared::new("amplitude_control_command_mean_kn", "kN", AC, AMPLITUDE);
@@ -171,11 +175,19 @@ pub static AMPLITUDE_CONTROL_STABLE_AMPLITUDE_ERROR: Declared = Declared::new(
     AMPLITUDE,
 );
 /// Its mean error, percent of the target amplitude.
-pub static AMPLITUDE_CONTROL_STABLE_MEAN_ERROR: Declared =
-    Declared::new("amplitude_control_stable_mean_error_pct", "%", AC, AMPLITUDE);
+pub static AMPLITUDE_CONTROL_STABLE_MEAN_ERROR: Declared = Declared::new(
+    "amplitude_control_stable_mean_error_pct",
+    "%",
+    AC,
+    AMPLITUDE,
+);
 /// The largest peak overshoot, percent of the target peak.
-pub static AMPLITUDE_CONTROL_MAX_PEAK_OVERSHOOT: Declared =
-    Declared::new("amplitude_control_max_peak_overshoot_pct", "%", AC, AMPLITUDE);
+pub static AMPLITUDE_CONTROL_MAX_PEAK_OVERSHOOT: Declared = Declared::new(
+    "amplitude_control_max_peak_overshoot_pct",
+    "%",
+    AC,
+    AMPLITUDE,
+);
 
 // ---- Rainflow and damage (exec::rainflow).
 
@@ -189,16 +201,13 @@ pub static MINER_DAMAGE: Declared = Declared::new(
 /// Cycles counted (a half counts 0.5).
 pub static RAINFLOW_CYCLES: Declared = Declared::new("rainflow_cycles", "1", O, RAINFLOW);
 /// Full cycles counted.
-pub static RAINFLOW_FULL_CYCLES: Declared =
-    Declared::new("rainflow_full_cycles", "1", O, RAINFLOW);
+pub static RAINFLOW_FULL_CYCLES: Declared = Declared::new("rainflow_full_cycles", "1", O, RAINFLOW);
 /// Half cycles counted.
-pub static RAINFLOW_HALF_CYCLES: Declared =
-    Declared::new("rainflow_half_cycles", "1", O, RAINFLOW);
+pub static RAINFLOW_HALF_CYCLES: Declared = Declared::new("rainflow_half_cycles", "1", O, RAINFLOW);
 /// Bins in the histogram.
 pub static RAINFLOW_BINS: Declared = Declared::new("rainflow_bins", "1", O, RAINFLOW);
 /// The bin width (a setting of `[rainflow]`).
-pub static RAINFLOW_BIN_WIDTH: Declared =
-    Declared::new("rainflow_bin_width_kn", "kN", O, RAINFLOW);
+pub static RAINFLOW_BIN_WIDTH: Declared = Declared::new("rainflow_bin_width_kn", "kN", O, RAINFLOW);
 /// The gate (a setting of `[rainflow]`).
 pub static RAINFLOW_GATE: Declared = Declared::new("rainflow_gate_kn", "kN", O, RAINFLOW);
 /// Reversals lost to a full stack.
@@ -253,8 +262,7 @@ pub static LINK_LATENCY_P99: Declared = Declared::new("link_latency_p99_us", "us
 /// Largest link latency.
 pub static LINK_LATENCY_MAX: Declared = Declared::new("link_latency_max_us", "us", LK, LINK);
 /// Samples received.
-pub static LINK_SAMPLES_RECEIVED: Declared =
-    Declared::new("link_samples_received", "1", LK, LINK);
+pub static LINK_SAMPLES_RECEIVED: Declared = Declared::new("link_samples_received", "1", LK, LINK);
 /// Commands sent.
 pub static LINK_COMMANDS_SENT: Declared = Declared::new("link_commands_sent", "1", LK, LINK);
 /// Samples missed.
@@ -273,8 +281,7 @@ pub static LINK_REJECTED_JUMPS: Declared = Declared::new("link_rejected_jumps", 
 pub static LINK_MALFORMED_PACKETS: Declared =
     Declared::new("link_malformed_packets", "1", LK, LINK);
 /// Packets from another sender.
-pub static LINK_FOREIGN_PACKETS: Declared =
-    Declared::new("link_foreign_packets", "1", LK, LINK);
+pub static LINK_FOREIGN_PACKETS: Declared = Declared::new("link_foreign_packets", "1", LK, LINK);
 /// The last command, in converter counts.
 pub static LINK_LAST_COMMAND_COUNTS: Declared =
     Declared::new("link_last_command_counts", "counts", LK, LINK);
@@ -297,12 +304,22 @@ pub static INITIAL_GAIN: Family = Family::new(
 /// A controller's final gain (unit: the gain's own).
 pub static FINAL_GAIN: Family = Family::new(
     Param::Word,
-    Declared::new("final_gain_{}", "", Group::Controller, "thesis 6.11.2 (MCS gains)"),
+    Declared::new(
+        "final_gain_{}",
+        "",
+        Group::Controller,
+        "thesis 6.11.2 (MCS gains)",
+    ),
 );
 /// When limit {name} first tripped.
 pub static LIMIT_FIRST_TRIPPED_AT: Family = Family::new(
     Param::Word,
-    Declared::new("limit_{}_first_tripped_at_s", "s", O, "servotest's own (exec::monitor)"),
+    Declared::new(
+        "limit_{}_first_tripped_at_s",
+        "s",
+        O,
+        "servotest's own (exec::monitor)",
+    ),
 );
 /// How often limit {name} tripped.
 pub static LIMIT_TRIPS: Family = Family::new(
@@ -320,15 +337,60 @@ macro_rules! block {
         );
     };
 }
-block!(BLOCK_TARGET_AMPLITUDE, "block_{}_target_amplitude_kn", "kN", "Block n's target amplitude.");
-block!(BLOCK_TARGET_MEAN, "block_{}_target_mean_kn", "kN", "Block n's target mean.");
-block!(BLOCK_CYCLES, "block_{}_cycles", "1", "Cycles run in block n.");
-block!(BLOCK_ACHIEVED_AMPLITUDE, "block_{}_achieved_amplitude_kn", "kN", "Block n's settled amplitude.");
-block!(BLOCK_ACHIEVED_MEAN, "block_{}_achieved_mean_kn", "kN", "Block n's settled mean.");
-block!(BLOCK_AMPLITUDE_ERROR, "block_{}_amplitude_error_pct", "%", "Block n's amplitude error, % of its target amplitude.");
-block!(BLOCK_MEAN_ERROR, "block_{}_mean_error_pct", "%", "Block n's mean error, % of its target amplitude.");
-block!(BLOCK_MAX_PEAK, "block_{}_max_peak_kn", "kN", "Block n's highest peak.");
-block!(BLOCK_MIN_VALLEY, "block_{}_min_valley_kn", "kN", "Block n's lowest valley.");
+block!(
+    BLOCK_TARGET_AMPLITUDE,
+    "block_{}_target_amplitude_kn",
+    "kN",
+    "Block n's target amplitude."
+);
+block!(
+    BLOCK_TARGET_MEAN,
+    "block_{}_target_mean_kn",
+    "kN",
+    "Block n's target mean."
+);
+block!(
+    BLOCK_CYCLES,
+    "block_{}_cycles",
+    "1",
+    "Cycles run in block n."
+);
+block!(
+    BLOCK_ACHIEVED_AMPLITUDE,
+    "block_{}_achieved_amplitude_kn",
+    "kN",
+    "Block n's settled amplitude."
+);
+block!(
+    BLOCK_ACHIEVED_MEAN,
+    "block_{}_achieved_mean_kn",
+    "kN",
+    "Block n's settled mean."
+);
+block!(
+    BLOCK_AMPLITUDE_ERROR,
+    "block_{}_amplitude_error_pct",
+    "%",
+    "Block n's amplitude error, % of its target amplitude."
+);
+block!(
+    BLOCK_MEAN_ERROR,
+    "block_{}_mean_error_pct",
+    "%",
+    "Block n's mean error, % of its target amplitude."
+);
+block!(
+    BLOCK_MAX_PEAK,
+    "block_{}_max_peak_kn",
+    "kN",
+    "Block n's highest peak."
+);
+block!(
+    BLOCK_MIN_VALLEY,
+    "block_{}_min_valley_kn",
+    "kN",
+    "Block n's lowest valley."
+);
 
 /// A strain segment's rate family (analysis::rates, ISO 6892-1:2019 10.3).
 macro_rules! rate {
@@ -340,10 +402,26 @@ macro_rules! rate {
         );
     };
 }
-rate!(STRAIN_RATE_SET, "strain_rate_seg{}_set_per_s", "Segment n's set strain rate.");
-rate!(STRAIN_RATE, "strain_rate_seg{}_per_s", "Segment n's mean achieved strain rate.");
-rate!(STRAIN_RATE_MIN, "strain_rate_seg{}_min_per_s", "Segment n's lowest achieved strain rate.");
-rate!(STRAIN_RATE_MAX, "strain_rate_seg{}_max_per_s", "Segment n's highest achieved strain rate.");
+rate!(
+    STRAIN_RATE_SET,
+    "strain_rate_seg{}_set_per_s",
+    "Segment n's set strain rate."
+);
+rate!(
+    STRAIN_RATE,
+    "strain_rate_seg{}_per_s",
+    "Segment n's mean achieved strain rate."
+);
+rate!(
+    STRAIN_RATE_MIN,
+    "strain_rate_seg{}_min_per_s",
+    "Segment n's lowest achieved strain rate."
+);
+rate!(
+    STRAIN_RATE_MAX,
+    "strain_rate_seg{}_max_per_s",
+    "Segment n's highest achieved strain rate."
+);
 /// Segment n's rate left its ±20 % tolerance.
 pub static FLAG_STRAIN_RATE_SEG: Family = Family::new(
     Param::Index,

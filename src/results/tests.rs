@@ -20,7 +20,10 @@ fn every_name_is_declared_once_and_found() {
 fn families_build_and_find_their_members() {
     assert_eq!(BLOCK_CYCLES.name(3), "block_3_cycles");
     assert_eq!(lookup("block_12_cycles"), Some(&BLOCK_CYCLES.declared));
-    assert_eq!(lookup("strain_rate_seg2_per_s"), Some(&STRAIN_RATE.declared));
+    assert_eq!(
+        lookup("strain_rate_seg2_per_s"),
+        Some(&STRAIN_RATE.declared)
+    );
     assert_eq!(
         lookup("strain_rate_seg2_set_per_s"),
         Some(&STRAIN_RATE_SET.declared)
@@ -32,7 +35,10 @@ fn families_build_and_find_their_members() {
         Some(&LIMIT_FIRST_TRIPPED_AT.declared)
     );
     assert_eq!(lookup("limit_load_kn_trips"), Some(&LIMIT_TRIPS.declared));
-    assert_eq!(lookup("initial_gains_from_test"), Some(&INITIAL_GAINS_FROM_TEST));
+    assert_eq!(
+        lookup("initial_gains_from_test"),
+        Some(&INITIAL_GAINS_FROM_TEST)
+    );
     assert_eq!(lookup("initial_gain_k1"), Some(&INITIAL_GAIN.declared));
     let g = FINAL_GAIN.of_unit("k2", 0.5, "s");
     assert_eq!((g.name.as_str(), g.unit.as_str()), ("final_gain_k2", "s"));
@@ -59,9 +65,15 @@ fn a_result_takes_its_unit_from_its_declaration() {
 
 #[test]
 fn checks_say_which_value_fails() {
-    assert_eq!(R_SQUARED.failed_check(0.5), Some(Check::AtLeast(MIN_R_SQUARED)));
+    assert_eq!(
+        R_SQUARED.failed_check(0.5),
+        Some(Check::AtLeast(MIN_R_SQUARED))
+    );
     assert_eq!(R_SQUARED.failed_check(0.97), None);
     assert_eq!(ISE.failed_check(f64::NAN), Some(Check::Finite));
     assert_eq!(FLAG_OVERSHOOT.failed_check(1.0), Some(Check::Absent));
-    assert_eq!(COMMAND_AT_LIMIT.failed_check(60.0), Some(Check::AtMost(50.0)));
+    assert_eq!(
+        COMMAND_AT_LIMIT.failed_check(60.0),
+        Some(Check::AtMost(50.0))
+    );
 }

@@ -40,6 +40,7 @@ use super::protocol::{
 };
 use super::{Reading, Rig, RigError};
 use crate::record::ResultValue;
+use crate::results as res;
 
 /// The link is lost after this many sample intervals without a sample (or
 /// this many consecutive samples missing from the sequence). The front end's
@@ -727,36 +728,34 @@ impl Rig for UdpRig {
     }
 
     fn results(&self) -> Vec<ResultValue> {
-        let r = |name: &str, value: f64, unit: &str| ResultValue {
-            name: name.into(),
-            value,
-            unit: unit.into(),
-        };
+        let r = ResultValue::of;
         let mut v = Vec::new();
         if self.hist.count() > 0 {
-            for (name, p) in [("link_latency_p50_us", 0.5), ("link_latency_p99_us", 0.99)] {
-                v.push(r(name, self.hist.quantile_us(p).unwrap_or(f64::NAN), "us"));
+            for (d, p) in [
+                (&res::LINK_LATENCY_P50, 0.5),
+                (&res::LINK_LATENCY_P99, 0.99),
+            ] {
+                v.push(r(d, self.hist.quantile_us(p).unwrap_or(f64::NAN)));
             }
-            v.push(r("link_latency_max_us", self.hist.max_us(), "us"));
+            v.push(r(&res::LINK_LATENCY_MAX, self.hist.max_us()));
         }
         let c = &self.c;
-        for (name, n) in [
-            ("link_samples_received", c.samples_received),
-            ("link_commands_sent", c.commands_sent),
-            ("link_missed_samples", c.missed_samples),
-            ("link_late_commands", c.late_commands),
-            ("link_duplicate_packets", c.duplicate_packets),
-            ("link_reordered_samples", c.reordered_samples),
-            ("link_rejected_jumps", c.rejected_jumps),
-            ("link_malformed_packets", c.malformed_packets),
-            ("link_foreign_packets", c.foreign_packets),
+        for (d, n) in [
+            (&res::LINK_SAMPLES_RECEIVED, c.samples_received),
+            (&res::LINK_COMMANDS_SENT, c.commands_sent),
+            (&res::LINK_MISSED_SAMPLES, c.missed_samples),
+            (&res::LINK_LATE_COMMANDS, c.late_commands),
+            (&res::LINK_DUPLICATE_PACKETS, c.duplicate_packets),
+            (&res::LINK_REORDERED_SAMPLES, c.reordered_samples),
+            (&res::LINK_REJECTED_JUMPS, c.rejected_jumps),
+            (&res::LINK_MALFORMED_PACKETS, c.malformed_packets),
+            (&res::LINK_FOREIGN_PACKETS, c.foreign_packets),
         ] {
-            v.push(r(name, n as f64, "1"));
+            v.push(r(d, n as f64));
         }
         v.push(r(
-            "link_last_command_counts",
+            &res::LINK_LAST_COMMAND_COUNTS,
             self.last_command_counts as f64,
-            "counts",
         ));
         v
     }

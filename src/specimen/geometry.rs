@@ -71,6 +71,22 @@ pub enum Section {
 }
 
 impl Section {
+    /// The section a stored specimen definition states (its snapshot in a
+    /// test record, `specimen_json`): its `geometry` (round when absent)
+    /// and that geometry's dimension keys. `None` when a dimension is missing.
+    pub fn of_definition_json(spec: &serde_json::Value) -> Option<Section> {
+        let kind = match spec.get("geometry") {
+            None => GeometryKind::Round,
+            Some(g) => GeometryKind::deserialize(g).ok()?,
+        };
+        let dims: Option<Vec<f64>> = kind
+            .keys()
+            .iter()
+            .map(|k| spec.get(*k).and_then(|v| v.as_f64()))
+            .collect();
+        Section::of_kind(kind, &dims?)
+    }
+
     /// Builds the section of `kind` from its dimensions in the order of
     /// [`GeometryKind::keys`].
     pub fn of_kind(kind: GeometryKind, dims: &[f64]) -> Option<Section> {
