@@ -10,11 +10,9 @@
 //! old record that no declaration knows still loads: [`lookup`] gives
 //! `None` and the result is shown as stored. Stored values stay unrounded.
 
-mod all;
 mod names;
 mod run;
 
-pub use all::{ALL, FAMILIES};
 pub use names::*;
 pub use run::*;
 
@@ -299,29 +297,31 @@ impl ResultValue {
     }
 }
 
+/// Every single (non-family) declaration, in the order results are shown
+/// (each file's list, `DECLARED`, in turn).
+pub fn all() -> impl Iterator<Item = &'static Declared> {
+    names::DECLARED.iter().chain(run::DECLARED).copied()
+}
+
+/// Every family, in the order their members are shown.
+pub fn families() -> impl Iterator<Item = &'static Family> {
+    run::FAMILIES.iter().copied()
+}
+
 /// The declaration of the stored `name`: a single result, else the family
 /// it belongs to; `None` for a name no declaration knows (an old record's).
 pub fn lookup(name: &str) -> Option<&'static Declared> {
-    ALL.iter().copied().find(|d| d.name == name).or_else(|| {
-        FAMILIES
-            .iter()
-            .copied()
-            .find(|f| f.matches(name))
-            .map(|f| &f.declared)
-    })
+    all()
+        .find(|d| d.name == name)
+        .or_else(|| families().find(|f| f.matches(name)).map(|f| &f.declared))
 }
 
-/// The position of a declaration in [`ALL`] (families after every single
-/// result, in [`FAMILIES`] order): the order results are shown in.
+/// The position of a declaration in [`all`] (families after every single
+/// result, in [`families`] order): the order results are shown in.
 pub fn rank(d: &Declared) -> usize {
-    ALL.iter()
-        .position(|x| std::ptr::eq(*x, d))
-        .or_else(|| {
-            FAMILIES
-                .iter()
-                .position(|f| std::ptr::eq(&f.declared, d))
-                .map(|i| ALL.len() + i)
-        })
+    all()
+        .chain(families().map(|f| &f.declared))
+        .position(|x| std::ptr::eq(x, d))
         .unwrap_or(usize::MAX)
 }
 

@@ -4,15 +4,44 @@ use super::*;
 
 #[test]
 fn every_name_is_declared_once_and_found() {
-    let mut names: Vec<&str> = ALL.iter().map(|d| d.name).collect();
-    names.extend(FAMILIES.iter().map(|f| f.declared.name));
+    let mut names: Vec<&str> = all().map(|d| d.name).collect();
+    names.extend(families().map(|f| f.declared.name));
     let n = names.len();
     names.sort();
     names.dedup();
     assert_eq!(names.len(), n, "a name is declared twice");
-    for d in ALL {
-        assert!(std::ptr::eq(lookup(d.name).unwrap(), *d), "{}", d.name);
+    for d in all() {
+        assert!(std::ptr::eq(lookup(d.name).unwrap(), d), "{}", d.name);
         assert!(!d.name.contains("{}"), "{} belongs in FAMILIES", d.name);
+    }
+}
+
+/// Every `pub static` declared in the registry's files is in its file's
+/// list (`DECLARED`, `FAMILIES`): a declaration left out of them would not
+/// be found by `lookup`.
+#[test]
+fn every_static_of_the_files_is_listed() {
+    for text in [include_str!("names.rs"), include_str!("run.rs")] {
+        let statics = text
+            .lines()
+            .filter_map(|l| l.trim().strip_prefix("pub static "))
+            .filter_map(|l| l.split_once(':'))
+            .filter(|(_, ty)| {
+                ty.trim_start().starts_with("Declared") || ty.trim_start().starts_with("Family")
+            })
+            .map(|(id, _)| id.to_string());
+        let macros = ["\nblock!(", "\nrate!("].into_iter().flat_map(|m| {
+            text.split(m)
+                .skip(1)
+                .filter_map(|p| p.trim_start().split(',').next())
+                .map(str::to_string)
+        });
+        for id in statics.chain(macros).filter(|id| !id.starts_with('$')) {
+            assert!(
+                text.contains(&format!("    &{id},\n")),
+                "{id} is declared but not listed"
+            );
+        }
     }
 }
 
