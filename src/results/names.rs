@@ -6,7 +6,7 @@
 //! 0.5 %, the reduction of area Z to 1 %. The modulus to 0.1 GPa and the
 //! n-value to 0.01 are servotest's own.
 
-use super::{Check, Declared, Group, Rounding};
+use super::declared::{Check, Declared, Group, Rounding};
 
 /// The checks of a flag whose presence voids the test.
 const VOIDS: &[Check] = &[Check::Finite, Check::Absent];

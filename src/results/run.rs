@@ -2,7 +2,8 @@
 //! life, tracking, the amplitude control, the rainflow count, the
 //! recorder's counts and the settings kept as results; the families.
 
-use super::{Check, Declared, Family, Group, Param};
+use super::declared::{Check, Declared, Family, Group, Param, Rounding};
+use super::names::FLAG_NO_OFFSET_CROSSING;
 
 const L: Group = Group::Life;
 const TR: Group = Group::Tracking;
@@ -293,8 +294,8 @@ pub static LINK_LAST_COMMAND_COUNTS: Declared =
 pub static RP_OFFSET: Family = Family::new(
     Param::Number,
     Declared::new("rp{}_mpa", "MPa", O, "ISO 6892-1:2019 3.10.3")
-        .flags(&[&super::FLAG_NO_OFFSET_CROSSING])
-        .rounding(super::Rounding::ToMultiple(1.0)),
+        .flags(&[&FLAG_NO_OFFSET_CROSSING])
+        .rounding(Rounding::ToMultiple(1.0)),
 );
 /// A controller's starting gain (unit: the gain's own, `GainSlot::unit`).
 pub static INITIAL_GAIN: Family = Family::new(
