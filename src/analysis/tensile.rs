@@ -247,12 +247,9 @@ fn strain_quantum(strain: &[f64]) -> f64 {
         .unwrap_or(0.0)
 }
 
-/// Analyses a stress-strain curve (`strain` dimensionless, `stress_mpa` in MPa).
-pub fn analyze_tensile(
-    strain: &[f64],
-    stress_mpa: &[f64],
-    opts: &TensileOptions,
-) -> Result<TensileResults, AnalysisError> {
+/// Refuses a curve the analysis cannot read: unequal lengths, empty, or a
+/// point that is not finite.
+fn check_curve(strain: &[f64], stress_mpa: &[f64]) -> Result<(), AnalysisError> {
     if strain.len() != stress_mpa.len() {
         return Err(AnalysisError::LengthMismatch {
             strain: strain.len(),
@@ -269,6 +266,16 @@ pub fn analyze_tensile(
     {
         return Err(AnalysisError::NonFinite { index });
     }
+    Ok(())
+}
+
+/// Analyses a stress-strain curve (`strain` dimensionless, `stress_mpa` in MPa).
+pub fn analyze_tensile(
+    strain: &[f64],
+    stress_mpa: &[f64],
+    opts: &TensileOptions,
+) -> Result<TensileResults, AnalysisError> {
+    check_curve(strain, stress_mpa)?;
     let (i_rm, rm) =
         stress_mpa.iter().enumerate().fold(
             (0, f64::MIN),
