@@ -370,6 +370,31 @@ pub static OVERSHOOT: Declared = Declared::new(
     "servotest's own (analysis::overshoot)",
 );
 
+/// The rows of the ISO 6892-1 test report (clause 22), in the order a lab
+/// reports them; each shows its [`Declared::label`] and its flags.
+pub static ISO_6892_REPORT: &[&Declared] = &[
+    &REH,
+    &REL,
+    &RP02,
+    &RT05,
+    &RM,
+    &MAX_STRESS,
+    &AE,
+    &AG,
+    &AGT,
+    &A,
+    &AT,
+    &Z,
+    &N_VALUE,
+    &MODULUS,
+    &MODULUS_FROM_STIFFNESS,
+    &FINAL_AREA,
+];
+
+/// The main results of a series of tensile tests, whose statistics
+/// `series` prints, in its column order.
+pub static SERIES_MAIN: &[&Declared] = &[&REH, &REL, &RP02, &RM, &AE, &AG, &AGT, &A, &Z];
+
 /// The results that say a test's purpose was its tensile properties.
 pub static TENSILE_MARKS: &[&Declared] = &[&RP02, &RM, &MAX_STRESS];
 

@@ -106,3 +106,56 @@ fn checks_say_which_value_fails() {
         Some(Check::AtMost(50.0))
     );
 }
+
+/// The ISO report's rows and symbols, and the flags that qualify them, as
+/// the report (`cli::iso_report`'s `ISO_RESULTS` and `flags_of`) lists them.
+#[test]
+fn the_iso_report_rows_carry_their_symbols_and_flags() {
+    let rows: Vec<(&str, &str)> = ISO_6892_REPORT.iter().map(|d| (d.name, d.label)).collect();
+    assert_eq!(
+        rows,
+        [
+            ("reh_mpa", "ReH"),
+            ("rel_mpa", "ReL"),
+            ("rp02_mpa", "Rp0.2"),
+            ("rt05_mpa", "Rt0.5"),
+            ("rm_mpa", "Rm"),
+            ("max_stress_mpa", "highest stress (no Rm)"),
+            ("ae_pct", "Ae"),
+            ("ag_pct", "Ag"),
+            ("agt_pct", "Agt"),
+            ("a_pct", "A"),
+            ("at_pct", "At"),
+            ("z_pct", "Z"),
+            ("n_value", "n (ISO 10275)"),
+            ("modulus_gpa", "E (Annex G)"),
+            ("modulus_from_stiffness_gpa", "E (stiffness)"),
+            ("final_area_mm2", "Su"),
+        ]
+    );
+    let flags = |d: &Declared| d.flags.iter().map(|f| f.name).collect::<Vec<_>>();
+    assert_eq!(flags(&REH), ["flag_no_discontinuous_yield"]);
+    assert_eq!(flags(&AE), ["flag_no_discontinuous_yield"]);
+    assert_eq!(flags(&RT05), ["flag_no_offset_crossing"]);
+    assert_eq!(flags(&MAX_STRESS), ["flag_rm_not_reached"]);
+    assert_eq!(
+        flags(&AGT),
+        [
+            "flag_ag_plateau",
+            "flag_rm_not_reached",
+            "flag_ag_on_crosshead"
+        ]
+    );
+    assert_eq!(flags(&AT), ["flag_no_fracture", "flag_a_on_crosshead"]);
+    assert_eq!(
+        flags(&MODULUS),
+        [
+            "flag_modulus_r_squared",
+            "flag_modulus_sm_rel",
+            "flag_modulus_few_points"
+        ]
+    );
+    for d in [&Z, &N_VALUE, &MODULUS_FROM_STIFFNESS, &FINAL_AREA] {
+        assert!(d.flags.is_empty(), "{}", d.name);
+    }
+}
