@@ -10,6 +10,7 @@ use crate::exec::{RunReport, SampleSink};
 use crate::live::LiveSink;
 use crate::procedure;
 use crate::record::{ResultValue, Sample, Status};
+use crate::results as res;
 use crate::specimen;
 use crate::store::{CycleWriter, EventWriter, Recorder, Store, StoreError};
 
@@ -78,16 +79,18 @@ pub(super) fn recorder_results(
 ) -> bool {
     match finished {
         Ok(st) => {
-            let r = |name: &str, value: u64| ResultValue::new(name, value as f64, "1");
-            outcome.results.push(r("rows_recorded", st.rows_written));
+            let r = |d: &res::Declared, value: u64| ResultValue::of(d, value as f64);
+            outcome
+                .results
+                .push(r(&res::ROWS_RECORDED, st.rows_written));
             if st.rows_dropped > 0 {
-                outcome.results.push(r("rows_dropped", st.rows_dropped));
+                outcome.results.push(r(&res::ROWS_DROPPED, st.rows_dropped));
             }
             if st.rows_skipped > 0 {
-                outcome.results.push(r("rows_skipped", st.rows_skipped));
+                outcome.results.push(r(&res::ROWS_SKIPPED, st.rows_skipped));
                 outcome
                     .results
-                    .push(r("decimation_factor_max", st.max_factor));
+                    .push(r(&res::DECIMATION_FACTOR_MAX, st.max_factor));
             }
             st.rows_written == outcome.ticks && st.rows_dropped == 0
         }

@@ -18,6 +18,7 @@ use crate::error::DefinitionError;
 use crate::exec::{RunOptions, run_test};
 use crate::live::LiveConfig;
 use crate::record::ResultValue;
+use crate::results as res;
 use crate::store::{CHUNK_ROWS, CycleWriter, Recorder, Store, StoreError, StoredTest, TuningRef};
 use finish::{RecorderSink, end_aborted, recorder_results, store_outcome};
 use prepare::{Prepared, prepare};
@@ -160,7 +161,7 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
     if let Some(t) = &tuning {
         outcome
             .results
-            .push(ResultValue::new("pi_tuning_id", t.id as f64, "1"));
+            .push(ResultValue::of(&res::PI_TUNING_ID, t.id as f64));
     }
     let live = sink.live.take();
     // Closed before the recorder finishes, whose writer stores what is

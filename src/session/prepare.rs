@@ -13,6 +13,7 @@ use crate::error::DefinitionError;
 use crate::live::{LivePlan, LiveSink};
 use crate::procedure::{self, Demand, LoadedProcedure};
 use crate::record::{ResultValue, TestHeader};
+use crate::results as res;
 use crate::rig::{
     ActuatorRig, ActuatorSensors, AnyRig, EshParams, EshRig, NominalRig, Rig, RigChoice, UdpRig,
 };
@@ -223,10 +224,10 @@ impl WarmStart {
         let g = [self.k[0], self.k[1], self.kr];
         let mut v: Vec<ResultValue> = slots
             .iter()
-            .map(|s| ResultValue::new(&format!("initial_gain_{}", s.name), g[s.index], s.unit))
+            .map(|s| res::INITIAL_GAIN.of_unit(s.name, g[s.index], s.unit))
             .collect();
         if let Some(id) = self.from_test {
-            v.push(ResultValue::new("initial_gains_from_test", id as f64, "1"));
+            v.push(ResultValue::of(&res::INITIAL_GAINS_FROM_TEST, id as f64));
         }
         v
     }
