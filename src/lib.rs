@@ -18,6 +18,7 @@
 //! * [`linalg`]: the Lyapunov equation and the ZOH, shared by controllers and rig models.
 //! * [`store`]: the SQLite test record and the background recorder.
 //! * [`plot`]: PNG and SVG figures (plotters).
+//! * [`report`]: the HTML reports of a test and of a series, and the S-N campaign's fit inputs.
 //! * [`live`]: the live view while a test runs (Rerun stream and recording, progress bar).
 //! * [`locate`]: where files are: the definition search path and the default database.
 //!
@@ -44,6 +45,7 @@ pub mod plot;
 pub mod procedure;
 pub mod record;
 pub mod reduce;
+pub mod report;
 pub mod rig;
 pub mod specimen;
 pub mod store;

@@ -10,14 +10,12 @@ mod calibration;
 mod campaign;
 mod emulator;
 mod identify;
-mod iso_report;
 mod plot;
+mod print;
 mod query;
 mod rainflow;
 mod reduce;
 mod run;
-mod series;
-mod series_report;
 mod sn;
 mod sync;
 mod verify;
@@ -149,6 +147,15 @@ pub fn default_db() -> PathBuf {
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]
 pub struct UsageError(pub String);
+
+/// A report's error as the CLI maps it: a clash of `--out` with the
+/// database stays an [`servotest::output::OutputClash`] (exit 2).
+pub fn report_error(e: servotest::report::ReportError) -> anyhow::Error {
+    match e {
+        servotest::report::ReportError::Clash(c) => c.into(),
+        e => e.into(),
+    }
+}
 
 /// An error and its causes, each said once: a cause whose text the
 /// message already contains (SQLite's message inside the store's) is left

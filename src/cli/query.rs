@@ -6,9 +6,14 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 
-use super::{default_db, definitions};
+use super::print::{
+    print_events, print_human, print_series, series_json, test_json, test_json_with_events,
+};
+use super::{default_db, definitions, report_error};
+use servotest::analysis::series_statistics;
 use servotest::control::ControllerKind;
-use servotest::record::{Event, Status};
+use servotest::record::Status;
+use servotest::report::{open_series, series_tests};
 use servotest::store::{Central, QueryTable, Store, StoredTest, TestFilter, is_central_url};
 
 /// Arguments of `servotest results`.
@@ -164,7 +169,7 @@ fn open_existing(db: &Path) -> Result<Store> {
 pub fn results(a: ResultsArgs) -> Result<()> {
     let db = a.db.unwrap_or_else(default_db);
     if let Some(name) = &a.series {
-        return super::series::results_series(&db, name, a.json);
+        return results_series(&db, name, a.json);
     }
     let filter = TestFilter {
         specimen: a.specimen,
@@ -218,6 +223,34 @@ pub fn results(a: ResultsArgs) -> Result<()> {
     Ok(())
 }
 
+/// `results --series NAME [--json]`: the series' tests and the
+/// statistics of each result.
+fn results_series(db: &Path, name: &str, json: bool) -> Result<()> {
+    let store = open_series(db, name).map_err(report_error)?;
+    let tests = series_tests(&store, name)?;
+    let results: Vec<_> = tests.iter().map(|(_, t)| t.results.clone()).collect();
+    let stats = series_statistics(&results);
+    if !json {
+        print_series(name, db, &tests, &stats);
+        return Ok(());
+    }
+    let rows: Vec<_> = tests
+        .iter()
+        .map(|(m, t)| {
+            let mut v = test_json(t);
+            v["series"] = serde_json::json!(name);
+            v["specimen_id"] = serde_json::json!(m.tag.specimen_id);
+            v["row"] = serde_json::json!(m.tag.row);
+            v
+        })
+        .collect();
+    outln!(
+        "{}",
+        serde_json::to_string_pretty(&series_json(name, &rows, &stats))?
+    );
+    Ok(())
+}
+
 /// A name filter: the option, its value, the recorded field it matches.
 type Check<'a> = (
     &'a str,
@@ -251,258 +284,6 @@ fn check_names(filter: &TestFilter, all: &[servotest::store::TestSummary]) -> Re
         }
     }
     Ok(())
-}
-
-/// The JSON shape shared by `run --json` and `show --json`.
-pub fn test_json(t: &StoredTest) -> serde_json::Value {
-    let results: serde_json::Map<String, serde_json::Value> = t
-        .results
-        .iter()
-        .map(|r| (r.name.clone(), serde_json::json!(r.value)))
-        .collect();
-    let units: serde_json::Map<String, serde_json::Value> = t
-        .results
-        .iter()
-        .map(|r| (r.name.clone(), serde_json::json!(r.unit)))
-        .collect();
-    serde_json::json!({
-        "id": t.id,
-        "status": t.status.as_str(),
-        "reason": t.reason,
-        "specimen": t.specimen,
-        "procedure": t.procedure,
-        "controller": t.controller_json,
-        "rig": t.rig,
-        "seed": t.seed,
-        "ticks": t.ticks,
-        "duration_s": t.duration_s,
-        "results": results,
-        "units": units,
-        "created": t.created,
-        "finished": t.finished,
-        "host": t.host,
-        "software_version": t.software_version,
-        "git_revision": t.git_revision,
-        "procedure_definition": t.procedure_json,
-        "specimen_definition": t.specimen_json,
-        "rig_definition": t.rig_json,
-        "decimation": t.decimation,
-        "samples": t.samples,
-        "operator": t.operator,
-        "frame": t.frame,
-        "uuid": t.uuid,
-        "procedure_sha256": t.procedure_sha256,
-        "specimen_sha256": t.specimen_sha256,
-        "overrides": t.overrides,
-        "warnings": t.warnings,
-        "calibrations": t.calibrations,
-        "seal": t.seal,
-        "corrections": t.corrections,
-    })
-}
-
-/// `test_json` with the test's events added under `events`.
-pub fn test_json_with_events(t: &StoredTest, events: &[Event]) -> serde_json::Value {
-    let mut v = test_json(t);
-    if let Some(o) = v.as_object_mut() {
-        o.insert("events".into(), serde_json::json!(events));
-    }
-    v
-}
-
-/// The events of a test, one per line.
-pub fn print_events(events: &[Event]) {
-    if events.is_empty() {
-        return;
-    }
-    outln!("events:");
-    outln!("  {:>12}  {:>9}  {:<9} detail", "t s", "tick", "kind");
-    for e in events {
-        outln!(
-            "  {:>12.3}  {:>9}  {:<9} {}",
-            e.t_s,
-            e.tick,
-            e.kind,
-            e.detail
-        );
-    }
-}
-
-/// The MCS settings of a record in one line: order, t_s, alpha, beta, the
-/// adaptation scale (recorded as `adaptation_scale_per_v`, or as
-/// `scale_counts_per_v` by servotest before the 50/V default), the law,
-/// the leakage if any, the anti-windup and where the gains started. Records
-/// written before the law and anti-windup were selectable ran the thesis
-/// law with the lock.
-fn mcs_settings_line(c: &serde_json::Value) -> Option<String> {
-    if c["kind"] != ControllerKind::Mcs.as_str() {
-        return None;
-    }
-    let num = |k: &str| c[k].as_f64().map_or("?".into(), |v| v.to_string());
-    let scale = c
-        .get("adaptation_scale_per_v")
-        .or_else(|| c.get("scale_counts_per_v"))
-        .and_then(|v| v.as_f64())
-        .map_or("?".into(), |v| v.to_string());
-    let law = c["adaptation"].as_str().unwrap_or("thesis");
-    let law = if law == "normalised" {
-        format!(
-            "normalised (rho {} V, a {} V)",
-            num("norm_rho_v"),
-            num("norm_ref_v")
-        )
-    } else {
-        law.to_string()
-    };
-    // Recorded only when set (absent: none, the thesis law).
-    let law = match c["leakage_per_s"].as_f64() {
-        Some(l) if l > 0.0 => format!("{law}, leakage {l} /s"),
-        _ => law,
-    };
-    // Absent in records made before the rule existed (they carried the gains).
-    let law = match c["transfer"].as_str() {
-        Some("rescale") | None => law,
-        Some(t) => format!("{law}, transfer {t}"),
-    };
-    let start = match c["start_from_test"].as_i64() {
-        Some(id) => format!("final gains of test {id}"),
-        None if c["k0"]
-            .as_array()
-            .is_none_or(|k| k.iter().all(|v| v == 0.0))
-            && c["kr0"].as_f64().unwrap_or(0.0) == 0.0 =>
-        {
-            "zero gains".into()
-        }
-        None => format!("K {} K_r {}", c["k0"], num("kr0")),
-    };
-    Some(format!(
-        "mcs: order {}, t_s {} s, alpha {}, beta {}, adaptation scale {} /V, {} law, anti-windup {}, start {}",
-        num("order"),
-        num("ts_s"),
-        num("alpha"),
-        num("beta"),
-        scale,
-        law,
-        c["anti_windup"].as_str().unwrap_or("lock"),
-        start
-    ))
-}
-
-/// A short human summary of one test.
-pub fn print_human(t: &StoredTest) {
-    outln!(
-        "test {}: {} on {} with {} ({} rig, seed {})",
-        t.id,
-        t.procedure,
-        t.specimen,
-        t.controller,
-        t.rig,
-        t.seed
-    );
-    outln!("status: {} ({})", t.status.as_str(), t.reason);
-    if t.status != servotest::record::Status::Running {
-        outln!("ran {} ticks, {:.3} s", t.ticks, t.duration_s);
-    }
-    print_provenance(t);
-    if let Some(line) = mcs_settings_line(&t.controller_json) {
-        outln!("{line}");
-    }
-    print_results(&t.results);
-    if !t.decimation.is_empty() {
-        let skipped: u64 = t.decimation.iter().map(|d| d.rows_skipped).sum();
-        outln!("decimated: {skipped} samples skipped (the recorder fell behind):");
-        outln!(
-            "  {:>10}  {:>10}  {:>7}  {:>9}  skipped",
-            "first tick",
-            "last tick",
-            "every",
-            "kept"
-        );
-        for d in &t.decimation {
-            outln!(
-                "  {:>10}  {:>10}  {:>7}  {:>9}  {}",
-                d.first_tick,
-                d.last_tick,
-                d.factor,
-                d.rows_kept,
-                d.rows_skipped
-            );
-        }
-    }
-}
-
-/// The results, grouped with the test's purpose first, in the units of
-/// the trade, inputs last (`analysis::present_results`).
-fn print_results(results: &[servotest::record::ResultValue]) {
-    let groups = servotest::analysis::present_results(results);
-    if !groups.is_empty() {
-        outln!("  {:<36} {:>14} unit", "result", "value");
-    }
-    for g in groups {
-        outln!("{}:", g.title);
-        for r in &g.rows {
-            outln!("  {:<36} {:>14} {}", r.name, r.value, r.unit);
-        }
-    }
-}
-
-/// The samples kept, who ran it, the calibrations in force, the seal and
-/// corrections, in a few lines.
-fn print_provenance(t: &StoredTest) {
-    let sp = &t.samples;
-    match (sp.first_tick, sp.last_tick) {
-        (Some(a), Some(b)) => outln!(
-            "samples kept: {} (ticks {a}..={b}, t = {:.3}..{:.3} s)",
-            sp.kept,
-            sp.t_first_s.unwrap_or(f64::NAN),
-            sp.t_last_s.unwrap_or(f64::NAN)
-        ),
-        _ => outln!("samples kept: 0"),
-    }
-    outln!(
-        "operator: {}  host: {}  servotest {} ({})",
-        t.operator,
-        t.host,
-        t.software_version,
-        t.git_revision
-    );
-    for c in &t.calibrations {
-        match &c.calibration {
-            Some(k) => outln!(
-                "calibration {}: class {}, verified {}, due {} ({}){}",
-                c.channel,
-                k.class,
-                k.verified,
-                k.due,
-                c.state,
-                if k.certificate.is_empty() {
-                    String::new()
-                } else {
-                    format!(", certificate {}", k.certificate)
-                }
-            ),
-            None => outln!("calibration {}: missing", c.channel),
-        }
-    }
-    for w in &t.warnings {
-        outln!("warning: {w}");
-    }
-    match &t.seal {
-        Some(s) => outln!("sealed: {s}"),
-        None => outln!("sealed: not yet"),
-    }
-    for c in &t.corrections {
-        outln!(
-            "correction {} by {} on {}: {} {} -> {} ({})",
-            c.id,
-            c.operator,
-            c.created,
-            c.target,
-            c.old_value,
-            c.new_value,
-            c.reason
-        );
-    }
 }
 
 /// On a frame's own file, `--frame F` names the frame test `t` must be of.

@@ -1,18 +1,28 @@
 //! `servotest run`: parses the arguments into a [`TestRequest`], runs it
-//! through [`run_request`] and prints the record.
+//! through [`run_request`] and prints the record; `run --series FILE`
+//! runs each measured specimen of a series file in turn
+//! ([`servotest::exec::run_series`]), the technician able to stop between
+//! specimens, and prints the series.
 
-use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::io::{BufRead, IsTerminal};
+use std::path::{Path, PathBuf};
 
 use clap::Args;
 
+use super::print::{
+    print_events, print_human, print_series, series_json, test_json, test_json_with_events,
+};
 use super::{EXIT_EARLY, EXIT_FAILURE, EXIT_OK, EXIT_SUSPECT, EXIT_USAGE, default_db, definitions};
+use servotest::analysis::series_statistics;
 use servotest::control::ControllerKind;
-use servotest::exec::{SessionError, TestRequest, default_operator, run_request};
+use servotest::exec::{
+    SeriesStop, SessionError, TestRequest, default_operator, run_request, run_series,
+};
 use servotest::live::{DEFAULT_URL, LiveConfig, check_url};
 use servotest::record::Status;
+use servotest::report::series_tests;
 use servotest::rig::RigChoice;
-use servotest::store::TuningRef;
+use servotest::store::{Store, TuningRef};
 
 /// Arguments of `servotest run`.
 #[derive(Debug, Args)]
@@ -82,16 +92,14 @@ pub fn run(a: RunArgs) -> i32 {
         return EXIT_USAGE;
     }
     if let Some(file) = a.series.clone() {
-        return super::series::run_series(&a, &file);
+        return series(&a, &file);
     }
     let req = request(&a, a.specimen.clone().unwrap_or_default(), Vec::new(), None);
     match run_one(&a, &req) {
         Ok(run) => {
             if a.json {
-                match serde_json::to_string_pretty(&super::query::test_json_with_events(
-                    &run.stored,
-                    &run.events,
-                )) {
+                match serde_json::to_string_pretty(&test_json_with_events(&run.stored, &run.events))
+                {
                     Ok(s) => outln!("{s}"),
                     Err(e) => {
                         errln!("servotest: {e}");
@@ -99,8 +107,8 @@ pub fn run(a: RunArgs) -> i32 {
                     }
                 }
             } else {
-                super::query::print_human(&run.stored);
-                super::query::print_events(&run.events);
+                print_human(&run.stored);
+                print_events(&run.events);
             }
             super::sync::after_run(&req.db, a.sync_to.as_deref(), a.frame.as_deref());
             exit_of(run.stored.status)
@@ -110,7 +118,7 @@ pub fn run(a: RunArgs) -> i32 {
 }
 
 /// The exit code of a test that ended with `status`.
-pub(super) fn exit_of(status: Status) -> i32 {
+fn exit_of(status: Status) -> i32 {
     match status {
         // A fractured test is stored `fractured` only when its procedure
         // tests to fracture and the verdict passed it (`analysis::verdict`).
@@ -122,7 +130,7 @@ pub(super) fn exit_of(status: Status) -> i32 {
 
 /// The request of `a` for one specimen (`specimen_sets`: its measured
 /// dimensions; `series`: its place in a series).
-pub(super) fn request(
+fn request(
     a: &RunArgs,
     specimen: String,
     specimen_sets: Vec<String>,
@@ -155,7 +163,7 @@ pub(super) fn request(
 }
 
 /// Runs `req` and prints its warnings; the exit code on an error (said).
-pub(super) fn run_one(a: &RunArgs, req: &TestRequest) -> Result<servotest::exec::TestRun, i32> {
+fn run_one(a: &RunArgs, req: &TestRequest) -> Result<servotest::exec::TestRun, i32> {
     // Ctrl-C / SIGTERM end the test through the executive, which makes the
     // rig safe; the record is then finished as `interrupted`.
     let stop = super::stop_on_signals();
@@ -181,5 +189,100 @@ pub(super) fn run_one(a: &RunArgs, req: &TestRequest) -> Result<servotest::exec:
                 _ => EXIT_FAILURE,
             })
         }
+    }
+}
+
+/// `run --series FILE`: every row of the series file `file`; returns the
+/// exit code (that of the worst test, or early when the technician
+/// stopped the series).
+fn series(a: &RunArgs, file: &Path) -> i32 {
+    let series = match servotest::specimen::read_series(file, &definitions().dirs("specimens")) {
+        Ok(s) => s,
+        Err(e) => {
+            errln!("servotest: {e}");
+            return EXIT_USAGE;
+        }
+    };
+    // Asked between specimens only when a technician is at a terminal.
+    let ask = std::io::stdin().is_terminal() && !a.json;
+    let total = series.rows.len();
+    let mut code = EXIT_OK;
+    let mut tests = Vec::new();
+    let base = request(a, String::new(), Vec::new(), None);
+    let run = |k: usize, row: &servotest::specimen::SeriesRow, req: &TestRequest| {
+        if !a.json {
+            errln!(
+                "servotest: series {} specimen {} ({} of {total}): {} {}",
+                series.name,
+                row.id,
+                k + 1,
+                row.specimen,
+                row.sets.join(" ")
+            );
+        }
+        let run = run_one(a, req)?;
+        if a.json {
+            let mut v = test_json(&run.stored);
+            v["series"] = serde_json::json!(series.name);
+            v["specimen_id"] = serde_json::json!(row.id);
+            tests.push(v);
+        } else {
+            print_human(&run.stored);
+        }
+        code = code.max(exit_of(run.stored.status));
+        Ok(run.stored.status)
+    };
+    let next = |row: &servotest::specimen::SeriesRow| !ask || next_or_stop(&row.id);
+    let end = match run_series(&series, &base, run, next) {
+        Ok(end) => end,
+        Err(c) => return c,
+    };
+    if let Some((why, after)) = &end.stopped {
+        let why = match why {
+            SeriesStop::Interrupted => format!("after specimen {after} (the test was interrupted)"),
+            SeriesStop::ByTechnician => format!("by the technician after specimen {after}"),
+        };
+        errln!("servotest: series {} stopped {why}", series.name);
+        code = code.max(EXIT_EARLY);
+    }
+    if end.ran == 0 {
+        return code;
+    }
+    let db = &base.db;
+    super::sync::after_run(db, a.sync_to.as_deref(), a.frame.as_deref());
+    let stored = Store::open_readonly(db).and_then(|s| series_tests(&s, &series.name));
+    if a.json {
+        let all = stored.unwrap_or_default();
+        let results: Vec<_> = all.into_iter().map(|(_, t)| t.results).collect();
+        let v = series_json(&series.name, &tests, &series_statistics(&results));
+        match serde_json::to_string_pretty(&v) {
+            Ok(s) => outln!("{s}"),
+            Err(e) => {
+                errln!("servotest: {e}");
+                return EXIT_FAILURE;
+            }
+        }
+        return code;
+    }
+    match stored {
+        Ok(all) => {
+            let results: Vec<_> = all.iter().map(|(_, t)| t.results.clone()).collect();
+            print_series(&series.name, db, &all, &series_statistics(&results));
+        }
+        Err(e) => {
+            errln!("servotest: {e}");
+            return EXIT_FAILURE;
+        }
+    }
+    code
+}
+
+/// Asks the technician at the terminal: Enter runs specimen `next`, `q` stops.
+fn next_or_stop(next: &str) -> bool {
+    errln!("servotest: mount specimen {next} and press Enter (q and Enter stops the series)");
+    let mut line = String::new();
+    match std::io::stdin().lock().read_line(&mut line) {
+        Ok(0) | Err(_) => false,
+        Ok(_) => !line.trim().eq_ignore_ascii_case("q"),
     }
 }

@@ -1,14 +1,13 @@
-//! The output of an S-N campaign (`[sn]`): one point per test (a failure
-//! at its cycles to failure, a runout at its cycles), the Basquin fit on
-//! the failures (`analysis::fit_basquin`, ASTM E739) beside the specimen
-//! model's own constants, and, with `--figures DIR`, the S-N diagram.
+//! The output of an S-N campaign (`[sn]`): its points and Basquin fit
+//! beside the specimen model's own constants (`servotest::report::assemble_sn`),
+//! printed or as JSON rows, and, with `--figures DIR`, the S-N diagram.
 
 use std::path::Path;
 
 use anyhow::Result;
 
-use servotest::analysis::{SnPoint, fit_basquin, sn_exclusion, sn_point};
 use servotest::exec::{CampaignTest, SessionError, TestRun};
+use servotest::report::{SnAssembly, assemble_sn};
 
 fn num(v: f64) -> serde_json::Value {
     if v.is_finite() {
@@ -28,44 +27,37 @@ pub fn print_sn(
     json: bool,
     figures: Option<&Path>,
 ) -> Result<()> {
-    let mut points: Vec<SnPoint> = Vec::new();
-    let mut specimen_b = f64::NAN;
-    let mut specimen_sf = f64::NAN;
-    let mut row_of = 0;
-    for (t, r) in tests.iter().zip(runs) {
-        let Some(a) = t.sn_amplitude_mpa else {
+    let sn = assemble_sn(tests.iter().zip(runs).filter_map(|(t, r)| {
+        t.sn_amplitude_mpa
+            .map(|a| (a, r.as_ref().ok().map(|run| &run.stored)))
+    }));
+    // The test rows are in test order; add each point to its row.
+    for (row, o) in sn.rows.iter().zip(&mut json_rows) {
+        let Some(o) = o.as_object_mut() else {
             continue;
         };
-        let excluded = r.as_ref().ok().and_then(|run| sn_exclusion(&run.stored));
-        let p = r.as_ref().ok().and_then(|run| {
-            let s = &run.stored.specimen_json;
-            specimen_b = s["fatigue_strength_exponent"].as_f64().unwrap_or(f64::NAN);
-            specimen_sf = s["fatigue_strength_coefficient_mpa"]
-                .as_f64()
-                .unwrap_or(f64::NAN);
-            sn_point(a, &run.stored)
-        });
-        // The test rows are in test order; add the point to its row.
-        if let Some(o) = json_rows.get_mut(row_of).and_then(|v| v.as_object_mut()) {
-            o.insert("amplitude_mpa".into(), num(a));
-            o.insert(
-                "sn".into(),
-                match p {
-                    Some(p) if p.runout => "runout".into(),
-                    Some(_) => "failure".into(),
-                    None => "excluded".into(),
-                },
-            );
-            if let Some(why) = excluded {
-                o.insert("sn_excluded_because".into(), why.into());
-            }
+        o.insert("amplitude_mpa".into(), num(row.amplitude_mpa));
+        o.insert(
+            "sn".into(),
+            match row.point {
+                Some(p) if p.runout => "runout".into(),
+                Some(_) => "failure".into(),
+                None => "excluded".into(),
+            },
+        );
+        if let Some(why) = row.excluded_because {
+            o.insert("sn_excluded_because".into(), why.into());
         }
-        row_of += 1;
-        points.extend(p);
     }
-    let fit = fit_basquin(&points);
-    let failures = points.iter().filter(|p| !p.runout).count();
-    let runouts = points.len() - failures;
+    let SnAssembly {
+        points,
+        fit,
+        failures,
+        runouts,
+        specimen_b,
+        specimen_sf_mpa: specimen_sf,
+        ..
+    } = sn;
     if let Some(dir) = figures {
         for f in servotest::plot::sn_figure(dir, name, &points, fit.as_ref())? {
             errln!("servotest: campaign {name}: S-N diagram {}", f.display());

@@ -26,6 +26,7 @@ mod monitor;
 mod protect;
 mod rainflow;
 mod retain;
+mod series;
 mod session;
 mod stable;
 mod stops;
@@ -56,6 +57,7 @@ pub use campaign::{CampaignTest, check_campaign, expand_campaign, run_campaign};
 pub use events::MAX_EVENTS;
 pub use interrupt::{install_signal_handlers, last_signal_name, note_signal, signals_received};
 pub use protect::PROTECT_RELIEF_V_PER_KN;
+pub use series::{SeriesEnd, SeriesStop, run_series};
 pub use session::{
     SessionError, TestRequest, TestRun, controller_json, default_operator, run_request,
 };

@@ -115,6 +115,36 @@ pub fn test_figure_paths(dir: &Path, id: i64) -> Vec<PathBuf> {
 /// `test-ID-cycles.{png,svg}` and, when the test has an Rp0.2,
 /// `test-ID-stress-strain.{png,svg}` into `dir`; returns the files.
 pub fn test_figures(dir: &Path, rec: &FigureRecord) -> Result<Vec<PathBuf>, PlotError> {
+    let t = rec.test;
+    let title = format!(
+        "test {}: {} on {} with {} ({} rig, simulated with seed {}), status {}",
+        t.id,
+        t.procedure,
+        t.specimen,
+        t.controller,
+        t.rig,
+        t.seed,
+        t.status.as_str()
+    );
+    let mut files = grid_figure(
+        dir,
+        &format!("test-{}-signals", t.id),
+        &title,
+        &signal_panels(rec),
+    )?;
+    if !rec.cycles.is_empty() {
+        files.extend(cycle_figure(dir, rec, &title)?);
+    }
+    if let Some(rp) = result(&t.results, "rp02_mpa") {
+        files.extend(stress_strain_figure(dir, rec, &title, rp)?);
+    }
+    Ok(files)
+}
+
+/// The panels of `test-ID-signals`: load, strain where the test was in
+/// strain control, command, the adaptive gains, the tracking error and
+/// the ISE.
+fn signal_panels(rec: &FigureRecord) -> Vec<Panel> {
     let (t, samples) = (rec.test, rec.samples);
     let s: Vec<&Sample> = thin(samples, 20_000).collect();
     let pts = |f: &dyn Fn(&Sample) -> f64| s.iter().map(|x| (x.t_s, f(x))).collect::<Vec<_>>();
@@ -213,88 +243,76 @@ pub fn test_figures(dir: &Path, rec: &FigureRecord) -> Result<Vec<PathBuf>, Plot
         "cumulative ISE (V^2 s)",
         vec![Series::line("ISE of x_m - y", ise_pts)],
     ));
-    let title = format!(
-        "test {}: {} on {} with {} ({} rig, simulated with seed {}), status {}",
-        t.id,
-        t.procedure,
-        t.specimen,
-        t.controller,
-        t.rig,
-        t.seed,
-        t.status.as_str()
-    );
-    let mut files = grid_figure(dir, &format!("test-{}-signals", t.id), &title, &panels)?;
-    if !rec.cycles.is_empty() {
-        files.extend(cycle_figure(dir, rec, &title)?);
-    }
+    panels
+}
 
-    if let Some(rp) = result(&t.results, "rp02_mpa") {
-        let curve = stress_strain_curve(t, samples);
-        let e = result(&t.results, "offset_line_modulus_gpa").unwrap_or(f64::NAN) * 1e3;
-        let b = if result(&t.results, "modulus_gpa").map(|m| (m * 1e3 - e).abs() < 1e-6)
-            == Some(true)
-        {
-            result(&t.results, "modulus_intercept_mpa").unwrap_or(0.0)
-        } else {
-            0.0
-        };
-        // Rm, or the highest stress of a test that stopped before its maximum.
-        let top = result(&t.results, "rm_mpa")
-            .or(result(&t.results, "max_stress_mpa"))
-            .unwrap_or(rp)
-            * 1.05;
-        // The axes are the measured curve's; the lines are clipped to them.
-        let x_hi = curve.iter().map(|p| p.0).fold(0.0, f64::max).max(1e-6) * 1.05;
-        let x_lo = curve.iter().map(|p| p.0).fold(0.0, f64::min);
-        // Fitted modulus line from zero stress, and the same line offset by 0.2 %.
-        let line = |off: f64| -> Vec<(f64, f64)> {
-            let eps0 = (0.0 - b) / e + off;
-            let eps1 = (top - b) / e + off;
-            vec![(eps0 * 100.0, 0.0), (eps1 * 100.0, top)]
-        };
-        let eps_rp = (rp - b) / e + 0.002;
-        let p = Panel {
-            title: format!("stress-strain: Rp0.2 = {rp:.1} MPa, E = {:.1} GPa", e / 1e3),
-            x_label: "strain (%)".into(),
-            y_label: "stress (MPa)".into(),
-            log_y_floor: None,
-            bounds: Some([x_lo, x_hi, 0.0_f64.min(-0.02 * top), top]),
-            series: vec![
-                Series::line("measured", curve),
-                Series::line("modulus line", line(0.0)),
-                Series::line("0.2 % offset line", line(0.002)),
-                Series {
-                    label: format!("Rp0.2 = {rp:.1} MPa"),
-                    points: vec![(eps_rp * 100.0, rp)],
-                    markers: true,
-                },
-            ],
-        };
-        let mut panels = vec![p];
-        // A test to large strain squeezes yielding into the first few
-        // percent of the axis: a second panel shows it, with ReH and ReL.
-        if x_hi > 2.0 * YIELD_PANEL_PCT {
-            let mut zoom = panels[0].clone();
-            zoom.title = "yielding (first 4 % of strain)".into();
-            zoom.bounds = Some([x_lo, YIELD_PANEL_PCT, 0.0_f64.min(-0.02 * top), top]);
-            for (k, sym) in [("reh_mpa", "ReH"), ("rel_mpa", "ReL")] {
-                if let Some(v) = result(&t.results, k) {
-                    zoom.series.push(Series::line(
-                        format!("{sym} = {v:.1} MPa"),
-                        vec![(x_lo, v), (YIELD_PANEL_PCT, v)],
-                    ));
-                }
+/// `test-ID-stress-strain`: the curve with the modulus line, the offset
+/// line and Rp0.2 (`rp`, MPa) marked, and a panel of the yielding when the
+/// test went to large strain.
+fn stress_strain_figure(
+    dir: &Path,
+    rec: &FigureRecord,
+    title: &str,
+    rp: f64,
+) -> Result<Vec<PathBuf>, PlotError> {
+    let (t, samples) = (rec.test, rec.samples);
+    let curve = stress_strain_curve(t, samples);
+    let e = result(&t.results, "offset_line_modulus_gpa").unwrap_or(f64::NAN) * 1e3;
+    let b = if result(&t.results, "modulus_gpa").map(|m| (m * 1e3 - e).abs() < 1e-6) == Some(true) {
+        result(&t.results, "modulus_intercept_mpa").unwrap_or(0.0)
+    } else {
+        0.0
+    };
+    // Rm, or the highest stress of a test that stopped before its maximum.
+    let top = result(&t.results, "rm_mpa")
+        .or(result(&t.results, "max_stress_mpa"))
+        .unwrap_or(rp)
+        * 1.05;
+    // The axes are the measured curve's; the lines are clipped to them.
+    let x_hi = curve.iter().map(|p| p.0).fold(0.0, f64::max).max(1e-6) * 1.05;
+    let x_lo = curve.iter().map(|p| p.0).fold(0.0, f64::min);
+    // Fitted modulus line from zero stress, and the same line offset by 0.2 %.
+    let line = |off: f64| -> Vec<(f64, f64)> {
+        let eps0 = (0.0 - b) / e + off;
+        let eps1 = (top - b) / e + off;
+        vec![(eps0 * 100.0, 0.0), (eps1 * 100.0, top)]
+    };
+    let eps_rp = (rp - b) / e + 0.002;
+    let p = Panel {
+        title: format!("stress-strain: Rp0.2 = {rp:.1} MPa, E = {:.1} GPa", e / 1e3),
+        x_label: "strain (%)".into(),
+        y_label: "stress (MPa)".into(),
+        log_y_floor: None,
+        bounds: Some([x_lo, x_hi, 0.0_f64.min(-0.02 * top), top]),
+        series: vec![
+            Series::line("measured", curve),
+            Series::line("modulus line", line(0.0)),
+            Series::line("0.2 % offset line", line(0.002)),
+            Series {
+                label: format!("Rp0.2 = {rp:.1} MPa"),
+                points: vec![(eps_rp * 100.0, rp)],
+                markers: true,
+            },
+        ],
+    };
+    let mut panels = vec![p];
+    // A test to large strain squeezes yielding into the first few
+    // percent of the axis: a second panel shows it, with ReH and ReL.
+    if x_hi > 2.0 * YIELD_PANEL_PCT {
+        let mut zoom = panels[0].clone();
+        zoom.title = "yielding (first 4 % of strain)".into();
+        zoom.bounds = Some([x_lo, YIELD_PANEL_PCT, 0.0_f64.min(-0.02 * top), top]);
+        for (k, sym) in [("reh_mpa", "ReH"), ("rel_mpa", "ReL")] {
+            if let Some(v) = result(&t.results, k) {
+                zoom.series.push(Series::line(
+                    format!("{sym} = {v:.1} MPa"),
+                    vec![(x_lo, v), (YIELD_PANEL_PCT, v)],
+                ));
             }
-            panels.push(zoom);
         }
-        files.extend(grid_figure(
-            dir,
-            &format!("test-{}-stress-strain", t.id),
-            &title,
-            &panels,
-        )?);
+        panels.push(zoom);
     }
-    Ok(files)
+    grid_figure(dir, &format!("test-{}-stress-strain", t.id), title, &panels)
 }
 
 /// `test-ID-cycles`: per-cycle peak and valley (measured and commanded),

@@ -1,4 +1,4 @@
-//! The ISO 6892-1 part of `servotest report` for a tensile test (a ramp
+//! The ISO 6892-1 section of a tensile test's report (a ramp
 //! or a segment program): what the standard's test-report clause asks for
 //! (ISO 6892-1:2019, clause 22 "Test report", as numbered in the 2016 and
 //! 2019 editions; the number is from the edition's contents, not checked
@@ -11,11 +11,12 @@
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
-use servotest::analysis::{RATE_TOLERANCE, SeriesStats};
-use servotest::store::{SeriesTag, StoredTest};
+use super::page::esc;
+use crate::analysis::{RATE_TOLERANCE, SeriesStats};
+use crate::store::{SeriesTag, StoredTest};
 
 /// The ISO results in the order a lab reports them, with their symbol.
-pub const ISO_RESULTS: [(&str, &str); 16] = [
+pub(super) const ISO_RESULTS: [(&str, &str); 16] = [
     ("reh_mpa", "ReH"),
     ("rel_mpa", "ReL"),
     ("rp02_mpa", "Rp0.2"),
@@ -37,7 +38,7 @@ pub const ISO_RESULTS: [(&str, &str); 16] = [
 /// The flags that qualify a result (the analysis's `flag_*` names): a
 /// flagged result is shown with them; a result the curve cannot support is
 /// absent and its row names the flag instead.
-pub fn flags_of(key: &str) -> &'static [&'static str] {
+pub(super) fn flags_of(key: &str) -> &'static [&'static str] {
     match key {
         "reh_mpa" | "rel_mpa" | "ae_pct" => &["flag_no_discontinuous_yield"],
         "rp02_mpa" | "rt05_mpa" => &["flag_no_offset_crossing"],
@@ -57,15 +58,8 @@ pub fn flags_of(key: &str) -> &'static [&'static str] {
     }
 }
 
-/// Escapes text for HTML.
-pub fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-}
-
 /// True if the test is a tensile test (a ramp or a segment program).
-pub fn is_tensile(t: &StoredTest) -> bool {
+pub(super) fn is_tensile(t: &StoredTest) -> bool {
     matches!(
         t.procedure_json["waveform"].as_str(),
         Some("ramp") | Some("segments")
@@ -74,7 +68,7 @@ pub fn is_tensile(t: &StoredTest) -> bool {
 
 /// The method and ranges of the test: ISO 6892-1 A1 with the ranges of
 /// its strain-controlled segments, or method B for a stress-rate ramp.
-pub fn method(t: &StoredTest) -> String {
+pub(super) fn method(t: &StoredTest) -> String {
     let p = &t.procedure_json;
     let range = |r: f64| {
         // ISO 6892-1:2019 10.3: ranges 1-4 are 0.00007, 0.00025, 0.002, 0.0067 /s.
@@ -118,11 +112,10 @@ pub fn method(t: &StoredTest) -> String {
 }
 
 /// The ISO 6892-1 section of the report of `t`.
-pub fn iso_section(
+pub(super) fn iso_section(
     t: &StoredTest,
     series: Option<&(SeriesTag, BTreeMap<String, SeriesStats>)>,
 ) -> String {
-    let get = |k: &str| t.results.iter().find(|r| r.name == k);
     let mut h = String::new();
     h.push_str("<h2>ISO 6892-1 test report</h2>\n<table>\n");
     let row = |h: &mut String, k: &str, v: &str| {
@@ -164,7 +157,7 @@ pub fn iso_section(
     );
     let geometry = s["geometry"].as_str().unwrap_or("round");
     // The series file's dimension columns, then the lengths.
-    let dims: Vec<String> = servotest::specimen::DIMENSION_COLUMNS
+    let dims: Vec<String> = crate::specimen::DIMENSION_COLUMNS
         .iter()
         .chain(&["gauge_length_mm", "length_mm"])
         .filter_map(|k| {
@@ -179,7 +172,42 @@ pub fn iso_section(
         "geometry",
         &esc(&format!("{geometry}: {}", dims.join(", "))),
     );
-    // Rates: set and achieved per segment.
+    let rates = rate_lines(t);
+    if !rates.is_empty() {
+        row(&mut h, "strain rates", &rates.join("<br>"));
+    }
+    row(
+        &mut h,
+        "status",
+        &format!("{}: {}", esc(t.status.as_str()), esc(&t.reason)),
+    );
+    results_table(&mut h, t, series);
+    let flags: Vec<&str> = t
+        .results
+        .iter()
+        .filter(|r| r.unit == "flag")
+        .map(|r| r.name.as_str())
+        .collect();
+    let _ = writeln!(
+        h,
+        "<p>Flags (what the curve cannot support, or a condition the standard's tolerance does not meet): {}</p>",
+        if flags.is_empty() {
+            "none".to_string()
+        } else {
+            flags
+                .iter()
+                .map(|f| format!("<code>{}</code>", esc(f)))
+                .collect::<Vec<_>>()
+                .join(", ")
+        }
+    );
+    h
+}
+
+/// The rate of each segment of `t`, set and achieved, against ISO
+/// 6892-1's tolerance.
+fn rate_lines(t: &StoredTest) -> Vec<String> {
+    let get = |k: &str| t.results.iter().find(|r| r.name == k);
     let mut rates = Vec::new();
     // Every segment of the program; one without a rate result was too
     // short (less than one window of analysis::rates) to measure one.
@@ -214,14 +242,17 @@ pub fn iso_section(
             }
         ));
     }
-    if !rates.is_empty() {
-        row(&mut h, "strain rates", &rates.join("<br>"));
-    }
-    row(
-        &mut h,
-        "status",
-        &format!("{}: {}", esc(t.status.as_str()), esc(&t.reason)),
-    );
+    rates
+}
+
+/// The ISO results of `t` with their flags (and, for a test of a series,
+/// the series' statistics of each).
+fn results_table(
+    h: &mut String,
+    t: &StoredTest,
+    series: Option<&(SeriesTag, BTreeMap<String, SeriesStats>)>,
+) {
+    let get = |k: &str| t.results.iter().find(|r| r.name == k);
     h.push_str("</table>\n<h3>Results</h3>\n<table><tr><th>symbol</th><th>result</th><th>value</th><th>unit</th><th>flags</th>");
     if series.is_some() {
         h.push_str("<th>series n</th><th>mean</th><th>sd</th><th>min</th><th>max</th>");
@@ -273,24 +304,4 @@ pub fn iso_section(
         h.push_str("</tr>\n");
     }
     h.push_str("</table>\n");
-    let flags: Vec<&str> = t
-        .results
-        .iter()
-        .filter(|r| r.unit == "flag")
-        .map(|r| r.name.as_str())
-        .collect();
-    let _ = writeln!(
-        h,
-        "<p>Flags (what the curve cannot support, or a condition the standard's tolerance does not meet): {}</p>",
-        if flags.is_empty() {
-            "none".to_string()
-        } else {
-            flags
-                .iter()
-                .map(|f| format!("<code>{}</code>", esc(f)))
-                .collect::<Vec<_>>()
-                .join(", ")
-        }
-    );
-    h
 }
