@@ -12,7 +12,7 @@ use std::path::PathBuf;
 
 use clap::{ArgGroup, Args};
 
-use super::{EXIT_FAILURE, EXIT_OK, EXIT_USAGE};
+use super::common::{EXIT_FAILURE, EXIT_OK, EXIT_USAGE};
 use servotest::analysis::{
     Export, ExportColumns, ForceUnit, ImportError, LengthUnit, StrainUnit, StressUnit, read_export,
 };

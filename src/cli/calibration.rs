@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::{Result, bail};
 use clap::{Args, Subcommand};
 
-use super::default_db;
+use super::common::default_db;
 use servotest::exec::default_operator;
 use servotest::store::{NewCalibration, Store};
 

@@ -10,7 +10,7 @@ use std::sync::atomic::AtomicBool;
 use anyhow::Result;
 use clap::Args;
 
-use super::{default_db, definitions};
+use super::common::{default_db, definitions};
 use servotest::analysis::{
     CampaignEntry, CampaignSummary, PairRow, campaign_markdown, compare_campaign,
 };
@@ -138,7 +138,7 @@ fn run_tests(
     quiet: bool,
     syncer: Option<&super::sync::CampaignSync>,
 ) -> Vec<Result<TestRun, SessionError>> {
-    let stop = super::stop_on_signals();
+    let stop = super::common::stop_on_signals();
     let runs = run_campaign(tests, jobs, stop, &|done, total| {
         if let Some(s) = syncer {
             s.test_ended();

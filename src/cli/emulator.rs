@@ -4,7 +4,7 @@
 
 use clap::Args;
 
-use super::{EXIT_FAILURE, EXIT_OK, EXIT_USAGE, definitions};
+use super::common::{EXIT_FAILURE, EXIT_OK, EXIT_USAGE, definitions};
 use servotest::rig::{ActuatorSettings, Emulator, EmulatorConfig};
 use servotest::specimen;
 
@@ -99,7 +99,7 @@ pub fn rig_emulator(a: EmulatorArgs) -> i32 {
             .map(|s| format!(", dies {s} s after the first START"))
             .unwrap_or_default()
     );
-    let stop = super::stop_on_signals();
+    let stop = super::common::stop_on_signals();
     match emu.run(stop) {
         Ok(st) => {
             if a.json {

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use super::{EXIT_EARLY, EXIT_FAILURE, EXIT_OK, EXIT_USAGE, default_db, definitions};
+use super::common::{EXIT_EARLY, EXIT_FAILURE, EXIT_OK, EXIT_USAGE, default_db, definitions};
 use servotest::exec::{SessionError, default_operator};
 use servotest::identify::{self, IdentifyError, IdentifyRequest};
 use servotest::rig::RigChoice;
@@ -172,7 +172,7 @@ pub fn identify(a: IdentifyArgs) -> i32 {
         definitions: definitions(),
         operator: a.operator.unwrap_or_else(default_operator),
     };
-    let stop = super::stop_on_signals();
+    let stop = super::common::stop_on_signals();
     match identify::identify(&req, stop) {
         Ok(id) => {
             for w in &id.warnings {

@@ -8,6 +8,7 @@ mod out;
 mod analyze;
 mod calibration;
 mod campaign;
+mod common;
 mod emulator;
 mod identify;
 mod plot;
@@ -24,16 +25,7 @@ use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
 
-/// Exit code: the test completed (or the command succeeded).
-pub const EXIT_OK: i32 = 0;
-/// Exit code: any other failure.
-pub const EXIT_FAILURE: i32 = 1;
-/// Exit code: usage or definition error.
-pub const EXIT_USAGE: i32 = 2;
-/// Exit code: the test ended early (fractured, limit, interrupted, aborted) but its record was written.
-pub const EXIT_EARLY: i32 = 3;
-/// Exit code: the test ran to its end but its own checks fail (`suspect`).
-pub const EXIT_SUSPECT: i32 = 4;
+use common::{EXIT_FAILURE, EXIT_OK, EXIT_USAGE, UsageError, default_db};
 
 /// servotest: a test executive for servohydraulic materials-testing machines.
 #[derive(Debug, Parser)]
@@ -130,33 +122,6 @@ enum Command {
     },
 }
 
-/// Where definitions are looked up: the current folder, then
-/// `$SERVOTEST_HOME`, then the shipped ones (`servotest::locate`).
-pub fn definitions() -> servotest::locate::Roots {
-    servotest::locate::Roots::from_env()
-}
-
-/// The database when no `--db` is given (`servotest::locate::default_db`):
-/// never the build tree.
-pub fn default_db() -> PathBuf {
-    servotest::locate::default_db()
-}
-
-/// A command-line value that is not one of those allowed (exit 2); the
-/// message names the allowed values.
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct UsageError(pub String);
-
-/// A report's error as the CLI maps it: a clash of `--out` with the
-/// database stays an [`servotest::output::OutputClash`] (exit 2).
-pub fn report_error(e: servotest::report::ReportError) -> anyhow::Error {
-    match e {
-        servotest::report::ReportError::Clash(c) => c.into(),
-        e => e.into(),
-    }
-}
-
 /// An error and its causes, each said once: a cause whose text the
 /// message already contains (SQLite's message inside the store's) is left
 /// out, so "no such table: x" is not repeated.
@@ -195,21 +160,6 @@ impl Command {
         };
         slot.clone_from(db);
     }
-}
-
-/// The stop flag of this process, raised by SIGINT, SIGTERM and SIGHUP
-/// (`servotest::exec::install_signal_handlers`, installed on first use).
-/// Without handlers (they could not be installed) a signal ends the process
-/// as it would any program, and a warning says so.
-fn stop_on_signals() -> &'static std::sync::atomic::AtomicBool {
-    static STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
-    static INSTALLED: std::sync::Once = std::sync::Once::new();
-    INSTALLED.call_once(|| {
-        if let Err(e) = servotest::exec::install_signal_handlers(&STOP) {
-            errln!("servotest: warning: cannot catch SIGINT/SIGTERM/SIGHUP ({e}); a signal kills the process without a controlled unload");
-        }
-    });
-    &STOP
 }
 
 /// Parses `args` and runs the command; returns the exit code.

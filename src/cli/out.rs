@@ -81,7 +81,7 @@ pub fn finish(code: i32) -> i32 {
         keep(e);
     }
     let Ok(mut f) = FAILED.lock() else {
-        return super::EXIT_FAILURE;
+        return super::common::EXIT_FAILURE;
     };
     match f.take() {
         None => code,
@@ -90,7 +90,7 @@ pub fn finish(code: i32) -> i32 {
             write_err(format_args!(
                 "servotest: cannot write to standard output: {e}\n"
             ));
-            super::EXIT_FAILURE
+            super::common::EXIT_FAILURE
         }
     }
 }

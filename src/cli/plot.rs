@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::Args;
 
-use super::{default_db, report_error};
+use super::common::{default_db, report_error};
 use servotest::report::{series_figure, series_report, test_figures_of, test_report};
 
 /// Arguments of `plot` and `report`.

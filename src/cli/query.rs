@@ -6,10 +6,10 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 
+use super::common::{default_db, definitions, report_error};
 use super::print::{
     print_events, print_human, print_series, series_json, test_json, test_json_with_events,
 };
-use super::{default_db, definitions, report_error};
 use servotest::analysis::series_statistics;
 use servotest::control::ControllerKind;
 use servotest::record::Status;
@@ -276,7 +276,7 @@ fn check_names(filter: &TestFilter, all: &[servotest::store::TestSummary]) -> Re
             } else {
                 known.join(", ")
             };
-            return Err(super::UsageError(format!(
+            return Err(super::common::UsageError(format!(
                 "--{what} {}: no test of that {what} is recorded; recorded {what}s: {known}",
                 w.escape_debug()
             ))
@@ -378,7 +378,7 @@ pub fn sql(query: &str, db: &Path, frame: Option<&str>, as_csv: bool) -> Result<
     let t = match (central_url(db), frame) {
         (Some(url), _) => Central::open(url)?.query_readonly(query, frame)?,
         (None, Some(_)) => {
-            return Err(super::UsageError(format!(
+            return Err(super::common::UsageError(format!(
                 "--frame filters `sql` on the central store (--db postgresql://...); on the \
                  frame's file {} select the frame in the query (the frame of a test is \
                  test_identity.frame)",

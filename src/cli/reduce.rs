@@ -37,7 +37,7 @@ pub fn reduce(a: ReduceArgs) -> i32 {
         Ok(x) => x,
         Err(e) => {
             errln!("servotest: reduce: {e}");
-            return super::EXIT_USAGE;
+            return super::common::EXIT_USAGE;
         }
     };
     let m = r.model.integrators();
@@ -60,7 +60,7 @@ pub fn reduce(a: ReduceArgs) -> i32 {
             j["hankel_singular_values"] = serde_json::json!(h);
         }
         outln!("{j}");
-        return super::EXIT_OK;
+        return super::common::EXIT_OK;
     }
     outln!("{} to order {}:", r.method.name(), r.model.order());
     outln!(
@@ -85,7 +85,7 @@ pub fn reduce(a: ReduceArgs) -> i32 {
             h.join(", ")
         );
     }
-    super::EXIT_OK
+    super::common::EXIT_OK
 }
 
 /// `v` with six significant digits.

@@ -9,10 +9,12 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 
+use super::common::{
+    EXIT_EARLY, EXIT_FAILURE, EXIT_OK, EXIT_SUSPECT, EXIT_USAGE, default_db, definitions,
+};
 use super::print::{
     print_events, print_human, print_series, series_json, test_json, test_json_with_events,
 };
-use super::{EXIT_EARLY, EXIT_FAILURE, EXIT_OK, EXIT_SUSPECT, EXIT_USAGE, default_db, definitions};
 use servotest::analysis::series_statistics;
 use servotest::control::ControllerKind;
 use servotest::exec::{
@@ -166,7 +168,7 @@ fn request(
 fn run_one(a: &RunArgs, req: &TestRequest) -> Result<servotest::exec::TestRun, i32> {
     // Ctrl-C / SIGTERM end the test through the executive, which makes the
     // rig safe; the record is then finished as `interrupted`.
-    let stop = super::stop_on_signals();
+    let stop = super::common::stop_on_signals();
     match run_request(req, stop) {
         Ok(run) => {
             // Warnings go to stderr with or without --json: stdout stays JSON.

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use clap::Args;
 
-use super::default_db;
+use super::common::default_db;
 use servotest::store::{Store, SyncReport, default_frame, redact_url, sync_to_central};
 
 /// The environment variable naming the default central store.

@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use anyhow::{Result, bail};
 use clap::Args;
 
-use super::default_db;
+use super::common::default_db;
 use servotest::exec::default_operator;
 use servotest::store::Store;
 
