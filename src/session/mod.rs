@@ -9,6 +9,7 @@
 mod campaign;
 mod finish;
 mod prepare;
+mod series;
 
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
@@ -25,6 +26,7 @@ use prepare::{Prepared, prepare};
 
 pub use campaign::{CampaignTest, check_campaign, expand_campaign, run_campaign};
 pub use prepare::{check_request, controller_json};
+pub use series::{SeriesEnd, SeriesStop, run_series};
 
 use crate::control::ControllerKind;
 use crate::rig::RigChoice;
