@@ -4,6 +4,7 @@
 //! table and the MCS/P+I comparison (`--markdown`: the comparison as the
 //! Markdown tables `docs/reproduction.md` quotes).
 
+use servotest::results as res;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
@@ -280,12 +281,7 @@ fn print_test_table(name: &str, n_tests: usize, jobs: usize, db: &Path, entries:
     );
     for e in entries {
         let t = e.test;
-        let g = |n: &str| {
-            t.results
-                .iter()
-                .find(|r| r.name == n)
-                .map_or(f64::NAN, |r| r.value)
-        };
+        let g = |d: &res::Declared| d.in_results(&t.results).unwrap_or(f64::NAN);
         outln!(
             "{:>3} {:>5}  {:<20} {:<10} {:<4} {:<11} {:>10} {:>8} {:>8} {:>10} {:>7}",
             entries
@@ -297,11 +293,11 @@ fn print_test_table(name: &str, n_tests: usize, jobs: usize, db: &Path, entries:
             t.specimen,
             t.controller,
             t.status.as_str(),
-            fmt(g("ise_v2s"), 4),
-            fmt(g("rms_error_kn"), 3),
-            fmt(g("max_abs_error_kn"), 3),
-            fmt(g("stiffness_n_per_mm"), 0),
-            fmt(g("modulus_gpa"), 1),
+            fmt(g(&res::ISE), 4),
+            fmt(g(&res::RMS_ERROR), 3),
+            fmt(g(&res::MAX_ABS_ERROR), 3),
+            fmt(g(&res::STIFFNESS), 0),
+            fmt(g(&res::MODULUS), 1),
         );
     }
 }

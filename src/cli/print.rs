@@ -3,6 +3,7 @@
 //! a series' one-line-per-test table with its statistics. Printing only:
 //! nothing here calls another command.
 
+use servotest::results as res;
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -271,13 +272,10 @@ pub fn print_series(
     tests: &[(SeriesMember, StoredTest)],
     stats: &BTreeMap<String, SeriesStats>,
 ) {
-    const MAIN: [&str; 9] = [
-        "reh_mpa", "rel_mpa", "rp02_mpa", "rm_mpa", "ae_pct", "ag_pct", "agt_pct", "a_pct", "z_pct",
-    ];
     outln!("series {name}: {} test(s) in {}", tests.len(), db.display());
     let mut head = format!("{:>5}  {:<12}  {:<10}", "test", "specimen id", "status");
-    for m in MAIN {
-        head.push_str(&format!("  {m:>9}"));
+    for d in res::SERIES_MAIN {
+        head.push_str(&format!("  {:>9}", d.name));
     }
     outln!("{head}");
     for (m, t) in tests {
@@ -287,9 +285,9 @@ pub fn print_series(
             m.tag.specimen_id,
             t.status.as_str()
         );
-        for k in MAIN {
-            match t.results.iter().find(|r| r.name == k) {
-                Some(r) => line.push_str(&format!("  {:>9.2}", r.value)),
+        for d in res::SERIES_MAIN {
+            match d.in_results(&t.results) {
+                Some(v) => line.push_str(&format!("  {v:>9.2}")),
                 None => line.push_str(&format!("  {:>9}", "-")),
             }
         }
@@ -304,10 +302,11 @@ pub fn print_series(
         "min",
         "max"
     );
-    for k in MAIN {
-        if let Some(s) = stats.get(k) {
+    for d in res::SERIES_MAIN {
+        if let Some(s) = stats.get(d.name) {
             outln!(
-                "{k:<12} {:>3} {:>10.3} {:>9.3} {:>10.3} {:>10.3}",
+                "{:<12} {:>3} {:>10.3} {:>9.3} {:>10.3} {:>10.3}",
+                d.name,
                 s.n,
                 s.mean,
                 s.sd,

@@ -8,6 +8,7 @@
 //! a figure states is the stored result or computed as it was
 //! ([`FigureRecord`]).
 
+use crate::results as res;
 use std::path::{Path, PathBuf};
 
 use super::{FigureRecord, Panel, PlotError, Series, grid_figure};
@@ -20,12 +21,9 @@ use crate::store::StoredTest;
 /// at 0.19 %) and the 0.2 % proof strain fit inside with margin.
 const YIELD_PANEL_PCT: f64 = 4.0;
 
-fn result(results: &[ResultValue], name: &str) -> Option<f64> {
-    results
-        .iter()
-        .find(|r| r.name == name)
-        .map(|r| r.value)
-        .filter(|v| v.is_finite())
+/// The finite value of the declared result `d` among `results`.
+fn result(results: &[ResultValue], d: &res::Declared) -> Option<f64> {
+    d.in_results(results).filter(|v| v.is_finite())
 }
 
 fn panel(title: &str, y_label: &str, series: Vec<Series>) -> Panel {
@@ -135,7 +133,7 @@ pub fn test_figures(dir: &Path, rec: &FigureRecord) -> Result<Vec<PathBuf>, Plot
     if !rec.cycles.is_empty() {
         files.extend(cycle_figure(dir, rec, &title)?);
     }
-    if let Some(rp) = result(&t.results, "rp02_mpa") {
+    if let Some(rp) = result(&t.results, &res::RP02) {
         files.extend(stress_strain_figure(dir, rec, &title, rp)?);
     }
     Ok(files)
@@ -233,7 +231,7 @@ fn signal_panels(rec: &FigureRecord) -> Vec<Panel> {
         "x_m - y (kN; load-equivalent in strain control)",
         vec![Series::line("x_m - y", error_kn)],
     ));
-    let ise_title = match result(&t.results, "ise_v2s") {
+    let ise_title = match result(&t.results, &res::ISE) {
         Some(v) if rec.per_tick() => format!("ISE = {v:.4} V^2 s (as recorded)"),
         Some(v) => format!("ISE by cycle; recorded total {v:.4} V^2 s"),
         None => "ISE".into(),
@@ -257,15 +255,15 @@ fn stress_strain_figure(
 ) -> Result<Vec<PathBuf>, PlotError> {
     let (t, samples) = (rec.test, rec.samples);
     let curve = stress_strain_curve(t, samples);
-    let e = result(&t.results, "offset_line_modulus_gpa").unwrap_or(f64::NAN) * 1e3;
-    let b = if result(&t.results, "modulus_gpa").map(|m| (m * 1e3 - e).abs() < 1e-6) == Some(true) {
-        result(&t.results, "modulus_intercept_mpa").unwrap_or(0.0)
+    let e = result(&t.results, &res::OFFSET_LINE_MODULUS).unwrap_or(f64::NAN) * 1e3;
+    let b = if result(&t.results, &res::MODULUS).map(|m| (m * 1e3 - e).abs() < 1e-6) == Some(true) {
+        result(&t.results, &res::MODULUS_INTERCEPT).unwrap_or(0.0)
     } else {
         0.0
     };
     // Rm, or the highest stress of a test that stopped before its maximum.
-    let top = result(&t.results, "rm_mpa")
-        .or(result(&t.results, "max_stress_mpa"))
+    let top = result(&t.results, &res::RM)
+        .or(result(&t.results, &res::MAX_STRESS))
         .unwrap_or(rp)
         * 1.05;
     // The axes are the measured curve's; the lines are clipped to them.
@@ -302,8 +300,9 @@ fn stress_strain_figure(
         let mut zoom = panels[0].clone();
         zoom.title = "yielding (first 4 % of strain)".into();
         zoom.bounds = Some([x_lo, YIELD_PANEL_PCT, 0.0_f64.min(-0.02 * top), top]);
-        for (k, sym) in [("reh_mpa", "ReH"), ("rel_mpa", "ReL")] {
-            if let Some(v) = result(&t.results, k) {
+        for d in [&res::REH, &res::REL] {
+            let sym = d.label;
+            if let Some(v) = result(&t.results, d) {
                 zoom.series.push(Series::line(
                     format!("{sym} = {v:.1} MPa"),
                     vec![(x_lo, v), (YIELD_PANEL_PCT, v)],
@@ -341,7 +340,7 @@ fn cycle_figure(dir: &Path, rec: &FigureRecord, title: &str) -> Result<Vec<PathB
         Some(k) => format!("stiffness per cycle (reference {k:.0} N/mm)"),
         None => "stiffness per cycle".into(),
     };
-    let life = ["cycles_to_failure", "cycles_to_failure_stiffness"]
+    let life = [&res::CYCLES_TO_FAILURE, &res::CYCLES_TO_FAILURE_STIFFNESS]
         .iter()
         .find_map(|n| result(&t.results, n).map(|v| format!(", cycles to failure {v:.0}")))
         .unwrap_or_default();

@@ -13,57 +13,29 @@ use std::fmt::Write as _;
 
 use super::page::esc;
 use crate::analysis::{RATE_TOLERANCE, SeriesStats};
+use crate::procedure::{ProgramKind, stored_kind};
+use crate::results as res;
 use crate::store::{SeriesTag, StoredTest};
 
-/// The ISO results in the order a lab reports them, with their symbol.
-pub(super) const ISO_RESULTS: [(&str, &str); 16] = [
-    ("reh_mpa", "ReH"),
-    ("rel_mpa", "ReL"),
-    ("rp02_mpa", "Rp0.2"),
-    ("rt05_mpa", "Rt0.5"),
-    ("rm_mpa", "Rm"),
-    ("max_stress_mpa", "highest stress (no Rm)"),
-    ("ae_pct", "Ae"),
-    ("ag_pct", "Ag"),
-    ("agt_pct", "Agt"),
-    ("a_pct", "A"),
-    ("at_pct", "At"),
-    ("z_pct", "Z"),
-    ("n_value", "n (ISO 10275)"),
-    ("modulus_gpa", "E (Annex G)"),
-    ("modulus_from_stiffness_gpa", "E (stiffness)"),
-    ("final_area_mm2", "Su"),
-];
-
-/// The flags that qualify a result (the analysis's `flag_*` names): a
-/// flagged result is shown with them; a result the curve cannot support is
-/// absent and its row names the flag instead.
-pub(super) fn flags_of(key: &str) -> &'static [&'static str] {
-    match key {
-        "reh_mpa" | "rel_mpa" | "ae_pct" => &["flag_no_discontinuous_yield"],
-        "rp02_mpa" | "rt05_mpa" => &["flag_no_offset_crossing"],
-        "rm_mpa" | "max_stress_mpa" => &["flag_rm_not_reached"],
-        "ag_pct" | "agt_pct" => &[
-            "flag_ag_plateau",
-            "flag_rm_not_reached",
-            "flag_ag_on_crosshead",
-        ],
-        "a_pct" | "at_pct" => &["flag_no_fracture", "flag_a_on_crosshead"],
-        "modulus_gpa" => &[
-            "flag_modulus_r_squared",
-            "flag_modulus_sm_rel",
-            "flag_modulus_few_points",
-        ],
-        _ => &[],
-    }
+/// The ISO results in the order a lab reports them, with their symbol:
+/// the registry's report rows (`results::ISO_6892_REPORT`).
+pub(super) fn iso_results() -> impl Iterator<Item = (&'static str, &'static str)> {
+    res::ISO_6892_REPORT.iter().map(|d| (d.name, d.label))
 }
 
-/// True if the test is a tensile test (a ramp or a segment program).
+/// The flags that qualify the result `key`, as the registry declares them:
+/// a flagged result is shown with them; a result the curve cannot support
+/// is absent and its row names the flag instead.
+pub(super) fn flags_of(key: &str) -> impl Iterator<Item = &'static str> {
+    res::lookup(key)
+        .map_or(&[][..], |d| d.flags)
+        .iter()
+        .map(|f| f.name)
+}
+
+/// True if the test is a tensile test (its program's kind).
 pub(super) fn is_tensile(t: &StoredTest) -> bool {
-    matches!(
-        t.procedure_json["waveform"].as_str(),
-        Some("ramp") | Some("segments")
-    )
+    stored_kind(&t.procedure_json) == Some(ProgramKind::Tensile)
 }
 
 /// The method and ranges of the test: ISO 6892-1 A1 with the ranges of
@@ -214,27 +186,26 @@ fn rate_lines(t: &StoredTest) -> Vec<String> {
     let segments = t.procedure_json["segment"].as_array().map_or_else(
         || {
             (1..)
-                .take_while(|n| get(&format!("strain_rate_seg{n}_set_per_s")).is_some())
+                .take_while(|n| get(&res::STRAIN_RATE_SET.name(n)).is_some())
                 .count()
         },
         |a| a.len(),
     );
     for n in 1..=segments {
-        let Some(set) = get(&format!("strain_rate_seg{n}_set_per_s")) else {
+        let Some(set) = get(&res::STRAIN_RATE_SET.name(n)) else {
             rates.push(format!(
                 "segment {n}: no achieved rate (too short to measure)"
             ));
             continue;
         };
-        let v =
-            |k: &str| get(&format!("strain_rate_seg{n}{k}_per_s")).map_or(f64::NAN, |r| r.value);
-        let out = get(&format!("flag_strain_rate_seg{n}")).is_some();
+        let v = |f: &res::Family| get(&f.name(n)).map_or(f64::NAN, |r| r.value);
+        let out = get(&res::FLAG_STRAIN_RATE_SEG.name(n)).is_some();
         rates.push(format!(
             "segment {n}: set {} /s, achieved {:.6} /s (local {:.6} to {:.6} /s){}",
             set.value,
-            v(""),
-            v("_min"),
-            v("_max"),
+            v(&res::STRAIN_RATE),
+            v(&res::STRAIN_RATE_MIN),
+            v(&res::STRAIN_RATE_MAX),
             if out {
                 format!(" <b>outside ±{:.0} %</b>", 100.0 * RATE_TOLERANCE)
             } else {
@@ -258,9 +229,8 @@ fn results_table(
         h.push_str("<th>series n</th><th>mean</th><th>sd</th><th>min</th><th>max</th>");
     }
     h.push_str("</tr>\n");
-    for (k, sym) in ISO_RESULTS {
+    for (k, sym) in iso_results() {
         let flagged: Vec<String> = flags_of(k)
-            .iter()
             .filter(|f| get(f).is_some())
             .map(|f| format!("<code>{}</code>", esc(f)))
             .collect();

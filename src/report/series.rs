@@ -13,7 +13,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use super::error::ReportError;
-use super::iso::{ISO_RESULTS, flags_of, method};
+use super::iso::{flags_of, iso_results, method};
 use super::page::{esc, html_head, page_path, scratch_dir, svgs, write_page};
 use crate::analysis::series_statistics;
 use crate::plot::{series_stress_strain_figure, stress_strain_curve};
@@ -136,14 +136,12 @@ pub fn series_report(db: &Path, name: &str, out: &Path) -> Result<PathBuf, Repor
     );
     // The ISO results any test of the series has (a flagged result that is
     // absent shows its flag instead).
-    let keys: Vec<(&str, &str)> = ISO_RESULTS
-        .iter()
-        .copied()
+    let keys: Vec<(&str, &str)> = iso_results()
         .filter(|(k, _)| {
             s.tests.iter().any(|(_, t, _)| {
                 t.results
                     .iter()
-                    .any(|r| r.name == *k || flags_of(k).contains(&r.name.as_str()))
+                    .any(|r| r.name == *k || flags_of(k).any(|f| f == r.name))
             })
         })
         .collect();
@@ -184,11 +182,7 @@ fn specimens_table(h: &mut String, s: &SeriesRecord, keys: &[(&str, &str)]) {
             esc(t.status.as_str())
         );
         for (k, _) in keys {
-            let flags: Vec<&str> = flags_of(k)
-                .iter()
-                .copied()
-                .filter(|f| get(f).is_some())
-                .collect();
+            let flags: Vec<&str> = flags_of(k).filter(|f| get(f).is_some()).collect();
             let cell = match get(k) {
                 // A pure number (unit "1", the n-value) shows without
                 // its unit: "0.222", not "0.222 1" in one cell.
