@@ -12,14 +12,12 @@ pub use settings::{
 };
 
 /// The discrete reference model, forward Euler as in the thesis (5.22-5.23
-/// for order 2; the same rule for order 1), with x_m(0) = 0.
+/// for order 2; the same rule for order 1), with x_m(0) = 0. The executive
+/// measures P+I against it too, so both controllers' ISE figures compare.
 ///
 /// Order 1: x_m(k) = (1 - 4D/t_s) x_m(k-1) + (4D/t_s) r(k-1).
 /// Order 2: x_m1(k) = x_m1(k-1) + D x_m2(k-1);
 /// x_m2(k) = -(16D/t_s^2) x_m1(k-1) + (1 - 8D/t_s) x_m2(k-1) + (16D/t_s^2) r(k-1).
-///
-/// Also used by the executive to measure P+I against the same model, so
-/// that ISE figures of both controllers are comparable.
 #[derive(Debug, Clone, Copy)]
 pub struct ReferenceModel {
     order: u8,
@@ -77,7 +75,7 @@ impl ReferenceModel {
     }
 }
 
-/// Minimal Control Synthesis controller, discrete form (6.23-6.27):
+/// Minimal Control Synthesis controller, discrete form (thesis 6.23-6.27):
 ///
 /// u(k) = K(k) x(k) + K_r(k) r(k)
 /// K(k) = K(k-1) + beta y_e(k) x(k) - sigma y_e(k-1) x(k-1)
@@ -86,98 +84,12 @@ impl ReferenceModel {
 ///
 /// with `x = [y]` for order 1 and `x = [y, (y(k)-y(k-1))/D]` for order 2, all
 /// signals scaled by s ([`McsSettings::adaptation_scale_per_v`]), command
-/// u/s volts. Initial past values are zero (y_e(-1) = 0); the initial gains
-/// K(-1), K_r(-1) are `k0`, `kr0`, zero by default as in the thesis.
-///
-/// **Normalised law** (`adaptation = "normalised"`, beyond the thesis). The
-/// thesis increments beta y_e x grow with the square of the amplitude,
-/// because both y_e and x scale with it: one alpha, beta cannot adapt well
-/// at 0.2 V and stay stable at 9 V. The normalised law replaces each
-/// product y_e(k) x(k) (and y_e(k) r(k)) by y_e(k) x(k) n(k) with
-///
-/// n(k) = (rho^2 + a^2) / (rho^2 + p(k)),
-/// p(k) = max(y(k)^2 + r(k)^2, lambda p(k-1)),  lambda = exp(-D/T_rel)
-///
-/// (y, r in volts). This is the normalisation 1/m^2, m^2 = 1 + p/rho^2, of
-/// the robust adaptive control literature (Ioannou and Sun, "Robust
-/// Adaptive Control", 1996, the normalised gradient laws of ch. 4 and 8),
-/// with the adaptive weights multiplied by (rho^2 + a^2)/rho^2 so that the
-/// law equals the thesis law where p = a^2. Above rho the increments no
-/// longer depend on amplitude (y_e x / p is a ratio); the floor rho keeps
-/// noise at rest from driving the gains. The normalising signal p is an
-/// envelope (fast attack, release time constant T_rel) rather than the
-/// instantaneous y^2 + r^2 or a plain low-pass filter of it (Ioannou and
-/// Sun's dynamic normalisation): p >= y^2 + r^2 at every tick keeps the
-/// normalised regressor bounded by 1 through a step, as the static form
-/// does, and a p that is nearly constant over a load cycle leaves the
-/// averaged law's equilibrium where the thesis law has it. The
-/// instantaneous form, measured on the 10 Hz fatigue sine with its mean
-/// load, weights the valleys 5-10x more than the peaks and drove the load
-/// amplitude 40 % past the demand. The same n(k) enters
-/// both the beta and the sigma term (the latter through n(k-1)), so the law
-/// stays the discrete form of K = integral(alpha n y_e x) + beta n y_e x.
-/// With the thesis law n = 1 exactly and the arithmetic is the thesis's.
-/// At order 2 with the rate in V/s ([`RateScale::None`]) only y and r enter
-/// p: the rate scales with amplitude as well, and its units would dominate
-/// the sum. With the rate in volts ([`RateScale::Model`]) the whole
-/// regressor does, p = max(y^2 + x_2^2 + r^2, lambda p(k-1)), Ioannou and
-/// Sun's m^2 = 1 + phi^T phi / rho^2: through an edge of the demand the
-/// rate is as large as the load, and a law normalised by y and r alone
-/// adapts 2.5 times faster than the thesis law at 0.9 V (n = 4.01/1.61)
-/// and, measured (elastic, seed 7), trips the 15 kN tracking guard on
-/// three of the four specimens.
-///
-/// **Leakage** (`leakage_per_s` = lambda, beyond the thesis; 0 by
-/// default). The law above is an integrator of y_e x: where the plant
-/// cannot follow the reference model exactly it has no equilibrium, and the
-/// gains drift without bound. Measured (esh, al-d10, `fatigue` at 20 Hz
-/// with its amplitude control, normalised law at a = 16 V, seed 1,
-/// simulated): K_1 went -4.1, -8.3, -15.8, -29.7 and K_r 5.1, 8.6, 14.5,
-/// 25.7 at cycles 50, 200, 1000, 5000 while the load stayed on target (the
-/// two grow together, u ~ K_r (r - y), a proportional gain rising with
-/// time), and at a = 32 V the valve reached its limit at cycle 522-537.
-/// The remedy of the robust adaptive control literature is the
-/// fixed sigma-modification (Ioannou and Kokotovic, Automatica 20(5),
-/// 1984; Ioannou and Sun 1996, ch. 8, the leakage modifications): the
-/// integral part of the gains decays at the rate lambda,
-///
-/// K_I(k) = (1 - lambda D) K_I(k-1) + (alpha D) n(k-1) y_e(k-1) x(k-1),
-/// K(k) = K_I(k) + beta n(k) y_e(k) x(k),
-///
-/// which in the incremental form above subtracts lambda D K_I(k-1), with
-/// K_I(k-1) = K(k-1) - beta n(k-1) y_e(k-1) x(k-1). The gains then settle
-/// where the adaptation balances the decay, at the price of a residual
-/// model-following error that an outer loop (amplitude control) takes out.
-/// With lambda = 0 the arithmetic is bit for bit the law without it.
-///
-/// **Anti-windup.** `lock` is the conference paper's rule: "during periods
-/// of saturation ... the adaptive gains are locked at their current values,
-/// and then released when |u| < limit". A tick whose command (with the
-/// just-updated gains) reaches the limit locks the gains; while locked, the
-/// command is computed with the locked gains and clamped, and the lock is
-/// released on the first tick where that command is back inside the limit.
-/// It latches when the locked gains saturate for every reachable state (for
-/// example a positive feedback gain K with 1.45 K > 1 on G_p): nothing can
-/// then release them.
-///
-/// `conditional` (the default) is conditional integration, the anti-windup
-/// of industrial PI loops applied to the adaptive gains: the update of tick
-/// k is computed as always; if the command with the gains kept, u_kept =
-/// K(k-1) x(k) + K_r(k-1) r(k), is already at the limit and the update
-/// would move it further out ((u_new - u_kept) u_kept > 0), the update is
-/// skipped; otherwise it is taken (and the command clamped). Judging by
-/// u_kept, not u_new, matters: a first update that alone jumps past the
-/// limit is taken, so the gains cannot stay stuck at zero (measured: judged
-/// by u_new, a 9 V square from zero gains never moved them). It cannot
-/// latch: whenever the tracking error asks the command back inside the
-/// limit, the adaptive law's own update points inward and is taken.
-/// It still prevents windup, because an update the saturated plant cannot
-/// act on is never accumulated. Chosen over back-calculation (which needs a
-/// tracking time constant the thesis gives no basis for) and over a bounded
-/// lock time (which would release gains that still saturate and let them
-/// wind up further).
-///
-/// In both schemes the past values y_e(k-1), x(k-1), r(k-1) always advance.
+/// u/s volts, y_e(-1) = 0 and K(-1), K_r(-1) = `k0`, `kr0` (zero: the thesis).
+/// Beyond the thesis: the normalised law (Ioannou and Sun 1996, ch. 4 and 8),
+/// leakage (the sigma-modification, Ioannou and Kokotovic 1984), both the
+/// thesis law bit for bit when off, and the anti-windup (`conditional`, or the
+/// conference paper's `lock`). Their laws and the measurements behind them:
+/// docs/reference/mcs.md, "Why the law goes beyond the thesis".
 #[derive(Debug, Clone)]
 pub struct Mcs {
     settings: McsSettings,
@@ -284,24 +196,12 @@ impl Mcs {
     }
 
     /// Bumpless transfer into this loop (a mode switch, or the start after
-    /// specimen protect): the reference model restarts at the measured
-    /// `y_v` with zero rate, and the past values are set as if the loop had
-    /// been resting at `y_v`. What the gains command at rest there, u_rest =
-    /// (K_1 + K_r) y, need not be the command the rig holds (`u_last_v`):
-    /// past yield the strain channel's gain is E/E_t times its elastic gain,
-    /// and the load loop's gains command tens of volts at rest (s355-d8 at
-    /// 2.5 % strain: 42 V against the 3.5 V held).
-    ///
-    /// * [`TransferRule::Rescale`]: when u_last/u_rest lies in (0, 1), K and
-    ///   K_r are scaled by it, so that the gains command u_last at rest and
-    ///   the loop gain falls with the plant gain's rise (the ideal MCS gains
-    ///   go as the inverse of the plant gain); a careful engineer's choice,
-    ///   the thesis has no mode switching.
-    /// * [`TransferRule::Carry`]: the gains carry over unchanged.
-    ///
-    /// Whatever remains of u_last - u_rest is an offset added to the
-    /// command that decays with the reference model's time constant t_s,
-    /// the speed the closed loop is asked to have.
+    /// specimen protect): the reference model restarts at the measured `y_v`
+    /// with zero rate and the past values as if the loop had rested there.
+    /// [`TransferRule::Rescale`] scales K and K_r by u_last/u_rest, u_rest =
+    /// (K_1 + K_r) y, when that lies in (0, 1); [`TransferRule::Carry`] keeps
+    /// them. The rest of u_last - u_rest is a command offset that decays with
+    /// t_s. Beyond the thesis: docs/reference/mcs.md, "Mode switches".
     pub fn transfer(&mut self, y_v: f64, u_last_v: f64) {
         let s = self.settings.adaptation_scale_per_v;
         self.model.reset_to(s * y_v);

@@ -8,16 +8,11 @@ use serde::{Deserialize, Serialize};
 use crate::linalg::solve_continuous_lyapunov;
 
 /// The adaptive law's signal scaling the shipped procedures use: 50 per volt.
-///
 /// The thesis never says in which units alpha and beta act, and the
 /// adaptation rate grows with the square of this factor. 50/V is the one
-/// round value consistent with all of the thesis's ESH evidence: one alpha,
-/// beta (0.01, 0.001) stable on every test from 0.9 V to 5.2 V (table 7.2)
-/// and in 7.3.3, with gains that settle in about 14-16 s (6.12). The first
-/// default, 204.8 (the 12-bit converter's counts per volt), was a wrong
-/// inference: it makes first-order MCS saturate and latch on most tests the
-/// thesis ran successfully (docs/reference/thesis.md, "The units of the adaptive law,
-/// revised"; `docs/reproduction.md`, the scaling sensitivity).
+/// round value consistent with its ESH evidence (table 7.2, 7.3.3, 6.12);
+/// 204.8 (counts per volt) saturates and latches. docs/reference/thesis.md,
+/// "The units of the adaptive law"; docs/reproduction.md, the sensitivity.
 pub const DEFAULT_ADAPTATION_SCALE_PER_V: f64 = 50.0;
 
 /// Which adaptive law runs.
@@ -92,27 +87,13 @@ pub enum VelocityEstimate {
     Filtered,
 }
 
-/// The units of the order-2 rate state x_2.
-///
-/// The thesis writes x_2 = dy/dt (5.17, V/s on the actuator rig) and one
-/// pair alpha, beta for both states. Its adaptive law multiplies the
-/// regressor by itself (K changes by beta y_e x), so a state's adaptation
-/// rate goes with the square of its units. On the ESH loop (D = 20 ms,
-/// t_s = 0.35 s) a rate in V/s is about w = 4/t_s = 11.4 times the load in
-/// V through an edge of the demand, and the rate gain K_2 adapts some 130
-/// times faster than K_1: measured (elastic, seed 7, thesis law), K_2
-/// reaches -2.1 s within five ticks, the rate loop then oscillates at the
-/// 25 Hz Nyquist frequency with the valve at +-10 V, the paper's lock
-/// latches, and the test runs its 10 cycles in that limit cycle (ISE 21-82
-/// V^2 s against order 1's 0.24-0.33; en24t-d10 trips the 15 kN tracking
-/// guard). `model` measures the rate on the reference model's time scale,
-/// x_2 = dy/dt / w, so that both states are volts and the one signal
-/// scaling ([`McsSettings::adaptation_scale_per_v`]) means the same for
-/// both. It is a change of state coordinates, so A_m, B_m, P and C_e are
-/// derived in them (see [`McsSettings::derive`]); the reference model and
-/// the closed loop asked for are the same. Beyond the thesis, which ran
-/// order 2 only on the actuator rig (where `none` is kept, to stay the
-/// thesis's arithmetic).
+/// The units of the order-2 rate state x_2. The thesis writes x_2 = dy/dt
+/// (5.17, V/s) with one alpha, beta for both states, so a state's adaptation
+/// rate goes with the square of its units: on the ESH loop K_2 adapts some
+/// 130 times faster than K_1. `model` puts the rate on the reference model's
+/// time scale, both states in volts, a change of state coordinates (see
+/// [`McsSettings::derive`]). Beyond the thesis; the measurements:
+/// docs/reference/mcs.md, "The rate state at order 2".
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum RateScale {
@@ -259,17 +240,11 @@ fn is_zero(v: &f64) -> bool {
 pub const DEFAULT_NORM_RHO_V: f64 = 0.1;
 /// Default reference level a of the normalised law, V.
 pub const DEFAULT_NORM_REF_V: f64 = 2.0;
-/// Default level a of the normalised law at order 2, V: about the ch. 7
-/// elastic set's 0.9 V, lower than order 1's 2 V. The normalised law
-/// adapts as the thesis law does at a; the ch. 7 weights (alpha 0.01, beta
-/// 0.001) suit order 2 at the 0.9 V the thesis ran, and the thesis law's
-/// rate grows with the square of the level. Measured (elastic, esh, seed 7,
-/// rate in volts, 4 Hz filter): with a = 2 V the order-2 gains swing from
-/// tick to tick from the first step (n = 4.9 there): al-d10 ends by the
-/// specimen check, en24t-d7 by the 15 kN tracking guard, en24t-d10
-/// completes with ISE 5.1 V^2 s; with a = 1 V all four complete in
-/// control, ISE 0.081-0.091 V^2 s. No thesis
-/// figure: the thesis has no normalised law and no order 2 on the ESH.
+/// Default level a of the normalised law at order 2, V: about the 0.9 V of
+/// the ch. 7 elastic set (7.4.3), at which the ch. 7 weights (alpha 0.01,
+/// beta 0.001) suit order 2; order 1's 2 V makes the order-2 gains swing.
+/// Beyond the thesis, which has no normalised law and no order 2 on the ESH;
+/// the measurements: docs/reference/mcs.md, "The normalised law".
 pub const DEFAULT_NORM_REF_ORDER2_V: f64 = 1.0;
 /// Default release time constant of the normalised law's envelope, s.
 pub const DEFAULT_NORM_RELEASE_S: f64 = 5.0;
@@ -318,18 +293,12 @@ pub enum McsError {
 
 impl McsSettings {
     /// Derives A_m, B_m, P, C_e and sigma for control interval `interval_s`.
-    ///
-    /// Order 1: A_m = -4/t_s, B_m = 4/t_s (6.28; the thesis prints x where
-    /// x_m is meant). Order 2: `A_m = [[0,1],[-w^2,-2w]]`, `B_m = [0, w^2]`,
-    /// w = 4/t_s, critically damped (5.5.2). P solves A_m^T P + P A_m = -Q.
-    /// B_e = [0 .. 0 1]^T, which gives C_e = t_s/8 for order 1 (6.31) and
-    /// [0.01953, 0.01624] for order 2 at t_s = 0.25 s, Q = diag(10,1) (2.7).
-    ///
-    /// With the rate in units T dy/dt ([`RateScale::Model`], T = 1/w) the
-    /// same model reads `A_m = [[0, 1/T], [-w^2 T, -2w]]`, `B_m = [0, w^2 T]`,
-    /// and P, C_e solve the Lyapunov equation in those coordinates (Q
-    /// weights the states as the law sees them); the rig's C_e becomes
-    /// [w^2, w/T] so that y_e is unchanged.
+    /// Order 1: A_m = -4/t_s, B_m = 4/t_s (6.28; the thesis prints x for x_m);
+    /// order 2: `A_m = [[0,1],[-w^2,-2w]]`, `B_m = [0, w^2]`, w = 4/t_s,
+    /// critically damped (5.5.2). P solves A_m^T P + P A_m = -Q and, with
+    /// B_e = [0 .. 0 1]^T, C_e = t_s/8 at order 1 (6.31), [0.01953, 0.01624] at
+    /// order 2 for t_s = 0.25 s, Q = diag(10,1) (2.7). [`RateScale::Model`]
+    /// derives them in its coordinates: docs/reference/mcs.md, "The law as implemented".
     pub fn derive(&self, interval_s: f64) -> Result<McsDerived, McsError> {
         let n = match self.order {
             1 => 1,
