@@ -1,59 +1,18 @@
 //! `actuator`: the seed's second machine, the Bristol electrohydraulic
-//! positioning rig (thesis ch. 2.6 and 5, the conference paper at the end
-//! of the seed; `docs/reference/thesis.md`). A Moog E760 valve drives a
-//! single-rod actuator and an inertial load; the LVDT position is
-//! controlled at a 5 ms interval through a ±2.5 V amplifier.
+//! positioning rig (thesis ch. 2.6 and 5, the conference paper): a Moog E760
+//! valve, a single-rod actuator and an inertial load, LVDT position control
+//! at 5 ms through a ±2.5 V amplifier.
 //!
-//! **Plant.** The identified third-order models of thesis Table 5.1 and
-//! paper Table 1, LVDT volts per command volt,
-//! G(s) = b / (s^3 + a_2 s^2 + a_1 s):
-//!
-//! | condition | b | a_2 | a_1 | roots |
-//! |---|---|---|---|---|
-//! | `a`: 11.0 MPa, accumulators on | 2830 | 17.6 | 333.44 | 0, -8.80 ± j16.0 |
-//! | `b`: 11.0 MPa, accumulators off | 17900 | 81.8 | 2084.9 | 0, -40.9 ± j20.3 |
-//! | `c`: 1.4 MPa, accumulators on | 4600 | 55.6 | 1189.0 | 0, -27.8 ± j20.4 |
-//!
-//! (denominators expanded from the printed roots; docs/reference/thesis.md, "Identified
-//! plants"). The printed physical model (ch. 2.6) does not reproduce its
-//! own numbers (docs/reference/thesis.md, "Why no physical model"), so it is not used. The
-//! states are the physical output and its derivatives (y, y', y''), so a
-//! change of condition switches the coefficients of
-//! y''' = -a_2 y'' - a_1 y' + b u while y stays continuous (docs/reference/thesis.md, an
-//! inference). Each tick is discretised exactly (zero-order hold, Van
-//! Loan's method, `linalg::zoh`) with the coefficients in force during it.
-//!
-//! **Supply-pressure schedule** (paper, Fig 9-11: 11.0 -> 1.4 MPa over
-//! about 6 s, accumulators on). The seed identifies only the end points
-//! [A] and [C]. Between them every coefficient is interpolated with the
-//! weight w = (sqrt(P_s) - sqrt(P_C)) / (sqrt(P_A) - sqrt(P_C)), the
-//! valve flow gain's square-root law Q = K i sqrt(P_v) (5.11): w = 1 gives
-//! [A] exactly, w = 0 gives [C]. Chosen because the flow gain is the one
-//! pressure dependence the seed states; the identified poles move too, and
-//! nothing better than following the same law is known for them. The
-//! pressure ramps linearly in time; the ZOH of every tick of the ramp is
-//! computed once when the rig is built (nothing is computed per tick).
-//!
-//! **Sensors and amplifier.** 12-bit ±10 V D/A and A/D (paper: "12-bit D/A
-//! and A/D"), the command then limited to ±2.5 V (the amplifier, paper's
-//! pressure test); seeded Gaussian LVDT noise, `rig.position_noise_v`
-//! (0.002 V like the `esh` stroke LVDT; the seed gives no value).
-//! `rig.quantise = false` and `rig.position_noise_v = 0` make it exact.
-//!
-//! **Nonlinearity** (off by default). The thesis reports steady-state step
-//! errors, positive extending and negative retracting (5.6.1), and blames
-//! spool stiction (paper) among others; a linear integrating plant under
-//! P+DFB has none. `[actuator] valve_deadband_v` adds a symmetric valve
-//! deadband (spool overlap or stiction seen as a dead zone, u_eff =
-//! sign(u) max(|u| - d, 0)), which gives exactly that sign pattern;
-//! `load_bias_v` adds a constant load force as an equivalent command
-//! offset (an error of one sign). The seed sizes neither: both are 0.
-//!
-//! **Channels.** The rig has no load cell and no specimen. Its LVDT
-//! position is the channel the executive's load loop closes on: the
-//! reading reports it as `load_v` and as `stroke_v` (stroke mm at
-//! [`super::STROKE_MM_PER_V`] = 5 mm/V, ±50 mm on ±10 V, consistent with
-//! the ~100 mm arm stroke; the seed gives no LVDT scale). `strain_v` is 0.
+//! The plant is the identified third-order G(s) = b / (s^3 + a_2 s^2 + a_1 s)
+//! of thesis Table 5.1 / paper Table 1 for conditions `a`, `b`, `c`, with the
+//! states (y, y', y'') so that a condition switch keeps y continuous, each
+//! tick discretised exactly (`linalg::zoh`). The supply-pressure fall (paper
+//! Fig. 9-11) moves the coefficients from [A] to [C] by the valve flow gain's
+//! sqrt(P_s) law (5.11), every tick's ZOH computed when the rig is built.
+//! 12-bit ±10 V converters (paper), LVDT noise, an optional valve deadband and
+//! load bias (5.6.1). The LVDT position is the loop's `load_v` and `stroke_v`
+//! (5 mm/V, assumed). The plants: docs/reference/thesis.md, "The actuator
+//! rig"; the model's choices: docs/reference/esh-model.md, "`actuator`".
 
 use nalgebra::DMatrix;
 use rand::SeedableRng;
@@ -483,7 +442,7 @@ mod tests {
     #[test]
     fn velocity_ramp_under_constant_command_matches_kv() {
         // Type-1 plant: under constant u the velocity settles to K_v u,
-        // K_v = b / a_1 = 8.487 1/s for [A] (digest, computed).
+        // K_v = b / a_1 = 8.487 1/s for [A] (docs/reference/thesis.md, computed).
         let mut r = ActuatorRig::new(ActuatorSettings::default(), exact(), 0.005, 1).unwrap();
         for _ in 0..400 {
             r.apply(0.1).unwrap();

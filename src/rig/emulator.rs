@@ -1,28 +1,17 @@
 //! The front-end emulator behind `servotest rig-emulator`: the `esh` model
-//! (or, with [`EmulatorConfig::actuator`], the `actuator` rig) run in real time behind the link protocol (`docs/rig-protocol.md`), with
-//! a front end's command watchdog and injectable link faults. It owns the
-//! front end's half of the protocol: the sample clock, the sessions, the
-//! watchdog and the fault injection.
+//! (or, with [`EmulatorConfig::actuator`], the `actuator` rig) run in real
+//! time behind the link protocol, with a front end's command watchdog and
+//! injectable link faults. It owns the front end's half of the protocol: the
+//! sample clock, the sessions, the watchdog and the fault injection.
 //!
 //! [`Emulator::run`] blocks (the CLI); [`Emulator::spawn`] runs it on a
-//! thread and returns a handle that stops it (the tests, on an ephemeral
-//! loopback port). Two threads: a receiver that blocks on the socket and
-//! hands decoded packets over, and the clock, which waits on a condition
-//! variable with a deadline (high-resolution, unlike socket timeouts).
-//!
-//! Per interval k of a session the clock sends sample k at `t0 + k D`
-//! (plus `delay`), then waits for the command that echoes k until the
-//! interval ends at `t0 + (k+1) D`. When the emulator itself sends late
-//! (it is not a hardware clock: the OS may deschedule it), the deadline
-//! moves by that lateness, so the host always gets a full interval and the
-//! count of late commands measures the host and the link, not the
-//! emulator; the configured `delay` does not move it. On time, the model steps over the
-//! interval with it; otherwise the DAC holds the last command, and after
-//! [`WATCHDOG_INTERVALS`] intervals in a row without one the watchdog trips:
-//! valve to zero and the watchdog bit set until the next `START`. The model
-//! sees exactly the in-process rig's sequence of calls (read, apply, read,
-//! ...) with the same quantisation, so a clean link run equals the
-//! in-process run with the same seed bit for bit.
+//! thread and returns a handle that stops it (the tests). A receiver thread
+//! blocks on the socket; the clock waits on a condition variable with a
+//! deadline, moved by the emulator's own lateness, so that late commands
+//! measure the host and the link. The model sees the in-process rig's calls
+//! with the same quantisation, so a clean link run equals the in-process run
+//! with the same seed bit for bit. The clock and the watchdog:
+//! docs/rig-protocol.md, "Session", "Fail-safe and faults" and "Emulator".
 
 use std::collections::VecDeque;
 use std::io;

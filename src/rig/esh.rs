@@ -1,74 +1,18 @@
 //! `esh`: a nonlinear physical model of the ESH servohydraulic machine under
 //! load control, built from Merritt-style servohydraulics (thesis 6.5) and
-//! calibrated against the identified plant G_p (eq. 6.22).
+//! calibrated against the identified plant G_p (eq. 6.22). State, SI units
+//! inside: valve spool `xv` (volts-equivalent of opening), load pressure `p`
+//! (Pa), piston displacement `x` (m) and velocity `v` (m/s), and the
+//! specimen's material state.
 //!
-//! State, SI units inside: valve spool `xv` (volts-equivalent of opening),
-//! load pressure `p` (Pa), piston displacement `x` (m) and velocity `v` (m/s),
-//! plus the specimen's material state.
-//!
-//! * Servovalve: first-order lag `xv' = w_v (u - xv)`, w_v = 87.01 rad/s (the
-//!   fast root of G_p, docs/reference/thesis.md, the ESH machine); opening
-//!   limited to ±10 V (rated flow); square-root law
-//!   `Q = K_q xv sqrt((P_s - sgn(xv) p) / P_s,nom)` (Merritt 1967, eq. 5-51).
-//! * Actuator continuity (6.5-6.7, 6.13): `(V_t/4N) p' = Q - K_ce p - A_p v`.
-//! * Piston + grip: `M v' = A_p p - B_p v - F` (6.9-6.11), with end stops.
-//! * Optional load-frame compliance in series: `F = k_f (x - d_s)`, solved
-//!   with the specimen for its extension `d_s` (off by default: 6.9 says the
-//!   supporting structure's compliance is negligible at the test frequencies).
-//! * Specimen: bar of length L and area A, `F = A sigma(d_s / L)` with the
-//!   law of `specimen::material`. Its stiffness enters the loop physically.
-//! * Sensors: load cell (1 V = 5 kN), stroke LVDT, extensometer; seeded
-//!   Gaussian noise; 12-bit ±10 V ADC and DAC quantisation.
-//!
-//! Calibration (the only two fitted numbers, from G_p and physical values,
-//! never from controller results): with the rigid-frame, massless small-signal
-//! approximation the load-control transfer function is
-//! `F/u = (K_q A_p / K_ce) / ((1 + s/w_v)(1 + s/w_1))`,
-//! `w_1 = K_ce k / (A_p^2 (1 + k/K_h))`, `K_h = 4 N A_p^2 / V_t`. Matching
-//! w_1 = 22.98 rad/s for the aluminium 10 mm specimen (k = 47124 N/mm) fixes the
-//! lumped leakage K_ce; matching the DC gain 1.45 V/V (7250 N/V) fixes the
-//! valve flow gain K_q. The mass adds a hydraulic resonance near
-//! sqrt((K_h + k)/M) ~ 2400 rad/s for the aluminium 10 mm bar: the
-//! unmodelled dynamics of the reduced-order theory.
-//!
-//! Integration, two integrators (`integrator` in [`EshParams`]):
-//!
-//! * The linear part is the model linearised at zero load with the
-//!   specimen's current elastic stiffness (its damaged modulus, or its
-//!   tangent while it flows plastically; zero once broken): valve lag, the
-//!   flow `K_q0 xv` with `K_q0 = K_q sqrt(P_s / P_s,nom)`, leakage, piston,
-//!   mass, damping and the spring. Its discretisation (`rig::exponential`,
-//!   Van Loan 1978) is exact at any step, so the 2400-3070 rad/s resonance
-//!   sets no stability limit. What is left, the valve's square-root flow
-//!   correction `Q - K_q0 xv` and the specimen's departure from the linear
-//!   spring `k x - F(x)`, enters as an input ramped over the step (a
-//!   splitting: the linear flow is exact, the square-root correction second
-//!   order). The matrices are rebuilt when the stiffness the linearisation
-//!   uses moves more than [`RELINEARISE_FRACTION`] of the undamaged
-//!   stiffness, so the remainder stays small. Substeps:
-//!   `ceil(D / exponential_max_substep_s)`, default 1e-3 s: one per tick
-//!   of a 1 kHz loop, 20 per tick of a 50 Hz loop.
-//! * `exponential` (default): the remainder is evaluated at the start of
-//!   the step and at a predicted end (exponential time differencing of
-//!   order 2, Cox & Matthews, J. Comput. Phys. 176 (2002), eq. 22,
-//!   "ETD2RK"): two evaluations in series a substep. The multistep ETD2
-//!   (eq. 6, one evaluation) was tried for speed and dropped: the whole
-//!   fatigue loop measured no faster with it and its error through yield
-//!   was 3.7 times larger (docs/performance.md, "The tick made cheaper").
-//! * `rk4`: classical fourth-order Runge-Kutta with `n` equal substeps per
-//!   control interval, `n = ceil(D / max_substep_s)` (the only integrator
-//!   before issue 16, kept as the fine-step reference and for the bench). The
-//!   resonance is about 2400 rad/s with al-d10 and 3070 rad/s with
-//!   en24t-d10 (K_h = 98 kN/mm, M = 25 kg). With the default
-//!   `max_substep_s` = 2.5e-4 s, w h is 0.6-0.77, well inside RK4's
-//!   stability limit of 2.8; a 1 kHz loop takes 4 substeps per tick, a
-//!   50 Hz loop 80.
-//!
-//! Accuracy: `cargo run --release --example convergence` compares all
-//! three against RK4 at 1/8 of its default substep; the convergence test asks for
-//! less than 0.1 % of full scale (docs/performance.md has the figures).
-//! The material state is committed once per substep (return mapping from
-//! the committed state at every stage).
+//! Servovalve lag at w_v = 87.01 rad/s (G_p's fast root) with the square-root
+//! flow law (Merritt 1967, eq. 5-51); actuator continuity (6.5-6.7, 6.13);
+//! piston and grip (6.9-6.11); frame compliance (off: 6.9); the specimen bar
+//! of `specimen::material`; load cell 1 V = 5 kN; 12-bit ±10 V converters.
+//! K_ce and K_q are the only fitted numbers (G_p's w_1 = 22.98 rad/s and DC
+//! gain 1.45 V/V). Integrators: `exponential` (Van Loan 1978 and ETD2RK, Cox
+//! & Matthews 2002) and `rk4`. The equations, calibration and accuracy:
+//! docs/reference/esh-model.md.
 
 use nalgebra::{Complex, DMatrix, SMatrix, SVector};
 use rand::SeedableRng;

@@ -1,34 +1,13 @@
 //! The host side of the front-end link: [`UdpRig`], the rig behind
-//! `--rig udp://HOST:PORT`. It speaks the protocol of [`super::protocol`]
-//! (`docs/rig-protocol.md`) to a front end that owns the clock and the
-//! converters, and owns the host's half of the fault handling and the link
-//! statistics that go into the test record.
-//!
-//! * Clocking: [`Rig::read`] blocks until the next sample arrives, so the
-//!   executive's loop runs at the front end's rate; [`Rig::apply`] answers
-//!   that sample at once. Tick k of the record is sample k of the session.
-//! * A missing sample (a gap in the sequence) is a tick of its own: `read`
-//!   repeats the last reading and `apply` sends nothing (there is nothing to
-//!   answer; the front end holds its DAC). The tick count stays locked to the
-//!   front end's clock. Duplicates and old samples are dropped; a sample
-//!   that arrives after its tick was filled in (reordered) is counted as
-//!   lost, because the loop already used a newer one.
-//! * A jump in the sequence that would by itself end the test (a gap of
-//!   [`LOST_LINK_INTERVALS`] or more while samples keep arriving) is judged
-//!   by the next sample: if that one continues the jump, the samples between
-//!   really vanished; if it continues the old sequence, the jumped sample
-//!   was stray and is dropped (`link_rejected_jumps`).
-//! * Sustained loss: more than [`LOSS_BUDGET`] of the last
-//!   [`LOSS_WINDOW_TICKS`] ticks filled in ends the test, however the loss
-//!   is spread.
-//! * Lost link: [`LOST_LINK_INTERVALS`] intervals with no sample, or that many
-//!   consecutive missing samples, or the front end's watchdog bit, end the
-//!   test with a [`RigError`] whose text starts "front-end link lost".
-//!   [`Rig::make_safe`] then sends a zero command and `STOP`, in every case.
-//! * Datagrams from any address but the front end's are counted and ignored,
-//!   and so are datagrams that do not decode.
-//! * No allocation per tick: fixed packet buffers and a latency histogram
-//!   allocated once.
+//! `--rig udp://HOST:PORT`. It speaks the protocol of [`super::protocol`] to a
+//! front end that owns the clock and the converters, and owns the host's half
+//! of the fault handling and the link statistics of the test record.
+//! [`Rig::read`] blocks until the next sample (tick k is sample k); a missing
+//! sample is a tick of its own; a stray sequence jump is dropped; sustained
+//! loss ([`LOSS_BUDGET`]) and a lost link ([`LOST_LINK_INTERVALS`], or the
+//! watchdog bit) end the test, and [`Rig::make_safe`] then sends zero and
+//! `STOP`. Nothing is allocated per tick. The rules: docs/rig-protocol.md,
+//! "Fail-safe and faults".
 
 use std::io;
 use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
@@ -684,14 +663,13 @@ impl Rig for UdpRig {
         Ok(())
     }
 
-    /// Sends a zero command, then `STOP` (valve zero, end of the stream),
-    /// in every case: for the sample not yet answered if there is one,
-    /// else for the last sample received (a watchdog, interlock,
-    /// hydraulics-off or timestamp fault ends the run before its sample is
-    /// answered; the zero then repeats that sample's sequence number, and
-    /// the front end counts it as a duplicate, which is harmless before
-    /// `STOP`). `link_last_command_counts` records the last command that
-    /// was actually sent: 0 only if the zero went out. Idempotent.
+    /// Sends a zero command, then `STOP` (valve zero, end of the stream), in
+    /// every case: for the sample not yet answered, else for the last one
+    /// received (a watchdog, interlock, hydraulics-off or timestamp fault ends
+    /// the run before its sample is answered; the zero then repeats its
+    /// sequence number, a duplicate the front end counts, harmless before
+    /// `STOP`). `link_last_command_counts` is the last command actually sent:
+    /// 0 only if the zero went out. Idempotent.
     fn make_safe(&mut self) {
         if !self.started {
             return;
