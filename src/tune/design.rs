@@ -1,39 +1,17 @@
 //! The P+I design itself: the thesis's continuous root placement (kept for
-//! comparison) and the placement in the discrete loop that runs.
-//!
-//! # Why the design is discrete
-//!
-//! The thesis places the roots of the continuous loop and runs it at
-//! D = 20 ms (6.11.1), by its rule D <= t_s/10 for the dominant root. Its
-//! pair, about 80 rad/s on G_p, is then sampled at w D = 1.6 rad, well past
-//! the w D of about 0.1-0.6 up to which a continuous design carries over
-//! to the sampled loop (Astrom & Wittenmark, *Computer-Controlled Systems*,
-//! on the choice of sampling interval; Franklin, Powell & Workman, *Digital
-//! Control of Dynamic Systems*, on design by emulation). The pair designed
-//! at damping 0.6 has 0.33 in the loop as run.
-//!
-//! So the gains are placed on the loop that runs: the plant sampled with a
-//! zero-order hold at D, `G(z) = (n1 z + n0)/(z^2 + d1 z + d0)`, and the P+I
-//! in its velocity form `C(z) = (k_p (z - 1) + k_i D)/(z - 1)`. The command
-//! is computed from y(k) and held over [k, k+1) (`rig::Rig`), so there is
-//! no computational delay and the loop has the continuous loop's three
-//! poles (and a structural root at z = 0 from the stored error):
+//! comparison) and the placement in the discrete loop that runs. At the
+//! thesis's D = 20 ms the continuous pair (about 80 rad/s on G_p, w D = 1.6)
+//! is past where design by emulation holds (Astrom & Wittenmark; Franklin,
+//! Powell & Workman), so the targets, mapped by z = exp(s D), are placed with
+//! the ZOH plant `G(z) = (n1 z + n0)/(z^2 + d1 z + d0)` and the velocity-form
+//! P+I `C(z) = (k_p (z - 1) + k_i D)/(z - 1)`, with no computational delay:
 //!
 //! `P(z) = (z - 1)(z^2 + d1 z + d0) + (k_p (z - 1) + k_i D)(n1 z + n0)`.
 //!
-//! Two gains, three poles, as in the continuous case: no extra pole to
-//! dispose of. In the continuous loop the roots sum to -a1 whatever the
-//! gains, which fixes the pair's natural frequency once sigma and zeta are
-//! chosen; in the discrete loop the coefficients all move with the gains,
-//! so the two conditions, a real root at z1 = exp(-sigma D) and the pair at
-//! damping zeta (targets mapped by z = exp(s D), as in discrete pole
-//! placement, Astrom & Wittenmark, the same book), take the two gains and
-//! the pair's frequency follows. P(z1) = 0 is linear in (k_p, k_i) and
-//! gives k_i from k_p; the remaining quadratic's damping, read by
-//! s = ln(z)/D, then depends on k_p alone and falls as k_p rises (as in the
-//! continuous rule), and k_p is found where it first equals zeta. Where it
-//! never does, the k_p of the best damping on that line is taken and the
-//! design warns ([`DAMPING_SHORTFALL`]).
+//! P(z1) = 0 at z1 = exp(-sigma D) gives k_i from k_p; k_p is taken where the
+//! remaining pair's damping first equals zeta, or at the best damping on
+//! that line, with a warning ([`DAMPING_SHORTFALL`]). Why, with the figures:
+//! docs/guide/identification-tuning.md, "Why the design is discrete".
 
 use nalgebra::{Complex, DMatrix, Matrix3};
 

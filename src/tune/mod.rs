@@ -3,50 +3,16 @@
 //! as. Campaigns use it through [`prepare_campaign`] (identify each
 //! specimen, tune, and run its P+I with the tuned gains).
 //!
-//! # The rule, and how it reads the thesis
-//!
-//! The thesis designs its P+I on G_p = 2900/(s^2 + 110 s + 2000): "the
-//! corresponding first order dominant root is then assigned to s = -11
-//! rad/s, corresponding [to] a step-response settling time of about 0.35 s
-//! ... To get a reasonably damped response, the controller zero is placed
-//! at s = -k_i/k_p = -12", giving k_p = 2, k_i = 24 (6.11.1, fig. 6.14).
-//! Taken literally the two statements disagree: with k_i/k_p = 12 the real
-//! closed-loop root of the continuous loop is at -10.27 rad/s (and at
-//! -11.99 rad/s in the loop as run, ZOH at D = 20 ms); placing it exactly
-//! at -11 with the zero at -12 needs k_p = 3.46, 73 % above the thesis's 2.
-//! The real root sits between the origin and the zero whatever k_p, so
-//! its position fixes k_p badly.
-//!
-//! What does fix it: with a P+I on b0/(s^2 + a1 s + a0) the closed loop is
-//! `s^3 + a1 s^2 + (a0 + b0 k_p) s + b0 k_i`, whose three roots always sum
-//! to -a1. Assigning the dominant real root to -sigma and giving the other
-//! pair the damping zeta, `(s + sigma)(s^2 + 2 zeta w s + w^2)`, determines
-//! both gains:
-//!
-//! * `w = (a1 - sigma) / (2 zeta)`,
-//! * `k_p = (w^2 + 2 zeta w sigma - a0) / b0`,
-//! * `k_i = sigma w^2 / b0`.
-//!
-//! servotest reads the thesis as sigma = 11 rad/s (its dominant root) and
-//! zeta = 0.6 for "reasonably damped" (the thesis does not give a number;
-//! its own gains give the pair a damping of 0.606 on G_p). On G_p this
-//! continuous rule gives k_p = 2.03 and k_i = 25.8 (zero at -12.7 rad/s):
-//! within 2 % and 8 % of the thesis's 2 and 24. Both targets can be
-//! changed (`--dominant-root-rad-s`, `--damping`).
-//!
-//! # The targets are placed in the loop that runs
-//!
-//! The thesis designs continuously and runs the loop at D = 20 ms. There
-//! the continuous rule's pair has a damping of 0.33, not 0.6 (the thesis's
-//! own gains: 0.33 too), and the real root moves to -13.0 rad/s. `tune`
-//! therefore places the same targets, mapped by z = exp(s D), in the
-//! discrete loop (ZOH plant, velocity-form P+I; `src/tune/design.rs` says
-//! how): on G_p k_p = 1.045, k_i = 13.09, whose loop has its real root at
-//! -11.000 rad/s and its pair at damping 0.600 (-32.0 ± 42.6j rad/s). The
-//! report and the stored tuning give what the discrete loop achieves (from
-//! its poles, s = ln(z)/D), and for comparison the continuous design and
-//! the thesis's gains in the same loop; the design warns when the achieved
-//! damping is more than [`DAMPING_SHORTFALL`] below the target.
+//! The rule: a P+I on b0/(s^2 + a1 s + a0) closes the loop
+//! `s^3 + a1 s^2 + (a0 + b0 k_p) s + b0 k_i`; its dominant real root at -sigma
+//! and the other pair at damping zeta give `w = (a1 - sigma) / (2 zeta)`,
+//! `k_p = (w^2 + 2 zeta w sigma - a0) / b0`, `k_i = sigma w^2 / b0`. The
+//! thesis's targets read as sigma = 11 rad/s and zeta = 0.6
+//! (`--dominant-root-rad-s`, `--damping`), placed in the discrete loop that
+//! runs (`src/tune/design.rs`), with a warning when the damping falls more
+//! than [`DAMPING_SHORTFALL`] short. How this reads the thesis, with the
+//! figures on G_p: docs/guide/identification-tuning.md, "How the design rule
+//! reads the thesis".
 
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
