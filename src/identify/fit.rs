@@ -1,26 +1,15 @@
 //! The output-error fit of a continuous second-order model
 //! `G(s) = b0 / (s^2 + a1 s + a0)` to one input (valve command, V) and one
 //! output (load, V) sampled every `D` (thesis 6.9: Matlab's `oe`, which
-//! simulates the model from the input alone and minimises the output
-//! error).
-//!
-//! * The model is simulated exactly at the samples: the command is held
-//!   for one interval (the rig's zero-order hold, `rig` module doc), so the
-//!   phase-canonical form of eq. 4.39 (A = [[0, 1], [-a0, -a1]], B = [0, 1],
-//!   C = [b0, 0]) is discretised by the exact ZOH (`linalg::zoh`), from rest.
-//! * Seed: the best of the equation-error (ARX) least-squares fit, mapped to
-//!   continuous time by s = ln(z)/D, and a coarse grid of real pole pairs;
-//!   for given poles the output is linear in b0, so b0 is solved exactly.
-//! * Minimisation: Levenberg-Marquardt with Marquardt's diagonal scaling
-//!   and a central-difference Jacobian, written here over nalgebra. Three
-//!   parameters and a residual that needs our own simulator did not justify
-//!   a dependency; the loop is short and every step is checked to lower the
-//!   cost.
-//!
-//! The report follows `oe`/`compare`/`resid`: the NRMSE fit
-//! `100 (1 - |y - y_hat| / |y - mean(y)|)`, the standard errors from
-//! `sigma^2 (J^T J)^-1`, and the residual's autocorrelation and its
-//! cross-correlation with the input against the 99 % band `2.58/sqrt(N)`.
+//! simulates the model from the input alone and minimises the output error).
+//! The model is simulated exactly at the samples (the phase-canonical form of
+//! eq. 4.39 through the exact ZOH, `linalg::zoh`, from rest), seeded by the
+//! better of an ARX fit and a grid of real pole pairs, and minimised by
+//! Levenberg-Marquardt. The report follows `oe`/`compare`/`resid`: the NRMSE
+//! fit `100 (1 - |y - y_hat| / |y - mean(y)|)`, standard errors from
+//! `sigma^2 (J^T J)^-1`, and the residual's auto- and cross-correlation
+//! against the 99 % band `2.58/sqrt(N)`. The details:
+//! docs/guide/identification-tuning.md, "How the test and the fit are built".
 
 use nalgebra::{Complex, DMatrix, DVector, Matrix3, Vector3};
 use serde::Serialize;

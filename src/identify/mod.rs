@@ -6,18 +6,11 @@
 //! ([`fit`]) and stores the identification as a record of its own, linked
 //! to the test that holds its samples.
 //!
-//! The fit is from the recorded command u(k) to the measured load y(k), not
-//! from the demand: the plant is what lies between them, whatever the
-//! proportional gain. Under closed loop the sensor noise feeds back into
-//! u, which biases an output-error fit slightly; at the 0.003 V noise of
-//! `esh` against a 0.3-0.5 V response this bias is far below the fit's
-//! standard errors (the report gives both).
-//!
-//! Design choices where the thesis is silent (6.9 gives the specimen, the
-//! supply pressure, the 0.8 V amplitude and the method only): the band
-//! 0.2-12 Hz, the log sweep over 30 s and k_p = 1 (`procedures/identify.toml`
-//! says why); a test that saturates the valve command or the load
-//! converter is refused, since the fit assumes a linear plant.
+//! The fit is from the recorded command to the measured load, not from the
+//! demand: the plant is what lies between them. The choices where the thesis
+//! is silent (6.9 gives the specimen, the supply pressure, the 0.8 V
+//! amplitude and the method only) and the closed-loop bias:
+//! docs/guide/identification-tuning.md, "How the test and the fit are built".
 
 mod fit;
 
