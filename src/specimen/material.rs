@@ -2,32 +2,17 @@
 //! Armstrong-Frederick nonlinear kinematic hardening, and fatigue damage that
 //! lowers the elastic stiffness as cycles accumulate.
 //!
-//! * Elastic: sigma = E (1 - D) (eps - eps_p), linear up to the
-//!   proportional limit sigma_p (the initial yield surface |sigma - X| = sigma_p).
-//! * Hardening (Armstrong & Frederick 1966): dX = C deps_p - gamma X |deps_p|.
-//!   On a monotonic curve from rest X = (C/gamma)(1 - exp(-gamma eps_p)),
-//!   saturating at sigma_sat = sigma_p + C/gamma.
-//! * Calibration: the 0.2 % offset line meets a monotonic curve where
-//!   eps_p = 0.002 exactly (offset line sigma = E (eps - 0.002)), so
-//!   sigma_p + (C/gamma)(1 - exp(-0.002 gamma)) = Rp0.2 fixes gamma.
-//! * Return mapping: within one strain increment the flow direction is
-//!   constant, so X is integrated exactly (exponential form) and the
-//!   consistency condition is solved by Newton on the plastic multiplier.
-//! * Fatigue: reversals of stress are detected with a small hysteresis; each
-//!   half-cycle adds 1/(2 N_f) to the Miner fraction phi, with N_f from
-//!   Basquin's law sigma_ar = sigma_f' (2 N_f)^b and the Smith-Watson-Topper
-//!   equivalent amplitude sigma_ar = sqrt(sigma_max sigma_a) (half-cycles
-//!   with sigma_max <= 0 do no damage). Stiffness damage follows the
-//!   Lemaitre-Chaboche nonlinear form D = 1 - (1 - phi)^(1/(1+m)), which
-//!   keeps the stiffness nearly constant for most of the life and drops it
-//!   quickly near the end. phi >= 1 is fracture.
-//! * Fracture also when the total strain passes the elongation at break.
-//!   A fractured bar carries no load.
-//! * A steel with a yield point (`[yield_point]` of a specimen file) takes
-//!   the flow curve of `super::yield_point` instead of the hardening above:
-//!   isotropic flow |sigma| = R(p) over the accumulated plastic strain p
-//!   (upper yield, fall, Lüders plateau, hardening, necking), and fracture
-//!   at p = A. Fatigue damage is counted the same way.
+//! * Elastic: sigma = E (1 - D) (eps - eps_p) up to the proportional limit
+//!   sigma_p (yield surface |sigma - X| = sigma_p).
+//! * Hardening (Armstrong & Frederick 1966): dX = C deps_p - gamma X |deps_p|,
+//!   saturating at sigma_p + C/gamma; Rp0.2 at eps_p = 0.002 fixes gamma.
+//! * Fatigue: a half-cycle adds 1/(2 N_f) to the Miner fraction phi, N_f from
+//!   Basquin's sigma_ar = sigma_f' (2 N_f)^b with the Smith-Watson-Topper
+//!   sigma_ar = sqrt(sigma_max sigma_a); stiffness damage (Lemaitre-Chaboche)
+//!   D = 1 - (1 - phi)^(1/(1+m)). phi >= 1 or the elongation at break is
+//!   fracture. A `[yield_point]` steel flows on `super::yield_point` instead.
+//! The calibration, the return mapping and the rest:
+//! docs/reference/esh-model.md, "The specimen's material law".
 
 use serde::Serialize;
 

@@ -5,33 +5,13 @@
 //! stress at the elongation after fracture A (ISO 6892-1:2019 clauses
 //! 3.10.2, 3.7, 3.10, 3.6.5 and 3.4.2 name these values).
 //!
-//! The specimen file states the values an ISO 6892-1 analysis should find
-//! (`[yield_point]`); [`FlowCurve`] builds an engineering flow stress R(p)
-//! over the plastic strain p that gives exactly those values on a
-//! monotonic test:
-//! * **Fall from ReH to ReL** over p in [0, p_drop], linear, with
-//!   p_drop = 2 (ReH - ReL) / E. The slope dR/dp = -E/2 is the steepest
-//!   that keeps the stress a single-valued function of the total strain
-//!   with margin (dsigma/deps = R'/(1 + R'/E) = -E: the force falls as fast
-//!   as it rose elastically), so the integrator and the controller see a
-//!   sharp but continuous drop. Real steels drop faster still; the drop's
-//!   speed changes none of the ISO values.
-//! * **Lüders plateau** at ReL up to p_L. ISO 6892-1 3.7 measures Ae, in
-//!   total extension, from the start of yielding (at ReH: strain ReH / E)
-//!   to the start of work hardening (strain p_L + ReL / E), so
-//!   p_L = Ae + (ReH - ReL) / E.
-//! * **Work hardening** R = ReL + (Rm - ReL)(1 - (1 - x)^2), x = (p - p_L) /
-//!   (Ag - p_L): rises from ReL with a finite rate and has zero slope at Ag,
-//!   where the force is at its maximum Rm (Ag is the plastic extension at
-//!   maximum force, 3.6.5, so p = Ag there).
-//! * **Necking** R = Rm - (Rm - Rf) y^2, y = (p - Ag) / (A - Ag): zero slope
-//!   at the maximum, falling to the fracture stress Rf at p = A; the bar
-//!   breaks there. A (3.4.2) is the permanent elongation after fracture,
-//!   the plastic strain at fracture, and At = A + Rf / E.
-//!
-//! The bar is uniform (one strain over the gauge), so the values do not
-//! depend on the gauge length as a necking bar's do; the file states them
-//! for its own gauge length.
+//! [`FlowCurve`] is an engineering flow stress R(p) over the plastic strain
+//! p that gives exactly the specimen file's `[yield_point]` values on a
+//! monotonic test: a linear fall over p_drop = 2 (ReH - ReL) / E, the plateau
+//! to p_L = Ae + (ReH - ReL) / E, hardening R = ReL + (Rm - ReL)(1 - (1 -
+//! x)^2), x = (p - p_L) / (Ag - p_L), and necking R = Rm - (Rm - Rf) y^2,
+//! y = (p - Ag) / (A - Ag), to fracture at p = A. Why each piece is so:
+//! docs/guide/tensile.md, "The S355 specimens' flow curve".
 
 use serde::{Deserialize, Serialize};
 
