@@ -2,31 +2,16 @@
 //!
 //! A test executive for servohydraulic materials-testing machines, built
 //! from a PhD thesis on reduced-order Minimal Control Synthesis (MCS) of
-//! electrohydraulic servos (see `docs/reference/thesis.md`).
-//!
-//! Modules, one per concept:
-//! * [`rig`]: the machine behind one interface (identified linear plant, nonlinear physical model).
-//! * [`control`]: MCS (orders 1 and 2) and P+I controllers.
-//! * [`specimen`]: specimen definitions, stiffness and the constitutive law.
-//! * [`procedure`]: procedure definitions, waveforms, limits and end criteria.
-//! * [`exec`]: the executive that runs one test and produces its record.
-//! * [`analysis`]: results computed from a record (tracking error, ...).
-//! * [`identify`]: the swept-sine identification of the machine and its output-error fit.
-//! * [`tune`]: P+I gains designed from an identified model (thesis 6.11.1).
-//! * [`reduce`]: model reduction of transfer functions by the methods of thesis ch. 3 (tables 3.3-3.6).
-//! * [`record`]: the test-record types every output shares, and the sink they go to.
-//! * [`linalg`]: the Lyapunov equation and the ZOH, shared by controllers and rig models.
-//! * [`store`]: the SQLite test record and the background recorder.
-//! * [`plot`]: PNG and SVG figures (plotters).
-//! * [`live`]: the live view while a test runs (Rerun stream and recording, progress bar).
-//! * [`locate`]: where files are: the definition search path and the default database.
+//! electrohydraulic servos (docs/reference/thesis.md). One module per
+//! concept, each listed below with what it owns; docs/architecture.md has
+//! every file and the path of a sample from rig to record.
 //!
 //! Each module is a façade: its files are private and it re-exports what a
 //! user of the library needs, so `cargo build` reports anything unused as
 //! dead code. The one public submodule is [`rig::protocol`], the wire format
-//! a front end implements (its constants would collide at `rig` level).
-//!
-//! The command line is the binary (`src/main.rs`, `src/cli/`), a user of this library like any other.
+//! a front end implements (its constants would collide at `rig` level). The
+//! command line is the binary (`src/main.rs`, `src/cli/`), a user of this
+//! library like any other.
 #![warn(missing_docs)]
 // `!(x > 0.0)` is used on purpose: it also rejects NaN, which `x <= 0.0` lets through.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]

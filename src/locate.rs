@@ -1,29 +1,16 @@
 //! Where servotest's files are: the folders its definitions (procedures,
 //! campaigns, specimens) are looked up in, and the default database.
 //!
-//! **Definitions** are looked up, by name, in this order; the first folder
-//! that has `NAME.toml` wins, and a listing is the union of all of them:
-//! 1. `./procedures/`, `./specimens/` in the current folder (`local`);
-//! 2. `$SERVOTEST_HOME/procedures/`, `$SERVOTEST_HOME/specimens/` (`home`);
-//! 3. the shipped ones, in the source tree the binary was built from
-//!    (`shipped`).
-//!
-//! A folder that does not exist is skipped, and a folder that is the same
-//! as a later one (the current folder is the source tree) counts once, as
-//! the later one. A name given as a path (it contains `/` or ends in
-//! `.toml`) is that file.
-//!
-//! **The default database** (no `--db`) is `$SERVOTEST_HOME/db/servotest.sqlite`
-//! when `SERVOTEST_HOME` is set, else `servotest.sqlite` in the per-user
-//! data folder (`$XDG_DATA_HOME/servotest/` when that is an absolute path,
-//! as the XDG Base Directory specification asks, else
-//! `$HOME/.local/share/servotest/`), else, with no home folder at all,
-//! `./servotest.sqlite`. It is never in the build tree unless
-//! `SERVOTEST_HOME` says so. (The XDG rule is written here rather than
-//! taken from the `directories` crate: adding that crate as a direct
-//! dependency changes the feature set of the whole dependency tree and
-//! rebuilds it; and the same folder is used on every Unix, which keeps the
-//! README's one path true.)
+//! **Definitions** are looked up by name in `./procedures/`, `./specimens/`
+//! (`local`), then `$SERVOTEST_HOME/...` (`home`), then the shipped ones in
+//! the source tree the binary was built from (`shipped`): the first folder
+//! with `NAME.toml` wins, a listing is the union, and a name given as a path
+//! (with `/` or ending in `.toml`) is that file. **The default database** (no
+//! `--db`) is `$SERVOTEST_HOME/db/servotest.sqlite`, else `servotest.sqlite`
+//! in the XDG data folder (`$XDG_DATA_HOME/servotest/`, or
+//! `$HOME/.local/share/servotest/`), else `./servotest.sqlite`. The rules in
+//! full, and why the XDG rule is written here rather than taken from a
+//! crate: docs/reference/definitions.md.
 
 use std::path::{Path, PathBuf};
 

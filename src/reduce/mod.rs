@@ -5,15 +5,10 @@
 //! A model is `num(s)/den(s)`, coefficients highest power first. Free
 //! integrators (`den(0) = 0`, the actuator rig's `1/s`) are factored out
 //! first: every method reduces the rest `G0 = s^m G` to order `k - m` and
-//! keeps the `m` integrators exactly, which is what the thesis asks of the
-//! rig's models (3.16: "second order models with a free integrator"). For
-//! Routh this is the limit of the thesis' epsilon fix (3.16, proved in
-//! `routh`'s tests); for balancing it is "stable part plus integrator", since
-//! Gramians do not exist with a free integrator (3.11).
-//!
-//! The methods and the table each is checked against are listed in
-//! [`Method`] and in `docs/model-reduction.md`; where a table value cannot be
-//! reproduced, the doc says what the method gives instead and why.
+//! keeps the `m` integrators exactly, as the thesis asks of the rig's models
+//! (3.16: "second order models with a free integrator"; Gramians do not
+//! exist with one, 3.11). The methods and the table row each is checked
+//! against: [`Method`] and docs/model-reduction.md.
 
 mod balanced;
 mod modal;

@@ -3,18 +3,12 @@
 //! (3.7.2; time-moment and Markov-parameter forms) and the impulse-energy
 //! approximation (3.12). All work on the integrator-free part `G0`.
 //!
-//! The alpha and beta tables are the thesis' tables 3.1-3.2. Two corrections
-//! to the printed text, both from Hutton and Friedland (the thesis' [18]):
-//! the expansion is of the *reciprocal* model `(1/s) G(1/s)` (the printed
-//! 3.22-3.30 omit that step; without it the approximants match the model at
-//! high frequency and lose its steady state), and the recursion (3.30)
-//! starts from `A_{-1} = A_0 = 1` (printed `A_{-1} = 0`, which contradicts
-//! the printed `A_1 = alpha_1 s + 1`).
-//!
-//! A free integrator puts a zero at the top of the reciprocal's first
-//! column. The thesis (3.16) replaces it by epsilon and completes the table;
-//! as epsilon -> 0 that is exactly the reduction of `G0` with the integrator
-//! kept, which `reduce` does (the tests compare the two).
+//! The alpha and beta tables are the thesis' tables 3.1-3.2, with two
+//! corrections from Hutton and Friedland (the thesis' [18]): the expansion is
+//! of the reciprocal model `(1/s) G(1/s)`, and the recursion (3.30) starts
+//! from `A_{-1} = A_0 = 1`. Keeping a free integrator is the epsilon -> 0
+//! limit of the thesis' fix (3.16; the tests compare the two). Why each:
+//! docs/model-reduction.md.
 
 use super::{Part, ReduceError, balanced, poly};
 
