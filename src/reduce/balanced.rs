@@ -8,9 +8,9 @@
 //! alternative: the additive split `G = Q(s)/s^m + R(s)/D0(s)` (Q from the
 //! first m Taylor coefficients of `s^m G`), Moore's square-root balanced
 //! truncation of the stable `R/D0` (Gramians from the Lyapunov equations
-//! 3.50 by `linalg::solve_continuous_lyapunov`), then `Q/s^m` added back.
-//! On G_p3 this gives (-1.393 s + 110.96)/(s (s + 13.07)) with Hankel
-//! singular values 0.3779 and 0.1539, as docs/model-reduction.md gives.
+//! 3.50 by `linalg::solve_continuous_lyapunov`), then `Q/s^m` added back
+//! (its result on G_p3, with the Hankel singular values:
+//! docs/model-reduction.md).
 
 use nalgebra::DMatrix;
 
