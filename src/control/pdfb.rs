@@ -40,9 +40,9 @@ impl PdfbSettings {
 /// `u(k) = k_p e(k) - k_p k_d [y(k) - y(k-1)] / D`, `e(k) = r(k) - y(k)`
 /// (the paper's eq. (1) prints "k_d k_s"; read as k_p k_d, which the
 /// thesis's 61 deg margin confirms: docs/reference/thesis.md, "The actuator
-/// rig"). The derivative acts on the measurement, not on the error, so a step of the
-/// demand gives no derivative kick. y(-1) = 0; the command is clamped to
-/// the limit (no state can wind up).
+/// rig"). The derivative acts on the measurement, not on the error, so a
+/// step of the demand gives no derivative kick. y(-1) = 0; the command is
+/// clamped to the limit (no state can wind up).
 #[derive(Debug, Clone)]
 pub struct Pdfb {
     settings: PdfbSettings,
