@@ -1,16 +1,12 @@
-//! Output files: what an output may not overwrite, and atomic writing.
-//!
-//! Every file servotest writes besides its database (CSV exports, `.rrd`
-//! recordings, PNG and SVG figures, HTML reports) goes through this module:
-//!
-//! - [`refuse_clash`] refuses an output path that is the database, its
-//!   `-wal` or `-shm` file, or an input file, before anything is written.
-//!   Paths are compared canonicalised (for an output that does not exist
-//!   yet, its parent is canonicalised), so `./s.db`, `s.db` and a symlink
-//!   to it are the same file.
-//! - [`AtomicFile`] writes to a temporary file beside the destination and
-//!   renames it over the destination only when complete, so a killed
-//!   command leaves the old file (or none) intact, never a cut one.
+//! Output files: what an output may not overwrite, and atomic writing. Every
+//! file servotest writes besides its database (CSV exports, `.rrd`
+//! recordings, PNG and SVG figures, HTML reports) goes through this module.
+//! [`refuse_clash`] refuses an output path that is the database, its `-wal`
+//! or `-shm` file, or an input file, before anything is written; paths are
+//! compared canonicalised (an output that does not exist yet by its parent),
+//! so `./s.db`, `s.db` and a symlink to it are the same file. [`AtomicFile`]
+//! writes beside the destination and renames over it only when complete, so
+//! a killed command leaves the old file (or none), never a cut one.
 
 use std::fs::File;
 use std::io::Write;

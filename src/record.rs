@@ -1,5 +1,4 @@
 //! The test record: what one run produces, and the types every output shares.
-//!
 //! Following OpenHTF, the record is the product. A run builds one
 //! [`TestHeader`] (configuration snapshots, identity), a stream of
 //! [`Sample`]s (one per control tick, or one per cycle for long tests) and,
