@@ -24,7 +24,8 @@ pub enum AdaptationLaw {
     #[default]
     Thesis,
     /// The thesis law with its increments divided by a normalising signal
-    /// (see [`Mcs`]): the adaptation rate no longer depends on amplitude.
+    /// (docs/reference/mcs.md): the adaptation rate no longer depends on
+    /// amplitude.
     #[serde(alias = "normalized")]
     Normalised,
 }
@@ -35,7 +36,8 @@ pub enum AdaptationLaw {
 pub enum AntiWindup {
     /// Conditional integration: while the command is at its limit, a gain
     /// update that would push it further into the limit is skipped, and one
-    /// that brings it back is taken. It cannot latch (see [`Mcs`]).
+    /// that brings it back is taken. It cannot latch (docs/reference/mcs.md,
+    /// "Anti-windup").
     #[default]
     Conditional,
     /// The conference paper's literal rule: the gains lock while the command
@@ -107,7 +109,7 @@ pub enum RateScale {
 
 /// How MCS takes over a load or strain loop at a mode switch
 /// (`mcs.transfer`). The thesis has no mode switching; see
-/// [`Mcs::transfer`] and docs/reproduction.md, "MCS across mode switches".
+/// `Mcs::transfer` and docs/reproduction.md, "MCS across mode switches".
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum TransferRule {
@@ -179,7 +181,7 @@ pub struct McsSettings {
     /// beyond the thesis; 0, the default, is the thesis law): the integral
     /// part decays as K_I(k) = (1 - lambda D) K_I(k-1) + ..., so the gains
     /// stay bounded where the plant cannot follow the reference model
-    /// exactly ([`Mcs`], "Leakage"). Left out of a serialised procedure
+    /// exactly (docs/reference/mcs.md, "Leakage"). Left out of a serialised procedure
     /// when 0, so that the records of procedures without it stay as before.
     #[serde(skip_serializing_if = "is_zero")]
     pub leakage_per_s: f64,
