@@ -18,6 +18,7 @@ mod campaign_table;
 mod crosshead;
 mod import;
 mod iso;
+mod line_fit;
 mod miner;
 mod order;
 mod overshoot;
@@ -43,6 +44,7 @@ pub use import::{
     read_export,
 };
 pub use iso::{IsoResults, PLATEAU_FRACTION, PLATEAU_STRAIN};
+pub use line_fit::{AnalysisError, ModulusFit};
 pub use miner::miner_damage;
 pub use order::check_loading_order;
 pub use overshoot::{MAX_OVERSHOOT_PCT, overshoot_pct, overshoot_results};
@@ -57,7 +59,7 @@ pub use switches::{
     REVERSAL_STRAIN, SWITCH_BOUND_FRACTION, SWITCH_BOUND_MIN_KN, SWITCH_WINDOW_S, SwitchExcursion,
     switch_bound_kn, switch_excursions, switch_results,
 };
-pub use tensile::{AnalysisError, ModulusFit, TensileOptions, TensileResults, analyze_tensile};
+pub use tensile::{TensileOptions, TensileResults, analyze_tensile};
 pub(crate) use tracking::ReversalCounter;
 pub use tracking::TrackingStats;
 pub use verdict::{VerdictInput, suspect_reasons};

@@ -28,7 +28,7 @@
 //!   are flagged (`flag_strain_rate_segN`, `flag_strain_rate_out_of_tolerance`)
 //!   and the verdict makes a completed test `suspect`.
 
-use super::tensile::fit_line;
+use super::line_fit::fit_line;
 use crate::procedure::{ControlMode, Program, TestSpec};
 use crate::record::{Event, EventKind, ResultValue, Sample};
 use crate::results as res;

@@ -33,7 +33,8 @@
 //!   stable-cycle amplitude is the load amplitude at half the cycles run.
 
 use super::crosshead::{rail_strain, tensile_strain};
-use super::tensile::{TensileOptions, TensileResults, analyze_tensile, fit_line};
+use super::line_fit::fit_line;
+use super::tensile::{TensileOptions, TensileResults, analyze_tensile};
 use crate::procedure::{ProgramKind, TestSpec};
 use crate::record::{CycleRow, ResultValue, Sample};
 use crate::results as res;

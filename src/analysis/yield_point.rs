@@ -56,7 +56,7 @@
 //!   than 5 points in that band, the last plateau point (stress within 1 %
 //!   of the level) is taken instead.
 
-use super::tensile::fit_line;
+use super::line_fit::fit_line;
 
 /// Lowest ReH as a fraction of the highest stress of the curve.
 pub const MIN_REH_FRACTION: f64 = 0.5;

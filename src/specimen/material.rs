@@ -11,6 +11,7 @@
 //!   sigma_ar = sqrt(sigma_max sigma_a); stiffness damage (Lemaitre-Chaboche)
 //!   D = 1 - (1 - phi)^(1/(1+m)). phi >= 1 or the elongation at break is
 //!   fracture. A `[yield_point]` steel flows on `super::yield_point` instead.
+//!
 //! The calibration, the return mapping and the rest:
 //! docs/reference/esh-model.md, "The specimen's material law".
 
