@@ -6,15 +6,10 @@
 //! `docs/reproduction.md` quotes.
 //!
 //! Stiffness and modulus are compared only where they measure the bar
-//! ([`stayed_elastic`]): a ramp, whose fit takes the loading branch before
-//! any yield, or a test whose peak load stayed within the specimen's
-//! proportional limit. Past that limit the bar yields, its loading branches
-//! sit on shifted elastic lines, and the cyclic fit reads a stiffness that
-//! is not the bar's (`campaign-ch7`, elastic-plastic en24t-d7 under MCS:
-//! 9 230 N/mm against the 67 348 of table 7.1). The stored result keeps it;
-//! the comparison shows `NaN` (`–` in the table). This is the verdict's own
-//! rule (`verdict::VerdictInput::stiffness_measures_bar`), on the measured
-//! peak instead of the demanded one, which a stored record does not keep.
+//! ([`stayed_elastic`]: a ramp, or a peak load within the proportional
+//! limit; the verdict's `stiffness_measures_bar` on the measured peak, as a
+//! stored record keeps no demanded one); elsewhere the comparison shows
+//! `NaN`. Why, with a measured case: docs/reproduction.md.
 
 use std::collections::BTreeMap;
 

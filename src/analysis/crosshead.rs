@@ -2,29 +2,16 @@
 //! crosshead (ISO 6892-1 lets the extensometer be removed once the
 //! properties that need it are determined, and A be measured otherwise).
 //!
-//! The machine's LVDT extensometer spans ±2.5 mm (thesis 6.6): 11.4 % on
-//! the 22 mm gauge of the thesis's bars, which break at 12-13 %. Past its
-//! rail the reading is a constant, and Ag, A and the curve to fracture
-//! would be the rail's. Choices, and why:
-//! * **Where.** The extensometer is read as long as it is in range: up to
-//!   the first sample at its rail ([`rail_strain`], 99.9 % of ±10 V), and
-//!   from there on only the crosshead, even if the reading comes back
-//!   (its knife edges may have moved at the stop).
-//! * **How.** The crosshead's extension over the bar's length between
-//!   the grips L_c, stroke / L_c, the e_Lc of ISO 6892-1 10.3.1, joined to
-//!   the extensometer by the mean of their difference over the last
-//!   [`JOIN_STRAIN`] (0.25 %) of strain before the rail: about 37 samples
-//!   at range 4 and 50 Hz, which brings the stroke LVDT's noise and its
-//!   12-bit steps (0.024 mm, 2e-4 strain on 120 mm) down to ~2e-5.
-//! * **What it assumes.** That the crosshead's increment is the bar's: a
-//!   rigid frame (the `esh` default, 6.9) and a bar that strains
-//!   uniformly between the grips, as the simulated bars do. On a compliant
-//!   frame the increment would need the frame's compliance removed (ISO
-//!   6892-1 Annex F); that is not done here.
-//!
-//! The elongations taken from the joined part are flagged in the results
-//! (`flag_ag_on_crosshead`, `flag_a_on_crosshead`), with the strain where
-//! the crosshead takes over (`extensometer_end_strain`).
+//! The LVDT extensometer spans ±2.5 mm (thesis 6.6), 11.4 % on the 22 mm
+//! gauge. It is read up to its first sample at the rail ([`rail_strain`]);
+//! from there on the crosshead, stroke / L_c (the e_Lc of ISO 6892-1
+//! 10.3.1), joined to it by their mean difference over the last
+//! [`JOIN_STRAIN`] before the rail. It assumes a rigid frame (the `esh`
+//! default, thesis 6.9; no Annex F compliance removal). The elongations
+//! from the joined part are flagged (`flag_ag_on_crosshead`,
+//! `flag_a_on_crosshead`, `extensometer_end_strain`). Why: see
+//! docs/guide/tensile.md, "How Rm, Ag, the fracture, the rates and the
+//! crosshead strain are read".
 
 use crate::record::Sample;
 use crate::rig::{CONVERTER_RANGE_V, EXTENSOMETER_MM_PER_V};

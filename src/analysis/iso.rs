@@ -2,43 +2,16 @@
 //! engineering stress-strain curve (strain from the extensometer). Clause
 //! numbers are those of ISO 6892-1:2019 (terms and definitions, clause 3).
 //!
-//! Choices where the standard leaves room, and why:
-//! * **Was the maximum force passed?** Rm is Fm / S0 (3.10), Fm the
-//!   maximum force *during the test* (3.8). A test stopped while the force
-//!   still rises (the `stress-strain` procedure stops at 1 % strain and
-//!   unloads) never saw Fm. The maximum counts as passed when, after it,
-//!   the curve goes on extending (strain at least [`PASSED_STRAIN`], 0.2 %,
-//!   beyond the strain at the maximum) with the stress at least [`PASSED_DROP_FRACTION`] (0.5 %)
-//!   below it, which is necking, or when the curve ends in a fracture
-//!   (below). An unload reduces the strain with the stress and does not
-//!   count. 0.5 % is above the noise of a 12-bit load channel at a few kN
-//!   (one count of 50 kN / 2048 is 0.05 % of 50 kN).
-//! * **Fracture** (3.14): the first point after the maximum at which the
-//!   stress falls, within [`FRACTURE_SAMPLES`] (3) samples, by more than
-//!   half of Rm; a controlled unload takes many more samples. The fracture
-//!   point is the last one before that fall.
-//! * **Flat maximum.** When the points within [`PLATEAU_FRACTION`] (0.1 %)
-//!   of the maximum span more than [`PLATEAU_STRAIN`] (1 % strain), the
-//!   strain at Fm is not defined by the curve; ISO 6892-1 (clause 13, Ag)
-//!   then takes the middle of the plateau. We flag it
-//!   (`flag_ag_plateau`) and report Agt and Ag at the middle of the plateau.
-//!   When the samples near the top scatter by more than a quarter of the
-//!   band ([`noisy_top`]), the band is drawn on the stress averaged over
-//!   ±[`PLATEAU_SMOOTH_STRAIN`] (0.5 %) of strain about each point, and
-//!   about the highest average: one count of the 12-bit load channel is
-//!   0.3 % of the force on al-d7 (0.63 MPa at 210 MPa), three times the
-//!   band, so on the raw samples a few noisy ones at the top made the
-//!   plateau, and its ends fell where they fell (Ag 6.7-10.9 % against the
-//!   law's 7.9 %, seeds 1-8). The average (~75 samples at range 4 and 50
-//!   Hz) brings the noise to ~0.05 MPa; ±0.25 % left Ag 0.7 points high
-//!   on al-d7, the highest of the noisier averages lifting the band. Where
-//!   the curve rises steeply into the plateau or falls steeply out of it,
-//!   the average moves its end inward by up to that half-width; a clean
-//!   curve is not averaged. Rm stays the highest sample.
-//! * **n-value** (ISO 10275:2020, clause 3 and 8): the slope of ln(true
-//!   stress) on ln(true plastic strain) over the stated range, by default
-//!   from 2 % total strain (or the end of the yield-point extension) to
-//!   Agt, as ISO 10275 advises for materials with a yield point.
+//! Rm = Fm / S0 (3.10) only once the maximum force was passed (3.8): the
+//! strain goes [`PASSED_STRAIN`] beyond it with the stress
+//! [`PASSED_DROP_FRACTION`] below it, or the curve breaks. Fracture (3.14):
+//! a fall by half of Rm within [`FRACTURE_SAMPLES`] samples. A flat
+//! maximum (points within [`PLATEAU_FRACTION`] spanning [`PLATEAU_STRAIN`])
+//! gives Agt and Ag at its middle (clause 13) with `flag_ag_plateau`, on a
+//! stress averaged over ±[`PLATEAU_SMOOTH_STRAIN`] when the top is noisy
+//! ([`noisy_top`]). n-value: ISO 10275:2020, clauses 3 and 8. Why, with
+//! the measurements: docs/guide/tensile.md, "How Rm, Ag, the fracture, the
+//! rates and the crosshead strain are read".
 
 /// Drop below the maximum, as a fraction of it, that shows it was passed.
 pub const PASSED_DROP_FRACTION: f64 = 0.005;

@@ -2,20 +2,15 @@
 //! S-N curve: Palmgren-Miner linear damage, D = sum n_i / N_f,i (Miner,
 //! "Cumulative damage in fatigue", J. Appl. Mech. 12, 1945, A159-A164).
 //!
-//! - The S-N curve is Basquin's law sigma_ar = sigma_f' (2 N_f)^b with the
-//!   specimen's `fatigue_strength_coefficient_mpa` and
-//!   `fatigue_strength_exponent` (its `basquin_sf_mpa`, `basquin_b`).
-//! - The mean stress is taken into account by Smith, Watson and Topper's
-//!   parameter (SWT; "A stress-strain function for the fatigue of metals",
-//!   J. Materials 5(4), 1970, 767-778): the equivalent fully reversed
-//!   amplitude is sigma_ar = sqrt(sigma_max sigma_a), sigma_max =
-//!   sigma_m + sigma_a, and a cycle with sigma_max <= 0 does no damage.
-//!   This is the correction the specimen model itself uses for its damage
-//!   (`specimen::material`), so the sum is the model's own life fraction up
-//!   to the binning; Goodman would need the ultimate strength, which the
-//!   specimen files give only for the steels with a yield point.
-//! - Stresses are the load over the specimen's S0. A cycle counts 1/N_f,
-//!   a half cycle 1/(2 N_f) (ASTM E1049-85's half cycles).
+//! - S-N: Basquin sigma_ar = sigma_f' (2 N_f)^b with the specimen's
+//!   `fatigue_strength_coefficient_mpa` and `fatigue_strength_exponent`.
+//! - Mean stress by Smith, Watson and Topper (J. Materials 5(4), 1970,
+//!   767-778): sigma_ar = sqrt(sigma_max sigma_a), sigma_max = sigma_m +
+//!   sigma_a; a cycle with sigma_max <= 0 does no damage. The specimen
+//!   model's own correction (`specimen::material`); why not Goodman: see
+//!   docs/guide/blocks-spectrum-rainflow.md, "The streaming count".
+//! - Stresses are the load over S0. A cycle counts 1/N_f, a half cycle
+//!   1/(2 N_f) (ASTM E1049-85's half cycles).
 
 use super::RainflowCycle;
 

@@ -1,20 +1,15 @@
 //! Rainflow cycle counting of a load (or any) history, ASTM E1049-85
-//! (reapproved 2017), "Standard Practices for Cycle Counting in Fatigue
-//! Analysis", clause 5.4.4 (rainflow counting, the three-point method with
-//! the residue counted as half cycles).
+//! (reapproved 2017), clause 5.4.4 (the three-point method with the residue
+//! counted as half cycles).
 //!
-//! 1. The history is reduced to its reversals (turning points; clause
-//!    5.4.1: the first and last points are kept). With a gate G > 0 a
-//!    reversal is accepted only once the signal has moved more than G back
-//!    from it (a hysteresis filter; none by default, as the standard), and
-//!    the first reversal is the start of the first excursion larger than G
-//!    (our choice: the standard has no gate, and a first point inside the
-//!    gate would add a range smaller than G).
+//! 1. Reversals (clause 5.4.1, first and last points kept). With a gate
+//!    G > 0 a reversal counts once the signal has moved more than G back
+//!    from it, and the first reversal starts the first excursion beyond G
+//!    (our choice; the standard has no gate).
 //! 2. Clause 5.4.4, steps 1-6: with X the range of the newest two points on
-//!    the stack and Y the range of the two before, while X >= Y: if Y holds
-//!    the starting point S, count Y as a half cycle and drop its first
-//!    point; otherwise count Y as one cycle and drop both its points.
-//!    Finally each range left on the stack is a half cycle.
+//!    the stack and Y the two before, while X >= Y: if Y holds the start S,
+//!    count Y as a half cycle and drop its first point; else count Y as one
+//!    cycle and drop both. Each range left is a half cycle.
 //!
 //! Each cycle carries its range, its mean (the mid-point of its two
 //! reversals) and its count (0.5 or 1).

@@ -2,21 +2,12 @@
 //! control loop (`exec`): the same ASTM E1049-85 clause 5.4.4 count as
 //! [`super::rainflow`] (its reversal gate, its three-point stack, the
 //! residue as half cycles), into a range-mean histogram allocated before
-//! the loop. [`StreamingRainflow::add`] allocates nothing.
-//!
-//! - Reversals: detected online exactly as [`super::reversals`] does in a
-//!   batch (the gate, the first excursion beyond it, the last point kept).
-//! - The stack: preallocated for [`STACK_POINTS`] reversals. The ranges on
-//!   it decrease strictly from its bottom to its top (a range that does not
-//!   is counted at once), so it holds at most one reversal per distinct
-//!   range: a load through a 12-bit converter has at most 4096. Should it
-//!   ever fill, the oldest range is counted as a half cycle (as the
-//!   residue would count it) and `overflow` says how often.
-//! - The histogram: ranges to their bin's upper edge ceil(r/w) w, means to
-//!   their bin's centre (floor(m/w) + 0.5) w, as [`super::bin_cycles`];
-//!   over ranges up to 2 `max_abs` and means within ±`max_abs` (the load
-//!   channel's full scale); anything outside goes to the edge bin and is
-//!   counted in `clamped`.
+//! the loop. [`StreamingRainflow::add`] allocates nothing. The stack holds
+//! [`STACK_POINTS`] reversals (at most one per distinct range: 4096 on a
+//! 12-bit converter; on overflow the oldest range is a half cycle, counted
+//! in `overflow`). Bins as [`super::bin_cycles`], within ±`max_abs`
+//! (outside: the edge bin, counted in `clamped`). Why the stack is bounded
+//! so: see docs/guide/blocks-spectrum-rainflow.md, "The streaming count".
 
 use super::RainflowCycle;
 

@@ -3,30 +3,12 @@
 //! rate (range 2: 0.00025 /s, range 4: 0.0067 /s, ...) has a tolerance of
 //! ±20 % ([`RATE_TOLERANCE`]). A strain segment controls the extensometer's
 //! rate e_Le (method A1 closed loop); a position segment the estimated
-//! strain rate over the parallel length e_Lc = v_c / L_c (10.3.1), the
-//! crosshead speed over the bar length, which ISO 6892-1 10.3.3 asks for
-//! through a discontinuous yield (the Lüders band runs outside the
-//! extensometer, which then cannot hold its rate). Its achieved rate is the
-//! stroke's rate over L_c, what the standard estimates it by.
-//!
-//! Choices where the standard leaves room, and why:
-//! * **Where.** A segment runs from its start event to the next one (or the
-//!   end of the record), and never past the fracture (the load collapse
-//!   event): after it the strain means nothing. The first
-//!   [`SETTLE_WINDOWS`] window of a segment is the loop settling onto its
-//!   new rate: ISO 6892-1 asks for the rate while a property is
-//!   determined, and no property lies in the first 0.25 % strain of a
-//!   range (the switch to range 4 happens after Ae has ended).
-//! * **Mean and local rate.** The mean rate is the least-squares slope of
-//!   the measured strain on time over the segment; the local rate the
-//!   slope over consecutive windows that each span [`WINDOW_STRAIN`]
-//!   (0.25 %) of strain at the set rate. A 12-bit extensometer resolves
-//!   1.2e-4 strain per count on a 10 mm gauge (2.5 mm / 2048 / 10 mm), so a
-//!   window of 0.25 % holds about 20 counts: a quantisation error of about
-//!   ±5 %, well inside the ±20 % tolerance. Both the mean and every local
-//!   rate must lie within the tolerance; otherwise the segment and the test
-//!   are flagged (`flag_strain_rate_segN`, `flag_strain_rate_out_of_tolerance`)
-//!   and the verdict makes a completed test `suspect`.
+//! rate over the parallel length e_Lc = v_c / L_c (10.3.1, asked for
+//! through a discontinuous yield by 10.3.3). The mean rate and the rate of
+//! every window of [`WINDOW_STRAIN`] after the first [`SETTLE_WINDOWS`]
+//! must lie within it, else `flag_strain_rate_segN` and
+//! `flag_strain_rate_out_of_tolerance`. Why: see docs/guide/tensile.md,
+//! "How Rm, Ag, the fracture, the rates and the crosshead strain are read".
 
 use super::line_fit::fit_line;
 use crate::procedure::{ControlMode, Program, TestSpec};

@@ -2,35 +2,13 @@
 //! cycle rows: stiffness, machine stiffness, modulus, tensile properties
 //! (ramps) and fatigue life (cyclic tests).
 //!
-//! Choices where the standards leave room, and why:
-//! * **Elastic window.** Stiffness uses the samples on the loading parts of
-//!   the record (|demand| not decreasing) whose stress magnitude is at most
-//!   80 % of the specimen's stated proportional limit; extensometer samples
-//!   at the ±10 V rail are skipped. The specimen definition is the a-priori
-//!   knowledge a technician enters for this window.
-//! * **Regression direction.** Stiffness regresses specimen extension
-//!   (extensometer strain x bar length) on load and inverts the slope. The
-//!   load channel spans ~1000 converter counts on these tests, the
-//!   extensometer only a few (steel at 4.5 kN: about ±5 counts), so putting
-//!   the quantised, noisy channel on the dependent side avoids the
-//!   errors-in-variables bias of the other way round. Sensor noise (about
-//!   0.4 counts rms) dithers the quantiser, and the fit averages over the
-//!   many samples on each load plateau; the standard error of the fit is
-//!   reported as `stiffness_se_n_per_mm`.
-//! * **Modulus.** For ramps (tensile tests) `modulus_gpa` is the ISO 6892-1
-//!   Annex G fit of [`super::tensile`] (stress on strain), and
-//!   `modulus_from_stiffness_gpa` the inverse regression above times L / A.
-//!   On our 12-bit extensometer the elastic window spans only ~10 counts, so
-//!   the Annex G slope is biased low by the noise on its regressor (steel:
-//!   about -5 %, and flagged by its R^2); the inverse fit is not. For cyclic
-//!   tests `modulus_gpa` is the stiffness times L / A, with its standard error.
-//! * **Strain of a tensile test.** The extensometer's, continued on the
-//!   crosshead past the extensometer's range (`super::crosshead`); the
-//!   elongations taken from the crosshead say so in their flags.
-//! * **Fatigue.** Cycles to failure: the first cycle whose stiffness (or peak
-//!   load amplitude) has dropped by the procedure's `end.stiffness_drop_fraction`
-//!   (default 50 %) below its reference, the largest of cycles 1-10. The
-//!   stable-cycle amplitude is the load amplitude at half the cycles run.
+//! Stiffness regresses extension on load over the loading samples within
+//! 80 % of the proportional limit (extensometer off its rail) and inverts
+//! the slope; a ramp's `modulus_gpa` is the ISO 6892-1 Annex G fit of
+//! [`super::tensile`], a cyclic test's the stiffness times L / A. Cycles
+//! to failure: the first cycle `end.stiffness_drop_fraction` below the
+//! reference (the largest of cycles 1-10). Why: see
+//! docs/reference/results.md, "How a record's results are computed".
 
 use super::crosshead::{rail_strain, tensile_strain};
 use super::line_fit::fit_line;

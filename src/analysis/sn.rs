@@ -2,23 +2,13 @@
 //! sigma_a = sigma_f' (2 N_f)^b fitted on the failures by log-log least
 //! squares, with 95 % confidence intervals on b and sigma_f'.
 //!
-//! Method (ASTM E739-10, "Standard Practice for Statistical Analysis of
-//! Linear or Linearized Stress-Life (S-N) and Strain-Life Fatigue Data"):
-//! the life is the dependent variable, so the fit is
-//! log10(2 N_f) = A + B log10(sigma_a) by ordinary least squares (E739
-//! clause 7.1, eq. 3-5), and Basquin's constants follow as b = 1/B and
-//! sigma_f' = 10^(-A/B). The interval on B is B +- t s / sqrt(S_xx) (E739
-//! clause 8.1, t of Student's distribution with n - 2 degrees of freedom);
-//! b = 1/B is monotone in B, so its interval is the reciprocal of B's. The
-//! interval on log10 sigma_f' = -A/B comes from the variances and the
-//! covariance of A and B by the delta method (E739 gives intervals for A
-//! and B only; the delta method is our choice for the combination).
-//!
-//! Runouts (tests that reached the runout count without failing) are
-//! marked and left out of the fit, as E739 clause 1.2 prescribes for its
-//! method (a censored-data method is out of its scope). Tests that ended
-//! otherwise (a limit, an abort), and tests whose amplitude control gave
-//! up (they ran at another load than their level's), are neither.
+//! ASTM E739-10: log10(2 N_f) = A + B log10(sigma_a) by ordinary least
+//! squares (clause 7.1, eq. 3-5), b = 1/B, sigma_f' = 10^(-A/B). The
+//! interval on B is B +- t s / sqrt(S_xx) (clause 8.1, Student's t, n - 2
+//! degrees of freedom), b's its reciprocal; log10 sigma_f' = -A/B's by the
+//! delta method (our choice; E739 gives A and B only). Runouts are left out
+//! of the fit (clause 1.2), and so are tests that ended otherwise or whose
+//! amplitude control gave up. More: docs/guide/sn-campaigns.md.
 
 use serde::Serialize;
 

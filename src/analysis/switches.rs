@@ -1,27 +1,15 @@
 //! What the load did after each programmed control-mode switch, and
 //! whether a loading program unloaded the bar when it should not have.
 //!
-//! * **Switch excursion.** For each mode switch at a segment start, over the
-//!   first [`SWITCH_WINDOW_S`] after it (cut at the next segment start and
-//!   at the end of the program: a fracture, a limit, an interrupt): when the
-//!   new segment's demand moves, how far the load went back against that
-//!   direction from its value at the switch; when the demand holds, how far
-//!   the load moved either way. A change of rate at a switch (a load ramp
-//!   handing over to a strain ramp) is not an excursion; a loop that pushes
-//!   the load the wrong way is.
-//! * **The bound**, [`switch_bound_kn`], voids the test only for a switch
-//!   into load or strain control (the loop under test); 2 % of the load at the switch, and
-//!   never below [`SWITCH_BOUND_MIN_KN`]. 2 % because ISO 6892-1 results are
-//!   asked to within that here: a dip of more than 2 % at the start of
-//!   range 4 moves ReL or Rp by as much on its own. The floor is ten
-//!   counts of the load channel, well above its noise.
-//! * **Unplanned reversal** (segment and ramp programs only): in each
-//!   segment whose demand rises, up to its highest demand, the largest fall
-//!   of the extensometer strain below its running maximum. Above
-//!   [`REVERSAL_STRAIN`] the bar was unloaded by the loop, not by the
-//!   program (measured: sound tests reach 0.04 %, eight counts on a 10 mm
-//!   gauge are 0.1 %, and a reversal of half the 0.2 % offset misplaces the
-//!   proof strength visibly).
+//! Switch excursion: over the first [`SWITCH_WINDOW_S`] after a switch
+//! (cut at the next segment or the program's end), how far the load went
+//! back against the new demand's direction (either way when it holds). It
+//! voids a test past [`switch_bound_kn`] (2 % of the load at the switch, at
+//! least [`SWITCH_BOUND_MIN_KN`]) for a switch into load or strain control.
+//! Unplanned reversal (segment and ramp programs): the largest fall of the
+//! strain below its running maximum in a rising segment, bounded by
+//! [`REVERSAL_STRAIN`]. Why these bounds: see docs/guide/verdict.md, "Why
+//! the thresholds are where they are".
 
 use crate::record::{Event, EventKind, ResultValue, Sample};
 use crate::results as res;

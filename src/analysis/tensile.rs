@@ -1,31 +1,13 @@
-//! Tensile properties from a stress-strain curve, the ISO 6892-1 way.
-//!
-//! * Young's modulus (Annex G): least-squares regression of stress on strain
-//!   over the loading curve between R1 and R2, by default 10 % and 40 % of
-//!   Rp0.2 (found by iteration: start from 10-40 % of Rm, compute Rp0.2,
-//!   refit), or of the highest stress when the curve never crosses the offset
-//!   line (the test stayed elastic). Reported with its intercept, R^2, the
-//!   relative standard error of the slope Sm(rel) and the number of points,
-//!   and flagged when R^2 <= 0.9995, Sm(rel) >= 1 % or fewer than 50 points.
-//! * Offset yield Rp (0.2 % by default): the first crossing of the curve
-//!   below the offset line, interpolated linearly between the two bracketing
-//!   samples. With a supplied E the line is sigma = E (eps - offset), through
-//!   the strain origin (the convention of the MatCal reference values). With
-//!   the fitted E the line also carries the fit's intercept, which moves the
-//!   strain origin to where the fitted line meets zero stress (toe
-//!   compensation, as tensile practice allows).
-//! * Proportional limit: the first departure from linearity by a stated
-//!   tolerance, taken as the same construction with a 0.01 % offset (the
-//!   "technical elastic limit" Rp0.01); the tolerance is an option.
-//! * Rm: the highest stress, and the strain at its first occurrence, but
-//!   only when the test passed its maximum force (`super::iso`); otherwise
-//!   the highest stress is reported as `max_stress_mpa` with
-//!   `flag_rm_not_reached`. Agt, Ag, At, A, Rt0.5 and the n-value come from
-//!   `super::iso` with the E of the offset line; ReH, ReL and Ae from
-//!   `super::yield_point` (flagged when the curve yields continuously).
-//!
-//! Only the loading curve up to Rm is searched, so an unloading branch after
-//! the stop criterion does not disturb the fit or the crossing.
+//! Tensile properties from a stress-strain curve, the ISO 6892-1 way:
+//! Young's modulus by the Annex G regression between R1 and R2 (10-40 % of
+//! Rp0.2, by iteration), flagged at R² <= 0.9995, Sm(rel) >= 1 % or fewer
+//! than 50 points; the offset yield Rp (0.2 %); the proportional limit as
+//! Rp0.01; Rm only once the maximum was passed (`super::iso`), else
+//! `max_stress_mpa` with `flag_rm_not_reached`; Agt, Ag, At, A, Rt0.5 and n
+//! from `super::iso`, ReH, ReL and Ae from `super::yield_point`. Only the
+//! loading curve up to Rm is searched. The construction of each: see
+//! docs/guide/tensile.md, "How the modulus, Rp and the proportional limit
+//! are found".
 
 use super::iso::{IsoResults, iso_results};
 use super::line_fit::{AnalysisError, ModulusFit, fit_line};

@@ -1,52 +1,18 @@
 //! The verdict's own checks: why a test that ran to its end criterion
 //! still cannot be trusted. A completed test with any reason here is
 //! stored `suspect`, the reasons in its `reason` (exit code 4 of `run`).
-//!
-//! Each check, and its threshold where no standard gives one:
-//! * **Non-finite results.** Any stored result that is NaN or infinite.
-//! * **Voided main results of a ramp** (a tensile test's purpose is its
-//!   modulus and proof strength, ISO 6892-1 clauses 13 and Annex G): the
-//!   tensile analysis failed; no modulus; no Rp0.2 although the strain went
-//!   past twice the offset; the Annex G fit's R² below [`MIN_R_SQUARED`];
-//!   the Annex G modulus and the modulus from the inverse stiffness fit
-//!   further apart than the stiffness band. ISO 6892-1 Annex G only flags
-//!   R² ≤ 0.9995 (`flag_modulus_r_squared`, kept as a flag): on our 12-bit
-//!   extensometer every sound test has R² ≈ 0.97-0.98 on the 22 mm gauge
-//!   and 0.87-0.91 on the S355 bars' 10 mm gauge (their elastic range spans
-//!   a few counts), so that flag cannot void a result; 0.8 can (the
-//!   unstable MCS ramp of issue 21 had R² 0.066; with
-//!   `mcs.adaptation_scale_per_v = 204.8`, 0.54).
-//! * **A strain rate out of tolerance** (ISO 6892-1 method A1, 10.3:
-//!   ±20 % on each range): `flag_strain_rate_out_of_tolerance` of
-//!   `super::rates`.
-//! * **A stop criterion overrun**: a ramp's measured strain (or load) past
-//!   its `ramp.stop_strain` (`ramp.stop_force_kn`) by more than
-//!   [`STOP_OVERRUN_FRACTION`]. A sound ramp at 10 MPa/s stops within one
-//!   tick of its criterion, plus the creep of the unload's first ticks
-//!   (al-d10, MCS: 1.054 % for a 1 % stop).
-//! * **A command at its limit most of the time**: the valve command at
-//!   its limit in more than [`MAX_COMMAND_AT_LIMIT_PCT`] of the program's
-//!   ticks (`command_at_limit_pct`), a loop in a saturated limit cycle that
-//!   still reached its end criterion.
-//! * **An amplitude control that gave up** (`amplitude_control_gave_up`
-//!   = 1, `exec::amplitude`): the valve saturated short of the target, or
-//!   the needed command passed its bound, and the demand went back to the
-//!   uncompensated one, so the test did not run at the load it names (the
-//!   `fatigue-sn` at its former default 150 MPa under MCS ran 15-21 % under). A lab reports
-//!   such a test, but not as a test at its nominal load.
-//! * **A bump at a mode switch** (`flag_mode_switch_excursion`) and **an
-//!   unplanned reversal** of a loading program (`flag_unplanned_reversal`),
-//!   with their bounds, in `super::switches`.
-//! * **An overshoot** past [`super::MAX_OVERSHOOT_PCT`] of the demand's
-//!   range (`flag_overshoot`, `super::overshoot`).
-//! * **A fracture the procedure did not plan**: a test that breaks the bar
-//!   although its program ends otherwise (a cycle count, a stop criterion,
-//!   an unload) did not deliver what it promised.
-//! * **A stiffness far from the specimen's**: the stored
-//!   `stiffness_n_per_mm` against the definition's expected stiffness,
-//!   outside `end.stiffness_check_pct` (as the specimen check of the first
-//!   cycles, `exec::check`, and for the same tests: ramps, and cyclic
-//!   tests whose demand peak stays within the proportional limit).
+//! The checks: non-finite results; voided main results of a ramp (ISO
+//! 6892-1 clause 13 and Annex G: no modulus or Rp0.2, R² below
+//! [`MIN_R_SQUARED`], the Annex G and stiffness-fit moduli apart); a strain
+//! rate out of tolerance (ISO 6892-1 A1, 10.3: ±20 %, `super::rates`); a
+//! stop criterion overrun past [`STOP_OVERRUN_FRACTION`]; a command at its
+//! limit in more than [`MAX_COMMAND_AT_LIMIT_PCT`] of the ticks; an
+//! amplitude control that gave up (`exec::amplitude`); a bump at a mode
+//! switch or an unplanned reversal (`super::switches`); an overshoot past
+//! [`super::MAX_OVERSHOOT_PCT`]; an unplanned fracture; a stiffness outside
+//! `end.stiffness_check_pct` of the specimen's (as `exec::check`).
+//! Why each threshold is where it is, with its measurements: see
+//! docs/guide/verdict.md, "Why the thresholds are where they are".
 
 use crate::procedure::{Program, ProgramKind, TestSpec};
 use crate::record::{ResultValue, Status};
@@ -60,11 +26,9 @@ pub use crate::results::MIN_R_SQUARED;
 pub const STOP_OVERRUN_FRACTION: f64 = 0.2;
 /// A test whose valve command is at its limit in more of its program's
 /// ticks than this, percent, was not in control, whatever its end. No
-/// standard gives a figure; a sound loop saturates only through the edges
-/// of a large step (measured, seed 7: order-1 MCS on the ch. 7
-/// elastic set, 0 %), while a loop in a saturated limit cycle sits there
-/// almost always (order-2 MCS with the rate in V/s on the same set:
-/// 99.5 %). Half is far from both. Declared with `command_at_limit_pct`'s
+/// standard gives a figure; half is far from both a sound loop and a
+/// saturated limit cycle (measured: docs/guide/verdict.md, "Why the
+/// thresholds are where they are"). Declared with `command_at_limit_pct`'s
 /// checks.
 pub use crate::results::MAX_COMMAND_AT_LIMIT_PCT;
 

@@ -3,58 +3,16 @@
 //! point extension Ae (3.7), from the engineering stress-strain curve up to
 //! its maximum.
 //!
-//! Choices where the standard leaves room, and why:
-//! * **The first decrease in force** (ReH is "the maximum value of stress
-//!   prior to the first decrease in force"): a sample that is the highest so
-//!   far, at least [`MIN_REH_FRACTION`] (50 %) of the curve's maximum (a
-//!   start-up wiggle of the controller in the toe is no yield point), after
-//!   which the stress falls by more than [`DROP_FRACTION`] (0.5 %) of it
-//!   before it is exceeded, and is exceeded later (the curve work-hardens
-//!   past it). 0.5 % is above the noise of the 12-bit load channel (one
-//!   count of 50 kN / 2048 = 24 N, 0.1 % of a 25 kN force) and below every
-//!   drop of a steel with a yield point (ReH - ReL is 3-10 % of ReH). The
-//!   curve must then stay at or below that maximum for at least
-//!   [`MIN_YIELD_STRAIN`] (0.1 %) of strain: under strain control on a
-//!   12-bit extensometer (1.2e-4 strain per count on a 10 mm gauge, 25 MPa
-//!   of elastic stress on steel) the elastic line itself wobbles by more
-//!   than 0.5 %, but it passes each wobble within a count or two, while a
-//!   yield-point extension lasts 1-10 % of strain. The maximum must come
-//!   by [`MAX_REH_STRAIN`] (2 %) of strain: a yield point ends the elastic
-//!   range (the S355 bars' at 0.19 %), while a noisy flat maximum near Rm
-//!   dips by as much (aluminium read "ReH 207, ReL 205 MPa" at 4-8 %). A
-//!   curve without such a fall has no discontinuous yield: no ReH, ReL or
-//!   Ae, and the flag `flag_no_discontinuous_yield`.
-//! * **ReL, ignoring the initial transient** (3.10.2.2: "the lowest value
-//!   of stress during plastic yielding, ignoring any initial transient
-//!   effects", worded so since the 1998 edition's 4.9.2.2; that the
-//!   transient is the first minimum after ReH, which is disregarded, is
-//!   the common reading of the standard's Figure 2, recalled, not checked
-//!   against its text here). The transient is the fall's undershoot and the
-//!   machine's recovery from it: from ReH through the first local minimum
-//!   (a minimum the curve rises from by more than [`DROP_FRACTION`] of
-//!   ReH) until the stress is back at the plateau's level (its median
-//!   stress between ReH and where the curve passes ReH again). A loop that rings as it catches the fall (several minima
-//!   below the level before it settles) rings inside the transient. ReL is
-//!   the lowest stress after it, up to where the curve passes ReH. When the
-//!   curve never returns to the level, the transient is the first minimum
-//!   alone and ReL the lowest stress after it (the minimum itself if
-//!   nothing follows). Only the transient is ignored: a loop that hunts on
-//!   the plateau (elastic unloads as it catches the flowing bar) lowers ReL
-//!   by the depth of its dips, as ISO 6892-1 defines ReL.
-//! * **Start of uniform work hardening** (Ae, 3.7, and the construction of
-//!   its Figure 7): the intersection of a horizontal line at the plateau's
-//!   level (its median stress, which the dips of a hunting loop do not
-//!   move; ISO draws it through the last local minimum) with the
-//!   regression line of the work-hardening curve just past the plateau,
-//!   the points after the last plateau point whose stress lies between
-//!   [`HARDENING_FROM`] (1 %) and [`HARDENING_TO`] (4 %) above the level,
-//!   up to the first point above that band (the last plateau point is the
-//!   last one at or below the band's lower end before it: a dip of the
-//!   loop further on, e.g. where the control mode changes, is not the
-//!   plateau).
-//!   Ae is the strain there minus the strain at ReH, in percent. With fewer
-//!   than 5 points in that band, the last plateau point (stress within 1 %
-//!   of the level) is taken instead.
+//! ReH is the first maximum (at least [`MIN_REH_FRACTION`] of the curve's
+//! maximum, by [`MAX_REH_STRAIN`] of strain) after which the stress falls by
+//! more than [`DROP_FRACTION`] and stays at or below it for
+//! [`MIN_YIELD_STRAIN`]; else `flag_no_discontinuous_yield`. ReL is the
+//! lowest stress after the initial transient (the fall's first minimum and
+//! the recovery to the plateau's median level). Ae ends where the plateau's
+//! level meets the regression line of the hardening points between
+//! [`HARDENING_FROM`] and [`HARDENING_TO`] above it (Figure 7). Why each
+//! bound is where it is: see docs/guide/tensile.md, "How the yield point is
+//! found (ReH, ReL, Ae)".
 
 use super::line_fit::fit_line;
 

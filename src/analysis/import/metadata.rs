@@ -1,27 +1,10 @@
 //! The metadata block of an export: the `key,value,unit` rows before the
 //! header (Bluehill writes `Specimen properties : Diameter,10,mm,,`), and
-//! the specimen cross-section and gauge length they state.
-//!
-//! Rules:
-//! * A row's key is its first cell, after the last `:` (so `Specimen
-//!   properties : Width` is `width`), case and spaces ignored; its value is
-//!   the second cell; its unit the third, or a bracketed unit at the end of
-//!   the key (`Width (mm)`). A value with no unit is taken in mm (mm^2 for
-//!   an area): Bluehill and Zwick testXpert both write mm unless told
-//!   otherwise, and the output says which value was used.
-//! * Recognised keys: `diameter` (`d0`), `outer diameter`, `wall thickness`,
-//!   `width` (`b0`), `thickness` (`a0`), `area` (`cross-sectional area`,
-//!   `s0`, ...) and `gauge length` (`extensometer gauge length`, `le`).
-//!   Other rows are kept for the output but not read.
-//! * A recognised key with a value that is not a number, a unit that is
-//!   not a length (an area), the same key twice, a width without a
-//!   thickness (or the reverse) or two shapes at once is an error naming
-//!   the line.
-//! * The section: width and thickness give a rectangle; a wall thickness
-//!   with a (outer) diameter a tube; a diameter alone a round bar; an area
-//!   alone an [`Section::Area`]. An area beside the dimensions must agree
-//!   with them within 0.5 % (the dimensions are then used, ISO 6892-1
-//!   clause 3.1.3: S0 from the measured dimensions).
+//! the specimen cross-section and gauge length they state. A value with no
+//! unit is in mm (mm^2 for an area); an area beside the dimensions must
+//! agree with them within 0.5 % (S0 from the measured dimensions, ISO
+//! 6892-1 3.1.3). The keys it reads and its rules: see
+//! docs/guide/analyze-export.md, "How the file is read".
 
 use std::path::Path;
 

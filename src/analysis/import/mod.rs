@@ -8,44 +8,9 @@
 //! specimen cross-section and gauge length (from options or the metadata,
 //! `metadata`), the force-extension to stress-strain conversion, and the
 //! errors that name the file, the line, the column and the offending cell.
-//! It does no analysis.
-//!
-//! The layout it reads (an Instron Bluehill export; other machines' software
-//! writes the same shape):
-//!
-//! ```text
-//! Specimen properties : Width,12.5,mm,,      <- metadata block (optional)
-//! Specimen properties : Thickness,2,mm,,
-//! ,,,,                                        <- blank row
-//! Time,Extension,Load,Tensile strain,Tensile stress   <- header
-//! (s),(mm),(N),(mm/mm),(MPa)                  <- units row (optional)
-//! 0.0,0.0,0.0,0.0,0.0                         <- data
-//! ```
-//!
-//! Rules:
-//! * Line numbers are 1-based physical lines of the file.
-//! * Header: with `skip_rows = Some(n)` it is line n + 1. Otherwise it is the
-//!   first line that, parsed as one record, holds every requested column
-//!   name (cells trimmed; an exact match wins, else a case-insensitive one),
-//!   trying the delimiters `,`, `;` and tab in turn. Preamble lines may have
-//!   any number of fields, quotes or braces: each line is parsed on its own.
-//! * Decimal comma: in a `;`- or tab-separated file a cell with one comma
-//!   and no point (`12,5`) is read with the comma as the decimal mark. A
-//!   cell with both (`1.234,5`, thousands grouped) is not a number.
-//! * Units row: the first non-blank record after the header is a units row
-//!   when each of the requested cells is empty or names a unit (`(mm/mm)`,
-//!   `[MPa]`, `kN`, or any bracketed text). A column's unit is, in order:
-//!   the option given (which the units row, or a unit at the end of the
-//!   header cell as in `Force (kN)`, must not contradict), else the units
-//!   row, else the header's, else the default (strain 1, MPa, kN, mm).
-//!   [`Export::units`] says which was used. A units-row cell that names no
-//!   unit of the column's quantity is an error unless an option is given.
-//! * Data: every record after the header (and units row). A record whose
-//!   cells are all empty (a blank line, `,,`) is skipped; otherwise each
-//!   requested cell must hold a finite number. Other columns are not looked at.
-//! * Force-extension: S0 and the extensometer gauge length come from the
-//!   options, else from the metadata block; an option wins over the
-//!   metadata, and [`Export::section`] says which was used.
+//! It does no analysis. The layout it reads (an Instron Bluehill export)
+//! and its rules for the header, decimal comma, units row and data: see
+//! docs/guide/analyze-export.md, "How the file is read".
 
 mod error;
 mod metadata;
