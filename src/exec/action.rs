@@ -100,16 +100,11 @@ impl Action {
     }
 
     /// A `hold` tripped by the limit of the held channel holds at that
-    /// limit, `max_v` in the channel's volts, when it tripped beyond it (an
-    /// overshoot past the threshold in the tick it tripped): the hold then
-    /// unloads to the limit and never holds above it.
-    ///
-    /// It unloads by a ramp from the load it tripped on, at the procedure's
-    /// unload rate, not by a step. A step of the demand from the overshoot
-    /// to the limit is a step of the fixed-gain P+I: on al-d10 at 50 Hz
-    /// (5.20 kN to 3 kN) the load fell to 1.76 kN and came back to 3.10
-    /// kN, above the limit it was meant to hold (measured, esh seed 1). The
-    /// ramp starts where the load is, so the hand-over has no bump either.
+    /// limit, `max_v` in the channel's volts, when it tripped beyond it: it
+    /// unloads to the limit by a ramp at the procedure's unload rate from the
+    /// load it tripped on (a step makes the fixed-gain P+I sag and come back
+    /// above the limit; measured: docs/guide/limits-modes-interruption.md,
+    /// "How the modes run"), and never holds above it.
     pub(super) fn hold_within(&mut self, max_v: f64) {
         if self.kind == LimitAction::Hold && self.r_v.abs() > max_v {
             self.hold_to_v = Some(max_v * self.r_v.signum());

@@ -1,57 +1,18 @@
 //! Amplitude control: the outer loop of peak-valley compensation (MTS's
 //! PVC, Instron's amplitude control) over a cyclic load demand.
 //!
-//! The inner loop (P+I or MCS) attenuates and offsets a cyclic demand: at
-//! 20 Hz P+I reaches about 36 % of a 4 kN amplitude on al-d10. This loop
-//! measures each cycle's peak P and valley V, takes their amplitude
-//! A = (P - V)/2 and mean M = (P + V)/2, and moves the commanded amplitude
-//! and mean so that P and V reach their targets:
-//! - amplitude, a relaxed Newton step on the measured ratio g = A_m/A_c:
+//! From each cycle's peak P and valley V, A = (P - V)/2 and M = (P + V)/2:
+//! - amplitude, a relaxed Newton step on g = A_m/A_c (times the gain's
+//!   rise g_n/g_(n-1), clamped to [1, 1.15]):
 //!   A_c <- A_c + gain (A_t/g - A_c), at most half the target per update;
-//! - mean, an integral step assuming a static gain of one (both inner loops
-//!   track a constant without error in the steady state):
-//!   M_c <- M_c + gain (M_t - M_m).
+//! - mean, an integral step (static gain one): M_c <- M_c + gain (M_t - M_m);
+//! - the command keeps the demand's shape: r_c = M_c + (A_c/A_t)(r - M_t),
+//!   continuous across a block change (`retarget`, `exec::blocks`).
 //!
-//! The demand's shape is kept: r_c = M_c + (A_c/A_t)(r - M_t), so a sine
-//! changes amplitude where it crosses its mean (at the cycle boundary).
-//! A cycle in which the command changed is a transient and is not used to
-//! update; a cycle within half the band (`tolerance_fraction`) leaves the
-//! command alone. The commanded amplitude rises by at most 15 % of itself
-//! per update: MCS adapts faster the larger its error, so its gain (and the
-//! measured ratio) rises under a large command. The settings and their reasons are in
-//! [`crate::procedure::AmplitudeControl`].
-//!
-//! **A rising inner-loop gain.** The Newton step takes the gain of the next
-//! measured cycle (two cycles on: one transient, one measured) as this
-//! cycle's measured ratio times its rise since the last update, g_n/g_(n-1)
-//! clamped to [1, 1 + 15 %]; a falling or steady gain is taken as measured.
-//! MCS's gain rises on its own while it adapts (al-d10, 3 kN at R = 0.1,
-//! 10 Hz: 0.43 to 0.92 over the first 40 cycles, up to 11 % between
-//! updates), so the step on the measured ratio alone overshot: the shipped
-//! `fatigue` (4 kN) under MCS peaked 4.37 % over its target peak, the 3 kN
-//! block of `fatigue-blocks` 4.4 % (cycle 22); with the trend 1.07 % and
-//! 1.1 % (esh, seed 1, simulated, `servotest run fatigue --specimen al-d10
-//! --controller mcs --set cycles=100 --json`; converged at cycle 71, was
-//! 83). Under P+I (a fixed gain) the trend is 1 within the noise.
-//!
-//! **Block changes** (`retarget`, `exec::blocks`): the map of the target
-//! demand to the command changes with the targets, which stepped the
-//! command at the change (+0.44 kN on esh under P+I at fatigue-blocks' 5 kN
-//! to 3 kN change). On the way into the new block's first peak the command
-//! instead runs from its last value to the new map's peak, linear in the
-//! target's progress from its value before the change to the new target
-//! peak (for sine and triangle blocks a quarter cycle; square blocks jump to
-//! the peak and take the new map at once): the command is continuous.
-//!
-//! It gives up (an `amplitude` event; the command returns to the
-//! uncompensated demand, so the test runs as without the loop) when
-//! the valve command saturates short of the target, or when the needed
-//! amplitude exceeds `max_command_ratio` times the target or the command's
-//! peak would pass 95 % of the load limit (five updates in a row at the
-//! largest command); once converged, it freezes (holds the command) when
-//! the cycle stiffness drops (a crack: the correction must not chase it).
-//! Stopped, it still brings the command down if a peak passes its band. Nothing
-//! here allocates on a tick; only the rare events format text.
+//! It gives up (an `amplitude` event; back to the uncompensated demand) on
+//! a saturated valve, `max_command_ratio` or 95 % of the load limit, and
+//! freezes on a stiffness drop. Nothing here allocates on a tick. Settings:
+//! [`crate::procedure::AmplitudeControl`]; why: docs/guide/fatigue.md.
 
 use crate::procedure::AmplitudeControl;
 use crate::record::{CycleRow, EventKind, ResultValue};

@@ -2,71 +2,16 @@
 //! block's achieved amplitude and mean against its commanded ones, the
 //! block events, and the amplitude control's start at each block change.
 //!
-//! **Achieved per block**: the mean of the measured cycle amplitudes
-//! (peak - valley)/2 and means (peak + valley)/2 over the second half of
-//! each repetition of the block (its settled half, as ASTM E606 takes the
-//! stable cycle at half-life; the first half holds the ramp-in of the
-//! amplitude control and the transition from the block before), over all
-//! repetitions; and the largest peak and smallest valley over all its
-//! cycles.
-//!
-//! **Amplitude control at a block change** (`[amplitude_control]`): the
-//! outer loop is re-targeted to the new block's amplitude and mean, and its
-//! command starts from
-//! 1. the command ratio A_c/A_t and mean offset M_c - M_t it had settled
-//!    on at the end of this block's last repetition, if it settled there;
-//! 2. else, when the new block has the frequency and shape of the one
-//!    before, that block's present ratio (mean offset 0): the inner loop's
-//!    attenuation depends on the frequency, not (to first order) on the
-//!    level;
-//! 3. else `start_fraction` of the new amplitude, as at the test's start
-//!    (a ratio learnt at 20 Hz would overshoot a 1 Hz block by the
-//!    loop's attenuation).
-//!
-//! Cases 1 and 2 take the ratio times (1 - 2 tolerance_fraction), 0.98 by
-//! default: the remembered ratio held the peaks within ±tolerance, so this
-//! margin puts the block's first peaks at or below the target, and the loop
-//! then converges from below as it does at the start.
-//!
-//! **The first peak after a change of mean.** The target demand is
-//! continuous across the change (`procedure::blocks`); two things here keep
-//! the first peak of the new block within 2 % of its target when the mean
-//! falls (fatigue-blocks, 5 kN to 3 kN at R = 0.1: the mean falls 2.44 kN
-//! within a half cycle):
-//! 1. the command is continuous too: on the way into the new block's first
-//!    peak it runs from its last value under the old block's map to the
-//!    new map's peak (`AmplitudeLoop::command_kn`). Before, the new map
-//!    stepped the command by +0.44 kN at the change (esh, P+I);
-//! 2. a feed-forward of the mean change into the command: the new block's
-//!    mean offset is its remembered one plus [`MEAN_FEED_FORWARD`] (0.1)
-//!    times M_new - M_old, -0.244 kN at the fall. The inner loop lags a
-//!    change of its mean: P+I's slow integral root (about -10 rad/s, near
-//!    its zero at -ki/kp = -12 rad/s) leaves about a fifth of a step in a
-//!    tail of 0.1 s, and the first peak and the valleys around it came out
-//!    0.25 kN (0.10 of the fall) high, with the command's peak below the
-//!    settled one. The outer loop's mean integral then takes the offset
-//!    back within a few updates (its measured mean), and the block's
-//!    settled command is remembered without it.
-//!
-//! Measured, `servotest run fatigue-blocks --specimen al-d10 --controller
-//! C --json` (esh, seed 1, simulated, 10 repetitions), largest peak of the
-//! 3 kN block against its target peak 6.667 kN: P+I 6.958 kN (+4.4 %)
-//! before, 6.909 (+3.6 %) with (1) alone, 6.714 (+0.7 %) with (1) and (2);
-//! MCS 6.958 (+4.4 %, at cycle 22 of the start, not at a change: its gain
-//! still rising under the outer loop, mended in `exec::amplitude`) before,
-//! 6.738 (+1.1 %) after. The 5 kN block: 11.304 (+1.7 %) and 11.255
-//! (+1.3 %) before, 11.279 (+1.5 %) under both after. The achieved
-//! amplitudes stay within 0.15 % of their targets. On the rise (3 kN to
-//! 5 kN) the same feed-forward raises the first peak, which the lag keeps
-//! low (P+I: 10.30 kN before, 10.35 after, of 11.11). The price is a few
-//! low cycles after the fall while the outer loop takes the offset back
-//! (P+I: peaks down to 6.42 kN, -3.7 %, in cycles 2-9 of the 3 kN block),
-//! in the block's first half, which the achieved amplitude leaves out. The
-//! 0.1 is P+I's (a fixed loop); MCS lags the mean less (its first peak
-//! after the fall was 6.30 kN, -5.5 %, before), so for it the feed-forward
-//! lowers an already low first peak (our choice: one share for both, the
-//! outer loop does not know its inner loop's dynamics). Nothing here
-//! allocates on a tick: the per-block sums are allocated with the book.
+//! Achieved per block: the mean of the cycle amplitudes (peak - valley)/2
+//! and means (peak + valley)/2 over the second half of each repetition (its
+//! settled half, as ASTM E606 takes the stable cycle at half-life), and the
+//! largest peak and smallest valley. At a block change the outer loop
+//! starts from the ratio it settled on in this block, else the previous
+//! block's (same frequency and shape), else `start_fraction`, times
+//! 1 - 2 `tolerance_fraction`; the mean offset gets [`MEAN_FEED_FORWARD`]
+//! times the change of mean. Nothing here allocates on a tick. Why, and the
+//! measurements: docs/guide/blocks-spectrum-rainflow.md, "The amplitude
+//! control at a block change, measured".
 
 use crate::procedure::{BlockPlan, BlockProgram, ClosedCycle};
 use crate::record::{CycleRow, EventKind, ResultValue};

@@ -1,43 +1,17 @@
 //! The specimen check: the bar's stiffness measured in the first cycles (or
 //! the first part of a ramp) against the stiffness its definition expects,
 //! so that a wrong specimen or a wrong rig is caught before the test loads
-//! the bar further.
+//! the bar further (no standard states such a check; ISO 6892-1 10.3 asks
+//! for the specimen's identity and dimensions to be checked, not how).
 //!
-//! Choices (no standard states such a check; ISO 6892-1 10.3 asks for the
-//! specimen's identity and dimensions to be checked, not how):
-//! * **What is measured** is the stiffness of [`crate::analysis`]'s record
-//!   analysis, made online: extension regressed on load over the loading
-//!   samples (|demand| not decreasing) inside the elastic window (|stress|
-//!   at most 80 % of the specimen's proportional limit, extensometer off
-//!   its rail), inverted. It is the same estimator as the stored
-//!   `stiffness_n_per_mm`, on fewer samples: running sums, nothing allocated.
-//! * **When it is decided.** Cyclic tests: at the close of cycle 1, 2 or 3,
-//!   the first at which the fit has [`MIN_POINTS`] points and spans at least
-//!   a quarter of the elastic window (so within 3 cycles, as the issue
-//!   asks). Ramps: when the load passes half the elastic window, or the
-//!   strain passes the strain the expected stiffness gives there (a bar
-//!   softer than expected reaches the strain first).
-//! * **Which tests.** Ramps and segment programs, and cyclic tests whose
-//!   demand peak stays within the proportional limit. A cyclic test beyond
-//!   it (the elastic-plastic set) yields on its first loading and its
-//!   later loading branches carry plastic offsets, so its fitted stiffness
-//!   is no measure of the bar; those tests are not checked.
-//! * **The band** is `end.stiffness_check_pct` (default 15 %, 0 turns the
-//!   check off): about half the smallest gap between two shipped
-//!   specimens' expected stiffnesses (al-d10 47 124 N/mm against en24t-d7
-//!   67 348 N/mm: 30 %). Measured on every test of the shipped campaigns
-//!   (esh model, their seeds): the first-cycle fit is within ±3 % of the
-//!   expected stiffness at the shipped sensor noise, and -8.8 % at worst
-//!   with ten times the noise (`campaign-sweeps`, noise-x10, al-d7, MCS).
-//!   The one shipped test it stops is the order-2 MCS of `campaign-sweeps`
-//!   on al-d7 (+84 %: the loop does not follow, a failure that campaign
-//!   exists to show).
-//! * A fit that cannot be made (too few points, an extensometer that does
-//!   not move, or moves by fewer than [`MIN_COUNTS`] of its converter
-//!   counts: the S355 bars' 10 mm gauge spans 5 counts under the 3 kN
-//!   block of `fatigue-blocks`, and the fit read them 15-19 % stiff) makes
-//!   no check: the test goes on, and the post-test verdict
-//!   (`analysis::verdict`) still compares the stored stiffness.
+//! The estimator of the stored `stiffness_n_per_mm`, online in running
+//! sums; decided at the close of cycle 1, 2 or 3 once the fit has
+//! [`MIN_POINTS`] points over a quarter of the elastic window (ramps: at
+//! half the window); ramps, segment programs and cyclic tests within the
+//! proportional limit only; band `end.stiffness_check_pct`. An extensometer
+//! moving fewer than [`MIN_COUNTS`] counts makes no check. Why, with the
+//! measurements: docs/guide/verdict.md, "Why the thresholds are where they
+//! are".
 
 use crate::rig::{CONVERTER_RANGE_V, EXTENSOMETER_MM_PER_V};
 use crate::specimen::Specimen;

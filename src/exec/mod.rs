@@ -144,18 +144,11 @@ struct Executive<'a, 'c, R: Rig, S: SampleSink> {
 
 /// Runs one test to its end and returns the outcome. Every end makes the
 /// rig safe first. `stop` is polled each tick (Ctrl-C): it starts a
-/// controlled unload (ramp to zero load at `limits.unload_rate_kn_per_s`,
-/// hold `limits.hold_s`), after which the test is `interrupted`.
-///
-/// Phases: specimen protect while the grips close (`[setup]`, position
-/// control), the program (the procedure's demand, in its modes), and, when
-/// a limit, a fracture or Ctrl-C asks for it, an action (hold, ramp to
-/// zero, position hold) that ends the test. Tracking statistics and cycles
-/// are taken over the program only, in load and strain control.
-///
-/// Each tick runs the stages in order (OpenHTF's phases, rapier's
-/// pipeline): read, the demand of the phase, control, record, the limit
-/// monitor, the fracture detector, the stiffness-drop end, apply.
+/// controlled unload, after which the test is `interrupted`. Phases: the
+/// specimen protect (`[setup]`), the program, and the action a limit, a
+/// fracture or Ctrl-C asks for. Each tick runs the stages in order: read,
+/// demand, control, record, limits, fracture, stiffness-drop end, apply.
+/// More: docs/guide/limits-modes-interruption.md, "How the modes run".
 #[allow(clippy::too_many_arguments)]
 pub fn run_test<R: Rig, S: SampleSink>(
     rig: &mut R,

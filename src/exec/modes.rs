@@ -1,29 +1,18 @@
 //! Control modes at run time: which loop closes on which channel, and the
 //! bumpless transfer between them.
 //!
-//! * Load control: the test's controller (MCS or P+I) on load volts, as in
-//!   the thesis.
-//! * Strain control: the same controller instance on the extensometer,
-//!   presented in load-equivalent volts, `c * strain_v`, with `c` the
-//!   elastic specimen's load volts per extensometer volt (E A s_e /
-//!   (5000 N/V L_g), s_e = 0.25 mm/V). In the elastic range the strain loop
-//!   is then the load loop itself, so the adaptive gains (and the P+I's
-//!   tuning) carry over between load and strain without rescaling; past
-//!   yield the strain channel's gain grows and MCS adapts to it.
-//! * Position control: a fixed-gain P+I on stroke volts (`[position]`), as
-//!   on commercial controllers; MCS gains of the load loop are kept while in
-//!   position and resume on the way back.
+//! * Load: the test's controller (MCS or P+I) on load volts, as in the thesis.
+//! * Strain: the same controller on the extensometer in load-equivalent
+//!   volts, `c * strain_v`, c = E A s_e / (5000 N/V L_g), s_e = 0.25 mm/V,
+//!   so in the elastic range the gains carry over without rescaling.
+//! * Position: a fixed-gain P+I on stroke volts (`[position]`); the MCS
+//!   gains of the load loop are kept and resume on the way back.
+//! * After a limit, a fracture or Ctrl-C: a fixed-gain P+I with `[pi]`
+//!   ([`ModeLoops::engage_safe`]), as the adaptive loop may have tripped it.
 //!
-//! * Actions after a limit, a fracture or Ctrl-C: load and strain control
-//!   hand over to a fixed-gain P+I with the procedure's `[pi]` settings
-//!   ([`ModeLoops::engage_safe`]), because the adaptive loop may be what
-//!   tripped the limit (MCS gains latched at the command limit cannot
-//!   unload a specimen).
-//!
-//! A switch re-initialises the new loop at the measured value of its channel
-//! and starts it from the last command (P+I: `preset`; MCS: `transfer`, with
-//! a decaying offset), and every demand that follows a switch starts at the
-//! measured value, so the valve command does not jump.
+//! A switch starts the new loop at its channel's measured value and the last
+//! command (P+I: `preset`; MCS: `transfer`), so the valve does not jump. Why
+//! each: see docs/guide/limits-modes-interruption.md, "How the modes run".
 
 use crate::control::{AnyController, Controller, Pi, PiSettings, ReferenceModel};
 use crate::procedure::{ControlMode, PositionLoop, TestSpec};

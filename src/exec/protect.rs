@@ -52,14 +52,11 @@ pub(super) struct Protect {
 
 impl Protect {
     /// The set-up of `setup` (none: zero ticks) for `specimen` at interval `d`.
-    ///
-    /// Two terms act on the load beyond the band: the position demand moves
-    /// to relieve it with a time constant of 0.1 s (from the specimen's
-    /// nominal stiffness, kN per stroke volt), and the valve gets a
-    /// proportional relief at once ([`PROTECT_RELIEF_V_PER_KN`]): the load
-    /// cell resolves 0.024 kN per count, the stroke LVDT 0.024 mm, i.e.
-    /// 1.2 kN on al-d10 and 3.4 kN on en24t-d10, too coarse to hold the load
-    /// near zero through position alone.
+    /// Beyond the band, the position demand moves to relieve the load with a
+    /// time constant of 0.1 s (from the specimen's stiffness), and the valve gets
+    /// a proportional relief at once ([`PROTECT_RELIEF_V_PER_KN`]): position
+    /// alone is too coarse (docs/guide/limits-modes-interruption.md, "How the
+    /// modes run").
     pub(super) fn new(setup: Option<Setup>, specimen: &Specimen, d: f64) -> Protect {
         let k_spec_kn_per_stroke_v = specimen.stiffness_n_per_mm() * STROKE_MM_PER_V / 1e3;
         let close_ticks = setup.map_or(0, |s| (s.grip_close_s / d).round().max(1.0) as u64);

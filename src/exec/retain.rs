@@ -3,7 +3,7 @@
 //! 20, 50, ...), and a ring buffer of the last `record.ring_s` seconds,
 //! written out when the test fails, trips a limit, aborts or is
 //! interrupted. So the ticks before a failure are kept however many cycles
-//! were planned (issue 21, "a fatigue record loses its failure").
+//! were planned (the approach to failure a fractographer looks at).
 //!
 //! The ring is allocated once before the loop; remembering a tick copies
 //! one [`Sample`] and allocates nothing.
