@@ -1,23 +1,15 @@
-//! Live cycle writing for one test: [`CycleWriter`].
-//!
-//! A fatigue test of 10^6 cycles has 10^6 per-cycle rows. Stored after the
-//! loop they took about 3.7 s of the run's wall time on this machine
-//! (docs/performance.md, "Cycle rows written during the run"); written on a
-//! thread of their own while the test runs, they cost the loop a copy of
-//! the row, and the rows of a test that dies with its process are kept up
-//! to the last batch.
+//! Live cycle writing for one test: [`CycleWriter`], so a test of 10^6
+//! cycles does not store its rows after the loop (about 3.7 s) and a test
+//! that dies keeps them up to the last batch.
 //!
 //! The loop side never blocks and never allocates: rows go into one of
 //! [`CYCLE_BUFFERS`] preallocated batches of [`CYCLE_BATCH`] rows, a full
 //! batch is handed to the writer with `try_send`, and the writer hands the
-//! emptied buffer back. When no buffer is free (the writer fell behind) the
-//! writer is given up for the rest of the test, so what it stored is always
-//! cycles 1..=n; the session stores the rows after n when the test ends
-//! ([`CycleWriter::finish`]), from the run's complete list.
-//!
-//! After each batch the writer reads the rows back and adds them to the
-//! seal's `cycles` digest ([`PartDigest`]), so sealing the test reads
-//! back only what the writer did not store.
+//! emptied buffer back. With no buffer free the writer is given up, and
+//! [`CycleWriter::finish`] leaves the rest to the session. After each batch
+//! the writer adds the rows read back to the seal's `cycles` digest
+//! ([`PartDigest`]). See docs/reference/record-internals.md, "Live cycle
+//! rows".
 
 use std::path::Path;
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};

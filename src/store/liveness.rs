@@ -1,19 +1,13 @@
 //! Is the process that records a `running` test still alive? An OS lock
 //! answers it.
 //!
-//! While a test runs, the process that records it holds an exclusive
-//! advisory lock (`flock`, through [`std::fs::File::try_lock`]) on a lock
-//! file of its own, `<db>.running/<id>.lock` beside the database. The lock
-//! is taken inside the transaction that creates the test, so no reader can
-//! see the `running` row before the lock is held. The kernel releases it
-//! when the process ends in any way (exit, panic, SIGKILL, power loss), so
-//! a reader that can take the lock, or finds no lock file, knows the writer
-//! is gone and reads the test as `interrupted`. No heartbeat: a loaded
-//! machine cannot make a live test look dead, and no clock is compared.
-//!
-//! Limits (documented in docs/guide/records.md): the lock is only seen by processes on
-//! the same machine. A database on a network file system is not supported
-//! (neither are SQLite's WAL shared-memory locks there).
+//! The recording process holds an exclusive `flock` on
+//! `<db>.running/<id>.lock`, taken inside the transaction that creates the
+//! test; the kernel releases it when the process ends in any way, so a
+//! reader that can take it (or finds no file) reads the test as
+//! `interrupted`. No heartbeat, no clock. Same machine only; no network
+//! file systems (docs/guide/records.md; details in
+//! docs/reference/record-internals.md, "Liveness and calibration").
 
 use std::fs::{File, OpenOptions, TryLockError};
 use std::io::Write as _;

@@ -1,45 +1,16 @@
 //! The SQLite test record: schema, migrations, reading and writing tests.
 //!
-//! This module owns the database file. It
-//!
-//! * applies the numbered migrations in `db/` (embedded at build time,
-//!   tracked with `PRAGMA user_version`) and refuses a database made by a
-//!   newer servotest;
-//! * opens read-write connections in WAL mode with `synchronous=NORMAL` and
-//!   foreign keys on, and read-only connections for ad-hoc queries.
-//!   Durability of WAL + NORMAL: a commit is not fsynced (the WAL is synced
-//!   at each checkpoint), so a power loss or OS crash may lose the last
-//!   commits (at most the last second or so of samples); it never corrupts
-//!   the file, and a killed process (SIGKILL) loses nothing that was
-//!   committed (`tests/it/kill.rs`). FULL would add an fsync to every
-//!   recorder commit for no gain in consistency;
-//! * refuses files that are not servotest databases, and writing to
-//!   read-only ones (`open`);
-//! * judges whether a `running` test's writer is alive by the OS lock it
-//!   holds (`liveness`): a writable open marks dead ones `interrupted`, and
-//!   every reader ([`Store::open_for_reading`]) sees them so;
-//! * seals each ended test (`seal`) and verifies seals; triggers freeze the
-//!   rows of ended tests; corrections are new rows (`provenance`);
-//! * keeps the frame's calibration records and those in force per test
-//!   (`calibration`);
-//! * stores and reads back [`TestHeader`]s, [`TestOutcome`]s and
-//!   [`Sample`]s, exports samples as CSV, and runs user SQL that is checked
-//!   to be read-only ([`Store::query_readonly`]);
-//! * copies ended tests to the lab's central PostgreSQL store and reads
-//!   them back there (`central`: `servotest sync`, `--db postgresql://...`);
-//! * records samples from the control loop on a background thread without
-//!   allocating per sample ([`Recorder`]).
-//!
-//! Files: `schema` (migrations), `error`, `open` (opening and recovery),
-//! `liveness`, `provenance` (creating, finishing and correcting tests),
-//! `seal`, `calibration`, this file (reading the `tests` table), `samples` (insert, read back, CSV export), `tables`
-//! (cycles, events, campaigns, decimation), `query` (the read-only SQL
-//! gateway), `recorder` and `events` (the background writers), `warm_start`.
-//!
-//! Integers are SQLite `INTEGER` (i64). Seeds are `u64` and stored as their
-//! two's-complement `i64`, so a raw `SELECT seed` shows seeds >= 2^63 as
-//! negative; [`Store`] converts them back. SQLite stores NaN as NULL; the
-//! store reads NULL reals back as NaN.
+//! This module owns the database file: the numbered migrations of `db/`
+//! (`schema`), opening in WAL mode with `synchronous=NORMAL` and refusing
+//! foreign or newer files (`open`), the liveness of `running` tests by an
+//! OS lock (`liveness`), seals (`seal`), corrections (`provenance`),
+//! calibrations (`calibration`), the [`TestHeader`]s, [`TestOutcome`]s and
+//! [`Sample`]s with CSV export (`samples`, `tables`), read-only user SQL
+//! ([`Store::query_readonly`]), the background writers ([`Recorder`],
+//! `events`, `cycles`), and the copy to the lab's PostgreSQL store
+//! (`central`). Seeds are stored as two's-complement i64 and NaN as NULL;
+//! [`Store`] converts both back. Why WAL + NORMAL, and each file: see
+//! docs/reference/record-internals.md, "The database file".
 
 mod calibration;
 mod central;
@@ -97,18 +68,10 @@ use crate::record::{
     CycleRow, Event, RainflowBin, ResultValue, Sample, Status, TestHeader, TestOutcome,
 };
 
-/// Page size of new database files, bytes (SQLite's default is 4096).
-///
-/// Why 16 KiB: the recorder appends to the `samples` B-tree, a WITHOUT
-/// ROWID (index) tree, for which SQLite has no cheap append split, so every
-/// full leaf costs a rebalance over its siblings; four times fewer, larger
-/// pages mean fewer splits, WAL frame headers and checksums. Measured in CPU
-/// time, which the other load of the shared 2-core machine disturbs less
-/// than wall time (`cargo bench --bench recorder -- recorder-cpu/recorder-ingest`;
-/// figures in `docs/performance.md`: 9 % less CPU than 4 KiB pages).
-/// 64 KiB pages looked worse in wall time (a partly filled page is
-/// rewritten whole to the WAL at every commit). Existing files keep their
-/// page size (SQLite only applies it to an empty file).
+/// Page size of new database files, bytes (SQLite's default is 4096): 16
+/// KiB pages split the append-only `samples` B-tree less often (9 % less
+/// CPU than 4 KiB; 64 KiB was worse). Existing files keep theirs. See
+/// docs/reference/record-internals.md, "The database file".
 pub const PAGE_SIZE: i64 = 16_384;
 
 /// How long a connection waits for another connection's write lock, unless

@@ -161,12 +161,10 @@ impl Store {
 
     /// Opens an existing database for the reading commands (`results`,
     /// `show`, `export`, `sql`, `verify`), which must see a dead run as
-    /// dead. If a test is stored `running` but its writer's lock is free, or
-    /// an ended test is not sealed, or the schema is older, a short
-    /// writable open marks, seals or migrates first (as any `run` would).
-    /// When the database cannot be written (read-only file or folder, or
-    /// locked past the timeout), the dead tests are read as `interrupted`
-    /// without being stored so ([`JUDGED_DEAD_REASON`]).
+    /// dead: a short writable open first marks, seals or migrates (as any `run`
+    /// would) a `running` test whose lock is free, an unsealed ended test or an
+    /// older schema. A database that cannot be written reads its dead tests as
+    /// `interrupted` without storing it ([`JUDGED_DEAD_REASON`]).
     pub fn open_for_reading(path: &Path) -> Result<Store> {
         let ro = Store::open_readonly(path)?;
         let version = check_version(&ro.conn, path)?;

@@ -15,13 +15,12 @@ pub struct QueryTable {
 
 impl Store {
     /// Runs one read-only SQL statement and returns its result as text.
-    ///
     /// Refused before anything executes: more than one statement, ATTACH and
     /// DETACH, statements not starting with SELECT, WITH, VALUES, EXPLAIN or
     /// PRAGMA, statements SQLite does not report read-only
     /// (`sqlite3_stmt_readonly`), and PRAGMA assignments (`PRAGMA x = v`).
-    /// Use it on a store from [`Store::open_readonly`] so that the connection
-    /// itself cannot write either.
+    /// Use it on a store from [`Store::open_readonly`] so the connection cannot
+    /// write either.
     pub fn query_readonly(&self, sql: &str) -> Result<QueryTable> {
         let mut batch = Batch::new(&self.conn, sql);
         let Some(mut stmt) = batch.next().ctx(self, "sql")? else {

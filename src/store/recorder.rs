@@ -12,27 +12,16 @@ use super::events::EventQueue;
 use super::{DecimationRange, DigestedPart, EventWriter, PartDigest, Result, Store, StoreError};
 use crate::record::Sample;
 
-/// Rows per chunk (one chunk = one transaction) that the session uses.
-///
-/// Why 16 384 rather than 4096: fewer, larger commits cost less per row
-/// (commit bookkeeping, and the partly filled pages at the B-tree's right
-/// edge that each commit writes to the WAL again), measured in process CPU
-/// time with `cargo bench --bench recorder -- recorder-cpu/recorder-ingest`
-/// (figures in `docs/performance.md`). Commit latency does not grow with it: [`FLUSH_INTERVAL`] still sends
-/// a partial chunk after 0.5 s.
+/// Rows per chunk (one chunk = one transaction) that the session uses:
+/// 16 384 rather than 4096, as fewer, larger commits cost less CPU per row
+/// (docs/reference/record-internals.md, "The recorder's constants";
+/// figures in docs/performance.md).
 pub const CHUNK_ROWS: usize = 16_384;
 
 /// Chunks the queue to the writer holds before [`Recorder::push`] starts to
-/// decimate.
-///
-/// Why 8: with [`CHUNK_ROWS`] rows per chunk the queue holds 131 072 rows.
-/// Add the chunk being filled and the one being written, and 163 840 rows
-/// fit in memory before a single sample has to be skipped, even if the
-/// writer writes nothing at all meanwhile. So a short test (up to about
-/// 10^5 recorded samples) is never decimated, however slow the disk or busy
-/// the machine, and same-seed runs stay byte-identical. The price is memory:
-/// `(QUEUE_CHUNKS + 2) * CHUNK_ROWS` samples of 96 bytes, 15.7 MB, allocated
-/// once per test. Only the pages that get used are touched.
+/// decimate: 8 keeps a test of up to about 10^5 samples undecimated (so
+/// same-seed runs stay byte-identical), for 15.7 MB allocated once per
+/// test. See docs/reference/record-internals.md, "The recorder's constants".
 pub const QUEUE_CHUNKS: usize = 8;
 
 /// How often the writer tries a chunk that found the database locked past
@@ -120,60 +109,12 @@ struct WriterStats {
 }
 
 /// Writes the samples of one test on a background thread; the control loop
-/// never waits for it.
-///
-/// The control loop owns a [`Recorder`]; a writer thread owns its own
-/// [`Store`] connection on the same database. Samples go into a preallocated
-/// chunk (a `Vec<Sample>` with capacity `chunk_rows`); a full chunk is sent
-/// over a bounded channel of `queue_chunks` chunks ([`QUEUE_CHUNKS`]) to the
-/// writer, which inserts it in one transaction (one chunk = one commit,
-/// together with its decimation record) and sends the emptied `Vec` back
-/// for reuse. All `queue_chunks + 2` chunks are allocated in
-/// [`Recorder::start`], so the loop side allocates nothing afterwards.
-///
-/// Why `queue_chunks + 2` is always enough: a chunk is in exactly one place
-/// (the loop, the queue, the writer, the return channel). Right after the
-/// loop has sent a chunk, at most `queue_chunks` are queued and one is with
-/// the writer, so at least one is waiting in the return channel.
-///
-/// **Never waiting: decimation.** When the chunk is full and the queue too
-/// (the writer is behind: slow disk, another process holding the database's
-/// write lock, a busy machine), [`Recorder::push`] does not wait and does not
-/// drop a run of samples. It halves the chunk in place, keeping every other
-/// row, and doubles the chunk's decimation factor N: the chunk then holds
-/// every N-th sample offered since it was started, and takes every N-th from
-/// now on. While the queue stays full N keeps doubling (the record thins out
-/// evenly rather than losing its end). When a chunk is sent and the queue is
-/// at most half full again (the writer caught up), the next chunk starts
-/// with N = 1; if the queue is still more than half full it keeps N, so a
-/// writer that is just keeping up is not flooded again at once; and while
-/// decimating, a push that finds the writer idle (everything sent is
-/// committed) sends the partial chunk at once, so recovery does not wait
-/// for a sparse chunk to fill. Which
-/// samples are kept depends only on the sample count and on when the queue
-/// was full, so the scheme is as deterministic as a race with a disk can be,
-/// and with the queue sized as [`QUEUE_CHUNKS`] explains, short tests never
-/// decimate at all.
-///
-/// **The record says what was decimated.** Each chunk sent with N > 1 and
-/// something skipped comes with a [`DecimationRange`] (first and last tick
-/// offered, N, rows kept and skipped) that the writer stores in the
-/// `decimation` table in the same transaction as the rows, merging it into
-/// the previous range when that one had the same N. So for every test,
-/// rows in `samples` + the `rows_skipped` of its ranges = samples offered.
-///
-/// Commit cadence: the loop calls [`Recorder::tick_flush`] with the current
-/// time (cheap: one comparison). If more than [`FLUSH_INTERVAL`] (0.5 s) has
-/// passed since the last chunk was sent, the partial chunk is sent too (if
-/// the queue has room). As the writer commits every chunk it receives,
-/// samples flowing at any rate are committed within about a second of wall
-/// time when the writer keeps up.
-///
-/// A writer error (for example a duplicate tick) ends the writer thread;
-/// later pushes count their samples as dropped, and [`Recorder::finish`]
-/// returns the error. Dropping a `Recorder` without `finish` still writes
-/// what it holds and waits for the writer (so an unwinding loop keeps its
-/// samples), but discards the statistics and any error.
+/// never waits for it. Preallocated chunks ([`Recorder::start`]) go over a
+/// bounded queue of [`QUEUE_CHUNKS`] to a writer that commits each in one
+/// transaction; with the queue full [`Recorder::push`] decimates and records
+/// a [`DecimationRange`]; [`Recorder::tick_flush`] sends a partial chunk
+/// after [`FLUSH_INTERVAL`]. How: docs/architecture.md, "The recorder never
+/// waits", and docs/reference/record-internals.md.
 #[derive(Debug)]
 pub struct Recorder {
     chunk: Chunk,

@@ -219,15 +219,9 @@ impl Store {
 
     /// Appends `samples` to test `id` in one transaction. A tick already
     /// stored for this test is an error (and nothing of this call is kept).
-    ///
-    /// Speed (the recorder's writer spends its time here): rows go in
-    /// [`INSERT_BATCH_ROWS`] at a time through one cached multi-row
-    /// `INSERT ... VALUES (...), (...), ...` whose parameters are bound one
-    /// by one (`raw_bind_parameter`, no parameter slice per row). Compared with
-    /// one single-row statement per sample this saves a `sqlite3_step` and
-    /// `sqlite3_reset` and the statement's setup per row. The rest of a
-    /// chunk (fewer than [`INSERT_BATCH_ROWS`] rows) uses the single-row
-    /// statement.
+    /// Rows go [`INSERT_BATCH_ROWS`] at a time through one cached multi-row
+    /// `INSERT`, bound parameter by parameter, the rest row by row (why:
+    /// docs/reference/record-internals.md, "The recorder's constants").
     pub fn insert_samples(&mut self, id: i64, samples: &[Sample]) -> Result<()> {
         if samples.is_empty() {
             return Ok(());
@@ -289,15 +283,11 @@ impl Store {
         })
     }
 
-    /// Connection settings for the recorder's writer, which only appends.
-    ///
-    /// * `cache_size = -16384` (16 MiB instead of SQLite's 2 MiB): the pages
-    ///   of the B-tree's right edge stay cached across commits.
-    /// * `foreign_keys = OFF` on this connection only: otherwise every row
-    ///   looks its parent up in `tests` (about 4 % of the insert time in
-    ///   `perf`). [`Recorder::start`] checks once that the test exists, the
-    ///   writer inserts nothing else, and the cascade on deleting a test is
-    ///   done by the connection that deletes.
+    /// Connection settings for the recorder's writer, which only appends:
+    /// `cache_size = -16384` (16 MiB) keeps the B-tree's right edge cached, and
+    /// `foreign_keys = OFF` on this connection only ([`Recorder::start`] checks
+    /// the test once). Why: docs/reference/record-internals.md, "The
+    /// recorder's constants".
     pub(super) fn tune_for_bulk_insert(&self) -> Result<()> {
         self.conn
             .pragma_update(None, "cache_size", -16_384)

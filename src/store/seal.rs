@@ -1,36 +1,13 @@
 //! Seals: a SHA-256 chain over each ended test, and [`Store::verify`].
 //!
 //! When a test ends (or is found dead), its record is sealed: one SHA-256
-//! per part of the record, and a seal over them and the previous seal.
-//!
-//! * `definitions`: the `tests` row (the columns in [`TEST_SEALED_COLUMNS`],
-//!   including the operator, the exact procedure and specimen texts and
-//!   their hashes) and the calibrations in force;
-//! * `samples`, `results`, `events`, and `cycles` (with `decimation` and,
-//!   from `servotest-seal-v2` on, the `rainflow` histogram).
-//!
-//! The test's identity (`test_identity`: uuid and frame, migration 0008)
-//! came after `servotest-seal-v1` and is not in its digests; triggers
-//! freeze it (0008, 0009) and `verify` checks that they are there.
-//!
-//! Two algorithms, named in each seal's `algorithm`: `servotest-seal-v1`
-//! (every record sealed before the rainflow histogram was; its
-//! `rainflow` rows are frozen by triggers only) and `servotest-seal-v2`
-//! (the same, with the `rainflow` rows, by range then mean, hashed after
-//! `decimation` into the `cycles` digest). New seals are v2; `verify`
-//! recomputes each seal by its own algorithm.
-//!
-//! Each digest hashes the rows of one query in a fixed order, every value
-//! as a type tag and its bytes: NULL `0`; INTEGER `1` + 8 bytes LE; REAL
-//! `2` + the 8 bytes LE of its IEEE-754 bits; TEXT `3` + length (u64 LE) +
-//! UTF-8; BLOB `4` + length + bytes; each row ends with `0xff`. The seal is
-//! SHA-256 of the algorithm's name, the test id (i64 LE), the five digests
-//! (32 bytes each, in the order above) and the previous seal's hex text
-//! (empty for the first seal). Hand-written on purpose: it is the one
-//! byte layout an auditor needs to recompute a seal, stated here.
-//!
-//! [`Store::verify`] recomputes every digest and says which parts changed,
-//! checks the chain (a removed seal breaks it) and the protective triggers.
+//! per part (`definitions`: the [`TEST_SEALED_COLUMNS`] and the
+//! calibrations in force; `samples`, `results`, `events`, `cycles` with
+//! `decimation` and, from `servotest-seal-v2` on, `rainflow`), and a seal
+//! over them and the previous seal. `verify` recomputes each seal by its
+//! own algorithm (v1 or v2), checks the chain and the protective triggers.
+//! The byte layout an auditor needs to recompute a seal, and the
+//! algorithms' history: see docs/reference/record-internals.md, "Seals".
 
 use sha2::{Digest, Sha256};
 
@@ -220,12 +197,9 @@ fn hash_rows(
 
 /// A part's digest read so far: the hash state after the rows with key
 /// (tick or cycle) up to `through`, as read back from the database. The
-/// writer threads keep one while they store the rows (the recorder for
-/// `samples`, [`super::CycleWriter`] for `cycles`), so sealing a test reads
-/// back only the rows after it instead of all of them: about 2 s per 10^6
-/// cycle rows and 1.3 s per 10^6 samples off the end of a run. The seal
-/// still hashes what the database holds, read back, not what the loop
-/// meant to write.
+/// writer threads keep one (the recorder for `samples`,
+/// [`super::CycleWriter`] for `cycles`), so sealing reads back only the rows
+/// after it (docs/reference/record-internals.md, "Seals").
 #[derive(Debug, Clone)]
 pub struct PartDigest {
     h: Sha256,

@@ -1,27 +1,16 @@
-//! The lab's central record store on PostgreSQL (issue 19).
+//! The lab's central record store on PostgreSQL.
 //!
 //! Each frame keeps its SQLite record as the source of truth; `sync`
 //! copies every ended test, with all its rows, to one PostgreSQL database
 //! that every frame shares. This module owns that copy and the queries on
-//! it:
-//!
-//! * `connect`: the URL (its password never shown: [`redact_url`]),
-//!   passwords from the URL, `PGPASSWORD` or `~/.pgpass`, the numbered
-//!   migrations of `db/postgres/` and the refusal of a newer central schema;
-//! * `tls`: libpq's `sslmode` (disable ... verify-full) and `sslrootcert`
-//!   through rustls;
-//! * `push`: [`sync`], one transaction per test (samples by binary COPY),
-//!   idempotent and resumable because a test is keyed by its UUID and
-//!   arrives whole or not at all;
-//! * `chunks`: the samples' central layout (1024 rows to a row of arrays,
-//!   migration 0003, behind the view `samples`), written and read back;
-//! * `read`: [`Central`], `results`, `show`, `export` and `sql` on the
-//!   central store, across frames or for one.
-//!
-//! Client: the synchronous `postgres` crate (rust-postgres) with
-//! `tokio-postgres-rustls`: the executive is synchronous, and rustls, tokio
-//! and uuid were already in the build through rerun, so no system OpenSSL
-//! is needed.
+//! it: `connect` (the URL, its password never shown: [`redact_url`];
+//! `PGPASSWORD`, `~/.pgpass`; the migrations of `db/postgres/`), `tls`
+//! (libpq's `sslmode` through rustls), `push` ([`sync`], one transaction
+//! per test, keyed by its UUID), `chunks` (1024 samples to a row of
+//! arrays, migration 0003, behind the view `samples`) and `read`
+//! ([`Central`]: `results`, `show`, `export`, `sql`). Why the client is
+//! rust-postgres: see docs/reference/record-internals.md, "The central
+//! store".
 
 mod chunks;
 mod connect;

@@ -1,19 +1,10 @@
 //! `sync`: copies the ended tests of a frame's SQLite record to the central
-//! store, one PostgreSQL transaction per test.
-//!
-//! Why it never loses or duplicates: a test is keyed centrally by its UUID
-//! (`test_identity`, migration 0008). Tests already there are skipped; a
-//! missing one is written, its `tests` row first with `ON CONFLICT DO
-//! NOTHING` (a concurrent sync of the same file sends it once), then all
-//! its rows, then committed. A sync killed at any point leaves an open
-//! transaction that the server rolls back when the connection drops, so a
-//! reader sees a test whole or not at all, and the next sync sends it.
-//!
-//! Speed: every table of a new test, its samples first (in chunks of
-//! 1024 rows, `chunks`), goes by binary `COPY`, streamed from one
-//! prepared SQLite statement and encoded into one reused buffer (see
-//! [`copy_in`]: no per-row allocation or string formatting). The frame's calibration records go first, in a
-//! transaction of their own.
+//! store, one PostgreSQL transaction per test, keyed by its UUID
+//! (`test_identity`, migration 0008): tests already there are skipped, a
+//! killed sync is rolled back by the server, so a test arrives whole or not
+//! at all. Every table goes by binary `COPY` ([`copy_in`]); the frame's
+//! calibrations first, in a transaction of their own. Why it never loses or
+//! duplicates: see docs/reference/record-internals.md, "The central store".
 
 use postgres::types::ToSql;
 use postgres::{Client, Transaction};
@@ -501,15 +492,11 @@ fn push_test(
 }
 
 /// The rows of `table` for `t` by binary COPY in `tx`, streamed from the
-/// SQLite cursor and encoded here, in the binary COPY format, into one
-/// reused buffer that goes to the connection every [`FLUSH_BYTES`]: per
-/// row a field count (i16), then each field as its length (i32; -1 for
-/// NULL) and its bytes in network order (uuid: 16 bytes, bigint and
-/// double precision: 8, text: its UTF-8). Nothing is allocated or
-/// formatted per row, and the client's runtime is entered once per
-/// buffer, not once per row as `BinaryCopyInWriter::write` does (that
-/// was a fifth of the client's time in `perf`). NULL stays NULL (SQLite
-/// stores NaN as NULL). Returns the rows copied.
+/// SQLite cursor and encoded into one reused buffer sent every
+/// [`FLUSH_BYTES`]; nothing is allocated or formatted per row. NULL stays
+/// NULL. Returns the rows copied. The encoding, and why not
+/// `BinaryCopyInWriter`: docs/reference/record-internals.md, "The central
+/// store".
 fn copy_in(
     store: &Store,
     tx: &mut Transaction<'_>,

@@ -364,17 +364,11 @@ impl Central {
     }
 
     /// Runs one SQL statement in a read-only transaction (rolled back
-    /// after): the statement is first parsed alone, so a string of several
-    /// statements (`...; COMMIT; DELETE ...`) is refused. Values come back
-    /// as PostgreSQL's text form; NULL as ''.
-    ///
-    /// With `frame`, the statement sees that frame's rows only: before the
-    /// transaction turns read-only, every table and view of the central
-    /// schema with a `frame` or `test_uuid` column is shadowed by a
-    /// temporary view of the same name holding that frame's rows
-    /// ([`FRAME_VIEWS_SQL`]; the session's temporary schema is searched
-    /// first). The views go with the rollback. A filter, not a barrier:
-    /// a schema-qualified name (`public.tests`) still reads every frame.
+    /// after); a string of several statements is refused. Values come back
+    /// as PostgreSQL's text form; NULL as ''. With `frame`, temporary views
+    /// ([`FRAME_VIEWS_SQL`]) shadow every table with that frame's rows: a
+    /// filter, not a barrier (`public.tests` still reads every frame; see
+    /// docs/reference/record-internals.md, "The central store").
     pub fn query_readonly(
         &mut self,
         sql: &str,

@@ -4,22 +4,13 @@
 //!
 //! tokio-postgres knows only `disable`, `prefer` and `require` and no
 //! `sslrootcert`, so [`TlsSettings::take_from_url`] takes both out of the
-//! URL (else from `PGSSLMODE` / `PGSSLROOTCERT`, as libpq) and this module
-//! chooses the connection's mode and the rustls certificate verifier:
-//!
-//! | sslmode | TLS | server certificate |
-//! |---|---|---|
-//! | `disable` | never | - |
-//! | `allow` | only if the server refuses a plain connection | as `require` |
-//! | `prefer` (default) | if the server offers it | as `require` |
-//! | `require` | always | not checked, unless a root certificate file exists (then as `verify-ca`, as libpq) |
-//! | `verify-ca` | always | signed by a root of `sslrootcert` (default `~/.postgresql/root.crt`, which must exist) |
-//! | `verify-full` | always | as `verify-ca`, and issued for the host named in the URL |
-//!
-//! `sslrootcert=system` trusts the system's roots and implies
-//! `verify-full` (libpq 16). An unchecked certificate still has to sign
-//! the handshake: the connection is encrypted, but (as with libpq) not
-//! protected from a man in the middle.
+//! URL (else `PGSSLMODE` / `PGSSLROOTCERT`) and this module chooses the
+//! mode and the rustls verifier: `disable`, `allow`, `prefer` (default) and
+//! `require` (unchecked unless a root file exists) as libpq; `verify-ca`
+//! against `sslrootcert` (default `~/.postgresql/root.crt`); `verify-full`
+//! also the host; `sslrootcert=system` the system's roots (libpq 16). What
+//! each mode does: see docs/reference/record-internals.md, "The central
+//! store".
 
 use std::path::PathBuf;
 use std::sync::Arc;
