@@ -2,40 +2,16 @@
 //! recording (`run --live`, `run --rrd`) and the terminal progress bar.
 //!
 //! This module owns the [`LiveSink`], the executive's second output beside
-//! the SQLite recorder. The control loop only hands it `Copy` samples and,
-//! as each cycle closes, `Copy` cycle rows, through one bounded channel
-//! ([`CHANNEL_CAPACITY`]) with `try_send`: it never waits for the viewer,
-//! never allocates per tick, and counts what it drops when the channel is
-//! full. A dedicated thread owns the `RecordingStream`, drains
-//! the channel and logs column batches; long tests are decimated to at most
-//! one row every [`LivePlan::stride_ticks`] ticks (at most [`MAX_RATE_HZ`]
-//! rows per simulated second and [`MAX_ROWS`] rows per entity), and the
-//! recording says so in its `meta/live` document. The per-cycle rows are
-//! logged live, on a `cycle` timeline besides `tick` and `time`, at most
-//! [`MAX_ROWS`] per entity (one every [`LivePlan::cycle_stride`] cycles).
-//! After the run the sink logs the cycle rows the full channel dropped (so
-//! the per-cycle plots are complete), the results and the status, flushes,
-//! and closes the `.rrd` file before [`LiveSink::finish`] returns.
-//!
-//! Entity layout (one parent per plot; units in the names):
-//! * `signals/demand_kn`, `signals/model_kn`, `signals/load_kn`: demand r,
-//!   reference model x_m and measured load y, in kN (1 load volt = 5 kN);
-//! * `signals/stroke_mm`, `signals/strain` (m/m);
-//! * `command/u_v`: valve command u, V; `error/tracking_v`: x_m - y, V;
-//! * `gains/K`, `gains/K_r` (and `gains/K2_s` for order 2): MCS only;
-//! * `stress_strain/curve` (line strip, grows) and `stress_strain/now`
-//!   (point): x = strain in %, y = engineering stress in MPa (a static
-//!   `Transform3D` on each stretches x and flips y for display);
-//! * `cycles/peak_kn`, `cycles/valley_kn` (measured peak and valley load),
-//!   `cycles/stiffness_n_per_mm`, `cycles/peak_error_kn`,
-//!   `cycles/valley_error_kn`, `cycles/amplitude_kn`: cyclic tests, one row
-//!   per closed cycle as it closes;
-//! * `meta` (specimen, procedure, controller, rig, seed, record id; then
-//!   status and results), `meta/live` (decimation and drops).
-//!
-//! Timelines: `tick` (sequence, the control tick k) and `time` (duration,
-//! k * interval); the per-cycle entities also `cycle` (sequence, the cycle
-//! number, 1-based). Rerun's own `log_tick`/`log_time` are switched off.
+//! the SQLite recorder. The control loop hands it `Copy` samples and cycle
+//! rows through one bounded channel ([`CHANNEL_CAPACITY`]) with `try_send`:
+//! it never waits for the viewer, never allocates per tick, and counts what
+//! it drops. A dedicated thread owns the `RecordingStream` and logs column
+//! batches, decimated to one row every [`LivePlan::stride_ticks`] ticks (at
+//! most [`MAX_RATE_HZ`] rows per simulated second, [`MAX_ROWS`] per entity;
+//! cycles every [`LivePlan::cycle_stride`]), says so in `meta/live`, and
+//! after the run logs the dropped cycle rows, the results and the status
+//! and closes the `.rrd` before [`LiveSink::finish`] returns. The entities
+//! and timelines: see docs/reference/live-view.md, "Entities and timelines".
 
 mod progress;
 mod stream;

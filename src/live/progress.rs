@@ -1,15 +1,11 @@
 //! The terminal progress bar of `servotest run` (indicatif, on stderr).
 //!
 //! The loop only stores its tick count in an `AtomicU64` (see
-//! [`super::LiveSink`]); this thread reads it every [`UPDATE`] of wall time
-//! and draws. The bar appears only once a run has lasted [`SHOW_AFTER`], so
-//! short tests print nothing.
-//!
-//! The ETA is servotest's own, not indicatif's: the time left to the
-//! planned end (`LivePlan::planned_ticks`, the cycles or the `duration_s`
-//! cap) at the speed of the last second ([`eta_s`]). A test that fails
-//! earlier (a fracture, a stiffness drop) ends before it. On the hardware
-//! link the time shown is the machine's; only a model's is "simulated".
+//! [`super::LiveSink`]); this thread reads it every [`UPDATE`] and draws,
+//! once a run has lasted [`SHOW_AFTER`]. The ETA is servotest's own: the
+//! time left to the planned end (`LivePlan::planned_ticks`) at the speed of
+//! the last second ([`eta_s`]). On the hardware link the time shown is the
+//! machine's; only a model's is "simulated".
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};

@@ -274,7 +274,7 @@ pub(super) fn open(
                 warnings,
                 format!(
                     "no Rerun viewer answers at {url} ({e}); the test goes on without the live view \
-                     (start one with `rerun --port PORT`, see README \"Live view\")"
+                     (start one with `rerun --port PORT`, see docs/reference/live-view.md)"
                 ),
             ),
         }
