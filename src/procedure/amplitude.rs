@@ -7,36 +7,13 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::DefinitionError;
 
-/// Settings of the amplitude (peak-valley) control of a cyclic test.
-///
-/// The defaults are documented choices:
-/// - `start_fraction = 0.5`: the first cycles run at half the target
-///   amplitude about the target mean, so the first peaks lie well below
-///   the target whatever the loop's attenuation (MTS's PVC and Instron's
-///   amplitude control both start from a reduced level and ramp up; the
-///   half is the usual "safe" start of a servo-hydraulic ramp-in);
-/// - `gain = 0.5`: each update moves the command half of the way to the
-///   command the last settled cycle says is needed (a relaxed Newton step
-///   on the measured amplitude ratio). With a linear plant the error halves
-///   each update and never changes sign, so the peak approaches its target
-///   from below without overshoot; a gain of 1 would be dead-beat but
-///   overshoots as soon as the ratio estimate is a little low;
-/// - `tolerance_fraction = 0.01`: converged when the measured peak and
-///   valley are both within 1 % of the amplitude of their targets for
-///   `settled_cycles = 3` cycles in a row (a lab's band is 1-2 %). The
-///   command is corrected while the error exceeds half the band, so the
-///   stable error sits well inside it; the band is wider than the load
-///   channel's quantum (0.024 kN, 12 bits over ±50 kN) so that it can hold;
-/// - `max_command_ratio = 3.0`: the commanded amplitude may be at most 3x
-///   the target. A loop that needs more is attenuating by more than 70 %,
-///   where the command is mostly correcting the loop's lag; the test then
-///   reports that it cannot reach the target rather than chasing it;
-/// - `freeze_stiffness_drop_fraction = 0.2`: the correction freezes once a
-///   cycle's stiffness falls 20 % below the reference (a crack growing):
-///   it must not chase a cracking specimen up to the stiffness-drop end
-///   (50 % in `fatigue`). The per-cycle stiffness of an intact al-d10 bar
-///   scatters by about ±5 % with the converters' quantisation, so 10 %
-///   would freeze on noise.
+/// Settings of the amplitude (peak-valley) control of a cyclic test. The
+/// defaults: `start_fraction = 0.5` (start at half, as MTS's PVC and
+/// Instron's amplitude control start reduced), `gain = 0.5` (half of a
+/// Newton step: the peak approaches from below), `tolerance_fraction = 0.01`
+/// for `settled_cycles = 3` (a lab's band is 1-2 %), `max_command_ratio = 3`
+/// and `freeze_stiffness_drop_fraction = 0.2` (above the ±5 % scatter of an
+/// intact bar). Why each: docs/guide/fatigue.md, "The defaults".
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AmplitudeControl {

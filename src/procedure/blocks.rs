@@ -3,21 +3,15 @@
 //! shape), repeated `repeat` times, and the demand generator that plays
 //! them ([`BlockProgram`]).
 //!
-//! The generator works on turning points. Cycle c of the program has its
-//! block's peak P_c and valley V_c; it rises from the middle of the last
-//! rise into P_c, falls to V_c and rises again towards P_(c+1), each half
-//! cycle a haversine a + (b - a)(1 - cos(pi s))/2 (sine blocks) or a
-//! straight line (triangle blocks) between its turning points. Within a
-//! block this is exactly mean + amp sin(2 pi f t), starting at the mean
-//! going up as the `sine` waveform does, and a cycle ends where the sine
-//! crosses its mean going up. Across a block change the rise from the old
-//! block's last valley to the new block's first peak is one half cycle, so
-//! the demand is continuous and no turning point lies outside the two
-//! blocks' own peaks and valleys: there is no bump and no overshoot at a
-//! change, whatever the change of mean (our choice; a jump of the mean at
-//! the mean crossing, as a plain sine would do, would step the demand by the
-//! change of mean). Square blocks hold P_c for the first half cycle and V_c
-//! for the second.
+//! The generator works on turning points: cycle c rises from the middle of
+//! the last rise into its block's peak P_c, falls to V_c and rises towards
+//! P_(c+1), each half cycle a haversine a + (b - a)(1 - cos(pi s))/2 (sine
+//! blocks) or a straight line (triangle blocks). Within a block this is
+//! exactly mean + amp sin(2 pi f t); across a change the rise from the old
+//! block's last valley to the new first peak is one half cycle, so the
+//! demand is continuous and never leaves the two blocks' peaks and valleys.
+//! Square blocks hold P_c, then V_c. Why: see
+//! docs/guide/blocks-spectrum-rainflow.md, "How the demand is generated".
 
 use std::path::Path;
 

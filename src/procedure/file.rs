@@ -70,7 +70,7 @@ pub struct RecordSettings {
     /// A per-cycle record also keeps every tick of the last this many
     /// seconds before a failure, a limit, an abort or an interrupt (a ring
     /// buffer written out then), s. Default 5: 50 cycles at 10 Hz, the
-    /// approach to failure a fractographer asks for (issue 21 asks >= 2 s).
+    /// approach to failure a fractographer asks for (at least 2 s).
     pub ring_s: f64,
     /// A per-cycle record also keeps every tick of cycles 1, 2, 5, 10, 20,
     /// 50, ... (1-2-5 logarithmic spacing, as fatigue labs keep hysteresis

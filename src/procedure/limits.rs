@@ -76,7 +76,7 @@ pub enum FailureAction {
     /// Ramp the load to zero under control (the fixed-gain P+I in load
     /// control, at `limits.unload_rate_kn_per_s`), hold `limits.hold_s`,
     /// then hydraulics off: a cracked specimen comes out unloaded, as a lab
-    /// ends a test (issue 16 item 3). The default.
+    /// ends a test. The default.
     #[default]
     Unload,
     /// Valve to zero, hydraulics off, at once (what servotest did before).
@@ -180,13 +180,11 @@ pub struct Limits {
     pub tracking_error_kn: Option<LimitSpec>,
     /// How long the tracking error must have been past `tracking_error_kn`
     /// before the limit trips, s (the time over leaks away with a 1 s time
-    /// constant while the error is back inside, `exec::monitor`). Default 0.35, the settling time the
-    /// thesis asks of both loops (t_s of the reference model, 6.11.2; the
-    /// P+I's dominant root -11 rad/s, 6.11.1): through a square demand's
-    /// edge the error is the step's own size for a fraction of that (P+I
-    /// measured against x_m leads it by up to 22 kN at 3.5 V), while a loop
-    /// that has lost the specimen does not close its error at all. 0 trips
-    /// at once.
+    /// constant while the error is back inside, `exec::monitor`). Default 0.35,
+    /// the settling time the thesis asks of both loops (t_s of the reference
+    /// model, 6.11.2; the P+I's dominant root -11 rad/s, 6.11.1), so a square
+    /// demand's edge does not trip it. 0 trips at once. See
+    /// docs/guide/limits-modes-interruption.md, "Why the procedure defaults".
     pub tracking_error_persist_s: f64,
     /// Compression limit, kN: trips when the load falls below -max (a bar
     /// under test in tension pushed into compression, which can buckle it
@@ -407,13 +405,10 @@ pub struct EndCriteria {
     /// Fracture: |load|, loaded in the direction of the demand, collapses
     /// to below (1 - this fraction) of its previous value in one tick while
     /// the demand holds or rises, and stays below that for
-    /// `fracture_confirm_s`. Default 0.8. A broken bar unloads within one
-    /// control interval (the load cell then carries nothing). The
-    /// confirmation is needed at 50 Hz: the sampled ringing of the hydraulic
-    /// resonance after a square-wave step, and a chattering loop (MCS on
-    /// en24t-d7 in the elastic-plastic set swings 13.0 -> -0.2 -> 8.4 kN on
-    /// successive ticks), pass through zero without a fracture. Set to 1 to
-    /// disable.
+    /// `fracture_confirm_s`. Default 0.8: a broken bar unloads within one
+    /// control interval; the confirmation keeps ringing and a chattering loop
+    /// from reading as a fracture (docs/guide/limits-modes-interruption.md,
+    /// "Why the procedure defaults"). Set to 1 to disable.
     pub fracture_drop_fraction: f64,
     /// What the machine does on a detected fracture: `position-hold`
     /// (default: a load loop chasing a broken specimen drives the actuator
@@ -429,13 +424,10 @@ pub struct EndCriteria {
     /// The stable cycle (`exec::stable`): the first cycle at which each of
     /// the last `stable_window_cycles` cycles lies within this band, plus
     /// or minus percent of the window's mean, in the quantity of
-    /// `stable_on`. Default 2 %: the amplitude control holds the load
-    /// amplitude within 1 % once converged, so 2 % finds a steady test.
-    /// With the amplitude control on, the window starts only once it has
-    /// converged, given up or frozen (its ramp holds the amplitude for a
-    /// few cycles between updates, which is not a stable test). No
-    /// standard fixes the band (ASTM E606 takes the half-life cycle after
-    /// the test; we need it during it).
+    /// `stable_on`. Default 2 %, twice the converged amplitude control's 1 %;
+    /// with it on, the window starts once it has converged, given up or
+    /// frozen. No standard fixes the band (ASTM E606 takes the half-life cycle
+    /// after the test; we need it during it).
     pub stable_band_pct: f64,
     /// ... over this many consecutive cycles. Default 20 (2 s at 10 Hz),
     /// at most 10 000.

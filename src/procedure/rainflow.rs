@@ -7,19 +7,12 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::DefinitionError;
 
-/// Settings of the rainflow count of the measured load.
-///
-/// The defaults are documented choices:
-/// - `bin_width_kn = 0.1`: the histogram's range and mean bins, 0.1 kN
-///   (4 load-channel quanta of 0.024 kN, 12 bits over ±50 kN; 1.7 % of the
-///   6 kN range of a 3 kN block). Ranges go to their bin's upper edge, so
-///   the Miner sum from the histogram errs on the safe side;
-/// - `gate_kn = 0.2`: a reversal counts once the load has come back more
-///   than 0.2 kN from it. ASTM E1049-85 has no gate, but a measured load
-///   carries noise (the `esh` model's 0.003 V = 0.015 kN rms and its
-///   quantum): ungated, every tick's wiggle would be a reversal. 0.2 kN is
-///   13 times the noise and well below the smallest amplitude of the
-///   shipped fatigue procedures (3 kN).
+/// Settings of the rainflow count of the measured load. Defaults:
+/// `bin_width_kn = 0.1` (4 load-channel quanta of 0.024 kN; ranges go to
+/// their bin's upper edge, so the Miner sum errs on the safe side) and
+/// `gate_kn = 0.2` (13 times the `esh` noise of 0.015 kN rms, below the
+/// shipped 3 kN amplitudes; ASTM E1049-85 has no gate). Why: see
+/// docs/guide/blocks-spectrum-rainflow.md, "How the demand is generated".
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RainflowSettings {

@@ -47,15 +47,11 @@ impl ControlMode {
 
 /// The position (stroke) loop: a fixed-gain P+I in velocity form on stroke
 /// volts, as on every commercial controller (the thesis controls load only).
-///
-/// Defaults from the calibrated `esh` valve: the no-load piston speed is
-/// K_q/A_p = 5.2 mm/s per command volt, 1.05 stroke V/s per V (5 mm/V). With
-/// k_p = 20 the free actuator's loop crosses over near 21 rad/s (phase
-/// margin about 50 deg with the valve's 87 rad/s lag and the integral zero);
-/// with a specimen gripped the leakage makes the plant type 0 (pole at
-/// 23 rad/s for al-d10) and the integral, zero at k_i/k_p = 10 rad/s, removes
-/// the steady-state error. Both well inside the 25 rad/s (D = 20 ms) to
-/// 500 rad/s (1 kHz) Nyquist limits.
+/// Defaults from the calibrated `esh` valve (K_q/A_p = 5.2 mm/s per V):
+/// k_p = 20 crosses over near 21 rad/s (phase margin about 50 deg), the
+/// integral's zero at k_i/k_p = 10 rad/s removes the gripped bar's
+/// steady-state error, both inside the Nyquist limits (derivation:
+/// docs/guide/limits-modes-interruption.md, "Why the procedure defaults").
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PositionLoop {

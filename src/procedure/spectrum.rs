@@ -3,18 +3,15 @@
 //! turning points), read when the procedure loads, and the generator that
 //! plays it at the stated rate, `repeat` times ([`SpectrumProgram`]).
 //!
-//! - `format = "time-load"`: rows of time and load, played on the file's
-//!   own clock divided by `speed`, linearly interpolated between rows. A
-//!   repetition lasts from the first row to the last plus the last row's
-//!   interval, over which the load returns to the first row's value.
-//! - `format = "turning-points"`: rows of load only, one reversal each,
-//!   played at `reversals_per_s`, each reversal a haversine
-//!   a + (b - a)(1 - cos(pi s))/2 from the last point (a sine's shape
-//!   between its peak and its valley); the next repetition's first point
-//!   follows the last one as one more reversal.
+//! - `time-load`: the file's clock divided by `speed`, linearly
+//!   interpolated; a repetition ends one last-row interval after the last
+//!   row, back at the first row's value.
+//! - `turning-points`: one reversal a row at `reversals_per_s`, each a
+//!   haversine a + (b - a)(1 - cos(pi s))/2 from the last point.
 //!
-//! The history starts from 0 kN: one interval (or one reversal) leads from
-//! zero to the first point, so the demand has no step at the start.
+//! The history starts from 0 kN (one interval or reversal leads to the
+//! first point), so the demand has no step. More:
+//! docs/guide/blocks-spectrum-rainflow.md, "How the demand is generated".
 
 use std::path::{Path, PathBuf};
 

@@ -240,18 +240,12 @@ pub fn unit_wave(kind: CyclicWave, ph: f64) -> f64 {
 }
 
 /// The cyclic sine `sin(2 pi ph)` for a phase `ph` (cycles) that advances
-/// by the same step every tick, by rotation: `sin` and `cos` of the step
-/// are taken once, and each tick turns the last (sin, cos) pair by it (four
-/// multiplications instead of a library `sin`, which was 5.5 % of a
-/// fatigue run's profile). The pair is re-anchored to the exact
-/// `sin(2 pi frac(ph))` at every cycle start, and whenever the phase did not
-/// advance by the step (the first call, a jump, another frequency), so the
-/// rounding of the rotation accumulates over one cycle at most: about
-/// 1e-16 a tick, against the 12-bit command's 4.9e-3 V step. Both this and
-/// the library form share the rounding of the phase `f t` itself (1e-11 of
-/// the unit sine at 10^4 cycles, growing with the cycle count); the unit
-/// test holds the rotation to within 1e-13 of the library form's error
-/// against the exact phase.
+/// by the same step every tick, by rotation: each tick turns the last
+/// (sin, cos) pair by the step's (four multiplications instead of a library
+/// `sin`), re-anchored to the exact `sin(2 pi frac(ph))` at every cycle
+/// start and whenever the phase did not advance by the step, so rounding
+/// accumulates over one cycle at most. Figures: docs/performance.md, "The
+/// tick made cheaper".
 #[derive(Debug, Clone, Copy, Default)]
 struct SineRotation {
     /// Whether the fields describe a last call.
