@@ -54,8 +54,8 @@ pub fn run_campaign(
 }
 
 /// Checks the definitions of every test of the campaign in `file` before
-/// any of them runs (issue 22: a bad specimen in the last run must not
-/// surface after an hour of tests). One error names the campaign file and
+/// any of them runs, so that a bad specimen in the last run does not
+/// surface after an hour of tests. One error names the campaign file and
 /// lists each distinct problem once, with the tests it hits; nothing is
 /// written.
 pub fn check_campaign(file: &Path, tests: &[CampaignTest]) -> Result<(), DefinitionError> {
