@@ -13,7 +13,7 @@ use crate::error::DefinitionError;
 /// Newton step: the peak approaches from below), `tolerance_fraction = 0.01`
 /// for `settled_cycles = 3` (a lab's band is 1-2 %), `max_command_ratio = 3`
 /// and `freeze_stiffness_drop_fraction = 0.2` (above the ±5 % scatter of an
-/// intact bar). Why each: docs/guide/fatigue.md, "The defaults".
+/// intact bar). Why: docs/guide/fatigue.md, "How the amplitude control works".
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AmplitudeControl {
