@@ -2,7 +2,7 @@
 //! crosshead (ISO 6892-1 lets the extensometer be removed once the
 //! properties that need it are determined, and A be measured otherwise).
 //!
-//! The LVDT extensometer spans ±2.5 mm (thesis 6.6), 11.4 % on the 22 mm
+//! The LVDT extensometer spans ±2.5 mm (thesis 7.3.2), 11.4 % on the 22 mm
 //! gauge. It is read up to its first sample at the rail ([`rail_strain`]);
 //! from there on the crosshead, stroke / L_c (the e_Lc of ISO 6892-1
 //! 10.3.1), joined to it by their mean difference over the last
