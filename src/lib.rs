@@ -20,6 +20,7 @@ pub mod analysis;
 pub mod control;
 pub mod error;
 pub mod exec;
+pub mod frame;
 pub mod identify;
 pub mod linalg;
 pub mod live;

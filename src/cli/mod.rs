@@ -10,6 +10,7 @@ mod calibration;
 mod campaign;
 mod common;
 mod emulator;
+mod frames;
 mod identify;
 mod plot;
 mod print;
@@ -53,6 +54,12 @@ enum Command {
     Reduce(reduce::ReduceArgs),
     /// List the shipped specimens with their computed stiffness.
     Specimens {
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// List the frames (frames/): id, load cell, converter bits, what is behind each.
+    Frames {
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -215,6 +222,7 @@ where
         Command::Rainflow(a) => rainflow::rainflow_command(a),
         Command::Reduce(a) => return reduce::reduce(a),
         Command::Specimens { json } => query::specimens(json),
+        Command::Frames { json } => frames::frames(json),
         Command::Procedures { json } => query::procedures(json),
         Command::Results(a) => query::results(a),
         Command::Sync(a) => match sync::sync(a) {
