@@ -13,6 +13,8 @@ mod actuator;
 mod emulator;
 mod esh;
 mod exponential;
+#[cfg(test)]
+mod frame_file_tests;
 mod link;
 mod nominal;
 pub mod protocol;
