@@ -37,8 +37,8 @@ fn esh_thesis_is_the_code_s_frame() {
         assert_eq!(c.noise_v, noise_v, "{name}");
         assert_eq!(c.sign, 1, "{name}");
     }
-    // procedure::LOAD_CELL_RANGE_KN is ±10 V at LOAD_KN_PER_V (checked
-    // against the file in tests/it/frames.rs: procedure is above rig).
+    // procedure::LOAD_CELL_RANGE_KN is defined as ±10 V at LOAD_KN_PER_V
+    // (procedure is above rig, so it is not named here).
     assert_eq!(f.capacity.force_kn, Some(CONVERTER_RANGE_V * LOAD_KN_PER_V));
     assert_eq!(f.capacity.stroke_mm, p.stroke_limit_mm);
     assert_eq!(f.valve.span_v, CONVERTER_RANGE_V);

@@ -1,0 +1,278 @@
+//! Frame definitions (issue 33, first step): every shipped frame loads and
+//! sources its values, a bad frame file is refused with its file, line and
+//! field, a local `frames/` folder shadows a shipped frame by name, and
+//! `servotest frames --json` lists them.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use servotest::frame::{self, DEFAULT_FRAME, Frame};
+use servotest::locate::{Origin, Roots};
+
+fn frames_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("frames")
+}
+
+fn shipped_text(name: &str) -> String {
+    std::fs::read_to_string(frames_dir().join(format!("{name}.toml"))).unwrap()
+}
+
+/// Every leaf value's dotted path in `t` (below `prefix`).
+fn leaves(t: &toml::Table, prefix: &str, out: &mut Vec<String>) {
+    for (k, v) in t {
+        let path = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        match v {
+            toml::Value::Table(t) => leaves(t, &path, out),
+            _ => out.push(path),
+        }
+    }
+}
+
+#[test]
+fn every_shipped_frame_loads_and_sources_every_value() {
+    let list = frame::list(Roots::single(env!("CARGO_MANIFEST_DIR")).dirs("frames")).unwrap();
+    let ids: Vec<&str> = list.iter().map(|(f, _)| f.id.as_str()).collect();
+    assert_eq!(ids, ["actuator-rig", "demo-100kn", "esh-thesis"]);
+    assert!(ids.contains(&DEFAULT_FRAME));
+    for (f, origin) in &list {
+        assert_eq!(*origin, Origin::Shipped);
+        let text = shipped_text(&f.id);
+        let table: toml::Table = toml::from_str(&text).unwrap();
+        let mut all = Vec::new();
+        leaves(&table, "", &mut all);
+        for key in all {
+            if key.starts_with("sources.") || ["description", "source"].contains(&key.as_str()) {
+                continue;
+            }
+            // Sourced by its own path or by an enclosing table's.
+            let sourced = f
+                .sources
+                .keys()
+                .any(|s| key == *s || key.starts_with(&format!("{s}.")));
+            let made_up_channel_name = key.ends_with(".quantity") || key.ends_with(".unit");
+            assert!(
+                sourced || made_up_channel_name || key == "id",
+                "{}: `{key}` has no [sources] note",
+                f.id
+            );
+        }
+    }
+    // The made-up frame says so.
+    let demo = &list[1].0;
+    assert!(
+        demo.description.starts_with("MADE UP"),
+        "{}",
+        demo.description
+    );
+    assert_eq!(demo.channel("load").unwrap().bits, 16);
+    assert_eq!(demo.channel("load").unwrap().sensitivity, 10.0);
+}
+
+/// esh-thesis.toml with `from` replaced by `to` (which must occur).
+fn bad(name: &str, from: &str, to: &str) -> String {
+    let t = shipped_text(name);
+    assert!(t.contains(from), "{from}");
+    t.replacen(from, to, 1)
+}
+
+/// 1-based line of the first line of `text` that starts with `start`.
+fn line_of(text: &str, start: &str) -> usize {
+    text.lines().position(|l| l.starts_with(start)).unwrap() + 1
+}
+
+#[test]
+fn a_bad_frame_names_file_line_and_field() {
+    let file = Path::new("frames/bad.toml");
+    let cases: [(&str, &str, &str, &str, &str, &str); 10] = [
+        // (frame, from, to, line starting with, field, says)
+        (
+            "esh-thesis",
+            "sensitivity = 5.0",
+            "sensitivity = -5.0",
+            "sensitivity = -5.0",
+            "channels.load.sensitivity",
+            "must be positive kN/V",
+        ),
+        (
+            "esh-thesis",
+            "bits = 12",
+            "bits = 30",
+            "bits = 30",
+            "channels.load.bits",
+            "8 to 24",
+        ),
+        (
+            "esh-thesis",
+            "sign = 1",
+            "sign = 2",
+            "sign = 2",
+            "channels.load.sign",
+            "1 or -1",
+        ),
+        (
+            "esh-thesis",
+            "capacity = 50.0",
+            "capacity = 60.0",
+            "capacity = 60.0",
+            "channels.load.capacity",
+            "sensitivity x span_v = 50 kN",
+        ),
+        (
+            "esh-thesis",
+            "force_kn = 50.0",
+            "force_kn = 70.0",
+            "force_kn = 70.0",
+            "capacity.force_kn",
+            "at most the load transducer's capacity, 50 kN",
+        ),
+        (
+            "esh-thesis",
+            "moving_mass_kg = 25.0",
+            "moving_mass_kg = 0.0",
+            "moving_mass_kg",
+            "model.moving_mass_kg",
+            "must be positive kg",
+        ),
+        (
+            "esh-thesis",
+            "moving_mass_kg = 25.0",
+            "moving_mas_kg = 25.0",
+            "moving_mas_kg",
+            "model.moving_mas_kg",
+            "unknown field",
+        ),
+        (
+            "esh-thesis",
+            "interval_s = 0.02",
+            "interval_s = 5.0",
+            "interval_s",
+            "interval_s",
+            "[1e-5, 1] s",
+        ),
+        (
+            "esh-thesis",
+            "unit = \"kN\"",
+            "unit = \"N\"",
+            "unit = \"N\"",
+            "channels.load.unit",
+            "in kN",
+        ),
+        (
+            "actuator-rig",
+            "a2_per_s = 81.8",
+            "a2_per_s = -81.8",
+            "a2_per_s = -81.8",
+            "model.plants.b.a2_per_s",
+            "positive",
+        ),
+    ];
+    for (name, from, to, line, field, says) in cases {
+        let text = bad(name, from, to);
+        let e = Frame::from_toml(&text, file).unwrap_err();
+        assert_eq!(e.file, file, "{e}");
+        assert_eq!(e.line, Some(line_of(&text, line)), "{e}");
+        assert_eq!(e.field.as_deref(), Some(field), "{e}");
+        assert!(e.to_string().contains(says), "{e}");
+    }
+    // Neither a model nor a link; both; a link that is no udp://HOST:PORT;
+    // a source naming no value.
+    let model_at = shipped_text("esh-thesis").find("[model]").unwrap();
+    let head = &shipped_text("esh-thesis")[..model_at];
+    let e = Frame::from_toml(head, file).unwrap_err();
+    assert!(e.message.contains("add a [model]"), "{e}");
+    let linked = format!("{head}[link]\nurl = \"udp://127.0.0.1:9000\"\n");
+    let f = Frame::from_toml(&linked, file).unwrap();
+    assert_eq!(f.behind(), "link udp://127.0.0.1:9000");
+    let e = Frame::from_toml(&linked.replace("udp://127.0.0.1:9000", "tcp://x"), file).unwrap_err();
+    assert_eq!(e.field.as_deref(), Some("link.url"), "{e}");
+    let both = format!(
+        "{}\n[link]\nurl = \"udp://h:1\"\n",
+        shipped_text("esh-thesis")
+            .replace("[sources]\n", "[sources_]\n")
+            .split("[sources_]")
+            .next()
+            .unwrap()
+    );
+    let e = Frame::from_toml(&both, file).unwrap_err();
+    assert!(e.message.contains("not both"), "{e}");
+    let typo = bad(
+        "esh-thesis",
+        "\"model.moving_mass_kg\" =",
+        "\"model.moving_mas_kg\" =",
+    );
+    let e = Frame::from_toml(&typo, file).unwrap_err();
+    assert_eq!(
+        e.field.as_deref(),
+        Some("sources.model.moving_mas_kg"),
+        "{e}"
+    );
+    assert_eq!(
+        e.line,
+        Some(line_of(&typo, "\"model.moving_mas_kg\"")),
+        "{e}"
+    );
+}
+
+fn frames_json(cwd: &Path) -> Vec<serde_json::Value> {
+    let o = Command::new(env!("CARGO_BIN_EXE_servotest"))
+        .current_dir(cwd)
+        .env_remove("SERVOTEST_HOME")
+        .args(["frames", "--json"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice::<serde_json::Value>(&o.stdout)
+        .unwrap()
+        .as_array()
+        .unwrap()
+        .clone()
+}
+
+#[test]
+fn frames_json_lists_the_three_and_a_local_folder_shadows_by_name() {
+    let tmp = tempfile::tempdir().unwrap();
+    let v = frames_json(tmp.path());
+    let row =
+        |v: &[serde_json::Value], id: &str| v.iter().find(|f| f["id"] == id).cloned().unwrap();
+    assert_eq!(v.len(), 3);
+    for (id, behind) in [
+        ("esh-thesis", "model esh"),
+        ("actuator-rig", "model actuator"),
+        ("demo-100kn", "model esh"),
+    ] {
+        let f = row(&v, id);
+        assert_eq!(f["behind"], behind, "{f}");
+        assert_eq!(f["origin"], "shipped", "{f}");
+    }
+    assert_eq!(
+        row(&v, "esh-thesis")["channels"]["load"]["sensitivity"],
+        5.0
+    );
+    // A local frames/esh-thesis.toml shadows the shipped one.
+    let local = tmp.path().join("frames");
+    std::fs::create_dir_all(&local).unwrap();
+    let text = shipped_text("esh-thesis").replace(
+        "description = \"ESH",
+        "description = \"our own copy of the ESH",
+    );
+    std::fs::write(local.join("esh-thesis.toml"), text).unwrap();
+    let v = frames_json(tmp.path());
+    assert_eq!(v.len(), 3);
+    let f = row(&v, "esh-thesis");
+    assert_eq!(f["origin"], "local", "{f}");
+    assert!(
+        f["description"]
+            .as_str()
+            .unwrap()
+            .starts_with("our own copy"),
+        "{f}"
+    );
+    assert_eq!(row(&v, "demo-100kn")["origin"], "shipped");
+    let (f, path) = frame::load("esh-thesis", Roots::from(tmp.path()).dirs("frames")).unwrap();
+    assert_eq!(path, local.join("esh-thesis.toml"));
+    assert!(f.description.starts_with("our own copy"));
+}
