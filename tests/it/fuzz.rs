@@ -3,9 +3,9 @@
 //! every error names its file.
 //!
 //! Targets:
-//! * `specimen_*`, `procedure_*`, `campaign_*`: the definition loaders
-//!   (`Specimen::from_toml`, `specimen::load_with_sets`, `TestSpec::from_toml`,
-//!   `Campaign::from_toml`), fed arbitrary text and structured mutations of
+//! * `specimen_*`, `procedure_*`, `campaign_*`, `frame_*`: the definition
+//!   loaders (`Specimen::from_toml`, `specimen::load_with_sets`,
+//!   `TestSpec::from_toml`, `Campaign::from_toml`, `Frame::from_toml`), fed arbitrary text and structured mutations of
 //!   the shipped files (delete, duplicate or swap lines, replace a value with
 //!   a random number, NaN, a negative, a huge number or a string, insert an
 //!   unknown key, truncate, insert junk);
@@ -40,6 +40,7 @@ use servotest::analysis::{
 };
 use servotest::analysis::{TensileOptions, analyze_tensile};
 use servotest::error::DefinitionError;
+use servotest::frame::Frame;
 use servotest::procedure::Campaign;
 use servotest::procedure::{Cyclic, Program, Sweep, TestSpec};
 use servotest::rig::protocol::{
@@ -439,6 +440,33 @@ fn specimen_mutated_shipped_files() {
                 .collect();
             match specimen::load_with_sets(file.to_str().unwrap(), dir.path(), &sets) {
                 Ok((s, _)) => check_specimen(&s)?,
+                Err(e) => check_def_error(&e, &file, &text)?,
+            }
+            Ok(())
+        },
+    );
+}
+
+#[test]
+fn frame_mutated_shipped_files() {
+    let files = shipped("frames", false, false);
+    let dir = tempfile::tempdir().unwrap();
+    fuzz(
+        "frame_mutated_shipped_files",
+        prop::collection::vec(edit(), 1..5).prop_flat_map(|e| (any::<Index>(), Just(e))),
+        |(i, edits)| {
+            let (path, good) = &files[i.index(files.len())];
+            let text = apply(good, &edits);
+            let file = dir.path().join(path.file_name().unwrap());
+            match Frame::from_toml(&text, &file) {
+                // What a loaded frame promises: finite positive scales.
+                Ok(f) => {
+                    for c in f.channels.values() {
+                        prop_assert!(c.counts_per_v().is_finite() && c.counts_per_v() > 0.0);
+                        prop_assert!(c.converter_range() >= c.capacity && c.capacity > 0.0);
+                    }
+                    prop_assert!(f.interval_s > 0.0 && f.model.is_some() != f.link.is_some());
+                }
                 Err(e) => check_def_error(&e, &file, &text)?,
             }
             Ok(())
