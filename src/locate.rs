@@ -1,8 +1,8 @@
 //! Where servotest's files are: the folders its definitions (procedures,
-//! campaigns, specimens) are looked up in, and the default database.
+//! campaigns, specimens, frames) are looked up in, and the default database.
 //!
-//! **Definitions** are looked up by name in `./procedures/`, `./specimens/`
-//! (`local`), then `$SERVOTEST_HOME/...` (`home`), then the shipped ones in
+//! **Definitions** are looked up by name in `./procedures/`, `./specimens/`,
+//! `./frames/` (`local`), then `$SERVOTEST_HOME/...` (`home`), then the shipped ones in
 //! the source tree the binary was built from (`shipped`): the first folder
 //! with `NAME.toml` wins, a listing is the union, and a name given as a path
 //! (with `/` or ending in `.toml`) is that file. **The default database** (no
@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 use crate::error::DefinitionError;
 
 /// The environment variable naming a folder of the user's own definitions
-/// (`procedures/`, `specimens/`) and its database (`db/servotest.sqlite`).
+/// (`procedures/`, `specimens/`, `frames/`) and its database (`db/servotest.sqlite`).
 pub const HOME_VAR: &str = "SERVOTEST_HOME";
 
 /// The file name of the default database.
@@ -52,7 +52,7 @@ pub fn shipped_root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// The roots that hold `procedures/` and `specimens/`, highest priority
+/// The roots that hold `procedures/`, `specimens/` and `frames/`, highest priority
 /// first.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Roots {
@@ -79,7 +79,7 @@ impl Roots {
         }
     }
 
-    /// The folders of one kind (`procedures`, `specimens`), in lookup
+    /// The folders of one kind (`procedures`, `specimens`, `frames`), in lookup
     /// order: those that exist, each once. With only one root, its folder
     /// is kept even when missing, so that the error names it.
     pub fn dirs(&self, kind: &str) -> Dirs {
