@@ -4,7 +4,6 @@
 //! `servotest frames --json` lists them.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use servotest::frame::{self, DEFAULT_FRAME, Frame};
 use servotest::locate::{Origin, Roots};
@@ -218,18 +217,14 @@ fn a_bad_frame_names_file_line_and_field() {
 }
 
 fn frames_json(cwd: &Path) -> Vec<serde_json::Value> {
-    let o = Command::new(env!("CARGO_BIN_EXE_servotest"))
+    let o = crate::common::bin()
         .current_dir(cwd)
         .env_remove("SERVOTEST_HOME")
         .args(["frames", "--json"])
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    serde_json::from_slice::<serde_json::Value>(&o.stdout)
-        .unwrap()
-        .as_array()
-        .unwrap()
-        .clone()
+    crate::common::json(&o).as_array().unwrap().clone()
 }
 
 #[test]
