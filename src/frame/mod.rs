@@ -9,6 +9,7 @@
 //! docs/reference/frames.md.
 
 mod model;
+mod scales;
 mod validate;
 
 use std::collections::BTreeMap;
@@ -17,6 +18,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 pub use model::{ActuatorModel, EshModel, Model, NominalModel, Plant, Plants};
+pub use scales::{ChannelScale, Scales};
 
 use crate::error::DefinitionError;
 use crate::locate::{Dirs, Origin};
@@ -54,9 +56,29 @@ pub struct Frame {
     /// A hardware front end behind the frame (exclusive with `model`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub link: Option<Link>,
+    /// The loop units the controllers' settings are stated in.
+    pub tuning: Tuning,
     /// Source note for each value.
     #[serde(default)]
     pub sources: BTreeMap<String, String>,
+}
+
+/// The units the controllers' settings are stated in on this frame: each
+/// loop sees its channel in engineering units divided by the loop unit, so
+/// a gain is valve volts per loop unit and carries over to a frame with
+/// another transducer scale or converter. On `esh-thesis` the load unit is
+/// 5 kN, the thesis's 1 V of load (6.7), so the thesis's gains (k_p = 2,
+/// k_i = 24, 6.11.1) and MCS's alpha, beta and signal scaling of 50 keep
+/// their printed values (docs/reference/frames.md, "Loop units").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Tuning {
+    /// Load per unit of the load and strain loops' signal, kN (required
+    /// with a load channel).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub load_unit_kn: Option<f64>,
+    /// Stroke per unit of the position loop's signal, mm.
+    pub stroke_unit_mm: f64,
 }
 
 /// What a channel measures; each quantity has one engineering unit.
@@ -213,6 +235,14 @@ fn inside_table(mut e: DefinitionError, text: &str) -> DefinitionError {
         }
     }
     e
+}
+
+/// The thesis's frame, `frames/esh-thesis.toml` as compiled in: the frame
+/// of a stored record made before tests recorded theirs.
+pub fn thesis() -> Frame {
+    const TEXT: &str = include_str!("../../frames/esh-thesis.toml");
+    Frame::from_toml(TEXT, Path::new("frames/esh-thesis.toml"))
+        .expect("the shipped esh-thesis frame is valid (frame::tests)")
 }
 
 /// Finds and loads a frame: a path to a `.toml` file, or a name looked up

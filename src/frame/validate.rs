@@ -57,9 +57,37 @@ impl Frame {
             check_channel(name, c).map_err(|(k, m)| err(&format!("channels.{name}.{k}"), m))?;
         }
         self.validate_valve(file, text)?;
+        self.validate_tuning(file, text)?;
         self.validate_capacity(file, text)?;
         self.validate_behind(file, text)?;
         validate_sources(self, table, file, text)
+    }
+
+    fn validate_tuning(&self, file: &Path, text: &str) -> Result<(), DefinitionError> {
+        let err = |field: &str, msg: String| DefinitionError::field(file, text, field, msg);
+        let t = &self.tuning;
+        match (t.load_unit_kn, self.channels.contains_key("load")) {
+            (None, true) => {
+                return Err(err(
+                    "tuning.load_unit_kn",
+                    "is required on a frame with a load channel: the load per unit of the load loop's signal, kN (5 on esh-thesis, the thesis's 1 V of load)".into(),
+                ));
+            }
+            (Some(u), _) if !(u.is_finite() && u > 0.0) => {
+                return Err(err(
+                    "tuning.load_unit_kn",
+                    format!("must be a positive number of kN, got {u}"),
+                ));
+            }
+            _ => {}
+        }
+        if !(t.stroke_unit_mm.is_finite() && t.stroke_unit_mm > 0.0) {
+            return Err(err(
+                "tuning.stroke_unit_mm",
+                format!("must be a positive number of mm, got {}", t.stroke_unit_mm),
+            ));
+        }
+        Ok(())
     }
 
     fn validate_valve(&self, file: &Path, text: &str) -> Result<(), DefinitionError> {

@@ -18,6 +18,7 @@ use super::{
 };
 use crate::control::{McsSettings, PdfbSettings, PiSettings};
 use crate::error::DefinitionError;
+use crate::frame::{Frame, Scales};
 use crate::rig::{ActuatorSettings, EshParams, LOAD_KN_PER_V};
 use crate::specimen::Specimen;
 
@@ -514,9 +515,18 @@ pub struct TestSpec {
     pub require_calibration: bool,
     /// The least class of the load cell and the extensometer.
     pub calibration_class: Option<f64>,
+    /// The frame's channels this test's volts are in ([`TestSpec::on_frame`];
+    /// the thesis's frame until then). Not part of the file.
+    pub scales: Scales,
 }
 
 impl TestSpec {
+    /// This test on `frame`: its demands and limits convert with the
+    /// frame's channels.
+    pub fn on_frame(&mut self, frame: &Frame) {
+        self.scales = frame.scales();
+    }
+
     /// Validates `f` (parsed from `text` of `file`, after `sets`), refuses
     /// the keys its program does not take and reads its spectrum file.
     pub fn from_file(
@@ -564,6 +574,7 @@ impl TestSpec {
             analysis: f.analysis,
             require_calibration: f.require_calibration,
             calibration_class: f.calibration_class,
+            scales: Scales::thesis(),
         })
     }
 

@@ -124,6 +124,7 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
         provenance,
         mut warnings,
         store,
+        frame: _frame,
     } = prepare(req)?;
     let proc = &loaded.procedure;
     let mut store = match store {

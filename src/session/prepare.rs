@@ -38,11 +38,14 @@ pub(super) struct Prepared {
     /// The session's connection, if preparing opened it (the database
     /// exists); otherwise the record opens (and creates) it.
     pub(super) store: Option<Store>,
+    /// The frame it runs on.
+    pub(super) frame: FrameOfRun,
 }
 
 /// Resolves the definitions of `req`, builds its rig and controller, opens
 /// its live view and gathers its provenance.
 pub(super) fn prepare(req: &TestRequest) -> Result<Prepared, SessionError> {
+    let frame = frame_of(req)?;
     let (spec, spec_path) = load_specimen(req)?;
     let mut warnings: Vec<String> = Vec::new();
     let mut db = SessionDb {
@@ -50,7 +53,8 @@ pub(super) fn prepare(req: &TestRequest) -> Result<Prepared, SessionError> {
         store: None,
     };
     let (tuning, sets) = tuning_of(req, &mut db, &spec, &mut warnings)?;
-    let loaded = procedure::load(&req.procedure, req.definitions.dirs("procedures"), &sets)?;
+    let mut loaded = procedure::load(&req.procedure, req.definitions.dirs("procedures"), &sets)?;
+    loaded.procedure.on_frame(&frame.frame);
     let proc = &loaded.procedure;
     let d = proc.interval_s;
     // The design placed the poles of the loop sampled at its interval
@@ -146,6 +150,7 @@ pub(super) fn prepare(req: &TestRequest) -> Result<Prepared, SessionError> {
         series: req.series.clone(),
     };
     Ok(Prepared {
+        frame,
         spec,
         loaded,
         tuning,
@@ -160,6 +165,33 @@ pub(super) fn prepare(req: &TestRequest) -> Result<Prepared, SessionError> {
         warnings,
         store: db.store,
     })
+}
+
+/// The frame a session runs on, with its file and text.
+#[derive(Debug, Clone)]
+pub struct FrameOfRun {
+    /// The definition.
+    pub frame: crate::frame::Frame,
+    /// Its file.
+    pub path: PathBuf,
+    /// Its text, as read (recorded with the test).
+    pub text: String,
+}
+
+/// The frame `req` runs on: the definition `--frame` names (a name in the
+/// frames folders or a path), else [`crate::frame::DEFAULT_FRAME`].
+///
+/// Transitional: a `--frame` that names no definition is the lab store's
+/// bare label of before, and the run is on the default frame.
+pub fn frame_of(req: &TestRequest) -> Result<FrameOfRun, SessionError> {
+    let dirs = req.definitions.dirs("frames");
+    let name = match req.frame.as_deref() {
+        Some(n) if dirs.clone().resolve(n, "frame").is_ok() => n,
+        _ => crate::frame::DEFAULT_FRAME,
+    };
+    let (frame, path) = crate::frame::load(name, dirs)?;
+    let text = std::fs::read_to_string(&path).map_err(|e| DefinitionError::io(&path, e))?;
+    Ok(FrameOfRun { frame, path, text })
 }
 
 /// The session's own connection to the database, opened once, on first
