@@ -20,6 +20,7 @@ pub mod analysis;
 pub mod control;
 pub mod error;
 pub mod exec;
+pub mod fastmath;
 pub mod frame;
 pub mod identify;
 pub mod linalg;

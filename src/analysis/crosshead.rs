@@ -13,16 +13,17 @@
 //! docs/guide/tensile.md, "How Rm, Ag, the fracture, the rates and the
 //! crosshead strain are read".
 
+use crate::frame::ChannelScale;
 use crate::record::Sample;
-use crate::rig::{CONVERTER_RANGE_V, EXTENSOMETER_MM_PER_V};
 
 /// Strain before the rail over which the crosshead is joined to the extensometer.
 pub const JOIN_STRAIN: f64 = 0.0025;
 
-/// The extensometer's reading at its rail (99.9 % of the converter's
-/// ±10 V) on a gauge of `gauge_mm`: 11.35 % on 22 mm, 24.98 % on 10 mm.
-pub fn rail_strain(gauge_mm: f64) -> f64 {
-    0.999 * CONVERTER_RANGE_V * EXTENSOMETER_MM_PER_V / gauge_mm
+/// The extensometer `ext`'s reading at its rail (99.9 % of its converter's
+/// span) on a gauge of `gauge_mm`: on esh-thesis (±10 V at 0.25 mm/V)
+/// 11.35 % on 22 mm, 24.98 % on 10 mm.
+pub fn rail_strain(ext: &ChannelScale, gauge_mm: f64) -> f64 {
+    0.999 * ext.span_v * ext.per_v / gauge_mm
 }
 
 /// A test's strain: the extensometer's, continued on the crosshead.
@@ -84,7 +85,7 @@ mod tests {
     /// the bar's to the end, and the samples in range are untouched.
     #[test]
     fn the_crosshead_continues_the_extensometer_past_its_rail() {
-        let rail = rail_strain(22.0);
+        let rail = rail_strain(&crate::frame::Scales::thesis().strain, 22.0);
         let samples: Vec<Sample> = (0..=1300)
             .map(|i| {
                 let e = i as f64 * 1e-4;

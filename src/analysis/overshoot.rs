@@ -12,19 +12,19 @@
 
 use crate::record::{Event, ResultValue, Sample};
 use crate::results as res;
-use crate::rig::LOAD_KN_PER_V;
 
 /// The largest overshoot a valid test may show, % of the demand's range.
 pub const MAX_OVERSHOOT_PCT: f64 = 25.0;
 
 /// The overshoot of the program's samples (before any fracture, limit,
-/// interrupt or failed check), %; `None` without a demand range.
-pub fn overshoot_pct(samples: &[Sample], events: &[Event]) -> Option<f64> {
+/// interrupt or failed check), %; `None` without a demand range. The
+/// demand is in loop units of `kn_per_unit` kN.
+pub fn overshoot_pct(samples: &[Sample], events: &[Event], kn_per_unit: f64) -> Option<f64> {
     let end = super::switches::program_end_tick(events);
     let program = samples.iter().take_while(|s| s.tick < end);
     let (mut d_lo, mut d_hi, mut y_lo, mut y_hi) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for s in program {
-        let d = s.demand_v * LOAD_KN_PER_V;
+        let d = s.demand_v * kn_per_unit;
         d_lo = d_lo.min(d);
         d_hi = d_hi.max(d);
         y_lo = y_lo.min(s.load_kn);
@@ -35,8 +35,12 @@ pub fn overshoot_pct(samples: &[Sample], events: &[Event]) -> Option<f64> {
 }
 
 /// `overshoot_pct`, and `flag_overshoot` above [`MAX_OVERSHOOT_PCT`].
-pub fn overshoot_results(samples: &[Sample], events: &[Event]) -> Vec<ResultValue> {
-    let Some(pct) = overshoot_pct(samples, events) else {
+pub fn overshoot_results(
+    samples: &[Sample],
+    events: &[Event],
+    kn_per_unit: f64,
+) -> Vec<ResultValue> {
+    let Some(pct) = overshoot_pct(samples, events, kn_per_unit) else {
         return Vec::new();
     };
     let mut v = vec![ResultValue::of(&res::OVERSHOOT, pct)];
@@ -65,7 +69,7 @@ mod tests {
                 }
             })
             .collect();
-        let pct = overshoot_pct(&samples, &[]).unwrap();
+        let pct = overshoot_pct(&samples, &[], 5.0).unwrap();
         assert!((pct - 15.0).abs() < 1e-9, "{pct}");
         assert!(overshoot_results(&samples, &[]).len() == 1);
         let mut hot = samples.clone();

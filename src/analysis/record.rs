@@ -63,7 +63,7 @@ pub fn analyze_record_with_notes(
     let mut out = Vec::new();
     let area = spec.area_mm2();
     let limit_mpa = ELASTIC_WINDOW_FRACTION * spec.proportional_limit_mpa;
-    let ext_rail = rail_strain(spec.gauge_length_mm);
+    let ext_rail = rail_strain(&proc.scales.strain, spec.gauge_length_mm);
     // Segment programs are monotonic tensile tests in several modes
     // (`tensile-modes`): analysed like a ramp, over the loading branch up to
     // the maximum load.

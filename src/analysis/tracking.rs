@@ -3,15 +3,18 @@
 
 use crate::record::ResultValue;
 use crate::results as res;
-use crate::rig::LOAD_KN_PER_V;
 
-/// Online tracking statistics of e = x_m - y (load volts).
+/// Online tracking statistics of e = x_m - y, in the load loop's units
+/// (`frame::Tuning::load_unit_kn`; load volts on esh-thesis, as the thesis's
+/// ISE in V^2 s).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct TrackingStats {
     sum_sq_v2: f64,
     max_abs_v: f64,
     n: u64,
     interval_s: f64,
+    /// kN per loop unit.
+    kn_per_unit: f64,
     /// The controller's command limit, V (0: not counted), and the ticks
     /// whose command reached it.
     command_limit_v: f64,
@@ -19,10 +22,11 @@ pub struct TrackingStats {
 }
 
 impl TrackingStats {
-    /// Statistics for a loop at `interval_s`.
-    pub fn new(interval_s: f64) -> TrackingStats {
+    /// Statistics for a loop at `interval_s` whose unit is `kn_per_unit`.
+    pub fn new(interval_s: f64, kn_per_unit: f64) -> TrackingStats {
         TrackingStats {
             interval_s,
+            kn_per_unit,
             ..Default::default()
         }
     }
@@ -71,7 +75,7 @@ impl TrackingStats {
         if self.n == 0 {
             0.0
         } else {
-            (self.sum_sq_v2 / self.n as f64).sqrt() * LOAD_KN_PER_V
+            (self.sum_sq_v2 / self.n as f64).sqrt() * self.kn_per_unit
         }
     }
 
@@ -80,9 +84,12 @@ impl TrackingStats {
         let r = ResultValue::of;
         vec![
             r(&res::ISE, self.ise_v2s()),
-            r(&res::ISE_KN, self.ise_v2s() * LOAD_KN_PER_V * LOAD_KN_PER_V),
+            r(
+                &res::ISE_KN,
+                self.ise_v2s() * self.kn_per_unit * self.kn_per_unit,
+            ),
             r(&res::RMS_ERROR, self.rms_kn()),
-            r(&res::MAX_ABS_ERROR, self.max_abs_v * LOAD_KN_PER_V),
+            r(&res::MAX_ABS_ERROR, self.max_abs_v * self.kn_per_unit),
             r(&res::COMMAND_AT_LIMIT, self.at_limit_pct()),
         ]
     }
@@ -94,7 +101,7 @@ mod tests {
 
     #[test]
     fn ise_rms_max() {
-        let mut t = TrackingStats::new(0.5);
+        let mut t = TrackingStats::new(0.5, 5.0);
         for e in [1.0, -2.0, 0.0, 1.0] {
             t.add(e);
         }

@@ -3,7 +3,7 @@
 
 use super::modes::ModeLoops;
 use crate::procedure::{ControlMode, LimitAction};
-use crate::rig::{LOAD_KN_PER_V, Reading};
+use crate::rig::Reading;
 
 /// Why an action is running: it decides the final status.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -57,6 +57,8 @@ pub(super) struct ActionTiming {
     pub(super) hold_s: f64,
     pub(super) unload_rate_kn_per_s: f64,
     pub(super) interval_s: f64,
+    /// The frame's load cell, kN per volt.
+    pub(super) load_kn_per_v: f64,
 }
 
 impl Action {
@@ -80,7 +82,7 @@ impl Action {
             _ => loops.mode(),
         };
         let r_v = mode.channel_v(reading);
-        let step_v = timing.unload_rate_kn_per_s / LOAD_KN_PER_V * d;
+        let step_v = timing.unload_rate_kn_per_s / timing.load_kn_per_v * d;
         let ramp_ticks = if kind == LimitAction::RampToZero {
             (r_v.abs() / step_v).ceil() as u64
         } else {

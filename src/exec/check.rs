@@ -13,7 +13,7 @@
 //! measurements: docs/guide/verdict.md, "Why the thresholds are where they
 //! are".
 
-use crate::rig::{CONVERTER_RANGE_V, EXTENSOMETER_MM_PER_V};
+use crate::frame::ChannelScale;
 use crate::specimen::Specimen;
 
 /// Fewest points for the check's fit (as the record analysis's
@@ -80,8 +80,15 @@ impl CheckFailure {
 
 impl StiffnessCheck {
     /// The check of a test on `spec` with a demand whose peak is
-    /// `demand_peak_kn`, `cyclic` or not, with a band of `band_pct` percent.
-    pub(super) fn new(spec: &Specimen, demand_peak_kn: f64, cyclic: bool, band_pct: f64) -> Self {
+    /// `demand_peak_kn`, `cyclic` or not, with a band of `band_pct` percent,
+    /// read through the frame's extensometer `ext`.
+    pub(super) fn new(
+        spec: &Specimen,
+        ext: &ChannelScale,
+        demand_peak_kn: f64,
+        cyclic: bool,
+        band_pct: f64,
+    ) -> Self {
         let area = spec.area_mm2();
         let window_n =
             crate::analysis::ELASTIC_WINDOW_FRACTION * spec.proportional_limit_mpa * area;
@@ -94,11 +101,9 @@ impl StiffnessCheck {
             band: band_pct / 100.0,
             expected_n_per_mm: expected,
             window_n,
-            strain_rail: 0.999 * CONVERTER_RANGE_V * EXTENSOMETER_MM_PER_V / spec.gauge_length_mm,
+            strain_rail: 0.999 * ext.span_v * ext.per_v / spec.gauge_length_mm,
             length_mm: spec.length_mm,
-            min_strain_span: MIN_COUNTS * EXTENSOMETER_MM_PER_V
-                / crate::rig::COUNTS_PER_V
-                / spec.gauge_length_mm,
+            min_strain_span: MIN_COUNTS * ext.per_v / ext.counts_per_v / spec.gauge_length_mm,
             cyclic,
             trigger_n,
             trigger_strain: trigger_n / expected / spec.length_mm,
@@ -206,6 +211,10 @@ mod tests {
     use super::*;
     use std::path::Path;
 
+    fn thesis_ext() -> ChannelScale {
+        crate::frame::Scales::thesis().strain
+    }
+
     fn al_d10() -> Specimen {
         crate::specimen::load("al-d10", Path::new("specimens"))
             .unwrap()
@@ -217,7 +226,7 @@ mod tests {
         let s = al_d10();
         let k = s.stiffness_n_per_mm();
         for (factor, fails) in [(1.0, false), (1.1, false), (1.45, true), (0.7, true)] {
-            let mut c = StiffnessCheck::new(&s, 4.5, true, 15.0);
+            let mut c = StiffnessCheck::new(&s, &thesis_ext(), 4.5, true, 15.0);
             // One cycle of a 4.5 kN square wave, 50 ticks per plateau.
             for i in 0..100 {
                 let f_kn = if i < 50 { 4.5 } else { -4.5 };
@@ -235,12 +244,12 @@ mod tests {
     #[test]
     fn no_check_beyond_the_proportional_limit_or_without_extension() {
         let s = al_d10();
-        let mut c = StiffnessCheck::new(&s, 11.0, true, 15.0);
+        let mut c = StiffnessCheck::new(&s, &thesis_ext(), 11.0, true, 15.0);
         for i in 0..100 {
             c.add(1.0, i as f64 * 0.05, 1e-6);
         }
         assert_eq!(c.on_cycle(1), None);
-        let mut c = StiffnessCheck::new(&s, 4.5, true, 15.0);
+        let mut c = StiffnessCheck::new(&s, &thesis_ext(), 4.5, true, 15.0);
         for i in 0..100 {
             c.add(1.0, i as f64 * 0.05, 0.0);
         }

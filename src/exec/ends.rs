@@ -10,7 +10,7 @@ use super::fracture::{self, FractureInput};
 use super::{Executive, Measured};
 use crate::procedure::{ControlMode, FailureAction, FractureAction, LimitAction, Trip};
 use crate::record::{EventKind, Sample, SampleSink, Status};
-use crate::rig::{LOAD_KN_PER_V, Rig};
+use crate::rig::Rig;
 
 impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
     /// The end stages of a tick, in order: the limit monitor, the fracture
@@ -29,7 +29,7 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
         sample: &Sample,
         recorded: &mut bool,
     ) -> bool {
-        let err_kn = self.loops.error_v() * LOAD_KN_PER_V;
+        let err_kn = self.loops.error_v() * self.proc.scales.load_unit_kn;
         let worst = self
             .limits
             .check(&self.proc.limits, sample, err_kn, &mut self.log);
@@ -46,6 +46,7 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
                 load_kn: m.load_kn,
                 peak_load_kn: self.peak_load_kn,
                 demand_peak_v: self.demand.peak_v,
+                load_v_per_kn: 1.0 / self.proc.scales.load.per_v,
                 t_s: m.t_s,
                 interval_s: self.plan.d,
             };
@@ -210,7 +211,7 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
                 let at_limit = self.holds_at_limit(&t);
                 self.start_action(Cause::Limit, kind, k, m, l.hold_s);
                 if let (true, Some(a)) = (at_limit, &mut self.action) {
-                    a.hold_within(t.threshold / LOAD_KN_PER_V);
+                    a.hold_within(self.proc.scales.load.to_v(t.threshold));
                 }
                 false
             }

@@ -3,7 +3,6 @@
 
 use crate::procedure::{ControlMode, EndCriteria};
 use crate::record::CycleRow;
-use crate::rig::LOAD_KN_PER_V;
 
 /// What the fracture criteria need to remember between ticks.
 #[derive(Debug, Default)]
@@ -29,6 +28,8 @@ pub(super) struct FractureInput {
     pub(super) peak_load_kn: f64,
     /// The program's peak demand, load volts.
     pub(super) demand_peak_v: f64,
+    /// Load volts per kN (the frame's load cell).
+    pub(super) load_v_per_kn: f64,
     pub(super) t_s: f64,
     pub(super) interval_s: f64,
 }
@@ -100,7 +101,7 @@ impl FractureDetector {
             }
         }
         let asks = if x.mode == ControlMode::Load {
-            r.abs() > 0.5 * x.demand_peak_v.max(x.peak_load_kn * (1.0 / LOAD_KN_PER_V))
+            r.abs() > 0.5 * x.demand_peak_v.max(x.peak_load_kn * x.load_v_per_kn)
         } else {
             r.abs() >= 0.5 * self.peak_r_mode_v && r != 0.0
         };

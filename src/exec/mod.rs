@@ -36,7 +36,7 @@ use crate::control::{AnyController, Controller, ControllerKind};
 use crate::procedure::{ControlMode, Demand, LimitAction, RunPlan, TestSpec, WaveShape};
 use crate::record::{CycleRow, Event, EventKind, ResultValue, Sample, Status, TestOutcome};
 use crate::results as res;
-use crate::rig::{EXTENSOMETER_MM_PER_V, LOAD_KN_PER_V, Reading, Rig, STROKE_MM_PER_V};
+use crate::rig::{Reading, Rig};
 use crate::specimen::Specimen;
 use action::{Action, ActionTiming, Cause};
 use amplitude::AmplitudeLoop;
@@ -96,8 +96,8 @@ struct Measured {
 
 /// One run in progress: the stages and the state the loop carries.
 struct Executive<'a, 'c, R: Rig, S: SampleSink> {
-    /// Strain per extensometer volt (`EXTENSOMETER_MM_PER_V` over the gauge
-    /// length), taken once: a division every tick sat on the tick's
+    /// Strain per extensometer volt (the frame's mm per volt over the
+    /// gauge length), taken once: a division every tick sat on the tick's
     /// critical path.
     strain_per_v: f64,
     rig: &'a mut R,
@@ -161,7 +161,7 @@ pub fn run_test<R: Rig, S: SampleSink>(
     opts: &RunOptions,
 ) -> RunReport {
     let plan = RunPlan::new(proc, &demand);
-    let protect = Protect::new(proc.setup, specimen, plan.d);
+    let protect = Protect::new(proc.setup, specimen, &proc.scales.stroke, plan.d);
     let start_mode = if protect.ticks > 0 {
         ControlMode::Position
     } else {
@@ -184,18 +184,20 @@ pub fn run_test<R: Rig, S: SampleSink>(
     let amplitude = amplitude_loop(proc, &demand, kind);
     let check = StiffnessCheck::new(
         specimen,
-        demand.peak_v * LOAD_KN_PER_V,
+        &proc.scales.strain,
+        proc.scales.load.to_unit(demand.peak_v),
         plan.cyclic,
         proc.end.stiffness_check_pct,
     );
     let mut ex = Executive {
-        strain_per_v: EXTENSOMETER_MM_PER_V / specimen.gauge_length_mm,
+        strain_per_v: proc.scales.strain.per_v / specimen.gauge_length_mm,
         check,
         loops: ModeLoops::new(controller, proc, specimen, start_mode),
         cycles: CycleBook::new(plan.planned_cycles, plan.d, plan.gate_kn),
         blocks: demand.blocks().map(BlockBook::new),
         rainflow: rainflow::counter(proc),
-        tracking: TrackingStats::new(plan.d).with_command_limit(command_limit_v(proc, kind)),
+        tracking: TrackingStats::new(plan.d, proc.scales.load_unit_kn)
+            .with_command_limit(command_limit_v(proc, kind)),
         amplitude,
         rig,
         sink,
@@ -247,11 +249,12 @@ fn command_limit_v(proc: &TestSpec, kind: ControllerKind) -> f64 {
 /// The outer amplitude loop of `proc`, if `[amplitude_control]` is on and
 /// the demand is a cyclic load demand; its valve limit is `kind`'s.
 fn amplitude_loop(proc: &TestSpec, demand: &Demand, kind: ControllerKind) -> Option<AmplitudeLoop> {
+    let load = proc.scales.load;
     let (amp_v, mean_v) = match &demand.shape {
         &WaveShape::Cyclic { amp_v, mean_v, .. } => (amp_v, mean_v),
         WaveShape::Blocks(b) => {
             let p = b.plans.first()?;
-            (p.amp_kn / LOAD_KN_PER_V, p.mean_kn / LOAD_KN_PER_V)
+            (load.to_v(p.amp_kn), load.to_v(p.mean_kn))
         }
         _ => return None,
     };
@@ -259,8 +262,8 @@ fn amplitude_loop(proc: &TestSpec, demand: &Demand, kind: ControllerKind) -> Opt
     (proc.amplitude_control.enabled && demand.mode() == ControlMode::Load).then(|| {
         AmplitudeLoop::new(
             proc.amplitude_control,
-            amp_v * LOAD_KN_PER_V,
-            mean_v * LOAD_KN_PER_V,
+            load.to_unit(amp_v),
+            load.to_unit(mean_v),
             limit_v,
             proc.limits.load_kn.map(|l| l.max),
         )
@@ -273,6 +276,7 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
             hold_s,
             unload_rate_kn_per_s: self.proc.limits.unload_rate_kn_per_s,
             interval_s: self.plan.d,
+            load_kn_per_v: self.proc.scales.load.per_v,
         }
     }
 
@@ -317,7 +321,7 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
         let m = Measured {
             reading,
             t_s: k as f64 * d,
-            load_kn: reading.load_v * LOAD_KN_PER_V,
+            load_kn: self.proc.scales.load.to_unit(reading.load_v),
             strain,
             spec_ext_mm: strain * self.specimen.length_mm,
         };
@@ -371,7 +375,7 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
                 self.demand.closes_cycle(kp),
                 m.t_s,
                 m.load_kn,
-                r * LOAD_KN_PER_V,
+                self.proc.scales.load.to_unit(r),
                 m.spec_ext_mm,
                 self.loops.error_v(),
             );
@@ -478,7 +482,8 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
             b.on_start(i, rep, self.amplitude.as_mut(), k, m.t_s, &mut self.log);
         }
         if let Some(a) = &mut self.amplitude {
-            r = a.command_kn(r * LOAD_KN_PER_V) / LOAD_KN_PER_V;
+            let load = self.proc.scales.load;
+            r = load.to_v(a.command_kn(load.to_unit(r)));
         }
         if let Some(p) = self.demand.segments() {
             let cur = p.current().map(|(i, _)| i);
@@ -510,7 +515,7 @@ impl<R: Rig, S: SampleSink> Executive<'_, '_, R, S> {
             model_v: self.loops.model_v(),
             load_v: m.reading.load_v,
             load_kn: m.load_kn,
-            stroke_mm: m.reading.stroke_v * STROKE_MM_PER_V,
+            stroke_mm: self.proc.scales.stroke.to_unit(m.reading.stroke_v),
             strain: m.strain,
             command_v: u,
             gain_k1: k1,

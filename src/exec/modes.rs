@@ -1,12 +1,20 @@
 //! Control modes at run time: which loop closes on which channel, and the
 //! bumpless transfer between them.
 //!
-//! * Load: the test's controller (MCS or P+I) on load volts, as in the thesis.
+//! Every loop sees its channel in loop units, the frame's engineering units
+//! over its `[tuning]` loop unit (`frame::Tuning`): a gain is valve volts
+//! per loop unit, the same on a frame with another load cell or converter.
+//! On `esh-thesis` the loop unit is 1 V of each channel (5 kN, 5 mm), so
+//! the factor is exactly 1 and the loops are the thesis's, bit for bit.
+//!
+//! * Load: the test's controller (MCS or P+I) on load in loop units
+//!   (load volts on the thesis's frame).
 //! * Strain: the same controller on the extensometer in load-equivalent
-//!   volts, `c * strain_v`, c = E A s_e / (5000 N/V L_g), s_e = 0.25 mm/V,
-//!   so in the elastic range the gains carry over without rescaling.
-//! * Position: a fixed-gain P+I on stroke volts (`[position]`); the MCS
-//!   gains of the load loop are kept and resume on the way back.
+//!   loop units, `c * strain_v`, c = E A s_e / (u_L L_g) (s_e the
+//!   extensometer's mm/V, u_L the load unit in N), so in the elastic range
+//!   the gains carry over without rescaling.
+//! * Position: a fixed-gain P+I on stroke in loop units (`[position]`);
+//!   the MCS gains of the load loop are kept and resume on the way back.
 //! * After a limit, a fracture or Ctrl-C: a fixed-gain P+I with `[pi]`
 //!   ([`ModeLoops::engage_safe`]), as the adaptive loop may have tripped it.
 //!
@@ -15,15 +23,17 @@
 //! each: see docs/guide/limits-modes-interruption.md, "How the modes run".
 
 use crate::control::{AnyController, Controller, Pi, PiSettings, ReferenceModel};
+use crate::frame::Scales;
 use crate::procedure::{ControlMode, PositionLoop, TestSpec};
-use crate::rig::{EXTENSOMETER_MM_PER_V, LOAD_KN_PER_V, Reading};
+use crate::rig::Reading;
 use crate::specimen::Specimen;
 
-/// Load-equivalent volts per extensometer volt for `specimen` in its elastic range.
-pub fn strain_equivalent(specimen: &Specimen) -> f64 {
-    // load_v = E A eps / 5000; strain_v = eps L_g / 0.25.
-    specimen.modulus_gpa * 1e3 * specimen.area_mm2() * EXTENSOMETER_MM_PER_V
-        / (LOAD_KN_PER_V * 1e3 * specimen.gauge_length_mm)
+/// Load-equivalent loop units per extensometer volt for `specimen` in its
+/// elastic range, on the frame of `scales`.
+pub fn strain_equivalent(specimen: &Specimen, scales: &Scales) -> f64 {
+    // load = E A eps / u_L; strain_v = eps L_g / s_e.
+    specimen.modulus_gpa * 1e3 * specimen.area_mm2() * scales.strain.per_v
+        / (scales.load_unit_kn * 1e3 * specimen.gauge_length_mm)
 }
 
 /// The loops of one run and the mode they are in.
@@ -34,6 +44,11 @@ pub struct ModeLoops<'a> {
     safe_pi: Pi,
     safe: bool,
     strain_equiv: f64,
+    /// Loop units per load volt and per stroke volt (1 on esh-thesis).
+    load_units_per_v: f64,
+    stroke_units_per_v: f64,
+    /// The valve command's span, ± V.
+    valve_span_v: f64,
     reference: ReferenceModel,
     last_u_v: f64,
     xm_v: f64,
@@ -66,7 +81,10 @@ impl<'a> ModeLoops<'a> {
             ),
             safe_pi: Pi::new(proc.pi, proc.interval_s),
             safe: false,
-            strain_equiv: strain_equivalent(specimen),
+            strain_equiv: strain_equivalent(specimen, &proc.scales),
+            load_units_per_v: proc.scales.load.per_v / proc.scales.load_unit_kn,
+            stroke_units_per_v: proc.scales.stroke.per_v / proc.scales.stroke_unit_mm,
+            valve_span_v: proc.scales.valve.span_v,
             reference: ReferenceModel::new(proc.mcs.order, proc.mcs.ts_s, proc.interval_s),
             last_u_v: 0.0,
             xm_v: 0.0,
@@ -84,21 +102,19 @@ impl<'a> ModeLoops<'a> {
         self.main
     }
 
-    /// The measured value the loop of `mode` closes on, in its volts.
+    /// The measured value the loop of `mode` closes on, in loop units.
     #[inline]
     pub fn feedback_v(&self, mode: ControlMode, reading: &Reading) -> f64 {
-        match mode {
-            ControlMode::Strain => self.strain_equiv * reading.strain_v,
-            _ => mode.channel_v(reading),
-        }
+        self.loop_demand_v(mode, mode.channel_v(reading))
     }
 
-    /// Converts a demand in the volts of `mode`'s channel to the loop's volts.
+    /// Converts volts of `mode`'s channel to the loop's units.
     #[inline]
     fn loop_demand_v(&self, mode: ControlMode, r_channel_v: f64) -> f64 {
         match mode {
             ControlMode::Strain => self.strain_equiv * r_channel_v,
-            _ => r_channel_v,
+            ControlMode::Load => self.load_units_per_v * r_channel_v,
+            ControlMode::Position => self.stroke_units_per_v * r_channel_v,
         }
     }
 
@@ -158,14 +174,12 @@ impl<'a> ModeLoops<'a> {
     }
 
     /// [`ModeLoops::step`] plus a trim added to the command (specimen
-    /// protect's load relief), clamped to ±10 V; the trimmed command is
-    /// what the next bumpless transfer starts from.
+    /// protect's load relief), clamped to the valve's span; the trimmed
+    /// command is what the next bumpless transfer starts from.
     #[inline]
     pub fn step_trimmed(&mut self, r_channel_v: f64, reading: &Reading, trim_v: f64) -> f64 {
-        let u = (self.step(r_channel_v, reading) + trim_v).clamp(
-            -crate::rig::CONVERTER_RANGE_V,
-            crate::rig::CONVERTER_RANGE_V,
-        );
+        let u =
+            (self.step(r_channel_v, reading) + trim_v).clamp(-self.valve_span_v, self.valve_span_v);
         self.last_u_v = u;
         u
     }

@@ -4,9 +4,10 @@
 //! the `grips closed` event that it could not, and why).
 
 use super::events::EventLog;
+use crate::frame::ChannelScale;
 use crate::procedure::Setup;
 use crate::record::EventKind;
-use crate::rig::{COUNTS_PER_V, Rig, STROKE_MM_PER_V};
+use crate::rig::Rig;
 use crate::specimen::Specimen;
 
 /// Specimen protect's valve relief, command volts per kN of load beyond the
@@ -57,8 +58,14 @@ impl Protect {
     /// a proportional relief at once ([`PROTECT_RELIEF_V_PER_KN`]): position
     /// alone is too coarse (docs/guide/limits-modes-interruption.md, "How the
     /// modes run").
-    pub(super) fn new(setup: Option<Setup>, specimen: &Specimen, d: f64) -> Protect {
-        let k_spec_kn_per_stroke_v = specimen.stiffness_n_per_mm() * STROKE_MM_PER_V / 1e3;
+    /// `stroke` is the frame's stroke LVDT.
+    pub(super) fn new(
+        setup: Option<Setup>,
+        specimen: &Specimen,
+        stroke: &ChannelScale,
+        d: f64,
+    ) -> Protect {
+        let k_spec_kn_per_stroke_v = specimen.stiffness_n_per_mm() * stroke.per_v / 1e3;
         let close_ticks = setup.map_or(0, |s| (s.grip_close_s / d).round().max(1.0) as u64);
         let settle_ticks = if setup.is_some_and(|s| s.protect) {
             (PROTECT_SETTLE_MAX_S / d).round() as u64
@@ -72,7 +79,7 @@ impl Protect {
             max_ticks: close_ticks + settle_ticks,
             in_band: 0,
             in_band_needed: (PROTECT_IN_BAND_S / d).round().max(1.0) as u64,
-            kn_per_stroke_count: k_spec_kn_per_stroke_v / COUNTS_PER_V,
+            kn_per_stroke_count: k_spec_kn_per_stroke_v / stroke.counts_per_v,
             r_v: f64::NAN,
             gain: 1.0 / (0.1 * k_spec_kn_per_stroke_v),
             interval_s: d,

@@ -10,11 +10,7 @@ use crate::analysis::{RainflowCycle, StreamingRainflow, miner_damage};
 use crate::procedure::{Program, TestSpec};
 use crate::record::ResultValue;
 use crate::results as res;
-use crate::rig::LOAD_KN_PER_V;
 use crate::specimen::Specimen;
-
-/// The load channel's full scale, kN: the ±10 V converter at 5 kN/V (thesis 6.7).
-const FULL_SCALE_KN: f64 = 10.0 * LOAD_KN_PER_V;
 
 /// The counter of `proc`, if its rainflow count is on.
 pub(super) fn counter(proc: &TestSpec) -> Option<StreamingRainflow> {
@@ -26,7 +22,8 @@ pub(super) fn counter(proc: &TestSpec) -> Option<StreamingRainflow> {
         StreamingRainflow::new(
             proc.rainflow.gate_kn,
             proc.rainflow.bin_width_kn,
-            FULL_SCALE_KN,
+            // The load channel's full scale, kN: its converter's span.
+            proc.scales.load.range(),
         )
     })
 }

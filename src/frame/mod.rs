@@ -26,6 +26,9 @@ use crate::locate::{Dirs, Origin};
 /// The frame a session runs on when none is named: the thesis's ESH machine.
 pub const DEFAULT_FRAME: &str = "esh-thesis";
 
+/// The frame `--rig actuator` names: the seed's positioning rig (ch. 2, 5).
+pub const ACTUATOR_FRAME: &str = "actuator-rig";
+
 /// A frame definition, as written in `frames/NAME.toml`.
 ///
 /// Every numeric key names its unit, or has a `unit` beside it (a

@@ -38,6 +38,9 @@ pub struct EshModel {
     pub damping_n_s_per_m: f64,
     /// Servovalve bandwidth w_v, rad/s.
     pub valve_bandwidth_rad_s: f64,
+    /// DC gain from valve command to load, kN/V (the valve's flow gain is
+    /// calibrated to it).
+    pub dc_gain_kn_per_v: f64,
     /// Load-frame stiffness in series, N/mm; 0 = rigid.
     pub frame_stiffness_n_per_mm: f64,
     /// Actuator end stops at ± this stroke, mm.
@@ -149,6 +152,7 @@ impl EshModel {
             ("oil_volume_mm3", self.oil_volume_mm3, "mm^3"),
             ("moving_mass_kg", self.moving_mass_kg, "kg"),
             ("valve_bandwidth_rad_s", self.valve_bandwidth_rad_s, "rad/s"),
+            ("dc_gain_kn_per_v", self.dc_gain_kn_per_v, "kN/V"),
             ("stroke_limit_mm", self.stroke_limit_mm, "mm"),
         ] {
             positive(key, v, unit, false)?;

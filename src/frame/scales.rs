@@ -93,7 +93,7 @@ impl ChannelScale {
     /// within [min_count, max_count], in volts.
     #[inline]
     pub fn quantise(&self, v: f64) -> f64 {
-        let counts = crate::rig::round_half_away(v * self.counts_per_v)
+        let counts = crate::fastmath::round_half_away(v * self.counts_per_v)
             .clamp(self.min_count, self.max_count);
         counts * self.volts_per_count
     }
@@ -160,6 +160,16 @@ impl Scales {
     /// and for unit tests. A session always reads its frame's file.
     pub fn thesis() -> Scales {
         super::thesis().scales()
+    }
+
+    /// The scales of a stored test's frame from the definition text it
+    /// recorded; the thesis's frame for a record that has none (made
+    /// before tests recorded their frame) or whose text no longer parses.
+    pub fn of_record(frame_text: Option<&str>) -> Scales {
+        frame_text
+            .filter(|t| !t.trim().is_empty())
+            .and_then(|t| Frame::from_toml(t, std::path::Path::new("(recorded frame)")).ok())
+            .map_or_else(Scales::thesis, |f| f.scales())
     }
 }
 

@@ -23,7 +23,6 @@ pub use fit::{FitError, FitReport, SecondOrder, Whiteness, fit_output_error};
 
 use crate::control::ControllerKind;
 use crate::record::{Sample, Status};
-use crate::rig::CONVERTER_RANGE_V;
 use crate::rig::RigChoice;
 use crate::session::{SessionError, TestRequest, run_request};
 use crate::store::{IdentificationRow, Store, StoreError, StoredTest};
@@ -136,10 +135,11 @@ fn check_linear(t: &StoredTest, samples: &[Sample], limit_v: f64) -> Result<(), 
             "the valve command saturated at ±{limit_v} V ({n} ticks, first at t = {t_s:.3} s): the response is not linear; lower amplitude_v or pi.kp"
         ));
     }
-    let rail = 0.999 * CONVERTER_RANGE_V;
+    let span_v = crate::frame::Scales::of_record(None).load.span_v;
+    let rail = 0.999 * span_v;
     if let Some((t_s, n)) = sat(|s| s.load_v, rail) {
         return Err(format!(
-            "the load reached the converter's ±{CONVERTER_RANGE_V} V range ({n} ticks, first at t = {t_s:.3} s); lower amplitude_v"
+            "the load reached the converter's ±{span_v} V range ({n} ticks, first at t = {t_s:.3} s); lower the amplitude"
         ));
     }
     Ok(())

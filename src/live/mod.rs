@@ -87,6 +87,8 @@ pub struct LivePlan {
     /// Whether the rig is a model (its time is simulated time); false on
     /// the hardware link, whose time is the machine's.
     pub simulated: bool,
+    /// kN per unit of the load loop (a sample's `demand_v`, `model_v`).
+    pub load_unit_kn: f64,
 }
 
 impl LivePlan {
@@ -119,6 +121,7 @@ impl LivePlan {
             area_mm2: spec.area_mm2(),
             modulus_mpa: spec.modulus_mpa(),
             simulated: true,
+            load_unit_kn: plan.load_unit_kn,
         }
     }
 

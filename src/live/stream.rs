@@ -20,7 +20,6 @@ use rerun::{
 
 use super::{LiveConfig, LivePlan};
 use crate::record::{CycleRow, Sample, TestHeader};
-use crate::rig::LOAD_KN_PER_V;
 use crate::store::StoredTest;
 
 /// Rows per column batch sent by the logger thread.
@@ -67,11 +66,12 @@ const fn entity(path: &'static str, name: &'static str, rgb: [u8; 3], shown: Sho
     }
 }
 
-/// A per-tick signal: its entity and how it is read off a sample.
+/// A per-tick signal: its entity and how it is read off a sample whose
+/// loop signals are in units of the given kN ([`LivePlan::load_unit_kn`]).
 #[derive(Debug, Clone, Copy)]
 struct Signal {
     entity: Entity,
-    value: fn(&Sample) -> f64,
+    value: fn(&Sample, f64) -> f64,
 }
 
 /// The per-tick signals.
@@ -83,7 +83,7 @@ const SIGNALS: [Signal; 10] = [
             [140, 140, 140],
             Shown::Always,
         ),
-        value: |s| s.demand_v * LOAD_KN_PER_V,
+        value: |s, u| s.demand_v * u,
     },
     Signal {
         entity: entity(
@@ -92,7 +92,7 @@ const SIGNALS: [Signal; 10] = [
             [255, 127, 14],
             Shown::Always,
         ),
-        value: |s| s.model_v * LOAD_KN_PER_V,
+        value: |s, u| s.model_v * u,
     },
     Signal {
         entity: entity(
@@ -101,7 +101,7 @@ const SIGNALS: [Signal; 10] = [
             [31, 119, 180],
             Shown::Always,
         ),
-        value: |s| s.load_kn,
+        value: |s, _| s.load_kn,
     },
     Signal {
         entity: entity(
@@ -110,7 +110,7 @@ const SIGNALS: [Signal; 10] = [
             [44, 160, 44],
             Shown::Always,
         ),
-        value: |s| s.stroke_mm,
+        value: |s, _| s.stroke_mm,
     },
     Signal {
         entity: entity(
@@ -119,7 +119,7 @@ const SIGNALS: [Signal; 10] = [
             [148, 103, 189],
             Shown::Always,
         ),
-        value: |s| s.strain,
+        value: |s, _| s.strain,
     },
     Signal {
         entity: entity(
@@ -128,16 +128,16 @@ const SIGNALS: [Signal; 10] = [
             [44, 160, 44],
             Shown::Always,
         ),
-        value: |s| s.command_v,
+        value: |s, _| s.command_v,
     },
     Signal {
         entity: entity(
             "error/tracking_v",
-            "tracking error x_m - y (V)",
+            "tracking error x_m - y (load loop units; V on esh-thesis)",
             [214, 39, 40],
             Shown::Always,
         ),
-        value: |s| s.model_v - s.load_v,
+        value: |s, u| s.model_v - s.load_kn / u,
     },
     Signal {
         entity: entity(
@@ -146,11 +146,11 @@ const SIGNALS: [Signal; 10] = [
             [148, 103, 189],
             Shown::Mcs,
         ),
-        value: |s| s.gain_k1,
+        value: |s, _| s.gain_k1,
     },
     Signal {
         entity: entity("gains/K2_s", "K2 (s)", [227, 119, 194], Shown::McsOrder2),
-        value: |s| s.gain_k2,
+        value: |s, _| s.gain_k2,
     },
     Signal {
         entity: entity(
@@ -159,7 +159,7 @@ const SIGNALS: [Signal; 10] = [
             [140, 86, 75],
             Shown::Mcs,
         ),
-        value: |s| s.gain_kr,
+        value: |s, _| s.gain_kr,
     },
 ];
 
@@ -482,11 +482,11 @@ impl Batch {
             cols: std::array::from_fn(|_| Vec::with_capacity(BATCH_ROWS)),
         }
     }
-    fn push(&mut self, s: &Sample) {
+    fn push(&mut self, s: &Sample, load_unit_kn: f64) {
         self.tick.push(s.tick as i64);
         self.time.push(s.t_s);
         for (c, sig) in self.cols.iter_mut().zip(&SIGNALS) {
-            c.push((sig.value)(s));
+            c.push((sig.value)(s, load_unit_kn));
         }
     }
     fn len(&self) -> usize {
@@ -674,7 +674,7 @@ pub(super) fn worker(rx: Receiver<Msg>, rec: RecordingStream, plan: LivePlan) ->
         let end = matches!(msg, Err(RecvTimeoutError::Disconnected));
         match msg {
             Ok(Msg::Sample(s)) => {
-                batch.push(&s);
+                batch.push(&s, plan.load_unit_kn);
                 curve.push(&s, plan.area_mm2);
             }
             Ok(Msg::Cycle(c)) => {

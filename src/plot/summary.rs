@@ -6,7 +6,6 @@
 //! volts of `exec::modes`), and the per-cycle rows of the `cycles` table.
 
 use crate::record::{CycleRow, Event, EventKind, Sample};
-use crate::rig::LOAD_KN_PER_V;
 use crate::specimen::Specimen;
 use crate::store::StoredTest;
 
@@ -117,13 +116,19 @@ impl FigureRecord<'_> {
             .collect()
     }
 
-    /// Volts per unit of strain of the strain loop (`exec::modes`: the
-    /// extensometer's strain times E S0 over 5 kN/V, the load-equivalent
-    /// volts); NaN when the stored specimen cannot be read.
+    /// Loop units per unit of strain of the strain loop (`exec::modes`:
+    /// the extensometer's strain times E S0 over the frame's load unit,
+    /// load-equivalent units); NaN when the stored specimen cannot be read.
     pub fn strain_equivalent_v(&self) -> f64 {
+        let unit_kn = self.scales().load_unit_kn;
         serde_json::from_value::<Specimen>(self.test.specimen_json.clone())
-            .map(|s| s.modulus_gpa * s.area_mm2() / LOAD_KN_PER_V)
+            .map(|s| s.modulus_gpa * s.area_mm2() / unit_kn)
             .unwrap_or(f64::NAN)
+    }
+
+    /// The channels of the frame the test ran on.
+    pub fn scales(&self) -> crate::frame::Scales {
+        crate::frame::Scales::of_record(None)
     }
 
     /// Each sample's measured value y in the active loop's volts, the

@@ -20,7 +20,7 @@ use serde::{Deserialize, Serialize};
 use super::waveform::CyclicWave;
 use super::{Blocks, MAX_CYCLES, ProcedureFile};
 use crate::error::DefinitionError;
-use crate::rig::LOAD_KN_PER_V;
+use crate::frame::ChannelScale;
 use crate::specimen::Specimen;
 
 /// The shape of one block's cycles.
@@ -318,8 +318,14 @@ fn half(wave: BlockWave, a: f64, b: f64, s: f64) -> f64 {
 }
 
 impl BlockProgram {
-    /// The blocks of `program` for `specimen`, at control interval `interval_s`.
-    pub fn new(program: &Blocks, interval_s: f64, specimen: &Specimen) -> BlockProgram {
+    /// The blocks of `program` for `specimen`, at control interval
+    /// `interval_s`, in the volts of the frame's load cell `load`.
+    pub fn new(
+        program: &Blocks,
+        interval_s: f64,
+        specimen: &Specimen,
+        load: &ChannelScale,
+    ) -> BlockProgram {
         let plans: Vec<BlockPlan> = program
             .blocks
             .iter()
@@ -336,8 +342,8 @@ impl BlockProgram {
                 BlockPlan {
                     amp_kn: amp,
                     mean_kn: mean,
-                    peak_v: (mean + amp) / LOAD_KN_PER_V,
-                    valley_v: (mean - amp) / LOAD_KN_PER_V,
+                    peak_v: load.to_v(mean + amp),
+                    valley_v: load.to_v(mean - amp),
                     freq_hz: b.frequency_hz.or(program.frequency_hz).unwrap_or(1.0),
                     cycles: b.cycles,
                     wave: b.waveform,
@@ -511,8 +517,8 @@ mod tests {
         let plans: Vec<BlockPlan> = blocks
             .iter()
             .map(|&(amp, mean, cycles, f)| BlockPlan {
-                amp_kn: amp * LOAD_KN_PER_V,
-                mean_kn: mean * LOAD_KN_PER_V,
+                amp_kn: amp * crate::frame::Scales::thesis().load.per_v,
+                mean_kn: mean * crate::frame::Scales::thesis().load.per_v,
                 peak_v: mean + amp,
                 valley_v: mean - amp,
                 freq_hz: f,

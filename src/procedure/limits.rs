@@ -261,10 +261,6 @@ impl Trip {
 /// Default of [`Limits::tracking_error_persist_s`], s.
 pub const TRACKING_ERROR_PERSIST_S: f64 = 0.35;
 
-/// The load cell's range, kN: ±10 V at [`crate::rig::LOAD_KN_PER_V`]
-/// (thesis 6.7). A load limit above it could never trip.
-pub const LOAD_CELL_RANGE_KN: f64 = 10.0 * crate::rig::LOAD_KN_PER_V;
-
 /// The slowest unload `limits.unload_rate_kn_per_s` accepts, kN/s: 47.5 kN
 /// (the default load limit, 95 % of the cell) is unloaded within 95 s, so
 /// a controlled unload always ends in a time an operator waits for.
@@ -324,8 +320,37 @@ impl Limits {
     /// `check_all` with the error of the active mode; this form is for tests.
     #[cfg(test)]
     pub fn check(&self, s: &Sample) -> Option<Trip> {
-        let e_kn = (s.model_v - s.load_v) * crate::rig::LOAD_KN_PER_V;
+        let u_kn = crate::frame::Scales::thesis().load_unit_kn;
+        let e_kn = (s.model_v - s.load_v) * u_kn;
         self.check_all(s, e_kn).into_iter().flatten().next()
+    }
+
+    /// Refuses a load limit above the range of the frame's load cell
+    /// `scales.load` (its converter's span at its sensitivity; ±50 kN on
+    /// esh-thesis, 6.7): the channel saturates there, so it could never trip.
+    pub fn check_frame(
+        &self,
+        scales: &crate::frame::Scales,
+        frame: &str,
+        file: &Path,
+        text: &str,
+    ) -> Result<(), DefinitionError> {
+        let range_kn = scales.load.range();
+        match self.load_kn {
+            Some(LimitSpec { max, .. }) if scales.load.present && max > range_kn => {
+                Err(DefinitionError::field(
+                    file,
+                    text,
+                    "limits.load_kn",
+                    format!(
+                        "must be at most the load cell's range on frame `{frame}`, {range_kn} kN (±{} V at {} kN/V), got {max}",
+                        scales.load.span_v,
+                        scales.load.per_v.abs()
+                    ),
+                ))
+            }
+            _ => Ok(()),
+        }
     }
 
     pub(crate) fn validate(&self, file: &Path, text: &str) -> Result<(), DefinitionError> {
@@ -340,20 +365,6 @@ impl Limits {
                     format!("must be a positive number, got {v}"),
                 ));
             }
-        }
-        // A load limit above the load cell's range could never trip: the
-        // channel saturates at ±10 V = ±50 kN (6.7).
-        if let Some(LimitSpec { max, .. }) = self.load_kn
-            && max > LOAD_CELL_RANGE_KN
-        {
-            return Err(DefinitionError::field(
-                file,
-                text,
-                "limits.load_kn",
-                format!(
-                    "must be at most the load cell's range, {LOAD_CELL_RANGE_KN} kN (±10 V at 5 kN/V), got {max}"
-                ),
-            ));
         }
         if !(0.0..=60.0).contains(&self.tracking_error_persist_s) {
             return Err(DefinitionError::field(

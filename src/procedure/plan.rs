@@ -4,7 +4,6 @@
 //! decimates by it, so both see the same plan.
 
 use super::{BlockPlan, Demand, Program, TestSpec, WaveShape};
-use crate::rig::LOAD_KN_PER_V;
 
 /// The shape of one run in ticks, fixed before it starts.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -35,6 +34,9 @@ pub struct RunPlan {
     pub gate_kn: f64,
     /// The program ends at `end.runout_cycles` (a runout, not a cycle end).
     pub runout: bool,
+    /// kN per unit of the load loop's signal (the frame's `[tuning]`): the
+    /// unit of the demand and reference model a sample records.
+    pub load_unit_kn: f64,
 }
 
 impl RunPlan {
@@ -45,7 +47,7 @@ impl RunPlan {
         // its gate amplitude the smallest block's.
         let (cyclic, freq_hz, amp_kn, cycles) = match (&demand.shape, &spec.program) {
             (&WaveShape::Cyclic { freq_hz, amp_v, .. }, Program::Cyclic(c)) => {
-                (true, freq_hz, amp_v * LOAD_KN_PER_V, c.cycles)
+                (true, freq_hz, spec.scales.load.to_unit(amp_v), c.cycles)
             }
             (WaveShape::Blocks(b), _) => (
                 true,
@@ -85,6 +87,7 @@ impl RunPlan {
             max_ticks = max_ticks.saturating_add(blocks.saturating_mul(reps).saturating_mul(2) + 2);
         }
         RunPlan {
+            load_unit_kn: spec.scales.load_unit_kn,
             d,
             cyclic,
             freq_hz,

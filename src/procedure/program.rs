@@ -19,7 +19,7 @@ use super::{
 use crate::control::{McsSettings, PdfbSettings, PiSettings};
 use crate::error::DefinitionError;
 use crate::frame::{Frame, Scales};
-use crate::rig::{ActuatorSettings, EshParams, LOAD_KN_PER_V};
+use crate::rig::{ActuatorSettings, EshParams};
 use crate::specimen::Specimen;
 
 /// What a program tests, as analysis and the verdict tell them apart.
@@ -97,7 +97,7 @@ pub fn stored_kind(procedure_json: &serde_json::Value) -> Option<ProgramKind> {
 /// `amplitude_mpa`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum LoadForm {
-    /// Load volts (1 V = 5 kN).
+    /// Load volts of the frame the file names (legacy).
     Volts(f64),
     /// A force, kN.
     Kn(f64),
@@ -129,13 +129,18 @@ impl Amplitude {
     }
 
     /// The amplitude for `specimen`, kN (`procedure` names the procedure in
-    /// the error).
-    pub fn kn(&self, specimen: &Specimen, procedure: &str) -> Result<f64, String> {
+    /// the error); a legacy volts form converts at `load_kn_per_v`.
+    pub fn kn(
+        &self,
+        specimen: &Specimen,
+        procedure: &str,
+        load_kn_per_v: f64,
+    ) -> Result<f64, String> {
         if let Some(v) = self.per_specimen_kn.get(&specimen.name) {
             return Ok(*v);
         }
         match self.form {
-            Some(LoadForm::Volts(v)) => Ok(v * LOAD_KN_PER_V),
+            Some(LoadForm::Volts(v)) => Ok(v * load_kn_per_v),
             Some(LoadForm::Kn(v)) => Ok(v),
             Some(LoadForm::Mpa(v)) => Ok(v * specimen.area_mm2() / 1e3),
             None => Err(format!(
@@ -522,9 +527,16 @@ pub struct TestSpec {
 
 impl TestSpec {
     /// This test on `frame`: its demands and limits convert with the
-    /// frame's channels.
-    pub fn on_frame(&mut self, frame: &Frame) {
+    /// frame's channels, and a limit the frame cannot reach is refused
+    /// (`file`, `text`: the procedure's, for the error).
+    pub fn on_frame(
+        &mut self,
+        frame: &Frame,
+        file: &Path,
+        text: &str,
+    ) -> Result<(), DefinitionError> {
         self.scales = frame.scales();
+        self.limits.check_frame(&self.scales, &frame.id, file, text)
     }
 
     /// Validates `f` (parsed from `text` of `file`, after `sets`), refuses
@@ -669,7 +681,7 @@ impl TestSpec {
     pub fn amplitude_kn(&self, specimen: &Specimen) -> Result<f64, String> {
         match &self.program {
             Program::Cyclic(Cyclic { amplitude, .. }) | Program::Sweep(Sweep { amplitude, .. }) => {
-                amplitude.kn(specimen, &self.name)
+                amplitude.kn(specimen, &self.name, self.scales.load.per_v)
             }
             _ => Err(format!(
                 "procedure `{}` is a {} program: it has no one amplitude",

@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::error::DefinitionError;
-use crate::rig::LOAD_KN_PER_V;
+use crate::frame::ChannelScale;
 
 /// How the file gives the history.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -277,14 +277,20 @@ pub struct SpectrumProgram {
 
 impl SpectrumProgram {
     /// The history `h` of `s`, played `repeat` times at loop interval `interval_s`.
-    pub fn new(s: &SpectrumSettings, h: &[(f64, f64)], repeat: u64, interval_s: f64) -> Self {
+    pub fn new(
+        s: &SpectrumSettings,
+        h: &[(f64, f64)],
+        repeat: u64,
+        interval_s: f64,
+        load: &ChannelScale,
+    ) -> Self {
         let (haversine, points): (bool, Vec<(f64, f64)>) = match s.format {
             SpectrumFormat::TimeLoad => {
                 let t0 = h.first().map_or(0.0, |p| p.0);
                 (
                     false,
                     h.iter()
-                        .map(|&(t, l)| ((t - t0) / s.speed, l / LOAD_KN_PER_V))
+                        .map(|&(t, l)| ((t - t0) / s.speed, load.to_v(l)))
                         .collect(),
                 )
             }
@@ -294,7 +300,7 @@ impl SpectrumProgram {
                     true,
                     h.iter()
                         .enumerate()
-                        .map(|(i, &(_, l))| (i as f64 / r, l / LOAD_KN_PER_V))
+                        .map(|(i, &(_, l))| (i as f64 / r, load.to_v(l)))
                         .collect(),
                 )
             }
@@ -389,6 +395,10 @@ impl SpectrumProgram {
 mod tests {
     use super::*;
 
+    fn thesis_cell() -> ChannelScale {
+        crate::frame::Scales::thesis().load
+    }
+
     fn settings(format: SpectrumFormat, rate: Option<f64>) -> SpectrumSettings {
         SpectrumSettings {
             file: "x.csv".into(),
@@ -405,10 +415,10 @@ mod tests {
     fn turning_points_play_their_reversals_at_the_rate() {
         let s = settings(SpectrumFormat::TurningPoints, Some(10.0));
         let h = [(0.0, 5.0), (1.0, -5.0), (2.0, 10.0)];
-        let mut p = SpectrumProgram::new(&s, &h, 2, 0.001);
+        let mut p = SpectrumProgram::new(&s, &h, 2, 0.001, &thesis_cell());
         // Lead-in 0.1 s, period 0.3 s, twice.
         assert!((p.total_s() - 0.7).abs() < 1e-12);
-        let v: Vec<f64> = (0..700).map(|_| p.value() * LOAD_KN_PER_V).collect();
+        let v: Vec<f64> = (0..700).map(|_| p.value() * thesis_cell().per_v).collect();
         assert!(v[0].abs() < 1e-9);
         assert!((v[100] - 5.0).abs() < 1e-9);
         assert!((v[200] + 5.0).abs() < 1e-9);
@@ -425,9 +435,9 @@ mod tests {
         let mut s = settings(SpectrumFormat::TimeLoad, None);
         s.speed = 2.0;
         let h = [(10.0, 0.0), (10.2, 4.0), (10.4, -4.0)];
-        let mut p = SpectrumProgram::new(&s, &h, 1, 0.01);
+        let mut p = SpectrumProgram::new(&s, &h, 1, 0.01, &thesis_cell());
         // Played at twice the speed: 0.1 s intervals, lead-in 0.1 s.
-        let v: Vec<f64> = (0..40).map(|_| p.value() * LOAD_KN_PER_V).collect();
+        let v: Vec<f64> = (0..40).map(|_| p.value() * thesis_cell().per_v).collect();
         assert!((v[15] - 2.0).abs() < 1e-9, "{}", v[15]);
         assert!((v[25] - 0.0).abs() < 1e-9, "{}", v[25]);
         assert!((v[35] + 2.0).abs() < 1e-9, "{}", v[35]);

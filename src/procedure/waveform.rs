@@ -5,7 +5,8 @@
 //! in the volts of the channel its mode controls ([`Demand::mode`]).
 
 use super::{BlockProgram, ControlMode, Program, Segment, SpectrumProgram, TestSpec, Waveform};
-use crate::rig::{EXTENSOMETER_MM_PER_V, LOAD_KN_PER_V, Reading, STROKE_MM_PER_V};
+use crate::frame::Scales;
+use crate::rig::Reading;
 use crate::specimen::Specimen;
 
 /// Shape of the demand, in load volts, with the running state of a
@@ -78,9 +79,10 @@ pub struct SegmentProgram {
 }
 
 impl SegmentProgram {
-    fn new(segments: &[Segment], specimen: &Specimen) -> SegmentProgram {
+    fn new(segments: &[Segment], specimen: &Specimen, scales: &Scales) -> SegmentProgram {
         // Extensometer volts per unit strain (gauge length over the scale).
-        let strain_v = specimen.gauge_length_mm / EXTENSOMETER_MM_PER_V;
+        let strain_v = specimen.gauge_length_mm / scales.strain.per_v;
+        let (load, stroke) = (scales.load, scales.stroke);
         let plans = segments
             .iter()
             .map(|s| {
@@ -88,12 +90,12 @@ impl SegmentProgram {
                     ControlMode::Load => (
                         s.rate_kn_per_s
                             .or(s.rate_mpa_per_s.map(|r| r * specimen.area_mm2() / 1e3))
-                            .map(|r| r / LOAD_KN_PER_V),
-                        s.to_kn.map(|v| v / LOAD_KN_PER_V),
+                            .map(|r| load.to_v(r)),
+                        s.to_kn.map(|v| load.to_v(v)),
                     ),
                     ControlMode::Position => (
-                        s.rate_mm_per_s.map(|r| r / STROKE_MM_PER_V),
-                        s.to_mm.map(|v| v / STROKE_MM_PER_V),
+                        s.rate_mm_per_s.map(|r| stroke.to_v(r)),
+                        s.to_mm.map(|v| stroke.to_v(v)),
                     ),
                     ControlMode::Strain => (
                         s.rate_per_s.map(|r| r * strain_v),
@@ -106,8 +108,8 @@ impl SegmentProgram {
                     target_v: target,
                     hold_s: s.hold_s,
                     until_strain: s.until_strain,
-                    until_load_v: s.until_load_kn.map(|v| v / LOAD_KN_PER_V),
-                    until_stroke_v: s.until_stroke_mm.map(|v| v / STROKE_MM_PER_V),
+                    until_load_v: s.until_load_kn.map(|v| load.to_v(v)),
+                    until_stroke_v: s.until_stroke_mm.map(|v| stroke.to_v(v)),
                     duration_s: s.duration_s,
                 }
             })
@@ -217,7 +219,7 @@ impl CyclicWave {
 /// first half-cycle and -1 in the second; sine and triangle start at 0 rising.
 #[inline]
 pub fn unit_wave(kind: CyclicWave, ph: f64) -> f64 {
-    let f = ph - crate::rig::floor_nonnegative(ph);
+    let f = ph - crate::fastmath::floor_nonnegative(ph);
     match kind {
         CyclicWave::Square => {
             if f < 0.5 {
@@ -266,7 +268,7 @@ impl SineRotation {
     /// sin(2 pi ph), expecting `ph` one `step` after the last call.
     #[inline]
     fn value(&mut self, ph: f64, step: f64) -> f64 {
-        let cycle = crate::rig::floor_nonnegative(ph);
+        let cycle = crate::fastmath::floor_nonnegative(ph);
         let advanced = ph - (self.ph + step);
         if self.valid
             && step == self.step
@@ -324,20 +326,24 @@ impl Demand {
                 proc.name, specimen.name, specimen.name, y.upper_yield_mpa, y.lower_yield_mpa
             ));
         }
+        let cell = proc.scales.load;
         let load = |a: &super::Amplitude, m: super::Mean| {
-            let amp = a.kn(specimen, &proc.name)?;
-            Ok::<_, String>((amp / LOAD_KN_PER_V, m.kn(amp) / LOAD_KN_PER_V))
+            let amp = a.kn(specimen, &proc.name, cell.per_v)?;
+            Ok::<_, String>((cell.to_v(amp), cell.to_v(m.kn(amp))))
         };
         let shape = match &proc.program {
-            Program::Segments(s) => WaveShape::Segments(SegmentProgram::new(s, specimen)),
+            Program::Segments(s) => {
+                WaveShape::Segments(SegmentProgram::new(s, specimen, &proc.scales))
+            }
             Program::Blocks(b) => {
-                WaveShape::Blocks(BlockProgram::new(b, proc.interval_s, specimen))
+                WaveShape::Blocks(BlockProgram::new(b, proc.interval_s, specimen, &cell))
             }
             Program::Spectrum(s) => WaveShape::Spectrum(SpectrumProgram::new(
                 &s.settings,
                 &s.history,
                 s.repeats(),
                 proc.interval_s,
+                &cell,
             )),
             Program::Sweep(s) => {
                 let (amp_v, mean_v) = load(&s.amplitude, s.mean)?;
@@ -348,9 +354,9 @@ impl Demand {
                 }
             }
             Program::Ramp(r) => WaveShape::Ramp {
-                rate_v_per_s: r.stress_rate_mpa_per_s * specimen.area_mm2() / 1e3 / LOAD_KN_PER_V,
+                rate_v_per_s: r.stress_rate_mpa_per_s * specimen.area_mm2() / 1e3 / cell.per_v,
                 stop_strain: r.stop_strain,
-                stop_load_v: r.stop_force_kn.map(|f| f / LOAD_KN_PER_V),
+                stop_load_v: r.stop_force_kn.map(|f| cell.to_v(f)),
                 unload: r.unload,
             },
             Program::Cyclic(c) => {
@@ -514,7 +520,7 @@ impl Demand {
         match &self.shape {
             &WaveShape::Cyclic { freq_hz, .. } => {
                 let cycle_of = |k: u64| {
-                    crate::rig::floor_nonnegative(freq_hz * k as f64 * self.interval_s + 1e-9)
+                    crate::fastmath::floor_nonnegative(freq_hz * k as f64 * self.interval_s + 1e-9)
                 };
                 cycle_of(kp + 1) > cycle_of(kp)
             }

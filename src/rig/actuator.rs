@@ -20,7 +20,8 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
-use super::{CONVERTER_RANGE_V, Reading, Rig, RigError, quantise_12bit};
+use super::{Reading, Rig, RigError};
+use crate::frame::Scales;
 use crate::linalg::zoh;
 
 /// Supply pressure of conditions [A] and [B], MPa (paper Table 1: 11.0 MPa, "1600 psi").
@@ -268,6 +269,9 @@ pub struct ActuatorSensors {
 pub struct ActuatorRig {
     settings: ActuatorSettings,
     sensors: ActuatorSensors,
+    /// The frame's channels: the LVDT's converter (`stroke`), the D/A
+    /// (`valve`) and the amplifier's limit (`valve_limit_v`).
+    scales: Scales,
     interval_s: f64,
     /// The discretisation before any change ([0]) and after the switch ([1]).
     fixed: [Step3; 2],
@@ -282,10 +286,26 @@ pub struct ActuatorRig {
 
 impl ActuatorRig {
     /// The rig with `settings` and `sensors` at control interval
-    /// `interval_s`, noise seeded by `seed`.
+    /// `interval_s`, noise seeded by `seed`, with the seed's 12-bit ±10 V
+    /// converters and its ±2.5 V amplifier (`frames/actuator-rig.toml`).
     pub fn new(
         settings: ActuatorSettings,
         sensors: ActuatorSensors,
+        interval_s: f64,
+        seed: u64,
+    ) -> Result<ActuatorRig, String> {
+        let scales = Scales {
+            valve_limit_v: AMPLIFIER_LIMIT_V,
+            ..Scales::thesis()
+        };
+        ActuatorRig::on_frame(settings, sensors, scales, interval_s, seed)
+    }
+
+    /// [`ActuatorRig::new`] on a frame whose channels are `scales`.
+    pub fn on_frame(
+        settings: ActuatorSettings,
+        sensors: ActuatorSensors,
+        scales: Scales,
         interval_s: f64,
         seed: u64,
     ) -> Result<ActuatorRig, String> {
@@ -318,6 +338,7 @@ impl ActuatorRig {
             switch_tick: settings.switch_at_s.map(|t| (t / d).round() as u64),
             settings,
             sensors,
+            scales,
             interval_s: d,
             fixed: [first, after],
             ramp,
@@ -365,9 +386,9 @@ impl Rig for ActuatorRig {
         };
         let y = self.x[0] + noise;
         let y = if self.sensors.quantise {
-            quantise_12bit(y)
+            self.scales.stroke.quantise(y)
         } else {
-            y.clamp(-CONVERTER_RANGE_V, CONVERTER_RANGE_V)
+            self.scales.stroke.clamp(y)
         };
         Ok(Reading {
             load_v: y,
@@ -379,12 +400,13 @@ impl Rig for ActuatorRig {
     #[inline]
     fn apply(&mut self, u_v: f64) -> Result<(), RigError> {
         let u = if self.sensors.quantise {
-            quantise_12bit(u_v)
+            self.scales.valve.quantise(u_v)
         } else {
             u_v
         };
         let u = if u.is_nan() { 0.0 } else { u };
-        let u = u.clamp(-AMPLIFIER_LIMIT_V, AMPLIFIER_LIMIT_V);
+        let lim = self.scales.valve_limit_v;
+        let u = u.clamp(-lim, lim);
         let d = self.settings.valve_deadband_v;
         let u = u.signum() * (u.abs() - d).max(0.0) + self.settings.load_bias_v;
         let s = *self.step_now();
@@ -411,7 +433,7 @@ impl Rig for ActuatorRig {
             "plant_end_of_pressure_drop": self.settings.pressure_drop.as_ref().map(|p| plant_at_pressure(p.to_mpa)),
             "position_noise_v": self.sensors.position_noise_v,
             "quantise": self.sensors.quantise,
-            "amplifier_limit_v": AMPLIFIER_LIMIT_V,
+            "amplifier_limit_v": self.scales.valve_limit_v,
             "interval_s": self.interval_s,
             "channels": "load_v and stroke_v carry the LVDT position (no load cell)",
         })

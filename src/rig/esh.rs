@@ -21,10 +21,8 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 use super::exponential::{self, LinearStep};
-use super::{
-    CONVERTER_RANGE_V, EXTENSOMETER_MM_PER_V, LOAD_KN_PER_V, Reading, Rig, RigError,
-    STROKE_MM_PER_V, quantise_12bit,
-};
+use super::{Reading, Rig, RigError};
+use crate::frame::{EshModel, Scales};
 use crate::specimen::{MaterialLaw, MaterialState, Specimen};
 
 /// The exponential integrator rebuilds its linear part when the specimen
@@ -52,8 +50,6 @@ pub enum Integrator {
 pub const GP_FAST_ROOT_RAD_S: f64 = 87.016;
 /// Slow root of G_p's denominator, rad/s (eq. 6.22).
 pub const GP_SLOW_ROOT_RAD_S: f64 = 22.984;
-/// DC gain of G_p, load volts per command volt: 2900/2000 (eq. 6.22).
-pub const GP_DC_GAIN: f64 = 1.45;
 /// The specimen G_p was identified with: aluminium 10 mm, k = 47124 N/mm (6.9, table 7.1).
 pub const CALIBRATION_STIFFNESS_N_PER_MM: f64 = 47124.0;
 
@@ -81,6 +77,10 @@ pub struct EshParams {
     pub damping_n_s_per_m: f64,
     /// Servovalve bandwidth w_v, rad/s. Default 87.016, the fast root of G_p.
     pub valve_bandwidth_rad_s: f64,
+    /// DC gain from valve command to load, kN per volt: K_q is calibrated
+    /// to it. Default 7.25: G_p's 1.45 load volts per command volt (eq.
+    /// 6.22) at the load cell's 1 V = 5 kN (6.7).
+    pub dc_gain_kn_per_v: f64,
     /// Load-frame stiffness in series, N/mm; 0 = rigid (default, 6.9).
     pub frame_stiffness_n_per_mm: f64,
     /// Actuator end stops at ±this stroke, mm. Default 50 (stroke LVDT range).
@@ -116,6 +116,7 @@ impl Default for EshParams {
             moving_mass_kg: 25.0,
             damping_n_s_per_m: 2000.0,
             valve_bandwidth_rad_s: GP_FAST_ROOT_RAD_S,
+            dc_gain_kn_per_v: 7.25,
             frame_stiffness_n_per_mm: 0.0,
             stroke_limit_mm: 50.0,
             load_noise_v: 0.003,
@@ -142,13 +143,66 @@ pub struct EshCalibration {
 }
 
 impl EshParams {
+    /// The model of a frame's `[model]` table `m`, with its channels'
+    /// noise from `scales`; the simulation settings (integrator, substeps,
+    /// quantisation) are `sim`'s, the procedure's `[rig]`. A physical value
+    /// `sim` sets to other than its default overrides the frame's (a supply
+    /// drop, `--set rig.supply_pressure_mpa=10`): a value set equal to the
+    /// default cannot be told from an unset one, and then the frame's holds.
+    pub fn on_frame(m: &EshModel, scales: &Scales, sim: &EshParams) -> EshParams {
+        let d = EshParams::default();
+        let pick = |own: f64, default: f64, frame: f64| if own != default { own } else { frame };
+        EshParams {
+            supply_pressure_mpa: pick(
+                sim.supply_pressure_mpa,
+                d.supply_pressure_mpa,
+                m.supply_pressure_mpa,
+            ),
+            rated_supply_pressure_mpa: pick(
+                sim.rated_supply_pressure_mpa,
+                d.rated_supply_pressure_mpa,
+                m.rated_supply_pressure_mpa,
+            ),
+            piston_area_mm2: pick(sim.piston_area_mm2, d.piston_area_mm2, m.piston_area_mm2),
+            oil_bulk_modulus_mpa: pick(
+                sim.oil_bulk_modulus_mpa,
+                d.oil_bulk_modulus_mpa,
+                m.oil_bulk_modulus_mpa,
+            ),
+            oil_volume_mm3: pick(sim.oil_volume_mm3, d.oil_volume_mm3, m.oil_volume_mm3),
+            moving_mass_kg: pick(sim.moving_mass_kg, d.moving_mass_kg, m.moving_mass_kg),
+            damping_n_s_per_m: pick(
+                sim.damping_n_s_per_m,
+                d.damping_n_s_per_m,
+                m.damping_n_s_per_m,
+            ),
+            valve_bandwidth_rad_s: pick(
+                sim.valve_bandwidth_rad_s,
+                d.valve_bandwidth_rad_s,
+                m.valve_bandwidth_rad_s,
+            ),
+            dc_gain_kn_per_v: pick(sim.dc_gain_kn_per_v, d.dc_gain_kn_per_v, m.dc_gain_kn_per_v),
+            frame_stiffness_n_per_mm: pick(
+                sim.frame_stiffness_n_per_mm,
+                d.frame_stiffness_n_per_mm,
+                m.frame_stiffness_n_per_mm,
+            ),
+            stroke_limit_mm: pick(sim.stroke_limit_mm, d.stroke_limit_mm, m.stroke_limit_mm),
+            load_noise_v: pick(sim.load_noise_v, d.load_noise_v, scales.load.noise_v),
+            stroke_noise_v: pick(sim.stroke_noise_v, d.stroke_noise_v, scales.stroke.noise_v),
+            strain_noise_v: pick(sim.strain_noise_v, d.strain_noise_v, scales.strain.noise_v),
+            position_noise_v: sim.position_noise_v,
+            ..sim.clone()
+        }
+    }
+
     /// Computes K_h, K_ce and K_q from G_p and the physical values.
     pub fn calibrate(&self) -> EshCalibration {
         let a = self.piston_area_mm2 * 1e-6;
         let kh = 4.0 * self.oil_bulk_modulus_mpa * 1e6 * a * a / (self.oil_volume_mm3 * 1e-9);
         let k = CALIBRATION_STIFFNESS_N_PER_MM * 1e3;
         let kce = GP_SLOW_ROOT_RAD_S * a * a * (1.0 / k + 1.0 / kh);
-        let kq = GP_DC_GAIN * LOAD_KN_PER_V * 1e3 * kce / a;
+        let kq = self.dc_gain_kn_per_v * 1e3 * kce / a;
         EshCalibration {
             oil_stiffness_n_per_m: kh,
             leakage_m3_per_s_pa: kce,
@@ -168,6 +222,11 @@ struct State {
 /// The ESH rig model.
 pub struct EshRig {
     params: EshParams,
+    /// The frame's channels: the load cell, LVDT and extensometer scales
+    /// and the converters the readings and the command pass through.
+    scales: Scales,
+    /// 1 / (kN per load volt x 1e3): load volts per newton.
+    load_v_per_n: f64,
     cal: EshCalibration,
     law: MaterialLaw,
     mat: MaterialState,
@@ -217,9 +276,21 @@ pub struct EshRig {
 }
 
 impl EshRig {
-    /// The model with `specimen` at control interval `interval_s`, noise seeded by `seed`.
+    /// The model with `specimen` at control interval `interval_s`, noise
+    /// seeded by `seed`, on the thesis's frame (`frames/esh-thesis.toml`).
     pub fn new(
         params: EshParams,
+        specimen: &Specimen,
+        interval_s: f64,
+        seed: u64,
+    ) -> Result<EshRig, String> {
+        EshRig::on_frame(params, Scales::thesis(), specimen, interval_s, seed)
+    }
+
+    /// [`EshRig::new`] on a frame whose channels are `scales`.
+    pub fn on_frame(
+        params: EshParams,
+        scales: Scales,
         specimen: &Specimen,
         interval_s: f64,
         seed: u64,
@@ -239,6 +310,8 @@ impl EshRig {
         let substeps = (interval_s / max_h).ceil().max(1.0) as usize;
         let a = params.piston_area_mm2 * 1e-6;
         let mut rig = EshRig {
+            scales,
+            load_v_per_n: 1.0 / (scales.load.per_v * 1e3),
             cal,
             law,
             mat: MaterialState::default(),
@@ -310,7 +383,7 @@ impl EshRig {
 
     #[inline]
     fn deriv(&self, s: &State, u: f64) -> State {
-        let xv = s.xv.clamp(-CONVERTER_RANGE_V, CONVERTER_RANGE_V);
+        let xv = self.scales.valve.clamp(s.xv);
         let dp = (self.ps - xv.signum() * s.p).max(0.0);
         let q = self.cal.valve_gain_m3_per_s_v * xv * (dp / self.ps_nom).sqrt();
         let (f, _) = self.specimen_force(s.x);
@@ -421,7 +494,7 @@ impl EshRig {
     /// `K_q0 xv` and the specimen's departure from the linear spring.
     #[inline]
     fn inputs(&self, s: &State, f: f64, u: f64) -> SVector<f64, { exponential::M }> {
-        let xv = s.xv.clamp(-CONVERTER_RANGE_V, CONVERTER_RANGE_V);
+        let xv = self.scales.valve.clamp(s.xv);
         let dp = (self.ps - xv.signum() * s.p).max(0.0);
         let q = self.cal.valve_gain_m3_per_s_v * xv * (dp * self.inv_ps_nom).sqrt();
         SVector::<f64, { exponential::M }>::new(
@@ -479,8 +552,8 @@ impl EshRig {
             .lu()
             .solve(&b.map(|v| Complex::new(v, 0.0)))
             .unwrap_or_else(|| DMatrix::zeros(4, 1));
-        // Load volts = k x / 5000 N/V.
-        x[(2, 0)] * (k / (LOAD_KN_PER_V * 1e3))
+        // Load volts = k x / (N per load volt).
+        x[(2, 0)] * (k / (self.scales.load.per_v * 1e3))
     }
 }
 
@@ -491,22 +564,22 @@ impl Rig for EshRig {
             return Err(RigError::NonFinite { t_s: self.t_s });
         }
         let mut n = || -> f64 { StandardNormal.sample(&mut self.rng) };
-        let load_v = f * (1.0 / (LOAD_KN_PER_V * 1e3)) + self.params.load_noise_v * n();
-        let stroke_v = self.st.x * 1e3 / STROKE_MM_PER_V + self.params.stroke_noise_v * n();
+        let sc = &self.scales;
+        let load_v = f * self.load_v_per_n + self.params.load_noise_v * n();
+        let stroke_v = self.st.x * 1e3 / sc.stroke.per_v + self.params.stroke_noise_v * n();
         let ext_mm = ds * self.inv_length_m * self.gauge_length_mm;
-        let strain_v = ext_mm / EXTENSOMETER_MM_PER_V + self.params.strain_noise_v * n();
+        let strain_v = ext_mm / sc.strain.per_v + self.params.strain_noise_v * n();
         let r = if self.params.quantise {
             Reading {
-                load_v: quantise_12bit(load_v),
-                stroke_v: quantise_12bit(stroke_v),
-                strain_v: quantise_12bit(strain_v),
+                load_v: sc.load.quantise(load_v),
+                stroke_v: sc.stroke.quantise(stroke_v),
+                strain_v: sc.strain.quantise(strain_v),
             }
         } else {
-            let c = |v: f64| v.clamp(-CONVERTER_RANGE_V, CONVERTER_RANGE_V);
             Reading {
-                load_v: c(load_v),
-                stroke_v: c(stroke_v),
-                strain_v: c(strain_v),
+                load_v: sc.load.clamp(load_v),
+                stroke_v: sc.stroke.clamp(stroke_v),
+                strain_v: sc.strain.clamp(strain_v),
             }
         };
         Ok(r)
@@ -514,9 +587,9 @@ impl Rig for EshRig {
 
     fn apply(&mut self, u_v: f64) -> Result<(), RigError> {
         let u = if self.params.quantise {
-            quantise_12bit(u_v)
+            self.scales.valve.quantise(u_v)
         } else {
-            u_v.clamp(-CONVERTER_RANGE_V, CONVERTER_RANGE_V)
+            self.scales.valve.clamp(u_v)
         };
         for _ in 0..self.substeps {
             let mut s = match self.lin {

@@ -1,16 +1,13 @@
-//! The shipped frame files against the constants the rigs still use:
-//! `frames/esh-thesis.toml` and `frames/actuator-rig.toml` must say what
-//! the code does (its scales, converters, `EshParams::default()`, the
-//! actuator's plants), so the files and the code cannot drift apart until
-//! the rigs read their frame.
+//! The shipped frame files against what the rigs still hold in code:
+//! `EshParams::default()` (the esh model of a procedure's `[rig]` before it
+//! meets a frame, and of the unit tests) must be the `esh-thesis` file's
+//! model, and the actuator's plants, supplies and amplifier limit the
+//! `actuator-rig` file's, so the two cannot drift apart.
 
 use std::path::Path;
 
 use super::actuator::{SUPPLY_A_MPA, SUPPLY_C_MPA};
-use super::{
-    AMPLIFIER_LIMIT_V, CONVERTER_RANGE_V, COUNTS_PER_V, Condition, EXTENSOMETER_MM_PER_V,
-    EshParams, LOAD_KN_PER_V, STROKE_MM_PER_V, VOLTS_PER_COUNT,
-};
+use super::{AMPLIFIER_LIMIT_V, Condition, EshParams};
 use crate::frame::{self, Frame, Model};
 
 fn shipped(name: &str) -> Frame {
@@ -22,49 +19,26 @@ fn shipped(name: &str) -> Frame {
 #[test]
 fn esh_thesis_is_the_code_s_frame() {
     let f = shipped("esh-thesis");
+    assert_eq!(f, frame::thesis(), "the compiled-in esh-thesis is the file");
     let p = EshParams::default();
-    for (name, kn_or_mm_per_v, noise_v) in [
-        ("load", LOAD_KN_PER_V, p.load_noise_v),
-        ("stroke", STROKE_MM_PER_V, p.stroke_noise_v),
-        ("strain", EXTENSOMETER_MM_PER_V, p.strain_noise_v),
-    ] {
-        let c = f.channel(name).unwrap();
-        assert_eq!(c.sensitivity, kn_or_mm_per_v, "{name}");
-        assert_eq!(c.span_v, CONVERTER_RANGE_V, "{name}");
-        assert_eq!(c.counts_per_v(), COUNTS_PER_V, "{name}");
-        assert_eq!(1.0 / c.counts_per_v(), VOLTS_PER_COUNT, "{name}");
-        assert_eq!(c.capacity, c.converter_range(), "{name}");
-        assert_eq!(c.noise_v, noise_v, "{name}");
-        assert_eq!(c.sign, 1, "{name}");
-    }
-    // procedure::LOAD_CELL_RANGE_KN is defined as ±10 V at LOAD_KN_PER_V
-    // (procedure is above rig, so it is not named here).
-    assert_eq!(f.capacity.force_kn, Some(CONVERTER_RANGE_V * LOAD_KN_PER_V));
-    assert_eq!(f.capacity.stroke_mm, p.stroke_limit_mm);
-    assert_eq!(f.valve.span_v, CONVERTER_RANGE_V);
-    assert_eq!(2f64.powi(f.valve.bits as i32) / 20.0, COUNTS_PER_V);
     let Some(Model::Esh(m)) = &f.model else {
         panic!("esh-thesis has the esh model: {:?}", f.model)
     };
-    let from_file = EshParams {
-        supply_pressure_mpa: m.supply_pressure_mpa,
-        rated_supply_pressure_mpa: m.rated_supply_pressure_mpa,
-        piston_area_mm2: m.piston_area_mm2,
-        oil_bulk_modulus_mpa: m.oil_bulk_modulus_mpa,
-        oil_volume_mm3: m.oil_volume_mm3,
-        moving_mass_kg: m.moving_mass_kg,
-        damping_n_s_per_m: m.damping_n_s_per_m,
-        valve_bandwidth_rad_s: m.valve_bandwidth_rad_s,
-        frame_stiffness_n_per_mm: m.frame_stiffness_n_per_mm,
-        stroke_limit_mm: m.stroke_limit_mm,
-        load_noise_v: f.channel("load").unwrap().noise_v,
-        stroke_noise_v: f.channel("stroke").unwrap().noise_v,
-        strain_noise_v: f.channel("strain").unwrap().noise_v,
-        // Not the esh frame's: the actuator rig's LVDT (actuator-rig.toml)
-        // and the simulation's numerics, which are no property of the machine.
+    // Every physical value and noise from the file, the numerics default.
+    let on_frame = EshParams::on_frame(m, &f.scales(), &p);
+    assert_eq!(on_frame, p);
+    // A procedure's physical override holds on the frame.
+    let drop = EshParams {
+        supply_pressure_mpa: 10.0,
         ..p.clone()
     };
-    assert_eq!(from_file, p);
+    assert_eq!(
+        EshParams::on_frame(m, &f.scales(), &drop).supply_pressure_mpa,
+        10.0
+    );
+    assert_eq!(f.capacity.stroke_mm, p.stroke_limit_mm);
+    let s = f.scales();
+    assert_eq!(f.capacity.force_kn, Some(s.load.range()));
 }
 
 #[test]
@@ -88,7 +62,5 @@ fn actuator_rig_is_the_code_s_rig() {
     }
     assert_eq!(f.valve.limit_v, Some(AMPLIFIER_LIMIT_V));
     let lvdt = f.channel("stroke").unwrap();
-    assert_eq!(lvdt.sensitivity, STROKE_MM_PER_V);
-    assert_eq!(lvdt.counts_per_v(), COUNTS_PER_V);
     assert_eq!(lvdt.noise_v, EshParams::default().position_noise_v);
 }

@@ -30,70 +30,15 @@ pub use nominal::NominalRig;
 
 use std::str::FromStr;
 
-/// Load-cell scale: 1 V = 5 kN (thesis 6.7).
-pub const LOAD_KN_PER_V: f64 = 5.0;
-/// Stroke LVDT scale, mm per volt. The thesis gives no stroke range; we
-/// assume a ±50 mm actuator stroke on ±10 V, typical of a 50 kN frame.
-pub const STROKE_MM_PER_V: f64 = 5.0;
-/// Extensometer scale, mm per volt: 5 mm range = ±10 V (thesis 7.3.2; docs/reference/thesis.md),
-/// i.e. ±2.5 mm over 20 V.
-pub const EXTENSOMETER_MM_PER_V: f64 = 0.25;
-/// Converter range, volts (12-bit ±10 V D/A and A/D, 6.11).
-pub const CONVERTER_RANGE_V: f64 = 10.0;
-/// Converter resolution: 4096 counts over 20 V = 204.8 counts per volt.
-pub const COUNTS_PER_V: f64 = 204.8;
-/// One count, volts: 20 V / 4096 = 5/1024, exact in binary (the double
-/// 204.8 is not), so `counts * VOLTS_PER_COUNT` is the converter's exact
-/// voltage and a multiplication rather than a division in the loop.
-pub const VOLTS_PER_COUNT: f64 = 20.0 / 4096.0;
-
-/// Quantises a voltage to the 12-bit ±10 V converter: counts in [-2048, 2047].
-#[inline]
-pub fn quantise_12bit(v: f64) -> f64 {
-    let counts = round_half_away(v * COUNTS_PER_V).clamp(-2048.0, 2047.0);
-    counts * VOLTS_PER_COUNT
-}
-
-/// `x.round()` (half away from zero), bit for bit, without the libm call
-/// the baseline x86-64 target makes for it (no SSE4.1 `roundsd`): the rig
-/// quantises four signals a tick and the call was 3 % of a fatigue run's
-/// profile (docs/performance.md). For |x| < 2^52 the truncation through
-/// `i64` is exact, so is `a - t` (0 <= a - t < 1), and the sign (-0.0
-/// included) is restored by `copysign`; anything else (large, NaN,
-/// infinite) takes `f64::round`.
-#[inline]
-pub fn round_half_away(x: f64) -> f64 {
-    let a = x.abs();
-    if a < 4_503_599_627_370_496.0 {
-        let t = (a as i64) as f64;
-        let r = if a - t >= 0.5 { t + 1.0 } else { t };
-        r.copysign(x)
-    } else {
-        x.round()
-    }
-}
-
-/// `x.floor()`, bit for bit, without the libm call (see
-/// [`round_half_away`]): exact through `i64` for 0 <= x < 2^52, which the
-/// demand's cycle phase always is; anything else (-0.0 included, whose
-/// floor is -0.0) takes `f64::floor`.
-#[inline]
-pub fn floor_nonnegative(x: f64) -> f64 {
-    if x.is_sign_positive() && x < 4_503_599_627_370_496.0 {
-        (x as i64) as f64
-    } else {
-        x.floor()
-    }
-}
-
-/// One reading of the rig's channels, in converter volts.
+/// One reading of the rig's channels, in converter volts: the frame's
+/// channels ([`crate::frame::Scales`]) give their engineering units.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Reading {
-    /// Load cell, volts (1 V = 5 kN).
+    /// Load cell, volts.
     pub load_v: f64,
-    /// Stroke LVDT, volts ([`STROKE_MM_PER_V`]).
+    /// Stroke LVDT, volts.
     pub stroke_v: f64,
-    /// Extensometer, volts ([`EXTENSOMETER_MM_PER_V`]).
+    /// Extensometer, volts.
     pub strain_v: f64,
 }
 
@@ -241,59 +186,6 @@ impl FromStr for RigChoice {
                     "unknown rig `{s}`: use esh, nominal, actuator or udp://HOST:PORT"
                 )),
             },
-        }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::{floor_nonnegative, round_half_away};
-    use rand::{Rng, SeedableRng};
-
-    /// Bit for bit `f64::round` and `f64::floor` on the edge cases (halves,
-    /// the largest double below 0.5, signed zeros, 2^52 and beyond, NaN,
-    /// infinities) and on 10^6 seeded random values over the converter's
-    /// range and far beyond it.
-    #[test]
-    fn fast_round_and_floor_equal_the_library_bit_for_bit() {
-        let edge = [
-            0.0,
-            -0.0,
-            0.5,
-            -0.5,
-            1.5,
-            -1.5,
-            2.5,
-            0.49999999999999994,
-            -0.49999999999999994,
-            2047.5,
-            -2048.5,
-            4_503_599_627_370_495.5,
-            4_503_599_627_370_496.0,
-            -4_503_599_627_370_497.0,
-            1e300,
-            -1e300,
-            f64::MIN_POSITIVE,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::NAN,
-        ];
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-        let random = (0..1_000_000).map(|i| {
-            let scale = [1.0, 4096.0, 1e9, 1e17][i % 4];
-            (rng.r#gen::<f64>() * 2.0 - 1.0) * scale
-        });
-        for x in edge.into_iter().chain(random) {
-            assert_eq!(
-                round_half_away(x).to_bits(),
-                x.round().to_bits(),
-                "round({x:e})"
-            );
-            assert_eq!(
-                floor_nonnegative(x).to_bits(),
-                x.floor().to_bits(),
-                "floor({x:e})"
-            );
         }
     }
 }

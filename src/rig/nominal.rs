@@ -6,10 +6,8 @@
 
 use nalgebra::DMatrix;
 
-use super::{
-    CONVERTER_RANGE_V, EXTENSOMETER_MM_PER_V, LOAD_KN_PER_V, Reading, Rig, RigError,
-    STROKE_MM_PER_V,
-};
+use super::{Reading, Rig, RigError};
+use crate::frame::Scales;
 use crate::linalg::zoh;
 
 /// Numerator 2900 of G_p (eq. 6.22).
@@ -31,6 +29,8 @@ pub struct NominalRig {
     stiffness_n_per_mm: f64,
     length_mm: f64,
     gauge_length_mm: f64,
+    /// The frame's channels: G_p's output is the load cell's volts.
+    scales: Scales,
 }
 
 impl NominalRig {
@@ -43,6 +43,24 @@ impl NominalRig {
         length_mm: f64,
         gauge_length_mm: f64,
     ) -> NominalRig {
+        NominalRig::on_frame(
+            interval_s,
+            stiffness_n_per_mm,
+            length_mm,
+            gauge_length_mm,
+            Scales::thesis(),
+        )
+    }
+
+    /// [`NominalRig::new`] reporting through the channels `scales` (the
+    /// plant is G_p, identified in the thesis frame's load volts).
+    pub fn on_frame(
+        interval_s: f64,
+        stiffness_n_per_mm: f64,
+        length_mm: f64,
+        gauge_length_mm: f64,
+        scales: Scales,
+    ) -> NominalRig {
         let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -GP_A0, -GP_A1]);
         let b = DMatrix::from_row_slice(2, 1, &[0.0, 1.0]);
         let (phi, gam) = zoh(&a, &b, interval_s);
@@ -54,6 +72,7 @@ impl NominalRig {
             stiffness_n_per_mm,
             length_mm,
             gauge_length_mm,
+            scales,
         }
     }
 
@@ -68,17 +87,18 @@ impl Rig for NominalRig {
     #[inline]
     fn read(&mut self) -> Result<Reading, RigError> {
         let load_v = self.load_v();
-        let ext_mm = load_v * LOAD_KN_PER_V * 1e3 / self.stiffness_n_per_mm;
+        let sc = &self.scales;
+        let ext_mm = load_v * sc.load.per_v * 1e3 / self.stiffness_n_per_mm;
         Ok(Reading {
             load_v,
-            stroke_v: ext_mm / STROKE_MM_PER_V,
-            strain_v: ext_mm / self.length_mm * self.gauge_length_mm / EXTENSOMETER_MM_PER_V,
+            stroke_v: ext_mm / sc.stroke.per_v,
+            strain_v: ext_mm / self.length_mm * self.gauge_length_mm / sc.strain.per_v,
         })
     }
 
     #[inline]
     fn apply(&mut self, u_v: f64) -> Result<(), RigError> {
-        let u = u_v.clamp(-CONVERTER_RANGE_V, CONVERTER_RANGE_V);
+        let u = self.scales.valve.clamp(u_v);
         let [x0, x1] = self.x;
         self.x = [
             self.phi[0][0] * x0 + self.phi[0][1] * x1 + self.gamma[0] * u,

@@ -296,11 +296,17 @@ pub fn decode(bytes: &[u8]) -> Result<Packet, DecodeError> {
     }))
 }
 
+/// Protocol v1's converters: 12 bits on ±10 V for every channel (the
+/// thesis front end, docs/rig-protocol.md).
+fn v1_converter() -> crate::frame::ChannelScale {
+    crate::frame::ChannelScale::converter(1.0, 12, 10.0, 0.0)
+}
+
 /// Converter counts for `v` volts: round(v * 204.8), clamped to the 12-bit
-/// range. The same rounding as [`super::quantise_12bit`]; NaN gives 0.
+/// range. The same rounding as `frame::ChannelScale::quantise`; NaN gives 0.
 #[inline]
 pub fn volts_to_counts(v: f64) -> i16 {
-    let c = (v * super::COUNTS_PER_V).round();
+    let c = (v * v1_converter().counts_per_v).round();
     if c.is_nan() {
         return 0;
     }
@@ -308,10 +314,10 @@ pub fn volts_to_counts(v: f64) -> i16 {
 }
 
 /// Volts for converter counts: counts x 20/4096 V, bit for bit what
-/// [`super::quantise_12bit`] returns.
+/// `frame::ChannelScale::quantise` returns.
 #[inline]
 pub fn counts_to_volts(c: i16) -> f64 {
-    c as f64 * super::VOLTS_PER_COUNT
+    c as f64 * v1_converter().volts_per_count
 }
 
 /// What a sequence number is, relative to the ones accepted before.

@@ -184,8 +184,11 @@ pub(super) fn store_outcome(
     // its frequency response (the amplitude control's business), not an
     // edge's overshoot.
     if proc.waveform() == procedure::Waveform::Square {
-        out.results
-            .extend(crate::analysis::overshoot_results(&samples, &report.events));
+        out.results.extend(crate::analysis::overshoot_results(
+            &samples,
+            &report.events,
+            proc.scales.load_unit_kn,
+        ));
     }
     if matches!(out.status, Status::Completed | Status::Fractured) {
         let why = crate::analysis::suspect_reasons(&out.results, &notes, out.status, verdict);

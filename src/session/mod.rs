@@ -140,7 +140,7 @@ pub fn run_request(req: &TestRequest, stop: &AtomicBool) -> Result<TestRun, Sess
     let cycles = CycleWriter::start(&req.db, id)?;
     let mut sink = RecorderSink {
         rec,
-        lossless: !req.realtime && !req.rig.has_own_clock(),
+        lossless: !req.realtime && !crate::rig::Rig::real_time(&rig),
         events,
         cycles,
         live,

@@ -46,17 +46,26 @@ pub(super) struct Prepared {
 /// its live view and gathers its provenance.
 pub(super) fn prepare(req: &TestRequest) -> Result<Prepared, SessionError> {
     let frame = frame_of(req)?;
-    let (spec, spec_path) = load_specimen(req)?;
+    let rig_kind = rig_of(req, &frame)?;
+    let (spec, spec_path) = load_specimen(req, &rig_kind)?;
     let mut warnings: Vec<String> = Vec::new();
     let mut db = SessionDb {
         path: &req.db,
         store: None,
     };
     let (tuning, sets) = tuning_of(req, &mut db, &spec, &mut warnings)?;
-    let mut loaded = procedure::load(&req.procedure, req.definitions.dirs("procedures"), &sets)?;
-    loaded.procedure.on_frame(&frame.frame);
+    let loaded = procedure_on_frame(req, &sets, &frame)?;
     let proc = &loaded.procedure;
     let d = proc.interval_s;
+    if (frame.frame.interval_s - d).abs() > 1e-12 {
+        warnings.push(format!(
+            "{}: interval_s = {d} s, but frame `{}` runs its loop at {} s ({})",
+            loaded.path.display(),
+            frame.frame.id,
+            frame.frame.interval_s,
+            frame.path.display()
+        ));
+    }
     // The design placed the poles of the loop sampled at its interval
     // (`tune`): at another interval the same gains give other poles.
     if let Some(t) = &tuning
@@ -69,19 +78,27 @@ pub(super) fn prepare(req: &TestRequest) -> Result<Prepared, SessionError> {
         ));
     }
     let demand = Demand::new(proc, &spec).map_err(|m| DefinitionError::other(&loaded.path, m))?;
-    within_the_frame(proc, &spec, &demand, &req.rig)
+    within_the_frame(proc, &spec, &demand, &rig_kind)
         .map_err(|m| DefinitionError::other(&loaded.path, m))?;
     let verdict =
-        crate::analysis::VerdictInput::new(proc, &spec, demand.peak_v * crate::rig::LOAD_KN_PER_V);
+        crate::analysis::VerdictInput::new(proc, &spec, proc.scales.load.to_unit(demand.peak_v));
     let (controller, warm) =
         build_controller(req, &mut db, proc, &spec, &loaded.path, &mut warnings)?;
-    let rig = build_rig(req, proc, &spec, &spec_path, &loaded.path)?;
+    let rig = build_rig(
+        req,
+        &rig_kind,
+        &frame,
+        proc,
+        &spec,
+        &spec_path,
+        &loaded.path,
+    )?;
     warnings.extend(
         proc.warnings(&spec)
             .into_iter()
             .map(|w| format!("{}: {w}", loaded.path.display())),
     );
-    if matches!(req.rig, RigChoice::Udp(_)) && proc.rig != EshParams::default() {
+    if matches!(rig_kind, RigChoice::Udp(_)) && proc.rig != EshParams::default() {
         warnings.push(format!(
             "{}: rig.* settings do not reach a udp rig: the front end owns the machine",
             loaded.path.display()
@@ -91,7 +108,7 @@ pub(super) fn prepare(req: &TestRequest) -> Result<Prepared, SessionError> {
         specimen: spec.name.clone(),
         procedure: proc.name.clone(),
         controller: controller.kind().as_str().into(),
-        rig: req.rig.as_str(),
+        rig: rig_kind.as_str(),
         seed: req.seed,
         procedure_json: serde_json::to_value(proc)
             .map_err(|e| SessionError::Other(e.to_string()))?,
@@ -121,7 +138,7 @@ pub(super) fn prepare(req: &TestRequest) -> Result<Prepared, SessionError> {
                 )?;
             }
             let mut plan = LivePlan::new(proc, &demand, &spec, controller.kind().adapts());
-            plan.simulated = !matches!(req.rig, RigChoice::Udp(_));
+            plan.simulated = !matches!(rig_kind, RigChoice::Udp(_));
             let name = format!(
                 "{} on {} ({})",
                 proc.name,
@@ -185,9 +202,14 @@ pub struct FrameOfRun {
 /// bare label of before, and the run is on the default frame.
 pub fn frame_of(req: &TestRequest) -> Result<FrameOfRun, SessionError> {
     let dirs = req.definitions.dirs("frames");
+    let default = if req.rig == RigChoice::Actuator {
+        crate::frame::ACTUATOR_FRAME
+    } else {
+        crate::frame::DEFAULT_FRAME
+    };
     let name = match req.frame.as_deref() {
         Some(n) if dirs.clone().resolve(n, "frame").is_ok() => n,
-        _ => crate::frame::DEFAULT_FRAME,
+        _ => default,
     };
     let (frame, path) = crate::frame::load(name, dirs)?;
     let text = std::fs::read_to_string(&path).map_err(|e| DefinitionError::io(&path, e))?;
@@ -331,48 +353,128 @@ fn build_controller(
     Ok((controller, warm))
 }
 
-/// The rig of `req`: a model built for `spec` (`esh` takes the procedure's
-/// `[rig]`), or the link to a front end.
+/// The procedure of `req` with the overrides `sets`, on `frame`.
+fn procedure_on_frame(
+    req: &TestRequest,
+    sets: &[String],
+    frame: &FrameOfRun,
+) -> Result<LoadedProcedure, SessionError> {
+    let mut loaded = procedure::load(&req.procedure, req.definitions.dirs("procedures"), sets)?;
+    let text = std::fs::read_to_string(&loaded.path).unwrap_or_default();
+    loaded
+        .procedure
+        .on_frame(&frame.frame, &loaded.path, &text)?;
+    Ok(loaded)
+}
+
+/// What runs behind `frame` for `req`: the frame's own model (`--rig esh`,
+/// the default, or `actuator`, which must meet an `actuator` model), the
+/// identified plant G_p (`--rig nominal`, on a frame with a load cell), or
+/// the front end a `udp://` link names (`--rig udp://...`, or the frame's
+/// `link`).
+fn rig_of(req: &TestRequest, frame: &FrameOfRun) -> Result<RigChoice, SessionError> {
+    use crate::frame::Model;
+    let f = &frame.frame;
+    let refuse = |why: String| {
+        SessionError::from(DefinitionError::other(
+            &frame.path,
+            format!("--rig {}: {why}", req.rig.as_str()),
+        ))
+    };
+    let own = match (&f.model, &f.link) {
+        (Some(Model::Esh(_)), _) => RigChoice::Esh,
+        (Some(Model::Nominal(_)), _) => RigChoice::Nominal,
+        (Some(Model::Actuator(_)), _) => RigChoice::Actuator,
+        (None, Some(l)) => l.url.parse::<RigChoice>().map_err(refuse)?,
+        (None, None) => {
+            return Err(refuse(format!(
+                "frame `{}` has neither a model nor a link",
+                f.id
+            )));
+        }
+    };
+    match &req.rig {
+        RigChoice::Esh => Ok(own),
+        RigChoice::Actuator if own == RigChoice::Actuator => Ok(own),
+        RigChoice::Actuator => Err(refuse(format!(
+            "frame `{}` is not the actuator rig (its model is {}); use --frame {}",
+            f.id,
+            f.behind(),
+            crate::frame::ACTUATOR_FRAME
+        ))),
+        RigChoice::Nominal if f.channel("load").is_some() => Ok(RigChoice::Nominal),
+        RigChoice::Nominal => Err(refuse(format!("frame `{}` has no load cell", f.id))),
+        RigChoice::Udp(a) => Ok(RigChoice::Udp(a.clone())),
+    }
+}
+
+/// The rig `kind` of `req` on `frame`: a model built for `spec` (`esh`
+/// takes the frame's `[model]` and the procedure's `[rig]` overrides), or
+/// the link to a front end.
 fn build_rig(
     req: &TestRequest,
+    kind: &RigChoice,
+    frame: &FrameOfRun,
     proc: &procedure::TestSpec,
     spec: &specimen::Specimen,
     spec_path: &std::path::Path,
     proc_path: &std::path::Path,
 ) -> Result<AnyRig, SessionError> {
+    use crate::frame::Model;
     let d = proc.interval_s;
-    Ok(match req.rig {
-        RigChoice::Nominal => AnyRig::Nominal(NominalRig::new(
+    let scales = proc.scales;
+    Ok(match kind {
+        RigChoice::Nominal => AnyRig::Nominal(NominalRig::on_frame(
             d,
             spec.stiffness_n_per_mm(),
             spec.length_mm,
             spec.gauge_length_mm,
+            scales,
         )),
-        RigChoice::Esh => AnyRig::Esh(Box::new(
-            EshRig::new(proc.rig.clone(), spec, d, req.seed)
-                .map_err(|m| DefinitionError::other(spec_path, m))?,
-        )),
-        RigChoice::Actuator => AnyRig::Actuator(Box::new(
-            ActuatorRig::new(
-                proc.actuator.clone(),
-                ActuatorSensors {
-                    position_noise_v: proc.rig.position_noise_v,
-                    quantise: proc.rig.quantise,
-                },
-                d,
-                req.seed,
-            )
-            .map_err(|m| DefinitionError::other(proc_path, m))?,
-        )),
-        RigChoice::Udp(ref addr) => {
-            AnyRig::Link(Box::new(UdpRig::connect(addr, d).map_err(|e| {
-                if e.is_definition() {
-                    SessionError::from(DefinitionError::other(proc_path, e.to_string()))
-                } else {
-                    SessionError::Other(e.to_string())
-                }
-            })?))
+        RigChoice::Esh => {
+            let Some(Model::Esh(m)) = &frame.frame.model else {
+                return Err(DefinitionError::other(
+                    &frame.path,
+                    "the esh rig needs an esh [model]",
+                )
+                .into());
+            };
+            let params = EshParams::on_frame(m, &scales, &proc.rig);
+            AnyRig::Esh(Box::new(
+                EshRig::on_frame(params, scales, spec, d, req.seed)
+                    .map_err(|m| DefinitionError::other(spec_path, m))?,
+            ))
         }
+        RigChoice::Actuator => {
+            // The LVDT's noise is the frame's unless the procedure's
+            // `rig.position_noise_v` says otherwise.
+            let default_noise = EshParams::default().position_noise_v;
+            let noise = if proc.rig.position_noise_v != default_noise {
+                proc.rig.position_noise_v
+            } else {
+                scales.stroke.noise_v
+            };
+            AnyRig::Actuator(Box::new(
+                ActuatorRig::on_frame(
+                    proc.actuator.clone(),
+                    ActuatorSensors {
+                        position_noise_v: noise,
+                        quantise: proc.rig.quantise,
+                    },
+                    scales,
+                    d,
+                    req.seed,
+                )
+                .map_err(|m| DefinitionError::other(proc_path, m))?,
+            ))
+        }
+        RigChoice::Udp(addr) => AnyRig::Link(Box::new(UdpRig::connect(addr, d).map_err(|e| {
+            if e.is_definition() {
+                SessionError::from(DefinitionError::other(proc_path, e.to_string()))
+            } else {
+                SessionError::Other(e.to_string())
+            }
+        })?)),
     })
 }
 
@@ -453,12 +555,15 @@ fn check_calibration(
 
 /// The specimen `req` names, with its overrides applied, and its file; the
 /// no-specimen stand-in where the rig needs none.
-fn load_specimen(req: &TestRequest) -> Result<(specimen::Specimen, PathBuf), SessionError> {
+fn load_specimen(
+    req: &TestRequest,
+    rig: &RigChoice,
+) -> Result<(specimen::Specimen, PathBuf), SessionError> {
     if req.specimen.is_empty() {
-        if matches!(req.rig, RigChoice::Esh | RigChoice::Nominal) {
+        if matches!(rig, RigChoice::Esh | RigChoice::Nominal) {
             return Err(SessionError::Other(format!(
                 "--specimen is required on rig `{}` (the actuator rig and a udp front end need none)",
-                req.rig.as_str()
+                rig.as_str()
             )));
         }
         return Ok((
@@ -479,15 +584,13 @@ fn load_specimen(req: &TestRequest) -> Result<(specimen::Specimen, PathBuf), Ses
 /// is written and no rig is opened. A tuning reference is not resolved here
 /// (a campaign may make the tuning on its way; [`run_request`] resolves it).
 pub fn check_request(req: &TestRequest) -> Result<(), SessionError> {
-    let (spec, _) = load_specimen(req)?;
-    let loaded = procedure::load(
-        &req.procedure,
-        req.definitions.dirs("procedures"),
-        &req.sets,
-    )?;
+    let frame = frame_of(req)?;
+    let rig = rig_of(req, &frame)?;
+    let (spec, _) = load_specimen(req, &rig)?;
+    let loaded = procedure_on_frame(req, &req.sets, &frame)?;
     let demand = Demand::new(&loaded.procedure, &spec)
         .map_err(|m| DefinitionError::other(&loaded.path, m))?;
-    within_the_frame(&loaded.procedure, &spec, &demand, &req.rig)
+    within_the_frame(&loaded.procedure, &spec, &demand, &rig)
         .map_err(|m| DefinitionError::other(&loaded.path, m))?;
     Ok(())
 }
@@ -522,7 +625,7 @@ fn within_the_frame(
             limit.max
         ));
     }
-    let peak_kn = demand.peak_v.abs() * crate::rig::LOAD_KN_PER_V;
+    let peak_kn = proc.scales.load.to_unit(demand.peak_v.abs());
     let peak_mpa = peak_kn * 1e3 / spec.area_mm2();
     if !proc.elastic_only || peak_mpa <= spec.proportional_limit_mpa {
         return Ok(());

@@ -500,7 +500,7 @@ fn protocol_round_trip() {
     // Little-endian on the wire: the sequence number at offset 8.
     assert_eq!(&c[8..12], &[7, 0, 0, 0]);
     for v in [-10.0, -3.3, 0.0, 0.0049, 4.9, 9.99, 12.0, f64::NAN] {
-        let q = servotest::rig::quantise_12bit(v);
+        let q = servotest::frame::Scales::thesis().load.quantise(v);
         let back = protocol::counts_to_volts(protocol::volts_to_counts(v));
         assert!(v.is_nan() || q.to_bits() == back.to_bits(), "{v}");
     }

@@ -454,6 +454,7 @@ fn live_sink_loop_side_does_not_allocate_per_tick_or_cycle() {
         area_mm2: 78.54,
         modulus_mpa: 72e3,
         simulated: true,
+        load_unit_kn: 5.0,
     };
     let mut sink = LiveSink::start(&cfg, plan, "alloc test").unwrap();
     let mut k = 0u64;
