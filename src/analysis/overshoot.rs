@@ -71,10 +71,10 @@ mod tests {
             .collect();
         let pct = overshoot_pct(&samples, &[], 5.0).unwrap();
         assert!((pct - 15.0).abs() < 1e-9, "{pct}");
-        assert!(overshoot_results(&samples, &[]).len() == 1);
+        assert!(overshoot_results(&samples, &[], 5.0).len() == 1);
         let mut hot = samples.clone();
         hot[60].load_kn = -8.0; // 3 kN under the -5 kN valley: 30 %
-        let r = overshoot_results(&hot, &[]);
+        let r = overshoot_results(&hot, &[], 5.0);
         assert_eq!(r[1].name, "flag_overshoot");
     }
 }

@@ -423,6 +423,7 @@ mod tests {
             area_mm2: 38.5,
             modulus_mpa: 200e3,
             simulated: true,
+            load_unit_kn: 5.0,
         };
         let s = LiveSink {
             tx: Some(tx),

@@ -10,6 +10,7 @@
 //! rig to tick k+1.
 
 mod actuator;
+mod build;
 mod emulator;
 mod esh;
 mod exponential;
@@ -23,6 +24,7 @@ pub use actuator::{
     AMPLIFIER_LIMIT_V, ActuatorRig, ActuatorSensors, ActuatorSettings, Condition, Plant3,
     PressureDrop, plant_at_pressure,
 };
+pub use build::{BuildError, RigInputs};
 pub use emulator::{Emulator, EmulatorConfig, EmulatorError, EmulatorHandle, EmulatorStats};
 pub use esh::{EshParams, EshRig, Integrator};
 pub use link::{LOSS_BUDGET, LOSS_WINDOW_TICKS, LOST_LINK_INTERVALS, LatencyHistogram, UdpRig};

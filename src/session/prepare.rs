@@ -14,9 +14,7 @@ use crate::live::{LivePlan, LiveSink};
 use crate::procedure::{self, Demand, LoadedProcedure};
 use crate::record::{ResultValue, TestHeader};
 use crate::results as res;
-use crate::rig::{
-    ActuatorRig, ActuatorSensors, AnyRig, EshParams, EshRig, NominalRig, Rig, RigChoice, UdpRig,
-};
+use crate::rig::{AnyRig, BuildError, EshParams, Rig, RigChoice, RigInputs};
 use crate::specimen;
 use crate::store::{InForce, Provenance, Store, TuningRef, TuningRow};
 
@@ -367,50 +365,15 @@ fn procedure_on_frame(
     Ok(loaded)
 }
 
-/// What runs behind `frame` for `req`: the frame's own model (`--rig esh`,
-/// the default, or `actuator`, which must meet an `actuator` model), the
-/// identified plant G_p (`--rig nominal`, on a frame with a load cell), or
-/// the front end a `udp://` link names (`--rig udp://...`, or the frame's
-/// `link`).
+/// What runs behind `frame` for `req` ([`RigChoice::on_frame`]).
 fn rig_of(req: &TestRequest, frame: &FrameOfRun) -> Result<RigChoice, SessionError> {
-    use crate::frame::Model;
-    let f = &frame.frame;
-    let refuse = |why: String| {
-        SessionError::from(DefinitionError::other(
-            &frame.path,
-            format!("--rig {}: {why}", req.rig.as_str()),
-        ))
-    };
-    let own = match (&f.model, &f.link) {
-        (Some(Model::Esh(_)), _) => RigChoice::Esh,
-        (Some(Model::Nominal(_)), _) => RigChoice::Nominal,
-        (Some(Model::Actuator(_)), _) => RigChoice::Actuator,
-        (None, Some(l)) => l.url.parse::<RigChoice>().map_err(refuse)?,
-        (None, None) => {
-            return Err(refuse(format!(
-                "frame `{}` has neither a model nor a link",
-                f.id
-            )));
-        }
-    };
-    match &req.rig {
-        RigChoice::Esh => Ok(own),
-        RigChoice::Actuator if own == RigChoice::Actuator => Ok(own),
-        RigChoice::Actuator => Err(refuse(format!(
-            "frame `{}` is not the actuator rig (its model is {}); use --frame {}",
-            f.id,
-            f.behind(),
-            crate::frame::ACTUATOR_FRAME
-        ))),
-        RigChoice::Nominal if f.channel("load").is_some() => Ok(RigChoice::Nominal),
-        RigChoice::Nominal => Err(refuse(format!("frame `{}` has no load cell", f.id))),
-        RigChoice::Udp(a) => Ok(RigChoice::Udp(a.clone())),
-    }
+    req.rig.on_frame(&frame.frame).map_err(|why| {
+        DefinitionError::other(&frame.path, format!("--rig {}: {why}", req.rig.as_str())).into()
+    })
 }
 
-/// The rig `kind` of `req` on `frame`: a model built for `spec` (`esh`
-/// takes the frame's `[model]` and the procedure's `[rig]` overrides), or
-/// the link to a front end.
+/// The rig `kind` of `req` on `frame` ([`AnyRig::build`]), its errors
+/// named by the file whose definition is wrong.
 fn build_rig(
     req: &TestRequest,
     kind: &RigChoice,
@@ -420,61 +383,23 @@ fn build_rig(
     spec_path: &std::path::Path,
     proc_path: &std::path::Path,
 ) -> Result<AnyRig, SessionError> {
-    use crate::frame::Model;
-    let d = proc.interval_s;
-    let scales = proc.scales;
-    Ok(match kind {
-        RigChoice::Nominal => AnyRig::Nominal(NominalRig::on_frame(
-            d,
-            spec.stiffness_n_per_mm(),
-            spec.length_mm,
-            spec.gauge_length_mm,
-            scales,
-        )),
-        RigChoice::Esh => {
-            let Some(Model::Esh(m)) = &frame.frame.model else {
-                return Err(DefinitionError::other(
-                    &frame.path,
-                    "the esh rig needs an esh [model]",
-                )
-                .into());
-            };
-            let params = EshParams::on_frame(m, &scales, &proc.rig);
-            AnyRig::Esh(Box::new(
-                EshRig::on_frame(params, scales, spec, d, req.seed)
-                    .map_err(|m| DefinitionError::other(spec_path, m))?,
-            ))
+    let inputs = RigInputs {
+        frame: &frame.frame,
+        scales: proc.scales,
+        sim: &proc.rig,
+        actuator: &proc.actuator,
+        specimen: spec,
+        interval_s: proc.interval_s,
+        seed: req.seed,
+    };
+    AnyRig::build(kind, &inputs).map_err(|e| match e {
+        BuildError::Specimen(m) => DefinitionError::other(spec_path, m).into(),
+        BuildError::Settings(m) => DefinitionError::other(proc_path, m).into(),
+        BuildError::Frame(m) => DefinitionError::other(&frame.path, m).into(),
+        BuildError::Link(e) if e.is_definition() => {
+            DefinitionError::other(proc_path, e.to_string()).into()
         }
-        RigChoice::Actuator => {
-            // The LVDT's noise is the frame's unless the procedure's
-            // `rig.position_noise_v` says otherwise.
-            let default_noise = EshParams::default().position_noise_v;
-            let noise = if proc.rig.position_noise_v != default_noise {
-                proc.rig.position_noise_v
-            } else {
-                scales.stroke.noise_v
-            };
-            AnyRig::Actuator(Box::new(
-                ActuatorRig::on_frame(
-                    proc.actuator.clone(),
-                    ActuatorSensors {
-                        position_noise_v: noise,
-                        quantise: proc.rig.quantise,
-                    },
-                    scales,
-                    d,
-                    req.seed,
-                )
-                .map_err(|m| DefinitionError::other(proc_path, m))?,
-            ))
-        }
-        RigChoice::Udp(addr) => AnyRig::Link(Box::new(UdpRig::connect(addr, d).map_err(|e| {
-            if e.is_definition() {
-                SessionError::from(DefinitionError::other(proc_path, e.to_string()))
-            } else {
-                SessionError::Other(e.to_string())
-            }
-        })?)),
+        BuildError::Link(e) => SessionError::Other(e.to_string()),
     })
 }
 
@@ -560,7 +485,7 @@ fn load_specimen(
     rig: &RigChoice,
 ) -> Result<(specimen::Specimen, PathBuf), SessionError> {
     if req.specimen.is_empty() {
-        if matches!(rig, RigChoice::Esh | RigChoice::Nominal) {
+        if rig.needs_specimen() {
             return Err(SessionError::Other(format!(
                 "--specimen is required on rig `{}` (the actuator rig and a udp front end need none)",
                 rig.as_str()

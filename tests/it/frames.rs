@@ -271,3 +271,100 @@ fn frames_json_lists_the_three_and_a_local_folder_shadows_by_name() {
     assert_eq!(path, local.join("esh-thesis.toml"));
     assert!(f.description.starts_with("our own copy"));
 }
+
+/// `esh-thesis` with only its transducers changed: a 10 kN/V load cell
+/// (noise halved in volts, the same 15 N in force) and 16-bit converters on
+/// every channel and the valve; its id says so.
+fn twin_frame(dir: &Path) -> PathBuf {
+    let text =
+        shipped_text(DEFAULT_FRAME).replace("id = \"esh-thesis\"", "id = \"esh-twin-10kn16\"");
+    let mut out = String::new();
+    let mut table = String::new();
+    for line in text.lines() {
+        if line.starts_with('[') {
+            table = line.to_string();
+        }
+        let l = match (table.as_str(), line) {
+            ("[channels.load]", "sensitivity = 5.0") => "sensitivity = 10.0",
+            ("[channels.load]", "noise_v = 0.003") => "noise_v = 0.0015",
+            (_, "bits = 12") => "bits = 16",
+            _ => line,
+        };
+        out.push_str(l);
+        out.push('\n');
+    }
+    assert_eq!(out.matches("bits = 16").count(), 4, "{out}");
+    assert!(out.contains("sensitivity = 10.0"));
+    let path = dir.join("esh-twin-10kn16.toml");
+    std::fs::write(&path, out).unwrap();
+    path
+}
+
+/// One run of elastic on al-d10 under `ctl` on `frame`: its samples and
+/// its results.
+fn elastic_on(
+    dir: &Path,
+    frame: &str,
+    ctl: &str,
+) -> (Vec<servotest::record::Sample>, serde_json::Value) {
+    let db = dir.join(format!("{ctl}-{}.sqlite", frame.len()));
+    let o = crate::common::run_command(
+        &db,
+        "elastic",
+        "al-d10",
+        ctl,
+        &["--frame", frame, "--seed", "1", "--json"],
+        &["cycles=4"],
+    )
+    .output()
+    .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let j = crate::common::json(&o);
+    let samples = servotest::store::Store::open(&db)
+        .unwrap()
+        .samples(1)
+        .unwrap();
+    (samples, j)
+}
+
+/// The same test on two frames that differ only in the load cell's scale
+/// (5 and 10 kN/V) and the converters' bits (12 and 16): the loops see
+/// their channels in the frame's loop units, so the load traces agree
+/// within 2 counts of the coarser converter (2 x 20 V / 4096 x 5 kN/V =
+/// 48.8 N), and stiffness and modulus within 0.2 %, under P+I and MCS.
+#[test]
+fn the_same_test_on_two_frames_gives_the_same_trace() {
+    let dir = tempfile::tempdir().unwrap();
+    let twin = twin_frame(dir.path());
+    let thesis = servotest::frame::Scales::thesis();
+    let two_counts_kn = 2.0 * thesis.load.unit_per_count();
+    assert!((two_counts_kn - 0.048828125).abs() < 1e-12);
+    for ctl in ["pi", "mcs"] {
+        let (a, ja) = elastic_on(dir.path(), DEFAULT_FRAME, ctl);
+        let (b, jb) = elastic_on(dir.path(), twin.to_str().unwrap(), ctl);
+        assert_eq!(a.len(), b.len(), "{ctl}");
+        assert!(a.len() > 400, "{ctl}: {} samples", a.len());
+        let worst = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| (x.load_kn - y.load_kn).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            worst <= two_counts_kn,
+            "{ctl}: load traces differ by {worst} kN, more than 2 counts ({two_counts_kn} kN)"
+        );
+        for r in ["stiffness_n_per_mm", "modulus_from_stiffness_gpa"] {
+            let (x, y) = (crate::common::result(&ja, r), crate::common::result(&jb, r));
+            assert!(
+                ((y - x) / x).abs() <= 0.002,
+                "{ctl}: {r} {x} on esh-thesis, {y} on the twin"
+            );
+        }
+        assert_eq!(jb["frame"], "esh-twin-10kn16", "{jb}");
+    }
+}

@@ -1,0 +1,134 @@
+//! Which rig runs behind a frame, and building it: the one registration a
+//! new rig adds besides its own module and its frame `[model]` kind. The
+//! frame says what is behind it ([`crate::frame::Model`] or a link);
+//! `--rig` may swap in the identified plant or a front end.
+
+use super::{
+    ActuatorRig, ActuatorSensors, ActuatorSettings, AnyRig, EshParams, EshRig, NominalRig,
+    RigChoice, UdpRig,
+};
+use crate::frame::{ACTUATOR_FRAME, Frame, Model, Scales};
+use crate::specimen::Specimen;
+
+/// What a rig is built from: the frame, its channels, the procedure's
+/// rig settings and the specimen.
+pub struct RigInputs<'a> {
+    /// The frame it runs on.
+    pub frame: &'a Frame,
+    /// The frame's channels.
+    pub scales: Scales,
+    /// The procedure's `[rig]`: the simulation's numerics and a test's
+    /// physical overrides ([`EshParams::on_frame`]).
+    pub sim: &'a EshParams,
+    /// The procedure's `[actuator]` condition.
+    pub actuator: &'a ActuatorSettings,
+    /// The specimen in the machine (the no-specimen stand-in without one).
+    pub specimen: &'a Specimen,
+    /// Control interval, s.
+    pub interval_s: f64,
+    /// Noise seed.
+    pub seed: u64,
+}
+
+/// Why a rig could not be built, by whose definition is wrong.
+#[derive(Debug)]
+pub enum BuildError {
+    /// The specimen (its material law).
+    Specimen(String),
+    /// The procedure's rig or actuator settings.
+    Settings(String),
+    /// The frame (what is behind it).
+    Frame(String),
+    /// The front end's link.
+    Link(super::link::LinkError),
+}
+
+impl RigChoice {
+    /// What runs behind `frame` for this `--rig`: the frame's own model
+    /// (`esh`, the default, or `actuator`, which must meet an `actuator`
+    /// model), the identified plant G_p (`nominal`, on a frame with a load
+    /// cell), or the front end a `udp://` link names (`--rig udp://...`, or
+    /// the frame's `[link]`).
+    pub fn on_frame(&self, frame: &Frame) -> Result<RigChoice, String> {
+        let own = match (&frame.model, &frame.link) {
+            (Some(Model::Esh(_)), _) => RigChoice::Esh,
+            (Some(Model::Nominal(_)), _) => RigChoice::Nominal,
+            (Some(Model::Actuator(_)), _) => RigChoice::Actuator,
+            (None, Some(l)) => l.url.parse::<RigChoice>()?,
+            (None, None) => {
+                return Err(format!(
+                    "frame `{}` has neither a model nor a link",
+                    frame.id
+                ));
+            }
+        };
+        match self {
+            RigChoice::Esh => Ok(own),
+            RigChoice::Actuator if own == RigChoice::Actuator => Ok(own),
+            RigChoice::Actuator => Err(format!(
+                "frame `{}` is not the actuator rig (behind it: {}); use --frame {ACTUATOR_FRAME}",
+                frame.id,
+                frame.behind()
+            )),
+            RigChoice::Nominal if frame.channel("load").is_some() => Ok(RigChoice::Nominal),
+            RigChoice::Nominal => Err(format!("frame `{}` has no load cell", frame.id)),
+            RigChoice::Udp(a) => Ok(RigChoice::Udp(a.clone())),
+        }
+    }
+
+    /// Whether this rig loads a specimen (the actuator rig and a front end
+    /// need none).
+    pub fn needs_specimen(&self) -> bool {
+        matches!(self, RigChoice::Esh | RigChoice::Nominal)
+    }
+}
+
+impl AnyRig {
+    /// The rig `kind` (resolved by [`RigChoice::on_frame`]) from `inp`.
+    pub fn build(kind: &RigChoice, inp: &RigInputs) -> Result<AnyRig, BuildError> {
+        let (d, scales, spec) = (inp.interval_s, inp.scales, inp.specimen);
+        Ok(match kind {
+            RigChoice::Nominal => AnyRig::Nominal(NominalRig::on_frame(
+                d,
+                spec.stiffness_n_per_mm(),
+                spec.length_mm,
+                spec.gauge_length_mm,
+                scales,
+            )),
+            RigChoice::Esh => {
+                let Some(Model::Esh(m)) = &inp.frame.model else {
+                    return Err(BuildError::Frame(format!(
+                        "the esh rig needs an esh [model]; behind frame `{}`: {}",
+                        inp.frame.id,
+                        inp.frame.behind()
+                    )));
+                };
+                let params = EshParams::on_frame(m, &scales, inp.sim);
+                AnyRig::Esh(Box::new(
+                    EshRig::on_frame(params, scales, spec, d, inp.seed)
+                        .map_err(BuildError::Specimen)?,
+                ))
+            }
+            RigChoice::Actuator => {
+                // The LVDT's noise is the frame's unless the procedure's
+                // `rig.position_noise_v` says otherwise.
+                let noise = if inp.sim.position_noise_v != EshParams::default().position_noise_v {
+                    inp.sim.position_noise_v
+                } else {
+                    scales.stroke.noise_v
+                };
+                let sensors = ActuatorSensors {
+                    position_noise_v: noise,
+                    quantise: inp.sim.quantise,
+                };
+                AnyRig::Actuator(Box::new(
+                    ActuatorRig::on_frame(inp.actuator.clone(), sensors, scales, d, inp.seed)
+                        .map_err(BuildError::Settings)?,
+                ))
+            }
+            RigChoice::Udp(addr) => AnyRig::Link(Box::new(
+                UdpRig::connect(addr, d).map_err(BuildError::Link)?,
+            )),
+        })
+    }
+}
