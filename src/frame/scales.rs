@@ -123,7 +123,8 @@ pub struct Scales {
     /// The frame's stroke capacity, ± mm.
     pub stroke_capacity_mm: f64,
     /// Load per unit of the load and strain loops' signal, kN
-    /// ([`super::Tuning::load_unit_kn`]; 1 without a load channel).
+    /// ([`super::Tuning::load_unit_kn`]; the stroke's unit without a load
+    /// channel, whose loop closes on the LVDT).
     pub load_unit_kn: f64,
     /// Stroke per unit of the position loop's signal, mm.
     pub stroke_unit_mm: f64,
@@ -137,20 +138,35 @@ impl Scales {
                 .map(ChannelScale::of)
                 .unwrap_or_else(ChannelScale::absent)
         };
+        let stroke = ch("stroke");
+        // Without a load cell (the actuator rig) the test's loop closes on
+        // the LVDT, which the rig reports in the load reading too: the load
+        // scale is then the stroke's, marked absent.
+        let load = match frame.channel("load") {
+            Some(c) => ChannelScale::of(c),
+            None if stroke.present => ChannelScale {
+                present: false,
+                ..stroke
+            },
+            None => ChannelScale::absent(),
+        };
         let Valve {
             span_v,
             bits,
             limit_v,
         } = frame.valve;
         Scales {
-            load: ch("load"),
-            stroke: ch("stroke"),
+            load,
+            stroke,
             strain: ch("strain"),
             valve: ChannelScale::converter(1.0, bits, span_v, 0.0),
             valve_limit_v: limit_v.unwrap_or(span_v),
             force_capacity_kn: frame.capacity.force_kn.unwrap_or(0.0),
             stroke_capacity_mm: frame.capacity.stroke_mm,
-            load_unit_kn: frame.tuning.load_unit_kn.unwrap_or(1.0),
+            load_unit_kn: frame
+                .tuning
+                .load_unit_kn
+                .unwrap_or(frame.tuning.stroke_unit_mm),
             stroke_unit_mm: frame.tuning.stroke_unit_mm,
         }
     }

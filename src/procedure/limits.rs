@@ -110,26 +110,52 @@ impl StableOn {
 
 /// One limit: the largest allowed absolute value and, optionally, its own
 /// action. In TOML either a number (`load_kn = 47.5`, using
-/// [`Limits::action`]) or a table (`stroke_mm = { max = 48, action = "position-hold" }`).
+/// [`Limits::action`]) or a table (`stroke_mm = { max = 48, action =
+/// "position-hold" }`); the load and stroke limits may instead be a share
+/// of the frame's capacity (`load_kn = { capacity_pct = 95 }`), which
+/// [`Limits::check_frame`] turns into `max` on the frame the test runs on.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct LimitSpec {
-    /// Threshold on the absolute value, in the limit's unit.
+    /// Threshold on the absolute value, in the limit's unit (NaN until a
+    /// `capacity_pct` limit meets its frame).
     pub max: f64,
     /// Action; `None` takes [`Limits::action`].
     #[serde(skip_serializing_if = "Option::is_none")]
     pub action: Option<LimitAction>,
+    /// The threshold as a percentage of the frame's capacity (`[capacity]`
+    /// of the frame file), load and stroke limits only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub capacity_pct: Option<f64>,
 }
 
 impl From<f64> for LimitSpec {
     fn from(max: f64) -> Self {
-        LimitSpec { max, action: None }
+        LimitSpec {
+            max,
+            action: None,
+            capacity_pct: None,
+        }
+    }
+}
+
+impl LimitSpec {
+    /// `pct` % of the frame's capacity, with the limits' action.
+    pub fn of_capacity(pct: f64) -> LimitSpec {
+        LimitSpec {
+            max: f64::NAN,
+            action: None,
+            capacity_pct: Some(pct),
+        }
     }
 }
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct LimitTable {
-    max: f64,
+    #[serde(default)]
+    max: Option<f64>,
+    #[serde(default)]
+    capacity_pct: Option<f64>,
     #[serde(default)]
     action: Option<LimitAction>,
 }
@@ -153,9 +179,15 @@ impl<'de> Deserialize<'de> for LimitSpec {
             }
             fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<LimitSpec, A::Error> {
                 let t = LimitTable::deserialize(de::value::MapAccessDeserializer::new(map))?;
+                if t.max.is_none() && t.capacity_pct.is_none() {
+                    return Err(de::Error::custom(
+                        "a limit table needs `max` (the limit's unit) or `capacity_pct` (% of the frame's capacity)",
+                    ));
+                }
                 Ok(LimitSpec {
-                    max: t.max,
+                    max: t.max.unwrap_or(f64::NAN),
                     action: t.action,
+                    capacity_pct: t.capacity_pct,
                 })
             }
         }
@@ -167,10 +199,12 @@ impl<'de> Deserialize<'de> for LimitSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Limits {
-    /// Load limit, kN. Default 47.5: 95 % of the ±10 V = ±50 kN load-cell
-    /// range (6.7), so the limit can trip before the channel saturates.
+    /// Load limit, kN. Default: 95 % of the frame's force capacity
+    /// (47.5 kN of the ±50 kN cell on esh-thesis, 6.7), so the limit can
+    /// trip before the channel saturates.
     pub load_kn: Option<LimitSpec>,
-    /// Stroke limit, mm. Default 48 (inside the ±50 mm end stops).
+    /// Stroke limit, mm. Default: 96 % of the frame's stroke capacity (48
+    /// mm, inside the ±50 mm end stops on esh-thesis).
     pub stroke_mm: Option<LimitSpec>,
     /// Strain limit (m/m). Default none.
     pub strain: Option<LimitSpec>,
@@ -208,8 +242,8 @@ pub struct Limits {
 impl Default for Limits {
     fn default() -> Self {
         Limits {
-            load_kn: Some(47.5.into()),
-            stroke_mm: Some(48.0.into()),
+            load_kn: Some(LimitSpec::of_capacity(95.0)),
+            stroke_mm: Some(LimitSpec::of_capacity(96.0)),
             strain: None,
             tracking_error_kn: None,
             compression_kn: None,
@@ -325,16 +359,32 @@ impl Limits {
         self.check_all(s, e_kn).into_iter().flatten().next()
     }
 
-    /// Refuses a load limit above the range of the frame's load cell
-    /// `scales.load` (its converter's span at its sensitivity; ±50 kN on
-    /// esh-thesis, 6.7): the channel saturates there, so it could never trip.
+    /// The limits on the frame of `scales`: a `capacity_pct` limit becomes
+    /// that share of the frame's capacity (a load limit on a frame without
+    /// a load cell is dropped), and a load limit above the range of the
+    /// frame's load cell (its converter's span at its sensitivity; ±50 kN
+    /// on esh-thesis, 6.7) is refused: the channel saturates there, so it
+    /// could never trip.
     pub fn check_frame(
-        &self,
+        &mut self,
         scales: &crate::frame::Scales,
         frame: &str,
         file: &Path,
         text: &str,
     ) -> Result<(), DefinitionError> {
+        let on = |spec: &mut Option<LimitSpec>, capacity: f64| {
+            if let Some(s) = spec
+                && let Some(p) = s.capacity_pct
+            {
+                if capacity > 0.0 {
+                    s.max = p / 100.0 * capacity;
+                } else {
+                    *spec = None;
+                }
+            }
+        };
+        on(&mut self.load_kn, scales.force_capacity_kn);
+        on(&mut self.stroke_mm, scales.stroke_capacity_mm);
         let range_kn = scales.load.range();
         match self.load_kn {
             Some(LimitSpec { max, .. }) if scales.load.present && max > range_kn => {
@@ -354,7 +404,29 @@ impl Limits {
     }
 
     pub(crate) fn validate(&self, file: &Path, text: &str) -> Result<(), DefinitionError> {
-        for (name, spec) in LIMIT_NAMES.iter().zip(self.specs()) {
+        for (i, (name, spec)) in LIMIT_NAMES.iter().zip(self.specs()).enumerate() {
+            if let Some(LimitSpec {
+                capacity_pct: Some(p),
+                ..
+            }) = spec
+            {
+                let why = if i > 1 {
+                    Some("capacity_pct is for the load_kn and stroke_mm limits only (the frame's capacities)".to_string())
+                } else if !(p > 0.0 && p <= 100.0) {
+                    Some(format!("capacity_pct must be in (0, 100] %, got {p}"))
+                } else {
+                    None
+                };
+                if let Some(why) = why {
+                    return Err(DefinitionError::field(
+                        file,
+                        text,
+                        &format!("limits.{name}"),
+                        why,
+                    ));
+                }
+                continue;
+            }
             if let Some(LimitSpec { max: v, .. }) = spec
                 && !(v > 0.0 && v.is_finite())
             {

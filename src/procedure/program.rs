@@ -536,7 +536,8 @@ impl TestSpec {
         text: &str,
     ) -> Result<(), DefinitionError> {
         self.scales = frame.scales();
-        self.limits.check_frame(&self.scales, &frame.id, file, text)
+        let scales = self.scales;
+        self.limits.check_frame(&scales, &frame.id, file, text)
     }
 
     /// Validates `f` (parsed from `text` of `file`, after `sets`), refuses

@@ -368,3 +368,73 @@ fn the_same_test_on_two_frames_gives_the_same_trace() {
         assert_eq!(jb["frame"], "esh-twin-10kn16", "{jb}");
     }
 }
+
+/// The made-up 100 kN frame (`demo-100kn`: a 10 kN/V cell, 16-bit
+/// converters, its own actuator and tuning) runs the ch. 7 elastic and
+/// stress-strain procedures and the ISO tensile test on the two steel bars,
+/// with the tolerances the same tests hold on esh-thesis
+/// (`analysis_sim::stress_strain_pi_tests_recover_the_proof_stress`):
+/// stiffness and E from it within 5 %, Rp0.2 within 3 % of the stated
+/// proof stress; the tensile test breaks the bar at its stated Rm within
+/// 1 %, including en24t-d10, whose 62.7 kN the 50 kN thesis frame refuses.
+#[test]
+fn the_made_up_100kn_frame_runs_the_steel_tests() {
+    let dir = tempfile::tempdir().unwrap();
+    let specimens = Path::new(env!("CARGO_MANIFEST_DIR")).join("specimens");
+    for name in ["en24t-d10", "en24t-d7"] {
+        let spec = servotest::specimen::load(name, specimens.as_path())
+            .unwrap()
+            .0;
+        let (k_ref, e_ref) = (spec.stiffness_n_per_mm(), spec.modulus_gpa);
+        for ctl in ["pi", "mcs"] {
+            for (proc, status) in [
+                ("elastic", "completed"),
+                ("stress-strain", "completed"),
+                ("tensile", "fractured"),
+            ] {
+                let db = dir.path().join(format!("{name}-{ctl}-{proc}.sqlite"));
+                let o = crate::common::run_command(
+                    &db,
+                    proc,
+                    name,
+                    ctl,
+                    &["--frame", "demo-100kn", "--seed", "1", "--json"],
+                    &[],
+                )
+                .output()
+                .unwrap();
+                let what = format!("{proc} {name} {ctl}");
+                assert_eq!(
+                    o.status.code(),
+                    Some(0),
+                    "{what}: {}",
+                    String::from_utf8_lossy(&o.stderr)
+                );
+                let j = crate::common::json(&o);
+                assert_eq!(j["status"], status, "{what}: {}", j["reason"]);
+                let r = |n: &str| crate::common::result(&j, n);
+                let near = |x: f64, to: f64, tol: f64, n: &str| {
+                    assert!(
+                        (x / to - 1.0).abs() < tol,
+                        "{what}: {n} {x}, expected {to} within {tol}"
+                    );
+                };
+                match proc {
+                    "tensile" => near(
+                        r("rm_mpa"),
+                        spec.stated_tensile_strength_mpa().unwrap(),
+                        0.01,
+                        "Rm",
+                    ),
+                    _ => {
+                        near(r("stiffness_n_per_mm"), k_ref, 0.05, "k");
+                        near(r("modulus_from_stiffness_gpa"), e_ref, 0.05, "E from k");
+                    }
+                }
+                if proc == "stress-strain" {
+                    near(r("rp02_mpa"), spec.proof_stress_mpa, 0.03, "Rp0.2");
+                }
+            }
+        }
+    }
+}
