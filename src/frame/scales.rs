@@ -118,7 +118,8 @@ pub struct Scales {
     pub valve: ChannelScale,
     /// The valve command limit, ± V (the amplifier's when below the span).
     pub valve_limit_v: f64,
-    /// The frame's force capacity, ± kN (0 without a load cell).
+    /// The frame's force capacity, ± kN; without a load cell, the LVDT's
+    /// stroke capacity (it stands in for the load channel, see `load`).
     pub force_capacity_kn: f64,
     /// The frame's stroke capacity, ± mm.
     pub stroke_capacity_mm: f64,
@@ -161,7 +162,13 @@ impl Scales {
             strain: ch("strain"),
             valve: ChannelScale::converter(1.0, bits, span_v, 0.0),
             valve_limit_v: limit_v.unwrap_or(span_v),
-            force_capacity_kn: frame.capacity.force_kn.unwrap_or(0.0),
+            // The LVDT standing in for the load cell keeps the load limit
+            // on the LVDT's capacity, as the loop it closes.
+            force_capacity_kn: frame.capacity.force_kn.unwrap_or(if load.present {
+                0.0
+            } else {
+                frame.capacity.stroke_mm
+            }),
             stroke_capacity_mm: frame.capacity.stroke_mm,
             load_unit_kn: frame
                 .tuning
