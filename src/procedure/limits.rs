@@ -359,19 +359,10 @@ impl Limits {
         self.check_all(s, e_kn).into_iter().flatten().next()
     }
 
-    /// The limits on the frame of `scales`: a `capacity_pct` limit becomes
-    /// that share of the frame's capacity (a load limit on a frame without
-    /// a load cell is dropped), and a load limit above the range of the
-    /// frame's load cell (its converter's span at its sensitivity; ±50 kN
-    /// on esh-thesis, 6.7) is refused: the channel saturates there, so it
-    /// could never trip.
-    pub fn check_frame(
-        &mut self,
-        scales: &crate::frame::Scales,
-        frame: &str,
-        file: &Path,
-        text: &str,
-    ) -> Result<(), DefinitionError> {
+    /// A `capacity_pct` limit becomes that share of the capacity of the
+    /// frame of `scales` (a load limit on a frame without a load cell is
+    /// dropped).
+    pub fn on_capacity(&mut self, scales: &crate::frame::Scales) {
         let on = |spec: &mut Option<LimitSpec>, capacity: f64| {
             if let Some(s) = spec
                 && let Some(p) = s.capacity_pct
@@ -385,6 +376,20 @@ impl Limits {
         };
         on(&mut self.load_kn, scales.force_capacity_kn);
         on(&mut self.stroke_mm, scales.stroke_capacity_mm);
+    }
+
+    /// The limits on the frame of `scales` ([`Limits::on_capacity`]), and a
+    /// load limit above the range of the frame's load cell (its
+    /// converter's span at its sensitivity; ±50 kN on esh-thesis, 6.7)
+    /// refused: the channel saturates there, so it could never trip.
+    pub fn check_frame(
+        &mut self,
+        scales: &crate::frame::Scales,
+        frame: &str,
+        file: &Path,
+        text: &str,
+    ) -> Result<(), DefinitionError> {
+        self.on_capacity(scales);
         let range_kn = scales.load.range();
         match self.load_kn {
             Some(LimitSpec { max, .. }) if scales.load.present && max > range_kn => {
@@ -692,11 +697,14 @@ mod tests {
 
     #[test]
     fn limits_trip_on_magnitude() {
-        let l = Limits {
+        let mut l = Limits {
             strain: Some(0.05.into()),
             tracking_error_kn: Some(2.0.into()),
             ..Default::default()
         };
+        l.on_capacity(&crate::frame::Scales::thesis());
+        assert_eq!(l.load_kn.unwrap().max, 47.5);
+        assert_eq!(l.stroke_mm.unwrap().max, 48.0);
         let mut s = Sample {
             load_kn: 47.0,
             load_v: 9.8,

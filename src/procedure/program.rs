@@ -526,6 +526,14 @@ pub struct TestSpec {
 }
 
 impl TestSpec {
+    /// The limits given as a share of the capacity, on the frame of its
+    /// scales (the thesis's until [`TestSpec::on_frame`]).
+    fn with_capacity_limits(mut self) -> TestSpec {
+        let scales = self.scales;
+        self.limits.on_capacity(&scales);
+        self
+    }
+
     /// This test on `frame`: its demands and limits convert with the
     /// frame's channels, and a limit the frame cannot reach is refused
     /// (`file`, `text`: the procedure's, for the error).
@@ -588,7 +596,8 @@ impl TestSpec {
             require_calibration: f.require_calibration,
             calibration_class: f.calibration_class,
             scales: Scales::thesis(),
-        })
+        }
+        .with_capacity_limits())
     }
 
     /// Parses `text` (from `file`), applies `--set KEY=VALUE` overrides and

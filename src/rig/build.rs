@@ -1,14 +1,67 @@
-//! Which rig runs behind a frame, and building it: the one registration a
-//! new rig adds besides its own module and its frame `[model]` kind. The
-//! frame says what is behind it ([`crate::frame::Model`] or a link);
-//! `--rig` may swap in the identified plant or a front end.
+//! The rigs servotest ships ([`AnyRig`]), which one runs behind a frame,
+//! and building it: the one registration a new rig adds besides its own
+//! module and its frame `[model]` kind (`frame::Model`). The frame says
+//! what is behind it (a model or a link); `--rig` may swap in the
+//! identified plant or a front end.
 
 use super::{
-    ActuatorRig, ActuatorSensors, ActuatorSettings, AnyRig, EshParams, EshRig, NominalRig,
-    RigChoice, UdpRig,
+    ActuatorRig, ActuatorSensors, ActuatorSettings, EshParams, EshRig, NominalRig, Reading, Rig,
+    RigChoice, RigError, UdpRig,
 };
 use crate::frame::{ACTUATOR_FRAME, Frame, Model, Scales};
 use crate::specimen::Specimen;
+
+/// The rigs servotest ships, as an enum for static dispatch in the loop.
+pub enum AnyRig {
+    /// Linear identified plant.
+    Nominal(NominalRig),
+    /// Nonlinear physical model.
+    Esh(Box<EshRig>),
+    /// A front end over the UDP link (hardware or `rig-emulator`).
+    Link(Box<UdpRig>),
+    /// The electrohydraulic positioning rig (identified plants, ch. 5).
+    Actuator(Box<ActuatorRig>),
+}
+
+/// Calls the same method on whichever rig `self` holds (static dispatch).
+macro_rules! each_rig {
+    ($self:expr, $r:ident => $e:expr) => {
+        match $self {
+            AnyRig::Nominal($r) => $e,
+            AnyRig::Esh($r) => $e,
+            AnyRig::Link($r) => $e,
+            AnyRig::Actuator($r) => $e,
+        }
+    };
+}
+
+impl Rig for AnyRig {
+    #[inline]
+    fn read(&mut self) -> Result<Reading, RigError> {
+        each_rig!(self, r => r.read())
+    }
+    #[inline]
+    fn apply(&mut self, u_v: f64) -> Result<(), RigError> {
+        each_rig!(self, r => r.apply(u_v))
+    }
+    fn make_safe(&mut self) {
+        each_rig!(self, r => r.make_safe())
+    }
+    fn set_grip_misfit_mm(&mut self, mm: f64) {
+        if let AnyRig::Esh(r) = self {
+            r.set_grip_misfit_mm(mm)
+        }
+    }
+    fn describe(&self) -> serde_json::Value {
+        each_rig!(self, r => r.describe())
+    }
+    fn results(&self) -> Vec<crate::record::ResultValue> {
+        each_rig!(self, r => r.results())
+    }
+    fn real_time(&self) -> bool {
+        each_rig!(self, r => r.real_time())
+    }
+}
 
 /// What a rig is built from: the frame, its channels, the procedure's
 /// rig settings and the specimen.

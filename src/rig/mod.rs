@@ -24,7 +24,7 @@ pub use actuator::{
     AMPLIFIER_LIMIT_V, ActuatorRig, ActuatorSensors, ActuatorSettings, Condition, Plant3,
     PressureDrop, plant_at_pressure,
 };
-pub use build::{BuildError, RigInputs};
+pub use build::{AnyRig, BuildError, RigInputs};
 pub use emulator::{Emulator, EmulatorConfig, EmulatorError, EmulatorHandle, EmulatorStats};
 pub use esh::{EshParams, EshRig, Integrator};
 pub use link::{LOSS_BUDGET, LOSS_WINDOW_TICKS, LOST_LINK_INTERVALS, LatencyHistogram, UdpRig};
@@ -81,58 +81,6 @@ pub trait Rig {
     /// never wait for the recorder (samples are dropped and counted instead).
     fn real_time(&self) -> bool {
         false
-    }
-}
-
-/// The rigs servotest ships, as an enum for static dispatch in the loop.
-pub enum AnyRig {
-    /// Linear identified plant.
-    Nominal(NominalRig),
-    /// Nonlinear physical model.
-    Esh(Box<EshRig>),
-    /// A front end over the UDP link (hardware or `rig-emulator`).
-    Link(Box<UdpRig>),
-    /// The electrohydraulic positioning rig (identified plants, ch. 5).
-    Actuator(Box<ActuatorRig>),
-}
-
-/// Calls the same method on whichever rig `self` holds (static dispatch).
-macro_rules! each_rig {
-    ($self:expr, $r:ident => $e:expr) => {
-        match $self {
-            AnyRig::Nominal($r) => $e,
-            AnyRig::Esh($r) => $e,
-            AnyRig::Link($r) => $e,
-            AnyRig::Actuator($r) => $e,
-        }
-    };
-}
-
-impl Rig for AnyRig {
-    #[inline]
-    fn read(&mut self) -> Result<Reading, RigError> {
-        each_rig!(self, r => r.read())
-    }
-    #[inline]
-    fn apply(&mut self, u_v: f64) -> Result<(), RigError> {
-        each_rig!(self, r => r.apply(u_v))
-    }
-    fn make_safe(&mut self) {
-        each_rig!(self, r => r.make_safe())
-    }
-    fn set_grip_misfit_mm(&mut self, mm: f64) {
-        if let AnyRig::Esh(r) = self {
-            r.set_grip_misfit_mm(mm)
-        }
-    }
-    fn describe(&self) -> serde_json::Value {
-        each_rig!(self, r => r.describe())
-    }
-    fn results(&self) -> Vec<crate::record::ResultValue> {
-        each_rig!(self, r => r.results())
-    }
-    fn real_time(&self) -> bool {
-        each_rig!(self, r => r.real_time())
     }
 }
 
