@@ -255,6 +255,7 @@ mod tests {
             seal: None,
             corrections: Vec::new(),
             frame: text(),
+            frame_definition: None,
             uuid: text(),
         }
     }

@@ -40,7 +40,7 @@ pub struct CampaignArgs {
     /// Who runs the campaign (default: SERVOTEST_OPERATOR, else the login name).
     #[arg(long)]
     pub operator: Option<String>,
-    /// The frame the campaign runs on (default: SERVOTEST_FRAME, else the host name).
+    /// The frame definition the campaign runs on: frames/NAME.toml or a path (default: SERVOTEST_FRAME, else esh-thesis); its tests are labelled with its id.
     #[arg(long)]
     pub frame: Option<String>,
     /// Copy each test to the central store at URL (postgresql://...;

@@ -49,6 +49,7 @@ pub fn test_json(t: &StoredTest) -> serde_json::Value {
         "samples": t.samples,
         "operator": t.operator,
         "frame": t.frame,
+        "frame_definition": t.frame_definition,
         "uuid": t.uuid,
         "procedure_sha256": t.procedure_sha256,
         "specimen_sha256": t.specimen_sha256,
@@ -225,11 +226,20 @@ fn print_provenance(t: &StoredTest) {
         t.software_version,
         t.git_revision
     );
+    match &t.frame_definition {
+        Some(d) => outln!("frame: {} (definition sha256 {})", t.frame, d.sha256),
+        None => outln!("frame: {} (definition not recorded)", t.frame),
+    }
     for c in &t.calibrations {
         match &c.calibration {
             Some(k) => outln!(
-                "calibration {}: class {}, verified {}, due {} ({}){}",
+                "calibration {} ({}): class {}, verified {}, due {} ({}){}",
                 c.channel,
+                if c.serial.is_empty() {
+                    "transducer not recorded"
+                } else {
+                    &c.serial
+                },
                 k.class,
                 k.verified,
                 k.due,

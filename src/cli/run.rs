@@ -82,7 +82,7 @@ pub struct RunArgs {
     /// catches up.
     #[arg(long, value_name = "URL")]
     pub sync_to: Option<String>,
-    /// The frame this test runs on (default: SERVOTEST_FRAME, else the host name).
+    /// The frame definition this test runs on: frames/NAME.toml or a path (default: SERVOTEST_FRAME, else esh-thesis); the record is labelled with its id.
     #[arg(long)]
     pub frame: Option<String>,
 }

@@ -8,7 +8,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 
 use super::common::default_db;
-use servotest::store::{Store, SyncReport, default_frame, redact_url, sync_to_central};
+use servotest::store::{Store, SyncReport, redact_url, station_frame, sync_to_central};
 
 /// The environment variable naming the default central store.
 pub const SYNC_TO_ENV: &str = "SERVOTEST_SYNC_TO";
@@ -24,8 +24,9 @@ pub struct SyncArgs {
     /// The global `--db` (given before or after the subcommand).
     #[arg(skip)]
     pub db: Option<PathBuf>,
-    /// The frame of tests recorded before frames existed (default:
-    /// SERVOTEST_FRAME, else the host name). Tests carry their own frame.
+    /// The frame definition (frames/NAME.toml or a path) whose id labels
+    /// tests recorded before frames existed (default: SERVOTEST_FRAME, else
+    /// esh-thesis). Tests carry their own frame.
     #[arg(long)]
     frame: Option<String>,
     /// Print the report as JSON: {"sent", "skipped", "failed", ...}.
@@ -33,12 +34,15 @@ pub struct SyncArgs {
     json: bool,
 }
 
-/// Syncs `db` to `url`; the report, or an error naming the server by its
-/// redacted URL.
+/// Syncs `db` to `url`, labelling tests recorded before frames with the
+/// id of the definition `frame` names (default: the station's); the report,
+/// or an error naming the server by its redacted URL.
 pub fn sync_db(db: &Path, url: &str, frame: Option<&str>) -> Result<SyncReport> {
+    let name = frame.map_or_else(station_frame, str::to_string);
+    let (def, _) =
+        servotest::frame::load(&name, servotest::locate::Roots::from_env().dirs("frames"))?;
     let store = Store::open(db).with_context(|| format!("opening {}", db.display()))?;
-    let frame = frame.map_or_else(default_frame, str::to_string);
-    Ok(sync_to_central(&store, url, &frame)?)
+    Ok(sync_to_central(&store, url, &def.id)?)
 }
 
 /// Runs `servotest sync`; `Ok(false)` when some test failed.

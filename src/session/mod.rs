@@ -61,7 +61,7 @@ pub struct TestRequest {
     pub tuning: Option<TuningRef>,
     /// Who runs it (recorded with the test).
     pub operator: String,
-    /// The frame it runs on; `None`: `store::default_frame` (`SERVOTEST_FRAME`, else the host name).
+    /// The frame definition it runs on (a name in the frames folders, or a path); `None`: `store::station_frame` (`SERVOTEST_FRAME`, else esh-thesis).
     pub frame: Option<String>,
     /// The series and specimen id the test is recorded under (`run --series`).
     pub series: Option<crate::store::SeriesTag>,

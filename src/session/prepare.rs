@@ -132,8 +132,8 @@ pub(super) fn prepare(req: &TestRequest) -> Result<Prepared, SessionError> {
         }
         None => None,
     };
-    let calibrations = calibrations_in_force(&mut db)?;
-    check_calibration(&calibrations, proc, &loaded.path, &req.db)?;
+    let calibrations = calibrations_in_force(&mut db, &frame.frame)?;
+    check_calibration(&calibrations, proc, &loaded.path, &req.db, &frame)?;
     let cal_warnings = crate::store::calibration_warnings(&calibrations);
     warnings.extend(cal_warnings.iter().cloned());
     let provenance = Provenance {
@@ -146,7 +146,8 @@ pub(super) fn prepare(req: &TestRequest) -> Result<Prepared, SessionError> {
         overrides: req.sets.iter().chain(&req.specimen_sets).cloned().collect(),
         warnings: warnings.clone(),
         calibrations,
-        frame: req.frame.clone().unwrap_or_default(),
+        frame: frame.frame.id.clone(),
+        frame_text: frame.text.clone(),
         series: req.series.clone(),
     };
     Ok(Prepared {
@@ -179,17 +180,16 @@ pub struct FrameOfRun {
 }
 
 /// The frame `req` runs on: the definition `--frame` names (a name in the
-/// frames folders or a path), else [`crate::frame::DEFAULT_FRAME`].
-///
-/// Transitional: a `--frame` that names no definition is the lab store's
-/// bare label of before, and the run is on the default frame.
+/// frames folders or a path), else the station's
+/// ([`crate::store::station_frame`]: `SERVOTEST_FRAME`, else
+/// [`crate::frame::DEFAULT_FRAME`]). A name that resolves to no definition
+/// is an error naming the folders searched.
 pub fn frame_of(req: &TestRequest) -> Result<FrameOfRun, SessionError> {
-    let dirs = req.definitions.dirs("frames");
-    let name = match req.frame.as_deref() {
-        Some(n) if dirs.clone().resolve(n, "frame").is_ok() => n,
-        _ => crate::frame::DEFAULT_FRAME,
-    };
-    let (frame, path) = crate::frame::load(name, dirs)?;
+    let name = req
+        .frame
+        .clone()
+        .unwrap_or_else(crate::store::station_frame);
+    let (frame, path) = crate::frame::load(&name, req.definitions.dirs("frames"))?;
     let text = std::fs::read_to_string(&path).map_err(|e| DefinitionError::io(&path, e))?;
     Ok(FrameOfRun { frame, path, text })
 }
@@ -214,12 +214,16 @@ impl SessionDb<'_> {
     }
 }
 
-/// The calibrations in force today on `db` (none when it does not exist).
-fn calibrations_in_force(db: &mut SessionDb) -> Result<Vec<InForce>, SessionError> {
+/// The calibrations in force today on `db` for the transducers of `frame`
+/// (none when `db` does not exist).
+fn calibrations_in_force(
+    db: &mut SessionDb,
+    frame: &crate::frame::Frame,
+) -> Result<Vec<InForce>, SessionError> {
     let day = crate::store::today();
     match db.get()? {
-        Some(store) => Ok(store.calibrations_in_force(day)?),
-        None => Ok(crate::store::in_force(&[], day)),
+        Some(store) => Ok(store.calibrations_in_force(day, frame)?),
+        None => Ok(crate::store::in_force(&[], day, frame)),
     }
 }
 
@@ -422,12 +426,14 @@ fn tuning_of(
 }
 
 /// Refuses to start a test whose procedure requires a calibration (or a
-/// class) that `calibrations`, the ones in force on `db`, do not meet.
+/// class) that `calibrations`, the ones in force on `db` for the
+/// transducers of `frame`, do not meet.
 fn check_calibration(
     calibrations: &[InForce],
     proc: &procedure::TestSpec,
     proc_path: &std::path::Path,
     db: &std::path::Path,
+    frame: &FrameOfRun,
 ) -> Result<(), SessionError> {
     let Some(why) = crate::store::calibration_unmet(
         calibrations,
@@ -444,7 +450,9 @@ fn check_calibration(
     Err(DefinitionError::other(
         proc_path,
         format!(
-            "{field}: the test cannot start: {why} in {} (servotest calibration list)",
+            "{field}: the test cannot start on frame {:?} ({}): {why} in {} (servotest calibration list)",
+            frame.frame.id,
+            frame.path.display(),
             db.display()
         ),
     )

@@ -1,14 +1,22 @@
-//! Calibration records of the frame's transducers and the ones in force.
+//! Calibration records of transducers and the ones in force on a frame.
 //!
-//! A verification of the load cell (ISO 7500-1), the extensometer
-//! (ISO 9513) or the stroke transducer is one row of `calibrations`: its
-//! class, the date it was verified, the date the next one is due and the
-//! certificate. Rows are never changed (triggers refuse it): a new
-//! verification is a new row. The one in force for a channel on a day is
-//! the newest verified on or before that day (the highest id among equal
-//! dates). It is `overdue` when its due date is before that day, and a
-//! channel without one is `missing`. Each test stores what was in force
-//! when it ran (`test_calibrations`), so a later entry changes no record.
+//! A verification of a load cell (ISO 7500-1), an extensometer (ISO 9513)
+//! or a stroke transducer is one row of `calibrations`: the transducer (its
+//! `serial` from the frame file, the channel and the frame it was entered
+//! against), its class, the date it was verified, the date the next one is
+//! due and the certificate. Rows are never changed (triggers refuse it): a
+//! new verification is a new row. A calibration belongs to the transducer,
+//! not to the frame: the one in force for a frame's channel on a day is the
+//! newest, verified on or before that day (the highest id among equal
+//! dates), of the transducer with that channel's serial. It is `overdue`
+//! when its due date is before that day, and a channel without one is
+//! `missing`. Each test stores what was in force when it ran
+//! (`test_calibrations`, with the serial), so a later entry changes no record.
+//!
+//! Rows entered before calibrations named their transducer (db/0012: serial
+//! '') count as calibrations of esh-thesis's transducers: until frames were
+//! files every test ran on that frame, the only machine the code knew, so
+//! that is the transducer they were verifications of.
 
 use chrono::NaiveDate;
 
@@ -34,6 +42,10 @@ pub struct Calibration {
     pub id: i64,
     /// `load`, `strain` or `stroke`.
     pub channel: String,
+    /// The frame it was entered against (its id); '' before db/0012.
+    pub frame: String,
+    /// The transducer's serial; '' before db/0012 (esh-thesis's: module doc).
+    pub serial: String,
     /// Class (ISO 7500-1: 0.5, 1, 2, 3; ISO 9513: 0.2, 0.5, 1, 2).
     pub class: f64,
     /// Verified on, `YYYY-MM-DD`.
@@ -53,6 +65,10 @@ pub struct Calibration {
 pub struct NewCalibration {
     /// `load`, `strain` or `stroke`.
     pub channel: String,
+    /// The frame it is entered against (its id).
+    pub frame: String,
+    /// The transducer's serial (the channel's `serial` in the frame file).
+    pub serial: String,
     /// Class.
     pub class: f64,
     /// Verified on, `YYYY-MM-DD`.
@@ -65,6 +81,21 @@ pub struct NewCalibration {
     pub operator: String,
 }
 
+impl Calibration {
+    /// The serial of the transducer it is a verification of: its own, or
+    /// for a row from before db/0012 esh-thesis's `thesis` serial of its
+    /// channel (module doc).
+    pub fn transducer<'a>(&'a self, thesis: &'a crate::frame::Frame) -> &'a str {
+        if self.serial.is_empty() {
+            thesis
+                .channel(&self.channel)
+                .map_or("", |c| c.serial.as_str())
+        } else {
+            &self.serial
+        }
+    }
+}
+
 impl NewCalibration {
     /// Checks the record; the error names the field and what is allowed.
     pub fn check(&self) -> std::result::Result<(), String> {
@@ -73,6 +104,12 @@ impl NewCalibration {
                 "--channel: {:?} is not a channel (expected load, strain or stroke)",
                 self.channel
             ));
+        }
+        if self.serial.trim().is_empty() {
+            return Err(
+                "--serial: empty (expected the transducer's serial, the channel's `serial` in the frame file)"
+                    .into(),
+            );
         }
         if !(self.class.is_finite() && self.class > 0.0 && self.class <= 10.0) {
             return Err(format!(
@@ -110,10 +147,17 @@ impl NewCalibration {
 pub struct InForce {
     /// The channel.
     pub channel: String,
+    /// The serial of the frame's transducer on that channel ('' when the
+    /// frame has no such channel, or for a test recorded before db/0012).
+    pub serial: String,
     /// `ok`, `overdue` or `missing`.
     pub state: String,
     /// The record in force (`None` when missing).
     pub calibration: Option<Calibration>,
+    /// When missing: the newest calibration of this channel of another
+    /// transducer (to say which one is calibrated); not stored.
+    #[serde(skip)]
+    pub other: Option<Calibration>,
 }
 
 impl InForce {
@@ -125,8 +169,8 @@ impl InForce {
                 c.channel, c.due, c.verified, c.certificate
             )),
             (None, _) => Some(format!(
-                "no calibration of the {} channel is on record (servotest calibration add --channel {} ...)",
-                self.channel, self.channel
+                "no calibration of the {} channel (transducer {:?}) is on record (servotest calibration add --channel {} ...)",
+                self.channel, self.serial, self.channel
             )),
             _ => None,
         }
@@ -143,10 +187,13 @@ fn calibration_from_row(r: &Row<'_>) -> rusqlite::Result<Calibration> {
         certificate: r.get(5)?,
         operator: r.get(6)?,
         created: r.get(7)?,
+        frame: r.get(8)?,
+        serial: r.get(9)?,
     })
 }
 
-const CAL_COLUMNS: &str = "id, channel, class, verified, due, certificate, operator, created";
+const CAL_COLUMNS: &str =
+    "id, channel, class, verified, due, certificate, operator, created, frame, serial";
 
 impl Store {
     /// Adds a verification record (checked first); returns its id.
@@ -156,8 +203,8 @@ impl Store {
         let due = parse_date(&c.due).map(|d| d.to_string());
         self.write("add calibration", |tx, sql_err| {
             tx.execute(
-                "INSERT INTO calibrations (channel, class, verified, due, certificate, operator, created) \
-                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
+                "INSERT INTO calibrations (channel, class, verified, due, certificate, operator, \
+                 created, frame, serial) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)",
                 rusqlite::params![
                     c.channel,
                     c.class,
@@ -165,7 +212,9 @@ impl Store {
                     due,
                     c.certificate,
                     c.operator,
-                    utc_iso8601(SystemTime::now())
+                    utc_iso8601(SystemTime::now()),
+                    c.frame,
+                    c.serial.trim()
                 ],
             )
             .map_err(sql_err)?;
@@ -185,29 +234,38 @@ impl Store {
         )
     }
 
-    /// The calibration in force for each channel on `day`.
-    pub fn calibrations_in_force(&self, day: NaiveDate) -> Result<Vec<InForce>> {
+    /// The calibration in force for each channel of `frame` on `day`.
+    pub fn calibrations_in_force(
+        &self,
+        day: NaiveDate,
+        frame: &crate::frame::Frame,
+    ) -> Result<Vec<InForce>> {
         let all = self.calibrations()?;
-        Ok(in_force(&all, day))
+        Ok(in_force(&all, day, frame))
     }
 
     /// The calibrations in force when test `id` ran, as stored with it.
     pub fn test_calibrations(&self, id: i64) -> Result<Vec<InForce>> {
         self.rows_of(
             "read test calibrations",
-            "SELECT channel, state, calibration_id, class, verified, due, certificate \
+            "SELECT channel, state, calibration_id, class, verified, due, certificate, serial \
              FROM test_calibrations WHERE test_id = ?1 ORDER BY channel",
             id,
             |r| {
                 let channel: String = r.get(0)?;
                 let cal_id: Option<i64> = r.get(2)?;
+                let serial: String = r.get(7)?;
                 Ok(InForce {
                     channel: channel.clone(),
+                    serial: serial.clone(),
                     state: r.get(1)?,
+                    other: None,
                     calibration: match cal_id {
                         Some(cid) => Some(Calibration {
                             id: cid,
                             channel,
+                            frame: String::new(),
+                            serial,
                             class: r.get(3)?,
                             verified: r.get(4)?,
                             due: r.get(5)?,
@@ -223,18 +281,24 @@ impl Store {
     }
 }
 
-/// The record in force per channel among `all` on `day`.
-pub fn in_force(all: &[Calibration], day: NaiveDate) -> Vec<InForce> {
+/// The record in force per channel of `frame` among `all` on `day`: the
+/// newest verified by then of the transducer with that channel's serial
+/// (module doc; rows without a serial are esh-thesis's).
+pub fn in_force(all: &[Calibration], day: NaiveDate, frame: &crate::frame::Frame) -> Vec<InForce> {
+    let thesis = crate::frame::thesis();
+    let newest = |ch: &str, serial_matches: &dyn Fn(&str) -> bool| {
+        all.iter()
+            .filter(|c| c.channel == ch && serial_matches(c.transducer(&thesis)))
+            .filter_map(|c| parse_date(&c.verified).map(|v| (v, c)))
+            .filter(|(v, _)| *v <= day)
+            .max_by_key(|(v, c)| (*v, c.id))
+            .map(|(_, c)| c.clone())
+    };
     CHANNELS
         .iter()
         .map(|ch| {
-            let best = all
-                .iter()
-                .filter(|c| c.channel == *ch)
-                .filter_map(|c| parse_date(&c.verified).map(|v| (v, c)))
-                .filter(|(v, _)| *v <= day)
-                .max_by_key(|(v, c)| (*v, c.id))
-                .map(|(_, c)| c.clone());
+            let serial = frame.channel(ch).map_or("", |c| c.serial.as_str());
+            let best = newest(ch, &|s| !serial.is_empty() && s == serial);
             let state = match &best {
                 None => "missing",
                 Some(c) if parse_date(&c.due).is_none_or(|d| d < day) => "overdue",
@@ -242,7 +306,12 @@ pub fn in_force(all: &[Calibration], day: NaiveDate) -> Vec<InForce> {
             };
             InForce {
                 channel: ch.to_string(),
+                serial: serial.into(),
                 state: state.into(),
+                other: best
+                    .is_none()
+                    .then(|| newest(ch, &|s| s != serial))
+                    .flatten(),
                 calibration: best,
             }
         })
@@ -280,6 +349,18 @@ pub fn unmet(list: &[InForce], require: bool, class: Option<f64>) -> Option<Stri
                     ));
                 }
             }
+            Some(InForce {
+                other: Some(o),
+                serial,
+                ..
+            }) => {
+                let thesis = crate::frame::thesis();
+                why.push(format!(
+                    "its {ch} channel is transducer {serial:?}, but the {ch} calibration on record (id {}) is of transducer {:?}",
+                    o.id,
+                    o.transducer(&thesis)
+                ));
+            }
             _ => why.push(format!("no {ch} calibration is on record")),
         }
     }
@@ -303,7 +384,7 @@ pub(super) fn store_in_force(
 ) -> rusqlite::Result<()> {
     let mut ins = tx.prepare_cached(
         "INSERT INTO test_calibrations (test_id, channel, calibration_id, class, verified, due, \
-         certificate, state) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)",
+         certificate, state, serial) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)",
     )?;
     for f in list {
         let c = f.calibration.as_ref();
@@ -315,7 +396,8 @@ pub(super) fn store_in_force(
             c.map(|c| c.verified.clone()),
             c.map(|c| c.due.clone()),
             c.map(|c| c.certificate.clone()),
-            f.state
+            f.state,
+            f.serial
         ])?;
     }
     Ok(())
@@ -329,6 +411,8 @@ mod tests {
         Calibration {
             id,
             channel: channel.into(),
+            frame: String::new(),
+            serial: String::new(),
             class: 1.0,
             verified: verified.into(),
             due: due.into(),
@@ -347,7 +431,8 @@ mod tests {
             cal(3, "load", "2026-07-01", "2027-07-01"), // after the day
             cal(4, "strain", "2025-03-01", "2026-03-01"),
         ];
-        let f = in_force(&all, day);
+        let thesis = crate::frame::thesis();
+        let f = in_force(&all, day, &thesis);
         assert_eq!(f[0].calibration.as_ref().map(|c| c.id), Some(2));
         assert_eq!(f[0].state, "ok");
         assert_eq!(f[1].state, "overdue");
@@ -356,7 +441,7 @@ mod tests {
             ("missing", true)
         );
         // Due on the day itself is still in force.
-        let due_today = in_force(&[cal(5, "load", "2025-06-01", "2026-06-01")], day);
+        let due_today = in_force(&[cal(5, "load", "2025-06-01", "2026-06-01")], day, &thesis);
         assert_eq!(due_today[0].state, "ok");
     }
 }

@@ -44,7 +44,7 @@ pub use events::{EVENT_QUEUE, EventWriter};
 pub use identification::{IdentificationRow, TuningRef, TuningRow};
 pub use liveness::{RunLock, lock_dir, writer_alive};
 pub use open::read_only_reason;
-pub use provenance::{Correction, Provenance, SampleSpan, default_frame};
+pub use provenance::{Correction, FRAME_VAR, Provenance, SampleSpan, default_frame, station_frame};
 pub use query::QueryTable;
 pub use recorder::{CHUNK_ROWS, FLUSH_INTERVAL, QUEUE_CHUNKS, Recorder, RecorderStats};
 pub use samples::INSERT_BATCH_ROWS;
@@ -251,8 +251,23 @@ pub struct StoredTest {
     pub corrections: Vec<Correction>,
     /// The frame it ran on ('' for tests recorded before frames).
     pub frame: String,
+    /// The frame definition it ran on (db/0012); `None`: not recorded (a
+    /// test recorded before tests recorded their frame definition).
+    pub frame_definition: Option<FrameDefinition>,
     /// Its globally unique id (UUID, lower-case hyphenated).
     pub uuid: String,
+}
+
+/// A frame definition as recorded with a test: its `id`, the SHA-256 of
+/// its exact text, and the text (a row of `frames`, db/0012).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct FrameDefinition {
+    /// The definition's `id` (the lab store's frame id).
+    pub id: String,
+    /// SHA-256 of `text`, lower-case hex.
+    pub sha256: String,
+    /// The file's exact text.
+    pub text: String,
 }
 
 /// One tick range that the [`Recorder`] decimated (a row of `decimation`).
@@ -418,6 +433,7 @@ impl Store {
         t.seal = self.seal_of(id)?;
         t.corrections = self.corrections(id)?;
         (t.uuid, t.frame) = self.identity(id)?;
+        t.frame_definition = self.frame_definition(id)?;
         if self.judged_dead.contains(&id) {
             t.status = Status::Interrupted;
             t.reason = JUDGED_DEAD_REASON.into();
@@ -439,6 +455,25 @@ impl Store {
             .optional()
             .ctx(self, "get test identity")?;
         Ok(row.unwrap_or_default())
+    }
+
+    /// The frame definition test `id` ran on, if recorded (db/0012).
+    pub fn frame_definition(&self, id: i64) -> Result<Option<FrameDefinition>> {
+        self.conn
+            .query_row(
+                "SELECT f.frame, f.sha256, f.text FROM test_frame tf \
+                 JOIN frames f ON f.sha256 = tf.frame_sha256 WHERE tf.test_id = ?1",
+                [id],
+                |r| {
+                    Ok(FrameDefinition {
+                        id: r.get(0)?,
+                        sha256: r.get(1)?,
+                        text: r.get(2)?,
+                    })
+                },
+            )
+            .optional()
+            .ctx(self, "get frame definition")
     }
 
     fn require_test(&self, id: i64) -> Result<()> {
@@ -561,6 +596,7 @@ impl RawTest {
             seal: None,
             corrections: Vec::new(),
             frame: String::new(),
+            frame_definition: None,
             uuid: String::new(),
         })
     }

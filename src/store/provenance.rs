@@ -26,26 +26,37 @@ pub struct Provenance {
     pub warnings: Vec<String>,
     /// The calibrations in force.
     pub calibrations: Vec<InForce>,
-    /// The frame it runs on; empty: [`default_frame`].
+    /// The frame it runs on: its definition's `id` (the lab store's frame
+    /// id); empty: [`default_frame`].
     pub frame: String,
+    /// The frame definition's exact text (its file, as read); empty: not
+    /// recorded (stored once per distinct text in `frames`, db/0012).
+    pub frame_text: String,
     /// Its series, when it runs from a series file (db/0010).
     pub series: Option<super::SeriesTag>,
 }
 
-/// The frame id recorded when none is given: `SERVOTEST_FRAME`, else the
-/// host name (`/proc/sys/kernel/hostname`, `HOSTNAME`), else `frame`.
-/// Each frame's controller PC has its own host name, so the default keeps
-/// frames apart even before anyone configures them.
-pub fn default_frame() -> String {
-    let host_file = || std::fs::read_to_string("/proc/sys/kernel/hostname").ok();
-    std::env::var("SERVOTEST_FRAME")
+/// The environment variable naming the station's frame definition (a
+/// name in the frames folders, or a path), used when `--frame` is not given.
+pub const FRAME_VAR: &str = "SERVOTEST_FRAME";
+
+/// The frame definition a command uses when none is named: `SERVOTEST_FRAME`
+/// if set (and not blank), else [`crate::frame::DEFAULT_FRAME`]. A name, not
+/// a label: the label recorded is the definition's `id`.
+pub fn station_frame() -> String {
+    std::env::var(FRAME_VAR)
         .ok()
-        .into_iter()
-        .chain(host_file())
-        .chain(std::env::var("HOSTNAME").ok())
         .map(|v| v.trim().to_string())
-        .find(|v| !v.is_empty())
-        .unwrap_or_else(|| "frame".into())
+        .filter(|v| !v.is_empty())
+        .unwrap_or_else(|| crate::frame::DEFAULT_FRAME.into())
+}
+
+/// The frame label recorded when a [`Provenance`] gives none (a record made
+/// through the library, not by a session): [`crate::frame::DEFAULT_FRAME`],
+/// the frame every test ran on before frames were files. A session always
+/// gives the id of the definition it ran on.
+pub fn default_frame() -> String {
+    crate::frame::DEFAULT_FRAME.into()
 }
 
 /// The samples a test actually kept and what they cover.
@@ -158,6 +169,19 @@ impl Store {
             rusqlite::params![id, uuid::Uuid::new_v4().to_string(), frame],
         )
         .ctx(self, "create test identity")?;
+        if !p.frame_text.is_empty() {
+            let sha = sha256_hex(&p.frame_text);
+            tx.execute(
+                "INSERT OR IGNORE INTO frames (sha256, frame, text) VALUES (?1, ?2, ?3)",
+                rusqlite::params![sha, frame, p.frame_text],
+            )
+            .ctx(self, "store frame definition")?;
+            tx.execute(
+                "INSERT INTO test_frame (test_id, frame_sha256) VALUES (?1, ?2)",
+                rusqlite::params![id, sha],
+            )
+            .ctx(self, "store frame definition")?;
+        }
         store_in_force(&tx, id, &p.calibrations).ctx(self, "store calibrations in force")?;
         if let Some(tag) = &p.series {
             super::series::insert_tag(&tx, id, tag).ctx(self, "store series")?;

@@ -16,6 +16,7 @@ pub(super) const MIGRATIONS: &[&str] = &[
     include_str!("../../db/0009_identity_sealed.sql"),
     include_str!("../../db/0010_series.sql"),
     include_str!("../../db/0011_rainflow.sql"),
+    include_str!("../../db/0012_frame_definitions.sql"),
 ];
 
 /// The schema version this build creates and understands (`PRAGMA user_version`).

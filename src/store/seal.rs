@@ -3,7 +3,9 @@
 //! When a test ends (or is found dead), its record is sealed: one SHA-256
 //! per part (`definitions`: the [`TEST_SEALED_COLUMNS`] and the
 //! calibrations in force; `samples`, `results`, `events`, `cycles` with
-//! `decimation` and, from `servotest-seal-v2` on, `rainflow`), and a seal
+//! `decimation` and, from `servotest-seal-v2` on, `rainflow`; from
+//! `servotest-seal-v3` on, `definitions` also covers the test's frame
+//! label, its frame definition and its transducers' serials), and a seal
 //! over them and the previous seal. `verify` recomputes each seal by its
 //! own algorithm (v1 or v2), checks the chain and the protective triggers.
 //! The byte layout an auditor needs to recompute a seal, and the
@@ -14,7 +16,7 @@ use sha2::{Digest, Sha256};
 use super::*;
 
 /// The algorithm new seals are made with (module doc).
-pub const SEAL_ALGORITHM: &str = Algorithm::V2.name();
+pub const SEAL_ALGORITHM: &str = Algorithm::V3.name();
 
 /// A seal's algorithm (module doc): what its digests cover.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -23,15 +25,19 @@ enum Algorithm {
     V1,
     /// With the rainflow histogram in the `cycles` digest.
     V2,
+    /// And the frame (label, definition, transducer serials, db/0012) in
+    /// the `definitions` digest.
+    V3,
 }
 
 impl Algorithm {
-    const ALL: [Algorithm; 2] = [Algorithm::V1, Algorithm::V2];
+    const ALL: [Algorithm; 3] = [Algorithm::V1, Algorithm::V2, Algorithm::V3];
 
     const fn name(self) -> &'static str {
         match self {
             Algorithm::V1 => "servotest-seal-v1",
             Algorithm::V2 => "servotest-seal-v2",
+            Algorithm::V3 => "servotest-seal-v3",
         }
     }
 
@@ -47,9 +53,9 @@ pub const TEST_SEALED_COLUMNS: &str = "id, created, host, software_version, git_
      rig_json, status, reason, ticks, duration_s, finished, operator, procedure_text, \
      procedure_sha256, specimen_text, specimen_sha256, overrides_json, warnings_json";
 
-/// The protective triggers (migrations 0007, 0008, 0009 and 0011), checked by
-/// [`Store::verify`].
-pub const TRIGGERS: [&str; 27] = [
+/// The protective triggers (migrations 0007, 0008, 0009, 0011 and 0012),
+/// checked by [`Store::verify`].
+pub const TRIGGERS: [&str; 32] = [
     "tests_frozen_update",
     "tests_frozen_delete",
     "samples_frozen_update",
@@ -77,6 +83,11 @@ pub const TRIGGERS: [&str; 27] = [
     "rainflow_frozen_update",
     "rainflow_frozen_delete",
     "rainflow_frozen_insert",
+    "frames_append_only_update",
+    "frames_append_only_delete",
+    "test_frame_frozen_update",
+    "test_frame_frozen_delete",
+    "test_frame_frozen_insert",
 ];
 
 /// The parts of a record a seal covers, in seal order.
@@ -90,20 +101,33 @@ fn part_queries(alg: Algorithm) -> [Vec<String>; 5] {
          WHERE test_id = ?1 ORDER BY first_tick"
             .into(),
     ];
-    if alg == Algorithm::V2 {
+    if alg != Algorithm::V1 {
         cycles.push(
             "SELECT range_kn, mean_kn, count FROM rainflow WHERE test_id = ?1 \
              ORDER BY range_kn, mean_kn"
                 .into(),
         );
     }
-    [
-        vec![
-            format!("SELECT {TEST_SEALED_COLUMNS} FROM tests WHERE id = ?1"),
-            "SELECT channel, calibration_id, class, verified, due, certificate, state \
+    let serial = if alg == Algorithm::V3 { ", serial" } else { "" };
+    let mut definitions = vec![
+        format!("SELECT {TEST_SEALED_COLUMNS} FROM tests WHERE id = ?1"),
+        format!(
+            "SELECT channel, calibration_id, class, verified, due, certificate, state{serial} \
              FROM test_calibrations WHERE test_id = ?1 ORDER BY channel"
+        ),
+    ];
+    if alg == Algorithm::V3 {
+        // One row: the label, then the definition's hash and text (NULL
+        // when not recorded).
+        definitions.push(
+            "SELECT i.frame, f.sha256, f.text FROM test_identity i \
+             LEFT JOIN test_frame tf ON tf.test_id = i.test_id \
+             LEFT JOIN frames f ON f.sha256 = tf.frame_sha256 WHERE i.test_id = ?1"
                 .into(),
-        ],
+        );
+    }
+    [
+        definitions,
         vec![DigestedPart::Samples.query(false)],
         vec!["SELECT name, value, unit FROM results WHERE test_id = ?1 ORDER BY rowid".into()],
         vec![
@@ -397,7 +421,7 @@ impl Store {
         }
         let d = {
             let tx = self.conn.unchecked_transaction().ctx(self, "seal: begin")?;
-            let d = digests(&tx, Algorithm::V2, id, prefixes).ctx(self, "seal: hash the record")?;
+            let d = digests(&tx, Algorithm::V3, id, prefixes).ctx(self, "seal: hash the record")?;
             tx.finish().ctx(self, "seal: end read")?;
             d
         };
@@ -420,7 +444,7 @@ impl Store {
             .optional()
             .ctx(self, "seal: chain")?
             .unwrap_or_default();
-        let seal = seal_hex(Algorithm::V2, id, &d, &prev);
+        let seal = seal_hex(Algorithm::V3, id, &d, &prev);
         tx.execute(
             "INSERT INTO seals (test_id, created, algorithm, definitions_sha256, samples_sha256, \
              results_sha256, events_sha256, cycles_sha256, prev_seal, seal) \

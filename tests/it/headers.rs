@@ -114,6 +114,7 @@ fn calibration_list_has_headers_for_both_tables() {
         [
             "id",
             "channel",
+            "transducer",
             "class",
             "verified",
             "due",
@@ -123,8 +124,8 @@ fn calibration_list_has_headers_for_both_tables() {
         "{text}"
     );
     assert_eq!(
-        words(after(&text, "in force today:")),
-        ["channel", "state", "id", "class", "due"],
+        words(after(&text, "in force today on frame esh-thesis:")),
+        ["channel", "transducer", "state", "id", "class", "due"],
         "{text}"
     );
     // Both channels are listed under it, the missing one with dashes.
@@ -134,7 +135,7 @@ fn calibration_list_has_headers_for_both_tables() {
         .unwrap_or_else(|| panic!("{text}"));
     assert_eq!(
         words(strain),
-        ["strain", "missing", "-", "-", "-"],
+        ["strain", "esh-thesis-extensometer-0", "missing", "-", "-", "-"],
         "{text}"
     );
 }

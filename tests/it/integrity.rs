@@ -379,9 +379,10 @@ fn require_calibration_refuses_to_start_and_writes_no_record() {
 fn a_full_database_stops_the_test_early_and_keeps_its_samples() {
     let dir = tempfile::tempdir().unwrap();
     let db = tmp_db(&dir, "full.sqlite");
-    // 29 pages of 16 KiB (24 before db/0010 added a table and an index of
+    // 32 pages of 16 KiB (24 before db/0010 added a table and an index of
     // a page each, 26 before db/0011 added a table, its key's index and
-    // three triggers): the schema and the test's row fit, and a few of
+    // three triggers, 29 before db/0012 added two tables of a page each
+    // and the test's 6 KB frame definition): the schema and the test's row fit, and a few of
     // the recorder's half-second commits (500 rows each at 1 ms); then the
     // database is full. Planned: 400 cycles at 0.4 Hz, 1 000 000 ticks in
     // real time, so only a stop by the executive ends the run early.
@@ -398,7 +399,7 @@ fn a_full_database_stops_the_test_early_and_keeps_its_samples() {
             "record.per_cycle_above_ticks=100000000",
         ],
     )
-    .env("SERVOTEST_MAX_PAGE_COUNT", "29")
+    .env("SERVOTEST_MAX_PAGE_COUNT", "32")
     .output()
     .unwrap();
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
@@ -544,10 +545,21 @@ fn a_dead_run_on_a_read_only_database_reads_interrupted_without_a_write() {
     assert_eq!(sql(&db, "SELECT status FROM tests"), "interrupted");
 }
 
+/// The `definitions` queries of servotest-seal-v1 and v2, as
+/// docs/reference/record-internals.md states them.
+pub(super) const V1_DEFINITIONS: [&str; 2] = [
+    "SELECT id, created, host, software_version, git_revision, specimen, procedure, controller, \
+     rig, seed, procedure_json, specimen_json, controller_json, rig_json, status, reason, ticks, \
+     duration_s, finished, operator, procedure_text, procedure_sha256, specimen_text, \
+     specimen_sha256, overrides_json, warnings_json FROM tests WHERE id = ?1",
+    "SELECT channel, calibration_id, class, verified, due, certificate, state \
+     FROM test_calibrations WHERE test_id = ?1 ORDER BY channel",
+];
+
 /// One part's digest as `src/store/seal.rs` states the layout, recomputed
 /// here with `sha2` alone (what an auditor would write): each value a type
 /// tag and its bytes, each row ending `0xff`, the queries in turn.
-fn stated_digest(c: &Connection, id: i64, queries: &[&str]) -> [u8; 32] {
+pub(super) fn stated_digest(c: &Connection, id: i64, queries: &[&str]) -> [u8; 32] {
     use rusqlite::types::ValueRef;
     use sha2::{Digest, Sha256};
     let mut h = Sha256::new();
@@ -586,7 +598,7 @@ fn stated_digest(c: &Connection, id: i64, queries: &[&str]) -> [u8; 32] {
 }
 
 /// The seal over five stored digests (hex), as the module doc states it.
-fn stated_seal(algorithm: &str, id: i64, digests: &[String; 5], prev: &str) -> String {
+pub(super) fn stated_seal(algorithm: &str, id: i64, digests: &[String; 5], prev: &str) -> String {
     use sha2::{Digest, Sha256};
     let mut h = Sha256::new();
     h.update(algorithm.as_bytes());
@@ -602,11 +614,12 @@ fn stated_seal(algorithm: &str, id: i64, digests: &[String; 5], prev: &str) -> S
     h.finalize().iter().map(|b| format!("{b:02x}")).collect()
 }
 
-/// New seals (servotest-seal-v2) cover the rainflow histogram in the
-/// `cycles` digest, recomputed here from the stated layout; a changed bin
-/// is named `cycles altered`. A record sealed before (servotest-seal-v1,
-/// without the histogram) still verifies by its own algorithm, and an
-/// algorithm servotest does not know is an altered seal.
+/// New seals (servotest-seal-v3, as v2) cover the rainflow histogram in
+/// the `cycles` digest, recomputed here from the stated layout; a changed
+/// bin is named `cycles altered`. A record sealed before (servotest-seal-v1,
+/// without the histogram, and without the frame in its `definitions`)
+/// still verifies by its own algorithm, and an algorithm servotest does
+/// not know is an altered seal.
 #[test]
 fn seals_cover_the_rainflow_histogram_and_old_seals_verify_by_their_own_algorithm() {
     let dir = tempfile::tempdir().unwrap();
@@ -646,7 +659,7 @@ fn seals_cover_the_rainflow_histogram_and_old_seals_verify_by_their_own_algorith
         .unwrap()
     };
     let (alg, digests, prev, seal) = seal_row(&c);
-    assert_eq!(alg, "servotest-seal-v2");
+    assert_eq!(alg, "servotest-seal-v3");
     let cycles = "SELECT cycle, t_end_s, peak_kn, valley_kn, demand_peak_kn, demand_valley_kn, \
                   peak_error_kn, valley_error_kn, ise_v2s, stiffness_n_per_mm FROM cycles \
                   WHERE test_id = ?1 ORDER BY cycle";
@@ -679,17 +692,19 @@ fn seals_cover_the_rainflow_histogram_and_old_seals_verify_by_their_own_algorith
     );
 
     // The same record sealed as v1 (the layout before, without the
-    // histogram) verifies intact by v1, the changed bin unseen by it.
+    // histogram, and its definitions without the frame) verifies intact
+    // by v1, the changed bin unseen by it.
     let v1 = hex(stated_digest(&c, 1, &[cycles, decimation]));
     let mut d1 = digests.clone();
     d1[4] = v1;
+    d1[0] = hex(stated_digest(&c, 1, &V1_DEFINITIONS));
     let seal1 = stated_seal("servotest-seal-v1", 1, &d1, &prev);
     c.execute_batch("DROP TRIGGER seals_append_only_update;")
         .unwrap();
     c.execute(
-        "UPDATE seals SET algorithm = 'servotest-seal-v1', cycles_sha256 = ?1, seal = ?2 \
-         WHERE test_id = 1",
-        rusqlite::params![d1[4], seal1],
+        "UPDATE seals SET algorithm = 'servotest-seal-v1', cycles_sha256 = ?1, seal = ?2, \
+         definitions_sha256 = ?3 WHERE test_id = 1",
+        rusqlite::params![d1[4], seal1, d1[0]],
     )
     .unwrap();
     let v = verify();

@@ -94,12 +94,14 @@ fn migrations_create_tables_and_set_user_version() {
             "cycles",
             "decimation",
             "events",
+            "frames",
             "identifications",
             "rainflow",
             "results",
             "samples",
             "seals",
             "test_calibrations",
+            "test_frame",
             "test_identity",
             "test_series",
             "tests",
@@ -766,9 +768,10 @@ fn query_readonly_answers_reads_and_refuses_writes() {
     // autoindexes of `results`, `identifications`, `seals` and
     // `test_identity`, the index of `tunings`, the 21 triggers of 0007, the
     // 2 of 0008, the 1 of 0009_identity_sealed, 0010's `test_series`
-    // with its index and 2 triggers, and 0011's `rainflow` with its
-    // autoindex and 3 triggers).
-    assert_eq!(before, (10, 1, 52, SCHEMA_VERSION));
+    // with its index and 2 triggers, 0011's `rainflow` with its
+    // autoindex and 3 triggers, and 0012's `frames` and `test_frame` with
+    // 5 triggers).
+    assert_eq!(before, (10, 1, 59, SCHEMA_VERSION));
     assert_eq!(after, before);
     assert!(!dir.path().join("x.db").exists(), "ATTACH never ran");
     assert!(!Path::new("copy.db").exists(), "VACUUM INTO never ran");

@@ -18,6 +18,7 @@ const MIGRATIONS: &[&str] = &[
     include_str!("../../../db/postgres/0003_sample_chunks.sql"),
     include_str!("../../../db/postgres/0004_test_series.sql"),
     include_str!("../../../db/postgres/0005_rainflow.sql"),
+    include_str!("../../../db/postgres/0006_frames.sql"),
 ];
 
 /// The central schema version this build creates and understands.

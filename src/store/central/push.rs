@@ -33,6 +33,9 @@ pub struct SyncReport {
     pub late_rows_sent: u64,
     /// The frame's calibration records written (the ones the central store lacked).
     pub calibrations_sent: u64,
+    /// Frame definitions written (each distinct one once, with the first
+    /// test that ran on it).
+    pub frames_sent: u64,
     /// Ended tests of the local record.
     pub local_ended: u64,
     /// Tests still running locally (sent by a later sync).
@@ -151,9 +154,10 @@ const TABLES: &[Table] = &[
             ("due", Text),
             ("certificate", Text),
             ("state", Text),
+            ("serial", Text),
         ],
-        local_sql: "SELECT channel, calibration_id, class, verified, due, certificate, state \
-                    FROM test_calibrations WHERE test_id = ?1 ORDER BY channel",
+        local_sql: "SELECT channel, calibration_id, class, verified, due, certificate, state, \
+                    serial FROM test_calibrations WHERE test_id = ?1 ORDER BY channel",
         late: false,
     },
     Table {
@@ -273,16 +277,16 @@ fn param(v: ValueRef<'_>, kind: Kind) -> rusqlite::Result<Param> {
     })
 }
 
-/// The rows of `sql` (parameter: `id`) as parameters of `kinds`.
+/// The rows of `sql` (with `params`, e.g. `[id]`) as parameters of `kinds`.
 fn local_rows(
     store: &Store,
     sql: &str,
-    id: i64,
+    params: impl rusqlite::Params,
     kinds: &[Kind],
 ) -> Result<Vec<Vec<Param>>, StoreError> {
     let ctx = |source| StoreError::classify(&store.path, "read for sync", source);
     let mut stmt = store.conn.prepare_cached(sql).map_err(ctx)?;
-    let mut rows = stmt.query([id]).map_err(ctx)?;
+    let mut rows = stmt.query(params).map_err(ctx)?;
     let mut out = Vec::new();
     while let Some(r) = rows.next().map_err(ctx)? {
         let mut row = Vec::with_capacity(kinds.len());
@@ -336,9 +340,10 @@ pub fn sync(store: &Store, url: &str, frame: &str) -> Result<SyncReport, Central
         }
         let frame = if t.frame.is_empty() { frame } else { &t.frame };
         match push_test(store, &mut client, t, frame) {
-            Ok(Some(samples)) => {
+            Ok(Some((samples, frames))) => {
                 report.sent += 1;
                 report.samples_sent += samples;
+                report.frames_sent += frames;
             }
             Ok(None) => {
                 report.skipped += 1;
@@ -369,9 +374,10 @@ pub fn sync(store: &Store, url: &str, frame: &str) -> Result<SyncReport, Central
 }
 
 /// The frame's calibration records (`calibrations`, append-only) that the
-/// central store lacks, in one transaction; returns the rows written. The
-/// records belong to the frame of the newest test that has one (a frame's
-/// database holds that frame's tests), else to `frame`.
+/// central store lacks, in one transaction; returns the rows written. A
+/// record belongs to the frame it was entered against; one from before
+/// calibrations named it (db/0012) to the frame of the newest test that has
+/// one (a frame's database holds that frame's tests), else to `frame`.
 fn push_calibrations(
     store: &Store,
     client: &mut Client,
@@ -384,12 +390,12 @@ fn push_calibrations(
         .map(|t| t.frame.as_str())
         .find(|f| !f.is_empty())
         .unwrap_or(frame);
-    let kinds = [Int, Text, Real, Text, Text, Text, Text, Text];
+    let kinds = [Text, Int, Text, Real, Text, Text, Text, Text, Text, Text];
     let rows = local_rows(
         store,
-        "SELECT id, channel, class, verified, due, certificate, operator, created \
-         FROM calibrations WHERE ?1 ORDER BY id",
-        1,
+        "SELECT CASE frame WHEN '' THEN ?2 ELSE frame END, id, channel, class, verified, due, \
+         certificate, operator, created, serial FROM calibrations WHERE ?1 ORDER BY id",
+        rusqlite::params![1, owner],
         &kinds,
     )?;
     if rows.is_empty() {
@@ -399,15 +405,13 @@ fn push_calibrations(
     let stmt = tx
         .prepare(
             "INSERT INTO calibrations (frame, local_id, channel, class, verified, due, \
-             certificate, operator, created) VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9) \
-             ON CONFLICT DO NOTHING",
+             certificate, operator, created, serial) \
+             VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10) ON CONFLICT DO NOTHING",
         )
         .map_err(stmt_err("prepare insert of calibrations"))?;
     let mut n = 0;
     for row in &rows {
-        let mut refs: Vec<&(dyn ToSql + Sync)> = Vec::with_capacity(row.len() + 1);
-        refs.push(&owner);
-        refs.extend(row.iter().map(|b| b.as_ref()));
+        let refs: Vec<&(dyn ToSql + Sync)> = row.iter().map(|b| b.as_ref()).collect();
         n += tx
             .execute(&stmt, &refs)
             .map_err(stmt_err("insert calibrations"))?;
@@ -447,32 +451,47 @@ fn local_tests(store: &Store) -> Result<(Vec<LocalTest>, u64), CentralError> {
     Ok((out, running))
 }
 
-/// Writes test `t` and all its rows in one transaction. `Ok(None)`: it was
-/// already there (another sync sent it meanwhile). Returns the samples sent.
+/// Writes test `t` and all its rows in one transaction, with its frame
+/// definition if the central store lacks it. `Ok(None)`: it was already
+/// there (another sync sent it meanwhile). Returns the samples sent and the
+/// frame definitions written (0 or 1).
 fn push_test(
     store: &Store,
     client: &mut Client,
     t: &LocalTest,
     frame: &str,
-) -> Result<Option<u64>, CentralError> {
+) -> Result<Option<(u64, u64)>, CentralError> {
     let mut head = local_rows(
         store,
         &format!("SELECT {TEST_COLUMNS} FROM tests WHERE id = ?1"),
-        t.id,
+        [t.id],
         &TEST_KINDS,
     )?;
     let Some(mut head) = head.pop() else {
         return Err(CentralError::Lookup(format!("test {} vanished", t.id)));
     };
+    let definition = store.frame_definition(t.id)?;
     let mut tx = client.transaction().map_err(stmt_err("begin"))?;
+    let mut frames_sent = 0;
+    if let Some(d) = &definition {
+        frames_sent = tx
+            .execute(
+                "INSERT INTO frames (sha256, frame, text) VALUES ($1, $2, $3) \
+                 ON CONFLICT (sha256) DO NOTHING",
+                &[&d.sha256, &d.id, &d.text],
+            )
+            .map_err(stmt_err("insert frame definition"))?;
+    }
     let columns = TEST_COLUMNS.replacen("id,", "local_id,", 1);
-    let placeholders: Vec<String> = (1..=TEST_KINDS.len() + 2)
+    let placeholders: Vec<String> = (1..=TEST_KINDS.len() + 3)
         .map(|i| format!("${i}"))
         .collect();
     let sql = format!(
-        "INSERT INTO tests (uuid, frame, {columns}) VALUES ({}) ON CONFLICT (uuid) DO NOTHING",
+        "INSERT INTO tests (uuid, frame, frame_sha256, {columns}) VALUES ({}) \
+         ON CONFLICT (uuid) DO NOTHING",
         placeholders.join(", ")
     );
+    head.insert(0, Box::new(definition.map(|d| d.sha256)));
     head.insert(0, Box::new(frame.to_string()));
     head.insert(0, Box::new(t.uuid));
     let refs: Vec<&(dyn ToSql + Sync)> = head.iter().map(|b| b.as_ref()).collect();
@@ -488,7 +507,7 @@ fn push_test(
         copy_in(store, &mut tx, t, table)?;
     }
     tx.commit().map_err(stmt_err("commit test"))?;
-    Ok(Some(samples))
+    Ok(Some((samples, frames_sent)))
 }
 
 /// The rows of `table` for `t` by binary COPY in `tx`, streamed from the
@@ -572,7 +591,7 @@ fn insert_late(
     table: &Table,
 ) -> Result<u64, CentralError> {
     let kinds: Vec<Kind> = table.columns.iter().map(|c| c.1).collect();
-    let rows = local_rows(store, table.local_sql, t.id, &kinds)?;
+    let rows = local_rows(store, table.local_sql, [t.id], &kinds)?;
     if rows.is_empty() {
         return Ok(0);
     }

@@ -10,8 +10,8 @@ use super::chunks::for_each_sample;
 use super::connect::{check_version, connect, redact_url};
 use crate::record::{Event, ResultValue, Status};
 use crate::store::{
-    Calibration, Correction, DecimationRange, InForce, QueryTable, RawTest, SampleSpan, StoredTest,
-    TEST_COLUMNS, TestFilter, TestSummary,
+    Calibration, Correction, DecimationRange, FrameDefinition, InForce, QueryTable, RawTest,
+    SampleSpan, StoredTest, TEST_COLUMNS, TestFilter, TestSummary,
 };
 
 /// The statements that shadow, for the frame `$1`, each table and view of
@@ -159,7 +159,10 @@ impl Central {
     /// and corrections, as [`crate::store::Store::get_test`] gives it.
     pub fn get_test(&mut self, uuid: Uuid) -> Result<StoredTest, CentralError> {
         let columns = TEST_COLUMNS.replacen("id,", "local_id,", 1);
-        let sql = format!("SELECT {columns}, frame FROM tests WHERE uuid = $1");
+        let sql = format!(
+            "SELECT {columns}, t.frame, f.frame, f.sha256, f.text FROM tests t \
+             LEFT JOIN frames f ON f.sha256 = t.frame_sha256 WHERE uuid = $1"
+        );
         let r = self
             .query("get test", &sql, &[&uuid])?
             .pop()
@@ -195,6 +198,13 @@ impl Central {
             ],
         };
         let frame: String = r.get(26);
+        let frame_definition = r
+            .get::<_, Option<String>>(28)
+            .map(|sha256| FrameDefinition {
+                id: r.get(27),
+                sha256,
+                text: r.get(29),
+            });
         let results = self
             .query(
                 "get results",
@@ -226,6 +236,7 @@ impl Central {
             .collect();
         let mut t = raw.into_stored(results, decimation)?;
         t.frame = frame;
+        t.frame_definition = frame_definition;
         t.uuid = uuid.to_string();
         t.samples = self.sample_span(uuid)?;
         t.calibrations = self.calibrations(uuid)?;
@@ -286,7 +297,7 @@ impl Central {
     fn calibrations(&mut self, uuid: Uuid) -> Result<Vec<InForce>, CentralError> {
         let rows = self.query(
             "get calibrations",
-            "SELECT channel, state, calibration_id, class, verified, due, certificate \
+            "SELECT channel, state, calibration_id, class, verified, due, certificate, serial \
              FROM test_calibrations WHERE test_uuid = $1 ORDER BY channel",
             &[&uuid],
         )?;
@@ -294,12 +305,17 @@ impl Central {
             .iter()
             .map(|r| {
                 let channel: String = r.get(0);
+                let serial: String = r.get(7);
                 InForce {
                     channel: channel.clone(),
+                    serial: serial.clone(),
                     state: r.get(1),
+                    other: None,
                     calibration: r.get::<_, Option<i64>>(2).map(|id| Calibration {
                         id,
                         channel,
+                        frame: String::new(),
+                        serial,
                         class: nan(r.get(3)),
                         verified: r.get::<_, Option<String>>(4).unwrap_or_default(),
                         due: r.get::<_, Option<String>>(5).unwrap_or_default(),
