@@ -2,7 +2,12 @@
 //! two frames into one store, idempotent and resumable sync (SIGKILL at
 //! random points), a server that is down, secrets that never show, a
 //! newer central schema refused, read-only `sql` and its `--frame`
-//! (`central/sql.rs`), TLS as libpq's sslmode (`central/tls.rs`).
+//! (`central/sql.rs`), TLS as libpq's sslmode (`central/tls.rs`), the
+//! rainflow histogram (`central/rainflow.rs`).
+//!
+//! Each frame is a frame definition (`frame_store::frame_def`: esh-thesis
+//! with its id changed, in the test's folder), given as `--frame PATH`; the
+//! record and the central store label its tests with that id.
 //!
 //! The server is `SERVOTEST_TEST_PG_URL` (a superuser's URL; `.ci/run`
 //! starts a private cluster with `scripts/pg-test-cluster` and exports
@@ -16,6 +21,8 @@ use rand::{Rng, SeedableRng};
 
 use crate::common;
 
+mod frames;
+mod rainflow;
 mod sql;
 mod tls;
 
@@ -86,14 +93,20 @@ fn sync_json(db: &Path, url: &str) -> serde_json::Value {
     common::json(&o)
 }
 
-/// A short run on `db` for `frame`.
+/// The definition of frame `id` beside `db` (esh-thesis with that id): its
+/// path, for `--frame`.
+fn frame_of(db: &Path, id: &str) -> String {
+    crate::frame_store::frame_def(db.parent().expect("db in a folder"), id, &[])
+}
+
+/// A short run on `db` on frame `frame` (an id: its definition beside `db`).
 fn run(db: &Path, frame: &str, procedure: &str, controller: &str, sets: &[&str]) -> Output {
     let o = common::run_command(
         db,
         procedure,
         "al-d10",
         controller,
-        &["--frame", frame, "--json"],
+        &["--frame", &frame_of(db, frame), "--json"],
         sets,
     )
     .output()
@@ -138,10 +151,12 @@ fn central_count(url: &str, table: &str) -> i64 {
         .get(0)
 }
 
-/// Records a verification of `channel` on the frame's database `db`.
-fn calibrate(db: &Path, channel: &str, class: &str) {
+/// Records a verification of the transducer of `channel` on frame `frame`
+/// (an id: its definition beside `db`) in the frame's database `db`.
+fn calibrate(db: &Path, frame: &str, channel: &str, class: &str) {
     let o = common::bin()
         .args(["calibration", "add", "--channel", channel, "--class", class])
+        .args(["--frame", &frame_of(db, frame)])
         .args(["--verified", "2026-01-10", "--due", "2099-01-10"])
         .args(["--certificate", "DKD-K-19 0419", "--db"])
         .arg(db)
@@ -168,9 +183,9 @@ fn campaign_file(dir: &Path) -> std::path::PathBuf {
 fn two_frames(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf) {
     let a = dir.join("frame-a.sqlite");
     let b = dir.join("frame-b.sqlite");
-    calibrate(&a, "load", "0.5");
-    calibrate(&a, "strain", "1");
-    calibrate(&b, "load", "1");
+    calibrate(&a, "frame-a", "load", "0.5");
+    calibrate(&a, "frame-a", "strain", "1");
+    calibrate(&b, "frame-b", "load", "1");
     run(&a, "frame-a", "elastic", "pi", &["cycles=1"]);
     run(
         &a,
@@ -187,7 +202,7 @@ fn two_frames(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf) {
     .unwrap();
     let o = common::bin()
         .args(["run", "elastic", "--controller", "pi", "--set", "cycles=1"])
-        .args(["--frame", "frame-a", "--json", "--series"])
+        .args(["--frame", &frame_of(&a, "frame-a"), "--json", "--series"])
         .arg(&series)
         .arg("--db")
         .arg(&a)
@@ -202,7 +217,14 @@ fn two_frames(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf) {
     let o = common::bin()
         .args(["campaign"])
         .arg(&camp)
-        .args(["--frame", "frame-a", "--jobs", "1", "--json", "--db"])
+        .args([
+            "--frame",
+            &frame_of(&a, "frame-a"),
+            "--jobs",
+            "1",
+            "--json",
+            "--db",
+        ])
         .arg(&a)
         .output()
         .unwrap();
@@ -250,6 +272,7 @@ fn two_frames_sync_to_one_store_idempotently_and_export_identically() {
         );
     }
     assert!(central_count(&url, "samples") > 0);
+    frames::each_definition_once_and_linked(&url, &[(&a, &ra), (&b, &rb)]);
     assert_eq!(
         (
             ra["calibrations_sent"].as_u64(),
@@ -302,6 +325,7 @@ fn two_frames_sync_to_one_store_idempotently_and_export_identically() {
         assert_eq!(again["skipped"], local_count(db, "tests"));
         assert_eq!(again["late_rows_sent"], 0);
         assert_eq!(again["calibrations_sent"], 0);
+        assert_eq!(again["frames_sent"], 0);
     }
     assert_eq!(
         central_count(&url, "tests"),
@@ -501,13 +525,14 @@ fn campaign_sync_to_sends_each_test_and_a_server_down_leaves_it_unaffected() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("frame.sqlite");
     let camp = campaign_file(dir.path());
+    let frame_c = frame_of(&db, "frame-c");
     let campaign = |to: &str| {
         common::bin()
             .arg("campaign")
             .arg(&camp)
             .args([
                 "--frame",
-                "frame-c",
+                &frame_c,
                 "--jobs",
                 "1",
                 "--json",
@@ -589,7 +614,7 @@ fn server_down_run_completes_locally_and_next_sync_catches_up() {
         "elastic",
         "al-d10",
         "pi",
-        &["--frame", "frame-d", "--sync-to", &down],
+        &["--frame", &frame_of(&db, "frame-d"), "--sync-to", &down],
         &["cycles=1"],
     )
     .output()
@@ -617,7 +642,7 @@ fn server_down_run_completes_locally_and_next_sync_catches_up() {
         "elastic",
         "al-d10",
         "pi",
-        &["--frame", "frame-d", "--sync-to", &url],
+        &["--frame", &frame_of(&db, "frame-d"), "--sync-to", &url],
         &["cycles=1"],
     )
     .output()
@@ -647,7 +672,13 @@ fn the_password_appears_in_no_record_log_or_json() {
             "elastic",
             "al-d10",
             "pi",
-            &["--frame", "frame-s", "--json", "--sync-to", &url],
+            &[
+                "--frame",
+                &frame_of(&db, "frame-s"),
+                "--json",
+                "--sync-to",
+                &url,
+            ],
             &["cycles=1"],
         )
         .output()
@@ -759,88 +790,4 @@ fn the_password_appears_in_no_record_log_or_json() {
         .unwrap()
         .get(0);
     assert!(!dump.contains(&password));
-}
-
-/// A spectrum test's rainflow histogram (db/0011) reaches the central
-/// store (db/postgres/0005) row for row, and the Miner sum recomputed from
-/// the central rows is the test's `miner_damage`.
-#[test]
-fn a_tests_rainflow_histogram_syncs_row_for_row() {
-    let Some(base) = server() else { return };
-    let url = fresh_db(&base, "rainflow");
-    let dir = tempfile::tempdir().unwrap();
-    let db = dir.path().join("f.db");
-    let o = run(
-        &db,
-        "frame-r",
-        "fatigue-spectrum",
-        "pi",
-        &["repeat=1", "duration_s=60"],
-    );
-    let id = common::json(&o)["id"].as_i64().unwrap();
-    let local: Vec<(f64, f64, f64)> = {
-        let c = rusqlite::Connection::open(&db).unwrap();
-        let mut s = c
-            .prepare("SELECT range_kn, mean_kn, count FROM rainflow WHERE test_id = ?1 ORDER BY range_kn, mean_kn")
-            .unwrap();
-        s.query_map([id], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)))
-            .unwrap()
-            .map(Result::unwrap)
-            .collect()
-    };
-    assert!(local.len() > 10, "{} bins", local.len());
-    let r = sync_json(&db, &url);
-    assert_eq!(r["sent"], 1);
-    let mut c = client(&url);
-    let central: Vec<(f64, f64, f64)> = c
-        .query(
-            "SELECT range_kn, mean_kn, count FROM rainflow r JOIN tests t ON t.uuid = r.test_uuid \
-             WHERE t.frame = 'frame-r' AND t.local_id = $1 ORDER BY range_kn, mean_kn",
-            &[&id],
-        )
-        .unwrap()
-        .iter()
-        .map(|r| (r.get(0), r.get(1), r.get(2)))
-        .collect();
-    assert_eq!(central, local);
-    // The specimen's S0 and Basquin constants, and the Miner sum (SWT) of
-    // the central rows, written out here.
-    let sp = common::json(
-        &common::bin()
-            .args(["specimens", "--json"])
-            .output()
-            .unwrap(),
-    );
-    let s = sp
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|s| s["name"] == "al-d10")
-        .unwrap()
-        .clone();
-    let (area, sf, b) = (
-        s["area_mm2"].as_f64().unwrap(),
-        s["basquin_sf_mpa"].as_f64().unwrap(),
-        s["basquin_b"].as_f64().unwrap(),
-    );
-    let d: f64 = central
-        .iter()
-        .map(|&(range, mean, count)| {
-            let sa = range / 2.0 * 1e3 / area;
-            let smax = mean * 1e3 / area + sa;
-            if smax <= 0.0 {
-                return 0.0;
-            }
-            count / (0.5 * ((smax * sa).sqrt() / sf).powf(1.0 / b))
-        })
-        .sum();
-    let stored: f64 = c
-        .query_one(
-            "SELECT r.value FROM results r JOIN tests t ON t.uuid = r.test_uuid \
-             WHERE t.frame = 'frame-r' AND t.local_id = $1 AND r.name = 'miner_damage'",
-            &[&id],
-        )
-        .unwrap()
-        .get(0);
-    assert!((d - stored).abs() <= 1e-9 * stored, "{d} vs {stored}");
 }

@@ -135,7 +135,14 @@ fn calibration_list_has_headers_for_both_tables() {
         .unwrap_or_else(|| panic!("{text}"));
     assert_eq!(
         words(strain),
-        ["strain", "esh-thesis-extensometer-0", "missing", "-", "-", "-"],
+        [
+            "strain",
+            "esh-thesis-extensometer-0",
+            "missing",
+            "-",
+            "-",
+            "-"
+        ],
         "{text}"
     );
 }

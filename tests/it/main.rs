@@ -29,6 +29,7 @@ mod executive;
 mod exports;
 mod fatigue;
 mod figures;
+mod frame_store;
 mod frames;
 mod fuzz;
 mod golden;

@@ -116,16 +116,18 @@ fn a_newer_central_schema_is_refused_and_sql_is_read_only() {
     assert!(!o.status.success());
 }
 
-/// Frame identity (no server needed): `--frame` over `SERVOTEST_FRAME`,
-/// a distinct UUID per test, shown by `results --json` and `show --json`,
-/// and frozen once written.
+/// Frame identity (no server needed): `--frame` over `SERVOTEST_FRAME`
+/// (each naming a frame definition; the label is its id), a distinct UUID
+/// per test, shown by `results --json` and `show --json`, and frozen once
+/// written.
 #[test]
 fn every_test_carries_its_frame_and_a_unique_uuid() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("f.sqlite");
     run(&db, "frame-x", "elastic", "pi", &["cycles=1"]);
+    let frame_env = crate::frame_store::frame_def(dir.path(), "frame-env", &[]);
     let o = common::run_command(&db, "elastic", "al-d10", "pi", &[], &["cycles=1"])
-        .env("SERVOTEST_FRAME", "frame-env")
+        .env("SERVOTEST_FRAME", &frame_env)
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(0));
