@@ -444,4 +444,32 @@ mod tests {
         let due_today = in_force(&[cal(5, "load", "2025-06-01", "2026-06-01")], day, &thesis);
         assert_eq!(due_today[0].state, "ok");
     }
+
+    #[test]
+    fn a_calibration_counts_for_its_transducer_only() {
+        let day = parse_date("2026-06-01").unwrap();
+        let thesis = crate::frame::thesis();
+        let mut other = thesis.clone();
+        other.id = "other".into();
+        if let Some(c) = other.channels.get_mut("load") {
+            c.serial = "LC-2".into();
+        }
+        let mut lc2 = cal(2, "load", "2026-01-05", "2027-01-05");
+        lc2.serial = "LC-2".into();
+        // Row 1 is from before serials: esh-thesis's load cell.
+        let all = [cal(1, "load", "2026-01-01", "2027-01-01"), lc2];
+        let on_thesis = in_force(&all, day, &thesis);
+        assert_eq!(on_thesis[0].calibration.as_ref().map(|c| c.id), Some(1));
+        assert_eq!(on_thesis[0].serial, "esh-thesis-load-cell-0");
+        let on_other = in_force(&all, day, &other);
+        assert_eq!(on_other[0].calibration.as_ref().map(|c| c.id), Some(2));
+        let only_old = in_force(&all[..1], day, &other);
+        assert_eq!(only_old[0].state, "missing");
+        assert_eq!(only_old[0].other.as_ref().map(|c| c.id), Some(1));
+        let why = unmet(&only_old, true, None).unwrap();
+        assert!(
+            why.contains("\"LC-2\"") && why.contains("\"esh-thesis-load-cell-0\""),
+            "{why}"
+        );
+    }
 }
