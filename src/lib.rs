@@ -34,6 +34,7 @@ pub mod report;
 pub mod results;
 pub mod rig;
 pub mod session;
+pub mod settings;
 pub mod specimen;
 pub mod store;
 pub mod tune;

@@ -105,13 +105,13 @@ fn print_identification(r: &IdentificationRow) {
     };
     let sw = &rep["test"]["sweep"];
     outln!(
-        "identification {} of {} on {} (seed {}{sim}), from test {}: {} V swept sine {}-{} Hz ({}) over {} s under k_p = {}",
+        "identification {} of {} on {} (seed {}{sim}), from test {}: {} swept sine {}-{} Hz ({}) over {} s under k_p = {}",
         r.id,
         r.specimen,
         r.rig,
         r.seed,
         r.test_id,
-        rep["test"]["amplitude_v"],
+        amplitude(&rep["test"]),
         sw["start_hz"],
         sw["end_hz"],
         sw["law"].as_str().unwrap_or("?"),
@@ -281,5 +281,15 @@ pub fn tune(a: TuneArgs) -> i32 {
                 _ => EXIT_FAILURE,
             }
         }
+    }
+}
+
+/// The sweep's amplitude as its procedure gave it: `4 kN`, or `0.8 V` in
+/// the legacy volts form.
+fn amplitude(test: &serde_json::Value) -> String {
+    match (test["amplitude_kn"].as_f64(), test["amplitude_v"].as_f64()) {
+        (Some(kn), _) => format!("{kn} kN"),
+        (None, Some(v)) => format!("{v} V"),
+        (None, None) => "? V".into(),
     }
 }

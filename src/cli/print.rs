@@ -88,8 +88,9 @@ pub fn print_events(events: &[Event]) {
 }
 
 /// The MCS settings of a record in one line: order, t_s, alpha, beta, the
-/// adaptation scale (recorded as `adaptation_scale_per_v`, or as
-/// `scale_counts_per_v` by servotest before the 50/V default), the law,
+/// adaptation scale per loop unit (recorded as `adaptation_scale_per_unit`;
+/// as `adaptation_scale_per_v` before loop units, or as `scale_counts_per_v`
+/// before the 50/V default, the same number on `esh-thesis`), the law,
 /// the leakage if any, the anti-windup and where the gains started. Records
 /// written before the law and anti-windup were selectable ran the thesis
 /// law with the lock.
@@ -98,17 +99,25 @@ fn mcs_settings_line(c: &serde_json::Value) -> Option<String> {
         return None;
     }
     let num = |k: &str| c[k].as_f64().map_or("?".into(), |v| v.to_string());
+    // Today's key, else the old one of a record made before loop units.
+    let either = |k: &str, old: &str| {
+        c.get(k)
+            .or_else(|| c.get(old))
+            .and_then(|v| v.as_f64())
+            .map_or("?".into(), |v| v.to_string())
+    };
     let scale = c
-        .get("adaptation_scale_per_v")
+        .get("adaptation_scale_per_unit")
+        .or_else(|| c.get("adaptation_scale_per_v"))
         .or_else(|| c.get("scale_counts_per_v"))
         .and_then(|v| v.as_f64())
         .map_or("?".into(), |v| v.to_string());
     let law = c["adaptation"].as_str().unwrap_or("thesis");
     let law = if law == "normalised" {
         format!(
-            "normalised (rho {} V, a {} V)",
-            num("norm_rho_v"),
-            num("norm_ref_v")
+            "normalised (rho {}, a {} loop units)",
+            either("norm_rho_units", "norm_rho_v"),
+            either("norm_ref_units", "norm_ref_v")
         )
     } else {
         law.to_string()
@@ -135,7 +144,7 @@ fn mcs_settings_line(c: &serde_json::Value) -> Option<String> {
         None => format!("K {} K_r {}", c["k0"], num("kr0")),
     };
     Some(format!(
-        "mcs: order {}, t_s {} s, alpha {}, beta {}, adaptation scale {} /V, {} law, anti-windup {}, start {}",
+        "mcs: order {}, t_s {} s, alpha {}, beta {}, adaptation scale {} /loop unit, {} law, anti-windup {}, start {}",
         num("order"),
         num("ts_s"),
         num("alpha"),

@@ -13,7 +13,7 @@ mod pdfb;
 mod pi;
 
 pub use mcs::{
-    AdaptationLaw, AntiWindup, DEFAULT_ADAPTATION_SCALE_PER_V, GainStart, Mcs, McsDerived,
+    AdaptationLaw, AntiWindup, DEFAULT_ADAPTATION_SCALE_PER_UNIT, GainStart, Mcs, McsDerived,
     McsSettings, OutputWeight, RateScale, ReferenceModel, TransferRule, VelocityEstimate,
 };
 pub use pdfb::{Pdfb, PdfbSettings};

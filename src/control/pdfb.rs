@@ -4,6 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::Controller;
+use crate::settings::{SettingError, Settings, non_negative, positive};
 
 /// P+DFB settings. Defaults are the thesis design on the [A] third-order
 /// model (5.5.1): k_p = 1, k_d = 0.1 s (phase margin 61 deg at 18.3 rad/s,
@@ -11,7 +12,7 @@ use super::Controller;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PdfbSettings {
-    /// Proportional gain k_p, command volts per volt of position error. Default 1 (5.5.1).
+    /// Proportional gain k_p, valve volts per loop unit of position error (per 5 mm on the actuator rig, its LVDT's volt). Default 1 (5.5.1).
     pub kp: f64,
     /// Derivative time k_d, s: the rate term is k_p k_d dy/dt (5.16). Default 0.1 (5.5.1).
     pub kd: f64,
@@ -33,6 +34,17 @@ impl PdfbSettings {
     /// True when every value is the default (kept out of records then).
     pub fn is_default(&self) -> bool {
         *self == PdfbSettings::default()
+    }
+}
+
+impl Settings for PdfbSettings {
+    const TABLE: &'static str = "pdfb";
+
+    /// k_p positive, k_d >= 0 s, a positive limit.
+    fn check(&self, _interval_s: f64) -> Result<(), SettingError> {
+        positive("kp", self.kp)?;
+        non_negative("kd", self.kd, " s")?;
+        positive("command_limit_v", self.command_limit_v)
     }
 }
 

@@ -1,17 +1,22 @@
-//! The thesis's discrete P+I load controller (section 6.11.1).
+//! The thesis's discrete P+I load controller (section 6.11.1), and the
+//! checks of its settings.
 
 use serde::{Deserialize, Serialize};
 
 use super::Controller;
+use crate::settings::{SettingError, Settings, non_negative, positive};
 
 /// P+I settings. Defaults are the thesis design on G_p (6.11.1): dominant
 /// closed-loop root at -11 rad/s, controller zero at -k_i/k_p = -12 rad/s.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PiSettings {
-    /// Proportional gain k_p, volts of command per volt of load error. Default 2 (6.11.1).
+    /// Proportional gain k_p, valve volts per loop unit of error (per 5 kN
+    /// of load on `esh-thesis`, the thesis's volt of load, so its printed
+    /// k_p holds there). Default 2 (6.11.1).
     pub kp: f64,
-    /// Integral gain k_i, per second. Default 24 (6.11.1).
+    /// Integral gain k_i, valve volts per loop unit of error per second.
+    /// Default 24 (6.11.1).
     pub ki: f64,
     /// Command limit in volts (the ±10 V servo-amplifier input). Default 10.
     pub command_limit_v: f64,
@@ -24,6 +29,17 @@ impl Default for PiSettings {
             ki: 24.0,
             command_limit_v: 10.0,
         }
+    }
+}
+
+impl Settings for PiSettings {
+    const TABLE: &'static str = "pi";
+
+    /// k_p positive, k_i >= 0 (0: proportional only), a positive limit.
+    fn check(&self, _interval_s: f64) -> Result<(), SettingError> {
+        positive("kp", self.kp)?;
+        non_negative("ki", self.ki, "")?;
+        positive("command_limit_v", self.command_limit_v)
     }
 }
 

@@ -63,13 +63,21 @@ pub struct Frame {
     pub sources: BTreeMap<String, String>,
 }
 
-/// The units the controllers' settings are stated in on this frame: each
-/// loop sees its channel in engineering units divided by the loop unit, so
-/// a gain is valve volts per loop unit and carries over to a frame with
-/// another transducer scale or converter. On `esh-thesis` the load unit is
-/// 5 kN, the thesis's 1 V of load (6.7), so the thesis's gains (k_p = 2,
-/// k_i = 24, 6.11.1) and MCS's alpha, beta and signal scaling of 50 keep
-/// their printed values (docs/reference/frames.md, "Loop units").
+/// The units the controllers' settings are stated in on this frame, and the
+/// settings its procedures start from. Each loop sees its channel in
+/// engineering units divided by the loop unit, so a gain is valve volts per
+/// loop unit and carries over to a frame with another transducer scale or
+/// converter. On `esh-thesis` the load unit is 5 kN, the thesis's 1 V of
+/// load (6.7), so the thesis's gains (k_p = 2, k_i = 24, 6.11.1) and MCS's
+/// alpha, beta and signal scaling of 50 keep their printed values
+/// (docs/reference/frames.md, "Loop units").
+///
+/// The tables `pi`, `mcs`, `position` and `pdfb` take the keys of a
+/// procedure's tables of those names; a key a procedure (its file or
+/// `--set`) gives wins over the frame's, and a key neither gives keeps its
+/// built-in default (`TestSpec::on_frame`). Kept as written, so that which
+/// keys the frame gives is known; checked by the settings' own checks
+/// (`frame::validate`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Tuning {
@@ -79,6 +87,20 @@ pub struct Tuning {
     pub load_unit_kn: Option<f64>,
     /// Stroke per unit of the position loop's signal, mm.
     pub stroke_unit_mm: f64,
+    /// The P+I load loop's settings on this frame (`[pi]`'s keys: `kp`,
+    /// `ki` in valve volts per loop unit, `command_limit_v`).
+    #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
+    pub pi: toml::Table,
+    /// MCS's settings on this frame (`[mcs]`'s keys: `ts_s`, `alpha`,
+    /// `beta`, `adaptation_scale_per_unit`, ...).
+    #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
+    pub mcs: toml::Table,
+    /// The position loop's gains on this frame (`[position]`'s keys).
+    #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
+    pub position: toml::Table,
+    /// The P+DFB position controller's settings (`[pdfb]`'s keys).
+    #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
+    pub pdfb: toml::Table,
 }
 
 /// What a channel measures; each quantity has one engineering unit.

@@ -7,7 +7,9 @@
 use std::path::Path;
 
 use super::{Channel, Frame, Quantity};
+use crate::control::{McsSettings, PdfbSettings, PiSettings};
 use crate::error::DefinitionError;
+use crate::settings::Settings;
 
 /// The converter resolutions allowed, bits.
 const BITS: std::ops::RangeInclusive<i64> = 8..=24;
@@ -87,7 +89,12 @@ impl Frame {
                 format!("must be a positive number of mm, got {}", t.stroke_unit_mm),
             ));
         }
-        Ok(())
+        let d = self.interval_s;
+        tuning_table::<PiSettings>("pi", &t.pi, d, file, text)?;
+        tuning_table::<McsSettings>("mcs", &t.mcs, d, file, text)?;
+        // The position loop is a P+I on stroke: its keys are [pi]'s.
+        tuning_table::<PiSettings>("position", &t.position, d, file, text)?;
+        tuning_table::<PdfbSettings>("pdfb", &t.pdfb, d, file, text)
     }
 
     fn validate_valve(&self, file: &Path, text: &str) -> Result<(), DefinitionError> {
@@ -271,6 +278,41 @@ fn check_url(url: &str) -> Result<(), String> {
         Ok(p) if p > 0 && !host.is_empty() && !host.contains('/') => Ok(()),
         _ => Err(bad()),
     }
+}
+
+/// Checks `[tuning.NAME]` (`t`) as a `T` table: its keys are `T`'s, and
+/// over `T`'s defaults its values pass `T`'s own checks at the frame's
+/// loop interval `interval_s`.
+fn tuning_table<T: Settings + serde::de::DeserializeOwned>(
+    name: &str,
+    t: &toml::Table,
+    interval_s: f64,
+    file: &Path,
+    text: &str,
+) -> Result<(), DefinitionError> {
+    if t.is_empty() {
+        return Ok(());
+    }
+    let at = |key: &str| format!("tuning.{name}.{key}");
+    let settings: T = toml::Value::Table(t.clone())
+        .try_into()
+        .map_err(|e: toml::de::Error| {
+            let m = e.message().trim().to_string();
+            // "unknown field `x`, expected ...": the field is `x`.
+            let key = m
+                .strip_prefix("unknown field `")
+                .and_then(|r| r.split('`').next())
+                .map_or_else(|| format!("tuning.{name}"), at);
+            DefinitionError::field(
+                file,
+                text,
+                &key,
+                format!("{m} (the keys of a procedure's [{}])", T::TABLE),
+            )
+        })?;
+    settings
+        .check(interval_s)
+        .map_err(|e| DefinitionError::field(file, text, &at(&e.key), e.message))
 }
 
 /// Checks that every `[sources]` key names a value or a table of the file

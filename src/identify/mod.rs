@@ -219,6 +219,7 @@ pub fn identify(req: &IdentifyRequest, stop: &AtomicBool) -> Result<Identificati
             "kp": kp,
             "interval_s": d_s,
             "amplitude_v": t.procedure_json["amplitude_v"],
+            "amplitude_kn": t.procedure_json["amplitude_kn"],
             "sweep": t.procedure_json["sweep"],
         },
         "simulated": simulated,

@@ -15,6 +15,7 @@ use super::{
 use crate::control::{McsSettings, PdfbSettings, PiSettings};
 use crate::error::DefinitionError;
 use crate::rig::{ActuatorSettings, EshParams};
+use crate::settings::Settings;
 
 /// What the demand does.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -110,9 +111,15 @@ pub struct ProcedureFile {
     /// Cycles to run (cyclic waveforms).
     #[serde(default)]
     pub cycles: Option<f64>,
-    /// Amplitude in load volts (1 V = 5 kN).
+    /// Amplitude in load volts of the frame `volts_frame` names: the
+    /// legacy form (1 V = 5 kN on `esh-thesis`), refused on another frame.
     #[serde(default)]
     pub amplitude_v: Option<f64>,
+    /// The frame whose volts `amplitude_v` is written in. Default
+    /// `esh-thesis`: every file written before frames were files was
+    /// written for it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub volts_frame: Option<String>,
     /// Amplitude as a force, kN.
     #[serde(default)]
     pub amplitude_kn: Option<f64>,
@@ -213,11 +220,75 @@ pub struct ProcedureFile {
     pub calibration_class: Option<f64>,
 }
 
+/// The amplitude forms: one given by `--set` replaces the others.
+const AMPLITUDE_KEYS: [&str; 4] = [
+    "amplitude_v",
+    "amplitude_kn",
+    "amplitude_mpa",
+    "amplitude_per_specimen_kn",
+];
+
+/// Before `set` is applied: removes from `value` the keys it replaces. An
+/// amplitude form (`amplitude_kn=4`) replaces the file's other amplitude
+/// keys (and its `volts_frame`, unless it is `amplitude_v` itself); a key
+/// of a settings table replaces its old aliases and they it
+/// ([`Settings::KEY_ALIASES`]).
+fn remove_replaced(value: &mut toml::Table, set: &str) {
+    let Some((key, _)) = set.split_once('=') else {
+        return;
+    };
+    let key = key.trim();
+    if AMPLITUDE_KEYS[..3].contains(&key) {
+        for k in AMPLITUDE_KEYS.iter().filter(|k| **k != key) {
+            value.remove(*k);
+        }
+        if key != "amplitude_v" {
+            value.remove("volts_frame");
+        }
+        return;
+    }
+    remove_aliases::<McsSettings>(value, key);
+}
+
+/// `key` (`mcs.norm_rho_v`) of a `T` table: removes the keys of the table
+/// that name the same setting.
+fn remove_aliases<T: Settings>(value: &mut toml::Table, key: &str) {
+    let Some(leaf) = key.strip_prefix(T::TABLE).and_then(|k| k.strip_prefix('.')) else {
+        return;
+    };
+    let Some((new, old)) = T::KEY_ALIASES
+        .iter()
+        .find(|(new, old)| *new == leaf || old.contains(&leaf))
+    else {
+        return;
+    };
+    if let Some(toml::Value::Table(t)) = value.get_mut(T::TABLE) {
+        for k in std::iter::once(new).chain(old.iter()) {
+            if *k != leaf {
+                t.remove(*k);
+            }
+        }
+    }
+}
+
+/// The table of `text` after `sets` (each replacing the keys it replaces);
+/// empty when the text does not parse, and a set that fails is skipped
+/// (for what a parsed file gives, after [`ProcedureFile::parse`]).
+pub(super) fn table_after_sets(text: &str, sets: &[String]) -> toml::Table {
+    let mut value: toml::Table = toml::from_str(text).unwrap_or_default();
+    for s in sets {
+        remove_replaced(&mut value, s);
+        let _ = apply_set(&mut value, s);
+    }
+    value
+}
+
 /// The key of the first of `sets` after which `text` no longer
 /// deserialises as a `T` (the error path only: it parses once per set).
 fn first_bad_set<T: serde::de::DeserializeOwned>(text: &str, sets: &[String]) -> Option<String> {
     let mut value: toml::Table = toml::from_str(text).ok()?;
     for s in sets {
+        remove_replaced(&mut value, s);
         apply_set(&mut value, s).ok()?;
         if toml::Value::Table(value.clone()).try_into::<T>().is_err() {
             return s.split_once('=').map(|(k, _)| k.trim().to_string());
@@ -237,6 +308,7 @@ impl ProcedureFile {
         let mut value: toml::Table =
             toml::from_str(text).map_err(|e| DefinitionError::from_toml(file, text, &e))?;
         for s in sets {
+            remove_replaced(&mut value, s);
             apply_set(&mut value, s)?;
         }
         if sets.is_empty() {

@@ -11,6 +11,7 @@ mod blocks;
 mod campaign;
 mod file;
 mod limits;
+mod on_frame;
 mod plan;
 mod program;
 mod rainflow;
@@ -31,6 +32,7 @@ pub use limits::{
     EndCriteria, FailureAction, FractureAction, LimitAction, LimitSpec, Limits, StableOn,
 };
 pub(crate) use limits::{LIMIT_NAMES, Trip};
+pub use on_frame::SpecOrigin;
 pub use plan::RunPlan;
 pub use program::{
     Amplitude, Blocks, Cyclic, LoadForm, Mean, Program, ProgramKind, Spectrum, Sweep, TestSpec,
@@ -49,10 +51,9 @@ use crate::locate::{Dirs, Origin};
 /// test, the longest fatigue tests run).
 pub const MAX_CYCLES: f64 = 1e9;
 
-/// The highest supply pressure the `esh` model accepts, MPa: 70 MPa
-/// (700 bar) is the top rating of industrial servohydraulics; the thesis
-/// machine ran at 13.8 MPa (6.7).
-pub const MAX_SUPPLY_PRESSURE_MPA: f64 = 70.0;
+/// The highest supply pressure the `esh` model accepts, MPa (the rig's
+/// settings check it: `rig::settings`).
+pub use crate::rig::MAX_SUPPLY_PRESSURE_MPA;
 
 /// A procedure with its origin, after overrides.
 #[derive(Debug, Clone)]

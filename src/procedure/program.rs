@@ -11,6 +11,7 @@ use std::path::Path;
 use serde::{Serialize, Serializer};
 
 use super::file::{ProcedureFile, RampSettings, RecordSettings, Waveform};
+use super::on_frame::{self, SpecOrigin};
 use super::waveform::CyclicWave;
 use super::{
     AmplitudeControl, AnalysisSettings, Block, EndCriteria, History, Limits, PositionLoop,
@@ -19,7 +20,7 @@ use super::{
 use crate::control::{McsSettings, PdfbSettings, PiSettings};
 use crate::error::DefinitionError;
 use crate::frame::{Frame, Scales};
-use crate::rig::{ActuatorSettings, EshParams, LOAD_KN_PER_V};
+use crate::rig::{ActuatorSettings, EshParams};
 use crate::specimen::Specimen;
 
 /// What a program tests, as analysis and the verdict tell them apart.
@@ -52,8 +53,9 @@ impl Waveform {
     /// program takes).
     fn takes(self) -> Vec<&'static str> {
         /// The keys of a load demand's amplitude and mean.
-        const LOAD: [&str; 6] = [
+        const LOAD: [&str; 7] = [
             "amplitude_v",
+            "volts_frame",
             "amplitude_kn",
             "amplitude_mpa",
             "amplitude_per_specimen_kn",
@@ -97,7 +99,9 @@ pub fn stored_kind(procedure_json: &serde_json::Value) -> Option<ProgramKind> {
 /// `amplitude_mpa`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum LoadForm {
-    /// Load volts (1 V = 5 kN).
+    /// Load volts of the frame [`Amplitude::volts_frame`] names (1 V = 5 kN
+    /// on `esh-thesis`): the legacy form, refused on any other frame
+    /// ([`TestSpec::on_frame`]).
     Volts(f64),
     /// A force, kN.
     Kn(f64),
@@ -112,6 +116,13 @@ pub struct Amplitude {
     pub per_specimen_kn: BTreeMap<String, f64>,
     /// For every other specimen.
     pub form: Option<LoadForm>,
+    /// The frame whose load volts a [`LoadForm::Volts`] is in, as written
+    /// (`None`: `esh-thesis`).
+    pub volts_frame: Option<String>,
+    /// kN per volt of a [`LoadForm::Volts`]: the load channel of the frame
+    /// the test is on (the thesis's until [`TestSpec::on_frame`], which
+    /// refuses the volts on any frame but their own).
+    pub load_kn_per_v: f64,
 }
 
 impl Amplitude {
@@ -125,6 +136,8 @@ impl Amplitude {
         Amplitude {
             per_specimen_kn: f.amplitude_per_specimen_kn.clone(),
             form,
+            volts_frame: f.volts_frame.clone(),
+            load_kn_per_v: Scales::thesis().load.per_v,
         }
     }
 
@@ -135,7 +148,7 @@ impl Amplitude {
             return Ok(*v);
         }
         match self.form {
-            Some(LoadForm::Volts(v)) => Ok(v * LOAD_KN_PER_V),
+            Some(LoadForm::Volts(v)) => Ok(v * self.load_kn_per_v),
             Some(LoadForm::Kn(v)) => Ok(v),
             Some(LoadForm::Mpa(v)) => Ok(v * specimen.area_mm2() / 1e3),
             None => Err(format!(
@@ -351,7 +364,10 @@ impl Program {
         let load = |f: &mut ProcedureFile, a: &Amplitude, m: Mean| {
             f.amplitude_per_specimen_kn = a.per_specimen_kn.clone();
             match a.form {
-                Some(LoadForm::Volts(v)) => f.amplitude_v = Some(v),
+                Some(LoadForm::Volts(v)) => {
+                    f.amplitude_v = Some(v);
+                    f.volts_frame = a.volts_frame.clone();
+                }
                 Some(LoadForm::Kn(v)) => f.amplitude_kn = Some(v),
                 Some(LoadForm::Mpa(v)) => f.amplitude_mpa = Some(v),
                 None => {}
@@ -390,6 +406,7 @@ fn given_program_keys(f: &ProcedureFile) -> Vec<&'static str> {
         ("frequency_hz", f.frequency_hz.is_some()),
         ("cycles", f.cycles.is_some()),
         ("amplitude_v", f.amplitude_v.is_some()),
+        ("volts_frame", f.volts_frame.is_some()),
         ("amplitude_kn", f.amplitude_kn.is_some()),
         ("amplitude_mpa", f.amplitude_mpa.is_some()),
         (
@@ -518,13 +535,43 @@ pub struct TestSpec {
     /// The frame's channels this test's volts are in ([`TestSpec::on_frame`];
     /// the thesis's frame until then). Not part of the file.
     pub scales: Scales,
+    /// What the file gave (its settings keys, where its volts demand is),
+    /// for [`TestSpec::on_frame`]. Not part of the file.
+    pub origin: SpecOrigin,
 }
 
 impl TestSpec {
     /// This test on `frame`: its demands and limits convert with the
-    /// frame's channels.
-    pub fn on_frame(&mut self, frame: &Frame) {
-        self.scales = frame.scales();
+    /// frame's channels; a volts demand written for another frame is
+    /// refused (file, line, `amplitude_v`); the frame's `[tuning]` fills
+    /// the `[pi]`, `[mcs]`, `[position]` and `[pdfb]` keys the procedure
+    /// does not give, and the result passes the settings' own checks.
+    pub fn on_frame(&mut self, frame: &Frame) -> Result<(), DefinitionError> {
+        let scales = frame.scales();
+        if let Program::Cyclic(Cyclic { amplitude, .. }) | Program::Sweep(Sweep { amplitude, .. }) =
+            &mut self.program
+        {
+            let written_for = amplitude.volts_frame.as_deref();
+            on_frame::refuse_foreign_volts(&self.origin, written_for, frame)?;
+            amplitude.load_kn_per_v = scales.load.per_v;
+        }
+        let t = &frame.tuning;
+        let o = &self.origin;
+        self.pi = on_frame::tuned("pi", &self.pi, &t.pi, o)?;
+        self.mcs = on_frame::tuned("mcs", &self.mcs, &t.mcs, o)?;
+        self.position = on_frame::tuned("position", &self.position, &t.position, o)?;
+        self.pdfb = on_frame::tuned("pdfb", &self.pdfb, &t.pdfb, o)?;
+        self.to_file()
+            .validate_settings_at(&o.file)
+            .map_err(|e| DefinitionError {
+                message: format!(
+                    "{} (with the [tuning] of frame `{}`; the procedure may set it)",
+                    e.message, frame.id
+                ),
+                ..e
+            })?;
+        self.scales = scales;
+        Ok(())
     }
 
     /// Validates `f` (parsed from `text` of `file`, after `sets`), refuses
@@ -575,6 +622,7 @@ impl TestSpec {
             require_calibration: f.require_calibration,
             calibration_class: f.calibration_class,
             scales: Scales::thesis(),
+            origin: SpecOrigin::of(file, text, sets),
         })
     }
 
@@ -604,6 +652,7 @@ impl TestSpec {
             frequency_hz: None,
             cycles: None,
             amplitude_v: None,
+            volts_frame: None,
             amplitude_kn: None,
             amplitude_mpa: None,
             amplitude_per_specimen_kn: BTreeMap::new(),

@@ -5,8 +5,9 @@
 use std::path::Path;
 
 use super::file::{ProcedureFile, Waveform};
-use super::{MAX_CYCLES, MAX_SUPPLY_PRESSURE_MPA, blocks, check_offset_pct, segments, spectrum};
+use super::{MAX_CYCLES, blocks, check_offset_pct, segments, spectrum};
 use crate::error::DefinitionError;
+use crate::settings::{SettingError, Settings};
 
 /// The file and text a procedure is validated against, for its errors.
 struct Check<'a> {
@@ -31,6 +32,13 @@ impl Check<'_> {
         }
     }
 
+    /// Checks the table `s` at loop interval `interval_s`; a bad value is
+    /// placed at its key as the file writes it (an old alias included).
+    fn settings<T: Settings>(&self, s: &T, interval_s: f64) -> Result<(), DefinitionError> {
+        s.check(interval_s)
+            .map_err(|e| setting_error::<T>(self.file, self.text, e))
+    }
+
     /// Checks that `v` is at most `max` (`why` says where the bound comes from).
     fn at_most(&self, field: &str, v: f64, max: f64, why: &str) -> Result<(), DefinitionError> {
         if v <= max {
@@ -47,6 +55,30 @@ impl Check<'_> {
     }
 }
 
+/// `e` of a `T` table in `text` of `file`: the field is the dotted key as
+/// written (today's, or an old alias the file uses), at its line.
+pub(crate) fn setting_error<T: Settings>(
+    file: &Path,
+    text: &str,
+    e: SettingError,
+) -> DefinitionError {
+    let dotted = |k: &str| {
+        if k.is_empty() {
+            T::TABLE.to_string()
+        } else {
+            format!("{}.{k}", T::TABLE)
+        }
+    };
+    let written = T::KEY_ALIASES
+        .iter()
+        .filter(|(new, _)| *new == e.key)
+        .flat_map(|(_, old)| old.iter())
+        .map(|old| dotted(old))
+        .find(|k| crate::error::line_of_key(text, k).is_some());
+    let field = written.unwrap_or_else(|| dotted(&e.key));
+    DefinitionError::field(file, text, &field, e.message)
+}
+
 impl ProcedureFile {
     /// Checks every value of the file (`text` gives the lines of its errors).
     pub fn validate(&self, file: &Path, text: &str) -> Result<(), DefinitionError> {
@@ -55,19 +87,22 @@ impl ProcedureFile {
         self.validate_waveform(&c)?;
         self.validate_cycle_bounds(&c)?;
         self.validate_amplitude_per_specimen(&c)?;
-        self.validate_mean(&c)?;
-        self.validate_mcs(&c)?;
-        self.validate_pi(&c)?;
-        self.validate_pdfb(&c)?;
-        self.validate_rig(&c)?;
-        if let Err(m) = self.actuator.validate() {
-            let field = m
-                .split_whitespace()
-                .next()
-                .unwrap_or("actuator")
-                .to_string();
-            return Err(c.err(&field, m));
+        if let Some(frame) = &self.volts_frame {
+            if self.amplitude_v.is_none() {
+                return Err(c.err(
+                    "volts_frame",
+                    format!("names the frame whose volts amplitude_v is in, but there is no amplitude_v (got volts_frame = {frame:?}); an amplitude in kN or MPa needs none"),
+                ));
+            }
+            if frame.trim().is_empty() || frame.chars().any(char::is_whitespace) {
+                return Err(c.err(
+                    "volts_frame",
+                    format!("must be a frame id (`esh-thesis`), got {frame:?}"),
+                ));
+            }
         }
+        self.validate_mean(&c)?;
+        self.validate_settings(&c)?;
         self.validate_analysis(&c)?;
         if let Some(class) = self.calibration_class {
             c.pos("calibration_class", class)?;
@@ -269,164 +304,25 @@ impl ProcedureFile {
         Ok(())
     }
 
-    /// Checks the `[mcs]` keys, ending with the derivation of the law at `interval_s`.
-    fn validate_mcs(&self, c: &Check) -> Result<(), DefinitionError> {
-        let m = &self.mcs;
-        if !(m.order == 1 || m.order == 2) {
-            return Err(c.err("mcs.order", format!("must be 1 or 2, got {}", m.order)));
-        }
-        c.pos("mcs.ts_s", m.ts_s)?;
-        // The reference model (5.3) settles in ts_s: faster than two loop
-        // ticks, its discrete pole leaves the unit circle's useful range and
-        // the error model is meaningless (ts_s = 1e-300 gave ISE = inf).
-        if m.ts_s < 2.0 * self.interval_s {
-            return Err(c.err(
-                "mcs.ts_s",
-                format!(
-                    "must be at least two loop intervals, 2 x interval_s = {} s, got {}",
-                    2.0 * self.interval_s,
-                    m.ts_s
-                ),
-            ));
-        }
-        c.pos("mcs.alpha", m.alpha)?;
-        if !(m.beta >= 0.0 && m.beta.is_finite()) {
-            return Err(c.err("mcs.beta", format!("must be >= 0, got {}", m.beta)));
-        }
-        c.pos("mcs.adaptation_scale_per_v", m.adaptation_scale_per_v)?;
-        c.pos("mcs.norm_rho_v", m.norm_rho_v)?;
-        c.pos("mcs.norm_ref_v", m.norm_ref_v)?;
-        c.pos("mcs.norm_ref_order2_v", m.norm_ref_order2_v)?;
-        c.pos("mcs.norm_release_s", m.norm_release_s)?;
-        if !(m.k0.is_empty() || m.k0.len() == usize::from(m.order)) {
-            return Err(c.err(
-                "mcs.k0",
-                format!(
-                    "must list {} gain(s), one per state of the order-{} law, or be empty (zero), got {}",
-                    m.order,
-                    m.order,
-                    m.k0.len()
-                ),
-            ));
-        }
-        if let Some(v) = m.k0.iter().find(|v| !v.is_finite()) {
-            return Err(c.err("mcs.k0", format!("must be finite numbers, got {v}")));
-        }
-        if !m.kr0.is_finite() {
-            return Err(c.err("mcs.kr0", format!("must be a finite number, got {}", m.kr0)));
-        }
-        // EMCS (3.4): N is a gain that may be 0 (off), xi divides |y_e|.
-        if !(m.emcs_n_v >= 0.0 && m.emcs_n_v.is_finite()) {
-            return Err(c.err(
-                "mcs.emcs_n_v",
-                format!("must be >= 0 V, got {}", m.emcs_n_v),
-            ));
-        }
-        // Leakage lambda (sigma-modification): 0 is off; lambda D must stay
-        // below 1 for the decay factor 1 - lambda D to be a decay.
-        if !(m.leakage_per_s >= 0.0 && m.leakage_per_s * self.interval_s < 1.0) {
-            return Err(c.err(
-                "mcs.leakage_per_s",
-                format!(
-                    "must be >= 0 per second and below 1/interval_s = {} per second, got {}",
-                    1.0 / self.interval_s,
-                    m.leakage_per_s
-                ),
-            ));
-        }
-        c.pos("mcs.emcs_xi", m.emcs_xi)?;
-        c.pos("mcs.command_limit_v", m.command_limit_v)?;
-        c.pos("mcs.velocity_filter_hz", m.velocity_filter_hz)?;
-        if m.output_weight == crate::control::OutputWeight::Rig && m.order != 2 {
-            return Err(c.err(
-                "mcs.output_weight",
-                "\"rig\" ([16/t_s^2, 4/t_s], thesis 5.20) needs mcs.order = 2; use \"lyapunov\" at order 1".into(),
-            ));
-        }
-        if m.derive(self.interval_s).is_err() {
-            return Err(c.err(
-                "mcs.q",
-                format!("must list {} positive diagonal entries", m.order),
-            ));
-        }
-        Ok(())
+    /// Checks each component's settings table with its own
+    /// [`Settings::check`]: the one registration a new controller or rig
+    /// adds its table to.
+    fn validate_settings(&self, c: &Check) -> Result<(), DefinitionError> {
+        let d = self.interval_s;
+        c.settings(&self.mcs, d)?;
+        c.settings(&self.pi, d)?;
+        c.settings(&self.pdfb, d)?;
+        c.settings(&self.rig, d)?;
+        c.settings(&self.actuator, d)
     }
 
-    /// Checks the `[pi]` keys.
-    fn validate_pi(&self, c: &Check) -> Result<(), DefinitionError> {
-        c.pos("pi.kp", self.pi.kp)?;
-        if !(self.pi.ki >= 0.0 && self.pi.ki.is_finite()) {
-            return Err(c.err("pi.ki", format!("must be >= 0, got {}", self.pi.ki)));
-        }
-        c.pos("pi.command_limit_v", self.pi.command_limit_v)?;
-        Ok(())
-    }
-
-    /// Checks the `[pdfb]` keys.
-    fn validate_pdfb(&self, c: &Check) -> Result<(), DefinitionError> {
-        c.pos("pdfb.kp", self.pdfb.kp)?;
-        if !(self.pdfb.kd >= 0.0 && self.pdfb.kd.is_finite()) {
-            return Err(c.err("pdfb.kd", format!("must be >= 0 s, got {}", self.pdfb.kd)));
-        }
-        c.pos("pdfb.command_limit_v", self.pdfb.command_limit_v)
-    }
-
-    /// Checks the `[rig]` overrides of the `esh` model's parameters.
-    fn validate_rig(&self, c: &Check) -> Result<(), DefinitionError> {
-        c.pos("rig.supply_pressure_mpa", self.rig.supply_pressure_mpa)?;
-        for (f, v) in [
-            ("rig.supply_pressure_mpa", self.rig.supply_pressure_mpa),
-            (
-                "rig.rated_supply_pressure_mpa",
-                self.rig.rated_supply_pressure_mpa,
-            ),
-        ] {
-            c.at_most(
-                f,
-                v,
-                MAX_SUPPLY_PRESSURE_MPA,
-                "700 bar, the top rating of industrial hydraulics",
-            )?;
-        }
-        c.pos("rig.max_substep_s", self.rig.max_substep_s)?;
-        // The model takes ceil(interval_s / max_substep_s) substeps a tick:
-        // below 1 us a 1-s interval would need more than a million.
-        if self.rig.max_substep_s < 1e-6 {
-            return Err(c.err(
-                "rig.max_substep_s",
-                format!("must be at least 1e-6 s, got {}", self.rig.max_substep_s),
-            ));
-        }
-        // The physical model's parameters (rig::esh): the pressures, the
-        // piston area, the oil's bulk modulus and volume, the mass, the valve
-        // bandwidth and the stroke are physically positive (the calibration
-        // divides by the volume and the area); damping, frame stiffness
-        // (0 = rigid) and noise may be zero, never negative.
-        let r = &self.rig;
-        for (f, v) in [
-            ("rig.rated_supply_pressure_mpa", r.rated_supply_pressure_mpa),
-            ("rig.piston_area_mm2", r.piston_area_mm2),
-            ("rig.oil_bulk_modulus_mpa", r.oil_bulk_modulus_mpa),
-            ("rig.oil_volume_mm3", r.oil_volume_mm3),
-            ("rig.moving_mass_kg", r.moving_mass_kg),
-            ("rig.valve_bandwidth_rad_s", r.valve_bandwidth_rad_s),
-            ("rig.stroke_limit_mm", r.stroke_limit_mm),
-        ] {
-            c.pos(f, v)?;
-        }
-        for (f, v) in [
-            ("rig.damping_n_s_per_m", r.damping_n_s_per_m),
-            ("rig.frame_stiffness_n_per_mm", r.frame_stiffness_n_per_mm),
-            ("rig.load_noise_v", r.load_noise_v),
-            ("rig.stroke_noise_v", r.stroke_noise_v),
-            ("rig.strain_noise_v", r.strain_noise_v),
-            ("rig.position_noise_v", r.position_noise_v),
-        ] {
-            if !(v >= 0.0 && v.is_finite()) {
-                return Err(c.err(f, format!("must be a number >= 0, got {v}")));
-            }
-        }
-        Ok(())
+    /// The settings checks of [`ProcedureFile::validate`] alone, of a file
+    /// from `file` whose settings a frame has filled in (no text: the
+    /// errors have no line).
+    pub(super) fn validate_settings_at(&self, file: &Path) -> Result<(), DefinitionError> {
+        let c = Check { file, text: "" };
+        self.validate_settings(&c)?;
+        segments::validate_modes(self.setup.as_ref(), &self.position, file, "")
     }
 
     /// Checks the `[analysis]` keys.

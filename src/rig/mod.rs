@@ -18,6 +18,7 @@ mod frame_file_tests;
 mod link;
 mod nominal;
 pub mod protocol;
+mod settings;
 
 pub use actuator::{
     AMPLIFIER_LIMIT_V, ActuatorRig, ActuatorSensors, ActuatorSettings, Condition, Plant3,
@@ -27,6 +28,7 @@ pub use emulator::{Emulator, EmulatorConfig, EmulatorError, EmulatorHandle, Emul
 pub use esh::{EshParams, EshRig, Integrator};
 pub use link::{LOSS_BUDGET, LOSS_WINDOW_TICKS, LOST_LINK_INTERVALS, LatencyHistogram, UdpRig};
 pub use nominal::NominalRig;
+pub use settings::MAX_SUPPLY_PRESSURE_MPA;
 
 use std::str::FromStr;
 

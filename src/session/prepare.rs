@@ -54,7 +54,7 @@ pub(super) fn prepare(req: &TestRequest) -> Result<Prepared, SessionError> {
     };
     let (tuning, sets) = tuning_of(req, &mut db, &spec, &mut warnings)?;
     let mut loaded = procedure::load(&req.procedure, req.definitions.dirs("procedures"), &sets)?;
-    loaded.procedure.on_frame(&frame.frame);
+    loaded.procedure.on_frame(&frame.frame)?;
     let proc = &loaded.procedure;
     let d = proc.interval_s;
     // The design placed the poles of the loop sampled at its interval

@@ -150,7 +150,7 @@ fn rig_mcs_settings(alpha: f64, beta: f64) -> McsSettings {
         ts_s: 0.25,
         alpha,
         beta,
-        adaptation_scale_per_v: 1.0,
+        adaptation_scale_per_unit: 1.0,
         adaptation: AdaptationLaw::Thesis,
         output_weight: OutputWeight::Rig,
         velocity: VelocityEstimate::Difference,

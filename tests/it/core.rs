@@ -411,7 +411,7 @@ fn mcs_gains_lock_at_saturation_and_release() {
     let mut rig = NominalRig::new(0.02, s.stiffness_n_per_mm(), s.length_mm, s.gauge_length_mm);
     let settings = McsSettings {
         command_limit_v: 3.0,
-        adaptation_scale_per_v: 20.0,
+        adaptation_scale_per_unit: 20.0,
         anti_windup: servotest::control::AntiWindup::Lock,
         ..Default::default()
     };

@@ -73,7 +73,7 @@ fn on_esh_both_loops_converge_by_cycle_50_at_10_and_20_hz() {
                     .unwrap();
                 let text = String::from_utf8_lossy(&o.stdout);
                 assert!(
-                    text.contains("normalised (rho 0.1 V, a 32 V), leakage 0.5 /s law"),
+                    text.contains("normalised (rho 0.1, a 32 loop units), leakage 0.5 /s law"),
                     "{text}"
                 );
             }

@@ -194,7 +194,10 @@ fn procedure_physical_values_are_refused_with_the_line() {
     let e = TestSpec::from_toml(
         &shipped("procedures/elastic.toml")
             .replace("[pi]\nkp = 2.0\nki = 24.0\n", "")
-            .replace("amplitude_v = 0.9", "amplitude_v = 0.9\npi = { kp = -2.0 }"),
+            .replace(
+                "amplitude_kn = 4.5",
+                "amplitude_kn = 4.5\npi = { kp = -2.0 }",
+            ),
         Path::new("elastic.toml"),
         &[],
     )
@@ -212,13 +215,13 @@ fn procedure_physical_values_are_refused_with_the_line() {
         ("interval_s", "interval_s", &["0.0", "-0.02", "nan"]),
         ("frequency_hz", "frequency_hz", &["0.0", "-0.4", "inf"]),
         ("cycles", "cycles", &["0", "-10", "nan"]),
-        ("amplitude_v", "amplitude_v", &["0.0", "-0.9", "nan"]),
+        ("amplitude_kn", "amplitude_kn", &["0.0", "-4.5", "nan"]),
         ("mcs.ts_s", "ts_s", &["0.0", "-0.35", "nan"]),
         ("mcs.alpha", "alpha", &["0.0", "-0.01", "nan", "inf"]),
         ("mcs.beta", "beta", &["-0.001", "nan", "-inf"]),
         (
-            "mcs.adaptation_scale_per_v",
-            "adaptation_scale_per_v",
+            "mcs.adaptation_scale_per_unit",
+            "adaptation_scale_per_unit",
             &["0.0", "-1.0"],
         ),
         ("pi.kp", "kp", &["0.0", "-2.0", "nan"]),
@@ -306,8 +309,8 @@ fn model_and_amplitude_values_are_validated() {
             ),
             Some((table, key)) => format!("{good}\n[{table}]\n{key} = {bad}\n"),
             None => good.replace(
-                "amplitude_v = 0.9",
-                &format!("amplitude_v = 0.9\n{field} = {bad}"),
+                "amplitude_kn = 4.5",
+                &format!("amplitude_kn = 4.5\n{field} = {bad}"),
             ),
         };
         let e = TestSpec::from_toml(&text, file, &[]).unwrap_err();
@@ -326,7 +329,7 @@ fn model_and_amplitude_values_are_validated() {
     }
     // Per-specimen amplitudes (table 7.2's form).
     let text = good.replace(
-        "amplitude_v = 0.9",
+        "amplitude_kn = 4.5",
         "[amplitude_per_specimen_kn]\n\"al-d10\" = 4.5\n\"al-d7\" = -2.0",
     );
     // The table must come after the top-level keys: move it to the end.

@@ -318,7 +318,7 @@ fn the_old_scaling_key_is_accepted_and_shown() {
     ))
     .unwrap()
     .replace(
-        "adaptation_scale_per_v = 50.0",
+        "adaptation_scale_per_unit = 50.0",
         "scale_counts_per_v = 204.8",
     );
     let file = dir.path().join("old.toml");
@@ -331,8 +331,8 @@ fn the_old_scaling_key_is_accepted_and_shown() {
         "nominal",
         &["cycles=1"],
     );
-    assert_eq!(t["controller"]["adaptation_scale_per_v"], 204.8);
+    assert_eq!(t["controller"]["adaptation_scale_per_unit"], 204.8);
     let o = bin().args(["show", "1", "--db"]).arg(&db).output().unwrap();
     let out = String::from_utf8_lossy(&o.stdout);
-    assert!(out.contains("adaptation scale 204.8 /V"), "{out}");
+    assert!(out.contains("adaptation scale 204.8 /loop unit"), "{out}");
 }

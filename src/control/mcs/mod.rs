@@ -7,7 +7,7 @@ use super::Controller;
 mod settings;
 
 pub use settings::{
-    AdaptationLaw, AntiWindup, DEFAULT_ADAPTATION_SCALE_PER_V, GainStart, McsDerived, McsError,
+    AdaptationLaw, AntiWindup, DEFAULT_ADAPTATION_SCALE_PER_UNIT, GainStart, McsDerived, McsError,
     McsSettings, OutputWeight, RateScale, TransferRule, VelocityEstimate,
 };
 
@@ -83,7 +83,7 @@ impl ReferenceModel {
 /// y_e(k) = C_e (x_m(k) - x(k)), sigma = beta - alpha D
 ///
 /// with `x = [y]` for order 1 and `x = [y, (y(k)-y(k-1))/D]` for order 2, all
-/// signals scaled by s ([`McsSettings::adaptation_scale_per_v`]), command
+/// signals scaled by s ([`McsSettings::adaptation_scale_per_unit`]), command
 /// u/s volts, y_e(-1) = 0 and K(-1), K_r(-1) = `k0`, `kr0` (zero: the thesis).
 /// Beyond the thesis: the normalised law (Ioannou and Sun 1996, ch. 4 and 8),
 /// leakage (the sigma-modification, Ioannou and Kokotovic 1984), both the
@@ -149,11 +149,11 @@ impl Mcs {
         k[..settings.k0.len()].copy_from_slice(&settings.k0);
         let model = ReferenceModel::new(settings.order, settings.ts_s, interval_s);
         let offset_decay = (-interval_s / settings.ts_s).exp();
-        let rho2 = settings.norm_rho_v * settings.norm_rho_v;
+        let rho2 = settings.norm_rho_units * settings.norm_rho_units;
         let a = if settings.order == 2 {
-            settings.norm_ref_order2_v
+            settings.norm_ref_order2_units
         } else {
-            settings.norm_ref_v
+            settings.norm_ref_units
         };
         let a2 = a * a;
         let norm_release = (-interval_s / settings.norm_release_s).exp();
@@ -203,7 +203,7 @@ impl Mcs {
     /// them. The rest of u_last - u_rest is a command offset that decays with
     /// t_s. Beyond the thesis: docs/reference/mcs.md, "Mode switches".
     pub fn transfer(&mut self, y_v: f64, u_last_v: f64) {
-        let s = self.settings.adaptation_scale_per_v;
+        let s = self.settings.adaptation_scale_per_unit;
         self.model.reset_to(s * y_v);
         self.xm_v = y_v;
         self.ye_prev = 0.0;
@@ -265,7 +265,7 @@ impl Mcs {
 impl Controller for Mcs {
     #[inline]
     fn step(&mut self, r_v: f64, y_v: f64) -> f64 {
-        let s = self.settings.adaptation_scale_per_v;
+        let s = self.settings.adaptation_scale_per_unit;
         let x = if self.settings.order == 1 {
             [s * y_v, 0.0]
         } else {

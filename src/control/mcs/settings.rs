@@ -1,19 +1,31 @@
-//! MCS settings as a procedure writes them (`[mcs]`), their defaults, and
-//! what they derive for a control interval (the reference model, the
-//! Lyapunov weight and C_e; thesis 5.5.2 and 6.11.2).
+//! MCS settings as a procedure writes them (`[mcs]`), their defaults, the
+//! checks of their values ([`Settings::check`]), and what they derive for a
+//! control interval (the reference model, the Lyapunov weight and C_e;
+//! thesis 5.5.2 and 6.11.2).
+//!
+//! Units: the loop sees its channel in loop units, the engineering value
+//! divided by the frame's loop unit (`frame::Tuning`; 5 kN on
+//! `esh-thesis`, the thesis's 1 V of load). The adaptive law acts on that
+//! signal times [`McsSettings::adaptation_scale_per_unit`] (50 per 5 kN =
+//! 10 per kN); the command is valve volts. docs/reference/mcs.md, "Units".
 
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
 use crate::linalg::solve_continuous_lyapunov;
+use crate::settings::{SettingError, Settings, non_negative, positive};
 
-/// The adaptive law's signal scaling the shipped procedures use: 50 per volt.
-/// The thesis never says in which units alpha and beta act, and the
-/// adaptation rate grows with the square of this factor. 50/V is the one
-/// round value consistent with its ESH evidence (table 7.2, 7.3.3, 6.12);
-/// 204.8 (counts per volt) saturates and latches. docs/reference/thesis.md,
-/// "The units of the adaptive law"; docs/reproduction.md, the sensitivity.
-pub const DEFAULT_ADAPTATION_SCALE_PER_V: f64 = 50.0;
+/// The adaptive law's signal scaling the shipped procedures use: 50 per
+/// loop unit, i.e. 50 per 5 kN = 10 per kN of load (the law sees the load
+/// in units of 0.1 kN). The thesis never says in which units alpha and beta
+/// act, and the adaptation rate grows with the square of this factor. 50
+/// per volt of the thesis's load signal is the one round value consistent
+/// with its ESH evidence (table 7.2, 7.3.3, 6.12); 204.8 (counts per volt)
+/// saturates and latches. Per loop unit rather than per volt so that a
+/// frame with another load cell gives the law the same signal.
+/// docs/reference/thesis.md, "The units of the adaptive law";
+/// docs/reference/mcs.md, "Units"; docs/reproduction.md, the sensitivity.
+pub const DEFAULT_ADAPTATION_SCALE_PER_UNIT: f64 = 50.0;
 
 /// Which adaptive law runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -124,7 +136,7 @@ pub enum TransferRule {
 }
 
 /// MCS settings. Defaults are the chapter-7 values (tables 7.3-7.4), with
-/// the adaptation scale of [`DEFAULT_ADAPTATION_SCALE_PER_V`].
+/// the adaptation scale of [`DEFAULT_ADAPTATION_SCALE_PER_UNIT`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct McsSettings {
@@ -136,23 +148,30 @@ pub struct McsSettings {
     pub alpha: f64,
     /// Proportional adaptive weight beta (table 7.4).
     pub beta: f64,
-    /// Signal scaling s, per volt: the adaptive law sees x, r and x_m
-    /// multiplied by s, so its rate grows with s^2. Not the converter's
-    /// resolution. The key `scale_counts_per_v` of older files is accepted.
-    #[serde(alias = "scale_counts_per_v")]
-    pub adaptation_scale_per_v: f64,
+    /// Signal scaling s, per loop unit (per 5 kN on `esh-thesis`, where a
+    /// loop unit is the thesis's 1 V of load): the adaptive law sees x, r
+    /// and x_m multiplied by s, so its rate grows with s^2. Not the
+    /// converter's resolution. The keys `adaptation_scale_per_v` and
+    /// `scale_counts_per_v` of older files and records are accepted.
+    #[serde(alias = "adaptation_scale_per_v", alias = "scale_counts_per_v")]
+    pub adaptation_scale_per_unit: f64,
     /// The adaptive law: `thesis` or `normalised`.
     pub adaptation: AdaptationLaw,
-    /// Normalised law: the floor rho of the normalising signal, V. Below it
-    /// the law behaves as the thesis law scaled up; it keeps sensor noise at
-    /// rest from being amplified without bound.
-    pub norm_rho_v: f64,
-    /// Normalised law at order 1: the signal level a, V, at which it adapts
-    /// exactly as the thesis law does (envelope of y^2 + r^2 = a^2).
-    pub norm_ref_v: f64,
-    /// Normalised law at order 2: its level a, V. Default 1
-    /// ([`DEFAULT_NORM_REF_ORDER2_V`]).
-    pub norm_ref_order2_v: f64,
+    /// Normalised law: the floor rho of the normalising signal, loop units
+    /// (V of load on `esh-thesis`; old key `norm_rho_v`). Below it the law
+    /// behaves as the thesis law scaled up; it keeps sensor noise at rest
+    /// from being amplified without bound.
+    #[serde(alias = "norm_rho_v")]
+    pub norm_rho_units: f64,
+    /// Normalised law at order 1: the signal level a, loop units (old key
+    /// `norm_ref_v`), at which it adapts exactly as the thesis law does
+    /// (envelope of y^2 + r^2 = a^2).
+    #[serde(alias = "norm_ref_v")]
+    pub norm_ref_units: f64,
+    /// Normalised law at order 2: its level a, loop units (old key
+    /// `norm_ref_order2_v`). Default 1 ([`DEFAULT_NORM_REF_ORDER2_UNITS`]).
+    #[serde(alias = "norm_ref_order2_v")]
+    pub norm_ref_order2_units: f64,
     /// Normalised law: release time constant of the signal envelope, s. The
     /// envelope follows a rise of y^2 + r^2 at once and decays with this
     /// time constant, so that within a load cycle the normalisation is
@@ -173,7 +192,7 @@ pub struct McsSettings {
     /// Order 2: the units of the rate state x_2, `none` (default: V/s, the
     /// thesis's 5.17-5.23) or `model` (volts: x_2 = (t_s/4) dy/dt).
     pub rate_scale: RateScale,
-    /// Command limit in volts.
+    /// Command limit, valve volts.
     pub command_limit_v: f64,
     /// What the gains do at the command limit: `conditional` or `lock`.
     pub anti_windup: AntiWindup,
@@ -189,7 +208,8 @@ pub struct McsSettings {
     /// or `carry`, the gains unchanged). Records made before it existed
     /// carried the gains.
     pub transfer: TransferRule,
-    /// EMCS switching gain N in volts (3.4): adds `N y_e/(|y_e| + xi)`; 0 is off.
+    /// EMCS switching gain N, valve volts (3.4): adds `N y_e/(|y_e| + xi)`;
+    /// 0 is off. A command, so volts on every frame.
     pub emcs_n_v: f64,
     /// EMCS smoothing xi, in the scaled units of y_e.
     pub emcs_xi: f64,
@@ -209,11 +229,11 @@ impl Default for McsSettings {
             ts_s: 0.35,
             alpha: 0.01,
             beta: 0.001,
-            adaptation_scale_per_v: DEFAULT_ADAPTATION_SCALE_PER_V,
+            adaptation_scale_per_unit: DEFAULT_ADAPTATION_SCALE_PER_UNIT,
             adaptation: AdaptationLaw::Thesis,
-            norm_rho_v: DEFAULT_NORM_RHO_V,
-            norm_ref_v: DEFAULT_NORM_REF_V,
-            norm_ref_order2_v: DEFAULT_NORM_REF_ORDER2_V,
+            norm_rho_units: DEFAULT_NORM_RHO_UNITS,
+            norm_ref_units: DEFAULT_NORM_REF_UNITS,
+            norm_ref_order2_units: DEFAULT_NORM_REF_ORDER2_UNITS,
             norm_release_s: DEFAULT_NORM_RELEASE_S,
             q: Vec::new(),
             output_weight: OutputWeight::Lyapunov,
@@ -238,16 +258,18 @@ fn is_zero(v: &f64) -> bool {
     *v == 0.0
 }
 
-/// Default floor rho of the normalised law, V.
-pub const DEFAULT_NORM_RHO_V: f64 = 0.1;
-/// Default reference level a of the normalised law, V.
-pub const DEFAULT_NORM_REF_V: f64 = 2.0;
-/// Default level a of the normalised law at order 2, V: about the 0.9 V of
+/// Default floor rho of the normalised law, loop units (0.5 kN on
+/// `esh-thesis`).
+pub const DEFAULT_NORM_RHO_UNITS: f64 = 0.1;
+/// Default reference level a of the normalised law, loop units (10 kN on
+/// `esh-thesis`).
+pub const DEFAULT_NORM_REF_UNITS: f64 = 2.0;
+/// Default level a of the normalised law at order 2, loop units: about the 0.9 units (4.5 kN) of
 /// the ch. 7 elastic set (7.4.3), at which the ch. 7 weights (alpha 0.01,
 /// beta 0.001) suit order 2; order 1's 2 V makes the order-2 gains swing.
 /// Beyond the thesis, which has no normalised law and no order 2 on the ESH;
 /// the measurements: docs/reference/mcs.md, "The normalised law".
-pub const DEFAULT_NORM_REF_ORDER2_V: f64 = 1.0;
+pub const DEFAULT_NORM_REF_ORDER2_UNITS: f64 = 1.0;
 /// Default release time constant of the normalised law's envelope, s.
 pub const DEFAULT_NORM_RELEASE_S: f64 = 5.0;
 
@@ -352,5 +374,112 @@ impl McsSettings {
             (2, RateScale::Model) => self.ts_s / 4.0,
             _ => 1.0,
         }
+    }
+}
+
+impl Settings for McsSettings {
+    const TABLE: &'static str = "mcs";
+    const KEY_ALIASES: &'static [(&'static str, &'static [&'static str])] = &[
+        (
+            "adaptation_scale_per_unit",
+            &["adaptation_scale_per_v", "scale_counts_per_v"],
+        ),
+        ("norm_rho_units", &["norm_rho_v"]),
+        ("norm_ref_units", &["norm_ref_v"]),
+        ("norm_ref_order2_units", &["norm_ref_order2_v"]),
+    ];
+
+    /// Checks every key, ending with the derivation of the law at
+    /// `interval_s`.
+    fn check(&self, interval_s: f64) -> Result<(), SettingError> {
+        let m = self;
+        if !(m.order == 1 || m.order == 2) {
+            return Err(SettingError::new(
+                "order",
+                format!("must be 1 or 2, got {}", m.order),
+            ));
+        }
+        positive("ts_s", m.ts_s)?;
+        // The reference model (5.3) settles in ts_s: faster than two loop
+        // ticks, its discrete pole leaves the unit circle's useful range and
+        // the error model is meaningless (ts_s = 1e-300 gave ISE = inf).
+        if m.ts_s < 2.0 * interval_s {
+            return Err(SettingError::new(
+                "ts_s",
+                format!(
+                    "must be at least two loop intervals, 2 x interval_s = {} s, got {}",
+                    2.0 * interval_s,
+                    m.ts_s
+                ),
+            ));
+        }
+        positive("alpha", m.alpha)?;
+        non_negative("beta", m.beta, "")?;
+        positive("adaptation_scale_per_unit", m.adaptation_scale_per_unit)?;
+        positive("norm_rho_units", m.norm_rho_units)?;
+        positive("norm_ref_units", m.norm_ref_units)?;
+        positive("norm_ref_order2_units", m.norm_ref_order2_units)?;
+        positive("norm_release_s", m.norm_release_s)?;
+        m.check_initial_gains()?;
+        // EMCS (3.4): N is a gain that may be 0 (off), xi divides |y_e|.
+        non_negative("emcs_n_v", m.emcs_n_v, " V")?;
+        // Leakage lambda (sigma-modification): 0 is off; lambda D must stay
+        // below 1 for the decay factor 1 - lambda D to be a decay.
+        if !(m.leakage_per_s >= 0.0 && m.leakage_per_s * interval_s < 1.0) {
+            return Err(SettingError::new(
+                "leakage_per_s",
+                format!(
+                    "must be >= 0 per second and below 1/interval_s = {} per second, got {}",
+                    1.0 / interval_s,
+                    m.leakage_per_s
+                ),
+            ));
+        }
+        positive("emcs_xi", m.emcs_xi)?;
+        positive("command_limit_v", m.command_limit_v)?;
+        positive("velocity_filter_hz", m.velocity_filter_hz)?;
+        if m.output_weight == OutputWeight::Rig && m.order != 2 {
+            return Err(SettingError::new(
+                "output_weight",
+                "\"rig\" ([16/t_s^2, 4/t_s], thesis 5.20) needs mcs.order = 2; use \"lyapunov\" at order 1",
+            ));
+        }
+        if m.derive(interval_s).is_err() {
+            return Err(SettingError::new(
+                "q",
+                format!("must list {} positive diagonal entries", m.order),
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl McsSettings {
+    /// `k0` lists one finite gain per state or none; `kr0` is finite.
+    fn check_initial_gains(&self) -> Result<(), SettingError> {
+        if !(self.k0.is_empty() || self.k0.len() == usize::from(self.order)) {
+            return Err(SettingError::new(
+                "k0",
+                format!(
+                    "must list {} gain(s), one per state of the order-{} law, or be empty (zero), got {}",
+                    self.order,
+                    self.order,
+                    self.k0.len()
+                ),
+            ));
+        }
+        if let Some(v) = self.k0.iter().find(|v| !v.is_finite()) {
+            return Err(SettingError::new(
+                "k0",
+                format!("must be finite numbers, got {v}"),
+            ));
+        }
+        if !self.kr0.is_finite() {
+            return Err(SettingError::new(
+                "kr0",
+                format!("must be a finite number, got {}", self.kr0),
+            ));
+        }
+        Ok(())
     }
 }

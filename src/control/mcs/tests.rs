@@ -151,7 +151,7 @@ mod law_tests {
     fn normalised_gains_do_not_depend_on_amplitude() {
         let s = McsSettings {
             adaptation: AdaptationLaw::Normalised,
-            norm_rho_v: 1e-9,
+            norm_rho_units: 1e-9,
             ..Default::default()
         };
         let (a, b) = (gains_trace(&s, 0.5), gains_trace(&s, 8.0));
@@ -174,7 +174,7 @@ mod law_tests {
     fn normalised_first_update_equals_the_thesis_law_at_the_reference_level() {
         let n = McsSettings {
             adaptation: AdaptationLaw::Normalised,
-            norm_ref_v: 1.5,
+            norm_ref_units: 1.5,
             ..Default::default()
         };
         let (mut a, mut b) = (
@@ -232,8 +232,8 @@ mod law_tests {
                 McsSettings {
                     ts_s: 0.05,
                     adaptation: AdaptationLaw::Normalised,
-                    norm_ref_v: 8.0,
-                    adaptation_scale_per_v: 50.0,
+                    norm_ref_units: 8.0,
+                    adaptation_scale_per_unit: 50.0,
                     leakage_per_s,
                     ..Default::default()
                 },
@@ -322,7 +322,7 @@ mod velocity_tests {
         let s = McsSettings {
             order: 2,
             ts_s: 0.25,
-            adaptation_scale_per_v: 1.0,
+            adaptation_scale_per_unit: 1.0,
             velocity,
             velocity_filter_hz: 20.0,
             ..Default::default()
