@@ -2,6 +2,10 @@
 //! discrete P+I and the actuator rig's P+DFB, behind one sample-by-sample
 //! interface.
 //!
+//! Units: a controller's signals are loop units (`frame::Tuning`), its
+//! command valve volts; its settings say so (docs/reference/mcs.md,
+//! "Units") and check themselves (`crate::settings::Settings`).
+//!
 //! Convention (shared with `rig`): at tick k the rig reports y(k), the
 //! controller computes u(k) from the demand r(k) and y(k), and u(k) is held
 //! by the rig until tick k+1. Controllers allocate nothing in [`Controller::step`].
@@ -21,8 +25,10 @@ pub use pi::{Pi, PiSettings};
 
 /// A sample-by-sample load controller.
 pub trait Controller {
-    /// One tick: demand `r_v` and measurement `y_v` (both load volts) in,
-    /// valve command in volts out, already limited to the command limit.
+    /// One tick: demand `r_v` and measurement `y_v` in, both in the loop's
+    /// units (the channel's engineering value over the frame's loop unit,
+    /// `frame::Tuning`: load volts on `esh-thesis`), valve command in volts
+    /// out, already limited to the command limit.
     fn step(&mut self, r_v: f64, y_v: f64) -> f64;
     /// Current gains `[K1, K2, K_r]` (zeros where a controller has none).
     fn gains(&self) -> [f64; 3];

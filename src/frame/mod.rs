@@ -63,21 +63,13 @@ pub struct Frame {
     pub sources: BTreeMap<String, String>,
 }
 
-/// The units the controllers' settings are stated in on this frame, and the
-/// settings its procedures start from. Each loop sees its channel in
-/// engineering units divided by the loop unit, so a gain is valve volts per
-/// loop unit and carries over to a frame with another transducer scale or
-/// converter. On `esh-thesis` the load unit is 5 kN, the thesis's 1 V of
-/// load (6.7), so the thesis's gains (k_p = 2, k_i = 24, 6.11.1) and MCS's
-/// alpha, beta and signal scaling of 50 keep their printed values
-/// (docs/reference/frames.md, "Loop units").
-///
-/// The tables `pi`, `mcs`, `position` and `pdfb` take the keys of a
-/// procedure's tables of those names; a key a procedure (its file or
-/// `--set`) gives wins over the frame's, and a key neither gives keeps its
-/// built-in default (`TestSpec::on_frame`). Kept as written, so that which
-/// keys the frame gives is known; checked by the settings' own checks
-/// (`frame::validate`).
+/// The loop units of this frame (a gain is valve volts per loop unit; 5 kN,
+/// the thesis's 1 V of load, on `esh-thesis`, so its printed gains hold:
+/// docs/reference/frames.md, "Loop units") and the settings its
+/// procedures start from: `pi`, `mcs`, `position`, `pdfb` take a
+/// procedure's keys of those tables, kept as written so that which keys
+/// the frame gives is known; a procedure's key wins (docs/reference/mcs.md,
+/// "Per-frame tuning").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Tuning {

@@ -1,13 +1,9 @@
 //! MCS settings as a procedure writes them (`[mcs]`), their defaults, the
 //! checks of their values ([`Settings::check`]), and what they derive for a
 //! control interval (the reference model, the Lyapunov weight and C_e;
-//! thesis 5.5.2 and 6.11.2).
-//!
-//! Units: the loop sees its channel in loop units, the engineering value
-//! divided by the frame's loop unit (`frame::Tuning`; 5 kN on
-//! `esh-thesis`, the thesis's 1 V of load). The adaptive law acts on that
-//! signal times [`McsSettings::adaptation_scale_per_unit`] (50 per 5 kN =
-//! 10 per kN); the command is valve volts. docs/reference/mcs.md, "Units".
+//! thesis 5.5.2 and 6.11.2). Signals are in loop units (`frame::Tuning`; 5
+//! kN on `esh-thesis`), scaled by `adaptation_scale_per_unit`; the command
+//! is valve volts (docs/reference/mcs.md, "Units").
 
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
@@ -15,16 +11,11 @@ use serde::{Deserialize, Serialize};
 use crate::linalg::solve_continuous_lyapunov;
 use crate::settings::{SettingError, Settings, non_negative, positive};
 
-/// The adaptive law's signal scaling the shipped procedures use: 50 per
-/// loop unit, i.e. 50 per 5 kN = 10 per kN of load (the law sees the load
-/// in units of 0.1 kN). The thesis never says in which units alpha and beta
-/// act, and the adaptation rate grows with the square of this factor. 50
-/// per volt of the thesis's load signal is the one round value consistent
-/// with its ESH evidence (table 7.2, 7.3.3, 6.12); 204.8 (counts per volt)
-/// saturates and latches. Per loop unit rather than per volt so that a
-/// frame with another load cell gives the law the same signal.
-/// docs/reference/thesis.md, "The units of the adaptive law";
-/// docs/reference/mcs.md, "Units"; docs/reproduction.md, the sensitivity.
+/// The adaptive law's signal scaling: 50 per loop unit, 50 per 5 kN = 10
+/// per kN (the load in units of 0.1 kN), the one round value consistent
+/// with the thesis's ESH evidence (table 7.2, 7.3.3, 6.12); per loop unit
+/// so that another load cell gives the law the same signal
+/// (docs/reference/mcs.md, "Units"; docs/reproduction.md, the sensitivity).
 pub const DEFAULT_ADAPTATION_SCALE_PER_UNIT: f64 = 50.0;
 
 /// Which adaptive law runs.
