@@ -66,13 +66,13 @@ pub struct Frame {
     pub sources: BTreeMap<String, String>,
 }
 
-/// The units the controllers' settings are stated in on this frame: each
-/// loop sees its channel in engineering units divided by the loop unit, so
-/// a gain is valve volts per loop unit and carries over to a frame with
-/// another transducer scale or converter. On `esh-thesis` the load unit is
-/// 5 kN, the thesis's 1 V of load (6.7), so the thesis's gains (k_p = 2,
-/// k_i = 24, 6.11.1) and MCS's alpha, beta and signal scaling of 50 keep
-/// their printed values (docs/reference/frames.md, "Loop units").
+/// The loop units of this frame (a gain is valve volts per loop unit; 5 kN,
+/// the thesis's 1 V of load, on `esh-thesis`, so its printed gains hold:
+/// docs/reference/frames.md, "Loop units") and the settings its
+/// procedures start from: `pi`, `mcs`, `position`, `pdfb` take a
+/// procedure's keys of those tables, kept as written so that which keys
+/// the frame gives is known; a procedure's key wins (docs/reference/mcs.md,
+/// "Per-frame tuning").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Tuning {
@@ -82,6 +82,20 @@ pub struct Tuning {
     pub load_unit_kn: Option<f64>,
     /// Stroke per unit of the position loop's signal, mm.
     pub stroke_unit_mm: f64,
+    /// The P+I load loop's settings on this frame (`[pi]`'s keys: `kp`,
+    /// `ki` in valve volts per loop unit, `command_limit_v`).
+    #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
+    pub pi: toml::Table,
+    /// MCS's settings on this frame (`[mcs]`'s keys: `ts_s`, `alpha`,
+    /// `beta`, `adaptation_scale_per_unit`, ...).
+    #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
+    pub mcs: toml::Table,
+    /// The position loop's gains on this frame (`[position]`'s keys).
+    #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
+    pub position: toml::Table,
+    /// The P+DFB position controller's settings (`[pdfb]`'s keys).
+    #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
+    pub pdfb: toml::Table,
 }
 
 /// What a channel measures; each quantity has one engineering unit.

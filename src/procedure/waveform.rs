@@ -328,7 +328,7 @@ impl Demand {
         }
         let cell = proc.scales.load;
         let load = |a: &super::Amplitude, m: super::Mean| {
-            let amp = a.kn(specimen, &proc.name, cell.per_v)?;
+            let amp = a.kn(specimen, &proc.name)?;
             Ok::<_, String>((cell.to_v(amp), cell.to_v(m.kn(amp))))
         };
         let shape = match &proc.program {

@@ -358,10 +358,7 @@ fn procedure_on_frame(
     frame: &FrameOfRun,
 ) -> Result<LoadedProcedure, SessionError> {
     let mut loaded = procedure::load(&req.procedure, req.definitions.dirs("procedures"), sets)?;
-    let text = std::fs::read_to_string(&loaded.path).unwrap_or_default();
-    loaded
-        .procedure
-        .on_frame(&frame.frame, &loaded.path, &text)?;
+    loaded.procedure.on_frame(&frame.frame)?;
     Ok(loaded)
 }
 
