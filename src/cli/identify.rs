@@ -18,7 +18,8 @@ pub struct IdentifyArgs {
     /// Specimen name (in specimens/) or path to a .toml file.
     #[arg(long)]
     pub specimen: String,
-    /// Rig: esh (the physical model), nominal (G_p) or udp://HOST:PORT.
+    /// Rig: esh (the model behind the frame, default), nominal (G_p) or
+    /// udp://HOST:PORT.
     #[arg(long, default_value = "esh")]
     pub rig: RigChoice,
     /// Seed of the sensor noise (simulated rigs; the emulator takes its own).

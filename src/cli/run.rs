@@ -44,8 +44,9 @@ pub struct RunArgs {
     /// Controller.
     #[arg(long, value_enum)]
     pub controller: ControllerKind,
-    /// Rig: esh (the physical model), nominal (the identified plant),
-    /// actuator (the ch. 5 positioning rig) or udp://HOST:PORT.
+    /// Rig: esh (the model behind the frame, default), nominal (the
+    /// identified plant G_p), actuator (names the actuator-rig frame) or
+    /// udp://HOST:PORT (a front end).
     #[arg(long, default_value = "esh")]
     pub rig: RigChoice,
     /// Seed of the sensor noise.

@@ -135,7 +135,7 @@ fn check_linear(t: &StoredTest, samples: &[Sample], limit_v: f64) -> Result<(), 
             "the valve command saturated at ±{limit_v} V ({n} ticks, first at t = {t_s:.3} s): the response is not linear; lower amplitude_v or pi.kp"
         ));
     }
-    let span_v = crate::frame::Scales::of_record(None).load.span_v;
+    let span_v = t.scales().load.span_v;
     let rail = 0.999 * span_v;
     if let Some((t_s, n)) = sat(|s| s.load_v, rail) {
         return Err(format!(

@@ -128,7 +128,7 @@ impl FigureRecord<'_> {
 
     /// The channels of the frame the test ran on.
     pub fn scales(&self) -> crate::frame::Scales {
-        crate::frame::Scales::of_record(None)
+        self.test.scales()
     }
 
     /// Each sample's measured value y in the active loop's volts, the

@@ -54,7 +54,7 @@ pub fn stress_strain_curve(t: &StoredTest, samples: &[Sample]) -> Vec<(f64, f64)
     let area = spec.as_ref().map_or(f64::NAN, |s| s.area_mm2());
     let strain = match &spec {
         Some(s) => {
-            let scales = crate::frame::Scales::of_record(None);
+            let scales = t.scales();
             let rail = crate::analysis::rail_strain(&scales.strain, s.gauge_length_mm);
             crate::analysis::tensile_strain(samples, rail, s.length_mm).strain
         }

@@ -270,6 +270,15 @@ pub struct FrameDefinition {
     pub text: String,
 }
 
+impl StoredTest {
+    /// The channels of the frame it ran on, from the definition it
+    /// recorded; the thesis's frame for a test recorded before tests
+    /// recorded theirs ([`crate::frame::Scales::of_record`]).
+    pub fn scales(&self) -> crate::frame::Scales {
+        crate::frame::Scales::of_record(self.frame_definition.as_ref().map(|d| d.text.as_str()))
+    }
+}
+
 /// One tick range that the [`Recorder`] decimated (a row of `decimation`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub struct DecimationRange {
