@@ -1,8 +1,10 @@
-//! The front-end emulator behind `servotest rig-emulator`: the `esh` model
-//! (or, with [`EmulatorConfig::actuator`], the `actuator` rig) run in real
-//! time behind the link protocol, with a front end's command watchdog and
-//! injectable link faults. It owns the front end's half of the protocol: the
-//! sample clock, the sessions, the watchdog and the fault injection.
+//! The front-end emulator behind `servotest rig-emulator`: a frame's model
+//! ([`EmulatorConfig::frame`]: `esh`, `actuator` or `nominal`) run in real
+//! time behind the link protocol, with the frame's channels and converters,
+//! a front end's command watchdog and injectable link faults. It owns the
+//! front end's half of the protocol: the sample clock, the sessions, the
+//! watchdog, the description of its channels (version 2) and the fault
+//! injection.
 //!
 //! [`Emulator::run`] blocks (the CLI); [`Emulator::spawn`] runs it on a
 //! thread and returns a handle that stops it (the tests). A receiver thread
@@ -24,14 +26,17 @@ use std::time::{Duration, Instant};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::protocol::{
-    self, CommandPacket, DecodeError, Packet, RECV_BUF_LEN, SAMPLE_LEN, SamplePacket,
-    counts_to_volts, flags, status, volts_to_counts,
+use super::protocol::describe::{DESCRIPTION_LEN, Description};
+use super::protocol::v2::{
+    CommandPacket, PACKET_BUF_LEN, Packet, SamplePacket, Wire, counts, volts,
 };
-use super::{
-    ActuatorRig, ActuatorSensors, ActuatorSettings, AnyRig, EshParams, EshRig, Reading, Rig,
-};
-use crate::specimen::Specimen;
+use super::protocol::{DecodeError, RECV_BUF_LEN, flags, status};
+use super::{AnyRig, Reading, Rig};
+use crate::frame::Scales;
+
+mod config;
+
+pub use config::EmulatorConfig;
 
 /// Intervals in a row without a valid command after which the watchdog
 /// trips (valve to zero, watchdog bit set).
@@ -40,110 +45,6 @@ pub const WATCHDOG_INTERVALS: u32 = 3;
 const INBOX_CAPACITY: usize = 4096;
 /// The clock wakes at least this often (to see `stop`).
 const IDLE_WAKE: Duration = Duration::from_millis(50);
-
-/// What the emulator runs and which faults it injects.
-#[derive(Debug, Clone)]
-pub struct EmulatorConfig {
-    /// The specimen in the machine.
-    pub specimen: Specimen,
-    /// The model's parameters (default: [`EshParams::default`], what a
-    /// procedure without a `[rig]` table uses in-process).
-    pub params: EshParams,
-    /// Run the `actuator` rig with these settings instead of `esh` (its
-    /// sensors from `params.quantise` and `params.position_noise_v`; the
-    /// specimen is then unused).
-    pub actuator: Option<ActuatorSettings>,
-    /// Noise seed of the model (each session restarts from it).
-    pub seed: u64,
-    /// Sample interval D, s.
-    pub interval_s: f64,
-    /// Probability that a sample packet is not sent (seeded, independent
-    /// of the model's noise).
-    pub drop_rate: f64,
-    /// One-way delay added to every sample packet, s.
-    pub delay_s: f64,
-    /// The front end dies (stops sending and answering, the socket closes)
-    /// this long after the first `START`, s.
-    pub die_after_s: Option<f64>,
-    /// After every n-th sample, send one malformed datagram from the front
-    /// end's socket (0: never). For tests of the host's packet validation.
-    pub malformed_every: u32,
-    /// A session ends (valve to zero) when its host is silent this long, s.
-    pub session_timeout_s: f64,
-}
-
-impl EmulatorConfig {
-    /// Defaults: `esh` defaults, seed 1, D = 0.02 s, no faults, sessions
-    /// time out after 2 s of silence.
-    pub fn new(specimen: Specimen) -> EmulatorConfig {
-        EmulatorConfig {
-            specimen,
-            params: EshParams::default(),
-            actuator: None,
-            seed: 1,
-            interval_s: 0.02,
-            drop_rate: 0.0,
-            delay_s: 0.0,
-            die_after_s: None,
-            malformed_every: 0,
-            session_timeout_s: 2.0,
-        }
-    }
-
-    /// Checks the settings (and that the model can be built).
-    pub fn validate(&self) -> Result<(), String> {
-        let d = self.interval_s;
-        if !(5e-5..=1.0).contains(&d) {
-            return Err(format!("interval_s must be in [5e-5, 1] s, got {d}"));
-        }
-        if !(0.0..=1.0).contains(&self.drop_rate) {
-            return Err(format!(
-                "drop rate must be in [0, 1], got {}",
-                self.drop_rate
-            ));
-        }
-        if !(0.0..=10.0).contains(&self.delay_s) {
-            return Err(format!("delay must be in [0, 10] s, got {}", self.delay_s));
-        }
-        if let Some(s) = self.die_after_s
-            && !(0.0..=MAX_DIE_AFTER_S).contains(&s)
-        {
-            return Err(format!(
-                "die-after must be in [0, {MAX_DIE_AFTER_S}] s (about 11.6 days), got {s}"
-            ));
-        }
-        if !(self.session_timeout_s > 0.0) {
-            return Err("session timeout must be > 0 s".into());
-        }
-        self.model().map(|_| ())
-    }
-
-    /// A fresh model as configured (each session starts one).
-    fn model(&self) -> Result<AnyRig, String> {
-        let d = self.interval_s;
-        Ok(match &self.actuator {
-            Some(a) => AnyRig::Actuator(Box::new(ActuatorRig::new(
-                a.clone(),
-                ActuatorSensors {
-                    position_noise_v: self.params.position_noise_v,
-                    quantise: self.params.quantise,
-                },
-                d,
-                self.seed,
-            )?)),
-            None => AnyRig::Esh(Box::new(EshRig::new(
-                self.params.clone(),
-                &self.specimen,
-                d,
-                self.seed,
-            )?)),
-        })
-    }
-}
-
-/// The longest `die_after_s` accepted, s (about 11.6 days: longer than
-/// any test, and far inside what a clock instant can hold).
-pub const MAX_DIE_AFTER_S: f64 = 1e6;
 
 /// What the emulator has seen and done (all sessions).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
@@ -183,9 +84,9 @@ pub struct EmulatorStats {
     /// Sum of those delays, µs (divide by `samples_sent` for the mean).
     pub send_jitter_sum_us: u64,
     /// DAC counts of the last command received from a host (`STOP` counts as 0).
-    pub last_command_counts: i16,
+    pub last_command_counts: i32,
     /// DAC counts on the valve now.
-    pub valve_counts: i16,
+    pub valve_counts: i32,
     /// The host of the open session, if any.
     pub peer: Option<SocketAddr>,
     /// True once `die_after_s` has ended the emulator.
@@ -231,8 +132,12 @@ struct Outgoing {
     /// The sample's sequence number.
     seq: u32,
     len: usize,
-    buf: [u8; SAMPLE_LEN + 4],
+    buf: [u8; OUT_LEN],
 }
+
+/// An outgoing datagram's buffer: a sample of either version, with room
+/// for the injected too-long one.
+const OUT_LEN: usize = PACKET_BUF_LEN + 4;
 
 /// An open session: one host, one clock, one model.
 struct Session {
@@ -242,10 +147,10 @@ struct Session {
     k: u32,
     deadline: Instant,
     model: AnyRig,
-    got: Option<i16>,
+    got: Option<i32>,
     /// The last sample whose command came on time.
     answered: Option<u32>,
-    hold: i16,
+    hold: i32,
     consecutive_missed: u32,
     missed: u32,
     watchdog: bool,
@@ -286,10 +191,11 @@ impl Emulator {
         let shared: Shared = (Mutex::new(Inbox::default()), Condvar::new());
         let quit = AtomicBool::new(false);
         std::thread::scope(|sc| {
-            sc.spawn(|| receive(&rx_socket, &shared, &quit));
+            sc.spawn(|| receive(&rx_socket, self.config.wire, &shared, &quit));
             let r = Clock {
                 socket: &self.socket,
                 cfg: &self.config,
+                scales: self.config.frame.scales(),
                 shared: &self.stats,
                 st: EmulatorStats::default(),
                 early: Duration::ZERO,
@@ -369,7 +275,7 @@ impl Drop for EmulatorHandle {
 }
 
 /// The receiver thread: blocks on the socket, queues what arrives.
-fn receive(socket: &UdpSocket, shared: &Shared, quit: &AtomicBool) {
+fn receive(socket: &UdpSocket, wire: Wire, shared: &Shared, quit: &AtomicBool) {
     let mut buf = [0u8; RECV_BUF_LEN];
     while !quit.load(Ordering::Relaxed) {
         match socket.recv_from(&mut buf) {
@@ -377,7 +283,7 @@ fn receive(socket: &UdpSocket, shared: &Shared, quit: &AtomicBool) {
                 let ev = Event {
                     from,
                     at: Instant::now(),
-                    pkt: protocol::decode(&buf[..n.min(RECV_BUF_LEN)]),
+                    pkt: wire.decode(&buf[..n.min(RECV_BUF_LEN)]),
                 };
                 let mut g = lock(&shared.0);
                 if g.events.len() >= INBOX_CAPACITY {
@@ -405,6 +311,8 @@ fn receive(socket: &UdpSocket, shared: &Shared, quit: &AtomicBool) {
 struct Clock<'a> {
     socket: &'a UdpSocket,
     cfg: &'a EmulatorConfig,
+    /// The frame's channels: volts to counts and back.
+    scales: Scales,
     shared: &'a Mutex<EmulatorStats>,
     st: EmulatorStats,
     /// How long before a target time the clock stops sleeping and yields.
@@ -555,6 +463,24 @@ impl Clock<'_> {
         }
     }
 
+    /// Answers `HELLO`: in version 2 with the description of the frame's
+    /// channels (and the status), in version 1 with a status sample.
+    fn answer_hello(&self, sess: Option<&Session>, to: SocketAddr) {
+        let st = self.status_sample(sess);
+        let _ = match self.cfg.wire {
+            Wire::V2 => {
+                let mut buf = [0u8; DESCRIPTION_LEN];
+                Description::of_frame(&self.cfg.frame, st.interval_us, st.status).encode(&mut buf);
+                self.socket.send_to(&buf, to)
+            }
+            Wire::V1 => {
+                let mut buf = [0u8; PACKET_BUF_LEN];
+                let n = Wire::V1.encode_sample(&st, &mut buf);
+                self.socket.send_to(&buf[..n], to)
+            }
+        };
+    }
+
     fn handle(&mut self, ev: Event, sess: &mut Option<Session>, die_at: &mut Option<Instant>) {
         let peer = sess.as_ref().map(|s| s.peer);
         let cmd = match ev.pkt {
@@ -569,9 +495,7 @@ impl Clock<'_> {
             }
         };
         if cmd.has(flags::HELLO) {
-            let mut buf = [0u8; SAMPLE_LEN];
-            self.status_sample(sess.as_ref()).encode(&mut buf);
-            let _ = self.socket.send_to(&buf, ev.from);
+            self.answer_hello(sess.as_ref(), ev.from);
             return;
         }
         if cmd.has(flags::START) {
@@ -602,10 +526,8 @@ impl Clock<'_> {
         let behind = s.k.wrapping_sub(cmd.seq) as i32;
         if behind == 0 && ev.at <= s.deadline {
             if s.got.is_none() {
-                s.got = Some(
-                    cmd.dac_counts
-                        .clamp(protocol::COUNTS_MIN, protocol::COUNTS_MAX),
-                );
+                let v = &self.scales.valve;
+                s.got = Some(cmd.dac_counts.clamp(v.min_count as i32, v.max_count as i32));
                 s.answered = Some(cmd.seq);
                 self.st.commands_on_time += 1;
             } else {
@@ -690,7 +612,7 @@ impl Clock<'_> {
         let u = if s.watchdog || s.interlock { 0 } else { u };
         s.hold = u;
         self.st.valve_counts = u;
-        if s.model.apply(counts_to_volts(u)).is_err() {
+        if s.model.apply(volts(&self.scales.valve, u)).is_err() {
             s.interlock = true;
         }
         s.k = s.k.wrapping_add(1);
@@ -713,57 +635,53 @@ impl Clock<'_> {
         let mut p = self.status_sample(Some(s));
         p.seq = s.k;
         p.timestamp_us = (s.k as f64 * d * 1e6).round() as u64;
-        p.load_counts = volts_to_counts(r.load_v);
-        p.stroke_counts = volts_to_counts(r.stroke_v);
-        p.strain_counts = volts_to_counts(r.strain_v);
+        let sc = &self.scales;
+        p.load_counts = counts(&sc.load, r.load_v);
+        p.stroke_counts = counts(&sc.stroke, r.stroke_v);
+        p.strain_counts = counts(&sc.strain, r.strain_v);
         p.missed_commands = s.missed;
         let nominal = at(s.t0, s.k as u64, d);
         let due = nominal + Duration::from_secs_f64(self.cfg.delay_s);
         let drop = s.rng.r#gen::<f64>() < self.cfg.drop_rate;
-        if drop {
-            self.st.samples_dropped += 1;
-        } else {
+        let wire = self.cfg.wire;
+        let sample = || {
             let mut out = Outgoing {
                 due,
                 nominal,
                 sample: true,
                 seq: s.k,
-                len: SAMPLE_LEN,
-                buf: [0; SAMPLE_LEN + 4],
+                len: 0,
+                buf: [0; OUT_LEN],
             };
-            let mut b = [0u8; SAMPLE_LEN];
-            p.encode(&mut b);
-            out.buf[..SAMPLE_LEN].copy_from_slice(&b);
-            s.pending.push_back(out);
+            let mut b = [0u8; PACKET_BUF_LEN];
+            out.len = wire.encode_sample(&p, &mut b);
+            out.buf[..PACKET_BUF_LEN].copy_from_slice(&b);
+            out
+        };
+        if drop {
+            self.st.samples_dropped += 1;
+        } else {
+            s.pending.push_back(sample());
         }
         let every = self.cfg.malformed_every;
         if every > 0 && (s.k as u64 + 1).is_multiple_of(every as u64) {
-            let mut out = Outgoing {
-                due,
-                nominal,
-                sample: false,
-                seq: s.k,
-                len: SAMPLE_LEN,
-                buf: [0; SAMPLE_LEN + 4],
-            };
-            let mut b = [0u8; SAMPLE_LEN];
-            p.encode(&mut b);
-            out.buf[..SAMPLE_LEN].copy_from_slice(&b);
+            let mut out = sample();
+            out.sample = false;
+            let n = out.len;
             match (s.k as u64 / every as u64) % 5 {
-                0 => out.buf[0] ^= 0xFF,                 // wrong magic
-                1 => out.buf[4] = protocol::VERSION + 1, // wrong version
+                0 => out.buf[0] ^= 0xFF,                          // wrong magic
+                1 => out.buf[4] = wire.version().wrapping_add(1), // wrong version
                 2 => {
-                    out.len = SAMPLE_LEN + 4; // longer than its header says
+                    out.len = n + 4; // longer than its header says
                 }
                 3 => {
                     out.len = 5; // shorter than a header
                 }
                 _ => {
                     // A command packet: the wrong direction.
-                    let mut c = [0u8; protocol::COMMAND_LEN];
-                    CommandPacket::session(s.k, 0).encode(&mut c);
-                    out.buf[..c.len()].copy_from_slice(&c);
-                    out.len = c.len();
+                    let mut c = [0u8; PACKET_BUF_LEN];
+                    out.len = wire.encode_command(&CommandPacket::session(s.k, 0), &mut c);
+                    out.buf[..PACKET_BUF_LEN].copy_from_slice(&c);
                 }
             }
             self.st.malformed_sent += 1;

@@ -8,18 +8,31 @@
 //! watchdog bit) end the test, and [`Rig::make_safe`] then sends zero and
 //! `STOP`. Nothing is allocated per tick. The rules: docs/rig-protocol.md,
 //! "Fail-safe and faults".
+//!
+//! The session speaks protocol version 2 when the front end does, else 1
+//! ([`UdpRig::connect`]), and runs only on the frame the front end has:
+//! a version-2 front end describes its channels and the host checks them
+//! against the frame file; a version-1 front end has the channels version
+//! 1 fixes. Counts convert with the frame's [`Scales`], so a reading
+//! reaches the loop as the double an in-process rig gives.
+
+mod stats;
 
 use std::io;
 use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
 use std::time::{Duration, Instant};
 
-use super::protocol::{
-    self, COMMAND_LEN, CommandPacket, Packet, RECV_BUF_LEN, SamplePacket, SeqCheck, SeqVerdict,
-    WireMode, counts_to_volts, flags, status, volts_to_counts,
+use super::protocol::describe::{Description, Mismatch};
+use super::protocol::v2::{
+    self, CommandPacket, PACKET_BUF_LEN, Packet, SamplePacket, Wire, counts, in_range, volts,
 };
+use super::protocol::{self, RECV_BUF_LEN, SeqCheck, SeqVerdict, WireMode, flags, status};
 use super::{Reading, Rig, RigError};
+use crate::frame::{Frame, Scales};
 use crate::record::ResultValue;
 use crate::results as res;
+
+pub use stats::{LatencyHistogram, LinkCounters};
 
 /// The link is lost after this many sample intervals without a sample (or
 /// this many consecutive samples missing from the sequence). The front end's
@@ -74,8 +87,9 @@ pub enum LinkError {
     },
     /// The front end speaks another protocol version.
     #[error(
-        "front end at {addr} speaks protocol version {theirs}; this host speaks version {}",
-        protocol::VERSION
+        "front end at {addr} speaks protocol version {theirs}; this host speaks versions {} and {}",
+        protocol::VERSION,
+        v2::VERSION
     )]
     Version {
         /// The front end's address.
@@ -101,124 +115,41 @@ pub enum LinkError {
         /// The front end's interval, s.
         front_end_s: f64,
     },
+    /// The front end's channels are not the frame file's.
+    #[error(
+        "front end at {addr} does not have the channels of frame `{frame}`: {mismatch}{}",
+        if *version == protocol::VERSION {
+            " (the front end speaks protocol version 1, which fixes 12-bit ±10 V converters, load 5 kN/V, stroke 5 mm/V, strain 0.25 mm/V: the frame esh-thesis; a front end for another frame must speak version 2)"
+        } else {
+            ""
+        }
+    )]
+    FrameMismatch {
+        /// The front end's address.
+        addr: SocketAddr,
+        /// The frame's id.
+        frame: String,
+        /// The protocol version the front end answered in.
+        version: u8,
+        /// The first field that differs.
+        mismatch: Mismatch,
+    },
 }
 
 impl LinkError {
-    /// True if the error is in the definitions (the procedure's interval),
-    /// not in the link itself.
+    /// True if the error is in the definitions (the procedure's interval,
+    /// the frame's channels), not in the link itself.
     pub fn is_definition(&self) -> bool {
-        matches!(self, LinkError::IntervalMismatch { .. })
-    }
-}
-
-/// Receive-to-send latency histogram, allocated once: 0.1 µs bins up to
-/// 1 ms, 10 µs bins from 1 ms to 100 ms, one overflow bin; the maximum is
-/// kept exactly.
-#[derive(Debug, Clone)]
-pub struct LatencyHistogram {
-    bins: Box<[u32]>,
-    count: u64,
-    max_ns: u64,
-}
-
-const FINE_BINS: usize = 10_000; // 100 ns each, to 1 ms
-const COARSE_BINS: usize = 9_900; // 10 µs each, 1 ms to 100 ms
-
-impl Default for LatencyHistogram {
-    fn default() -> Self {
-        LatencyHistogram::new()
-    }
-}
-
-impl LatencyHistogram {
-    /// An empty histogram (the only allocation it makes).
-    pub fn new() -> LatencyHistogram {
-        LatencyHistogram {
-            bins: vec![0u32; FINE_BINS + COARSE_BINS + 1].into_boxed_slice(),
-            count: 0,
-            max_ns: 0,
-        }
+        matches!(
+            self,
+            LinkError::IntervalMismatch { .. } | LinkError::FrameMismatch { .. }
+        )
     }
 
-    /// Adds one latency.
-    #[inline]
-    pub fn record(&mut self, d: Duration) {
-        let ns = d.as_nanos().min(u64::MAX as u128) as u64;
-        let i = if ns < 1_000_000 {
-            (ns / 100) as usize
-        } else if ns < 100_000_000 {
-            FINE_BINS + ((ns - 1_000_000) / 10_000) as usize
-        } else {
-            FINE_BINS + COARSE_BINS
-        };
-        if let Some(b) = self.bins.get_mut(i) {
-            *b = b.saturating_add(1);
-        }
-        self.count += 1;
-        self.max_ns = self.max_ns.max(ns);
+    /// True if the frame file and the front end disagree on the channels.
+    pub fn is_frame_mismatch(&self) -> bool {
+        matches!(self, LinkError::FrameMismatch { .. })
     }
-
-    /// Number of latencies recorded.
-    pub fn count(&self) -> u64 {
-        self.count
-    }
-
-    /// The largest latency, µs.
-    pub fn max_us(&self) -> f64 {
-        self.max_ns as f64 / 1e3
-    }
-
-    /// The nearest-rank `p` quantile (0 < p <= 1) in µs, as the middle of its
-    /// bin (never above the maximum); `None` if empty.
-    pub fn quantile_us(&self, p: f64) -> Option<f64> {
-        if self.count == 0 {
-            return None;
-        }
-        let rank = ((p.clamp(0.0, 1.0) * self.count as f64).ceil() as u64).max(1);
-        let mut seen = 0u64;
-        for (i, &n) in self.bins.iter().enumerate() {
-            seen += n as u64;
-            if seen >= rank {
-                let mid_us = if i < FINE_BINS {
-                    (i * 100 + 50) as f64 / 1e3
-                } else if i < FINE_BINS + COARSE_BINS {
-                    (1_000_000 + (i - FINE_BINS) * 10_000 + 5_000) as f64 / 1e3
-                } else {
-                    self.max_us()
-                };
-                return Some(mid_us.min(self.max_us()));
-            }
-        }
-        Some(self.max_us())
-    }
-}
-
-/// Link counters for the record.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct LinkCounters {
-    /// Samples delivered to the loop.
-    pub samples_received: u64,
-    /// Commands sent in answer to samples.
-    pub commands_sent: u64,
-    /// Sample sequence numbers that never arrived (gaps).
-    pub missed_samples: u64,
-    /// Intervals whose command the front end did not have in time (its own
-    /// count, from the last sample).
-    pub late_commands: u64,
-    /// Samples repeated or older than the last one accepted, whose ticks
-    /// had their own sample.
-    pub duplicate_packets: u64,
-    /// Samples that arrived after their tick had been filled in (reordered
-    /// behind a newer one): lost for the loop, and already counted in
-    /// `missed_samples`.
-    pub reordered_samples: u64,
-    /// Sequence jumps of [`LOST_LINK_INTERVALS`] or more that the next
-    /// sample did not continue: stray samples, dropped.
-    pub rejected_jumps: u64,
-    /// Datagrams from the front end's address that did not decode as a sample.
-    pub malformed_packets: u64,
-    /// Datagrams from any other address.
-    pub foreign_packets: u64,
 }
 
 /// The host side of the front-end link, a [`Rig`] clocked by the front end.
@@ -228,6 +159,13 @@ pub struct UdpRig {
     addr_text: String,
     interval_s: f64,
     interval_us: u32,
+    /// The protocol version of the session.
+    wire: Wire,
+    /// The frame's channels: counts to volts and back.
+    scales: Scales,
+    /// The front end's channels as it described them (version 2) or as
+    /// version 1 fixes them.
+    description: Description,
     started: bool,
     stopped: bool,
     seq: SeqCheck,
@@ -247,12 +185,12 @@ pub struct UdpRig {
     last_reading: Reading,
     last_sample_at: Instant,
     consecutive_missed: u32,
-    last_command_counts: i16,
+    last_command_counts: i32,
     hello_status: u16,
     hist: LatencyHistogram,
     c: LinkCounters,
     rx: [u8; RECV_BUF_LEN],
-    tx: [u8; COMMAND_LEN],
+    tx: [u8; PACKET_BUF_LEN],
 }
 
 fn timed_out(e: &io::Error) -> bool {
@@ -263,11 +201,18 @@ fn timed_out(e: &io::Error) -> bool {
 }
 
 impl UdpRig {
-    /// Opens the link to the front end at `addr` (`HOST:PORT`): binds an
-    /// ephemeral local port, sends `HELLO` and checks the answer: protocol
-    /// version, idle front end, and its interval against the procedure's
-    /// `interval_s`. The stream starts with the first [`Rig::read`].
-    pub fn connect(addr: &str, interval_s: f64) -> Result<UdpRig, LinkError> {
+    /// Opens the link to the front end at `addr` (`HOST:PORT`) for a run on
+    /// `frame` whose channels convert with `scales`: binds an ephemeral
+    /// local port, sends `HELLO` and checks the answer: protocol version,
+    /// idle front end, its interval against the procedure's `interval_s`,
+    /// and its channels against the frame file's. The stream starts with
+    /// the first [`Rig::read`].
+    pub fn connect(
+        addr: &str,
+        interval_s: f64,
+        frame: &Frame,
+        scales: Scales,
+    ) -> Result<UdpRig, LinkError> {
         let bad = |why: String| LinkError::Address {
             addr: addr.to_string(),
             why,
@@ -303,6 +248,9 @@ impl UdpRig {
             addr_text: addr.to_string(),
             interval_s,
             interval_us: (interval_s * 1e6).round() as u32,
+            wire: Wire::V2,
+            scales,
+            description: Description::v1(0, 0),
             started: false,
             stopped: false,
             // START opens the stream at sequence 0 (a lost sample 0 is a gap).
@@ -321,10 +269,10 @@ impl UdpRig {
             hist: LatencyHistogram::new(),
             c: LinkCounters::default(),
             rx: [0; RECV_BUF_LEN],
-            tx: [0; COMMAND_LEN],
+            tx: [0; PACKET_BUF_LEN],
         };
-        let hello = rig.hello()?;
-        if hello.has(status::STREAMING) {
+        let (wire, hello) = rig.hello()?;
+        if hello.status & status::STREAMING != 0 {
             return Err(LinkError::Busy { addr: front_end });
         }
         let fe_s = hello.interval_us as f64 * 1e-6;
@@ -335,7 +283,17 @@ impl UdpRig {
                 front_end_s: fe_s,
             });
         }
+        if let Some(mismatch) = hello.mismatch(frame) {
+            return Err(LinkError::FrameMismatch {
+                addr: front_end,
+                frame: frame.id.clone(),
+                version: wire.version(),
+                mismatch,
+            });
+        }
         rig.hello_status = hello.status;
+        rig.wire = wire;
+        rig.description = hello;
         // From here on one read timeout spans the lost-link window (at least
         // 1 ms). The kernel rounds socket timeouts up to its tick (8 ms
         // measured on a HZ=250 kernel), so at short intervals a silent link
@@ -364,24 +322,40 @@ impl UdpRig {
     }
 
     fn send_command(&mut self, cmd: CommandPacket) -> io::Result<()> {
-        cmd.encode(&mut self.tx);
-        self.socket.send_to(&self.tx, self.front_end).map(|_| ())
+        self.send_in(self.wire, cmd)
     }
 
-    /// Sends `HELLO` until a status sample arrives (or [`CONNECT_TIMEOUT`]).
-    fn hello(&mut self) -> Result<SamplePacket, LinkError> {
+    fn send_in(&mut self, wire: Wire, cmd: CommandPacket) -> io::Result<()> {
+        let n = wire.encode_command(&cmd, &mut self.tx);
+        self.socket
+            .send_to(&self.tx[..n], self.front_end)
+            .map(|_| ())
+    }
+
+    /// Sends `HELLO` until the front end answers (or [`CONNECT_TIMEOUT`]):
+    /// in version 2 first, and from the second repeat on in version 1 as
+    /// well, so a version-2 front end is met in version 2 and a version-1
+    /// one (which drops the version-2 `HELLO` as malformed) answers
+    /// [`HELLO_REPEAT`] later. The answer's version is the session's; a
+    /// version-1 answer stands for the channels version 1 fixes.
+    fn hello(&mut self) -> Result<(Wire, Description), LinkError> {
         let addr = self.front_end;
         let io_err = |err| LinkError::Io { addr, err };
         let t0 = Instant::now();
         let mut next_hello = t0;
+        let mut repeats = 0u32;
         loop {
             let now = Instant::now();
             if now >= t0 + CONNECT_TIMEOUT {
                 return Err(LinkError::NoAnswer { addr });
             }
             if now >= next_hello {
-                self.send_command(CommandPacket::session(0, flags::HELLO))
-                    .map_err(io_err)?;
+                let hello = CommandPacket::session(0, flags::HELLO);
+                self.send_in(Wire::V2, hello).map_err(io_err)?;
+                if repeats > 0 {
+                    self.send_in(Wire::V1, hello).map_err(io_err)?;
+                }
+                repeats += 1;
                 next_hello = now + HELLO_REPEAT;
             }
             match self.socket.recv_from(&mut self.rx) {
@@ -390,12 +364,18 @@ impl UdpRig {
                         self.c.foreign_packets += 1;
                         continue;
                     }
-                    match protocol::decode(&self.rx[..n.min(RECV_BUF_LEN)]) {
-                        Ok(Packet::Sample(s)) => return Ok(s),
-                        Err(protocol::DecodeError::Version(v)) => {
-                            return Err(LinkError::Version { addr, theirs: v });
-                        }
-                        _ => self.c.malformed_packets += 1,
+                    let bytes = &self.rx[..n.min(RECV_BUF_LEN)];
+                    let version = protocol::version_of(bytes);
+                    match version.map(|v| (v, Wire::of(v))) {
+                        Some((v, None)) => return Err(LinkError::Version { addr, theirs: v }),
+                        Some((_, Some(wire))) => match wire.decode(bytes) {
+                            Ok(Packet::Description(d)) => return Ok((wire, *d)),
+                            Ok(Packet::Sample(s)) if wire == Wire::V1 => {
+                                return Ok((wire, Description::v1(s.interval_us, s.status)));
+                            }
+                            _ => self.c.malformed_packets += 1,
+                        },
+                        None => self.c.malformed_packets += 1,
                     }
                 }
                 Err(e) if timed_out(&e) => {}
@@ -465,19 +445,21 @@ impl UdpRig {
                 self.front_end, s.seq
             )));
         }
-        // A 12-bit converter cannot produce a value outside [-2048, 2047]
-        // (protocol::COUNTS_MIN..=COUNTS_MAX): such a value is a broken
-        // front end, never a load (32767 counts would read 800 kN).
-        for (channel, c) in [
-            ("load", s.load_counts),
-            ("stroke", s.stroke_counts),
-            ("strain", s.strain_counts),
+        // A converter cannot produce a value outside its counts (12 bits:
+        // [-2048, 2047]): such a value is a broken front end, never a load
+        // (32767 counts would read 800 kN on the thesis's frame).
+        let sc = &self.scales;
+        for (channel, c, scale) in [
+            ("load", s.load_counts, &sc.load),
+            ("stroke", s.stroke_counts, &sc.stroke),
+            ("strain", s.strain_counts, &sc.strain),
         ] {
-            if !(protocol::COUNTS_MIN..=protocol::COUNTS_MAX).contains(&c) {
+            if !in_range(scale, c) {
                 return Err(RigError::Fault(format!(
-                    "front-end fault: {channel} converter value {c} counts is outside the 12-bit range [{}, {}] (front end {}, sample {})",
-                    protocol::COUNTS_MIN,
-                    protocol::COUNTS_MAX,
+                    "front-end fault: {channel} converter value {c} counts is outside the {}-bit range [{}, {}] (front end {}, sample {})",
+                    (scale.max_count + 1.0).log2() as u32 + 1,
+                    scale.min_count,
+                    scale.max_count,
                     self.front_end,
                     s.seq
                 )));
@@ -485,9 +467,9 @@ impl UdpRig {
         }
         self.answer = Some((s.seq, at));
         self.last_reading = Reading {
-            load_v: counts_to_volts(s.load_counts),
-            stroke_v: counts_to_volts(s.stroke_counts),
-            strain_v: counts_to_volts(s.strain_counts),
+            load_v: volts(&sc.load, s.load_counts),
+            stroke_v: volts(&sc.stroke, s.stroke_counts),
+            strain_v: volts(&sc.strain, s.strain_counts),
         };
         Ok(self.last_reading)
     }
@@ -606,7 +588,7 @@ impl Rig for UdpRig {
                     if from != self.front_end {
                         self.c.foreign_packets += 1;
                     } else {
-                        match protocol::decode(&self.rx[..n.min(RECV_BUF_LEN)]) {
+                        match self.wire.decode(&self.rx[..n.min(RECV_BUF_LEN)]) {
                             Ok(Packet::Sample(s)) if s.has(status::STREAMING) => {
                                 if s.interval_us != self.interval_us {
                                     return Err(RigError::Fault(format!(
@@ -619,7 +601,7 @@ impl Rig for UdpRig {
                                 }
                             }
                             // A late answer to HELLO: not part of the stream.
-                            Ok(Packet::Sample(_)) => {}
+                            Ok(Packet::Sample(_) | Packet::Description(_)) => {}
                             Ok(Packet::Command(_)) | Err(_) => self.c.malformed_packets += 1,
                         }
                     }
@@ -648,7 +630,7 @@ impl Rig for UdpRig {
             // A missing sample: nothing to answer, the front end holds its DAC.
             return Ok(());
         };
-        let counts = volts_to_counts(u_v);
+        let counts = counts(&self.scales.valve, u_v);
         let cmd = CommandPacket {
             seq,
             dac_counts: counts,
@@ -697,7 +679,8 @@ impl Rig for UdpRig {
             "kind": "udp",
             "front_end": format!("udp://{}", self.addr_text),
             "front_end_resolved": self.front_end.to_string(),
-            "protocol_version": protocol::VERSION,
+            "protocol_version": self.wire.version(),
+            "front_end_channels": self.description.to_json(),
             "interval_s": self.interval_s,
             "front_end_status_at_connect": self.hello_status,
             "lost_link_intervals": LOST_LINK_INTERVALS,

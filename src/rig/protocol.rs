@@ -13,10 +13,20 @@
 //! * [`CommandPacket`] (host to front end, one per sample, plus the session
 //!   packets `HELLO`, `START`, `STOP`): the echoed sequence number, the valve
 //!   DAC counts, the control mode and flags.
+//!
+//! The types and [`decode`] at this level are version 1 (12-bit counts in
+//! an `i16`, channels fixed to the thesis's frame). [`v2`] is version 2
+//! (counts in an `i32` for converters up to 24 bits, and a description of
+//! the front end's channels in the answer to `HELLO`); [`v2::Wire`] is the
+//! form both ends work in, whichever version the session speaks.
+
+pub mod describe;
+pub mod v2;
 
 /// Magic number, the first four bytes of every packet: ASCII `SVTL`.
 pub const MAGIC: [u8; 4] = *b"SVTL";
-/// The protocol version this build speaks. Any change to a layout bumps it.
+/// The version of this module's layouts (version 1). Any change to a layout
+/// bumps it; [`v2::VERSION`] is the newest this build speaks.
 pub const VERSION: u8 = 1;
 /// Header length: magic (4), version (1), kind (1), length (2).
 pub const HEADER_LEN: usize = 8;
@@ -31,7 +41,7 @@ pub const COMMAND_LEN: usize = 16;
 /// A receive buffer of this size holds any valid packet with room to spare,
 /// so an oversized datagram is seen (and rejected) rather than truncated to
 /// a valid-looking length.
-pub const RECV_BUF_LEN: usize = 128;
+pub const RECV_BUF_LEN: usize = 512;
 /// Smallest valid converter count (12-bit, two's complement).
 pub const COUNTS_MIN: i16 = -2048;
 /// Largest valid converter count.
@@ -149,8 +159,8 @@ pub enum DecodeError {
     /// The first four bytes are not [`MAGIC`].
     #[error("wrong magic number")]
     Magic,
-    /// A protocol version this build does not speak.
-    #[error("protocol version {0}, this build speaks version {VERSION}")]
+    /// A protocol version other than the decoder's.
+    #[error("protocol version {0} is not the decoder's")]
     Version(u8),
     /// An unknown packet kind.
     #[error("unknown packet kind {0}")]
@@ -168,30 +178,40 @@ pub enum DecodeError {
     /// An undefined control-mode byte.
     #[error("unknown control mode {0}")]
     Mode(u8),
+    /// A field of a version-2 description holds a value the layout does not
+    /// allow (docs/rig-protocol.md, "Description packet").
+    #[error("description field `{0}` holds a value the layout does not allow")]
+    Field(&'static str),
 }
 
 #[inline]
 fn header(buf: &mut [u8], kind: u8, len: usize) {
+    header_of(buf, VERSION, kind, len);
+}
+
+/// Writes the 8-byte header of a packet of `version`.
+#[inline]
+pub(crate) fn header_of(buf: &mut [u8], version: u8, kind: u8, len: usize) {
     buf[0..4].copy_from_slice(&MAGIC);
-    buf[4] = VERSION;
+    buf[4] = version;
     buf[5] = kind;
     buf[6..8].copy_from_slice(&(len as u16).to_le_bytes());
 }
 
 #[inline]
-fn u16_at(b: &[u8], i: usize) -> u16 {
+pub(crate) fn u16_at(b: &[u8], i: usize) -> u16 {
     u16::from_le_bytes([b[i], b[i + 1]])
 }
 #[inline]
-fn i16_at(b: &[u8], i: usize) -> i16 {
+pub(crate) fn i16_at(b: &[u8], i: usize) -> i16 {
     i16::from_le_bytes([b[i], b[i + 1]])
 }
 #[inline]
-fn u32_at(b: &[u8], i: usize) -> u32 {
+pub(crate) fn u32_at(b: &[u8], i: usize) -> u32 {
     u32::from_le_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]])
 }
 #[inline]
-fn u64_at(b: &[u8], i: usize) -> u64 {
+pub(crate) fn u64_at(b: &[u8], i: usize) -> u64 {
     let mut a = [0u8; 8];
     a.copy_from_slice(&b[i..i + 8]);
     u64::from_le_bytes(a)
@@ -217,7 +237,7 @@ impl SamplePacket {
         self.status & bit != 0
     }
 
-    fn parse(b: &[u8]) -> SamplePacket {
+    pub(crate) fn parse(b: &[u8]) -> SamplePacket {
         SamplePacket {
             seq: u32_at(b, 8),
             interval_us: u32_at(b, 12),
@@ -258,24 +278,30 @@ impl CommandPacket {
     }
 }
 
-/// Decodes one datagram, checking magic, version, kind and length (the
-/// header's length must equal both the datagram's and the kind's).
-pub fn decode(bytes: &[u8]) -> Result<Packet, DecodeError> {
+/// The version byte of a datagram with a whole header and the right magic.
+#[inline]
+pub fn version_of(bytes: &[u8]) -> Option<u8> {
+    (bytes.len() >= HEADER_LEN && bytes[0..4] == MAGIC).then(|| bytes[4])
+}
+
+/// Checks a datagram's header against `version` and the fixed length of
+/// its kind (`len_of`, `None` for an unknown kind); returns the kind.
+pub(crate) fn check_header(
+    bytes: &[u8],
+    version: u8,
+    len_of: impl Fn(u8) -> Option<usize>,
+) -> Result<u8, DecodeError> {
     if bytes.len() < HEADER_LEN {
         return Err(DecodeError::Short(bytes.len()));
     }
     if bytes[0..4] != MAGIC {
         return Err(DecodeError::Magic);
     }
-    if bytes[4] != VERSION {
+    if bytes[4] != version {
         return Err(DecodeError::Version(bytes[4]));
     }
     let kind = bytes[5];
-    let expected = match kind {
-        KIND_SAMPLE => SAMPLE_LEN,
-        KIND_COMMAND => COMMAND_LEN,
-        k => return Err(DecodeError::Kind(k)),
-    };
+    let expected = len_of(kind).ok_or(DecodeError::Kind(kind))?;
     let declared = u16_at(bytes, 6) as usize;
     if declared != bytes.len() || declared != expected {
         return Err(DecodeError::Length {
@@ -284,6 +310,18 @@ pub fn decode(bytes: &[u8]) -> Result<Packet, DecodeError> {
             expected,
         });
     }
+    Ok(kind)
+}
+
+/// Decodes one version-1 datagram, checking magic, version, kind and
+/// length (the header's length must equal both the datagram's and the
+/// kind's).
+pub fn decode(bytes: &[u8]) -> Result<Packet, DecodeError> {
+    let kind = check_header(bytes, VERSION, |k| match k {
+        KIND_SAMPLE => Some(SAMPLE_LEN),
+        KIND_COMMAND => Some(COMMAND_LEN),
+        _ => None,
+    })?;
     if kind == KIND_SAMPLE {
         return Ok(Packet::Sample(SamplePacket::parse(bytes)));
     }

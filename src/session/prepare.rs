@@ -468,13 +468,19 @@ fn build_rig(
                 .map_err(|m| DefinitionError::other(proc_path, m))?,
             ))
         }
-        RigChoice::Udp(addr) => AnyRig::Link(Box::new(UdpRig::connect(addr, d).map_err(|e| {
-            if e.is_definition() {
-                SessionError::from(DefinitionError::other(proc_path, e.to_string()))
-            } else {
-                SessionError::Other(e.to_string())
-            }
-        })?)),
+        RigChoice::Udp(addr) => AnyRig::Link(Box::new(
+            UdpRig::connect(addr, d, &frame.frame, scales).map_err(|e| {
+                // A frame mismatch is the frame file's; an interval
+                // mismatch the procedure's.
+                if e.is_frame_mismatch() {
+                    SessionError::from(DefinitionError::other(&frame.path, e.to_string()))
+                } else if e.is_definition() {
+                    SessionError::from(DefinitionError::other(proc_path, e.to_string()))
+                } else {
+                    SessionError::Other(e.to_string())
+                }
+            })?,
+        )),
     })
 }
 

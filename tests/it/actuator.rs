@@ -386,7 +386,14 @@ fn actuator_behind_the_emulator_equals_in_process() {
     use std::sync::atomic::AtomicBool;
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("t.sqlite");
-    let mut cfg = EmulatorConfig::new(Specimen::no_specimen());
+    // The emulator serves the actuator frame, and the host runs on it: a
+    // version-2 front end describes its channels (issue 33, item 6).
+    let (frame, _) = servotest::frame::load(
+        "actuator-rig",
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("frames"),
+    )
+    .unwrap();
+    let mut cfg = EmulatorConfig::on_frame(frame, Specimen::no_specimen());
     cfg.actuator = Some(ActuatorSettings::default());
     cfg.seed = 3;
     // A long interval leaves the loaded CI machine 50 ms to answer each sample.
@@ -406,7 +413,7 @@ fn actuator_behind_the_emulator_equals_in_process() {
         live: None,
         tuning: None,
         operator: "actuator-test".into(),
-        frame: None,
+        frame: Some("actuator-rig".into()),
         series: None,
     };
     let stop = AtomicBool::new(false);

@@ -15,6 +15,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use servotest::control::ControllerKind;
 use servotest::record::{Sample, Status};
+use servotest::rig::protocol::describe::{DESCRIPTION_LEN, Description};
+use servotest::rig::protocol::v2::{self, Wire};
 use servotest::rig::protocol::{
     self, COMMAND_LEN, CommandPacket, DecodeError, Packet, SAMPLE_LEN, SamplePacket, SeqCheck,
     SeqVerdict, WireMode, flags, status,
@@ -285,32 +287,41 @@ fn malformed_and_foreign_packets_are_counted_and_ignored() {
 }
 
 /// The host's tick (read, then apply) allocates nothing and answers every
-/// sample; `make_safe` ends the session.
+/// sample; `make_safe` ends the session. Against the scripted front end,
+/// paced by the host's commands, so that nothing depends on timing: the
+/// commands are counted in its log.
 #[test]
 fn udp_rig_tick_does_not_allocate() {
-    let emu = emulator(config(2));
-    let mut rig = UdpRig::connect(&emu.local_addr().to_string(), 0.02).unwrap();
-    rig.read().unwrap(); // START and the first sample
-    rig.apply(0.1).unwrap();
-    let before = allocations();
-    for k in 0..25 {
-        let r = rig.read().unwrap();
-        assert!(r.load_v.abs() < 10.0);
-        rig.apply(if k % 2 == 0 { 0.2 } else { -0.2 }).unwrap();
+    for wire in [Wire::V2, Wire::V1] {
+        let (addr, front_end) = logging_front_end_in(wire, Fault::None);
+        let frame = servotest::frame::thesis();
+        let mut rig = UdpRig::connect(&addr.to_string(), 0.02, &frame, frame.scales()).unwrap();
+        rig.read().unwrap(); // START and the first sample
+        rig.apply(0.1).unwrap();
+        let before = allocations();
+        for k in 0..25 {
+            let r = rig.read().unwrap();
+            assert!(r.load_v.abs() < 10.0);
+            rig.apply(if k % 2 == 0 { 0.2 } else { -0.2 }).unwrap();
+        }
+        assert_eq!(
+            allocations() - before,
+            0,
+            "{wire:?}: allocations in 25 ticks"
+        );
+        rig.make_safe();
+        let c = rig.counters();
+        assert_eq!((c.samples_received, c.commands_sent), (26, 26));
+        assert_eq!(rig.latency().count(), 26);
+        assert!(rig.read().is_err(), "the link is closed after make_safe");
+        let log = front_end.join().unwrap();
+        let plain: Vec<_> = log.iter().filter(|c| c.flags == 0).collect();
+        // 26 answers (41 counts = 0.2 V on 12 bits), then the zero.
+        assert_eq!(plain.len(), 27, "{wire:?}: {log:?}");
+        assert!(plain[1..26].iter().all(|c| c.dac_counts.abs() == 41));
+        assert_eq!(plain[26].dac_counts, 0);
+        assert!(log.last().unwrap().has(flags::STOP));
     }
-    assert_eq!(allocations() - before, 0, "allocations in 25 ticks");
-    rig.make_safe();
-    let c = rig.counters();
-    assert_eq!((c.samples_received, c.commands_sent), (26, 26));
-    assert_eq!(rig.latency().count(), 26);
-    let st = wait_for(|| {
-        let s = emu.stats();
-        s.peer.is_none().then_some(s)
-    });
-    assert_eq!(st.commands_on_time, 26);
-    assert_eq!(st.last_command_counts, 0);
-    assert!(rig.read().is_err(), "the link is closed after make_safe");
-    emu.stop().unwrap();
 }
 
 /// Sustained sample loss (half the samples dropped): the front end's
@@ -640,11 +651,22 @@ enum Fault {
     None,
 }
 
+/// [`logging_front_end_in`] speaking protocol version 1.
+fn logging_front_end(
+    fault: Fault,
+) -> (SocketAddr, std::thread::JoinHandle<Vec<v2::CommandPacket>>) {
+    logging_front_end_in(Wire::V1, fault)
+}
+
 /// A scripted front end on loopback that logs every packet the host sends:
-/// it answers HELLO, streams one sample per command (timestamps exact, so
-/// no wall-clock pacing is needed), breaks at sample 50 as `fault` says,
-/// and returns the log when STOP arrives.
-fn logging_front_end(fault: Fault) -> (SocketAddr, std::thread::JoinHandle<Vec<CommandPacket>>) {
+/// it answers HELLO (in version 2 with the thesis frame's description),
+/// streams one sample per command (timestamps exact, so no wall-clock
+/// pacing is needed), breaks at sample 50 as `fault` says, and returns the
+/// log when STOP arrives. It speaks `wire` only.
+fn logging_front_end_in(
+    wire: Wire,
+    fault: Fault,
+) -> (SocketAddr, std::thread::JoinHandle<Vec<v2::CommandPacket>>) {
     let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
     sock.set_read_timeout(Some(Duration::from_secs(10)))
         .unwrap();
@@ -652,24 +674,33 @@ fn logging_front_end(fault: Fault) -> (SocketAddr, std::thread::JoinHandle<Vec<C
     let h = std::thread::spawn(move || {
         let mut log = Vec::new();
         let mut buf = [0u8; 128];
-        let mut out = [0u8; SAMPLE_LEN];
-        let mut send = |sock: &UdpSocket, to: SocketAddr, s: SamplePacket| {
-            s.encode(&mut out);
-            sock.send_to(&out, to).unwrap();
+        let mut out = [0u8; v2::PACKET_BUF_LEN];
+        let mut send = |sock: &UdpSocket, to: SocketAddr, s: v2::SamplePacket| {
+            let n = wire.encode_sample(&s, &mut out);
+            sock.send_to(&out[..n], to).unwrap();
         };
-        let sample = |seq: u32, streaming: bool| SamplePacket {
+        let sample = |seq: u32, streaming: bool| v2::SamplePacket {
             seq,
             interval_us: 20_000,
             timestamp_us: seq as u64 * 20_000,
             status: status::HYDRAULICS_ON | if streaming { status::STREAMING } else { 0 },
-            ..SamplePacket::default()
+            ..v2::SamplePacket::default()
         };
         while let Ok((n, from)) = sock.recv_from(&mut buf) {
-            let Ok(Packet::Command(c)) = protocol::decode(&buf[..n]) else {
+            let Ok(v2::Packet::Command(c)) = wire.decode(&buf[..n]) else {
                 continue;
             };
             log.push(c);
-            if c.has(flags::HELLO) {
+            if c.has(flags::HELLO) && wire == Wire::V2 {
+                let d = Description::of_frame(
+                    &servotest::frame::thesis(),
+                    20_000,
+                    status::HYDRAULICS_ON,
+                );
+                let mut b = [0u8; DESCRIPTION_LEN];
+                d.encode(&mut b);
+                sock.send_to(&b, from).unwrap();
+            } else if c.has(flags::HELLO) {
                 send(&sock, from, sample(0, false));
             } else if c.has(flags::STOP) {
                 break;
@@ -686,7 +717,7 @@ fn logging_front_end(fault: Fault) -> (SocketAddr, std::thread::JoinHandle<Vec<C
                         s = sample(61, true);
                     }
                     _ if seq == 50 => match fault {
-                        Fault::ImpossibleLoad => s.load_counts = i16::MAX,
+                        Fault::ImpossibleLoad => s.load_counts = i16::MAX as i32,
                         Fault::Watchdog => s.status |= status::WATCHDOG_TRIPPED,
                         Fault::Interlock => s.status |= status::INTERLOCK,
                         Fault::HydraulicsOff => s.status &= !status::HYDRAULICS_ON,
@@ -706,7 +737,7 @@ fn logging_front_end(fault: Fault) -> (SocketAddr, std::thread::JoinHandle<Vec<C
 /// A 2 s P+I elastic run against [`logging_front_end`] breaking as `fault`
 /// says: the run (every tick it counts is in the record) and the log of
 /// what the host sent.
-fn run_against(fault: Fault) -> (TestRun, Vec<CommandPacket>) {
+fn run_against(fault: Fault) -> (TestRun, Vec<v2::CommandPacket>) {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("t.sqlite");
     let (addr, front_end) = logging_front_end(fault);

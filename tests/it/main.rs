@@ -39,6 +39,7 @@ mod independent;
 mod integrity;
 mod kill;
 mod link;
+mod link_v2;
 mod live;
 mod locations;
 mod matrix;
