@@ -131,8 +131,8 @@ pub enum LinkError {
         frame: String,
         /// The protocol version the front end answered in.
         version: u8,
-        /// The first field that differs.
-        mismatch: Mismatch,
+        /// The first field that differs (boxed: the error stays small).
+        mismatch: Box<Mismatch>,
     },
 }
 
@@ -288,7 +288,7 @@ impl UdpRig {
                 addr: front_end,
                 frame: frame.id.clone(),
                 version: wire.version(),
-                mismatch,
+                mismatch: Box::new(mismatch),
             });
         }
         rig.hello_status = hello.status;

@@ -9,14 +9,15 @@ use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::Stdio;
 use std::sync::atomic::AtomicBool;
+use std::time::Duration;
 
 use servotest::control::ControllerKind;
 use servotest::frame::Frame;
 use servotest::record::{Sample, Status};
 use servotest::rig::protocol::describe::{DESCRIPTION_LEN, Description};
 use servotest::rig::protocol::v2::{self, Wire};
-use servotest::rig::protocol::{DecodeError, status};
-use servotest::rig::{Emulator, EmulatorConfig, EmulatorHandle, RigChoice};
+use servotest::rig::protocol::{DecodeError, SeqCheck, SeqVerdict, status};
+use servotest::rig::{Emulator, EmulatorConfig, EmulatorHandle, LatencyHistogram, RigChoice};
 use servotest::session::{SessionError, TestRequest, TestRun, run_request};
 use servotest::specimen;
 use servotest::store::Store;
@@ -298,4 +299,48 @@ fn cli_mismatch_exits_2() {
         err.contains("channel load") && err.contains("10 kN/V"),
         "{err}"
     );
+}
+
+// ---- protocol unit tests, both versions (moved from link.rs) ----
+
+#[test]
+fn sequence_check_rejects_duplicates_and_old_packets() {
+    let mut s = SeqCheck::expecting(0);
+    assert_eq!(s.check(0), SeqVerdict::Next);
+    assert_eq!(s.check(1), SeqVerdict::Next);
+    assert_eq!(s.check(1), SeqVerdict::Duplicate);
+    assert_eq!(s.check(0), SeqVerdict::OutOfOrder);
+    assert_eq!(s.check(4), SeqVerdict::Gap { missed: 2 });
+    assert_eq!(s.check(3), SeqVerdict::OutOfOrder, "late after a gap");
+    assert_eq!(s.check(5), SeqVerdict::Next);
+    assert_eq!(s.expected(), Some(6));
+    // Serial-number arithmetic across the wrap.
+    let mut w = SeqCheck::expecting(u32::MAX);
+    assert_eq!(w.check(u32::MAX), SeqVerdict::Next);
+    assert_eq!(w.check(0), SeqVerdict::Next);
+    assert_eq!(w.check(0), SeqVerdict::Duplicate);
+    assert_eq!(w.check(u32::MAX), SeqVerdict::OutOfOrder);
+    assert_eq!(w.check(3), SeqVerdict::Gap { missed: 2 });
+    // The first number is free without an expectation.
+    assert_eq!(SeqCheck::new().check(1234), SeqVerdict::Next);
+}
+
+#[test]
+fn latency_histogram_quantiles() {
+    let mut h = LatencyHistogram::new();
+    assert_eq!(h.quantile_us(0.5), None);
+    for us in 1..=100u64 {
+        h.record(Duration::from_micros(us));
+    }
+    h.record(Duration::from_millis(250)); // overflow bin
+    assert_eq!(h.count(), 101);
+    let p50 = h.quantile_us(0.5).unwrap();
+    assert!((p50 - 51.05).abs() < 1e-9, "{p50}");
+    let p99 = h.quantile_us(0.99).unwrap();
+    assert!((p99 - 100.05).abs() < 1e-9, "{p99}");
+    assert_eq!(h.max_us(), 250_000.0);
+    assert_eq!(h.quantile_us(1.0), Some(250_000.0));
+    let mut h = LatencyHistogram::new();
+    h.record(Duration::from_micros(1500));
+    assert!((h.quantile_us(0.5).unwrap() - 1500.0).abs() <= 5.0);
 }
