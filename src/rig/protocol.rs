@@ -28,6 +28,8 @@ pub const MAGIC: [u8; 4] = *b"SVTL";
 /// The version of this module's layouts (version 1). Any change to a layout
 /// bumps it; [`v2::VERSION`] is the newest this build speaks.
 pub const VERSION: u8 = 1;
+/// The version byte of protocol version 2 ([`v2`], [`describe`]).
+pub const VERSION_2: u8 = 2;
 /// Header length: magic (4), version (1), kind (1), length (2).
 pub const HEADER_LEN: usize = 8;
 /// Packet kind byte of a [`SamplePacket`].
@@ -260,23 +262,34 @@ impl CommandPacket {
         buf[14] = self.mode as u8;
         buf[15] = self.flags;
     }
-
-    /// A session packet (`flags` from [`flags`]) with the valve at zero.
-    pub fn session(seq: u32, flags: u8) -> CommandPacket {
-        CommandPacket {
-            seq,
-            dac_counts: 0,
-            mode: WireMode::None,
-            flags,
-        }
-    }
-
-    /// True if `flag` (from [`flags`]) is set.
-    #[inline]
-    pub fn has(&self, flag: u8) -> bool {
-        self.flags & flag != 0
-    }
 }
+
+/// `session` and `has` for the command packet of either version (the
+/// same fields, counts of another width).
+macro_rules! command_methods {
+    ($t:ident) => {
+        impl $t {
+            /// A session packet (`flags` from [`crate::rig::protocol::flags`])
+            /// with the valve at zero.
+            pub fn session(seq: u32, flags: u8) -> $t {
+                $t {
+                    seq,
+                    dac_counts: 0,
+                    mode: $crate::rig::protocol::WireMode::None,
+                    flags,
+                }
+            }
+
+            /// True if `flag` (from [`crate::rig::protocol::flags`]) is set.
+            #[inline]
+            pub fn has(&self, flag: u8) -> bool {
+                self.flags & flag != 0
+            }
+        }
+    };
+}
+pub(crate) use command_methods;
+command_methods!(CommandPacket);
 
 /// The version byte of a datagram with a whole header and the right magic.
 #[inline]

@@ -24,6 +24,18 @@ use servotest::store::Store;
 
 const SPECIMEN: &str = "en24t-d10";
 
+/// `run` of the elastic procedure with P+I on the thesis's frame.
+const RUN_ON_THESIS: [&str; 8] = [
+    "run",
+    "elastic",
+    "--frame",
+    "esh-thesis",
+    "--specimen",
+    SPECIMEN,
+    "--controller",
+    "pi",
+];
+
 fn project() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
@@ -275,15 +287,8 @@ fn cli_mismatch_exits_2() {
         .map(str::to_string);
     let out = addr.as_ref().map(|addr| {
         crate::common::bin()
-            .args([
-                "run",
-                "elastic",
-                "--specimen",
-                SPECIMEN,
-                "--controller",
-                "pi",
-            ])
-            .args(["--frame", "esh-thesis", "--rig", addr])
+            .args(RUN_ON_THESIS)
+            .args(["--rig", addr])
             .arg("--db")
             .arg(dir.path().join("t.sqlite"))
             .output()

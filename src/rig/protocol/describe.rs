@@ -10,9 +10,12 @@
 //! every converter box's firmware) names the channel and both values, and
 //! the record keeps what the hardware said.
 
-use super::{DecodeError, HEADER_LEN, header_of, u16_at, u32_at, u64_at};
+use super::{DecodeError, HEADER_LEN, VERSION_2, header_of, u16_at, u32_at, u64_at};
 use crate::frame::Frame;
 
+/// Packet kind byte of a [`Description`] (version 2, front end to host,
+/// the answer to `HELLO`).
+pub const KIND_DESCRIPTION: u8 = 3;
 /// The measuring channels a description carries, in wire order.
 pub const CHANNELS: [&str; 3] = ["load", "stroke", "strain"];
 /// One channel record, bytes.
@@ -355,12 +358,7 @@ impl Description {
     /// Writes the packet (kind 3, version 2) into `buf`.
     pub fn encode(&self, buf: &mut [u8; DESCRIPTION_LEN]) {
         buf.fill(0);
-        header_of(
-            buf,
-            super::v2::VERSION,
-            super::v2::KIND_DESCRIPTION,
-            DESCRIPTION_LEN,
-        );
+        header_of(buf, VERSION_2, KIND_DESCRIPTION, DESCRIPTION_LEN);
         buf[8..12].copy_from_slice(&self.interval_us.to_le_bytes());
         buf[12..14].copy_from_slice(&self.status.to_le_bytes());
         buf[14] = CHANNELS.len() as u8;

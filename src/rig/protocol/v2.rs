@@ -19,10 +19,8 @@ use super::{
 use crate::frame::ChannelScale;
 
 /// The version byte of this module's layouts.
-pub const VERSION: u8 = 2;
-/// Packet kind byte of a [`Description`] (front end to host, the answer to
-/// `HELLO`).
-pub const KIND_DESCRIPTION: u8 = 3;
+pub const VERSION: u8 = super::VERSION_2;
+pub use super::describe::KIND_DESCRIPTION;
 /// Length of a version-2 sample packet, bytes.
 pub const SAMPLE_LEN: usize = 44;
 /// Length of a version-2 command packet, bytes.
@@ -73,23 +71,7 @@ pub struct CommandPacket {
     pub flags: u8,
 }
 
-impl CommandPacket {
-    /// A session packet (`flags` from [`super::flags`]) with the valve at zero.
-    pub fn session(seq: u32, flags: u8) -> CommandPacket {
-        CommandPacket {
-            seq,
-            dac_counts: 0,
-            mode: WireMode::None,
-            flags,
-        }
-    }
-
-    /// True if `flag` (from [`super::flags`]) is set.
-    #[inline]
-    pub fn has(&self, flag: u8) -> bool {
-        self.flags & flag != 0
-    }
-}
+super::command_methods!(CommandPacket);
 
 /// A decoded packet of either version.
 #[derive(Debug, Clone, PartialEq)]
