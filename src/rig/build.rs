@@ -180,7 +180,7 @@ impl AnyRig {
                 ))
             }
             RigChoice::Udp(addr) => AnyRig::Link(Box::new(
-                UdpRig::connect(addr, d).map_err(BuildError::Link)?,
+                UdpRig::connect(addr, d, inp.frame, scales).map_err(BuildError::Link)?,
             )),
         })
     }

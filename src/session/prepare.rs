@@ -393,6 +393,11 @@ fn build_rig(
         BuildError::Specimen(m) => DefinitionError::other(spec_path, m).into(),
         BuildError::Settings(m) => DefinitionError::other(proc_path, m).into(),
         BuildError::Frame(m) => DefinitionError::other(&frame.path, m).into(),
+        // A frame mismatch is the frame file's; an interval mismatch the
+        // procedure's.
+        BuildError::Link(e) if e.is_frame_mismatch() => {
+            DefinitionError::other(&frame.path, e.to_string()).into()
+        }
         BuildError::Link(e) if e.is_definition() => {
             DefinitionError::other(proc_path, e.to_string()).into()
         }

@@ -40,6 +40,7 @@ mod independent;
 mod integrity;
 mod kill;
 mod link;
+mod link_v2;
 mod live;
 mod locations;
 mod matrix;
