@@ -358,7 +358,7 @@ fn the_same_test_on_two_frames_gives_the_same_trace() {
             worst <= two_counts_kn,
             "{ctl}: load traces differ by {worst} kN, more than 2 counts ({two_counts_kn} kN)"
         );
-        for r in ["stiffness_n_per_mm", "modulus_from_stiffness_gpa"] {
+        for r in ["stiffness_n_per_mm", "modulus_gpa"] {
             let (x, y) = (crate::common::result(&ja, r), crate::common::result(&jb, r));
             assert!(
                 ((y - x) / x).abs() <= 0.002,
@@ -426,6 +426,10 @@ fn the_made_up_100kn_frame_runs_the_steel_tests() {
                         0.01,
                         "Rm",
                     ),
+                    "elastic" => {
+                        near(r("stiffness_n_per_mm"), k_ref, 0.05, "k");
+                        near(r("modulus_gpa"), e_ref, 0.05, "E from k");
+                    }
                     _ => {
                         near(r("stiffness_n_per_mm"), k_ref, 0.05, "k");
                         near(r("modulus_from_stiffness_gpa"), e_ref, 0.05, "E from k");

@@ -363,7 +363,11 @@ fn check_procedure(p: &TestSpec) -> Result<(), TestCaseError> {
     if let Some(c) = file.cycles {
         prop_assert!(c <= 1e9, "cycles {c}");
     }
-    if let Some(l) = p.limits.load_kn {
+    // On the thesis's frame, a load limit above its 50 kN cell is refused.
+    let mut on_thesis = p.clone();
+    if on_thesis.on_frame(&servotest::frame::thesis()).is_ok()
+        && let Some(l) = on_thesis.limits.load_kn
+    {
         prop_assert!(l.max <= 50.0, "load limit {}", l.max);
     }
     prop_assert!(p.limits.unload_rate_kn_per_s >= 0.5);

@@ -630,12 +630,12 @@ fn settings_outside_physics_are_refused_with_the_field_named() {
         (
             "limits.load_kn=1e300",
             "limits.load_kn",
-            "load cell's range, 50 kN",
+            "load cell's range on frame `esh-thesis`, 50 kN",
         ),
         (
             "limits.load_kn=60",
             "limits.load_kn",
-            "load cell's range, 50 kN",
+            "load cell's range on frame `esh-thesis`, 50 kN",
         ),
         (
             "rig.supply_pressure_mpa=1e308",
@@ -648,8 +648,13 @@ fn settings_outside_physics_are_refused_with_the_field_named() {
             "at least 0.5 kN/s",
         ),
     ];
+    // A load limit is checked against the frame the test runs on.
+    let on_thesis = |set: &str| {
+        TestSpec::from_toml(&good, file, &[set.to_string()])
+            .and_then(|mut p| p.on_frame(&servotest::frame::thesis()).map(|()| p))
+    };
     for (set, field, says) in cases {
-        let e = TestSpec::from_toml(&good, file, &[set.to_string()]).unwrap_err();
+        let e = on_thesis(set).unwrap_err();
         assert_eq!(e.field.as_deref(), Some(*field), "{set}: {e}");
         assert!(e.to_string().contains(says), "{set}: {e}");
     }

@@ -29,7 +29,10 @@ fn shipped_procedures_load_and_snapshot_as_their_file() {
     assert!(all.len() >= 14, "{} procedures", all.len());
     for (loaded, _) in all {
         let text = std::fs::read_to_string(&loaded.path).unwrap();
-        let file = ProcedureFile::parse(&text, &loaded.path, &[]).unwrap();
+        let mut file = ProcedureFile::parse(&text, &loaded.path, &[]).unwrap();
+        // The limits given as a share of the frame's capacity, resolved on
+        // the thesis's frame as the loaded procedure's are.
+        file.limits.on_capacity(&servotest::frame::Scales::thesis());
         assert_eq!(
             serde_json::to_value(&loaded.procedure).unwrap(),
             serde_json::to_value(&file).unwrap(),
