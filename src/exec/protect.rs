@@ -42,7 +42,7 @@ pub(super) struct Protect {
     /// Ticks within the band needed to start ([`PROTECT_IN_BAND_S`]).
     in_band_needed: u64,
     /// The load one count of the stroke converter is on this specimen, kN
-    /// (its nominal stiffness times 5 mm/V / 204.8 counts/V).
+    /// (its nominal stiffness times the LVDT's mm/V over its counts/V: 5 / 204.8 on esh-thesis).
     kn_per_stroke_count: f64,
     /// Position demand, stroke volts (NaN until the first set-up tick).
     r_v: f64,

@@ -131,18 +131,19 @@ impl FigureRecord<'_> {
         self.test.scales()
     }
 
-    /// Each sample's measured value y in the active loop's volts, the
-    /// units of its `demand_v` and `model_v`: load volts in load control,
-    /// load-equivalent extensometer volts in strain control, NaN in
-    /// position control (whose error the ISE and the tracking-error
-    /// limit leave out).
+    /// Each sample's measured value y in the active loop's units, the
+    /// units of its `demand_v` and `model_v`: the load over the frame's
+    /// load unit in load control (load volts on esh-thesis),
+    /// load-equivalent units in strain control, NaN in position control
+    /// (whose error the ISE and the tracking-error limit leave out).
     pub fn loop_measured_v(&self) -> Vec<f64> {
         let k = self.strain_equivalent_v();
+        let unit_kn = self.scales().load_unit_kn;
         self.sample_modes()
             .into_iter()
             .zip(self.samples)
             .map(|(mode, s)| match mode {
-                "load" => s.load_v,
+                "load" => s.load_kn / unit_kn,
                 "strain" => k * s.strain,
                 _ => f64::NAN,
             })

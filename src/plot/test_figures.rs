@@ -165,6 +165,8 @@ fn signal_panels(rec: &FigureRecord) -> Vec<Panel> {
     let modes = rec.sample_modes();
     let y_loop = rec.loop_measured_v();
     let strain_v = rec.strain_equivalent_v();
+    // kN per unit of the loop's demand and reference model (the frame's).
+    let unit_kn = rec.scales().load_unit_kn;
     let step = samples.len().div_ceil(20_000).max(1);
     let in_mode = |mode: &str, f: &dyn Fn(&Sample) -> f64| -> Vec<(f64, f64)> {
         samples
@@ -180,9 +182,12 @@ fn signal_panels(rec: &FigureRecord) -> Vec<Panel> {
         vec![
             Series::line(
                 "demand r (load control)",
-                in_mode("load", &|x| x.demand_v * 5.0),
+                in_mode("load", &|x| x.demand_v * unit_kn),
             ),
-            Series::line("reference model x_m", in_mode("load", &|x| x.model_v * 5.0)),
+            Series::line(
+                "reference model x_m",
+                in_mode("load", &|x| x.model_v * unit_kn),
+            ),
             Series::line("measured load y", pts(&|x| x.load_kn)),
         ],
     )];
@@ -225,7 +230,7 @@ fn signal_panels(rec: &FigureRecord) -> Vec<Panel> {
         .iter()
         .zip(&y_loop)
         .step_by(step)
-        .map(|(x, y)| (x.t_s, (x.model_v - y) * 5.0))
+        .map(|(x, y)| (x.t_s, (x.model_v - y) * unit_kn))
         .collect();
     panels.push(panel(
         "tracking error of the active loop",
