@@ -14,7 +14,7 @@ use crate::specimen::Specimen;
 /// The rigs servotest ships, as an enum for static dispatch in the loop.
 pub enum AnyRig {
     /// Linear identified plant.
-    Nominal(NominalRig),
+    Nominal(Box<NominalRig>),
     /// Nonlinear physical model.
     Esh(Box<EshRig>),
     /// A front end over the UDP link (hardware or `rig-emulator`).
@@ -141,13 +141,13 @@ impl AnyRig {
     pub fn build(kind: &RigChoice, inp: &RigInputs) -> Result<AnyRig, BuildError> {
         let (d, scales, spec) = (inp.interval_s, inp.scales, inp.specimen);
         Ok(match kind {
-            RigChoice::Nominal => AnyRig::Nominal(NominalRig::on_frame(
+            RigChoice::Nominal => AnyRig::Nominal(Box::new(NominalRig::on_frame(
                 d,
                 spec.stiffness_n_per_mm(),
                 spec.length_mm,
                 spec.gauge_length_mm,
                 scales,
-            )),
+            ))),
             RigChoice::Esh => {
                 let Some(Model::Esh(m)) = &inp.frame.model else {
                     return Err(BuildError::Frame(format!(
