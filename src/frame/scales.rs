@@ -16,11 +16,12 @@ use super::{Channel, Frame, Valve};
 /// One channel: its transducer's sensitivity and its converter.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ChannelScale {
-    /// False when the frame has no such channel (the actuator rig's load):
-    /// readings are then 0 V and convert to 0.
+    /// False when the frame has no such channel: an absent stroke or
+    /// strain channel reads 0 V and converts to 0; an absent load cell is
+    /// stood in for by the LVDT ([`Scales::load`]).
     pub present: bool,
     /// Engineering units per volt, sign included (`sign * sensitivity`;
-    /// kN/V, mm/V). 0 on an absent channel.
+    /// kN/V, mm/V). 0 on an absent stroke or strain channel.
     pub per_v: f64,
     /// Converter counts per volt: 2^bits / (2 span_v).
     pub counts_per_v: f64,
@@ -108,7 +109,8 @@ impl ChannelScale {
 /// A frame's channels as one run uses them.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Scales {
-    /// The load cell, kN/V.
+    /// The load cell, kN/V; on a frame without one, the stroke LVDT
+    /// (marked absent), which the test's loop then closes on.
     pub load: ChannelScale,
     /// The stroke LVDT, mm/V.
     pub stroke: ChannelScale,
