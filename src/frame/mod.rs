@@ -254,12 +254,20 @@ fn inside_table(mut e: DefinitionError, text: &str) -> DefinitionError {
     e
 }
 
-/// The thesis's frame, `frames/esh-thesis.toml` as compiled in: the frame
-/// of a stored record made before tests recorded theirs.
+/// The thesis's frame, `frames/esh-thesis.toml` as compiled in and parsed
+/// once: the frame of a stored record made before tests recorded theirs.
 pub fn thesis() -> Frame {
-    const TEXT: &str = include_str!("../../frames/esh-thesis.toml");
-    Frame::from_toml(TEXT, Path::new("frames/esh-thesis.toml"))
-        .expect("the shipped esh-thesis frame is valid (frame::tests)")
+    thesis_ref().clone()
+}
+
+/// [`thesis`], borrowed.
+pub(crate) fn thesis_ref() -> &'static Frame {
+    static THESIS: std::sync::LazyLock<Frame> = std::sync::LazyLock::new(|| {
+        const TEXT: &str = include_str!("../../frames/esh-thesis.toml");
+        Frame::from_toml(TEXT, Path::new("frames/esh-thesis.toml"))
+            .expect("the shipped esh-thesis frame is valid (frame::tests)")
+    });
+    &THESIS
 }
 
 /// Finds and loads a frame: a path to a `.toml` file, or a name looked up
@@ -269,9 +277,17 @@ pub fn load(
     name_or_path: &str,
     dirs: impl Into<Dirs>,
 ) -> Result<(Frame, PathBuf), DefinitionError> {
+    load_with_text(name_or_path, dirs).map(|(f, p, _)| (f, p))
+}
+
+/// [`load`], with the file's text as read (what a test records).
+pub fn load_with_text(
+    name_or_path: &str,
+    dirs: impl Into<Dirs>,
+) -> Result<(Frame, PathBuf, String), DefinitionError> {
     let path = dirs.into().resolve(name_or_path, "frame")?;
     let text = std::fs::read_to_string(&path).map_err(|e| DefinitionError::io(&path, e))?;
-    Ok((Frame::from_toml(&text, &path)?, path))
+    Ok((Frame::from_toml(&text, &path)?, path, text))
 }
 
 /// All frames in `dirs`, sorted by name, with the folder each was found in.

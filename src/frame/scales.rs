@@ -184,7 +184,9 @@ impl Scales {
     /// in): for a stored record made before tests recorded their frame,
     /// and for unit tests. A session always reads its frame's file.
     pub fn thesis() -> Scales {
-        super::thesis().scales()
+        static THESIS: std::sync::LazyLock<Scales> =
+            std::sync::LazyLock::new(|| super::thesis_ref().scales());
+        *THESIS
     }
 
     /// The scales of a stored test's frame from the definition text it

@@ -382,28 +382,21 @@ impl Limits {
     /// load limit above the range of the frame's load cell (its
     /// converter's span at its sensitivity; ±50 kN on esh-thesis, 6.7)
     /// refused: the channel saturates there, so it could never trip.
+    /// The error names no file: it is `limits.load_kn`'s, which the caller
+    /// places in its procedure file.
     pub fn check_frame(
         &mut self,
         scales: &crate::frame::Scales,
         frame: &str,
-        file: &Path,
-        text: &str,
-    ) -> Result<(), DefinitionError> {
+    ) -> Result<(), String> {
         self.on_capacity(scales);
         let range_kn = scales.load.range();
         match self.load_kn {
-            Some(LimitSpec { max, .. }) if scales.load.present && max > range_kn => {
-                Err(DefinitionError::field(
-                    file,
-                    text,
-                    "limits.load_kn",
-                    format!(
-                        "must be at most the load cell's range on frame `{frame}`, {range_kn} kN (±{} V at {} kN/V), got {max}",
-                        scales.load.span_v,
-                        scales.load.per_v.abs()
-                    ),
-                ))
-            }
+            Some(LimitSpec { max, .. }) if scales.load.present && max > range_kn => Err(format!(
+                "must be at most the load cell's range on frame `{frame}`, {range_kn} kN (±{} V at {} kN/V), got {max}",
+                scales.load.span_v,
+                scales.load.per_v.abs()
+            )),
             _ => Ok(()),
         }
     }

@@ -26,7 +26,8 @@ pub struct SpecOrigin {
     /// The procedure file (errors name it).
     pub file: PathBuf,
     /// The settings keys given, `table.key` with today's key names
-    /// (`mcs.adaptation_scale_per_unit` for `mcs.adaptation_scale_per_v`).
+    /// (`mcs.adaptation_scale_per_unit` for `mcs.adaptation_scale_per_v`),
+    /// and the `[rig]` keys as `rig.KEY`.
     pub given: BTreeSet<String>,
     /// Where a volts demand (`amplitude_v`) is written: its line, or the
     /// `--set` that gave it. `None` without one.
@@ -50,6 +51,13 @@ impl SpecOrigin {
                     format!("{t}.{k}")
                 })
             })
+            .chain(
+                table
+                    .get("rig")
+                    .and_then(|r| r.as_table())
+                    .into_iter()
+                    .flat_map(|r| r.keys().map(|k| format!("rig.{k}"))),
+            )
             .collect();
         let volts_at = table.contains_key("amplitude_v").then(|| {
             let set = sets.iter().rev().find(|s| {

@@ -579,10 +579,18 @@ impl TestSpec {
                 ..e
             })?;
         self.scales = scales;
-        // The limits on this frame; the file's text only for the error's line.
-        let text = std::fs::read_to_string(&self.origin.file).unwrap_or_default();
-        let file = self.origin.file.clone();
-        self.limits.check_frame(&scales, &frame.id, &file, &text)
+        // The rig's physical values and noise are the frame's, but for the
+        // `[rig]` keys the procedure gives.
+        let given = |k: &str| self.origin.given.contains(&format!("rig.{k}"));
+        let rig = crate::rig::EshParams::on_frame(frame, &scales, &self.rig, &given);
+        self.rig = rig;
+        // The limits on this frame; the file is read again only to place
+        // an error on its line.
+        self.limits.check_frame(&scales, &frame.id).map_err(|why| {
+            let file = &self.origin.file;
+            let text = std::fs::read_to_string(file).unwrap_or_default();
+            DefinitionError::field(file, &text, "limits.load_kn", why)
+        })
     }
 
     /// Validates `f` (parsed from `text` of `file`, after `sets`), refuses

@@ -70,8 +70,9 @@ pub struct RigInputs<'a> {
     pub frame: &'a Frame,
     /// The frame's channels.
     pub scales: Scales,
-    /// The procedure's `[rig]`: the simulation's numerics and a test's
-    /// physical overrides ([`EshParams::on_frame`]).
+    /// The rig's parameters on this frame ([`EshParams::on_frame`]: the
+    /// frame's physical values and noise, the procedure's numerics and
+    /// overrides).
     pub sim: &'a EshParams,
     /// The procedure's `[actuator]` condition.
     pub actuator: &'a ActuatorSettings,
@@ -149,29 +150,21 @@ impl AnyRig {
                 scales,
             ))),
             RigChoice::Esh => {
-                let Some(Model::Esh(m)) = &inp.frame.model else {
+                let Some(Model::Esh(_)) = &inp.frame.model else {
                     return Err(BuildError::Frame(format!(
                         "the esh rig needs an esh [model]; behind frame `{}`: {}",
                         inp.frame.id,
                         inp.frame.behind()
                     )));
                 };
-                let params = EshParams::on_frame(m, &scales, inp.sim);
                 AnyRig::Esh(Box::new(
-                    EshRig::on_frame(params, scales, spec, d, inp.seed)
+                    EshRig::on_frame(inp.sim.clone(), scales, spec, d, inp.seed)
                         .map_err(BuildError::Specimen)?,
                 ))
             }
             RigChoice::Actuator => {
-                // The LVDT's noise is the frame's unless the procedure's
-                // `rig.position_noise_v` says otherwise.
-                let noise = if inp.sim.position_noise_v != EshParams::default().position_noise_v {
-                    inp.sim.position_noise_v
-                } else {
-                    scales.stroke.noise_v
-                };
                 let sensors = ActuatorSensors {
-                    position_noise_v: noise,
+                    position_noise_v: inp.sim.position_noise_v,
                     quantise: inp.sim.quantise,
                 };
                 AnyRig::Actuator(Box::new(

@@ -22,7 +22,7 @@ use serde::{Deserialize, Serialize};
 
 use super::exponential::{self, LinearStep};
 use super::{Reading, Rig, RigError};
-use crate::frame::{EshModel, Scales};
+use crate::frame::{Frame, Model, Scales};
 use crate::specimen::{MaterialLaw, MaterialState, Specimen};
 
 /// The exponential integrator rebuilds its linear part when the specimen
@@ -143,57 +143,87 @@ pub struct EshCalibration {
 }
 
 impl EshParams {
-    /// The model of a frame's `[model]` table `m`, with its channels'
-    /// noise from `scales`; the simulation settings (integrator, substeps,
-    /// quantisation) are `sim`'s, the procedure's `[rig]`. A physical value
-    /// `sim` sets to other than its default overrides the frame's (a supply
-    /// drop, `--set rig.supply_pressure_mpa=10`): a value set equal to the
-    /// default cannot be told from an unset one, and then the frame's holds.
-    pub fn on_frame(m: &EshModel, scales: &Scales, sim: &EshParams) -> EshParams {
-        let d = EshParams::default();
-        let pick = |own: f64, default: f64, frame: f64| if own != default { own } else { frame };
-        EshParams {
-            supply_pressure_mpa: pick(
-                sim.supply_pressure_mpa,
-                d.supply_pressure_mpa,
+    /// The parameters a test runs with on `frame` (its channels `scales`):
+    /// each physical value and each channel's noise is the frame's
+    /// (`[model]`, `[channels]`) unless `given(key)` says the procedure's
+    /// `[rig]` (`sim`) sets it, for one test (a supply drop, `--set
+    /// rig.supply_pressure_mpa=10`); the simulation's numerics
+    /// (integrator, substeps, quantisation) are always `sim`'s. The
+    /// actuator rig's LVDT noise (`position_noise_v`) is the frame's
+    /// stroke channel's unless given.
+    pub fn on_frame(
+        frame: &Frame,
+        scales: &Scales,
+        sim: &EshParams,
+        given: &dyn Fn(&str) -> bool,
+    ) -> EshParams {
+        let own = |key: &str, sim_v: f64, frame_v: f64| if given(key) { sim_v } else { frame_v };
+        let mut p = EshParams {
+            position_noise_v: own(
+                "position_noise_v",
+                sim.position_noise_v,
+                scales.stroke.noise_v,
+            ),
+            ..sim.clone()
+        };
+        let Some(Model::Esh(m)) = &frame.model else {
+            return p;
+        };
+        for (key, v, frame_v) in [
+            (
+                "supply_pressure_mpa",
+                &mut p.supply_pressure_mpa,
                 m.supply_pressure_mpa,
             ),
-            rated_supply_pressure_mpa: pick(
-                sim.rated_supply_pressure_mpa,
-                d.rated_supply_pressure_mpa,
+            (
+                "rated_supply_pressure_mpa",
+                &mut p.rated_supply_pressure_mpa,
                 m.rated_supply_pressure_mpa,
             ),
-            piston_area_mm2: pick(sim.piston_area_mm2, d.piston_area_mm2, m.piston_area_mm2),
-            oil_bulk_modulus_mpa: pick(
-                sim.oil_bulk_modulus_mpa,
-                d.oil_bulk_modulus_mpa,
+            ("piston_area_mm2", &mut p.piston_area_mm2, m.piston_area_mm2),
+            (
+                "oil_bulk_modulus_mpa",
+                &mut p.oil_bulk_modulus_mpa,
                 m.oil_bulk_modulus_mpa,
             ),
-            oil_volume_mm3: pick(sim.oil_volume_mm3, d.oil_volume_mm3, m.oil_volume_mm3),
-            moving_mass_kg: pick(sim.moving_mass_kg, d.moving_mass_kg, m.moving_mass_kg),
-            damping_n_s_per_m: pick(
-                sim.damping_n_s_per_m,
-                d.damping_n_s_per_m,
+            ("oil_volume_mm3", &mut p.oil_volume_mm3, m.oil_volume_mm3),
+            ("moving_mass_kg", &mut p.moving_mass_kg, m.moving_mass_kg),
+            (
+                "damping_n_s_per_m",
+                &mut p.damping_n_s_per_m,
                 m.damping_n_s_per_m,
             ),
-            valve_bandwidth_rad_s: pick(
-                sim.valve_bandwidth_rad_s,
-                d.valve_bandwidth_rad_s,
+            (
+                "valve_bandwidth_rad_s",
+                &mut p.valve_bandwidth_rad_s,
                 m.valve_bandwidth_rad_s,
             ),
-            dc_gain_kn_per_v: pick(sim.dc_gain_kn_per_v, d.dc_gain_kn_per_v, m.dc_gain_kn_per_v),
-            frame_stiffness_n_per_mm: pick(
-                sim.frame_stiffness_n_per_mm,
-                d.frame_stiffness_n_per_mm,
+            (
+                "dc_gain_kn_per_v",
+                &mut p.dc_gain_kn_per_v,
+                m.dc_gain_kn_per_v,
+            ),
+            (
+                "frame_stiffness_n_per_mm",
+                &mut p.frame_stiffness_n_per_mm,
                 m.frame_stiffness_n_per_mm,
             ),
-            stroke_limit_mm: pick(sim.stroke_limit_mm, d.stroke_limit_mm, m.stroke_limit_mm),
-            load_noise_v: pick(sim.load_noise_v, d.load_noise_v, scales.load.noise_v),
-            stroke_noise_v: pick(sim.stroke_noise_v, d.stroke_noise_v, scales.stroke.noise_v),
-            strain_noise_v: pick(sim.strain_noise_v, d.strain_noise_v, scales.strain.noise_v),
-            position_noise_v: sim.position_noise_v,
-            ..sim.clone()
+            ("stroke_limit_mm", &mut p.stroke_limit_mm, m.stroke_limit_mm),
+            ("load_noise_v", &mut p.load_noise_v, scales.load.noise_v),
+            (
+                "stroke_noise_v",
+                &mut p.stroke_noise_v,
+                scales.stroke.noise_v,
+            ),
+            (
+                "strain_noise_v",
+                &mut p.strain_noise_v,
+                scales.strain.noise_v,
+            ),
+        ] {
+            *v = own(key, *v, frame_v);
         }
+        p
     }
 
     /// Computes K_h, K_ce and K_q from G_p and the physical values.

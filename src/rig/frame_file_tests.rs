@@ -21,20 +21,28 @@ fn esh_thesis_is_the_code_s_frame() {
     let f = shipped("esh-thesis");
     assert_eq!(f, frame::thesis(), "the compiled-in esh-thesis is the file");
     let p = EshParams::default();
-    let Some(Model::Esh(m)) = &f.model else {
-        panic!("esh-thesis has the esh model: {:?}", f.model)
-    };
+    assert!(matches!(f.model, Some(Model::Esh(_))), "{:?}", f.model);
     // Every physical value and noise from the file, the numerics default.
-    let on_frame = EshParams::on_frame(m, &f.scales(), &p);
+    let on_frame = EshParams::on_frame(&f, &f.scales(), &p, &|_| false);
     assert_eq!(on_frame, p);
-    // A procedure's physical override holds on the frame.
+    // A procedure's physical override holds on the frame, given or not
+    // equal to the default; one not given is the frame's.
     let drop = EshParams {
         supply_pressure_mpa: 10.0,
+        piston_area_mm2: 5000.0,
         ..p.clone()
     };
+    let demo = shipped("demo-100kn");
+    let given = |k: &str| k == "supply_pressure_mpa" || k == "piston_area_mm2";
+    let on_demo = EshParams::on_frame(&demo, &demo.scales(), &drop, &given);
     assert_eq!(
-        EshParams::on_frame(m, &f.scales(), &drop).supply_pressure_mpa,
-        10.0
+        (on_demo.supply_pressure_mpa, on_demo.piston_area_mm2),
+        (10.0, 5000.0)
+    );
+    let on_demo = EshParams::on_frame(&demo, &demo.scales(), &drop, &|_| false);
+    assert_eq!(
+        (on_demo.supply_pressure_mpa, on_demo.piston_area_mm2),
+        (13.8, 10000.0)
     );
     assert_eq!(f.capacity.stroke_mm, p.stroke_limit_mm);
     let s = f.scales();

@@ -14,7 +14,7 @@ use crate::live::{LivePlan, LiveSink};
 use crate::procedure::{self, Demand, LoadedProcedure};
 use crate::record::{ResultValue, TestHeader};
 use crate::results as res;
-use crate::rig::{AnyRig, BuildError, EshParams, Rig, RigChoice, RigInputs};
+use crate::rig::{AnyRig, BuildError, Rig, RigChoice, RigInputs};
 use crate::specimen;
 use crate::store::{InForce, Provenance, Store, TuningRef, TuningRow};
 
@@ -96,7 +96,9 @@ pub(super) fn prepare(req: &TestRequest) -> Result<Prepared, SessionError> {
             .into_iter()
             .map(|w| format!("{}: {w}", loaded.path.display())),
     );
-    if matches!(rig_kind, RigChoice::Udp(_)) && proc.rig != EshParams::default() {
+    if matches!(rig_kind, RigChoice::Udp(_))
+        && proc.origin.given.iter().any(|k| k.starts_with("rig."))
+    {
         warnings.push(format!(
             "{}: rig.* settings do not reach a udp rig: the front end owns the machine",
             loaded.path.display()
@@ -205,8 +207,7 @@ pub fn frame_of(req: &TestRequest) -> Result<FrameOfRun, SessionError> {
         (None, RigChoice::Actuator) => crate::frame::ACTUATOR_FRAME.to_string(),
         (None, _) => crate::store::station_frame(),
     };
-    let (frame, path) = crate::frame::load(&name, req.definitions.dirs("frames"))?;
-    let text = std::fs::read_to_string(&path).map_err(|e| DefinitionError::io(&path, e))?;
+    let (frame, path, text) = crate::frame::load_with_text(&name, req.definitions.dirs("frames"))?;
     Ok(FrameOfRun { frame, path, text })
 }
 

@@ -285,10 +285,10 @@ impl Store {
 /// newest verified by then of the transducer with that channel's serial
 /// (module doc; rows without a serial are esh-thesis's).
 pub fn in_force(all: &[Calibration], day: NaiveDate, frame: &crate::frame::Frame) -> Vec<InForce> {
-    let thesis = crate::frame::thesis();
+    let thesis = crate::frame::thesis_ref();
     let newest = |ch: &str, serial_matches: &dyn Fn(&str) -> bool| {
         all.iter()
-            .filter(|c| c.channel == ch && serial_matches(c.transducer(&thesis)))
+            .filter(|c| c.channel == ch && serial_matches(c.transducer(thesis)))
             .filter_map(|c| parse_date(&c.verified).map(|v| (v, c)))
             .filter(|(v, _)| *v <= day)
             .max_by_key(|(v, c)| (*v, c.id))
@@ -354,11 +354,10 @@ pub fn unmet(list: &[InForce], require: bool, class: Option<f64>) -> Option<Stri
                 serial,
                 ..
             }) => {
-                let thesis = crate::frame::thesis();
                 why.push(format!(
                     "its {ch} channel is transducer {serial:?}, but the {ch} calibration on record (id {}) is of transducer {:?}",
                     o.id,
-                    o.transducer(&thesis)
+                    o.transducer(crate::frame::thesis_ref())
                 ));
             }
             _ => why.push(format!("no {ch} calibration is on record")),

@@ -18,14 +18,14 @@ pub struct EmulatorConfig {
     pub wire: Wire,
     /// The specimen in the machine (an `esh` or `nominal` model).
     pub specimen: Specimen,
-    /// The simulation settings over the frame's model, as a procedure's
-    /// `[rig]` table ([`EshParams::on_frame`]; default: none, what a
-    /// procedure without a `[rig]` table uses in-process).
+    /// The simulation's numerics (integrator, substeps, quantisation) over
+    /// the frame's model, whose physical values and noise are the frame's
+    /// ([`EshParams::on_frame`] with nothing given: what a procedure
+    /// without a `[rig]` table runs with in-process).
     pub params: EshParams,
     /// The `actuator` model's settings, on a frame whose model is
     /// `actuator` (default: [`ActuatorSettings::default`]; its sensors
-    /// from `params.quantise` and the frame's stroke noise, unless
-    /// `params.position_noise_v` is set).
+    /// from `params.quantise` and the frame's stroke noise).
     pub actuator: Option<ActuatorSettings>,
     /// Noise seed of the model (each session restarts from it).
     pub seed: u64,
@@ -136,7 +136,7 @@ impl EmulatorConfig {
         let inputs = RigInputs {
             frame: f,
             scales: f.scales(),
-            sim: &self.params,
+            sim: &EshParams::on_frame(f, &f.scales(), &self.params, &|_| false),
             actuator: &actuator,
             specimen: &self.specimen,
             interval_s: self.interval_s,
